@@ -1,0 +1,21 @@
+"""brake_mol — a wheel braked by a thermoviscoelastic beam rubbing on it.
+
+Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shillor,
+*A thermoviscoelastic beam model for brakes*, Euro. J. Appl. Math. (2003).
+
+>>> import brake_mol as bm
+>>> scene = bm.Scene.paper_example(1)
+>>> sol = bm.simulate(scene, method="paper", dt=1e-3)
+"""
+from .errors import BrakeMolError, InstabilityError, SceneError, SolverError
+from .physics import FrictionLaw
+from .scene import PiecewiseLinear, Scene
+from .solution import Solution
+from .solvers import METHODS, simulate, stopping_time
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Scene", "PiecewiseLinear", "FrictionLaw", "Solution", "simulate", "stopping_time",
+    "METHODS", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
+]

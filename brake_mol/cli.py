@@ -1,0 +1,137 @@
+"""Command line: ``brake-mol run | stop-time SCENE [--set name=value ...]``."""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .errors import BrakeMolError
+from .scene import Scene
+
+EPILOG = """\
+SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields.
+
+examples:
+  brake-mol run example1 --method paper --plot example1.png
+  brake-mol run example2 --csv ex2.csv
+  brake-mol stop-time example3 --method paper --set p_star=50
+  brake-mol run my_brake.toml --set n_elements=50 --set omega0=20
+
+Scene fields (see README): c2 d k_beam k_wheel alpha h J gamma delta_w lambda1 lambda2
+lambda3 k_wear delta_star p_star omega0 xi0 n_elements t_end stop_omega eps regularization
+wheel_model R wheel_thickness patch_radius h_exchange theta_amb theta_w0
+thermal_expansion wear_feedback friction
+"""
+
+
+def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
+    """A scene from ``exampleN`` or a TOML path, with ``name=value`` overrides."""
+    if name.startswith("example") and name[7:].isdigit():
+        scene = Scene.paper_example(int(name[7:]))
+    elif Path(name).suffix == ".toml" or Path(name).exists():
+        scene = Scene.from_toml(Path(name))
+    else:
+        raise BrakeMolError(f"scene {name!r}: expected example1..example4 or a .toml file")
+    changes = {}
+    for item in sets:
+        if "=" not in item:
+            raise BrakeMolError(f"--set {item!r}: expected name=value")
+        key, value = item.split("=", 1)
+        changes[key.strip()] = _parse_value(value.strip())
+    return scene.replace(**changes) if changes else scene
+
+
+def _parse_value(text: str):
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        if low.lstrip("+-").isdigit():
+            return int(low)
+        return float(text)
+    except ValueError:
+        return text.strip('"').strip("'")
+
+
+def _method_options(args) -> dict:
+    opts = {}
+    if args.method == "paper":
+        if args.dt is not None:
+            opts["dt"] = args.dt
+        if args.slip_sign is not None:
+            opts["slip_sign"] = args.slip_sign
+    else:
+        if args.rtol is not None:
+            opts["rtol"] = args.rtol
+        if args.atol is not None:
+            opts["atol"] = args.atol
+    return opts
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .solvers import DEFAULT_METHOD, METHODS
+
+    parser = argparse.ArgumentParser(
+        prog="brake-mol",
+        description="Simulate a wheel braked by a thermoviscoelastic beam "
+                    "(Bajkowski, Fernández, Kuttler & Shillor 2003).",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def common(p):
+        p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
+        p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                       help="change a scene field (repeatable)")
+        p.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
+                       help=f"time integrator (default {DEFAULT_METHOD})")
+        p.add_argument("--dt", type=float, help="time step of the paper scheme (default 1e-3)")
+        p.add_argument("--slip-sign", choices=("kept", "paper"),
+                       help="paper scheme friction direction: sgn(s) kept (default) or +1")
+        p.add_argument("--rtol", type=float, help="relative tolerance (ida, cvode)")
+        p.add_argument("--atol", type=float, help="absolute tolerance (ida, cvode)")
+
+    run = sub.add_parser("run", help="simulate a scene and print a summary",
+                         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    common(run)
+    run.add_argument("--plot", metavar="FILE.png", help="write the paper's panels (Figs 3-5) here")
+    run.add_argument("--csv", metavar="FILE.csv", help="write the time series here")
+    st = sub.add_parser("stop-time", help="print the stopping time T* (inf: not stopped by t_end)",
+                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    common(st)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        from .solvers import simulate, stopping_time
+
+        scene = load_scene(args.scene, args.set)
+        opts = _method_options(args)
+        if args.command == "run":
+            sol = simulate(scene, method=args.method, **opts)
+            print(sol.summary())
+            if args.csv:
+                sol.to_csv(args.csv)
+                print(f"wrote {args.csv}")
+            if args.plot:
+                from .plotting import plot_solution
+
+                plot_solution(sol, args.plot)
+                print(f"wrote {args.plot}")
+        elif args.command == "stop-time":
+            T = stopping_time(scene, method=args.method, **opts)
+            detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
+            print(f"T* = {T!r}" if math.isfinite(T) else f"T* = inf (not stopped by t_end = {scene.t_end:g})",
+                  f"  [method {args.method}{', ' + detail if detail else ''}]")
+        return 0
+    except (BrakeMolError, ValueError, OSError) as exc:
+        print(f"brake-mol: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""Hermite cubic Euler–Bernoulli beam on a uniform mesh of [0, 1] (SPEC §4, paper §4 V^h).
+
+Nodes x_j = j/n, j = 0 (free tip, in contact with the wheel) … n (clamped at the device).
+Each node carries (w, w_x); the clamped node's two dofs are removed (2.12), leaving 2n dofs
+ordered node by node from the tip, so the matrices have half-bandwidth 3 and the tip
+displacement is dof 0. The moment-free tip (2.18) is natural.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.optimize as so
+import scipy.sparse as sp
+
+from .banded import to_lower_band
+
+HALF_BANDWIDTH = 3
+
+
+def _element_mass(dx: float) -> np.ndarray:
+    return dx / 420.0 * np.array([
+        [156.0, 22 * dx, 54.0, -13 * dx],
+        [22 * dx, 4 * dx * dx, 13 * dx, -3 * dx * dx],
+        [54.0, 13 * dx, 156.0, -22 * dx],
+        [-13 * dx, -3 * dx * dx, -22 * dx, 4 * dx * dx],
+    ])
+
+
+def _element_stiffness(dx: float) -> np.ndarray:
+    return 1.0 / dx**3 * np.array([
+        [12.0, 6 * dx, -12.0, 6 * dx],
+        [6 * dx, 4 * dx * dx, -6 * dx, 2 * dx * dx],
+        [-12.0, -6 * dx, 12.0, -6 * dx],
+        [6 * dx, 2 * dx * dx, -6 * dx, 4 * dx * dx],
+    ])
+
+
+def _assemble(n: int, ke: np.ndarray) -> sp.csr_matrix:
+    ndof = 2 * (n + 1)
+    e = np.arange(n)
+    dofs = np.stack([2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3], axis=1)  # (n, 4)
+    rows = np.repeat(dofs, 4, axis=1).ravel()
+    cols = np.tile(dofs, (1, 4)).ravel()
+    vals = np.tile(ke.ravel(), n)
+    A = sp.coo_matrix((vals, (rows, cols)), shape=(ndof, ndof)).tocsr()
+    return A[: 2 * n, : 2 * n]  # remove the clamped node's (w, w_x)
+
+
+@dataclass(frozen=True)
+class BeamFEM:
+    """Consistent mass M_b = ∫ w φ and bending stiffness K_b = ∫ w_xx φ_xx (paper 3.28).
+
+    Parameters
+    ----------
+    n_elements : int
+        Number of uniform elements.
+    """
+
+    n_elements: int
+
+    @property
+    def dx(self) -> float:
+        return 1.0 / self.n_elements
+
+    @property
+    def ndof(self) -> int:
+        return 2 * self.n_elements
+
+    @property
+    def x(self) -> np.ndarray:
+        """Coordinates of the free nodes (tip first, clamp excluded)."""
+        return np.arange(self.n_elements) * self.dx
+
+    @cached_property
+    def mass(self) -> sp.csr_matrix:
+        return _assemble(self.n_elements, _element_mass(self.dx))
+
+    @cached_property
+    def stiffness(self) -> sp.csr_matrix:
+        return _assemble(self.n_elements, _element_stiffness(self.dx))
+
+    @cached_property
+    def mass_band(self) -> np.ndarray:
+        return to_lower_band(self.mass, HALF_BANDWIDTH)
+
+    @cached_property
+    def stiffness_band(self) -> np.ndarray:
+        return to_lower_band(self.stiffness, HALF_BANDWIDTH)
+
+    @property
+    def tip_load(self) -> np.ndarray:
+        """Load vector of a unit force at x = 0: e_tip = φ(0), i.e. dof 0."""
+        e = np.zeros(self.ndof)
+        e[0] = 1.0
+        return e
+
+    def displacement(self, dofs: np.ndarray) -> np.ndarray:
+        """Nodal displacements w(x_j) including the clamped node (0) from dof vectors (..., 2n)."""
+        w = dofs[..., 0::2]
+        return np.concatenate([w, np.zeros(w.shape[:-1] + (1,))], axis=-1)
+
+    def natural_frequencies(self, c2: float, k: int = 3) -> np.ndarray:
+        """The k lowest angular frequencies √(c² λ) of K_b φ = λ M_b φ."""
+        import scipy.linalg as sl
+
+        lam = sl.eigh(self.stiffness.toarray(), self.mass.toarray(), eigvals_only=True,
+                      subset_by_index=[0, k - 1])
+        return np.sqrt(c2 * lam)
+
+
+def cantilever_beta(k: int = 3) -> np.ndarray:
+    """Roots β_n of cos β cosh β = −1 (clamped–free beam), to machine precision."""
+    f = lambda b: np.cos(b) * np.cosh(b) + 1.0
+    out = []
+    for j in range(1, k + 1):
+        guess = (j - 0.5) * np.pi
+        out.append(so.brentq(f, guess - 1.0, guess + 1.0, xtol=1e-15))
+    return np.array(out)

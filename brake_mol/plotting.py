@@ -1,0 +1,84 @@
+"""Figures of the paper's kind (Figs 3–8) from any :class:`~brake_mol.Solution`."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .solution import Solution  # noqa: E402
+
+__all__ = ["plot_solution", "PANELS"]
+
+PANELS = {
+    "tip_displacement": ("tip displacement u(0,t)", "Fig 3/6 left"),
+    "tip_temperature": ("tip temperature θ(0,t)", "Fig 3/6 right"),
+    "omega": ("angular speed ω(t)", "Fig 4/7 left"),
+    "wear": ("wear ξ(t)", "Fig 4/7 right"),
+    "frictional_power": ("frictional power P_f(t)", "Fig 5/8"),
+    "slip": ("slip rate s = hω − u_t(0)", ""),
+}
+
+
+def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | None = None,
+                  panels: Sequence[str] = ("tip_displacement", "tip_temperature", "omega",
+                                           "wear", "frictional_power", "slip"),
+                  labels: Sequence[str] | None = None, title: str | None = None):
+    """Draw the paper's panels for one or several solutions (overlaid).
+
+    Parameters
+    ----------
+    solutions : Solution or sequence of Solution
+    path : str or Path, optional
+        Write a PNG here.
+    panels : sequence of str
+        Keys of :data:`PANELS`.
+    labels : sequence of str, optional
+        Legend entries (default: method and options).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if isinstance(solutions, Solution):
+        solutions = [solutions]
+    for p in panels:
+        if p not in PANELS:
+            raise ValueError(f"panel {p!r}: must be one of {', '.join(PANELS)}")
+    ncol = 2
+    nrow = (len(panels) + 1) // 2
+    fig, axes = plt.subplots(nrow, ncol, figsize=(11, 3.0 * nrow), squeeze=False)
+    if labels is None:
+        labels = [_label(s) for s in solutions]
+    for ax, key in zip(axes.flat, panels):
+        name, ref = PANELS[key]
+        for sol, lab in zip(solutions, labels):
+            ax.plot(sol.t, getattr(sol, key), lw=0.9, label=lab)
+            if key == "omega" and sol.stop_time is not None:
+                ax.axvline(sol.stop_time, ls=":", lw=0.8, color="k")
+        ax.set_title(name + (f"   [{ref}]" if ref else ""), fontsize=10)
+        ax.set_xlabel("t")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8)
+    s = solutions[0].scene
+    fig.suptitle(title or f"ω0 = {s.omega0:g}, p* = {_pstar(s)}, {s.n_elements} elements", fontsize=11)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
+
+
+def _pstar(scene) -> str:
+    return f"{scene.p_star:g}" if isinstance(scene.p_star, float) else "p*(t)"
+
+
+def _label(sol: Solution) -> str:
+    opts = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                     for k, v in sol.options.items())
+    return f"{sol.method} ({opts})" if opts else sol.method

@@ -1,0 +1,132 @@
+"""The result of a simulation: time series at the saved times, beam fields, energy terms.
+
+Data flows one way: a solver fills a :class:`Solution`; plotting, CSV export and the
+checks read it.
+"""
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scene import Scene
+
+__all__ = ["Solution"]
+
+_SERIES = ("t", "omega", "tip_displacement", "tip_temperature", "wear", "pressure",
+           "frictional_power", "slip")
+_ENERGY = ("kinetic", "strain", "viscous_work", "friction_work")
+
+
+@dataclass
+class Solution:
+    """Time series of one run (SPEC §7).
+
+    Attributes
+    ----------
+    scene : Scene
+        The problem that was solved.
+    method : str
+        ``"paper"``, ``"ida"`` or ``"cvode"``.
+    t, omega, tip_displacement, tip_temperature, wear, pressure, frictional_power, slip : ndarray
+        ω(t), u(0,t), θ(0,t), ξ(t), p(t) (2.6), P_f(t) = μ H(p)|s| and s = hω − u_t(0) on ``t``.
+    x : ndarray
+        Beam node coordinates, tip (x = 0) to clamp (x = 1).
+    displacement, temperature : ndarray or None
+        Beam fields u(x_j, t_i) and θ(x_j, t_i), shape (len(t), len(x)); None when not saved.
+    energy : dict of ndarray
+        ``kinetic`` ½vᵀM_b v, ``strain`` ½c²uᵀK_b u, ``viscous_work`` ∫ d c² vᵀK_b v dt and
+        ``friction_work`` ∫ P_f dt, on ``t`` (SPEC §8).
+    stop_time : float or None
+        First time ω reaches ``scene.stop_omega``; None if the wheel had not stopped by t_end.
+    stats : dict
+        Solver statistics: steps, function and Jacobian evaluations, wall time, …
+    """
+
+    scene: Scene
+    method: str
+    t: np.ndarray
+    omega: np.ndarray
+    tip_displacement: np.ndarray
+    tip_temperature: np.ndarray
+    wear: np.ndarray
+    pressure: np.ndarray
+    frictional_power: np.ndarray
+    slip: np.ndarray
+    x: np.ndarray
+    displacement: np.ndarray | None = None
+    temperature: np.ndarray | None = None
+    energy: dict[str, np.ndarray] = field(default_factory=dict)
+    stop_time: float | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def stopped(self) -> bool:
+        """True when ω reached ``stop_omega`` before ``t_end``."""
+        return self.stop_time is not None
+
+    @property
+    def wheel_energy_drop(self) -> np.ndarray:
+        """½ J (ω0² − ω(t)²): the kinetic energy the wheel has given up."""
+        J, w0 = self.scene.J, self.scene.omega0
+        return 0.5 * J * (w0 * w0 - self.omega**2)
+
+    def energy_mismatch(self) -> np.ndarray:
+        """SPEC §8 energy balance residual on ``t``:
+
+        ½J(ω0² − ω²) − [∫P_f dt + ½vᵀM_b v + ½c² uᵀK_b u + ∫ d c² vᵀK_b v dt].
+        """
+        e = self.energy
+        return self.wheel_energy_drop - (e["friction_work"] + e["kinetic"] + e["strain"]
+                                         + e["viscous_work"])
+
+    def relative_energy_mismatch(self) -> float:
+        """max |energy mismatch| divided by the largest energy the wheel gave up."""
+        scale = float(np.max(np.abs(self.wheel_energy_drop)))
+        if scale == 0.0:
+            return 0.0
+        return float(np.max(np.abs(self.energy_mismatch()))) / scale
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """Time series as CSV (one row per saved time); written to ``path`` when given."""
+        cols = list(_SERIES) + [f"energy_{k}" for k in _ENERGY if k in self.energy]
+        data = [getattr(self, c) for c in _SERIES] + [self.energy[k] for k in _ENERGY
+                                                       if k in self.energy]
+        buf = io.StringIO()
+        buf.write(f"# brake_mol {self.method}; stop_time = "
+                  f"{'none' if self.stop_time is None else repr(self.stop_time)}\n")
+        np.savetxt(buf, np.column_stack(data), delimiter=",", header=",".join(cols),
+                   comments="", fmt="%.17g")
+        text = buf.getvalue()
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    def summary(self) -> str:
+        """A few lines a person reads after a run."""
+        s = self.scene
+        T = "not stopped by t_end = %g" % s.t_end if self.stop_time is None else "%.9g" % self.stop_time
+        lines = [
+            f"method        {self.method} {self.options}",
+            f"elements      {s.n_elements}",
+            f"stop time T*  {T}",
+            f"t reached     {self.t[-1]:.6g}   omega = {self.omega[-1]:.6g}",
+            f"tip u(0,t)    min {self.tip_displacement.min():.6g}  max {self.tip_displacement.max():.6g}",
+            f"tip theta     max {self.tip_temperature.max():.6g}",
+            f"wear xi       {self.wear[-1]:.6g}",
+            f"energy check  relative mismatch {self.relative_energy_mismatch():.3g}"
+            if self.energy else "",
+            "stats         " + ", ".join(f"{k}={_fmt(v)}" for k, v in self.stats.items()),
+        ]
+        return "\n".join(l for l in lines if l)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)

@@ -1,0 +1,53 @@
+"""Time integration methods: the paper's fixed-step scheme and the adaptive SUNDIALS ones."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..errors import SceneError
+from ..scene import Scene
+from ..solution import Solution
+
+METHODS = ("paper", "ida", "cvode")
+DEFAULT_METHOD = "paper"
+
+
+def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solution:
+    """Solve the brake problem ``scene`` with ``method``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Problem description.
+    method : {"paper", "ida", "cvode"}
+        ``paper``: the paper's fixed-step scheme (options ``dt``, ``slip_sign``, ``integral``,
+        ``save_every``, ``fields``). ``ida``/``cvode``: SUNDIALS, variable step and order
+        (options ``rtol``, ``atol``, ``t_eval``, …).
+
+    Returns
+    -------
+    Solution
+    """
+    if not isinstance(scene, Scene):
+        raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
+    if method == "paper":
+        from .paper import simulate_paper
+
+        return simulate_paper(scene, **options)
+    if method in ("ida", "cvode"):
+        from .adaptive import simulate_adaptive
+
+        return simulate_adaptive(scene, method=method, **options)
+    raise SceneError(f"method = {method!r}: must be one of {', '.join(map(repr, METHODS))}")
+
+
+def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> float:
+    """The stopping time T*: first time ω reaches ``scene.stop_omega``; math.inf if not by t_end.
+
+    Runs :func:`simulate` without keeping the beam fields.
+    """
+    options.setdefault("fields", False)
+    if method == "paper":
+        options.setdefault("save_every", 1_000_000_000)
+    sol = simulate(scene, method, **options)
+    return math.inf if sol.stop_time is None else float(sol.stop_time)

@@ -1,0 +1,268 @@
+"""The paper's fixed-step scheme (4.1)–(4.7), as a method of its own (SPEC §6 ``paper``).
+
+Per step n, with μ, H(p), p and the slip direction taken from step n − 1:
+
+    (M_b + k d c² K_b) v_n = M_b v_{n−1} − k c² K_b u_{n−1} + k F_{n−1} e_tip      (4.1)
+    J (ω_n − ω_{n−1}) / k   = −h F_{n−1}                                          (4.2)
+    (ξ_n − ξ_{n−1}) / k     = k_we p_{n−1} |v_n(0) − h ω_n|                       (4.3)
+    (M_t + k k_B K_t) θ_n   = M_t θ_{n−1} + k γ μ_{n−1} H(p_{n−1}) |v_n(0) − hω_n| e_0   (4.4)
+    p_n = (p*_n + α ∫θ_n − δ_w ξ_n)₊                                               (4.6)
+    u_n = u_{n−1} + k v_n                                                         (4.7)
+
+with F_{n−1} = μ_{n−1} H(p_{n−1}) σ_{n−1}, μ_{n−1} = μ(|s_{n−1}|, θ_{n−1}(0)),
+s_{n−1} = h ω_{n−1} − v_{n−1}(0), and σ_{n−1} = sgn(s_{n−1}) (``slip_sign="kept"``) or
+σ ≡ 1 (``slip_sign="paper"``, the paper's permanent-slip assumption). The slip magnitude in
+(4.3)–(4.4) uses the new v_n, ω_n, as the paper prints it. The two constant matrices are
+factorised once (band LDLᵀ); a step costs one banded solve, one banded product and O(n)
+vector work. The whole time loop runs in numba.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numba as nb
+import numpy as np
+
+from ..errors import InstabilityError, SceneError
+from ..fem import BeamFEM, HeatFEM
+from ..fem.banded import ldl_factor, ldl_solve, sym_band_matvec
+from ..physics import friction_parameters, hardness, kernel_for, mu_law
+from ..scene import Scene
+from ..solution import Solution
+
+SLIP_SIGNS = {"kept": 0, "paper": 1}
+
+# Status codes returned by the kernel.
+_OK, _STOPPED, _NONFINITE, _ENERGY = 0, 1, 2, 3
+
+
+@nb.njit(cache=True)
+def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alpha,
+           delta_w, delta_star, lam, omega0, xi0, stop_omega, sign_mode,
+           save_every, energy_bound, out_s, out_u, out_th, save_fields):
+    """Run the scheme; returns (status, n_saved, step reached, stop time).
+
+    out_s[i, :] = t, ω, u(0), θ(0), ξ, p, P_f, s, E_kin, E_strain, W_visc, W_fric.
+    """
+    nb_ = Db.size
+    nt = Dt.size
+    nsteps = pstar.size - 1
+    u = np.zeros(nb_)
+    v = np.zeros(nb_)
+    Mv = np.zeros(nb_)
+    Ku = np.zeros(nb_)
+    Kv = np.zeros(nb_)
+    rhs = np.zeros(nb_)
+    th = np.zeros(nt)
+    rt = np.zeros(nt)
+    omega = omega0
+    xi = xi0
+    thint = 0.0
+    p = max(pstar[0] + alpha * thint - delta_w * xi, 0.0)
+    w_visc = 0.0
+    w_fric = 0.0
+    e_kin = 0.0
+    e_strain = 0.0
+    dc2 = d * c2
+    t_stop = -1.0
+    status = _OK
+    # initial record
+    s0 = h * omega - v[0]
+    mu0 = mu_law(abs(s0), th[0], lam)
+    _record(out_s, out_u, out_th, 0, 0.0, omega, u, th, xi, p, mu0 * hardness(p, delta_star) * abs(s0),
+            s0, e_kin, e_strain, w_visc, w_fric, save_fields)
+    isave = 1
+    n = 0
+    for n in range(1, nsteps + 1):
+        # friction from step n-1
+        s_prev = h * omega - v[0]
+        mu = mu_law(abs(s_prev), th[0], lam)
+        muH = mu * hardness(p, delta_star)
+        if sign_mode == 0:
+            sg = 1.0 if s_prev > 0.0 else (-1.0 if s_prev < 0.0 else 0.0)
+        else:
+            sg = 1.0
+        F = muH * sg
+        # (4.1): Mv and Ku hold M_b v_{n-1} and K_b u_{n-1}
+        for i in range(nb_):
+            rhs[i] = Mv[i] - k * c2 * Ku[i]
+        rhs[0] += k * F
+        for i in range(nb_):
+            Mv[i] = rhs[i]
+        ldl_solve(Lb, Db, rhs)
+        for i in range(nb_):
+            v[i] = rhs[i]
+        sym_band_matvec(Kb, v, Kv)
+        vKv = 0.0
+        for i in range(nb_):
+            vKv += v[i] * Kv[i]
+        # (4.2)
+        omega_old = omega
+        omega = omega - k * h * F / J
+        # (4.3)
+        s_abs = abs(v[0] - h * omega)
+        xi += k * kwe * p * s_abs
+        # (4.4)
+        sym_band_matvec(Mt, th, rt)
+        rt[0] += k * gamma * muH * s_abs
+        ldl_solve(Lt, Dt, rt)
+        thint = 0.0
+        for i in range(nt):
+            th[i] = rt[i]
+            thint += wint[i] * rt[i]
+        # (4.6)
+        p = max(pstar[n] + alpha * thint - delta_w * xi, 0.0)
+        # (4.7) and the products the next step needs: K u_n = K u_{n-1} + k K v_n,
+        # M v_n = rhs_n - k d c² K v_n (from (4.1) itself)
+        vMv = 0.0
+        uKu = 0.0
+        for i in range(nb_):
+            u[i] += k * v[i]
+            Ku[i] += k * Kv[i]
+        for i in range(nb_):
+            Mv[i] -= k * dc2 * Kv[i]
+            vMv += v[i] * Mv[i]
+            uKu += u[i] * Ku[i]
+        e_kin = 0.5 * vMv
+        e_strain = 0.5 * c2 * uKu
+        w_visc += k * dc2 * vKv
+        w_fric += k * muH * s_abs
+        t = n * k
+        # blow-up watch
+        e_beam = e_kin + e_strain
+        if not (math.isfinite(e_beam) and math.isfinite(omega) and math.isfinite(th[0])):
+            status = _NONFINITE
+        elif e_beam > energy_bound:
+            status = _ENERGY
+        if omega <= stop_omega and status == _OK:
+            t_stop = t - k + k * (omega_old - stop_omega) / (omega_old - omega)
+            status = _STOPPED
+        if status != _OK or n % save_every == 0 or n == nsteps:
+            s_n = h * omega - v[0]
+            mu_n = mu_law(abs(s_n), th[0], lam)
+            _record(out_s, out_u, out_th, isave, t, omega, u, th, xi, p,
+                    mu_n * hardness(p, delta_star) * abs(s_n), s_n, e_kin, e_strain, w_visc,
+                    w_fric, save_fields)
+            isave += 1
+        if status != _OK:
+            break
+    return status, isave, n, t_stop
+
+
+@nb.njit(cache=True)
+def _record(out_s, out_u, out_th, i, t, omega, u, th, xi, p, pf, s, e_kin, e_strain, w_visc,
+            w_fric, save_fields):
+    out_s[i, 0] = t
+    out_s[i, 1] = omega
+    out_s[i, 2] = u[0]
+    out_s[i, 3] = th[0]
+    out_s[i, 4] = xi
+    out_s[i, 5] = p
+    out_s[i, 6] = pf
+    out_s[i, 7] = s
+    out_s[i, 8] = e_kin
+    out_s[i, 9] = e_strain
+    out_s[i, 10] = w_visc
+    out_s[i, 11] = w_fric
+    if save_fields:
+        for j in range(out_u.shape[1] - 1):
+            out_u[i, j] = u[2 * j]
+        for j in range(out_th.shape[1] - 1):
+            out_th[i, j] = th[j]
+
+
+def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
+                   integral: str = "exact", save_every: int | None = None,
+                   fields: bool = True) -> Solution:
+    """Integrate ``scene`` with the paper's fixed-step scheme (4.1)–(4.7).
+
+    Parameters
+    ----------
+    scene : Scene
+        The problem. ``eps`` and ``regularization`` are not used: the scheme takes the exact
+        sgn and |s| (SPEC §6).
+    dt : float
+        Time step k; adjusted to t_end/N with N = ⌈t_end/dt⌉ so the grid ends at t_end.
+    slip_sign : {"kept", "paper"}
+        Friction direction: sgn(s_{n−1}) (default), or +1 always (the paper's permanent slip).
+    integral : {"exact", "right"}
+        ∫θ in (4.6): exact P1 integral (default) or the paper's right-endpoint sum.
+    save_every : int, optional
+        Save every this many steps (default: about 1000 saved times in all).
+    fields : bool
+        Keep the beam fields u(x,t), θ(x,t) at the saved times.
+
+    Returns
+    -------
+    Solution
+
+    Raises
+    ------
+    InstabilityError
+        When the beam energy or any state grows beyond a physical bound (the scheme is
+        stable only for dt < 2d on fine meshes, SPEC §6).
+    """
+    if slip_sign not in SLIP_SIGNS:
+        raise SceneError(f"slip_sign = {slip_sign!r}: must be one of 'kept', 'paper'")
+    if integral not in ("exact", "right"):
+        raise SceneError(f"integral = {integral!r}: must be 'exact' or 'right'")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= scene.t_end):
+        raise SceneError(f"dt = {dt!r}: valid range (0, t_end = {scene.t_end}]")
+    if scene.friction == "switching":
+        raise SceneError("friction = 'switching' is not available with method 'paper' "
+                         "(the scheme has its own exact-sign friction)")
+    wall0 = time.perf_counter()
+    nsteps = int(math.ceil(scene.t_end / dt - 1e-9))
+    k = scene.t_end / nsteps
+    if save_every is None:
+        save_every = max(1, nsteps // 1000)
+    if not (isinstance(save_every, (int, np.integer)) and save_every >= 1):
+        raise SceneError(f"save_every = {save_every!r}: must be an integer >= 1")
+    beam = BeamFEM(scene.n_elements)
+    heat = HeatFEM(scene.n_elements)
+    Lb, Db = ldl_factor(beam.mass_band + k * scene.d * scene.c2 * beam.stiffness_band)
+    Lt, Dt = ldl_factor(heat.mass_band + k * scene.k_beam * heat.stiffness_band)
+    wint = heat.integral_weights if integral == "exact" else heat.right_endpoint_weights
+    pstar = scene.p_star_at(np.arange(nsteps + 1) * k)
+    lam = friction_parameters(scene)
+    march = kernel_for(_march, scene)
+    nsave = nsteps // save_every + 3
+    nx = scene.n_elements + 1
+    out_s = np.zeros((nsave, 12))
+    out_u = np.zeros((nsave if fields else 1, nx))
+    out_th = np.zeros((nsave if fields else 1, nx))
+    energy_bound = 1e3 * (0.5 * scene.J * scene.omega0**2 + 1.0)
+    t_setup = time.perf_counter() - wall0
+    status, nsaved, nreached, t_stop = march(
+        Lb, Db, beam.stiffness_band, Lt, Dt, heat.mass_band, wint, pstar, k,
+        scene.c2, scene.d, scene.h, scene.J, scene.gamma, scene.k_wear, scene.alpha_eff,
+        scene.delta_w_eff, scene.delta_star, lam, scene.omega0, scene.xi0,
+        scene.stop_omega, SLIP_SIGNS[slip_sign], int(save_every), energy_bound, out_s, out_u,
+        out_th, fields)
+    wall = time.perf_counter() - wall0
+    S = out_s[:nsaved]
+    if status in (_NONFINITE, _ENERGY):
+        t_fail, om = S[-1, 0], S[-1, 1]
+        e_beam = S[-1, 8] + S[-1, 9]
+        what = ("a state became non-finite" if status == _NONFINITE else
+                f"beam energy grew to {e_beam:.3g} (bound {energy_bound:.3g})")
+        raise InstabilityError(
+            f"paper scheme unstable at t = {t_fail:.6g} (step {nreached}, dt = {k:.3g}, "
+            f"omega = {om:.6g}): {what}, tip u = {S[-1, 2]:.3g}. The scheme needs dt < 2d = "
+            f"{2 * scene.d:.3g} on fine meshes; reduce dt", t=t_fail, omega=om, step=k)
+    sol = Solution(
+        scene=scene, method="paper", t=S[:, 0].copy(), omega=S[:, 1].copy(),
+        tip_displacement=S[:, 2].copy(), tip_temperature=S[:, 3].copy(), wear=S[:, 4].copy(),
+        pressure=S[:, 5].copy(), frictional_power=S[:, 6].copy(), slip=S[:, 7].copy(),
+        x=np.arange(nx) / scene.n_elements,
+        displacement=out_u[:nsaved].copy() if fields else None,
+        temperature=out_th[:nsaved].copy() if fields else None,
+        energy={"kinetic": S[:, 8].copy(), "strain": S[:, 9].copy(),
+                "viscous_work": S[:, 10].copy(), "friction_work": S[:, 11].copy()},
+        stop_time=float(t_stop) if status == _STOPPED else None,
+        stats={"steps": int(nreached), "dt": k, "factorizations": 2,
+               "setup_time": t_setup, "wall_time": wall, "solver_time": wall - t_setup},
+        options={"dt": k, "slip_sign": slip_sign, "integral": integral},
+    )
+    return sol

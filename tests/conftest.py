@@ -1,0 +1,24 @@
+import math
+
+import pytest
+
+import brake_mol as bm
+
+
+def rigid_beam_scene(**changes) -> bm.Scene:
+    """c² = 1e6, no heating, no pressure feedback: μ = λ1 e^{−λ2 hω} (SPEC rigid-beam limit)."""
+    base = dict(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=10, t_end=5.0)
+    base.update(changes)
+    return bm.Scene(**base)
+
+
+def rigid_beam_stop_time(scene: bm.Scene) -> float:
+    """T* = J (e^{λ2 h ω0} − e^{λ2 h ω_stop}) / (λ1 λ2 h² p*)."""
+    s = scene
+    return s.J * (math.exp(s.lambda2 * s.h * s.omega0) - math.exp(s.lambda2 * s.h * s.stop_omega)) / (
+        s.lambda1 * s.lambda2 * s.h**2 * s.p_star)
+
+
+@pytest.fixture
+def rigid_scene():
+    return rigid_beam_scene()
