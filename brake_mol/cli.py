@@ -14,9 +14,11 @@ EPILOG = """\
 SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields.
 
 examples:
-  brake-mol run example1 --method paper --plot example1.png
-  brake-mol run example2 --csv ex2.csv
-  brake-mol stop-time example3 --method paper --set p_star=50
+  brake-mol run example1 --plot example1.png              (IDA, rtol 1e-6)
+  brake-mol run example1 --method paper --plot paper.png   (the paper's scheme, dt 1e-3)
+  brake-mol stop-time example1 --set t_end=20 --rtol 1e-8
+  brake-mol stop-time example3 --set p_star=50
+  brake-mol run example2 --method cvode --csv ex2.csv
   brake-mol run my_brake.toml --set n_elements=50 --set omega0=20
 
 Scene fields (see README): c2 d k_beam k_wheel alpha h J gamma delta_w lambda1 lambda2
@@ -89,8 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--dt", type=float, help="time step of the paper scheme (default 1e-3)")
         p.add_argument("--slip-sign", choices=("kept", "paper"),
                        help="paper scheme friction direction: sgn(s) kept (default) or +1")
-        p.add_argument("--rtol", type=float, help="relative tolerance (ida, cvode)")
-        p.add_argument("--atol", type=float, help="absolute tolerance (ida, cvode)")
+        p.add_argument("--rtol", type=float,
+                       help="relative tolerance of ida/cvode (default 1e-6; T* error ~ rtol)")
+        p.add_argument("--atol", type=float,
+                       help="absolute tolerance of ida/cvode (default rtol x each unknown's scale)")
 
     run = sub.add_parser("run", help="simulate a scene and print a summary",
                          formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
@@ -124,7 +128,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"wrote {args.plot}")
         elif args.command == "stop-time":
             T = stopping_time(scene, method=args.method, **opts)
+            if args.method != "paper":
+                opts.setdefault("rtol", 1e-6)
+                opts["eps"] = scene.eps
             detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
+            opts.pop("eps", None)
             print(f"T* = {T!r}" if math.isfinite(T) else f"T* = inf (not stopped by t_end = {scene.t_end:g})",
                   f"  [method {args.method}{', ' + detail if detail else ''}]")
         return 0

@@ -219,9 +219,42 @@ def kernel_for(kernel, scene):
         g = dict(py.__globals__)
         g["mu_law"] = user_mu
         g["mu_law_grad"] = user_grad
+        for name in py.__code__.co_names:  # helpers that call the law get the same binding
+            dep = g.get(name)
+            if getattr(getattr(dep, "py_func", None), "calls_mu_law", False):
+                g[name] = kernel_for(dep, scene)
         fn = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
         _SPECIALISED[key] = (law, nb.njit(fn))
     return _SPECIALISED[key][1]
+
+
+def calls_mu_law(fn):
+    """Mark a Python function (before ``numba.njit``) as calling :func:`mu_law`, so that
+    :func:`kernel_for` rebinds the law inside it too."""
+    fn.calls_mu_law = True
+    return fn
+
+
+def reference_scales(scene) -> dict:
+    """Typical magnitudes of the unknowns, for absolute tolerances atol = rtol · scale.
+
+    u: the static tip deflection λ1 p*/(3c²); v: max(hω0, that deflection times the first
+    cantilever frequency 3.516 c); θ: the steady tip temperature γ λ1 p* hω0 / k_B; ω: ω0;
+    ξ: the wear over the rigid-beam stopping time Jω0/(hλ1p*).
+    """
+    import numpy as np
+
+    s = scene
+    p_ref = max(float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 65)))), 1e-12)
+    delta = max(s.lambda1 * p_ref / (3.0 * s.c2), 1e-12)
+    t_ref = s.J * s.omega0 / (s.h * s.lambda1 * p_ref)
+    return {
+        "u": delta,
+        "v": max(s.h * s.omega0, delta * 3.516 * math.sqrt(s.c2)),
+        "theta": max(s.gamma * s.lambda1 * p_ref * s.h * s.omega0 / s.k_beam, 1e-6),
+        "omega": s.omega0,
+        "xi": max(s.xi0, s.k_wear * p_ref * s.h * s.omega0 * min(t_ref, s.t_end), 1e-12),
+    }
 
 
 def friction_parameters(scene):

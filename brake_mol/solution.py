@@ -37,7 +37,10 @@ class Solution:
     x : ndarray
         Beam node coordinates, tip (x = 0) to clamp (x = 1).
     displacement, temperature : ndarray or None
-        Beam fields u(x_j, t_i) and θ(x_j, t_i), shape (len(t), len(x)); None when not saved.
+        Beam fields u(x_j, t_i) and θ(x_j, t_i) at the times ``field_t``, shape
+        (len(field_t), len(x)); None when not saved.
+    field_t : ndarray or None
+        Times of the field snapshots (``t`` itself unless the solver thinned them).
     energy : dict of ndarray
         ``kinetic`` ½vᵀM_b v, ``strain`` ½c²uᵀK_b u, ``viscous_work`` ∫ d c² vᵀK_b v dt and
         ``friction_work`` ∫ P_f dt, on ``t`` (SPEC §8).
@@ -60,10 +63,15 @@ class Solution:
     x: np.ndarray
     displacement: np.ndarray | None = None
     temperature: np.ndarray | None = None
+    field_t: np.ndarray | None = None
     energy: dict[str, np.ndarray] = field(default_factory=dict)
     stop_time: float | None = None
     stats: dict[str, Any] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.field_t is None and self.displacement is not None:
+            self.field_t = self.t
 
     @property
     def stopped(self) -> bool:

@@ -9,7 +9,7 @@ from ..scene import Scene
 from ..solution import Solution
 
 METHODS = ("paper", "ida", "cvode")
-DEFAULT_METHOD = "paper"
+DEFAULT_METHOD = "ida"
 
 
 def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solution:
@@ -19,10 +19,12 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     ----------
     scene : Scene
         Problem description.
-    method : {"paper", "ida", "cvode"}
+    method : {"ida", "cvode", "paper"}
+        ``ida`` (default) / ``cvode``: SUNDIALS, variable step and order, regularised friction,
+        the stop found by root finding (options ``rtol``, ``atol``, ``t_eval``, ``fields``,
+        ``energy``, ``linsolver``, … see :func:`.adaptive.simulate_adaptive`).
         ``paper``: the paper's fixed-step scheme (options ``dt``, ``slip_sign``, ``integral``,
-        ``save_every``, ``fields``). ``ida``/``cvode``: SUNDIALS, variable step and order
-        (options ``rtol``, ``atol``, ``t_eval``, …).
+        ``save_every``, ``fields``; see :func:`.paper.simulate_paper`).
 
     Returns
     -------
@@ -49,5 +51,8 @@ def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
     options.setdefault("fields", False)
     if method == "paper":
         options.setdefault("save_every", 1_000_000_000)
+    else:  # outputs at t_end only: SUNDIALS runs its own loop, the root ends it
+        options.setdefault("t_eval", [0.0, scene.t_end])
+        options.setdefault("energy", False)
     sol = simulate(scene, method, **options)
     return math.inf if sol.stop_time is None else float(sol.stop_time)

@@ -1,0 +1,164 @@
+"""Variable-step, variable-order integration with SUNDIALS (SPEC §6 ``ida`` and ``cvode``).
+
+Both methods share this driver: one internal step at a time (``onestep`` with ``tstop =
+t_end``), or interpolated outputs at ``t_eval`` that never force a step to end there; the stop
+is a terminal root ω = stop_omega found by SUNDIALS' root finder. A failure raises
+:class:`SolverError` with t, ω, the last step size, the SUNDIALS flag and a hint.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..errors import SceneError, SolverError
+from ..scene import Scene
+from ..solution import Solution
+
+_OBS = ("t", "omega", "u_tip", "theta_tip", "xi", "p", "Pf", "s", "kin", "strain", "visc", "fric")
+
+
+def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
+                      atol: float | None = None, t_eval=None, fields: bool = True,
+                      energy: bool = True, linsolver: str = "auto", max_steps: int = 2_000_000,
+                      max_step: float = 0.0, first_step: float = 0.0,
+                      max_order: int = 5, n_field_times: int = 501) -> Solution:
+    """Integrate ``scene`` with IDA (residual form) or CVODE (modal explicit form).
+
+    Parameters
+    ----------
+    scene : Scene
+    method : {"ida", "cvode"}
+    rtol : float
+        Relative tolerance, in [1e-13, 1e-2].
+    atol : float, optional
+        Absolute tolerance for every unknown. Default: rtol times each unknown's typical
+        magnitude (:meth:`ResidualSystem.scales`), so rtol alone sets the accuracy.
+    t_eval : array_like, optional
+        Output times (interpolated; they do not restrict the steps). Default: every internal
+        step.
+    fields : bool
+        Keep the beam fields u(x,t), θ(x,t): at every output time with ``t_eval``; when
+        saving every step, at the first step past each of ``n_field_times`` evenly spaced
+        times (``sol.field_t``), so a fine mesh does not keep a field per step.
+    n_field_times : int
+        See ``fields``.
+    energy : bool
+        Carry the frictional and viscous work as quadratures for the energy balance.
+    linsolver : {"auto", "band", "sparse"}
+        IDA's direct linear solver (``auto``: band).
+    max_steps : int
+        Total internal steps allowed before giving up with an error.
+    max_step, first_step : float
+        Passed to SUNDIALS (0: unbounded / automatic).
+    max_order : int
+        Maximum BDF order (1–5).
+    """
+    if scene.friction == "switching":
+        raise SceneError("friction = 'switching' (exact stick-slip) is not implemented yet; "
+                         "use friction = 'regularised'")
+    if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol <= 1e-2):
+        raise SceneError(f"rtol = {rtol!r}: valid range [1e-13, 1e-2]")
+    if atol is not None and not (isinstance(atol, (int, float)) and math.isfinite(atol)
+                                 and atol > 0):
+        raise SceneError(f"atol = {atol!r}: must be a number > 0 (or None: rtol × scales)")
+    if linsolver not in ("auto", "band", "sparse"):
+        raise SceneError(f"linsolver = {linsolver!r}: must be 'auto', 'band' or 'sparse'")
+    if t_eval is not None:
+        t_eval = np.asarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or t_eval.size < 1 or np.any(np.diff(t_eval) <= 0) or \
+                t_eval[0] < 0 or t_eval[-1] > scene.t_end:
+            raise SceneError("t_eval: must be increasing times within [0, t_end]")
+    wall0 = time.perf_counter()
+    if method == "ida":
+        from .ida import IDASystem as System
+    elif method == "cvode":
+        from .cvode import CVODESystem as System
+    else:  # pragma: no cover - dispatch checks this
+        raise SceneError(f"method = {method!r}")
+    system = System(scene, energy=energy)
+    stepper = system.make_solver(rtol=rtol, atol=atol, linsolver=linsolver, max_step=max_step,
+                                 first_step=first_step, max_order=max_order,
+                                 max_steps=max_steps)
+    setup = time.perf_counter() - wall0
+    if t_eval is None:
+        O, kept, res = _every_step(system, stepper, scene, max_steps,
+                                   np.linspace(0.0, scene.t_end, n_field_times))
+        status, message = res.status, res.message
+    else:
+        tspan = t_eval if t_eval[0] == 0.0 else np.concatenate([[0.0], t_eval])
+        if tspan.size == 2:  # scikit-sundae would return every step for two times
+            tspan = np.array([0.0, 0.5 * tspan[1], tspan[1]])
+        res = system.solve(stepper, tspan)
+        T, Y, status, message = np.asarray(res.t), np.asarray(res.y), res.status, res.message
+        if t_eval[0] != 0.0 and status >= 0:
+            keep = np.isin(T, t_eval) | (np.arange(T.size) == T.size - 1)
+            keep[0] = False
+            T, Y = T[keep], Y[keep]
+        O = np.array([system.observe(t, y) for t, y in zip(T, Y)])
+        kept = list(zip(T, Y))
+    if status < 0:
+        t_fail = max(float(O[-1, 0]), system.last_t)
+        omega = float(O[-1, 1])
+        st = system.stats(stepper)
+        raise SolverError(
+            f"{method} failed at t = {t_fail:.9g} (omega = {omega:.6g}, after "
+            f"{st.get('steps', '?')} steps): flag {status}: {message} Hint: loosen rtol, or "
+            f"raise eps (now {scene.eps:g}) if the friction switches too sharply.",
+            t=t_fail, omega=omega, step=float("nan"))
+    stop_time = float(O[-1, 0]) if status == 2 else None
+    integrate = time.perf_counter() - wall0 - setup
+    field_t = None
+    if fields:
+        UF, TF = zip(*(system.fields(y) for _, y in kept))
+        field_t = np.array([t for t, _ in kept])
+    stats: dict[str, Any] = system.stats(stepper)
+    stats["sundials_function_evals"] = int(res.nfev)
+    stats["sundials_jacobian_evals"] = int(res.njev)
+    stats.update(setup_time=setup, solver_time=integrate, wall_time=time.perf_counter() - wall0)
+    return Solution(
+        scene=scene, method=method, t=O[:, 0], omega=O[:, 1], tip_displacement=O[:, 2],
+        tip_temperature=O[:, 3], wear=O[:, 4], pressure=O[:, 5], frictional_power=O[:, 6],
+        slip=O[:, 7], x=np.arange(scene.n_elements + 1) / scene.n_elements,
+        displacement=np.array(UF) if fields else None,
+        temperature=np.array(TF) if fields else None, field_t=field_t,
+        energy=({"kinetic": O[:, 8], "strain": O[:, 9], "viscous_work": O[:, 10],
+                 "friction_work": O[:, 11]} if energy else {}),
+        stop_time=stop_time, stats=stats,
+        options={"rtol": float(rtol), "atol": "rtol*scale" if atol is None else float(atol),
+                 "eps": scene.eps,
+                 "regularization": scene.regularization},
+    )
+
+
+def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray):
+    """Step by step (``onestep``, tstop = t_end): observe the state after every step.
+
+    Returns (observations, kept states, last result). Only the states at the first step past
+    each time of ``field_grid`` (and the last one) are kept whole, so memory stays bounded
+    on fine meshes.
+    """
+    y = system.start(stepper)
+    obs = [system.observe(0.0, y)]
+    kept = [(0.0, y)]
+    nxt = 1
+    while True:
+        res = stepper.step(scene.t_end, method="onestep", tstop=scene.t_end)
+        if not res.success:
+            break
+        t = float(res.t)
+        obs.append(system.observe(t, res.y))
+        last = res.status == 2 or t >= scene.t_end
+        if last or (nxt < field_grid.size and t >= field_grid[nxt]):
+            kept.append((t, res.y))
+            while nxt < field_grid.size and t >= field_grid[nxt]:
+                nxt += 1
+        if last:
+            break
+        if len(obs) > max_steps:
+            raise SolverError(f"more than max_steps = {max_steps} steps by t = {t:.6g} "
+                              f"(omega = {res.y[0]:.6g}); raise max_steps or loosen the "
+                              "tolerances", t=t, omega=float(res.y[0]))
+    return np.array(obs), kept, res

@@ -1,0 +1,163 @@
+"""IDA on the residual form F(t, y, y') = M y' − f(y) (SPEC §6 ``ida``).
+
+The consistent mass matrices stay on the left; IDA's Newton matrix is dF/dy + c_j dF/dy',
+given analytically (:mod:`.residual`) on the narrow band of the state ordering of
+:mod:`.layout`. Linear solver: SUNDIALS band LU (default) or SuperLU_MT on the exact
+sparsity pattern.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from sksundae.ida import IDA
+
+from ..fem.banded import sym_band_matvec
+from ..physics import kernel_for
+from .layout import EF, EV, OMEGA, XI
+from .residual import ResidualSystem, friction_state
+
+
+@nb.njit(cache=True)
+def _scatter_dense(data, rows, cols, JJ):
+    for k in range(data.size):
+        JJ[rows[k], cols[k]] = data[k]
+
+
+@nb.njit(cache=True)
+def observe_state(y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work):
+    """The recorded quantities of one state (see adaptive._OBS after t)."""
+    h = params[3]
+    s = h * y[OMEGA] - y[iv[0]]
+    F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
+    nbd = iv.size
+    v = np.empty(nbd)
+    u = np.empty(nbd)
+    for i in range(nbd):
+        v[i] = y[iv[i]]
+        u[i] = y[iu[i]]
+    sym_band_matvec(Mb, v, work)
+    kin = 0.0
+    for i in range(nbd):
+        kin += v[i] * work[i]
+    sym_band_matvec(Kb, u, work)
+    strain = 0.0
+    for i in range(nbd):
+        strain += u[i] * work[i]
+    out[1] = y[OMEGA]
+    out[2] = y[iu[0]]
+    out[3] = y[ith[0]]
+    out[4] = y[XI]
+    out[5] = p
+    out[6] = Pf
+    out[7] = s
+    out[8] = 0.5 * kin
+    out[9] = 0.5 * params[0] * strain
+    if energy:
+        out[10] = y[EV]
+        out[11] = y[EF]
+
+
+class IDASystem(ResidualSystem):
+    """A scene's residual system wired to scikit-sundae's IDA."""
+
+    def __init__(self, scene, energy: bool = True) -> None:
+        super().__init__(scene, energy=energy)
+        self.attempts = 0
+        self.rejected = 0
+        self.last_t = 0.0
+        self.n_res = 0
+        self.n_jac = 0
+        self._work = np.zeros(self.iv.size)
+        self._resfn = self._make_resfn()
+        self.observe_kernel = kernel_for(observe_state, scene)
+
+    # ---------------------------------------------------------------- SUNDIALS callbacks
+    def _make_resfn(self):
+        """The residual callback, with the kernel's arguments bound once.
+
+        It also counts step attempts (a new t) and rejections (a retry at an earlier t than
+        the last attempt: an error-test or convergence failure), which scikit-sundae does not
+        report.
+        """
+        kernel = self.residual_kernel
+        args = (self.params, self.lam, self.Mb, self.Kb, self.Mt, self.Kt, self.wint, self.iu,
+                self.iv, self.ith, self.iq, self.iz, self.layout.head, self.layout.energy)
+        const = isinstance(self.scene.p_star, float)
+        pstar = self.pstar
+
+        def resfn(t, y, yp, res):
+            self.n_res += 1
+            if t != self.last_t:
+                if t < self.last_t:
+                    self.rejected += 1
+                self.attempts += 1
+                self.last_t = t
+            kernel(t, y, yp, res, self.scene.p_star if const else pstar(t), *args)
+
+        return resfn
+
+    def _jac_sparse(self, t, y, yp, res, cj, JJ):
+        self.n_jac += 1
+        self.jacobian(t, y, cj, JJ)
+
+    def _jac_band(self, t, y, yp, res, cj, JJ):
+        self.n_jac += 1
+        self.jacobian(t, y, cj, self._data)
+        _scatter_dense(self._data, self.data_rows, self.data_cols, JJ)
+
+    def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
+                    max_order=5, max_steps=2_000_000):
+        stop = self.scene.stop_omega
+
+        def events(t, y, yp, out):  # terminal root ω = stop_omega, ω decreasing
+            out[0] = y[OMEGA] - stop
+
+        events.terminal = [True]
+        events.direction = [-1]
+        opts = dict(rtol=rtol, atol=self.atol_vector(rtol, atol), eventsfn=events, num_events=1,
+                    max_num_steps=int(max_steps), max_step=max_step, first_step=first_step,
+                    max_order=max_order, algebraic_idx=list(map(int, self.layout.algebraic)))
+        if linsolver in ("auto", "band"):
+            lb, ub = self.layout.bandwidths
+            self._data = np.zeros(self.pattern.nnz)
+            opts.update(linsolver="band", lband=lb, uband=ub, jacfn=self._jac_band)
+            self.linsolver = "band"
+        else:
+            opts.update(linsolver="sparse", sparsity=self.pattern, jacfn=self._jac_sparse)
+            self.linsolver = "sparse"
+        import warnings
+
+        with warnings.catch_warnings():  # "custom sparse Jacobian ignored": we give jacfn
+            warnings.simplefilter("ignore", UserWarning)
+            return IDA(self._resfn, **opts)
+
+    def start(self, solver):
+        y0, yp0 = self.initial_state()
+        solver.init_step(0.0, y0, yp0)
+        return y0
+
+    def solve(self, solver, tspan):
+        """Outputs at ``tspan`` in one call (SUNDIALS interpolates; no forced stops)."""
+        y0, yp0 = self.initial_state()
+        return solver.solve(tspan, y0, yp0)
+
+    # ---------------------------------------------------------------- outputs
+    def observe(self, t, y):
+        out = np.zeros(12)
+        out[0] = t
+        self.observe_kernel(y, self.pstar(t), self.params, self.lam, self.Mb, self.Kb, self.iu,
+                      self.iv, self.ith, self.iq, self.layout.energy, out, self._work)
+        return out
+
+    def fields(self, y):
+        u = np.zeros(self.scene.n_elements + 1)
+        th = np.zeros(self.scene.n_elements + 1)
+        u[:-1] = y[self.iu[0::2]]
+        th[:-1] = y[self.ith]
+        return u, th
+
+    def stats(self, solver):
+        return {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
+                "residual_evals": self.n_res, "jacobian_evals": self.n_jac,
+                "linear_solves": self.n_res, "linear_solver": self.linsolver,
+                "unknowns": self.layout.size}

@@ -1,0 +1,397 @@
+"""Residual F(t, y, y') = M y' − f(y) of the semi-discrete system (SPEC §4) and its Jacobian.
+
+    u' − v = 0
+    M_b v' + c² K_b u + d c² K_b v − F e_tip = 0,  F = μ(|s|_ε, θ_0) H(p) sgn_ε(s)   (4.1)/(2.21)
+    M_t θ' + k_B K_t θ − γ P_f e_0 = 0,            P_f = μ H(p) |s|_ε             (4.4)/(2.19)
+    J ω' + h F = 0                                                                (2.22)
+    ξ' − k_we p |s|_ε = 0                                                         (2.23)
+    q_j − q_{j+1} − w_j θ_j = 0  (∫θ = q_0)   p = (p* + α q_0 − δ_w ξ)₊            (2.6)
+    E_f' − P_f = 0,  E_v' − z_0 = 0,  z_j − z_{j+1} − d c² Σ_{i∈node j} v_i (K_b v)_i = 0
+
+with s = hω − v_0 and |s|_ε = s sgn_ε(s) wherever |s| appears, so the semi-discrete energy
+balance of SPEC §8 holds exactly. The Jacobian dF/dy + c_j dF/dy' is assembled from a
+constant part (A + c_j B, fixed at setup) plus the friction and viscous-power entries,
+written straight into SUNDIALS' compressed-column data.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+import scipy.sparse as sp
+
+from ..fem import BeamFEM, HeatFEM
+from ..physics import (calls_mu_law, hardness, hardness_dp, mu_law, mu_law_grad,
+                       reference_scales, sgn_eps, sgn_eps_ds)
+from .layout import EF, EV, OMEGA, XI, StateLayout
+
+# params vector
+P_C2, P_D, P_KB, P_H, P_J, P_GAMMA, P_KWE, P_ALPHA, P_DW, P_DSTAR, P_EPS, P_KIND = range(12)
+
+
+@nb.njit(cache=True)
+@calls_mu_law
+def friction_state(s, theta0, q0, xi, pstar, params, lam):
+    """F, P_f, wear rate and their derivatives w.r.t. (s, θ_0, q_0, ξ).
+
+    Returns (F, dF[4], Pf, dPf[4], r, dr[4], p).
+    """
+    eps = params[P_EPS]
+    kind = int(params[P_KIND])
+    g = sgn_eps(s, eps, kind)
+    gs = sgn_eps_ds(s, eps, kind)
+    a = s * g  # |s|_eps
+    a_s = g + s * gs
+    p_raw = pstar + params[P_ALPHA] * q0 - params[P_DW] * xi
+    if p_raw > 0.0:
+        p = p_raw
+        p_q = params[P_ALPHA]
+        p_xi = -params[P_DW]
+    else:
+        p = 0.0
+        p_q = 0.0
+        p_xi = 0.0
+    H = hardness(p, params[P_DSTAR])
+    Hp = hardness_dp(p, params[P_DSTAR])
+    mu = mu_law(a, theta0, lam)
+    mu_a, mu_th = mu_law_grad(a, theta0, lam)
+    muH = mu * H
+    F = muH * g
+    Pf = muH * a
+    kwe = params[P_KWE]
+    r = kwe * p * a
+    dF = np.empty(4)
+    dP = np.empty(4)
+    dr = np.empty(4)
+    # d/ds
+    dF[0] = mu_a * a_s * H * g + muH * gs
+    dP[0] = mu_a * a_s * H * a + muH * a_s
+    dr[0] = kwe * p * a_s
+    # d/dtheta0
+    dF[1] = mu_th * H * g
+    dP[1] = mu_th * H * a
+    dr[1] = 0.0
+    # d/dq0 and d/dxi through p
+    dF[2] = mu * Hp * p_q * g
+    dP[2] = mu * Hp * p_q * a
+    dr[2] = kwe * p_q * a
+    dF[3] = mu * Hp * p_xi * g
+    dP[3] = mu * Hp * p_xi * a
+    dr[3] = kwe * p_xi * a
+    return F, dF, Pf, dP, r, dr, p
+
+
+@nb.njit(cache=True)
+def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, ith, iq, iz,
+             head, energy):
+    """Fill ``res`` with F(t, y, y'); Mb, Kb, Mt, Kt in lower band storage (FEM dof order)."""
+    nbd = iu.size
+    nt = ith.size
+    c2 = params[P_C2]
+    dc2 = params[P_D] * c2
+    h = params[P_H]
+    v0 = y[iv[0]]
+    s = h * y[OMEGA] - v0
+    F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
+    res[OMEGA] = params[P_J] * yp[OMEGA] + h * F
+    res[XI] = yp[XI] - r
+    # u' - v
+    for i in range(nbd):
+        res[iu[i]] = yp[iu[i]] - y[iv[i]]
+    # beam: M v' + c2 K u + d c2 K v
+    bw = Mb.shape[0] - 1
+    for i in range(nbd):
+        res[iv[i]] = Mb[0, i] * yp[iv[i]] + Kb[0, i] * (c2 * y[iu[i]] + dc2 * y[iv[i]])
+    for k in range(1, bw + 1):
+        for i in range(nbd - k):
+            m = Mb[k, i]
+            kk = Kb[k, i]
+            a, b = i + k, i
+            res[iv[a]] += m * yp[iv[b]] + kk * (c2 * y[iu[b]] + dc2 * y[iv[b]])
+            res[iv[b]] += m * yp[iv[a]] + kk * (c2 * y[iu[a]] + dc2 * y[iv[a]])
+    res[iv[0]] -= F
+    # heat: M_t theta' + kB K_t theta
+    kB = params[P_KB]
+    for j in range(nt):
+        res[ith[j]] = Mt[0, j] * yp[ith[j]] + kB * Kt[0, j] * y[ith[j]]
+    for j in range(nt - 1):
+        res[ith[j + 1]] += Mt[1, j] * yp[ith[j]] + kB * Kt[1, j] * y[ith[j]]
+        res[ith[j]] += Mt[1, j] * yp[ith[j + 1]] + kB * Kt[1, j] * y[ith[j + 1]]
+    res[ith[0]] -= params[P_GAMMA] * Pf
+    # integral chain
+    for j in range(nt):
+        nxt = y[iq[j + 1]] if j + 1 < nt else 0.0
+        res[iq[j]] = y[iq[j]] - nxt - wint[j] * y[ith[j]]
+    if energy:
+        res[EF] = yp[EF] - Pf
+        res[EV] = yp[EV] - y[iz[0]]
+        # viscous power chain: z_j - z_{j+1} - d c2 sum_{i in node j} v_i (K v)_i
+        for j in range(nt):
+            acc = 0.0
+            for c in range(2):
+                i = 2 * j + c
+                kv = Kb[0, i] * y[iv[i]]
+                for k in range(1, bw + 1):
+                    if i + k < nbd:
+                        kv += Kb[k, i] * y[iv[i + k]]
+                    if i - k >= 0:
+                        kv += Kb[k, i - k] * y[iv[i - k]]
+                acc += y[iv[i]] * kv
+            nxt = y[iz[j + 1]] if j + 1 < nt else 0.0
+            res[iz[j]] = y[iz[j]] - nxt - dc2 * acc
+
+
+@nb.njit(cache=True)
+def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv, ith, iq, iz,
+                  energy):
+    """Fill ``data`` (values on the fixed sparsity pattern) with dF/dy + c_j dF/dy'.
+
+    pos_f[r, c]: position of (friction row r, friction column c) with rows
+    (ω, ξ, v_0, θ_0, E_f) and columns (ω, ξ, v_0, θ_0, q_0); pos_z[j, m]: position of
+    (z_j, v dof m of nodes j−1..j+1), −1 where absent.
+    """
+    for k in range(data.size):
+        data[k] = A[k] + cj * B[k]
+    h = params[P_H]
+    s = h * y[OMEGA] - y[iv[0]]
+    F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
+    # derivative of (s, θ0, q0, ξ) w.r.t. columns (ω, ξ, v0, θ0, q0)
+    # column order: 0 ω, 1 ξ, 2 v0, 3 θ0, 4 q0
+    for c in range(5):
+        if c == 0:
+            gF, gP, gr = h * dF[0], h * dP[0], h * dr[0]
+        elif c == 1:
+            gF, gP, gr = dF[3], dP[3], dr[3]
+        elif c == 2:
+            gF, gP, gr = -dF[0], -dP[0], -dr[0]
+        elif c == 3:
+            gF, gP, gr = dF[1], dP[1], dr[1]
+        else:
+            gF, gP, gr = dF[2], dP[2], dr[2]
+        data[pos_f[0, c]] += h * gF                       # ω row: +h F
+        data[pos_f[1, c]] -= gr                           # ξ row: −r
+        data[pos_f[2, c]] -= gF                           # v_0 row: −F
+        data[pos_f[3, c]] -= params[P_GAMMA] * gP         # θ_0 row: −γ P_f
+        if energy:
+            data[pos_f[4, c]] -= gP                       # E_f row: −P_f
+    if energy:
+        dc2 = params[P_D] * params[P_C2]
+        nbd = iv.size
+        bw = Kb.shape[0] - 1
+        nt = iz.size
+        # d/dv_m of  -dc2 sum_{i in node j} v_i (K v)_i  =  -dc2 [ (K v)_m [m in node j] + sum_i v_i K_im ]
+        for j in range(nt):
+            lo = max(0, 2 * j - 2)
+            hi = min(nbd, 2 * j + 4)
+            for m in range(lo, hi):
+                val = 0.0
+                for c in range(2):
+                    i = 2 * j + c
+                    kim = _band_entry(Kb, i, m)
+                    val += y[iv[i]] * kim
+                    if i == m:
+                        kv = Kb[0, i] * y[iv[i]]
+                        for k in range(1, bw + 1):
+                            if i + k < nbd:
+                                kv += Kb[k, i] * y[iv[i + k]]
+                            if i - k >= 0:
+                                kv += Kb[k, i - k] * y[iv[i - k]]
+                        val += kv
+                data[pos_z[j, m - lo]] -= dc2 * val
+
+
+@nb.njit(cache=True)
+def _band_entry(ab, i, m):
+    k = i - m
+    if k < 0:
+        k = -k
+        i, m = m, i
+    if k >= ab.shape[0]:
+        return 0.0
+    return ab[k, m]
+
+
+class ResidualSystem:
+    """Everything IDA needs for a scene: sizes, pattern, constant Jacobian parts, kernels."""
+
+    def __init__(self, scene, energy: bool = True) -> None:
+        from ..physics import friction_parameters, kernel_for
+        from ..physics import REGULARIZATIONS
+
+        self.scene = scene
+        self.layout = L = StateLayout(scene.n_elements, energy)
+        self.beam = BeamFEM(scene.n_elements)
+        self.heat = HeatFEM(scene.n_elements)
+        self.lam = friction_parameters(scene)
+        self.params = np.array([
+            scene.c2, scene.d, scene.k_beam, scene.h, scene.J, scene.gamma, scene.k_wear,
+            scene.alpha_eff, scene.delta_w_eff, scene.delta_star, scene.eps,
+            REGULARIZATIONS[scene.regularization]], dtype=float)
+        self.residual_kernel = kernel_for(residual, scene)
+        self.jacobian_kernel = kernel_for(jacobian_data, scene)
+        self.Mb, self.Kb = self.beam.mass_band, self.beam.stiffness_band
+        self.Mt, self.Kt = self.heat.mass_band, self.heat.stiffness_band
+        self.wint = self.heat.integral_weights
+        self.iu = L.beam_u.astype(np.int64)
+        self.iv = L.beam_v.astype(np.int64)
+        self.ith = L.theta.astype(np.int64)
+        self.iq = L.q.astype(np.int64)
+        self.iz = L.z.astype(np.int64)
+        self._build_pattern()
+
+    # ------------------------------------------------------------------ pattern
+    def _build_pattern(self) -> None:
+        L, s = self.layout, self.scene
+        N = L.size
+        Mb, Kb = self.beam.mass.tocoo(), self.beam.stiffness.tocoo()
+        Mt, Kt = self.heat.mass.tocoo(), self.heat.stiffness.tocoo()
+        iu, iv, ith, iq, iz = self.iu, self.iv, self.ith, self.iq, self.iz
+        rows_a, cols_a, vals_a = [], [], []
+        rows_b, cols_b, vals_b = [], [], []
+
+        def add(store, r, c, v):
+            store[0].append(np.atleast_1d(r))
+            store[1].append(np.atleast_1d(c))
+            store[2].append(np.broadcast_to(np.asarray(v, float), np.atleast_1d(r).shape))
+
+        A = (rows_a, cols_a, vals_a)
+        B = (rows_b, cols_b, vals_b)
+        add(B, OMEGA, OMEGA, s.J)
+        add(B, XI, XI, 1.0)
+        add(B, iu, iu, 1.0)
+        add(A, iu, iv, -1.0)
+        add(B, iv[Mb.row], iv[Mb.col], Mb.data)
+        add(A, iv[Kb.row], iu[Kb.col], s.c2 * Kb.data)
+        add(A, iv[Kb.row], iv[Kb.col], s.d * s.c2 * Kb.data)
+        add(B, ith[Mt.row], ith[Mt.col], Mt.data)
+        add(A, ith[Kt.row], ith[Kt.col], s.k_beam * Kt.data)
+        add(A, iq, iq, 1.0)
+        add(A, iq[:-1], iq[1:], -1.0)
+        add(A, iq, ith, -self.wint)
+        if L.energy:
+            add(B, EF, EF, 1.0)
+            add(B, EV, EV, 1.0)
+            add(A, EV, iz[0], -1.0)
+            add(A, iz, iz, 1.0)
+            add(A, iz[:-1], iz[1:], -1.0)
+        frows = [OMEGA, XI, iv[0], ith[0], EF if L.energy else OMEGA]
+        fcols = [OMEGA, XI, iv[0], ith[0], iq[0]]
+        fr, fc = np.meshgrid(frows, fcols, indexing="ij")
+        zr, zc = [], []
+        n = s.n_elements
+        for j in range(n if L.energy else 0):
+            for m in range(max(0, 2 * j - 2), min(2 * n, 2 * j + 4)):
+                zr.append(iz[j])
+                zc.append(iv[m])
+        r_all = np.concatenate(rows_a + rows_b + [fr.ravel(), np.array(zr, dtype=np.int64)])
+        c_all = np.concatenate(cols_a + cols_b + [fc.ravel(), np.array(zc, dtype=np.int64)])
+        P = sp.csc_matrix((np.ones(r_all.size), (r_all, c_all)), shape=(N, N))
+        P.sum_duplicates()
+        P.sort_indices()
+        self.pattern = P
+        posmat = sp.csc_matrix((np.arange(1, P.nnz + 1, dtype=float), P.indices, P.indptr),
+                               shape=(N, N))
+
+        def positions(r, c):
+            return (np.asarray(posmat[np.asarray(r), np.asarray(c)]).ravel() - 1).astype(np.int64)
+
+        def aligned(store):
+            r = np.concatenate(store[0]).astype(np.int64)
+            c = np.concatenate(store[1]).astype(np.int64)
+            v = np.concatenate(store[2])
+            out = np.zeros(P.nnz)
+            np.add.at(out, positions(r, c), v)
+            return out
+
+        self.A_data = aligned(A)
+        self.B_data = aligned(B)
+        self.pos_f = positions(fr.ravel(), fc.ravel()).reshape(5, 5)
+        if not L.energy:
+            self.pos_f[4, :] = -1
+        pos_z = -np.ones((max(n, 1), 6), dtype=np.int64)
+        if L.energy:
+            k = 0
+            pz = positions(np.array(zr), np.array(zc))
+            for j in range(n):
+                lo, hi = max(0, 2 * j - 2), min(2 * n, 2 * j + 4)
+                pos_z[j, : hi - lo] = pz[k:k + hi - lo]
+                k += hi - lo
+        self.pos_z = pos_z
+        # row/col of each data position (for dense/band layouts)
+        self.data_rows = P.indices.astype(np.int64)
+        self.data_cols = np.repeat(np.arange(N), np.diff(P.indptr)).astype(np.int64)
+
+    # ------------------------------------------------------------------ evaluation
+    def pstar(self, t: float) -> float:
+        ps = self.scene.p_star
+        return ps if isinstance(ps, float) else float(self.scene.p_star_at(np.array([t]))[0])
+
+    def residual(self, t, y, yp, res) -> None:
+        self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, self.lam, self.Mb,
+                             self.Kb, self.Mt, self.Kt, self.wint, self.iu, self.iv, self.ith,
+                             self.iq, self.iz, self.layout.head, self.layout.energy)
+
+    def jacobian(self, t, y, cj, data) -> None:
+        self.jacobian_kernel(t, y, cj, data, self.A_data, self.B_data, self.pos_f,
+                             self.pos_z, self.pstar(t), self.params, self.lam, self.Kb,
+                             self.iv, self.ith, self.iq, self.iz, self.layout.energy)
+
+    def jacobian_matrix(self, t, y, cj) -> sp.csc_matrix:
+        """The Jacobian as a scipy matrix (for tests and diagnostics)."""
+        data = np.zeros(self.pattern.nnz)
+        self.jacobian(t, y, cj, data)
+        return sp.csc_matrix((data, self.pattern.indices, self.pattern.indptr),
+                             shape=self.pattern.shape)
+
+    # ------------------------------------------------------------------ tolerances
+    def scales(self) -> np.ndarray:
+        """Typical magnitude of each unknown (:func:`~brake_mol.physics.reference_scales`);
+        the energy quadratures get no error control (nothing feeds back on them): inf."""
+        L, r = self.layout, reference_scales(self.scene)
+        sc = np.empty(L.size)
+        sc[OMEGA] = r["omega"]
+        sc[XI] = r["xi"]
+        sc[self.iu[0::2]] = r["u"]
+        sc[self.iu[1::2]] = 1.5 * r["u"]
+        sc[self.iv[0::2]] = r["v"]
+        sc[self.iv[1::2]] = 1.5 * r["v"]
+        sc[self.ith] = r["theta"]
+        sc[self.iq] = r["theta"]
+        if L.energy:
+            sc[[EF, EV]] = np.inf
+            sc[self.iz] = np.inf
+        return sc
+
+    def atol_vector(self, rtol: float, atol: float | None) -> np.ndarray:
+        return atol_vector(self.scales(), rtol, atol)
+
+    # ------------------------------------------------------------------ initial state
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Consistent (y0, y0') at t = 0 for the paper's initial data u0 = v0 = θ0 = 0."""
+        import scipy.sparse.linalg as spl
+
+        L, s = self.layout, self.scene
+        y = np.zeros(L.size)
+        y[OMEGA] = s.omega0
+        y[XI] = s.xi0
+        yp = np.zeros(L.size)
+        res = np.zeros(L.size)
+        self.residual(0.0, y, yp, res)  # with y' = 0: res = −f(y) on differential rows
+        yp[OMEGA] = -res[OMEGA] / s.J
+        yp[XI] = -res[XI]
+        yp[self.iu] = y[self.iv]
+        yp[self.iv] = spl.spsolve(self.beam.mass.tocsc(), -res[self.iv])
+        yp[self.ith] = spl.spsolve(self.heat.mass.tocsc(), -res[self.ith])
+        # algebraic chains: q' = cumulative sums of w θ'; z' = 0 since v = 0
+        yp[self.iq] = np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]
+        if L.energy:
+            yp[EF] = -res[EF]
+            yp[EV] = -res[EV]
+        return y, yp
+
+
+def atol_vector(scales: np.ndarray, rtol: float, atol: float | None) -> np.ndarray:
+    """Absolute tolerances: rtol × scales, or the user's scalar, except where the scale is
+    inf (energy quadratures: no error control)."""
+    out = rtol * scales if atol is None else np.full(scales.size, float(atol))
+    out[~np.isfinite(scales)] = 1e30
+    return out

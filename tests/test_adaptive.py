@@ -1,0 +1,178 @@
+"""IDA and CVODE: closed forms, Jacobian, energy, tolerance/mesh/ε convergence, cross-checks."""
+import math
+
+import numpy as np
+import pytest
+
+import brake_mol as bm
+from brake_mol.solvers.ida import IDASystem
+from conftest import rigid_beam_scene, rigid_beam_stop_time
+
+# Example 1 stopping time on 50 elements, eps = 1e-3 (IDA, rtol = 1e-11; rtol 1e-10 and 1e-11
+# with and without the energy quadratures agree to 3e-10 relative)
+T_EX1_50 = 4.4805321313
+
+
+@pytest.mark.parametrize("method", ["ida", "cvode"])
+def test_rigid_beam_closed_form(method):
+    scene = rigid_beam_scene(eps=1e-8)  # |s| >= h*stop_omega = 1e-4 >> eps: exact sign
+    T = rigid_beam_stop_time(scene)
+    Ts = bm.stopping_time(scene, method=method, rtol=1e-8)
+    assert abs(Ts - T) / T < 1e-6
+
+
+@pytest.mark.parametrize("energy", [True, False])
+def test_analytic_jacobian_matches_finite_differences(energy):
+    scene = bm.Scene.paper_example(1).replace(n_elements=5, delta_star=1e-3, eps=0.05)
+    system = IDASystem(scene, energy=energy)
+    N = system.layout.size
+    rng = np.random.default_rng(7)
+    for trial in range(3):
+        y = 0.1 * rng.standard_normal(N)
+        y[0] = 2.0 + trial
+        yp = rng.standard_normal(N)
+        cj = 10.0 ** rng.uniform(0, 4)
+        J = system.jacobian_matrix(0.2, y, cj).toarray()
+        Jfd = np.zeros((N, N))
+        r1, r2 = np.zeros(N), np.zeros(N)
+        for k in range(N):
+            e = 1e-6 * max(1.0, abs(y[k]))
+            y1, y2, p1, p2 = y.copy(), y.copy(), yp.copy(), yp.copy()
+            y1[k] += e
+            y2[k] -= e
+            p1[k] += cj * e
+            p2[k] -= cj * e
+            system.residual(0.2, y1, p1, r1)
+            system.residual(0.2, y2, p2, r2)
+            Jfd[:, k] = (r1 - r2) / (2 * e)
+        scale = np.abs(Jfd).max(axis=1, keepdims=True) + 1.0
+        assert np.max(np.abs(J - Jfd) / scale) < 1e-7
+        # the pattern holds every nonzero and the band of the layout
+        P = system.pattern.toarray() != 0
+        assert np.all(Jfd[~P] == 0.0)
+    r, c = np.nonzero(system.pattern.toarray())
+    assert (r - c).max() <= system.layout.bandwidths[0]
+    assert (c - r).max() <= system.layout.bandwidths[1]
+
+
+@pytest.mark.parametrize("linsolver", ["band", "sparse"])
+def test_sundials_uses_the_analytic_jacobian(linsolver):
+    scene = bm.Scene.paper_example(1).replace(n_elements=8, t_end=0.3)
+    sol = bm.simulate(scene, method="ida", rtol=1e-6, linsolver=linsolver)
+    st = sol.stats
+    assert st["jacobian_evals"] > 0
+    assert st["jacobian_evals"] == st["sundials_jacobian_evals"]
+    assert st["residual_evals"] == st["sundials_function_evals"]  # no difference quotients
+
+
+def test_energy_balance_example1():
+    rtol = 1e-6
+    scene = bm.Scene.paper_example(1).replace(n_elements=20)
+    sol = bm.simulate(scene, method="ida", rtol=rtol, fields=False)
+    assert sol.relative_energy_mismatch() < 100 * rtol
+    # the tip does outrun the wheel in Example 1: friction reverses, and still the balance holds
+    assert np.any(sol.slip < 0)
+
+
+def test_tolerance_proportionality():
+    scene = bm.Scene.paper_example(3).replace(p_star=50.0)
+    ref = bm.stopping_time(scene, method="ida", rtol=1e-11)
+    errs = [abs(bm.stopping_time(scene, method="ida", rtol=r) - ref) / ref
+            for r in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+    assert all(a > b for a, b in zip(errs, errs[1:])), errs
+    assert errs[-1] < 1e-7
+
+
+def test_mesh_convergence_example1():
+    scene = bm.Scene.paper_example(1).replace(t_end=20.0)
+    T = [bm.stopping_time(scene.replace(n_elements=n), method="ida", rtol=1e-9)
+         for n in (10, 20, 40, 80)]
+    d = np.abs(np.diff(T))
+    assert d[0] > d[1] > d[2] and d[2] / T[-1] < 1e-4, (T, d)
+
+
+def test_eps_study_example1():
+    scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0)
+    T = [bm.stopping_time(scene.replace(eps=e), method="ida", rtol=1e-9) for e in (1e-2, 1e-3, 1e-4)]
+    d = np.abs(np.diff(T))
+    assert d[0] > d[1], (T, d)
+    assert abs(T[1] - T_EX1_50) / T_EX1_50 < 1e-7
+
+
+def test_ida_and_cvode_agree_example1():
+    scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0)
+    Ti = bm.stopping_time(scene, method="ida", rtol=1e-8)
+    Tc = bm.stopping_time(scene, method="cvode", rtol=1e-8)
+    assert abs(Ti - T_EX1_50) / T_EX1_50 < 1e-6
+    assert abs(Tc - T_EX1_50) / T_EX1_50 < 1e-6
+
+
+def test_paper_scheme_converges_to_ida_example2():
+    """Permanent slip: the fixed-step scheme approaches IDA at first order in dt."""
+    scene = bm.Scene.paper_example(2).replace(n_elements=10, t_end=3.0)
+    ref = bm.simulate(scene, method="ida", rtol=1e-10, t_eval=np.linspace(0, 3, 31))
+    errs = []
+    for dt in (1e-3, 5e-4, 2.5e-4):
+        sol = bm.simulate(scene, method="paper", dt=dt, save_every=int(round(0.1 / dt)))
+        assert np.allclose(sol.t, ref.t)
+        errs.append([np.max(np.abs(sol.omega - ref.omega)),
+                     np.max(np.abs(sol.tip_temperature - ref.tip_temperature))])
+    errs = np.array(errs)
+    orders = np.log2(errs[:-1] / errs[1:])
+    assert np.all((orders > 0.8) & (orders < 1.3)), (errs, orders)
+
+
+def test_paper_scheme_stop_time_example2_first_order():
+    """T* to ω = 99 in Example 2: permanent slip all the way, both methods agree at O(dt).
+
+    (Down to ω = 0.001 the tip outruns the wheel near the end, and at dt = 1e-3 the paper
+    scheme's exact-sign friction chatters and the wheel hangs — see the validation report.)
+    """
+    scene = bm.Scene.paper_example(2).replace(n_elements=10, stop_omega=99.0, t_end=20.0)
+    ref_sol = bm.simulate(scene, method="ida", rtol=1e-10, fields=False)
+    ref = ref_sol.stop_time
+    assert ref is not None and np.all(ref_sol.slip > 0)
+    errs = np.array([bm.stopping_time(scene, method="paper", dt=dt) - ref for dt in (1e-3, 5e-4, 2.5e-4)])
+    orders = np.log2(np.abs(errs[:-1] / errs[1:]))
+    assert np.all((orders > 0.7) & (orders < 1.4)), (errs, orders)
+
+
+def test_outputs_do_not_force_steps():
+    scene = bm.Scene.paper_example(3).replace(p_star=50.0)
+    few = bm.simulate(scene, method="ida", rtol=1e-7, t_eval=[0.0, scene.t_end], fields=False)
+    many = bm.simulate(scene, method="ida", rtol=1e-7, t_eval=np.linspace(0, scene.t_end, 20001),
+                       fields=False)
+    assert few.stop_time == pytest.approx(many.stop_time, rel=1e-12)
+    assert many.stats["steps"] == few.stats["steps"]
+    assert many.t[-1] == many.stop_time and np.all(np.diff(many.t) > 0)
+
+
+def test_not_stopped_is_inf_and_none():
+    scene = bm.Scene.paper_example(2).replace(n_elements=10, t_end=1.0)
+    assert bm.stopping_time(scene, method="ida") == math.inf
+    assert bm.simulate(scene, method="cvode", fields=False).stop_time is None
+
+
+def test_solver_failure_is_reported():
+    scene = bm.Scene.paper_example(1).replace(n_elements=10)
+    with pytest.raises(bm.SolverError) as info:
+        bm.simulate(scene, method="ida", rtol=1e-8, max_steps=50)
+    msg = str(info.value)
+    assert "t =" in msg and "omega" in msg and info.value.t > 0
+
+
+@pytest.mark.parametrize("opts,field", [({"rtol": 0.5}, "rtol"), ({"atol": -1.0}, "atol"),
+                                        ({"linsolver": "lu"}, "linsolver"),
+                                        ({"t_eval": [0.0, 99.0]}, "t_eval")])
+def test_bad_solver_options(opts, field):
+    with pytest.raises(bm.SceneError, match=field):
+        bm.simulate(bm.Scene.paper_example(1).replace(n_elements=5), method="ida", **opts)
+
+
+def test_user_friction_law_in_adaptive_methods():
+    law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
+    scene = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
+                     friction_law=law, eps=1e-8)
+    for method in ("ida", "cvode"):
+        sol = bm.simulate(scene, method=method, rtol=1e-8)
+        assert sol.omega[-1] == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
