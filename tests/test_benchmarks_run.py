@@ -1,0 +1,43 @@
+"""The benchmark scripts in validation/ run on a tiny case and write their tables and figures."""
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+
+VALIDATION = Path(__file__).resolve().parents[1] / "validation"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, VALIDATION / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bench_paper_step_quick(tmp_path):
+    res = load("bench_paper_step").main(["--quick", "--out", str(tmp_path / "b.md")])
+    assert res["steps"] == 3000 and res["ratio_step_to_linalg"] > 0
+    assert "per_step_us" in (tmp_path / "b.md").read_text()
+
+
+def test_work_precision_quick(tmp_path):
+    out = tmp_path / "wp"
+    res = load("work_precision").main(["--quick", "--out", str(out)])
+    for ext in (".csv", ".png", ".md"):
+        assert out.with_suffix(ext).stat().st_size > 100
+    ida = [r for r in res["rows"] if r["method"] == "ida"]
+    # tighter tolerance, smaller error against the reference
+    assert ida[-1]["rel_error"] < ida[0]["rel_error"] and ida[-1]["rel_error"] < 1e-6
+    md = out.with_suffix(".md").read_text()
+    assert "Omissions" in md
+    # the paper scheme's hang on the 10-element mesh is listed, not dropped
+    paper = [r for r in res["rows"] if r["method"] == "paper"]
+    assert all(not math.isfinite(r["value"]) for r in paper)
+    assert any(f["method"] == "paper" for f in res["failures"])
+
+
+def test_bench_ida_cost_quick(tmp_path):
+    res = load("bench_ida_cost").main(["--quick", "--out", str(tmp_path / "c.md")])
+    for r in res["rows"]:
+        assert r["steps"] > 0 and r["linalg_alone_s"] > 0 and r["ratio_to_linalg"] > 1.0

@@ -1,0 +1,264 @@
+"""Work-precision: error against a tight-tolerance reference versus wall time, every method.
+
+SciMLBenchmarks style: for each case (Example 1 and 2, 50 and 1000 elements) every method is
+run over a range of tolerances (or steps), the error of one scalar answer is taken against a
+reference computed by IDA at a much tighter tolerance on the same mesh and ε, the wall time is
+the minimum of repeated runs, and runs that fail are listed with their cause, not dropped.
+
+* Example 1: the stopping time T* (t_end = 20 so that the wheel stops).
+* Example 2: ω at the paper's horizon t = 3 (the wheel does not stop for minutes; Fig 7).
+
+Methods: ``ida``, ``cvode``, ``paper`` (Δt from 1e-3 down; its model is the exact-sign one,
+so its "error" includes the regularisation ε — see the note in the table), and scipy's
+``solve_ivp`` BDF and Radau on the modal explicit form with ``jac_sparsity`` (the integrator a
+Python user would reach for; the friction couples every mode, so its finite-difference
+Jacobian needs one f evaluation per column).
+
+Writes ``work_precision.csv``, ``work_precision.png`` and ``work_precision.md`` beside this
+file (``--quick``: a 10-element case only, for the test suite).
+
+    python validation/work_precision.py [--quick] [--cases ex1-50,ex2-50,...]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+import brake_mol as bm
+
+HERE = Path(__file__).resolve().parent
+
+
+class TimeOut(Exception):
+    pass
+
+
+def case_scene(name: str) -> tuple[bm.Scene, str]:
+    ex, n = name.split("-")
+    if ex == "ex1":
+        return bm.Scene.paper_example(1).replace(n_elements=int(n), t_end=20.0), "T*"
+    return bm.Scene.paper_example(2).replace(n_elements=int(n), t_end=3.0), "omega(3)"
+
+
+def answer(sol: bm.Solution, quantity: str) -> float:
+    if quantity == "T*":
+        return math.inf if sol.stop_time is None else sol.stop_time
+    return float(sol.omega[-1])
+
+
+def run_sundials(scene, method, rtol, quantity):
+    sol = bm.simulate(scene, method=method, rtol=rtol, t_eval=[0.0, scene.t_end], fields=False,
+                      energy=False)
+    return answer(sol, quantity), sol.stats.get("steps")
+
+
+def run_paper(scene, dt, quantity):
+    sol = bm.simulate(scene, method="paper", dt=dt, fields=False, save_every=10**9)
+    return answer(sol, quantity), sol.stats["steps"]
+
+
+def run_scipy(scene, method, rtol, quantity, time_limit):
+    """solve_ivp on the modal form y' = f(y) (the CVODE right-hand side) with jac_sparsity."""
+    import scipy.sparse as sp
+    from scipy.integrate import solve_ivp
+
+    from brake_mol.solvers.cvode import CVODESystem
+
+    S = CVODESystem(scene, energy=False)
+    m, nt, N = S.m, S.nt, S.size
+    ib, ic = 4 + np.arange(m) + m, 4 + 2 * m + np.arange(nt)
+    rows, cols = [], []
+    ia = 4 + np.arange(m)
+    rows += [ia, ib, ib, ic]
+    cols += [ib, ia, ib, ic]
+    frow = np.concatenate([[0, 1, 2], ib, ic])
+    fcol = np.concatenate([[0, 1], ib, ic])
+    R, C = np.meshgrid(frow, fcol, indexing="ij")
+    rows += [R.ravel(), np.full(m, 3)]
+    cols += [C.ravel(), ib]
+    pattern = sp.csc_matrix((np.ones(sum(r.size for r in rows)),
+                             (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+    t0 = time.perf_counter()
+    out = np.empty(N)
+
+    def f(t, y):
+        if time.perf_counter() - t0 > time_limit:
+            raise TimeOut(f"time-out after {time_limit:.0f} s at t = {t:.4g}")
+        yp = np.empty(N)
+        S.rhs_kernel(t, y, yp, S.pstar(t), S.params, S.lam, S.lam_b, S.phi, S.kap, S.psi, S.what,
+                     m, nt)
+        return yp
+
+    def stop(t, y):
+        return y[0] - scene.stop_omega
+
+    stop.terminal, stop.direction = True, -1
+    sol = solve_ivp(f, (0.0, scene.t_end), S.initial_state(), method=method, rtol=rtol,
+                    atol=np.where(np.isfinite(S.atol_vector(rtol, None)) &
+                                  (S.atol_vector(rtol, None) < 1e29), S.atol_vector(rtol, None), 1.0),
+                    jac_sparsity=pattern,
+                    events=stop if quantity == "T*" else None)
+    if sol.status < 0:
+        raise RuntimeError(sol.message)
+    if quantity == "T*":
+        return (float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf), sol.t.size - 1
+    return float(sol.y[0, -1]), sol.t.size - 1
+
+
+def timed(fn, repeats):
+    best, value = math.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = fn()
+        best = min(best, time.perf_counter() - t0)
+        if best > 2.0:  # slow runs are not repeated
+            break
+    return best, value
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--cases", default=None)
+    ap.add_argument("--time-limit", type=float, default=120.0, help="per run, seconds")
+    ap.add_argument("--out", default=str(HERE / "work_precision"))
+    args = ap.parse_args(argv)
+    if args.quick:
+        cases = ["ex1-10"]
+        tols = {"ida": [1e-4, 1e-8], "cvode": [1e-6, 1e-8], "BDF": [1e-4], "Radau": []}
+        dts = [1e-3, 5e-4]
+        ref_rtol, repeats = 1e-9, 1
+    else:
+        cases = (args.cases or "ex1-50,ex2-50,ex1-1000,ex2-1000").split(",")
+        tols = {"ida": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
+                "cvode": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
+                "BDF": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "Radau": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]}
+        dts = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
+        ref_rtol, repeats = 1e-11, 3
+    rows, failures = [], []
+    for case in cases:
+        scene, quantity = case_scene(case)
+        big = scene.n_elements >= 500
+        rr = 1e-10 if (big and not args.quick) else ref_rtol
+        bm.simulate(scene.replace(t_end=0.01), method="ida")  # warm the caches
+        ref, _ = run_sundials(scene, "ida", rr, quantity)
+        print(f"{case}: reference {quantity} = {ref!r} (ida rtol {rr:g})", flush=True)
+        jobs = []
+        for tol in tols["ida"]:
+            jobs.append(("ida", tol, lambda s=scene, t=tol: run_sundials(s, "ida", t, quantity)))
+        for tol in tols["cvode"]:
+            jobs.append(("cvode", tol, lambda s=scene, t=tol: run_sundials(s, "cvode", t, quantity)))
+        for dt in (dts[:2] if big else dts):
+            jobs.append(("paper", dt, lambda s=scene, d=dt: run_paper(s, d, quantity)))
+        for meth in ("BDF", "Radau"):
+            for tol in (tols[meth][:1] if big else tols[meth]):
+                jobs.append((f"scipy-{meth}", tol, lambda s=scene, m=meth, t=tol:
+                             run_scipy(s, m, t, quantity, args.time_limit)))
+        for method, setting, fn in jobs:
+            try:
+                wall, (value, steps) = timed(fn, 1 if method.startswith("scipy") or big else repeats)
+            except Exception as exc:  # noqa: BLE001 - every failure is listed with its cause
+                failures.append({"case": case, "method": method, "setting": setting,
+                                 "cause": f"{type(exc).__name__}: {exc}"})
+                print(f"  {method:12s} {setting:8.1e}  FAILED {exc}", flush=True)
+                continue
+            err = abs(value - ref) / abs(ref) if math.isfinite(value) else math.inf
+            if not math.isfinite(value):
+                failures.append({"case": case, "method": method, "setting": setting,
+                                 "cause": f"wrong answer: {quantity} = inf (wheel did not stop)"})
+            rows.append({"case": case, "quantity": quantity, "method": method,
+                         "setting": setting, "value": value, "rel_error": err, "wall_s": wall,
+                         "steps": steps})
+            print(f"  {method:12s} {setting:8.1e}  {quantity} = {value:.10g}  err {err:.2e}  "
+                  f"{wall:.3f} s  steps {steps}", flush=True)
+    out = Path(args.out)
+    with open(out.with_suffix(".csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    summary = summarise(rows, failures, cases)
+    plot(rows, cases, out.with_suffix(".png"))
+    write_md(rows, failures, summary, out.with_suffix(".md"), args.quick)
+    return {"rows": rows, "failures": failures, "summary": summary}
+
+
+def time_to_reach(rows, case, method, target):
+    ok = [r["wall_s"] for r in rows if r["case"] == case and r["method"] == method
+          and r["rel_error"] <= target]
+    return min(ok) if ok else math.inf
+
+
+def summarise(rows, failures, cases):
+    s = {}
+    for case in cases:
+        for target in (1e-4, 1e-6):
+            t = {m: time_to_reach(rows, case, m, target)
+                 for m in ("ida", "cvode", "paper", "scipy-BDF", "scipy-Radau")}
+            s[(case, target)] = t
+    return s
+
+
+def plot(rows, cases, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(cases), figsize=(5 * len(cases), 4.2), squeeze=False)
+    marks = {"ida": "o-", "cvode": "s-", "paper": "^-", "scipy-BDF": "v-", "scipy-Radau": "d-"}
+    for ax, case in zip(axes.flat, cases):
+        for m, mk in marks.items():
+            pts = sorted((r["wall_s"], max(r["rel_error"], 1e-16)) for r in rows
+                         if r["case"] == case and r["method"] == m and math.isfinite(r["rel_error"]))
+            if pts:
+                ax.loglog([p[1] for p in pts], [p[0] for p in pts], mk, label=m, ms=4)
+        q = next(r["quantity"] for r in rows if r["case"] == case)
+        ax.set_xlabel(f"relative error of {q}")
+        ax.set_ylabel("wall time [s] (min of repeats)")
+        ax.set_title(case.replace("ex", "Example ").replace("-", ", ") + " elements")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.invert_xaxis()
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_md(rows, failures, summary, path, quick):
+    L = ["# Work-precision", "",
+         "Relative error of the answer against an IDA reference at rtol 1e-11 (1e-10 on 1000 "
+         "elements), same mesh and ε = 1e-3; wall time is the minimum of up to 3 runs. "
+         "Generated by `validation/work_precision.py`" + (" --quick" if quick else "") + ".", "",
+         "The `paper` scheme uses the exact sign (no ε), so its error also holds the model "
+         "difference of the regularisation; in Example 1 it also meets stick phases, where its "
+         "explicit exact-sign friction chatters.", "",
+         "![work-precision](work_precision.png)", "",
+         "## Time to reach a relative error", "", "| case | target | ida | cvode | paper | "
+         "scipy BDF | scipy Radau | BDF / ida | paper / ida |", "|---|---|---|---|---|---|---|---|---|"]
+    for (case, target), t in summary.items():
+        f = lambda x: "—" if not math.isfinite(x) else f"{x:.3g} s"
+        ratio = lambda a, b: "—" if not (math.isfinite(a) and math.isfinite(b)) else f"{a / b:.1f}×"
+        L.append(f"| {case} | {target:g} | {f(t['ida'])} | {f(t['cvode'])} | {f(t['paper'])} | "
+                 f"{f(t['scipy-BDF'])} | {f(t['scipy-Radau'])} | {ratio(t['scipy-BDF'], t['ida'])} | "
+                 f"{ratio(t['paper'], t['ida'])} |")
+    L += ["", "## All runs", "", "| case | method | rtol / dt | value | rel. error | wall [s] | steps |",
+          "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        L.append(f"| {r['case']} | {r['method']} | {r['setting']:.1e} | {r['value']:.10g} | "
+                 f"{r['rel_error']:.2e} | {r['wall_s']:.4g} | {r['steps']} |")
+    L += ["", "## Omissions (failed runs and their cause)", ""]
+    if failures:
+        L += ["| case | method | rtol / dt | cause |", "|---|---|---|---|"]
+        L += [f"| {f['case']} | {f['method']} | {f['setting']:.1e} | {f['cause']} |" for f in failures]
+    else:
+        L.append("None.")
+    path.write_text("\n".join(L) + "\n")
+
+
+if __name__ == "__main__":
+    main()
