@@ -83,11 +83,14 @@ def contact_pressure(p_star: float, alpha: float, theta_integral: float, delta_w
 
 @nb.njit(cache=True)
 def sgn_eps(s: float, eps: float, kind: int) -> float:
-    """Regularised sign: kind 0 → tanh(s/ε), kind 1 → s/√(s²+ε²), kind 2 → exact sgn."""
+    """Regularised sign: kind 0 → tanh(s/ε), kind 1 → s/√(s²+ε²), kind 2 → exact sgn,
+    kind 3 → the fixed sign ``eps`` (±1) of a slip phase of the switching method."""
     if kind == 0:
         return math.tanh(s / eps)
     if kind == 1:
         return s / math.sqrt(s * s + eps * eps)
+    if kind == 3:
+        return eps
     if s > 0.0:
         return 1.0
     if s < 0.0:
@@ -262,6 +265,14 @@ def friction_parameters(scene):
     import numpy as np
 
     return np.array([scene.lambda1, scene.lambda2, scene.lambda3])
+
+
+def mu_law_value(scene, s_abs: float, theta_tip: float) -> float:
+    """μ(|s|, θ_tip) of a scene's law, one scalar."""
+    if scene.friction_law is None:
+        return paper_friction(float(s_abs), float(theta_tip), scene.lambda1, scene.lambda2,
+                              scene.lambda3)
+    return float(scene.friction_law.compiled()[0](float(s_abs), float(theta_tip)))
 
 
 def friction_coefficient(scene, s_abs, theta_tip):

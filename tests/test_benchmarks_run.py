@@ -41,3 +41,10 @@ def test_bench_ida_cost_quick(tmp_path):
     res = load("bench_ida_cost").main(["--quick", "--out", str(tmp_path / "c.md")])
     for r in res["rows"]:
         assert r["steps"] > 0 and r["linalg_alone_s"] > 0 and r["ratio_to_linalg"] > 1.0
+
+
+def test_bench_switching_quick(tmp_path):
+    res = load("bench_switching").main(["--quick", "--out", str(tmp_path / "s.md")])
+    assert res["rows"][0]["switches"] > 5
+    d = [abs(r["T - T_switching"]) for r in res["eps"]]
+    assert d[0] > d[1]

@@ -6,7 +6,8 @@ reference computed by IDA at a much tighter tolerance on the same mesh and ε, t
 the minimum of repeated runs, and runs that fail are listed with their cause, not dropped.
 
 * Example 1: the stopping time T* (t_end = 20 so that the wheel stops).
-* Example 2: ω at the paper's horizon t = 3 (the wheel does not stop for minutes; Fig 7).
+* Example 2: the speed lost by the paper's horizon, Δω(3) = ω0 − ω(3) (the wheel does not
+  stop for minutes; Fig 7; ω(3) itself changes by only 0.45 %).
 
 Methods: ``ida``, ``cvode``, ``paper`` (Δt from 1e-3 down; its model is the exact-sign one,
 so its "error" includes the regularisation ε — see the note in the table), and scipy's
@@ -42,13 +43,13 @@ def case_scene(name: str) -> tuple[bm.Scene, str]:
     ex, n = name.split("-")
     if ex == "ex1":
         return bm.Scene.paper_example(1).replace(n_elements=int(n), t_end=20.0), "T*"
-    return bm.Scene.paper_example(2).replace(n_elements=int(n), t_end=3.0), "omega(3)"
+    return bm.Scene.paper_example(2).replace(n_elements=int(n), t_end=3.0), "dOmega(3)"
 
 
 def answer(sol: bm.Solution, quantity: str) -> float:
     if quantity == "T*":
         return math.inf if sol.stop_time is None else sol.stop_time
-    return float(sol.omega[-1])
+    return sol.scene.omega0 - float(sol.omega[-1])
 
 
 def run_sundials(scene, method, rtol, quantity):
@@ -107,7 +108,7 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
         raise RuntimeError(sol.message)
     if quantity == "T*":
         return (float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf), sol.t.size - 1
-    return float(sol.y[0, -1]), sol.t.size - 1
+    return scene.omega0 - float(sol.y[0, -1]), sol.t.size - 1
 
 
 def timed(fn, repeats):
@@ -141,24 +142,28 @@ def main(argv=None) -> dict:
         dts = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
         ref_rtol, repeats = 1e-11, 3
     rows, failures = [], []
+    out = Path(args.out)
+    out.with_suffix(".partial.csv").unlink(missing_ok=True)
     for case in cases:
         scene, quantity = case_scene(case)
         big = scene.n_elements >= 500
-        rr = 1e-10 if (big and not args.quick) else ref_rtol
+        rr = 1e-9 if (big and not args.quick) else ref_rtol
         bm.simulate(scene.replace(t_end=0.01), method="ida")  # warm the caches
         ref, _ = run_sundials(scene, "ida", rr, quantity)
         print(f"{case}: reference {quantity} = {ref!r} (ida rtol {rr:g})", flush=True)
         jobs = []
-        for tol in tols["ida"]:
+        ida_tols = tols["ida"][:-2] if big else tols["ida"]
+        for tol in ida_tols:
             jobs.append(("ida", tol, lambda s=scene, t=tol: run_sundials(s, "ida", t, quantity)))
-        for tol in tols["cvode"]:
+        for tol in (tols["cvode"][:-2] if big else tols["cvode"]):
             jobs.append(("cvode", tol, lambda s=scene, t=tol: run_sundials(s, "cvode", t, quantity)))
         for dt in (dts[:2] if big else dts):
             jobs.append(("paper", dt, lambda s=scene, d=dt: run_paper(s, d, quantity)))
         for meth in ("BDF", "Radau"):
             for tol in (tols[meth][:1] if big else tols[meth]):
                 jobs.append((f"scipy-{meth}", tol, lambda s=scene, m=meth, t=tol:
-                             run_scipy(s, m, t, quantity, args.time_limit)))
+                             run_scipy(s, m, t, quantity,
+                                       args.time_limit / 2 if big else args.time_limit)))
         for method, setting, fn in jobs:
             try:
                 wall, (value, steps) = timed(fn, 1 if method.startswith("scipy") or big else repeats)
@@ -176,7 +181,8 @@ def main(argv=None) -> dict:
                          "steps": steps})
             print(f"  {method:12s} {setting:8.1e}  {quantity} = {value:.10g}  err {err:.2e}  "
                   f"{wall:.3f} s  steps {steps}", flush=True)
-    out = Path(args.out)
+            with open(out.with_suffix(".partial.csv"), "a") as fh:  # nothing is lost
+                fh.write(f"{case},{method},{setting},{value!r},{err!r},{wall!r},{steps}\n")
     with open(out.with_suffix(".csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -184,6 +190,7 @@ def main(argv=None) -> dict:
     summary = summarise(rows, failures, cases)
     plot(rows, cases, out.with_suffix(".png"))
     write_md(rows, failures, summary, out.with_suffix(".md"), args.quick)
+    out.with_suffix(".partial.csv").unlink(missing_ok=True)
     return {"rows": rows, "failures": failures, "summary": summary}
 
 
@@ -231,7 +238,7 @@ def plot(rows, cases, path):
 
 def write_md(rows, failures, summary, path, quick):
     L = ["# Work-precision", "",
-         "Relative error of the answer against an IDA reference at rtol 1e-11 (1e-10 on 1000 "
+         "Relative error of the answer against an IDA reference at rtol 1e-11 (1e-9 on 1000 "
          "elements), same mesh and ε = 1e-3; wall time is the minimum of up to 3 runs. "
          "Generated by `validation/work_precision.py`" + (" --quick" if quick else "") + ".", "",
          "The `paper` scheme uses the exact sign (no ε), so its error also holds the model "

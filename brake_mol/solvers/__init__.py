@@ -36,6 +36,10 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         from .paper import simulate_paper
 
         return simulate_paper(scene, **options)
+    if method == "ida" and scene.friction == "switching":
+        from .switching import simulate_switching
+
+        return simulate_switching(scene, **options)
     if method in ("ida", "cvode"):
         from .adaptive import simulate_adaptive
 

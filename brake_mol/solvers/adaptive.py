@@ -57,8 +57,8 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         Maximum BDF order (1–5).
     """
     if scene.friction == "switching":
-        raise SceneError("friction = 'switching' (exact stick-slip) is not implemented yet; "
-                         "use friction = 'regularised'")
+        raise SceneError("friction = 'switching' (exact stick-slip) runs with method 'ida' "
+                         f"only, not {method!r}")
     if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol <= 1e-2):
         raise SceneError(f"rtol = {rtol!r}: valid range [1e-13, 1e-2]")
     if atol is not None and not (isinstance(atol, (int, float)) and math.isfinite(atol)

@@ -23,8 +23,9 @@ import scipy.linalg as sl
 from sksundae.cvode import CVODE, CVODEPrecond
 
 from ..fem import BeamFEM, HeatFEM
-from ..physics import REGULARIZATIONS, friction_parameters, kernel_for, reference_scales
-from .residual import P_C2, P_D, P_GAMMA, P_H, P_J, P_KB, atol_vector, friction_state
+from ..physics import friction_parameters, kernel_for, reference_scales
+from .residual import (P_C2, P_D, P_GAMMA, P_H, P_J, P_KB, atol_vector, friction_state,
+                       kernel_parameters)
 
 OMEGA, XI, EF, EV = 0, 1, 2, 3
 
@@ -182,10 +183,7 @@ class CVODESystem:
         self.phi = np.ascontiguousarray(self.Phi[0, :])
         self.psi = np.ascontiguousarray(self.Psi[0, :])
         self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM(n).integral_weights)
-        self.params = np.array([
-            scene.c2, scene.d, scene.k_beam, scene.h, scene.J, scene.gamma, scene.k_wear,
-            scene.alpha_eff, scene.delta_w_eff, scene.delta_star, scene.eps,
-            REGULARIZATIONS[scene.regularization]], dtype=float)
+        self.params = kernel_parameters(scene)
         self.lam = friction_parameters(scene)
         self.size = 4 + 2 * self.m + self.nt
         self.rhs_kernel = kernel_for(modal_rhs, scene)

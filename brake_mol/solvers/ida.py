@@ -107,14 +107,9 @@ class IDASystem(ResidualSystem):
 
     def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
                     max_order=5, max_steps=2_000_000):
-        stop = self.scene.stop_omega
-
-        def events(t, y, yp, out):  # terminal root ω = stop_omega, ω decreasing
-            out[0] = y[OMEGA] - stop
-
-        events.terminal = [True]
-        events.direction = [-1]
-        opts = dict(rtol=rtol, atol=self.atol_vector(rtol, atol), eventsfn=events, num_events=1,
+        events = self.event_function()
+        opts = dict(rtol=rtol, atol=self.atol_vector(rtol, atol), eventsfn=events,
+                    num_events=len(events.terminal),
                     max_num_steps=int(max_steps), max_step=max_step, first_step=first_step,
                     max_order=max_order, algebraic_idx=list(map(int, self.layout.algebraic)))
         if linsolver in ("auto", "band"):
@@ -130,6 +125,17 @@ class IDASystem(ResidualSystem):
         with warnings.catch_warnings():  # "custom sparse Jacobian ignored": we give jacfn
             warnings.simplefilter("ignore", UserWarning)
             return IDA(self._resfn, **opts)
+
+    def event_function(self):
+        """Root functions for IDA: the terminal root ω = stop_omega (ω decreasing)."""
+        stop = self.scene.stop_omega
+
+        def events(t, y, yp, out):
+            out[0] = y[OMEGA] - stop
+
+        events.terminal = [True]
+        events.direction = [-1]
+        return events
 
     def start(self, solver):
         y0, yp0 = self.initial_state()

@@ -24,8 +24,24 @@ from ..physics import (calls_mu_law, hardness, hardness_dp, mu_law, mu_law_grad,
                        reference_scales, sgn_eps, sgn_eps_ds)
 from .layout import EF, EV, OMEGA, XI, StateLayout
 
-# params vector
-P_C2, P_D, P_KB, P_H, P_J, P_GAMMA, P_KWE, P_ALPHA, P_DW, P_DSTAR, P_EPS, P_KIND = range(12)
+# params vector (see kernel_parameters)
+(P_C2, P_D, P_KB, P_H, P_J, P_GAMMA, P_KWE, P_ALPHA, P_DW, P_DSTAR, P_EPS, P_KIND,
+ P_STICK) = range(13)
+KIND_FIXED_SIGN = 3
+
+
+def kernel_parameters(scene) -> np.ndarray:
+    """The float vector the kernels read their scalars from.
+
+    P_EPS/P_KIND: ε and the form of sgn_ε; in a slip phase of the switching method P_KIND is
+    3 and P_EPS holds the fixed sign ±1. P_STICK = 1 in a stick phase (s ≡ 0).
+    """
+    from ..physics import REGULARIZATIONS
+
+    return np.array([
+        scene.c2, scene.d, scene.k_beam, scene.h, scene.J, scene.gamma, scene.k_wear,
+        scene.alpha_eff, scene.delta_w_eff, scene.delta_star, scene.eps,
+        REGULARIZATIONS[scene.regularization], 0.0], dtype=float)
 
 
 @nb.njit(cache=True)
@@ -91,8 +107,14 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
     h = params[P_H]
     v0 = y[iv[0]]
     s = h * y[OMEGA] - v0
-    F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
-    res[OMEGA] = params[P_J] * yp[OMEGA] + h * F
+    stick = params[P_STICK] != 0.0
+    if stick:  # s ≡ 0: ω = v_0/h is algebraic, the wheel's inertia J/h² joins the tip dof
+        F, Pf, r = 0.0, 0.0, 0.0
+        res[OMEGA] = s
+    else:
+        F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params,
+                                                 lam)
+        res[OMEGA] = params[P_J] * yp[OMEGA] + h * F
     res[XI] = yp[XI] - r
     # u' - v
     for i in range(nbd):
@@ -108,7 +130,10 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
             a, b = i + k, i
             res[iv[a]] += m * yp[iv[b]] + kk * (c2 * y[iu[b]] + dc2 * y[iv[b]])
             res[iv[b]] += m * yp[iv[a]] + kk * (c2 * y[iu[a]] + dc2 * y[iv[a]])
-    res[iv[0]] -= F
+    if stick:
+        res[iv[0]] += params[P_J] / (h * h) * yp[iv[0]]
+    else:
+        res[iv[0]] -= F
     # heat: M_t theta' + kB K_t theta
     kB = params[P_KB]
     for j in range(nt):
@@ -152,6 +177,12 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
     for k in range(data.size):
         data[k] = A[k] + cj * B[k]
     h = params[P_H]
+    if params[P_STICK] != 0.0:
+        data[pos_f[0, 0]] = h                      # ω row: hω − v_0
+        data[pos_f[0, 2]] = -1.0
+        data[pos_f[2, 2]] += cj * params[P_J] / (h * h)
+        _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
+        return
     s = h * y[OMEGA] - y[iv[0]]
     F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
     # derivative of (s, θ0, q0, ξ) w.r.t. columns (ω, ξ, v0, θ0, q0)
@@ -173,6 +204,12 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
         data[pos_f[3, c]] -= params[P_GAMMA] * gP         # θ_0 row: −γ P_f
         if energy:
             data[pos_f[4, c]] -= gP                       # E_f row: −P_f
+    _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
+
+
+@nb.njit(cache=True)
+def _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy):
+    """Entries of the z chain rows (viscous power d c² vᵀK_b v) in ``data``."""
     if energy:
         dc2 = params[P_D] * params[P_C2]
         nbd = iv.size
@@ -215,17 +252,13 @@ class ResidualSystem:
 
     def __init__(self, scene, energy: bool = True) -> None:
         from ..physics import friction_parameters, kernel_for
-        from ..physics import REGULARIZATIONS
 
         self.scene = scene
         self.layout = L = StateLayout(scene.n_elements, energy)
         self.beam = BeamFEM(scene.n_elements)
         self.heat = HeatFEM(scene.n_elements)
         self.lam = friction_parameters(scene)
-        self.params = np.array([
-            scene.c2, scene.d, scene.k_beam, scene.h, scene.J, scene.gamma, scene.k_wear,
-            scene.alpha_eff, scene.delta_w_eff, scene.delta_star, scene.eps,
-            REGULARIZATIONS[scene.regularization]], dtype=float)
+        self.params = kernel_parameters(scene)
         self.residual_kernel = kernel_for(residual, scene)
         self.jacobian_kernel = kernel_for(jacobian_data, scene)
         self.Mb, self.Kb = self.beam.mass_band, self.beam.stiffness_band
@@ -367,26 +400,46 @@ class ResidualSystem:
     # ------------------------------------------------------------------ initial state
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Consistent (y0, y0') at t = 0 for the paper's initial data u0 = v0 = θ0 = 0."""
-        import scipy.sparse.linalg as spl
-
         L, s = self.layout, self.scene
         y = np.zeros(L.size)
         y[OMEGA] = s.omega0
         y[XI] = s.xi0
+        return y, self.consistent_yp(0.0, y)
+
+    def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
+        """y' with F(t, y, y') = 0 for the current friction mode (regularised, slip or stick).
+
+        The mass systems are factorised once per mode (in stick the tip dof carries the wheel's
+        inertia J/h² as well).
+        """
+        import scipy.sparse.linalg as spl
+
+        L, s = self.layout, self.scene
+        stick = self.params[P_STICK] != 0.0
+        if not hasattr(self, "_mass_lu"):
+            tip = sp.csc_matrix(([s.J / s.h**2], ([0], [0])), shape=self.beam.mass.shape)
+            self._mass_lu = {False: spl.splu(self.beam.mass.tocsc()),
+                             True: spl.splu((self.beam.mass + tip).tocsc())}
+            self._heat_lu = spl.splu(self.heat.mass.tocsc())
         yp = np.zeros(L.size)
         res = np.zeros(L.size)
-        self.residual(0.0, y, yp, res)  # with y' = 0: res = −f(y) on differential rows
-        yp[OMEGA] = -res[OMEGA] / s.J
-        yp[XI] = -res[XI]
+        self.residual(t, y, yp, res)  # with y' = 0: res = −f(y) on the differential rows
         yp[self.iu] = y[self.iv]
-        yp[self.iv] = spl.spsolve(self.beam.mass.tocsc(), -res[self.iv])
-        yp[self.ith] = spl.spsolve(self.heat.mass.tocsc(), -res[self.ith])
-        # algebraic chains: q' = cumulative sums of w θ'; z' = 0 since v = 0
+        yp[self.iv] = self._mass_lu[stick].solve(-res[self.iv])
+        yp[self.ith] = self._heat_lu.solve(-res[self.ith])
+        yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
+        yp[XI] = -res[XI]
+        # algebraic chains, differentiated: q' from w θ', z' from d c² (v'ᵀK v + vᵀK v')
         yp[self.iq] = np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]
         if L.energy:
             yp[EF] = -res[EF]
-            yp[EV] = -res[EV]
-        return y, yp
+            v, vp = y[self.iv], yp[self.iv]
+            K = self.beam.stiffness
+            power = s.d * s.c2 * (vp * (K @ v) + v * (K @ vp))
+            node = power[0::2] + power[1::2]
+            yp[self.iz] = np.cumsum(node[::-1])[::-1]
+            yp[EV] = y[self.iz[0]]
+        return yp
 
 
 def atol_vector(scales: np.ndarray, rtol: float, atol: float | None) -> np.ndarray:

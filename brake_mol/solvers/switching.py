@@ -1,0 +1,348 @@
+"""Exact stick–slip: the friction inclusion (2.20)–(2.22) by event-driven mode switching.
+
+No regularisation: the run is a sequence of phases, each an index-1 DAE solved by IDA.
+
+* slip (sign g = ±1): the equations of :mod:`.residual` with sgn(s) ≡ g and |s| = g s; the
+  phase ends at the root s = 0.
+* stick (s ≡ 0): the tip moves with the wheel surface. ω = v_0/h becomes an algebraic unknown
+  and the wheel's inertia J/h² joins the tip dof; no frictional power, heating or wear. The
+  friction force on the beam is recovered as σ = −(J/h²) v_0'; the phase ends at the root
+  |σ| = μ(0, θ_0) H(p).
+
+At each switch the inclusion decides: from slip at s = 0, stick if the force needed to stay
+stuck satisfies |σ| ≤ μ(0, θ_0)H(p), else slip on in the direction of σ; from stick at
+|σ| = μH, slip in the direction of σ. IDA is re-initialised with y' consistent for the new
+mode. Switches piling up in a vanishing time (chattering / Zeno) raise an error instead of
+hanging.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..errors import SceneError, SolverError
+from ..physics import hardness, mu_law_value
+from ..solution import Solution
+from .ida import IDASystem
+from .layout import OMEGA, XI
+from .residual import KIND_FIXED_SIGN, P_EPS, P_KIND, P_STICK
+
+STICK = "stick"
+
+
+class SwitchingSystem(IDASystem):
+    """The residual system with a friction mode: ('slip', ±1) or ('stick', 0)."""
+
+    def __init__(self, scene, energy: bool = True) -> None:
+        super().__init__(scene, energy=energy)
+        self.params[P_KIND] = KIND_FIXED_SIGN
+        self.set_mode("slip", 1.0)
+
+    def set_mode(self, mode: str, sign: float) -> None:
+        self.mode, self.sign = mode, sign
+        self.params[P_STICK] = 1.0 if mode == STICK else 0.0
+        self.params[P_EPS] = sign if mode != STICK else 1.0
+
+    def friction_bound(self, t: float, y: np.ndarray) -> float:
+        """μ(0, θ_0) H(p): the largest friction force the contact can hold while stuck."""
+        s = self.scene
+        p = max(self.pstar(t) + s.alpha_eff * y[self.iq[0]] - s.delta_w_eff * y[XI], 0.0)
+        return self.mu0(y[self.ith[0]]) * hardness(p, s.delta_star)
+
+    def mu0(self, theta_tip: float) -> float:
+        return mu_law_value(self.scene, 0.0, theta_tip)
+
+    def stick_force(self, t: float, y: np.ndarray, yp: np.ndarray) -> float:
+        """σ = −(J/h²) v_0': the friction force on the beam needed to keep the tip stuck."""
+        s = self.scene
+        return -s.J / s.h**2 * yp[self.iv[0]]
+
+    def project_stick(self, y: np.ndarray) -> np.ndarray:
+        """The state with s = 0 exactly (ω = v_0/h), for entering a stick phase."""
+        y = np.array(y)
+        y[OMEGA] = y[self.iv[0]] / self.scene.h
+        return y
+
+    def stopped(self, y: np.ndarray) -> bool:
+        return y[OMEGA] <= self.scene.stop_omega * (1 + 1e-9)
+
+    def slip_rate(self, y: np.ndarray) -> float:
+        """s = hω − v_0."""
+        return self.scene.h * y[OMEGA] - y[self.iv[0]]
+
+    def force(self, t, y, yp) -> tuple[float, float]:
+        """(friction force on the beam, 1 if stuck else 0)."""
+        if self.mode == STICK:
+            return self.stick_force(t, y, yp), 1.0
+        return self.sign * self.friction_bound_slip(t, y), 0.0
+
+    def friction_bound_slip(self, t: float, y: np.ndarray) -> float:
+        """μ(|s|, θ_0) H(p) in the current slip phase (|s| = g s)."""
+        s = self.scene
+        slip = abs(s.h * y[OMEGA] - y[self.iv[0]])
+        p = max(self.pstar(t) + s.alpha_eff * y[self.iq[0]] - s.delta_w_eff * y[XI], 0.0)
+        return mu_law_value(s, slip, y[self.ith[0]]) * hardness(p, s.delta_star)
+
+    def event_function(self):
+        """Roots: ω = stop_omega, and the end of the current phase (s = 0 in slip,
+        |σ| = μ(0, θ_0)H(p) in stick), each written to be positive inside the phase."""
+        stop = self.scene.stop_omega
+        system = self
+
+        def events(t, y, yp, out):
+            out[0] = y[OMEGA] - stop
+            if system.mode == STICK:
+                out[1] = system.friction_bound(t, y) - abs(system.stick_force(t, y, yp))
+            else:
+                out[1] = system.sign * (system.scene.h * y[OMEGA] - y[system.iv[0]])
+
+        events.terminal = [True, True]
+        events.direction = [-1, -1]
+        return events
+
+
+def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
+               fields: bool = True, n_field_times: int = 501, max_switches: int = 1_000_000,
+               zeno_window: float = 1e-9, zeno_count: int = 50) -> dict:
+    """Integrate a mode-switching system phase by phase with one IDA solver.
+
+    ``system`` provides ``set_mode(mode, sign)``, ``mode``, ``sign``, ``consistent_yp(t, y)``,
+    ``stick_force(t, y, yp)``, ``friction_bound(t, y)`` (the static bound), ``force(t, y, yp)``,
+    ``project_stick(y)``, ``slip_rate(y)``, ``stopped(y)``, ``observe(t, y)``, ``fields(y)``
+    and ``last_t``; ``solver`` is an IDA whose second root function ends the current phase.
+    The first phase is slip in the direction of the initial slip rate (or decided by the
+    inclusion when that is zero).
+    """
+    t = 0.0
+    s0 = system.slip_rate(y)
+    if s0 != 0.0:
+        system.set_mode("slip", 1.0 if s0 > 0 else -1.0)
+    else:
+        mode, sign, y = _next_mode(system, 0.0, y, None)
+        system.set_mode(mode, sign)
+    yp = system.consistent_yp(0.0, y)
+    solver.init_step(0.0, y, yp)
+    outputs = None if t_eval is None else [float(x) for x in np.asarray(t_eval) if x > 0]
+    grid = np.linspace(0.0, t_end, n_field_times)
+    obs, sigma = [system.observe(0.0, y)], [system.force(0.0, y, yp)]
+    kept = [(0.0, np.array(y))] if fields else []
+    modes: list[tuple[float, float, str]] = []
+    phase_start, nxt = 0.0, 1
+    switches, zeno, t_last_switch, restart_time = 0, 0, -math.inf, 0.0
+    stop_time = None
+    k_out = 0
+    while True:
+        if outputs is not None:
+            if k_out >= len(outputs):
+                break
+            res = solver.step(outputs[k_out], method="normal")
+        else:
+            res = solver.step(t_end, method="onestep", tstop=t_end)
+        if not res.success:
+            raise SolverError(
+                f"switching IDA failed at t = {system.last_t:.9g} in {_label(system)} "
+                f"(state[0] = {obs[-1][1]:.6g}): flag {res.status}: {res.message} "
+                "Hint: loosen rtol", t=system.last_t, omega=float(obs[-1][1]))
+        t = float(res.t)
+        y, yp = res.y, res.yp
+        event = res.status == 2
+        if event or outputs is None or t >= outputs[k_out]:
+            obs.append(system.observe(t, y))
+            sigma.append(system.force(t, y, yp))
+            if fields and (event or t >= t_end or outputs is not None or
+                           (nxt < grid.size and t >= grid[nxt])):
+                kept.append((t, np.array(y)))
+                while nxt < grid.size and t >= grid[nxt]:
+                    nxt += 1
+        if outputs is not None and not event and t >= outputs[k_out]:
+            k_out += 1
+        if event and system.stopped(y):
+            stop_time = t
+            break
+        if event:
+            t0 = time.perf_counter()
+            modes.append((phase_start, t, _label(system)))
+            phase_start = t
+            mode, sign, y = _next_mode(system, t, y, yp)
+            system.set_mode(mode, sign)
+            yp = system.consistent_yp(t, y)
+            solver.init_step(t, y, yp)
+            switches += 1
+            zeno = zeno + 1 if t - t_last_switch < zeno_window * (1.0 + t) else 0
+            t_last_switch = t
+            restart_time += time.perf_counter() - t0
+            if zeno >= zeno_count:
+                raise SolverError(
+                    f"switching: {zeno} stick/slip switches within {zeno_window:g} s each by "
+                    f"t = {t:.9g}: chattering (Zeno) accumulation of switches; the "
+                    "regularised method (friction='regularised') passes it", t=t,
+                    omega=float(y[0]))
+            if switches > max_switches:
+                raise SolverError(f"switching: more than max_switches = {max_switches} by t = "
+                                  f"{t:.6g}", t=t, omega=float(y[0]))
+            continue
+        if t >= t_end:
+            break
+    modes.append((phase_start, t, _label(system)))
+    return {"obs": np.array(obs), "sigma": np.array(sigma), "kept": kept, "modes": modes,
+            "stop_time": stop_time, "switches": switches, "restart_time": restart_time}
+
+
+def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, t_eval=None,
+                       fields: bool = True, energy: bool = True, max_steps: int = 2_000_000,
+                       max_switches: int = 1_000_000, zeno_window: float = 1e-9,
+                       zeno_count: int = 50, max_step: float = 0.0, max_order: int = 5,
+                       n_field_times: int = 501) -> Solution:
+    """Integrate ``scene`` with the exact stick–slip inclusion (``friction="switching"``).
+
+    Parameters are those of :func:`.adaptive.simulate_adaptive`, plus ``max_switches`` and a
+    Zeno guard: ``zeno_count`` switches each within ``zeno_window`` (relative to 1 + t) of
+    the previous one raise :class:`SolverError`.
+
+    Returns
+    -------
+    Solution
+        With ``friction_modes`` (list of (start, end, mode), mode ``"slip+"``, ``"slip-"`` or
+        ``"stick"``), ``stick_force`` (the friction force on the beam, σ(t), on ``t``) and
+        ``stats["switches"]``, ``stats["restart_time"]``.
+    """
+    if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol <= 1e-2):
+        raise SceneError(f"rtol = {rtol!r}: valid range [1e-13, 1e-2]")
+    wall0 = time.perf_counter()
+    system = SwitchingSystem(scene, energy=energy)
+    solver = system.make_solver(rtol=rtol, atol=atol, linsolver="band", max_step=max_step,
+                                max_order=max_order, max_steps=max_steps)
+    setup = time.perf_counter() - wall0
+    y, _ = system.initial_state()
+    r = run_phases(system, solver, scene.t_end, y, t_eval=t_eval, fields=fields,
+                   n_field_times=n_field_times, max_switches=max_switches,
+                   zeno_window=zeno_window, zeno_count=zeno_count)
+    integrate = time.perf_counter() - wall0 - setup
+    O, sig, kept = r["obs"], r["sigma"], r["kept"]
+    stats: dict[str, Any] = system.stats(solver)
+    stats.update(switches=r["switches"], restart_time=r["restart_time"], setup_time=setup,
+                 solver_time=integrate, wall_time=time.perf_counter() - wall0,
+                 stick_phases=sum(1 for m in r["modes"] if m[2] == STICK))
+    sol = Solution(
+        scene=scene, method="ida", t=O[:, 0], omega=O[:, 1], tip_displacement=O[:, 2],
+        tip_temperature=O[:, 3], wear=O[:, 4], pressure=O[:, 5],
+        frictional_power=np.where(sig[:, 1] > 0, 0.0, O[:, 6]), slip=O[:, 7],
+        x=np.arange(scene.n_elements + 1) / scene.n_elements,
+        displacement=np.array([system.fields(v)[0] for _, v in kept]) if fields else None,
+        temperature=np.array([system.fields(v)[1] for _, v in kept]) if fields else None,
+        field_t=np.array([tt for tt, _ in kept]) if fields else None,
+        energy=({"kinetic": O[:, 8], "strain": O[:, 9], "viscous_work": O[:, 10],
+                 "friction_work": O[:, 11]} if energy else {}),
+        stop_time=r["stop_time"], stats=stats,
+        options={"rtol": float(rtol), "friction": "switching"},
+    )
+    sol.friction_modes = r["modes"]
+    sol.stick_force = sig[:, 0]
+    return sol
+
+
+def _label(system) -> str:
+    return STICK if system.mode == STICK else ("slip+" if system.sign > 0 else "slip-")
+
+
+def _next_mode(system, t, y, yp):
+    """Decide the mode after an event from the inclusion (2.20)–(2.22)."""
+    if system.mode == STICK and yp is not None:
+        sig = system.stick_force(t, y, yp)
+        return "slip", (1.0 if sig > 0 else -1.0), np.array(y)
+    # slip reached s = 0: project onto s = 0 and test the force needed to stay stuck
+    y = system.project_stick(y)
+    old = (system.mode, system.sign)
+    system.set_mode(STICK, 0.0)
+    sig = system.stick_force(t, y, system.consistent_yp(t, y))
+    bound = system.friction_bound(t, y)
+    system.set_mode(*old)
+    if abs(sig) <= bound:
+        return STICK, 0.0, y
+    return "slip", (1.0 if sig > 0 else -1.0), y
+
+
+class BlockOnBelt:
+    """A one-degree-of-freedom stick–slip oscillator, to validate :func:`run_phases`.
+
+    A block of mass m on a spring k rides on a belt of speed v_b under normal force N with
+    static and kinetic friction coefficients μ_s > μ_k:  m x'' + k x = μ_k N sgn(v_b − x')
+    in slip; x' = v_b while |k x| ≤ μ_s N in stick. Its limit cycle has a closed form
+    (:meth:`closed_form`).
+    """
+
+    def __init__(self, m=1.0, k=1.0, N=1.0, mu_s=0.6, mu_k=0.3, v_belt=0.1):
+        self.m, self.k, self.N, self.mu_s, self.mu_k, self.vb = m, k, N, mu_s, mu_k, v_belt
+        self.mode, self.sign, self.last_t = STICK, 0.0, 0.0
+
+    def set_mode(self, mode, sign):
+        self.mode, self.sign = mode, sign
+
+    def slip_rate(self, y):
+        return self.vb - y[1]
+
+    def project_stick(self, y):
+        return np.array([y[0], self.vb])
+
+    def stopped(self, y):
+        return False
+
+    def stick_force(self, t, y, yp):
+        return self.k * y[0] + self.m * yp[1]
+
+    def consistent_yp(self, t, y):
+        if self.mode == STICK:
+            return np.array([y[1], 0.0])
+        return np.array([y[1], (-self.k * y[0] + self.sign * self.mu_k * self.N) / self.m])
+
+    def friction_bound(self, t, y):
+        return self.mu_s * self.N
+
+    def force(self, t, y, yp):
+        if self.mode == STICK:
+            return self.stick_force(t, y, yp), 1.0
+        return self.sign * self.mu_k * self.N, 0.0
+
+    def observe(self, t, y):
+        return np.array([t, y[0], y[1]])
+
+    def fields(self, y):
+        return y, y
+
+    def make_solver(self, rtol=1e-10):
+        from sksundae.ida import IDA
+
+        block = self
+
+        def resfn(t, y, yp, res):
+            block.last_t = t
+            res[0] = yp[0] - y[1]
+            if block.mode == STICK:
+                res[1] = y[1] - block.vb
+            else:
+                res[1] = block.m * yp[1] + block.k * y[0] - block.sign * block.mu_k * block.N
+
+        def events(t, y, yp, out):
+            out[0] = 1.0
+            if block.mode == STICK:
+                out[1] = block.mu_s * block.N - abs(block.k * y[0])
+            else:
+                out[1] = block.sign * (block.vb - y[1])
+
+        events.terminal = [True, True]
+        events.direction = [-1, -1]
+        return IDA(resfn, rtol=rtol, atol=rtol * 1e-2, eventsfn=events, num_events=2,
+                   max_num_steps=100000)
+
+    def closed_form(self) -> dict:
+        """Stick and slip durations, slip-start and slip-end positions, x range of the cycle."""
+        Om = math.sqrt(self.k / self.m)
+        xs, xk = self.mu_s * self.N / self.k, self.mu_k * self.N / self.k
+        D = xs - xk
+        R = math.hypot(D, self.vb / Om)
+        phi = math.atan2(self.vb, Om * D)
+        return {"stick": 2 * D / self.vb, "slip": (math.pi + 2 * phi) / Om, "x_break": xs,
+                "x_stick": 2 * xk - xs, "x_max": xk + R, "x_min": xk - R}

@@ -1,0 +1,95 @@
+"""Exact stick–slip (friction="switching"): closed form, ε → 0 limit, energy, Example 2."""
+import numpy as np
+import pytest
+
+import brake_mol as bm
+from brake_mol.solvers.switching import STICK, BlockOnBelt, run_phases
+
+
+def test_block_on_belt_limit_cycle_closed_form():
+    block = BlockOnBelt(m=1.0, k=4.0, N=2.0, mu_s=0.5, mu_k=0.3, v_belt=0.2)
+    exact = block.closed_form()
+    r = run_phases(block, block.make_solver(1e-10), 40.0, np.array([0.0, block.vb]),
+                   fields=False)
+    modes = r["modes"]
+    assert [m[2] for m in modes[:4]] == [STICK, "slip+", STICK, "slip+"]
+    # the first stick starts at x = 0, the cycle's at x = 2 x_k − x_s: compare from the second
+    stick = [b - a for a, b, m in modes[:-1] if m == STICK][1:]
+    slip = [b - a for a, b, m in modes[:-1] if m == "slip+"]
+    np.testing.assert_allclose(stick, exact["stick"], rtol=1e-7)
+    np.testing.assert_allclose(slip, exact["slip"], rtol=1e-7)
+    # amplitude of the cycle: x over one slip phase, on a fine output grid
+    t0, t1 = modes[1][0], modes[1][1]
+    block2 = BlockOnBelt(m=1.0, k=4.0, N=2.0, mu_s=0.5, mu_k=0.3, v_belt=0.2)
+    r2 = run_phases(block2, block2.make_solver(1e-10), t1, np.array([0.0, block.vb]),
+                    t_eval=np.linspace(t0, t1, 4001)[1:-1], fields=False)
+    o = r2["obs"]
+    x = o[(o[:, 0] > t0) & (o[:, 0] < t1), 1]
+    assert x.size > 3000
+    assert x.max() == pytest.approx(exact["x_max"], abs=1e-7)
+    assert x.min() == pytest.approx(exact["x_min"], abs=1e-7)
+    # the slip ends where the closed form says, at x = 2 x_k − x_s
+    x_end = [o[1] for o in r["obs"] if abs(o[0] - t1) < 1e-12][0]
+    assert x_end == pytest.approx(exact["x_stick"], abs=1e-7)
+
+
+def _T(scene, **kw):
+    return bm.stopping_time(scene, method="ida", **kw)
+
+
+def test_regularised_converges_to_switching_example1_coarse():
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=20.0)
+    T_sw = _T(scene.replace(friction="switching"), rtol=1e-10)
+    d = [abs(_T(scene.replace(eps=e), rtol=1e-9) - T_sw) for e in (1e-2, 1e-3, 1e-4, 1e-5)]
+    assert all(a > b for a, b in zip(d, d[1:])), d
+    assert d[-1] / T_sw < 1e-5
+
+
+def test_regularised_converges_to_switching_example3_small_pstar():
+    scene = bm.Scene.paper_example(3).replace(p_star=20.0)
+    T_sw = _T(scene.replace(friction="switching"), rtol=1e-10)
+    d = [abs(_T(scene.replace(eps=e), rtol=1e-9) - T_sw) for e in (1e-2, 1e-3, 1e-4)]
+    assert d[0] > d[1] > d[2], d
+
+
+def test_energy_balance_and_no_heating_while_stuck():
+    rtol = 1e-7
+    scene = bm.Scene.paper_example(1).replace(n_elements=20, friction="switching")
+    sol = bm.simulate(scene, method="ida", rtol=rtol)
+    assert sol.stats["stick_phases"] >= 5
+    assert sol.relative_energy_mismatch() < 100 * rtol
+    for a, b, mode in sol.friction_modes:
+        inside = (sol.t > a) & (sol.t < b)
+        if mode == STICK and inside.sum() > 2:
+            assert np.all(sol.frictional_power[inside] == 0.0)
+            assert np.all(np.abs(sol.slip[inside]) < 1e-6)
+            work = sol.energy["friction_work"][inside]
+            assert np.ptp(work) <= 1e-9 * max(work.max(), 1.0)
+            bound = np.abs(sol.stick_force[inside])
+            mu_h = 0.5 * scene.lambda1 * (1 + np.exp(-scene.lambda3 * sol.tip_temperature[inside])) \
+                * sol.pressure[inside]
+            assert np.all(bound <= mu_h * (1 + 1e-6))  # |σ| ≤ μ(0, θ)H(p) while stuck
+
+
+def test_example2_switching_has_no_stick_and_agrees():
+    scene = bm.Scene.paper_example(2).replace(n_elements=20)
+    sw = bm.simulate(scene.replace(friction="switching"), method="ida", rtol=1e-9,
+                     t_eval=np.linspace(0, 3, 31))
+    reg = bm.simulate(scene.replace(eps=1e-8), method="ida", rtol=1e-9, t_eval=np.linspace(0, 3, 31))
+    assert [m[2] for m in sw.friction_modes] == ["slip+"]
+    np.testing.assert_allclose(sw.omega, reg.omega, rtol=1e-8)
+    np.testing.assert_allclose(sw.tip_temperature, reg.tip_temperature, rtol=1e-6, atol=1e-9)
+
+
+def test_switching_only_with_ida():
+    with pytest.raises(bm.SceneError, match="switching"):
+        bm.simulate(bm.Scene(friction="switching", n_elements=5), method="cvode")
+    with pytest.raises(bm.SceneError, match="switching"):
+        bm.simulate(bm.Scene(friction="switching", n_elements=5), method="paper")
+
+
+def test_zeno_guard_raises():
+    # a window so wide that ordinary switches count as an accumulation: the guard must fire
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, friction="switching")
+    with pytest.raises(bm.SolverError, match="Zeno"):
+        bm.simulate(scene, method="ida", rtol=1e-6, zeno_window=10.0, zeno_count=5)
