@@ -12,10 +12,11 @@ from .physics import FrictionLaw
 from .scene import PiecewiseLinear, Scene
 from .solution import Solution
 from .solvers import METHODS, simulate, stopping_time
+from .sweep import SweepResult, sweep
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Scene", "PiecewiseLinear", "FrictionLaw", "Solution", "simulate", "stopping_time",
-    "METHODS", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
+    "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
 ]

@@ -45,6 +45,19 @@ def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
     return scene.replace(**changes) if changes else scene
 
 
+def parse_values(text: str):
+    """'start:stop:num' → num evenly spaced values; 'a,b,c' → those values."""
+    import numpy as np
+
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            return np.linspace(float(a), float(b), int(n))
+        return np.array([float(x) for x in text.split(",") if x.strip()])
+    except ValueError:
+        raise BrakeMolError(f"VALUES {text!r}: expected start:stop:num or a comma list") from None
+
+
 def _parse_value(text: str):
     low = text.lower()
     if low in ("true", "false"):
@@ -101,6 +114,16 @@ def build_parser() -> argparse.ArgumentParser:
     common(run)
     run.add_argument("--plot", metavar="FILE.png", help="write the paper's panels (Figs 3-5) here")
     run.add_argument("--csv", metavar="FILE.csv", help="write the time series here")
+    sw = sub.add_parser("sweep", help="T* over a parameter (Figs 9-10); resumable with --csv",
+                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    common(sw)
+    sw.add_argument("param", metavar="PARAM", help="scene field to sweep, e.g. p_star or omega0")
+    sw.add_argument("values", metavar="VALUES",
+                    help="start:stop:num (evenly spaced, num points) or a comma list")
+    sw.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    sw.add_argument("--csv", metavar="FILE.csv",
+                    help="append each finished point here; a rerun skips the points it holds")
+    sw.add_argument("--plot", metavar="FILE.png", help="plot T* against PARAM")
     st = sub.add_parser("stop-time", help="print the stopping time T* (inf: not stopped by t_end)",
                         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     common(st)
@@ -125,6 +148,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                 from .plotting import plot_solution
 
                 plot_solution(sol, args.plot)
+                print(f"wrote {args.plot}")
+        elif args.command == "sweep":
+            from .sweep import sweep
+
+            values = parse_values(args.values)
+            if args.method != "paper":
+                opts.setdefault("rtol", 1e-7)
+            res = sweep(scene, args.param, values, method=args.method, workers=args.workers,
+                        out=args.csv, **opts)
+            for v, T, e in zip(res.values, res.stop_times, res.errors):
+                print(f"{args.param} = {v:.10g}  T* = {float(T)!r}" + (f"  FAILED {e}" if e else ""))
+            print(f"{len(values)} points, {int(res.failed.sum())} failed, "
+                  f"{res.meta['computed']} computed in {res.meta['wall_time']:.2f} s")
+            if args.plot:
+                from .plotting import plot_sweep
+
+                plot_sweep(res, args.plot)
                 print(f"wrote {args.plot}")
         elif args.command == "stop-time":
             T = stopping_time(scene, method=args.method, **opts)

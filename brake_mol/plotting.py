@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .solution import Solution  # noqa: E402
 
-__all__ = ["plot_solution", "PANELS"]
+__all__ = ["plot_solution", "plot_sweep", "PANELS"]
 
 PANELS = {
     "tip_displacement": ("tip displacement u(0,t)", "Fig 3/6 left"),
@@ -82,3 +82,28 @@ def _label(sol: Solution) -> str:
     opts = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                      for k, v in sol.options.items())
     return f"{sol.method} ({opts})" if opts else sol.method
+
+
+def plot_sweep(result, path=None, label: str | None = None, ax=None):
+    """T* against the swept parameter (Figs 9 and 10); failed points marked with x."""
+    import numpy as np
+
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(7, 4))
+    ok = np.isfinite(result.stop_times)
+    ax.plot(result.values[ok], result.stop_times[ok], ".-", ms=3, lw=0.7,
+            label=label or result.meta.get("method", ""))
+    bad = result.failed
+    if bad.any():
+        ax.plot(result.values[bad], np.zeros(bad.sum()), "rx", label="failed")
+    ax.set_xlabel(result.param)
+    ax.set_ylabel("stopping time T*")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if own:
+        fig.tight_layout()
+        if path is not None:
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+    return ax

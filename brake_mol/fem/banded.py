@@ -23,10 +23,17 @@ def to_lower_band(A, b: int) -> np.ndarray:
 @nb.njit(cache=True)
 def ldl_factor(ab):
     """LDLᵀ of an SPD band matrix; returns (L in band storage, unit diagonal implied; D)."""
+    L = np.zeros_like(ab)
+    D = np.zeros(ab.shape[1])
+    ldl_factor_into(ab, L, D)
+    return L, D
+
+
+@nb.njit(cache=True)
+def ldl_factor_into(ab, L, D):
+    """LDLᵀ of an SPD band matrix into preallocated L (band storage) and D."""
     b = ab.shape[0] - 1
     n = ab.shape[1]
-    L = np.zeros_like(ab)
-    D = np.zeros(n)
     for j in range(n):
         dj = ab[0, j]
         for k in range(max(0, j - b), j):
@@ -40,7 +47,6 @@ def ldl_factor(ab):
             for k in range(max(0, i - b), j):
                 s -= L[i - k, k] * L[j - k, k] * D[k]
             L[i - j, j] = s / dj
-    return L, D
 
 
 @nb.njit(cache=True)

@@ -64,8 +64,9 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     if atol is not None and not (isinstance(atol, (int, float)) and math.isfinite(atol)
                                  and atol > 0):
         raise SceneError(f"atol = {atol!r}: must be a number > 0 (or None: rtol × scales)")
-    if linsolver not in ("auto", "band", "sparse"):
-        raise SceneError(f"linsolver = {linsolver!r}: must be 'auto', 'band' or 'sparse'")
+    if linsolver not in ("auto", "band", "sparse", "gmres"):
+        raise SceneError(f"linsolver = {linsolver!r}: must be 'auto', 'band', 'sparse' or "
+                         "'gmres'")
     if t_eval is not None:
         t_eval = np.asarray(t_eval, dtype=float)
         if t_eval.ndim != 1 or t_eval.size < 1 or np.any(np.diff(t_eval) <= 0) or \
@@ -103,6 +104,9 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         t_fail = max(float(O[-1, 0]), system.last_t)
         omega = float(O[-1, 1])
         st = system.stats(stepper)
+        if status == -1:
+            message = (f"more than max_steps = {max_steps} steps; raise max_steps or loosen "
+                       "the tolerances.")
         raise SolverError(
             f"{method} failed at t = {t_fail:.9g} (omega = {omega:.6g}, after "
             f"{st.get('steps', '?')} steps): flag {status}: {message} Hint: loosen rtol, or "

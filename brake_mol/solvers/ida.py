@@ -112,7 +112,15 @@ class IDASystem(ResidualSystem):
                     num_events=len(events.terminal),
                     max_num_steps=int(max_steps), max_step=max_step, first_step=first_step,
                     max_order=max_order, algebraic_idx=list(map(int, self.layout.algebraic)))
-        if linsolver in ("auto", "band"):
+        if linsolver == "gmres":
+            from sksundae.ida import IDAJacTimes, IDAPrecond
+
+            self._setup_krylov()
+            opts.update(linsolver="gmres", krylov_dim=5,
+                        precond=IDAPrecond(self._psetup, self._psolve),
+                        jactimes=IDAJacTimes(self._jtsetup, self._jtsolve))
+            self.linsolver = "gmres+exact-newton-precond"
+        elif linsolver in ("auto", "band"):
             lb, ub = self.layout.bandwidths
             self._data = np.zeros(self.pattern.nnz)
             opts.update(linsolver="band", lband=lb, uband=ub, jacfn=self._jac_band)
@@ -125,6 +133,52 @@ class IDASystem(ResidualSystem):
         with warnings.catch_warnings():  # "custom sparse Jacobian ignored": we give jacfn
             warnings.simplefilter("ignore", UserWarning)
             return IDA(self._resfn, **opts)
+
+    # ---------------------------------------------------------------- Krylov path
+    def _setup_krylov(self) -> None:
+        from .precond import csc_matvec, newton_setup, newton_solve
+
+        nbd, nt = self.iv.size, self.ith.size
+        self._Ab = np.zeros_like(self.Mb)
+        self._Lb = np.zeros_like(self.Mb)
+        self._Db = np.zeros(nbd)
+        self._At = np.zeros_like(self.Mt)
+        self._Lt = np.zeros_like(self.Mt)
+        self._Dt = np.zeros(nt)
+        self._gu = np.zeros(nbd)
+        self._gth = np.zeros(nt)
+        self._grads = np.zeros((3, 4))
+        self._ysetup = np.zeros(self.layout.size)
+        self._jdata = np.zeros(self.pattern.nnz)
+        self._cj_setup = 1.0
+        self._newton_setup = kernel_for(newton_setup, self.scene)
+        self._newton_solve = newton_solve
+        self._csc_matvec = csc_matvec
+        self.n_psetup = self.n_psolve = 0
+
+    def _psetup(self, t, y, yp, res, cj):
+        self.n_psetup += 1
+        self._ysetup[:] = y
+        self._cj_setup = cj
+        self._newton_setup(y, cj, self.pstar(t), self.params, self.lam, self.Mb, self.Kb,
+                           self.Mt, self.Kt, self.iv, self.ith, self.iq, self._Ab, self._Lb,
+                           self._Db, self._At, self._Lt, self._Dt, self._gu, self._gth,
+                           self._grads)
+
+    def _psolve(self, t, y, yp, res, rvec, zvec, cj, delta):
+        self.n_psolve += 1
+        self._newton_solve(rvec, zvec, self._ysetup, self._cj_setup, self.params, self.Mb,
+                           self.Kb, self.wint, self.iu, self.iv, self.ith, self.iq, self.iz,
+                           self._Lb, self._Db, self._Lt, self._Dt, self._gu, self._gth,
+                           self._grads, self.layout.energy)
+
+    def _jtsetup(self, t, y, yp, res, cj):
+        self.n_jac += 1
+        self.jacobian(t, y, cj, self._jdata)
+
+    def _jtsolve(self, t, y, yp, res, v, Jv, cj):
+        P = self.pattern
+        self._csc_matvec(self._jdata, P.indices, P.indptr, v, Jv)
 
     def event_function(self):
         """Root functions for IDA: the terminal root ω = stop_omega (ω decreasing)."""
@@ -163,7 +217,10 @@ class IDASystem(ResidualSystem):
         return u, th
 
     def stats(self, solver):
-        return {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
-                "residual_evals": self.n_res, "jacobian_evals": self.n_jac,
-                "linear_solves": self.n_res, "linear_solver": self.linsolver,
-                "unknowns": self.layout.size}
+        out = {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
+               "residual_evals": self.n_res, "jacobian_evals": self.n_jac,
+               "linear_solves": self.n_res, "linear_solver": self.linsolver,
+               "unknowns": self.layout.size}
+        if self.linsolver.startswith("gmres"):
+            out.update(preconditioner_setups=self.n_psetup, linear_solves=self.n_psolve)
+        return out
