@@ -45,6 +45,22 @@ def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
     return scene.replace(**changes) if changes else scene
 
 
+def _validate(args) -> int:
+    import importlib.util
+
+    report = Path(__file__).resolve().parents[1] / "validation" / "report.py"
+    if not report.exists():
+        raise BrakeMolError(f"{report}: not found; 'validate' needs the source checkout "
+                            "(pip install -e .)")
+    spec = importlib.util.spec_from_file_location("brake_mol_report", report)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    argv = (["--quick"] if args.quick else []) + (["--outdir", args.outdir] if args.outdir else []) \
+        + (["--only", args.only] if args.only else [])
+    status = mod.main(argv)
+    return 0 if all(s.startswith("ok") for s in status.values()) else 1
+
+
 def parse_values(text: str):
     """'start:stop:num' → num evenly spaced values; 'a,b,c' → those values."""
     import numpy as np
@@ -124,6 +140,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--csv", metavar="FILE.csv",
                     help="append each finished point here; a rerun skips the points it holds")
     sw.add_argument("--plot", metavar="FILE.png", help="plot T* against PARAM")
+    va = sub.add_parser("validate", help="regenerate validation/REPORT.md (figures, tables)")
+    va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
+    va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")
+    va.add_argument("--only", help="comma list of section scripts")
     st = sub.add_parser("stop-time", help="print the stopping time T* (inf: not stopped by t_end)",
                         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     common(st)
@@ -136,6 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         from .solvers import simulate, stopping_time
 
+        if args.command == "validate":
+            return _validate(args)
         scene = load_scene(args.scene, args.set)
         opts = _method_options(args)
         if args.command == "run":

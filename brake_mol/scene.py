@@ -266,6 +266,17 @@ class Scene:
             return cls(n_elements=10, t_end=600.0)
         raise SceneError(f"paper example {n!r}: the paper has examples 1, 2, 3 and 4")
 
+    def preset(self, name: str) -> "Scene":
+        """This scene with the model choices of a named preset (see :data:`PRESETS`).
+
+        The presets encode what ``validation/scene_needs.py`` measures: the stopping time needs
+        no wheel temperature field and little mesh; the exact switching friction removes the
+        O(ε) model error of the regularisation.
+        """
+        if name not in PRESETS:
+            raise SceneError(f"preset {name!r}: must be one of {', '.join(map(repr, PRESETS))}")
+        return self.replace(**PRESETS[name])
+
     def replace(self, **changes: Any) -> "Scene":
         """A copy with some fields changed (validated like a new Scene)."""
         names = {f.name for f in fields(self)}
@@ -375,6 +386,17 @@ class Scene:
             return base.replace(**data)
         except SceneError as exc:
             raise SceneError(f"{where}: {exc}") from None
+
+
+#: Named model choices (:meth:`Scene.preset`), from the measurements of the validation report.
+PRESETS: dict[str, dict[str, Any]] = {
+    # T* to about 0.2 % (Example 1: 10 elements vs converged), fastest sweeps (the paper's mesh)
+    "stop-time-fast": {"n_elements": 10, "wheel_model": "none"},
+    # T* to about 0.02 %, exact stick–slip
+    "stop-time": {"n_elements": 40, "wheel_model": "none", "friction": "switching"},
+    # the paper's figures: fine mesh for the tip fields
+    "figures": {"n_elements": 1000},
+}
 
 
 def _check_p_star(ps: Any) -> PStar:

@@ -1,0 +1,64 @@
+"""Each validation section runs in its quick configuration and writes its figure and table;
+the report stitches them; the verdicts it prints are computed, not copied."""
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+VALIDATION = Path(__file__).resolve().parents[1] / "validation"
+sys.path.insert(0, str(VALIDATION))
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, VALIDATION / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_fig03_08_quick(tmp_path):
+    res = load("fig03_08_examples").main(["--quick", "--outdir", str(tmp_path)])
+    for f in ("fig03_05_example1.png", "fig06_08_example2.png", "fig03_08_examples.csv",
+              "fig03_08_examples.md"):
+        assert (tmp_path / f).stat().st_size > 200
+    verdicts = {r["claim"]: r["verdict"] for r in res["claims"][1]}
+    assert verdicts["ω falls almost linearly"] == "reproduced"
+    ida = [r for r in res["numbers"] if r["method"] == "ida"]
+    assert all(r["energy_mismatch"] < 1e-4 for r in ida)
+    plus = [r for r in res["numbers"] if r["method"] == "paper-sign+1" and r["example"] == 1][0]
+    assert plus["energy_mismatch"] > 0.1  # the permanent-slip sign creates energy in Example 1
+
+
+def test_fig09_10_quick(tmp_path):
+    res = load("fig09_10_sweeps").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
+    for f in ("fig09_stop_time_vs_pstar.png", "fig10_stop_time_vs_omega0.png",
+              "fig09_10_sweeps.md", "fig09_sweep.csv", "fig09_error_bars.csv"):
+        assert (tmp_path / f).stat().st_size > 100
+    assert res["fig10_r2"] > 0.98
+    for r in res["fig09"]["bars"]:
+        assert r["tolerance"] < 1e-4 * r["T*_10"]
+
+
+def test_stability_map_quick(tmp_path):
+    res = load("stability_map").main(["--quick", "--outdir", str(tmp_path)])
+    assert (tmp_path / "stability_map.png").stat().st_size > 1000
+    assert res["agree"] == len(res["grid"])  # the modal prediction holds on every run
+    assert any(r["observed"] == "blew up" for r in res["grid"])
+    assert "time-out" in res["rk"][0]["outcome (1 s of Example 1, rtol 1e-6)"]
+
+
+def test_scene_needs_quick(tmp_path):
+    res = load("scene_needs").main(["--quick", "--outdir", str(tmp_path)])
+    rows = {(r["case"], r["variant"]): r for r in res["rows"]}
+    # thermal expansion raises the pressure and shortens T* in Example 1
+    assert rows[("Example 1", "no thermal expansion (α = 0 in p)")]["ΔT*/T*"] > 0.05
+
+
+def test_report_stitches_sections(tmp_path):
+    status = load("report").main(["--quick", "--outdir", str(tmp_path), "--only",
+                                  "scene_needs,bench_paper_step"])
+    assert all(s.startswith("ok") for s in status.values()), status
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "What a scene needs" in text and "Paper scheme: cost per step" in text
