@@ -105,7 +105,9 @@ def main(argv=None) -> dict:
     ap = parser(__doc__)
     args = ap.parse_args(argv)
     out = Path(args.outdir)
-    n, rtol = (20, 1e-6) if args.quick else (1000, 1e-8)
+    # 1000 elements: rtol 1e-6 (tighter tolerances get expensive on this mesh, see the
+    # work-precision section); the tip fields are mesh-converged there
+    n, rtol = (20, 1e-6) if args.quick else (1000, 1e-6)
     result = {}
     numbers, lines = [], ["# Figures 3–8: Examples 1 and 2", ""]
     for example, fig, claims in ((1, "fig03_05_example1.png", claims_example1),

@@ -47,6 +47,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--outdir", default=None)
     ap.add_argument("--only", default=None, help="comma list of section modules")
+    ap.add_argument("--stitch", action="store_true",
+                    help="do not run anything: stitch the sections' existing Markdown")
     args = ap.parse_args(argv)
     out = Path(args.outdir) if args.outdir else (HERE / "quick" if args.quick else HERE)
     out.mkdir(parents=True, exist_ok=True)
@@ -56,7 +58,8 @@ def main(argv=None) -> dict:
         t0 = time.perf_counter()
         print(f"== {name}", flush=True)
         try:
-            load(name).main(argf(out) + (["--quick"] if args.quick else []))
+            if not args.stitch:
+                load(name).main(argf(out) + (["--quick"] if args.quick else []))
             md = (out / MD.get(name, f"{name}.md")).read_text()
             status[name] = f"ok ({time.perf_counter() - t0:.0f} s)"
         except Exception as exc:  # noqa: BLE001 - a failed section is reported, not hidden

@@ -386,7 +386,10 @@ class ResidualSystem:
         sc[self.iu[0::2]] = r["u"]
         sc[self.iu[1::2]] = 1.5 * r["u"]
         sc[self.iv[0::2]] = r["v"]
-        sc[self.iv[1::2]] = 1.5 * r["v"]
+        # rotation rates: on fine meshes the overdamped high modes carry large, irrelevant
+        # slope velocities; an absolute tolerance of rtol·v_ref on them stalls the step size
+        # (measured: 3758 → 1233 steps on 400 elements at rtol 1e-8), so it grows with n
+        sc[self.iv[1::2]] = 1.5 * max(1.0, self.scene.n_elements / 100.0) * r["v"]
         sc[self.ith] = r["theta"]
         sc[self.iq] = r["theta"]
         if L.energy:
