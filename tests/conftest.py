@@ -1,4 +1,7 @@
+import importlib.util
 import math
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -22,3 +25,16 @@ def rigid_beam_stop_time(scene: bm.Scene) -> float:
 @pytest.fixture
 def rigid_scene():
     return rigid_beam_scene()
+
+
+VALIDATION = Path(__file__).resolve().parents[1] / "validation"
+
+
+def load_validation(name: str):
+    """Import a script of validation/ as a module (they are not part of the package)."""
+    if str(VALIDATION) not in sys.path:
+        sys.path.insert(0, str(VALIDATION))
+    spec = importlib.util.spec_from_file_location(name, VALIDATION / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -1,18 +1,9 @@
 """The benchmark scripts in validation/ run on a tiny case and write their tables and figures."""
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 
-VALIDATION = Path(__file__).resolve().parents[1] / "validation"
-
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, VALIDATION / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from conftest import load_validation as load
 
 
 def test_bench_paper_step_quick(tmp_path):

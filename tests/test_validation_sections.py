@@ -1,21 +1,10 @@
 """Each validation section runs in its quick configuration and writes its figure and table;
 the report stitches them; the verdicts it prints are computed, not copied."""
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
-VALIDATION = Path(__file__).resolve().parents[1] / "validation"
-sys.path.insert(0, str(VALIDATION))
-
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, VALIDATION / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from conftest import load_validation as load
 
 
 def test_fig03_08_quick(tmp_path):

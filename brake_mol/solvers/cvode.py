@@ -23,7 +23,7 @@ import scipy.linalg as sl
 from sksundae.cvode import CVODE, CVODEPrecond
 
 from ..fem import BeamFEM, HeatFEM
-from ..physics import friction_parameters, kernel_for, reference_scales
+from ..physics import calls_mu_law, friction_parameters, kernel_for, reference_scales
 from .residual import (P_C2, P_D, P_GAMMA, P_H, P_J, P_KB, atol_vector, friction_state,
                        kernel_parameters)
 
@@ -40,12 +40,10 @@ def modal_bases(n_elements: int):
 
 
 @nb.njit(cache=True)
-def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt):
-    """y' = f(y) in the modal coordinates."""
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    h = params[P_H]
-    ia, ib, ic = 4, 4 + m, 4 + 2 * m
+@calls_mu_law
+def _modal_friction(y, pstar, params, lam, phi, psi, what, m, nt):
+    """friction_state at the tip values v_0 = φ·b, θ_0 = ψ·c, ∫θ = ŵ·c of a modal state."""
+    ib, ic = 4 + m, 4 + 2 * m
     v0 = 0.0
     for k in range(m):
         v0 += phi[k] * y[ib + k]
@@ -54,8 +52,17 @@ def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt):
     for j in range(nt):
         th0 += psi[j] * y[ic + j]
         q0 += what[j] * y[ic + j]
-    s = h * y[OMEGA] - v0
-    F, dF, Pf, dP, r, dr, p = friction_state(s, th0, q0, y[XI], pstar, params, lam)
+    return friction_state(params[P_H] * y[OMEGA] - v0, th0, q0, y[XI], pstar, params, lam)
+
+
+@nb.njit(cache=True)
+def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt):
+    """y' = f(y) in the modal coordinates."""
+    c2 = params[P_C2]
+    dc2 = params[P_D] * c2
+    h = params[P_H]
+    ia, ib, ic = 4, 4 + m, 4 + 2 * m
+    F, dF, Pf, dP, r, dr, p = _modal_friction(y, pstar, params, lam, phi, psi, what, m, nt)
     yp[OMEGA] = -h * F / params[P_J]
     yp[XI] = r
     yp[EF] = Pf
@@ -83,16 +90,7 @@ def precond_setup(y, gamma, pstar, params, lam, lam_b, phi, kap, psi, what, m, n
     h = params[P_H]
     N = y.size
     ib, ic = 4 + m, 4 + 2 * m
-    v0 = 0.0
-    for k in range(m):
-        v0 += phi[k] * y[ib + k]
-    th0 = 0.0
-    q0 = 0.0
-    for j in range(nt):
-        th0 += psi[j] * y[ic + j]
-        q0 += what[j] * y[ic + j]
-    s = h * y[OMEGA] - v0
-    F, dF, Pf, dP, r, dr, p = friction_state(s, th0, q0, y[XI], pstar, params, lam)
+    F, dF, Pf, dP, r, dr, p = _modal_friction(y, pstar, params, lam, phi, psi, what, m, nt)
     # Vt rows: gradient of (F, r, Pf) w.r.t. y via s = hω − φ·b, θ0 = ψ·c, q0 = ŵ·c, ξ
     Vt = np.zeros((3, N))
     grads = (dF, dr, dP)

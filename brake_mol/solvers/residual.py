@@ -154,13 +154,7 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
             acc = 0.0
             for c in range(2):
                 i = 2 * j + c
-                kv = Kb[0, i] * y[iv[i]]
-                for k in range(1, bw + 1):
-                    if i + k < nbd:
-                        kv += Kb[k, i] * y[iv[i + k]]
-                    if i - k >= 0:
-                        kv += Kb[k, i - k] * y[iv[i - k]]
-                acc += y[iv[i]] * kv
+                acc += y[iv[i]] * _kv_row(Kb, y, iv, i)
             nxt = y[iz[j + 1]] if j + 1 < nt else 0.0
             res[iz[j]] = y[iz[j]] - nxt - dc2 * acc
 
@@ -226,14 +220,22 @@ def _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy):
                     kim = _band_entry(Kb, i, m)
                     val += y[iv[i]] * kim
                     if i == m:
-                        kv = Kb[0, i] * y[iv[i]]
-                        for k in range(1, bw + 1):
-                            if i + k < nbd:
-                                kv += Kb[k, i] * y[iv[i + k]]
-                            if i - k >= 0:
-                                kv += Kb[k, i - k] * y[iv[i - k]]
-                        val += kv
+                        val += _kv_row(Kb, y, iv, i)
                 data[pos_z[j, m - lo]] -= dc2 * val
+
+
+@nb.njit(cache=True)
+def _kv_row(Kb, y, iv, i):
+    """(K_b v)_i with v = y[iv] and K_b in lower band storage."""
+    bw = Kb.shape[0] - 1
+    nbd = iv.size
+    kv = Kb[0, i] * y[iv[i]]
+    for k in range(1, bw + 1):
+        if i + k < nbd:
+            kv += Kb[k, i] * y[iv[i + k]]
+        if i - k >= 0:
+            kv += Kb[k, i - k] * y[iv[i - k]]
+    return kv
 
 
 @nb.njit(cache=True)
