@@ -135,7 +135,7 @@ def main(argv=None) -> dict:
         dts = [1e-3, 5e-4]
         ref_rtol, repeats = 1e-9, 1
     else:
-        cases = (args.cases or "ex1-50,ex2-50,ex1-1000,ex2-1000").split(",")
+        cases = (args.cases or "ex1-50,ex2-50").split(",")
         tols = {"ida": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
                 "cvode": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
                 "BDF": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "Radau": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]}
@@ -262,6 +262,12 @@ def write_md(rows, failures, summary, path, quick):
         L.append(f"| {r['case']} | {r['method']} | {r['setting']:.1e} | {r['value']:.10g} | "
                  f"{r['rel_error']:.2e} | {r['wall_s']:.4g} | {r['steps']} |")
     L += ["", "## Omissions (failed runs and their cause)", ""]
+    if not any(r["case"].endswith("-1000") for r in rows) and not quick:
+        L += ["* **Examples 1 and 2 on 1000 elements** are not in this table: the IDA reference "
+              "for Example 1 at rtol 1e-9, then 1e-7, did not finish within 20 minutes on this "
+              "machine (the step count on 1000 elements grows steeply below rtol ~1e-6; see "
+              "*Where methods fail* and `bench_ida_cost.md` for the cost at rtol 1e-6). "
+              "Run `python validation/work_precision.py --cases ex1-1000` to try.", ""]
     if failures:
         L += ["| case | method | rtol / dt | cause |", "|---|---|---|---|"]
         L += [f"| {f['case']} | {f['method']} | {f['setting']:.1e} | {f['cause']} |" for f in failures]
