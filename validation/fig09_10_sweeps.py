@@ -49,14 +49,22 @@ def error_bars(scene, param, values, rtol):
     return rows
 
 
-def jumps(values, T, factor=8.0):
-    """Indices i where |T[i+1] − T[i]| is far above the typical step of the curve."""
-    d = np.abs(np.diff(T))
-    ok = np.isfinite(d)
-    if ok.sum() < 3:
-        return []
-    typical = np.median(d[ok])
-    return [int(i) for i in np.flatnonzero(ok & (d > factor * typical) & (d > 0.05 * np.nanmedian(T)))]
+def jumps(values, T, factor=5.0):
+    """Indices i where T[i+1] − T[i] stands out from the local steps of the curve.
+
+    A jump: |ΔT_i| more than ``factor`` times the median |ΔT| of its six neighbours and more
+    than 2 % of T — a discontinuity, not the steep but smooth part of the curve.
+    """
+    d = np.diff(T)
+    out = []
+    for i in range(d.size):
+        if not np.isfinite(d[i]):
+            continue
+        nb = np.abs(np.concatenate([d[max(0, i - 3):i], d[i + 1:i + 4]]))
+        nb = nb[np.isfinite(nb)]
+        if nb.size and abs(d[i]) > factor * np.median(nb) and abs(d[i]) > 0.02 * abs(T[i]):
+            out.append(i)
+    return out
 
 
 def main(argv=None) -> dict:
@@ -110,7 +118,7 @@ def main(argv=None) -> dict:
         write_csv(rows, out / f"{name}_sweep.csv")
         J10, Jfine = jumps(vals, coarse.stop_times), jumps(vals, conv.stop_times)
         jump_rows = []
-        for i in J10[:8]:
+        for i in J10[:12]:
             m0, k0 = stop_mode(scene.replace(**{param: float(vals[i])}))
             m1, k1 = stop_mode(scene.replace(**{param: float(vals[i + 1])}))
             near = any(abs(j - i) <= 2 for j in Jfine)
@@ -134,8 +142,8 @@ def main(argv=None) -> dict:
             fin = np.isfinite(coarse.stop_times)
             dec = np.sum(np.diff(coarse.stop_times[fin]) > 0)
             lines += [f"T*(p*) is not monotone: it rises in {dec} of {fin.sum() - 1} steps of p* "
-                      "(\"larger p* does not always stop sooner\"). Jumps (steps more than 8× the "
-                      "median step):", "", *table(jump_rows), "",
+                      "(\"larger p* does not always stop sooner\"). Jumps (a step more than 5× "
+                      "its neighbours' and more than 2 % of T*):", "", *table(jump_rows), "",
                       "A jump happens where one more stick–slip cycle fits (or no longer fits) "
                       "before ω reaches stop_omega: T* is then a discontinuous function of p*.", ""]
         else:
