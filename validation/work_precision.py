@@ -52,15 +52,26 @@ def answer(sol: bm.Solution, quantity: str) -> float:
     return sol.scene.omega0 - float(sol.omega[-1])
 
 
+# the time series ω(t), u(0,t) are compared on this grid (within the first 3 s of both cases)
+GRID = np.linspace(0.0, 3.0, 61)
+
+
+def series(sol):
+    """(ω, u(0,t)) interpolated on GRID (the outputs hit GRID exactly for every method)."""
+    return (np.interp(GRID, sol.t, sol.omega), np.interp(GRID, sol.t, sol.tip_displacement))
+
+
 def run_sundials(scene, method, rtol, quantity):
-    sol = bm.simulate(scene, method=method, rtol=rtol, t_eval=[0.0, scene.t_end], fields=False,
+    t_eval = np.unique(np.concatenate([GRID, [scene.t_end]]))
+    sol = bm.simulate(scene, method=method, rtol=rtol, t_eval=t_eval, fields=False,
                       energy=False)
-    return answer(sol, quantity), sol.stats.get("steps")
+    return answer(sol, quantity), sol.stats.get("steps"), series(sol)
 
 
 def run_paper(scene, dt, quantity):
-    sol = bm.simulate(scene, method="paper", dt=dt, fields=False, save_every=10**9)
-    return answer(sol, quantity), sol.stats["steps"]
+    sol = bm.simulate(scene, method="paper", dt=dt, fields=False,
+                      save_every=max(1, int(round((GRID[1] - GRID[0]) / dt))))
+    return answer(sol, quantity), sol.stats["steps"], series(sol)
 
 
 def run_scipy(scene, method, rtol, quantity, time_limit):
@@ -99,16 +110,20 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
         return y[0] - scene.stop_omega
 
     stop.terminal, stop.direction = True, -1
+    atol = S.atol_vector(rtol, None)
+    atol = np.where(np.isfinite(atol) & (atol < 1e29), atol, 1.0)
+    extra = {} if method == "LSODA" else {"jac_sparsity": pattern}
     sol = solve_ivp(f, (0.0, scene.t_end), S.initial_state(), method=method, rtol=rtol,
-                    atol=np.where(np.isfinite(S.atol_vector(rtol, None)) &
-                                  (S.atol_vector(rtol, None) < 1e29), S.atol_vector(rtol, None), 1.0),
-                    jac_sparsity=pattern,
-                    events=stop if quantity == "T*" else None)
+                    atol=atol, events=stop if quantity == "T*" else None, dense_output=True,
+                    **extra)
     if sol.status < 0:
         raise RuntimeError(sol.message)
+    Y = sol.sol(GRID)
+    ser = (Y[0], S.phi @ Y[4:4 + S.m])
+    steps = sol.t.size - 1
     if quantity == "T*":
-        return (float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf), sol.t.size - 1
-    return scene.omega0 - float(sol.y[0, -1]), sol.t.size - 1
+        return (float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf), steps, ser
+    return scene.omega0 - float(sol.y[0, -1]), steps, ser
 
 
 def timed(fn, repeats):
@@ -131,14 +146,16 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     if args.quick:
         cases = ["ex1-10"]
-        tols = {"ida": [1e-4, 1e-8], "cvode": [1e-6, 1e-8], "BDF": [1e-4], "Radau": []}
+        tols = {"ida": [1e-4, 1e-8], "cvode": [1e-6, 1e-8], "BDF": [1e-4], "Radau": [],
+                "LSODA": []}
         dts = [1e-3, 5e-4]
         ref_rtol, repeats = 1e-9, 1
     else:
-        cases = (args.cases or "ex1-50,ex2-50").split(",")
+        cases = (args.cases or "ex1-10,ex1-50,ex2-50").split(",")
         tols = {"ida": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
                 "cvode": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
-                "BDF": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "Radau": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]}
+                "BDF": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "Radau": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
+                "LSODA": [1e-4, 1e-6, 1e-8]}
         dts = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
         ref_rtol, repeats = 1e-11, 3
     rows, failures = [], []
@@ -151,7 +168,7 @@ def main(argv=None) -> dict:
         # the reference there is rtol 1e-7, so errors below ~1e-6 are not resolved
         rr = 1e-7 if (big and not args.quick) else ref_rtol
         bm.simulate(scene.replace(t_end=0.01), method="ida")  # warm the caches
-        ref, _ = run_sundials(scene, "ida", rr, quantity)
+        ref, _, ref_series = run_sundials(scene, "ida", rr, quantity)
         print(f"{case}: reference {quantity} = {ref!r} (ida rtol {rr:g})", flush=True)
         jobs = []
         ida_tols = tols["ida"][:3] if big else tols["ida"]
@@ -161,14 +178,14 @@ def main(argv=None) -> dict:
             jobs.append(("cvode", tol, lambda s=scene, t=tol: run_sundials(s, "cvode", t, quantity)))
         for dt in (dts[:2] if big else dts):
             jobs.append(("paper", dt, lambda s=scene, d=dt: run_paper(s, d, quantity)))
-        for meth in ("BDF", "Radau"):
+        for meth in ("BDF", "Radau", "LSODA"):
             for tol in (tols[meth][:1] if big else tols[meth]):
                 jobs.append((f"scipy-{meth}", tol, lambda s=scene, m=meth, t=tol:
                              run_scipy(s, m, t, quantity,
                                        args.time_limit / 2 if big else args.time_limit)))
         for method, setting, fn in jobs:
             try:
-                wall, (value, steps) = timed(fn, 1 if method.startswith("scipy") or big else repeats)
+                wall, (value, steps, ser) = timed(fn, 1 if method.startswith("scipy") or big else repeats)
             except Exception as exc:  # noqa: BLE001 - every failure is listed with its cause
                 failures.append({"case": case, "method": method, "setting": setting,
                                  "cause": f"{type(exc).__name__}: {exc}"})
@@ -178,13 +195,17 @@ def main(argv=None) -> dict:
             if not math.isfinite(value):
                 failures.append({"case": case, "method": method, "setting": setting,
                                  "cause": f"wrong answer: {quantity} = inf (wheel did not stop)"})
+            e_om = float(np.max(np.abs(ser[0] - ref_series[0])) / scene.omega0)
+            e_u = float(np.max(np.abs(ser[1] - ref_series[1])) / np.max(np.abs(ref_series[1])))
             rows.append({"case": case, "quantity": quantity, "method": method,
-                         "setting": setting, "value": value, "rel_error": err, "wall_s": wall,
+                         "setting": setting, "value": value, "rel_error": err,
+                         "omega_series_error": e_om, "u_tip_series_error": e_u, "wall_s": wall,
                          "steps": steps})
             print(f"  {method:12s} {setting:8.1e}  {quantity} = {value:.10g}  err {err:.2e}  "
                   f"{wall:.3f} s  steps {steps}", flush=True)
             with open(out.with_suffix(".partial.csv"), "a") as fh:  # nothing is lost
-                fh.write(f"{case},{method},{setting},{value!r},{err!r},{wall!r},{steps}\n")
+                fh.write(f"{case},{method},{setting},{value!r},{err!r},{e_om!r},{e_u!r},"
+                         f"{wall!r},{steps}\n")
     with open(out.with_suffix(".csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -218,23 +239,27 @@ def plot(rows, cases, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(cases), figsize=(5 * len(cases), 4.2), squeeze=False)
-    marks = {"ida": "o-", "cvode": "s-", "paper": "^-", "scipy-BDF": "v-", "scipy-Radau": "d-"}
-    for ax, case in zip(axes.flat, cases):
-        for m, mk in marks.items():
-            pts = sorted((r["wall_s"], max(r["rel_error"], 1e-16)) for r in rows
-                         if r["case"] == case and r["method"] == m and math.isfinite(r["rel_error"]))
-            if pts:
-                ax.loglog([p[1] for p in pts], [p[0] for p in pts], mk, label=m, ms=4)
+    fig, axes = plt.subplots(2, len(cases), figsize=(5 * len(cases), 8), squeeze=False)
+    marks = {"ida": "o-", "cvode": "s-", "paper": "^-", "scipy-BDF": "v-", "scipy-Radau": "d-",
+             "scipy-LSODA": "p-"}
+    for col, case in enumerate(cases):
         q = next(r["quantity"] for r in rows if r["case"] == case)
-        ax.set_xlabel(f"relative error of {q}")
-        ax.set_ylabel("wall time [s] (min of repeats)")
-        ax.set_title(case.replace("ex", "Example ").replace("-", ", ") + " elements")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.invert_xaxis()
-        ax.legend(fontsize=8)
+        for row, (key, label) in enumerate((("rel_error", f"relative error of {q}"),
+                                            ("u_tip_series_error", "max error of u(0,t), t ≤ 3 (rel.)"))):
+            ax = axes[row, col]
+            for m, mk in marks.items():
+                pts = sorted((r["wall_s"], max(r[key], 1e-16)) for r in rows
+                             if r["case"] == case and r["method"] == m and math.isfinite(r[key]))
+                if pts:
+                    ax.loglog([p[1] for p in pts], [p[0] for p in pts], mk, label=m, ms=4)
+            ax.set_xlabel(label)
+            ax.set_ylabel("wall time [s] (min of repeats)")
+            ax.set_title(case.replace("ex", "Example ").replace("-", ", ") + " elements")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.invert_xaxis()
+            ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
@@ -256,11 +281,14 @@ def write_md(rows, failures, summary, path, quick):
         L.append(f"| {case} | {target:g} | {f(t['ida'])} | {f(t['cvode'])} | {f(t['paper'])} | "
                  f"{f(t['scipy-BDF'])} | {f(t['scipy-Radau'])} | {ratio(t['scipy-BDF'], t['ida'])} | "
                  f"{ratio(t['paper'], t['ida'])} |")
-    L += ["", "## All runs", "", "| case | method | rtol / dt | value | rel. error | wall [s] | steps |",
-          "|---|---|---|---|---|---|---|"]
+    L += ["", "## All runs", "", "Series errors: max over t ∈ [0, 3] of |ω − ω_ref| / ω0 and of "
+          "|u(0,t) − u_ref| / max|u_ref|.", "",
+          "| case | method | rtol / dt | value | rel. error | ω(t) error | u(0,t) error | wall [s] | steps |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         L.append(f"| {r['case']} | {r['method']} | {r['setting']:.1e} | {r['value']:.10g} | "
-                 f"{r['rel_error']:.2e} | {r['wall_s']:.4g} | {r['steps']} |")
+                 f"{r['rel_error']:.2e} | {r['omega_series_error']:.2e} | "
+                 f"{r['u_tip_series_error']:.2e} | {r['wall_s']:.4g} | {r['steps']} |")
     L += ["", "## Omissions (failed runs and their cause)", ""]
     if not any(r["case"].endswith("-1000") for r in rows) and not quick:
         L += ["* **Examples 1 and 2 on 1000 elements** are not in this table: the IDA reference "
