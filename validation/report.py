@@ -61,7 +61,8 @@ def main(argv=None) -> dict:
             if not args.stitch:
                 load(name).main(argf(out) + (["--quick"] if args.quick else []))
             md = (out / MD.get(name, f"{name}.md")).read_text()
-            status[name] = f"ok ({time.perf_counter() - t0:.0f} s)"
+            status[name] = "ok (stitched from its last run)" if args.stitch else \
+                f"ok ({time.perf_counter() - t0:.0f} s)"
         except Exception as exc:  # noqa: BLE001 - a failed section is reported, not hidden
             md = f"# {title}\n\n**This section failed:** `{type(exc).__name__}: {exc}`\n\n```\n" \
                  f"{traceback.format_exc()[-3000:]}\n```\n"

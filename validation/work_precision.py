@@ -143,7 +143,15 @@ def main(argv=None) -> dict:
     ap.add_argument("--cases", default=None)
     ap.add_argument("--time-limit", type=float, default=120.0, help="per run, seconds")
     ap.add_argument("--out", default=str(HERE / "work_precision"))
+    ap.add_argument("--replot", action="store_true", help="redraw the PNG from the CSV only")
     args = ap.parse_args(argv)
+    if args.replot:
+        with open(Path(args.out).with_suffix(".csv")) as fh:
+            rows = [{k: (v if k in ("case", "quantity", "method") else float(v))
+                     for k, v in r.items()} for r in csv.DictReader(fh)]
+        cases = list(dict.fromkeys(r["case"] for r in rows))
+        plot(rows, cases, Path(args.out).with_suffix(".png"))
+        return {"rows": rows}
     if args.quick:
         cases = ["ex1-10"]
         tols = {"ida": [1e-4, 1e-8], "cvode": [1e-6, 1e-8], "BDF": [1e-4], "Radau": [],
@@ -248,10 +256,11 @@ def plot(rows, cases, path):
                                             ("u_tip_series_error", "max error of u(0,t), t ≤ 3 (rel.)"))):
             ax = axes[row, col]
             for m, mk in marks.items():
-                pts = sorted((r["wall_s"], max(r[key], 1e-16)) for r in rows
+                # joined in the order of the tolerance (or Δt) sequence, loosest first
+                pts = sorted((-r["setting"], r["wall_s"], max(r[key], 1e-16)) for r in rows
                              if r["case"] == case and r["method"] == m and math.isfinite(r[key]))
                 if pts:
-                    ax.loglog([p[1] for p in pts], [p[0] for p in pts], mk, label=m, ms=4)
+                    ax.loglog([p[2] for p in pts], [p[1] for p in pts], mk, label=m, ms=4)
             ax.set_xlabel(label)
             ax.set_ylabel("wall time [s] (min of repeats)")
             ax.set_title(case.replace("ex", "Example ").replace("-", ", ") + " elements")
