@@ -119,17 +119,23 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
     # u' - v
     for i in range(nbd):
         res[iu[i]] = yp[iu[i]] - y[iv[i]]
-    # beam: M v' + c2 K u + d c2 K v
+    # beam: M v' + K (c² u + d c² v), on gathered contiguous vectors (the interleaved state
+    # would make every band access an indirect load)
     bw = Mb.shape[0] - 1
+    a = np.empty(nbd)
+    w = np.empty(nbd)
     for i in range(nbd):
-        res[iv[i]] = Mb[0, i] * yp[iv[i]] + Kb[0, i] * (c2 * y[iu[i]] + dc2 * y[iv[i]])
+        a[i] = yp[iv[i]]
+        w[i] = c2 * y[iu[i]] + dc2 * y[iv[i]]
+    out = np.empty(nbd)
+    for i in range(nbd):
+        out[i] = Mb[0, i] * a[i] + Kb[0, i] * w[i]
     for k in range(1, bw + 1):
         for i in range(nbd - k):
-            m = Mb[k, i]
-            kk = Kb[k, i]
-            a, b = i + k, i
-            res[iv[a]] += m * yp[iv[b]] + kk * (c2 * y[iu[b]] + dc2 * y[iv[b]])
-            res[iv[b]] += m * yp[iv[a]] + kk * (c2 * y[iu[a]] + dc2 * y[iv[a]])
+            out[i + k] += Mb[k, i] * a[i] + Kb[k, i] * w[i]
+            out[i] += Mb[k, i] * a[i + k] + Kb[k, i] * w[i + k]
+    for i in range(nbd):
+        res[iv[i]] = out[i]
     if stick:
         res[iv[0]] += params[P_J] / (h * h) * yp[iv[0]]
     else:
