@@ -273,16 +273,3 @@ def mu_law_value(scene, s_abs: float, theta_tip: float) -> float:
         return paper_friction(float(s_abs), float(theta_tip), scene.lambda1, scene.lambda2,
                               scene.lambda3)
     return float(scene.friction_law.compiled()[0](float(s_abs), float(theta_tip)))
-
-
-def friction_coefficient(scene, s_abs, theta_tip):
-    """μ(|s|, θ_tip) of a scene, vectorised over numpy arrays (for post-processing)."""
-    import numpy as np
-
-    s_abs = np.asarray(s_abs, dtype=float)
-    theta_tip = np.asarray(theta_tip, dtype=float)
-    if scene.friction_law is None:
-        return 0.5 * scene.lambda1 * np.exp(-scene.lambda2 * s_abs) * (
-            1.0 + np.exp(-scene.lambda3 * theta_tip))
-    mu = scene.friction_law.compiled()[0]
-    return np.vectorize(lambda a, b: mu(float(a), float(b)))(s_abs, theta_tip)

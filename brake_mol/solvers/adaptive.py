@@ -17,9 +17,6 @@ from ..errors import SceneError, SolverError
 from ..scene import Scene
 from ..solution import Solution
 
-_OBS = ("t", "omega", "u_tip", "theta_tip", "xi", "p", "Pf", "s", "kin", "strain", "visc", "fric")
-
-
 def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                       atol: float | None = None, t_eval=None, fields: bool = True,
                       energy: bool = True, linsolver: str = "auto", max_steps: int = 2_000_000,

@@ -25,7 +25,8 @@ def _scatter_dense(data, rows, cols, JJ):
 
 @nb.njit(cache=True)
 def observe_state(y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work):
-    """The recorded quantities of one state (see adaptive._OBS after t)."""
+    """Recorded quantities of one state into out[1:12]: ω, u(0), θ(0), ξ, p, P_f, s,
+    ½vᵀM_b v, ½c²uᵀK_b u, viscous work, frictional work (out[0] is t)."""
     h = params[3]
     s = h * y[OMEGA] - y[iv[0]]
     F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
