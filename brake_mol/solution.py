@@ -69,9 +69,32 @@ class Solution:
     stats: dict[str, Any] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
 
+    wheel: Any = None
+
     def __post_init__(self) -> None:
         if self.field_t is None and self.displacement is not None:
             self.field_t = self.t
+
+    def _wheel_on_t(self, name: str) -> np.ndarray:
+        if self.wheel is None:
+            raise AttributeError(f"{name}: no wheel temperature was computed "
+                                 "(scene.wheel_model = 'none')")
+        return np.interp(self.t, self.wheel.t, getattr(self.wheel, name))
+
+    @property
+    def wheel_contact_temperature(self) -> np.ndarray:
+        """Wheel temperature under the contact patch (patch average, lab frame) on ``t``."""
+        return self._wheel_on_t("contact_temperature")
+
+    @property
+    def wheel_max_temperature(self) -> np.ndarray:
+        """Peak wheel temperature on ``t`` (the bulk temperature for the lumped model)."""
+        return self._wheel_on_t("max_temperature")
+
+    @property
+    def wheel_heat(self) -> np.ndarray:
+        """Heat stored in the wheel, ∫(θ_w − θ_w0) dV, on ``t``."""
+        return self._wheel_on_t("heat")
 
     @property
     def stopped(self) -> bool:

@@ -32,6 +32,19 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     """
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
+    wheel = options.pop("wheel", True)
+    sol = _mechanics(scene, method, options)
+    if wheel and scene.wheel_model != "none":
+        from ..wheel import lumped_wheel, wheel_field
+
+        if sol.t.size < 50:
+            raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
+                             "simulate without t_eval (or with a fine one)")
+        sol.wheel = lumped_wheel(sol) if scene.wheel_model == "lumped" else wheel_field(sol)
+    return sol
+
+
+def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
     if method == "paper":
         from .paper import simulate_paper
 
@@ -53,6 +66,7 @@ def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
     Runs :func:`simulate` without keeping the beam fields.
     """
     options.setdefault("fields", False)
+    options["wheel"] = False  # the wheel temperature does not feed back on T*
     if method == "paper":
         options.setdefault("save_every", 1_000_000_000)
     else:  # outputs at t_end only: SUNDIALS runs its own loop, the root ends it
