@@ -171,6 +171,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
                 plot_solution(sol, args.plot)
                 print(f"wrote {args.plot}")
+                if getattr(sol, "wheel", None) is not None and sol.wheel.model == "field":
+                    from .plotting import plot_wheel_face
+
+                    face = str(Path(args.plot).with_suffix("")) + "_face.png"
+                    plot_wheel_face(sol, face)
+                    print(f"wrote {face}")
         elif args.command == "sweep":
             from .sweep import sweep
 

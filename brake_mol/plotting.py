@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .solution import Solution  # noqa: E402
 
-__all__ = ["plot_solution", "plot_sweep", "PANELS"]
+__all__ = ["plot_solution", "plot_sweep", "plot_wheel_face", "PANELS"]
 
 PANELS = {
     "tip_displacement": ("tip displacement u(0,t)", "Fig 3/6 left"),
@@ -20,6 +20,8 @@ PANELS = {
     "wear": ("wear ξ(t)", "Fig 4/7 right"),
     "frictional_power": ("frictional power P_f(t)", "Fig 5/8"),
     "slip": ("slip rate s = hω − u_t(0)", ""),
+    "wheel_contact_temperature": ("wheel temperature under the patch", ""),
+    "wheel_max_temperature": ("peak wheel temperature", ""),
 }
 
 
@@ -45,6 +47,8 @@ def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | N
     """
     if isinstance(solutions, Solution):
         solutions = [solutions]
+    if all(getattr(s, "wheel", None) is not None for s in solutions):
+        panels = tuple(panels) + ("wheel_contact_temperature", "wheel_max_temperature")
     for p in panels:
         if p not in PANELS:
             raise ValueError(f"panel {p!r}: must be one of {', '.join(PANELS)}")
@@ -107,3 +111,38 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
             fig.savefig(path, dpi=110)
             plt.close(fig)
     return ax
+
+
+def plot_wheel_face(sol: Solution, path=None, times=None):
+    """The wheel's contact face x = 0 in the lab frame at the snapshot times (the hot track
+    painted by the patch), one panel per time."""
+    import numpy as np
+
+    W = sol.wheel
+    if W is None or W.model != "field" or not W.snapshots:
+        raise ValueError("plot_wheel_face needs wheel_model='field' with snapshots")
+    from .wheel import WheelMesh
+
+    mesh = WheelMesh.for_scene(sol.scene)
+    idx = range(len(W.snapshots)) if times is None else [
+        int(np.argmin(np.abs(W.snapshot_t - t))) for t in times]
+    idx = list(idx)
+    fig, axes = plt.subplots(1, len(idx), figsize=(4.2 * len(idx), 4), squeeze=False,
+                             subplot_kw={"projection": "polar"})
+    for ax, i in zip(axes.flat, idx):
+        t = W.snapshot_t[i]
+        angle = float(np.interp(t, W.t, W.angles))
+        face = W.snapshots[i]
+        phi = np.concatenate([mesh.phi, [2 * np.pi]]) + angle  # material → lab
+        r = mesh.r
+        data = np.concatenate([face, face[:, :1]], axis=1)
+        pc = ax.pcolormesh(phi, r, data, shading="gouraud", cmap="inferno")
+        ax.set_title(f"t = {t:.2f}", fontsize=9)
+        ax.set_yticklabels([])
+        fig.colorbar(pc, ax=ax, shrink=0.7)
+    fig.suptitle("wheel contact face (lab frame): θ_w", fontsize=10)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+    return fig

@@ -276,7 +276,7 @@ def lumped_wheel(sol) -> WheelResult:
 
 
 def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
-                snapshot_times=None, substeps: int = 8) -> WheelResult:
+                snapshot_times="auto", substeps: int = 8) -> WheelResult:
     """The wheel's temperature field from a mechanics Solution (staggered, one-way coupling).
 
     Parameters
@@ -288,8 +288,8 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     dt : float, optional
         Time step of BDF2 (default: the patch moves at most a third of its radius per step,
         capped at t/600).
-    snapshot_times : sequence of float, optional
-        Times at which the whole field is kept.
+    snapshot_times : sequence of float, "auto" or None
+        Times at which the contact face is kept ("auto": four evenly spaced, end included).
     substeps : int
         Sub-samples of the patch path per step for the time-averaged load.
     """
@@ -322,6 +322,8 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     theta = np.full(F.mesh.size, s.theta_w0)
     solve1 = F.solver(1.0, dt)            # first step: implicit Euler
     solve2 = F.solver(1.5, dt)            # then BDF2
+    if isinstance(snapshot_times, str):
+        snapshot_times = np.linspace(0.0, t_end, 5)[1:]
     snaps_t = [] if snapshot_times is None else sorted(float(x) for x in snapshot_times)
     out_ct, out_max, out_heat, out_in, out_lost = [], [], [], [0.0], [0.0]
     snapshot_t, snapshots, snap_i = [], [], 0

@@ -93,3 +93,14 @@ def test_simulate_attaches_the_wheel_and_stop_time_skips_it():
     assert sol.wheel.model == "lumped" and sol.wheel_heat[-1] > 0
     with pytest.raises(AttributeError, match="wheel_model"):
         bm.simulate(scene.replace(wheel_model="none"), method="ida").wheel_heat
+
+
+def test_wheel_plots_and_cli(tmp_path):
+    from brake_mol.cli import main
+
+    png = tmp_path / "w.png"
+    assert main(["run", "example1", "--set", "n_elements=10", "--set", "t_end=0.3",
+                 "--set", "wheel_model=field", "--set", "patch_radius=0.02",
+                 "--plot", str(png)]) == 0
+    assert png.stat().st_size > 10_000
+    assert (tmp_path / "w_face.png").stat().st_size > 10_000
