@@ -83,19 +83,13 @@ def contact_pressure(p_star: float, alpha: float, theta_integral: float, delta_w
 
 @nb.njit(cache=True)
 def sgn_eps(s: float, eps: float, kind: int) -> float:
-    """Regularised sign: kind 0 → tanh(s/ε), kind 1 → s/√(s²+ε²), kind 2 → exact sgn,
-    kind 3 → the fixed sign ``eps`` (±1) of a slip phase of the switching method."""
+    """Regularised sign: kind 0 → tanh(s/ε), kind 1 → s/√(s²+ε²), kind 3 → the fixed sign
+    ``eps`` (±1) of a slip phase of the switching method."""
     if kind == 0:
         return math.tanh(s / eps)
     if kind == 1:
         return s / math.sqrt(s * s + eps * eps)
-    if kind == 3:
-        return eps
-    if s > 0.0:
-        return 1.0
-    if s < 0.0:
-        return -1.0
-    return 0.0
+    return eps
 
 
 @nb.njit(cache=True)

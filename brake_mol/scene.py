@@ -306,6 +306,11 @@ class Scene:
                              "finite and >= 0")
         return out
 
+    def p_star_value(self, t: float) -> float:
+        """p*(t) at one time (a number scene returns its constant without evaluation)."""
+        ps = self.p_star
+        return ps if isinstance(ps, float) else float(self.p_star_at(np.array([t]))[0])
+
     @property
     def alpha_eff(self) -> float:
         """α as it enters (2.6): 0 when ``thermal_expansion`` is off."""

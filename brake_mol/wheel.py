@@ -146,10 +146,8 @@ class WheelField:
         self._lam_M = dphi / 6 * (4 + 2 * c)
         self._lam_K = (2 - 2 * c) / dphi
         self.ones = np.ones(m.size)
-        # heat content ∫θ dV = 1ᵀ M θ; Robin surface measure ∫ v dS = robin · 1 / h*
+        # heat content ∫θ dV = 1ᵀ M θ
         self.volume_weights = self.M @ self.ones
-        self.surface_area = float(self.ones @ (self.robin @ self.ones)) / max(scene.h_exchange, 1e-300) \
-            if scene.h_exchange > 0 else _surface(scene, m)
         # disc quadrature of the patch: polar Gauss, area-weighted, fixed in patch coordinates
         # finer than the mesh under the patch, so the load does not alias with the grid
         across = scene.patch_radius / (2 * np.pi * scene.h / nphi)
@@ -220,11 +218,6 @@ class WheelField:
         """θ on the contact face x = 0, shape (rings, sectors), material frame."""
         nr, nphi, nx = self.mesh.shape
         return theta.reshape(nr, nphi, nx)[:, :, -1]
-
-
-def _surface(scene, mesh) -> float:
-    R, r0, hw = mesh.r[-1], mesh.r[0], scene.wheel_thickness
-    return 2 * math.pi * (R * R - r0 * r0) + 2 * math.pi * R * hw
 
 
 @dataclass
@@ -317,8 +310,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
             b += F.patch_load(u[k], a[k], p[k])
         return b / substeps
 
-    amb = s.h_exchange * s.theta_amb * (F.robin @ F.ones) / max(s.h_exchange, 1e-300) \
-        if s.theta_amb != 0.0 else 0.0
+    amb = s.theta_amb * (F.robin @ F.ones)  # h* θ_amb ∫ v dS over the Robin surfaces
     theta = np.full(F.mesh.size, s.theta_w0)
     solve1 = F.solver(1.0, dt)            # first step: implicit Euler
     solve2 = F.solver(1.5, dt)            # then BDF2
@@ -349,8 +341,8 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
             new = solve1(F.M @ theta + dt * b)
         else:
             new = solve2(F.M @ (2.0 * theta - 0.5 * prev) + dt * b)
-        q_in += dt * float(b.sum() - (amb.sum() if not np.isscalar(amb) else 0.0))
-        q_lost += dt * float(F.ones @ (F.robin @ new))
+        q_in += dt * float(b.sum() - amb.sum())
+        q_lost += dt * float(F.ones @ (F.robin @ new) - amb.sum())  # net h*(θ − θ_amb)
         prev, theta = theta, new
         out_in.append(q_in)
         out_lost.append(q_lost)

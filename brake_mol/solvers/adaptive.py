@@ -17,6 +17,22 @@ from ..errors import SceneError, SolverError
 from ..scene import Scene
 from ..solution import Solution
 
+class AttemptCounter:
+    """Counts IDA/CVODE step attempts from the times of the f/F calls: a new t is a new
+    attempt, a t earlier than the last attempt's is a retry after an error-test or
+    convergence failure (scikit-sundae does not report these counters)."""
+
+    attempts = rejected = 0
+    last_t = 0.0
+
+    def count(self, t: float) -> None:
+        if t != self.last_t:
+            if t < self.last_t:
+                self.rejected += 1
+            self.attempts += 1
+            self.last_t = t
+
+
 def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                       atol: float | None = None, t_eval=None, fields: bool = True,
                       energy: bool = True, linsolver: str = "auto", max_steps: int = 2_000_000,

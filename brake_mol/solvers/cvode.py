@@ -24,6 +24,7 @@ from sksundae.cvode import CVODE, CVODEPrecond
 
 from ..fem import BeamFEM, HeatFEM
 from ..physics import calls_mu_law, friction_parameters, kernel_for, reference_scales
+from .adaptive import AttemptCounter
 from .residual import (P_C2, P_D, P_GAMMA, P_H, P_J, P_KB, atol_vector, friction_state,
                        kernel_parameters)
 
@@ -169,7 +170,7 @@ def precond_solve(r, z, gamma, params, lam_b, kap, m, nt, AU, Sinv, Vt, y):
     z[EV] = r[EV] + gamma * 2.0 * dc2 * acc
 
 
-class CVODESystem:
+class CVODESystem(AttemptCounter):
     """A scene in modal coordinates, wired to scikit-sundae's CVODE (BDF, GMRES)."""
 
     def __init__(self, scene, energy: bool = True) -> None:
@@ -191,22 +192,15 @@ class CVODESystem:
         self.S = np.zeros((3, 3))
         self.Sinv = np.eye(3)
         self.Vt = np.zeros((3, self.size))
-        self.last_t = 0.0
-        self.attempts = self.rejected = 0
         self.n_rhs = self.n_psetup = self.n_psolve = 0
 
     def pstar(self, t: float) -> float:
-        ps = self.scene.p_star
-        return ps if isinstance(ps, float) else float(self.scene.p_star_at(np.array([t]))[0])
+        return self.scene.p_star_value(t)
 
     # ---------------------------------------------------------------- callbacks
     def _rhs(self, t, y, yp):
         self.n_rhs += 1
-        if t != self.last_t:
-            if t < self.last_t:
-                self.rejected += 1
-            self.attempts += 1
-            self.last_t = t
+        self.count(t)
         self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
                         self.kap, self.psi, self.what, self.m, self.nt)
 

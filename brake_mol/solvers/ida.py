@@ -13,6 +13,7 @@ from sksundae.ida import IDA
 
 from ..fem.banded import sym_band_matvec
 from ..physics import kernel_for
+from .adaptive import AttemptCounter
 from .layout import EF, EV, OMEGA, XI
 from .residual import ResidualSystem, friction_state
 
@@ -58,14 +59,11 @@ def observe_state(y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, w
         out[11] = y[EF]
 
 
-class IDASystem(ResidualSystem):
+class IDASystem(ResidualSystem, AttemptCounter):
     """A scene's residual system wired to scikit-sundae's IDA."""
 
     def __init__(self, scene, energy: bool = True) -> None:
         super().__init__(scene, energy=energy)
-        self.attempts = 0
-        self.rejected = 0
-        self.last_t = 0.0
         self.n_res = 0
         self.n_jac = 0
         self._work = np.zeros(self.iv.size)
@@ -86,13 +84,11 @@ class IDASystem(ResidualSystem):
         const = isinstance(self.scene.p_star, float)
         pstar = self.pstar
 
+        count = self.count
+
         def resfn(t, y, yp, res):
             self.n_res += 1
-            if t != self.last_t:
-                if t < self.last_t:
-                    self.rejected += 1
-                self.attempts += 1
-                self.last_t = t
+            count(t)
             kernel(t, y, yp, res, self.scene.p_star if const else pstar(t), *args)
 
         return resfn

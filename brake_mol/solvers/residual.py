@@ -363,8 +363,7 @@ class ResidualSystem:
 
     # ------------------------------------------------------------------ evaluation
     def pstar(self, t: float) -> float:
-        ps = self.scene.p_star
-        return ps if isinstance(ps, float) else float(self.scene.p_star_at(np.array([t]))[0])
+        return self.scene.p_star_value(t)
 
     def residual(self, t, y, yp, res) -> None:
         self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, self.lam, self.Mb,
