@@ -130,6 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
     common(run)
     run.add_argument("--plot", metavar="FILE.png", help="write the paper's panels (Figs 3-5) here")
     run.add_argument("--csv", metavar="FILE.csv", help="write the time series here")
+    run.add_argument("--wheel-coupling", choices=("staggered", "monolithic"),
+                     help="wheel_model=field: the field after the mechanics (staggered, "
+                          "default) or in IDA's state (monolithic)")
+    run.add_argument("--wheel-resolution", type=float, metavar="N",
+                     help="wheel mesh: elements per patch radius (default 4)")
+    run.add_argument("--wheel-dt", type=float, help="staggered wheel: BDF2 time step")
+    run.add_argument("--wheel-times", metavar="T1,T2,...",
+                     help="times of the contact-face snapshots (default: four, end included)")
     sw = sub.add_parser("sweep", help="T* over a parameter (Figs 9-10); resumable with --csv",
                         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     common(sw)
@@ -150,6 +158,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _wheel_options(args, scene) -> dict:
+    """simulate() options of the wheel field from the run command's flags."""
+    out: dict = {}
+    given = [f for f in ("wheel_coupling", "wheel_resolution", "wheel_dt", "wheel_times")
+             if getattr(args, f) is not None]
+    if given and scene.wheel_model != "field":
+        raise ValueError(f"--{given[0].replace('_', '-')} needs --set wheel_model=field "
+                         f"(wheel_model is {scene.wheel_model!r})")
+    if args.wheel_coupling:
+        out["wheel_coupling"] = args.wheel_coupling
+    if args.wheel_resolution is not None:
+        from .wheel import WheelMesh
+
+        if not (math.isfinite(args.wheel_resolution) and args.wheel_resolution > 0):
+            raise ValueError(f"--wheel-resolution = {args.wheel_resolution!r}: must be > 0")
+        out["wheel_mesh"] = WheelMesh.for_scene(scene, per_radius=args.wheel_resolution)
+    if args.wheel_dt is not None:
+        out["wheel_dt"] = args.wheel_dt
+    if args.wheel_times:
+        out["wheel_snapshots"] = parse_values(args.wheel_times)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -161,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         scene = load_scene(args.scene, args.set)
         opts = _method_options(args)
         if args.command == "run":
+            opts.update(_wheel_options(args, scene))
             sol = simulate(scene, method=args.method, **opts)
             print(sol.summary())
             if args.csv:
@@ -174,9 +206,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if getattr(sol, "wheel", None) is not None and sol.wheel.model == "field":
                     from .plotting import plot_wheel_face
 
+                    from .plotting import plot_wheel_track
+
                     face = str(Path(args.plot).with_suffix("")) + "_face.png"
+                    track = str(Path(args.plot).with_suffix("")) + "_track.png"
                     plot_wheel_face(sol, face)
-                    print(f"wrote {face}")
+                    plot_wheel_track(sol, track)
+                    print(f"wrote {face}\nwrote {track}")
         elif args.command == "sweep":
             from .sweep import sweep
 

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .solution import Solution  # noqa: E402
 
-__all__ = ["plot_solution", "plot_sweep", "plot_wheel_face", "PANELS"]
+__all__ = ["plot_solution", "plot_sweep", "plot_wheel_face", "plot_wheel_track", "PANELS"]
 
 PANELS = {
     "tip_displacement": ("tip displacement u(0,t)", "Fig 3/6 left"),
@@ -121,9 +121,7 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
     W = sol.wheel
     if W is None or W.model != "field" or not W.snapshots:
         raise ValueError("plot_wheel_face needs wheel_model='field' with snapshots")
-    from .wheel import WheelMesh
-
-    mesh = WheelMesh.for_scene(sol.scene)
+    mesh = W.mesh
     idx = range(len(W.snapshots)) if times is None else [
         int(np.argmin(np.abs(W.snapshot_t - t))) for t in times]
     idx = list(idx)
@@ -141,6 +139,42 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
         ax.set_yticklabels([])
         fig.colorbar(pc, ax=ax, shrink=0.7)
     fig.suptitle("wheel contact face (lab frame): θ_w", fontsize=10)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+    return fig
+
+
+def plot_wheel_track(sol: Solution, path=None, radius: float | None = None):
+    """The hot track: θ_w along the circle r = h of the contact face against the lab angle
+    at the snapshot times (the patch sits at 90°), and the temperature under the patch, the
+    peak temperature and the heat stored against time."""
+    import numpy as np
+
+    W = sol.wheel
+    if W is None or W.model != "field" or not W.snapshots:
+        raise ValueError("plot_wheel_track needs wheel_model='field' with snapshots")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for i, t in enumerate(W.snapshot_t):
+        lab, ring = W.track(i, radius)
+        a1.plot(np.degrees(lab), ring, lw=1, label=f"t = {t:.2f}")
+    a1.axvline(90.0, color="k", lw=0.6, ls=":")
+    a1.set_xlabel("lab angle on r = h [deg] (patch at 90°, wheel turning to smaller angles)")
+    a1.set_ylabel("θ_w on the contact face")
+    a1.set_xlim(0, 360)
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    a2.plot(W.t, W.max_temperature, lw=1, label="peak θ_w")
+    a2.plot(W.t, W.contact_temperature, lw=1, label="θ_w under the patch")
+    a2.set_xlabel("t")
+    a2.set_ylabel("θ_w")
+    a3 = a2.twinx()
+    a3.plot(W.t, W.heat, "g--", lw=1, label="heat stored")
+    a3.set_ylabel("heat stored ∫(θ_w − θ_w0) dV", color="g")
+    a2.legend(fontsize=8, loc="upper left")
+    a2.grid(alpha=0.3)
+    fig.suptitle(f"wheel track ({W.stats.get('coupling', '')} coupling)", fontsize=10)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=100)

@@ -154,6 +154,17 @@ class Solution:
             if self.energy else "",
             "stats         " + ", ".join(f"{k}={_fmt(v)}" for k, v in self.stats.items()),
         ]
+        W = self.wheel
+        if W is not None:
+            lines += [
+                f"wheel         {W.model}" + (f" ({W.stats['coupling']} coupling, mesh "
+                                              f"{W.stats['mesh']}, {W.stats['unknowns']} unknowns)"
+                                              if W.model == "field" else ""),
+                f"wheel theta   under the patch at the end {W.contact_temperature[-1]:.6g}, "
+                f"peak {W.max_temperature.max():.6g} at t = {W.t[np.argmax(W.max_temperature)]:.4g}",
+                f"wheel heat    stored {W.heat[-1]:.6g}, entered {W.heat_in[-1]:.6g}, "
+                f"lost {W.heat_lost[-1]:.6g}",
+            ]
         return "\n".join(l for l in lines if l)
 
 

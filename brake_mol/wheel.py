@@ -22,13 +22,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spl
 
 from .errors import SceneError
+from .fem.cylinder import FourierBandSolver, kron3_apply, p1_matrices, tridiagonal
 
-__all__ = ["WheelMesh", "WheelField", "lumped_wheel", "wheel_field", "WheelResult"]
+__all__ = ["WheelMesh", "WheelField", "lumped_wheel", "wheel_field", "WheelResult",
+           "WheelGeometryWarning"]
 
 
 def _zoned(a: float, b: float, lo: float, hi: float, h_fine: float, ratio: float) -> np.ndarray:
@@ -51,31 +53,6 @@ def _zoned(a: float, b: float, lo: float, hi: float, h_fine: float, ratio: float
     left = grow(lo, a, -1.0)[::-1] if lo > a else []
     right = grow(hi, b, 1.0) if hi < b else []
     return np.unique(np.concatenate([left, mid, right]))
-
-
-def _p1(nodes: np.ndarray, weight=None, periodic: bool = False):
-    """1-D P1 mass and stiffness ∫ N N w, ∫ N' N' w with a weight w(x) (2-point Gauss)."""
-    n = nodes.size
-    h = np.diff(nodes) if not periodic else np.diff(np.concatenate([nodes, [nodes[0] + 2 * np.pi]]))
-    ne = h.size
-    g = np.array([0.5 - 0.5 / math.sqrt(3), 0.5 + 0.5 / math.sqrt(3)])
-    rows, cols, mv, kv = [], [], [], []
-    for q in g:
-        xq = nodes[:ne] + q * h
-        wq = np.ones(ne) if weight is None else weight(xq)
-        N = (1 - q, q)
-        dN = (-1.0 / h, 1.0 / h)
-        for a in range(2):
-            for b in range(2):
-                rows.append(np.arange(ne) + a)
-                cols.append(np.arange(ne) + b)
-                mv.append(0.5 * h * wq * N[a] * N[b])
-                kv.append(0.5 * h * wq * dN[a] * dN[b])
-    r = np.concatenate(rows) % n
-    c = np.concatenate(cols) % n
-    M = sp.csr_matrix((np.concatenate(mv), (r, c)), shape=(n, n))
-    K = sp.csr_matrix((np.concatenate(kv), (r, c)), shape=(n, n))
-    return M, K
 
 
 @dataclass(frozen=True)
@@ -115,41 +92,42 @@ class WheelMesh:
 
 
 class WheelField:
-    """Mass M, conduction + Robin matrix A and the loads of the wheel heat equation."""
+    """Mass M, conduction + Robin matrix A and the patch load of the wheel heat equation
+    (2.13)–(2.16) in the co-rotating frame, on a :class:`WheelMesh`.
+
+    M θ' + A θ = b_amb + (1 − γ) P_f(t) L(u(0,t), Θ(t)), with b_amb = h* θ_amb ∫_{Γe} v and
+    L the patch's distribution over the face nodes (weights summing to one).
+    """
 
     def __init__(self, scene, mesh: WheelMesh | None = None) -> None:
         self.scene = scene
         self.mesh = m = mesh or WheelMesh.for_scene(scene)
-        Mr, Kr = _p1(m.r, weight=lambda r: r)
-        Mr_inv, _ = _p1(m.r, weight=lambda r: 1.0 / r)
-        Mp, Kp = _p1(m.phi, periodic=True)
-        Mx, Kx = _p1(m.x)
+        nr, nphi, nx = m.shape
+        k, hs = scene.k_wheel, scene.h_exchange
+        Mr, Kr = p1_matrices(m.r, weight=lambda r: r)
+        Mr_inv, _ = p1_matrices(m.r, weight=lambda r: 1.0 / r)
+        Mp, Kp = p1_matrices(m.phi, periodic=True)
+        Mx, Kx = p1_matrices(m.x)
+        ex = sp.diags(np.eye(nx)[0] + np.eye(nx)[-1])          # faces x = −h_w and x = 0
+        eR = sp.csr_matrix(([m.r[-1]], ([nr - 1], [nr - 1])), shape=(nr, nr))  # rim r = R
+        Ar = k * Kr + hs * eR       # ⊗ Mp ⊗ Mx
+        Kr_phi = k * Mr_inv         # ⊗ Kp ⊗ Mx  (the (1/r²)∂φ² term times r)
+        Ax = k * Kx + hs * ex       # Mr ⊗ Mp ⊗
+        self._tri = tuple(tridiagonal(T, periodic=T is Mp or T is Kp)
+                          for T in (Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax))
+        self._work = tuple(np.zeros(m.size) for _ in range(3))
+        self._shape = np.array(m.shape, dtype=np.int64)
+        self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi)
         kron = lambda a, b, c: sp.kron(sp.kron(a, b), c, format="csr")
         self.M = kron(Mr, Mp, Mx)
-        K = scene.k_wheel * (kron(Kr, Mp, Mx) + kron(Mr_inv, Kp, Mx) + kron(Mr, Mp, Kx))
-        nr, nphi, nx = m.shape
-        ex0 = sp.csr_matrix(([1.0], ([nx - 1], [nx - 1])), shape=(nx, nx))  # x = 0 (last)
-        exb = sp.csr_matrix(([1.0], ([0], [0])), shape=(nx, nx))            # x = −h_w
-        eR = sp.csr_matrix(([m.r[-1]], ([nr - 1], [nr - 1])), shape=(nr, nr))
-        self.robin = scene.h_exchange * (kron(Mr, Mp, ex0) + kron(Mr, Mp, exb) + kron(eR, Mp, Mx))
-        self.A = (K + self.robin).tocsc()
-        # the (r, x) factors of every term, for the Fourier solve in φ (all terms are an
-        # (r, x) operator ⊗ M_φ or ⊗ K_φ, both circulant on the uniform periodic φ grid)
-        kr2 = lambda a, c: sp.kron(a, c, format="csc")
-        self._rx_mass = kr2(Mr, Mx)
-        self._rx_with_Mphi = (scene.k_wheel * (kr2(Kr, Mx) + kr2(Mr, Kx)) +
-                              scene.h_exchange * (kr2(Mr, ex0) + kr2(Mr, exb) + kr2(eR, Mx)))
-        self._rx_with_Kphi = scene.k_wheel * kr2(Mr_inv, Mx)
-        dphi = 2 * np.pi / nphi
-        k = np.arange(nphi // 2 + 1)
-        c = np.cos(2 * np.pi * k / nphi)
-        self._lam_M = dphi / 6 * (4 + 2 * c)
-        self._lam_K = (2 - 2 * c) / dphi
+        self.A = (kron(Ar, Mp, Mx) + kron(Kr_phi, Kp, Mx) + kron(Mr, Mp, Ax)).tocsc()
+        self.robin = hs * (kron(Mr, Mp, ex) + kron(eR, Mp, Mx))
         self.ones = np.ones(m.size)
-        # heat content ∫θ dV = 1ᵀ M θ
-        self.volume_weights = self.M @ self.ones
-        # disc quadrature of the patch: polar Gauss, area-weighted, fixed in patch coordinates
-        # finer than the mesh under the patch, so the load does not alias with the grid
+        self.volume_weights = self.M @ self.ones               # ∫θ dV = wᵀθ
+        self.robin_weights = np.asarray(self.robin.sum(axis=0)).ravel()  # ∫_Γe h* θ dS = wᵀθ
+        self.ambient_load = scene.theta_amb * self.robin_weights
+        # disc quadrature of the patch: polar Gauss, area-weighted, fixed in patch coordinates,
+        # finer than the mesh under the patch so that the load does not alias with the grid
         across = scene.patch_radius / (2 * np.pi * scene.h / nphi)
         nr_q, na_q = max(8, int(math.ceil(3 * across))), max(48, int(math.ceil(16 * across)))
         gr, gw = np.polynomial.legendre.leggauss(nr_q)
@@ -160,24 +138,53 @@ class WheelField:
         self.q_dz = (rho[:, None] * np.sin(alpha)[None, :]).ravel()
         self.q_w = (wr[:, None] * np.full(na_q, 2 * np.pi / na_q)[None, :]).ravel()
         self.q_w /= self.q_w.sum()  # weights of the patch average (sum to 1)
+        nq4 = 4 * self.q_w.size
+        self._pn = np.zeros(nq4, dtype=np.int64)
+        self._pw, self._pu, self._ppsi = np.zeros(nq4), np.zeros(nq4), np.zeros(nq4)
+
+    # ---------------------------------------------------------------- operators
+    def apply(self, a: float, v: np.ndarray, b: float, w: np.ndarray,
+              out: np.ndarray | None = None) -> np.ndarray:
+        """a M v + b A w by tensor-product sweeps (no 3-D sparse product)."""
+        out = np.empty(self.mesh.size) if out is None else out
+        kron3_apply(a, v, b, w, *self._tri, self._shape, out, *self._work)
+        return out
+
+    def fourier_solver(self) -> FourierBandSolver:
+        """A solver of (a M + b A) z = f, exact, by FFT in φ and band LDLᵀ per mode."""
+        return FourierBandSolver(*self._fourier)
 
     def solver(self, a: float, b: float):
-        """A solve of (a M + b A) z = rhs by FFT in φ and one sparse LU per Fourier mode of
-        the (r, x) problem — exact, and far cheaper than a 3-D sparse LU."""
-        nr, nphi, nx = self.mesh.shape
-        lus = [spl.splu((lm * (a * self._rx_mass + b * self._rx_with_Mphi) +
-                         lk * b * self._rx_with_Kphi).tocsc())
-               for lm, lk in zip(self._lam_M, self._lam_K)]
+        """A solve of (a M + b A) z = rhs, factorised once for this (a, b)."""
+        S = self.fourier_solver()
+        S.factor(a, b)
+        return S.solve
 
-        def solve(rhs: np.ndarray) -> np.ndarray:
-            R = np.fft.rfft(rhs.reshape(nr, nphi, nx), axis=1)
-            Z = np.empty_like(R)
-            for k, lu in enumerate(lus):
-                blk = R[:, k, :].reshape(-1)
-                Z[:, k, :] = (lu.solve(blk.real) + 1j * lu.solve(blk.imag)).reshape(nr, nx)
-            return np.fft.irfft(Z, n=nphi, axis=1).reshape(-1)
+    # ---------------------------------------------------------------- the patch
+    def patch(self, u_tip: float, angle: float):
+        """Face nodes, weights and their derivatives w.r.t. u(0) and the wheel angle Θ of the
+        patch average at lab position (u_tip, h), the wheel turned by ``angle``.
 
-        return solve
+        Returns (nodes, w, ∂w/∂u, ∂w/∂Θ, off), off the fraction of the patch beyond the rim
+        (clamped onto it: the heat still enters the wheel).
+        """
+        m = self.mesh
+        off = patch_weights(float(u_tip), float(angle), self.scene.h, self.q_dy, self.q_dz,
+                            self.q_w, m.r, m.phi.size, m.x.size, self._pn, self._pw,
+                            self._pu, self._ppsi)
+        return self._pn, self._pw, self._pu, self._ppsi, off
+
+    def patch_load(self, u_tip: float, angle: float, power: float) -> np.ndarray:
+        """Load ∫_patch q v dS of the flux q = power/|patch| (power = (1−γ)P_f)."""
+        nodes, w, _, _, _ = self.patch(u_tip, angle)
+        b = np.zeros(self.mesh.size)
+        np.add.at(b, nodes, power * w)
+        return b
+
+    def contact_temperature(self, theta: np.ndarray, u_tip: float, angle: float) -> float:
+        """Patch-averaged temperature of the face under the contact (lab frame)."""
+        nodes, w, _, _, _ = self.patch(u_tip, angle)
+        return float(w @ theta[nodes])
 
     def face_values(self, r: np.ndarray, phi: np.ndarray):
         """Indices and bilinear weights of the face x = 0 nodes around points (r, φ)."""
@@ -185,8 +192,7 @@ class WheelField:
         nr, nphi, nx = m.shape
         i = np.clip(np.searchsorted(m.r, r) - 1, 0, nr - 2)
         tr = np.clip((r - m.r[i]) / (m.r[i + 1] - m.r[i]), 0.0, 1.0)
-        dphi = 2 * np.pi / nphi
-        s = np.mod(phi, 2 * np.pi) / dphi
+        s = np.mod(phi, 2 * np.pi) / (2 * np.pi / nphi)
         j = np.floor(s).astype(int) % nphi
         tp = s - np.floor(s)
         j1 = (j + 1) % nphi
@@ -195,29 +201,76 @@ class WheelField:
         w = np.stack([(1 - tr) * (1 - tp), tr * (1 - tp), (1 - tr) * tp, tr * tp], axis=1)
         return nodes, w
 
-    def patch_load(self, u_tip: float, angle: float, power: float) -> np.ndarray:
-        """Load ∫_patch q v dS of the flux q = power/|patch| (power = (1−γ)P_f), the patch at
-        lab position (u_tip, h), the wheel turned by ``angle`` (material = lab − angle)."""
-        y = u_tip + self.q_dy
-        z = self.scene.h + self.q_dz
-        r = np.hypot(y, z)
-        phi = np.arctan2(z, y) - angle
-        nodes, w = self.face_values(r, phi)
-        b = np.zeros(self.mesh.size)
-        np.add.at(b, nodes.ravel(), (w * (power * self.q_w)[:, None]).ravel())
-        return b
-
-    def contact_temperature(self, theta: np.ndarray, u_tip: float, angle: float) -> float:
-        """Patch-averaged temperature of the face under the contact (lab frame)."""
-        y = u_tip + self.q_dy
-        z = self.scene.h + self.q_dz
-        nodes, w = self.face_values(np.hypot(y, z), np.arctan2(z, y) - angle)
-        return float(np.sum(self.q_w * np.sum(w * theta[nodes], axis=1)))
-
     def face(self, theta: np.ndarray) -> np.ndarray:
         """θ on the contact face x = 0, shape (rings, sectors), material frame."""
         nr, nphi, nx = self.mesh.shape
         return theta.reshape(nr, nphi, nx)[:, :, -1]
+
+
+@nb.njit(cache=True)
+def accumulate_patch_load(b, u_s, a_s, p_s, k0, k1, h, qdy, qdz, qw, rn, nphi, nx, nodes, w,
+                          wu, wpsi):
+    """b += Σ_{k0 ≤ k < k1} p_k L(u_k, Θ_k): patch loads of a series of path samples."""
+    for k in range(k0, k1):
+        patch_weights(u_s[k], a_s[k], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi)
+        for c in range(nodes.size):
+            b[nodes[c]] += p_s[k] * w[c]
+
+
+@nb.njit(cache=True)
+def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
+    """Bilinear face weights of the patch quadrature points and their derivatives.
+
+    Point q sits at lab (y, z) = (u0 + dy_q, h + dz_q), material angle atan2(z, y) − Θ;
+    entries 4q..4q+3 of the outputs are its four face nodes. Returns the weight fraction of
+    points beyond the rim.
+    """
+    nr = rn.size
+    dphi = 2.0 * np.pi / nphi
+    off = 0.0
+    for q in range(qw.size):
+        y = u0 + qdy[q]
+        z = h + qdz[q]
+        r = math.sqrt(y * y + z * z)
+        phi = math.atan2(z, y) - angle
+        i = np.searchsorted(rn, r) - 1
+        i = min(max(i, 0), nr - 2)
+        dr = rn[i + 1] - rn[i]
+        tr = (r - rn[i]) / dr
+        dtr = 1.0 / dr
+        if tr < 0.0:
+            tr, dtr = 0.0, 0.0
+        elif tr > 1.0:
+            tr, dtr = 1.0, 0.0
+            off += qw[q]
+        s = (phi % (2.0 * np.pi)) / dphi
+        fs = math.floor(s)
+        tp = s - fs
+        j = int(fs) % nphi
+        j1 = (j + 1) % nphi
+        # derivatives of (tr, tp) w.r.t. u0 and Θ
+        tr_u = dtr * y / r
+        tp_u = -z / (r * r) / dphi
+        tp_a = -1.0 / dphi
+        c = 4 * q
+        nodes[c] = (i * nphi + j) * nx + nx - 1
+        nodes[c + 1] = ((i + 1) * nphi + j) * nx + nx - 1
+        nodes[c + 2] = (i * nphi + j1) * nx + nx - 1
+        nodes[c + 3] = ((i + 1) * nphi + j1) * nx + nx - 1
+        g = qw[q]
+        w[c] = g * (1 - tr) * (1 - tp)
+        w[c + 1] = g * tr * (1 - tp)
+        w[c + 2] = g * (1 - tr) * tp
+        w[c + 3] = g * tr * tp
+        wu[c] = g * (-tr_u * (1 - tp) - (1 - tr) * tp_u)
+        wu[c + 1] = g * (tr_u * (1 - tp) - tr * tp_u)
+        wu[c + 2] = g * (-tr_u * tp + (1 - tr) * tp_u)
+        wu[c + 3] = g * (tr_u * tp + tr * tp_u)
+        wpsi[c] = g * (-(1 - tr) * tp_a)
+        wpsi[c + 1] = g * (-tr * tp_a)
+        wpsi[c + 2] = g * ((1 - tr) * tp_a)
+        wpsi[c + 3] = g * (tr * tp_a)
+    return off
 
 
 @dataclass
@@ -235,11 +288,44 @@ class WheelResult:
     snapshots: list = field(default_factory=list)
     angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     model: str = "field"
+    stats: dict = field(default_factory=dict)
+    mesh: "WheelMesh | None" = None
+
+    def track(self, i: int, radius: float | None = None):
+        """Snapshot ``i`` along the circle r = radius (default: the track, r = h) of the
+        contact face: (lab angle in [0, 2π), θ_w)."""
+        m = self.mesh
+        r = m.r
+        rad = float(np.clip(radius if radius is not None else self.stats["h"], r[0], r[-1]))
+        k = int(np.clip(np.searchsorted(r, rad) - 1, 0, r.size - 2))
+        w = (rad - r[k]) / (r[k + 1] - r[k])
+        ring = (1 - w) * self.snapshots[i][k] + w * self.snapshots[i][k + 1]
+        angle = float(np.interp(self.snapshot_t[i], self.t, self.angles))
+        lab = np.mod(m.phi + angle, 2 * np.pi)
+        order = np.argsort(lab)
+        return lab[order], ring[order]
 
 
 def _angle(t, omega):
     """Θ(t) = ∫ω dt by the trapezoid rule on the recorded samples."""
     return np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (omega[1:] + omega[:-1]))])
+
+
+@nb.njit(cache=True)
+def _lumped_recurrence(t, P, V, lam, amb, T0):
+    """Exact steps of V T' = P(t) − V lam (T − amb), P linear between the samples."""
+    T = np.empty(t.size)
+    T[0] = T0
+    for n in range(t.size - 1):
+        dt = t[n + 1] - t[n]
+        a = P[n] / V
+        b = (P[n + 1] - P[n]) / (V * dt) if dt > 0 else 0.0
+        if lam * dt > 1e-8:
+            e = math.exp(-lam * dt)
+            T[n + 1] = amb + (T[n] - amb) * e + (a - b / lam) * (1 - e) / lam + b * dt / lam
+        else:
+            T[n + 1] = T[n] + dt * (a + 0.5 * b * dt) - lam * dt * (T[n] - amb)
+    return T
 
 
 def lumped_wheel(sol) -> WheelResult:
@@ -250,18 +336,8 @@ def lumped_wheel(sol) -> WheelResult:
     A = 2 * math.pi * s.R ** 2 + 2 * math.pi * s.R * s.wheel_thickness
     lam = s.h_exchange * A / V
     t, P = sol.t, (1 - s.gamma) * sol.frictional_power
-    T = np.empty_like(t)
-    T[0] = s.theta_w0
-    for n in range(t.size - 1):
-        dt = t[n + 1] - t[n]
-        a, b = P[n] / V, (P[n + 1] - P[n]) / (V * dt) if dt > 0 else 0.0
-        x = s.theta_amb
-        if lam * dt > 1e-8:
-            e = math.exp(-lam * dt)
-            # exact solution of T' = a + b τ − lam (T − x)
-            T[n + 1] = x + (T[n] - x) * e + (a - b / lam) * (1 - e) / lam + b * dt / lam
-        else:
-            T[n + 1] = T[n] + dt * (a + 0.5 * b * dt) - lam * dt * (T[n] - x)
+    T = _lumped_recurrence(np.asarray(t, float), np.asarray(P, float), V, lam, s.theta_amb,
+                           s.theta_w0)
     heat_in = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (P[1:] + P[:-1]))])
     heat = V * (T - s.theta_w0)
     return WheelResult(t=t, contact_temperature=T, max_temperature=T.copy(), heat=heat,
@@ -272,6 +348,10 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
                 snapshot_times="auto", substeps: int = 8) -> WheelResult:
     """The wheel's temperature field from a mechanics Solution (staggered, one-way coupling).
 
+    BDF2 with a fixed step (implicit Euler for the first) on M θ' + A θ = b(t), the load
+    averaged over each step from ``substeps`` samples of the recorded patch path; one
+    factorisation per step size (:class:`~brake_mol.fem.cylinder.FourierBandSolver`).
+
     Parameters
     ----------
     sol : Solution
@@ -279,75 +359,136 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     mesh : WheelMesh, optional
         Default :meth:`WheelMesh.for_scene`.
     dt : float, optional
-        Time step of BDF2 (default: the patch moves at most a third of its radius per step,
-        capped at t/600).
+        Time step of BDF2. Default: the patch moves a quarter of its radius per step over the
+        material (:func:`patch_speed`), at most t_end/600 (measured on Example 1: peak
+        surface temperature within 0.2 % of the dt → 0 limit).
     snapshot_times : sequence of float, "auto" or None
         Times at which the contact face is kept ("auto": four evenly spaced, end included).
     substeps : int
         Sub-samples of the patch path per step for the time-averaged load.
     """
+    import time
+
+    wall0 = time.perf_counter()
     s = sol.scene
     F = WheelField(s, mesh)
     t_end = float(sol.t[-1])
     ang_rec = _angle(sol.t, sol.omega)
     if dt is None:
-        speed = float(np.max(np.abs(sol.omega))) * (s.h + s.patch_radius) + 1e-12
-        dt = min(s.patch_radius / 3 / speed * substeps, t_end / 600)
+        dt = min(s.patch_radius / (4.0 * patch_speed(sol)), t_end / 600)
     if not (dt > 0 and math.isfinite(dt)):
         raise SceneError(f"wheel dt = {dt!r}: must be > 0")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise SceneError(f"substeps = {substeps!r}: must be an integer >= 1")
     N = max(2, int(math.ceil(t_end / dt)))
     dt = t_end / N
     tg = np.linspace(0.0, t_end, N + 1)
     P = (1 - s.gamma) * sol.frictional_power
-
-    def load(t0, t1):
-        ts = t0 + (np.arange(substeps) + 0.5) / substeps * (t1 - t0)
-        u = np.interp(ts, sol.t, sol.tip_displacement)
-        a = np.interp(ts, sol.t, ang_rec)
-        p = np.interp(ts, sol.t, P)
-        b = np.zeros(F.mesh.size)
-        for k in range(substeps):
-            b += F.patch_load(u[k], a[k], p[k])
-        return b / substeps
-
-    amb = s.theta_amb * (F.robin @ F.ones)  # h* θ_amb ∫ v dS over the Robin surfaces
+    # the patch path at sub-samples centred on each new time level: the average of the load
+    # over [t_{n+1} − dt/2, t_{n+1} + dt/2] is b(t_{n+1}) + O(dt²), so BDF2 stays second
+    # order while the patch's discrete positions are smeared into a continuous track (an
+    # average over [t_n, t_{n+1}] would lag by dt/2: first order)
+    # (the first, implicit-Euler step averages over [0, 3dt/2]: BDF2's heat content
+    # 3/2 H_n − 1/2 H_{n−1} then equals the heat that entered by t_n + dt/2, exactly)
+    frac = (np.arange(substeps) + 0.5) / substeps
+    ts = tg[1:, None] + (frac - 0.5)[None, :] * dt
+    ts[0] = frac * 1.5 * dt
+    ts = np.minimum(ts.ravel(), t_end)
+    u_s = np.interp(ts, sol.t, sol.tip_displacement)
+    a_s = np.interp(ts, sol.t, ang_rec)
+    p_s = np.interp(ts, sol.t, P) / substeps
     theta = np.full(F.mesh.size, s.theta_w0)
-    solve1 = F.solver(1.0, dt)            # first step: implicit Euler
-    solve2 = F.solver(1.5, dt)            # then BDF2
+    S = F.fourier_solver()
+    t_factor = time.perf_counter()
+    S.factor(1.0, dt)             # first step: implicit Euler
+    t_factor = time.perf_counter() - t_factor
     if isinstance(snapshot_times, str):
         snapshot_times = np.linspace(0.0, t_end, 5)[1:]
     snaps_t = [] if snapshot_times is None else sorted(float(x) for x in snapshot_times)
     out_ct, out_max, out_heat, out_in, out_lost = [], [], [], [0.0], [0.0]
     snapshot_t, snapshots, snap_i = [], [], 0
+    amb_total = float(F.ambient_load.sum())
     prev = None
-    q_in = q_lost = 0.0
+    q_in = q_lost = off_max = 0.0
+    t_load = t_solve = 0.0
+    rhs = np.empty(F.mesh.size)
+    u_g = np.interp(tg, sol.t, sol.tip_displacement)
+    a_g = np.interp(tg, sol.t, ang_rec)
 
     def record(n, th):
-        nonlocal snap_i
-        u = float(np.interp(tg[n], sol.t, sol.tip_displacement))
-        a = float(np.interp(tg[n], sol.t, ang_rec))
-        out_ct.append(F.contact_temperature(th, u, a))
+        nonlocal snap_i, off_max
+        nodes, w, _, _, off = F.patch(u_g[n], a_g[n])
+        off_max = max(off_max, off)
+        out_ct.append(float(w @ th[nodes]))
         out_max.append(float(th.max()))
-        out_heat.append(float(F.volume_weights @ (th - s.theta_w0)))
+        out_heat.append(float(F.volume_weights @ th - s.theta_w0 * F.volume_weights.sum()))
         while snap_i < len(snaps_t) and snaps_t[snap_i] <= tg[n] + 0.5 * dt:
             snapshot_t.append(tg[n])
             snapshots.append(F.face(th).copy())
             snap_i += 1
 
     record(0, theta)
+    m, qs = F.mesh, (s.h, F.q_dy, F.q_dz, F.q_w, F.mesh.r, F.mesh.phi.size, F.mesh.x.size)
+    b = np.empty(F.mesh.size)
+    hist = np.empty(F.mesh.size)
     for n in range(N):
-        b = load(tg[n], tg[n + 1]) + amb
+        c0 = time.perf_counter()
+        b[:] = F.ambient_load
+        accumulate_patch_load(b, u_s, a_s, p_s, n * substeps, (n + 1) * substeps, *qs,
+                              F._pn, F._pw, F._pu, F._ppsi)
         if prev is None:
-            new = solve1(F.M @ theta + dt * b)
+            hist[:] = theta
         else:
-            new = solve2(F.M @ (2.0 * theta - 0.5 * prev) + dt * b)
-        q_in += dt * float(b.sum() - amb.sum())
-        q_lost += dt * float(F.ones @ (F.robin @ new) - amb.sum())  # net h*(θ − θ_amb)
+            np.multiply(theta, 2.0, out=hist)
+            hist -= 0.5 * prev
+        F.apply(1.0, hist, 0.0, hist, out=rhs)
+        rhs += dt * b
+        c1 = time.perf_counter()
+        if n == 1:
+            c = time.perf_counter()
+            S.factor(1.5, dt)      # then BDF2
+            t_factor += time.perf_counter() - c
+        new = S.solve(rhs)
+        t_solve += time.perf_counter() - c1
+        t_load += c1 - c0
+        # heat accounting of the scheme: heat_in[n] − heat_lost[n] = 3/2 H_n − 1/2 H_{n−1}
+        # − H_0 (the first step counts 3/2: Euler's H_1 − H_0 enters BDF2's Ĥ_1 so)
+        w_n = 1.5 * dt if n == 0 else dt
+        q_in += w_n * float(b.sum() - amb_total)
+        q_lost += w_n * float(F.robin_weights @ new - amb_total)  # net h*(θ − θ_amb)
         prev, theta = theta, new
         out_in.append(q_in)
         out_lost.append(q_lost)
         record(n + 1, theta)
+    _warn_off_face(s, off_max)
+    stats = {"coupling": "staggered", "h": s.h, "mesh": F.mesh.shape, "unknowns": F.mesh.size,
+             "steps": N, "dt": dt, "substeps": substeps, "factor_time": t_factor,
+             "load_time": t_load, "solve_time": t_solve - t_factor,
+             "wall_time": time.perf_counter() - wall0, "patch_off_face": off_max}
     return WheelResult(t=tg, contact_temperature=np.array(out_ct), max_temperature=np.array(out_max),
                        heat=np.array(out_heat), heat_in=np.array(out_in),
                        heat_lost=np.array(out_lost), snapshot_t=np.array(snapshot_t),
-                       snapshots=snapshots, angles=np.interp(tg, sol.t, ang_rec), model="field")
+                       snapshots=snapshots, angles=a_g, model="field", stats=stats,
+                       mesh=F.mesh)
+
+
+def patch_speed(sol) -> float:
+    """Largest speed of the patch over the wheel's material: |(u_t(0) − ωh, ωu(0))|, i.e.
+    √(s² + (ω u(0))²) (the lab velocity of the face at (u, h) is ω(h, −u))."""
+    return float(np.max(np.hypot(sol.slip, sol.omega * sol.tip_displacement))) + 1e-12
+
+
+def _warn_off_face(scene, off: float) -> None:
+    """Warn when the patch left the contact face (tip displacement beyond the half-chord)."""
+    if off > 1e-9:
+        import warnings
+
+        l = math.sqrt(max(scene.R ** 2 - scene.h ** 2, 0.0))
+        warnings.warn(f"the contact patch left the wheel face (up to {100 * off:.0f}% of it "
+                      f"beyond the rim R = {scene.R:g}; half-chord l = sqrt(R^2 - h^2) = "
+                      f"{l:.3g}): its heat was put on the rim nodes. Raise R for this scene.",
+                      WheelGeometryWarning, stacklevel=3)
+
+
+class WheelGeometryWarning(UserWarning):
+    """The contact patch reached beyond the wheel's rim."""

@@ -14,7 +14,13 @@ def _recorded(scene, power, t_end, u=0.0, omega=0.0, n=51):
     """A mechanics record with constant frictional power (what wheel_field reads)."""
     t = np.linspace(0.0, t_end, n)
     return SimpleNamespace(scene=scene, t=t, frictional_power=np.full(n, power),
-                           tip_displacement=np.full(n, u), omega=np.full(n, omega))
+                           tip_displacement=np.full(n, u), omega=np.full(n, omega),
+                           slip=np.full(n, scene.h * omega))
+
+
+def _orders(values):
+    d = np.abs(np.diff(values))
+    return np.log2(d[:-1] / d[1:])
 
 
 def test_fourier_solve_is_exact():
@@ -48,7 +54,7 @@ def test_stationary_patch_against_carslaw_jaeger():
 
 
 def test_heat_balance_with_rotation_and_robin_loss():
-    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.3)
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.3, R=0.25)
     sol = bm.simulate(scene, method="ida", rtol=1e-6, fields=False, wheel=False)
     W = wheel_field(sol, mesh=WheelMesh.for_scene(scene, per_radius=2.0))
     H, qin, qout = W.heat, W.heat_in, W.heat_lost
@@ -101,6 +107,137 @@ def test_wheel_plots_and_cli(tmp_path):
     png = tmp_path / "w.png"
     assert main(["run", "example1", "--set", "n_elements=10", "--set", "t_end=0.3",
                  "--set", "wheel_model=field", "--set", "patch_radius=0.02",
-                 "--plot", str(png)]) == 0
+                 "--set", "R=0.25", "--plot", str(png)]) == 0
     assert png.stat().st_size > 10_000
     assert (tmp_path / "w_face.png").stat().st_size > 10_000
+    assert (tmp_path / "w_track.png").stat().st_size > 10_000
+    # the monolithic coupling from the command line, with chosen snapshot times
+    assert main(["run", "example1", "--set", "n_elements=10", "--set", "t_end=0.05",
+                 "--set", "wheel_model=field", "--set", "R=0.25", "--wheel-coupling",
+                 "monolithic", "--wheel-resolution", "1", "--wheel-times", "0.02,0.05",
+                 "--plot", str(png)]) == 0
+    assert main(["run", "example1", "--wheel-coupling", "monolithic"]) == 2  # needs field
+
+
+def test_tensor_product_operators_match_the_sparse_matrices():
+    scene = bm.Scene(patch_radius=0.02)
+    F = WheelField(scene, WheelMesh.for_scene(scene, per_radius=1.0))
+    rng = np.random.default_rng(7)
+    v, w = rng.standard_normal((2, F.mesh.size))
+    np.testing.assert_allclose(F.apply(0.7, v, 1.3, w), 0.7 * (F.M @ v) + 1.3 * (F.A @ w),
+                               rtol=1e-12, atol=1e-12 * abs(F.A @ w).max())
+    # A 1 = Robin only (conduction annihilates constants); its column sums are the loss weights
+    np.testing.assert_allclose(F.A @ F.ones, F.robin @ F.ones, atol=1e-12)
+    assert F.robin_weights.sum() == pytest.approx(
+        scene.h_exchange * (2 * math.pi * (scene.R**2 - F.mesh.r[0]**2)
+                            + 2 * math.pi * scene.R * scene.wheel_thickness), rel=1e-12)
+
+
+def test_patch_weights_sum_to_one_and_their_derivatives():
+    scene = bm.Scene()
+    F = WheelField(scene, WheelMesh.for_scene(scene, per_radius=2.0))
+    nodes, w, wu, wa, off = (x.copy() if hasattr(x, "copy") else x for x in F.patch(0.013, 0.4))
+    assert w.sum() == pytest.approx(1.0, abs=1e-12) and off == 0.0
+    assert np.all(nodes % F.mesh.x.size == F.mesh.x.size - 1)  # on the face x = 0
+    # derivatives against central differences of the load (a smooth functional of them)
+    g = np.random.default_rng(1).standard_normal(F.mesh.size)
+    load = lambda u, a: F.patch_load(u, a, 1.0) @ g
+    h = 1e-7
+    assert (wu @ g[nodes]) == pytest.approx((load(0.013 + h, 0.4) - load(0.013 - h, 0.4)) / (2 * h),
+                                            rel=1e-3)
+    assert (wa @ g[nodes]) == pytest.approx((load(0.013, 0.4 + h) - load(0.013, 0.4 - h)) / (2 * h),
+                                            rel=1e-3)
+    # beyond the rim: the fraction outside is reported and a warning names the cure
+    *_, off = F.patch(0.12, 0.0)
+    assert 0.0 < off <= 1.0
+
+
+def test_peak_and_contact_temperature_converge_in_space_and_time():
+    """A patch on a turning wheel (ω = 2, constant power): the temperature under the patch
+    converges at second order in the mesh (fixed dt) and in dt (BDF2, fixed mesh); the nodal
+    peak converges too (order ≥ 1.4)."""
+    scene = bm.Scene(t_end=0.3, patch_radius=0.02)
+    rec = _recorded(scene, 2.0, 0.3, omega=2.0)
+    dt = scene.patch_radius / (32 * 2.0 * scene.h)
+    runs = [wheel_field(rec, mesh=WheelMesh.for_scene(scene, per_radius=pr), dt=dt,
+                        snapshot_times=None) for pr in (1, 2, 4, 8)]
+    contact = [W.contact_temperature[-1] for W in runs]
+    peak = [W.max_temperature.max() for W in runs]
+    assert np.all((_orders(contact) > 1.6) & (_orders(contact) < 2.4))   # 1.86, 1.79
+    assert np.all(_orders(peak) > 1.4)                                   # 4.1, 2.6
+    assert abs(peak[-1] - peak[-2]) < 2e-3 * peak[-1]
+    mesh = WheelMesh.for_scene(scene, per_radius=2)
+    runs = [wheel_field(rec, mesh=mesh, dt=scene.patch_radius / (f * 2.0 * scene.h),
+                        snapshot_times=None) for f in (8, 16, 32, 64)]
+    contact = [W.contact_temperature[-1] for W in runs]
+    peak = [W.max_temperature.max() for W in runs]
+    assert np.all((_orders(contact) > 1.8) & (_orders(contact) < 2.2))  # 1.96, 1.99
+    assert np.all(_orders(peak) > 1.4)                                  # 1.54, 1.73
+
+
+@pytest.fixture(scope="module")
+def couplings():
+    """Example 1 (R = 0.25: the patch stays on the face) over 0.1 s, both couplings."""
+    scene = bm.Scene.paper_example(1).replace(n_elements=20, R=0.25, t_end=0.1,
+                                              wheel_model="field")
+    mesh = WheelMesh.for_scene(scene, per_radius=1.0)
+    mono = bm.simulate(scene, rtol=1e-7, wheel_coupling="monolithic", wheel_mesh=mesh)
+    stag = {dt: bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh, wheel_dt=dt)
+            for dt in (5e-4, 1.25e-4)}
+    return scene, mono, stag
+
+
+def test_monolithic_and_staggered_couplings_agree(couplings):
+    scene, mono, stag = couplings
+    W = mono.wheel
+    gaps = {}
+    for dt, sol in stag.items():
+        gaps[dt] = max(np.max(np.abs(getattr(W, q) - np.interp(W.t, sol.wheel.t, getattr(sol.wheel, q))))
+                       / np.max(np.abs(getattr(W, q)))
+                       for q in ("contact_temperature", "max_temperature", "heat"))
+    # measured 0.055 and 0.0058: the staggered BDF2 converges onto the monolithic run
+    assert gaps[1.25e-4] < 0.01
+    assert gaps[5e-4] / gaps[1.25e-4] > 2 ** (2 * 1.4)
+    # the mechanics is the same problem in both (rtol-level agreement)
+    sol = stag[1.25e-4]
+    assert mono.omega[-1] == pytest.approx(sol.omega[-1], rel=1e-6)
+    assert W.heat_in[-1] == pytest.approx(sol.wheel.heat_in[-1], rel=1e-4)
+
+
+def test_monolithic_heat_balance_and_preconditioner(couplings):
+    scene, mono, _ = couplings
+    W = mono.wheel
+    # d/dt ∫θ_w = (1 − γ)P_f − ∫_Γe h*(θ_w − θ_amb), integrated along the steps
+    np.testing.assert_allclose(W.heat, W.heat_in - W.heat_lost, rtol=0,
+                               atol=1e-4 * W.heat_in[-1])
+    pin = np.trapezoid((1 - scene.gamma) * mono.frictional_power, mono.t)
+    assert W.heat_in[-1] == pytest.approx(pin, rel=1e-12)
+    # the block-triangular preconditioner is J⁻¹ at the current iterate: IDA's left-
+    # preconditioned GMRES needs its minimum of two preconditioner solves per Newton iteration
+    st = mono.stats
+    assert st["linear_solves"] / st["residual_evals"] < 2.2
+    assert st["wheel_unknowns"] == W.stats["unknowns"] and W.stats["coupling"] == "monolithic"
+
+
+def test_wheel_option_errors():
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05, wheel_model="field")
+    with pytest.raises(bm.SceneError, match="wheel_coupling"):
+        bm.simulate(scene, wheel_coupling="implicit")
+    with pytest.raises(bm.SceneError, match="method 'ida'"):
+        bm.simulate(scene, method="paper", wheel_coupling="monolithic")
+    with pytest.raises(bm.SceneError, match="wheel_dt"):
+        bm.simulate(scene, wheel_coupling="monolithic", wheel_dt=1e-3)
+    with pytest.raises(bm.SceneError, match="switching"):
+        bm.simulate(scene.replace(friction="switching"), wheel_coupling="monolithic")
+
+
+def test_patch_beyond_the_rim_warns():
+    from brake_mol.wheel import WheelGeometryWarning
+
+    scene = bm.Scene(R=0.105, patch_radius=0.01)  # track at h = 0.1: the patch overhangs
+    with pytest.warns(WheelGeometryWarning, match="Raise R"):
+        W = wheel_field(_recorded(scene, 2.0, 0.05, omega=1.0),
+                        mesh=WheelMesh.for_scene(scene, per_radius=1.0), dt=0.005)
+    assert 0 < W.stats["patch_off_face"] < 1
+    # the heat still all enters the wheel
+    assert W.heat_in[-1] == pytest.approx(1.5 * 0.005 + 0.05 - 0.005, rel=1e-9)

@@ -9,6 +9,7 @@ from ..scene import Scene
 from ..solution import Solution
 
 METHODS = ("paper", "ida", "cvode")
+WHEEL_COUPLINGS = ("staggered", "monolithic")
 DEFAULT_METHOD = "ida"
 
 
@@ -25,6 +26,13 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         ``energy``, ``linsolver``, … see :func:`.adaptive.simulate_adaptive`).
         ``paper``: the paper's fixed-step scheme (options ``dt``, ``slip_sign``, ``integral``,
         ``save_every``, ``fields``; see :func:`.paper.simulate_paper`).
+    **options
+        Also, for ``scene.wheel_model = "field"``: ``wheel_coupling`` (``"staggered"``,
+        default: the mechanics first, then the field from the recorded P_f, u(0), ω;
+        ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`), ``wheel_mesh``
+        (:class:`~brake_mol.wheel.WheelMesh`), ``wheel_dt`` (staggered BDF2 step),
+        ``wheel_snapshots`` (times of the face snapshots, ``"auto"``: four). ``wheel=False``
+        skips the wheel.
 
     Returns
     -------
@@ -33,6 +41,29 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
     wheel = options.pop("wheel", True)
+    coupling = options.pop("wheel_coupling", "staggered")
+    mesh = options.pop("wheel_mesh", None)
+    wheel_dt = options.pop("wheel_dt", None)
+    snapshots = options.pop("wheel_snapshots", "auto")
+    if coupling not in WHEEL_COUPLINGS:
+        raise SceneError(f"wheel_coupling = {coupling!r}: must be one of "
+                         f"{', '.join(map(repr, WHEEL_COUPLINGS))}")
+    field = wheel and scene.wheel_model == "field"
+    if field and coupling == "monolithic":
+        if method != "ida":
+            raise SceneError(f"wheel_coupling = 'monolithic' runs with method 'ida', not "
+                             f"{method!r}")
+        if wheel_dt is not None:
+            raise SceneError("wheel_dt is the staggered coupling's step; the monolithic one "
+                             "is adaptive (rtol)")
+        from .adaptive import simulate_adaptive
+        from .monolithic import MonolithicSystem
+
+        def factory(sc, energy):
+            return MonolithicSystem(sc, energy=energy, mesh=mesh, snapshot_times=snapshots)
+
+        options.setdefault("linsolver", "gmres")
+        return simulate_adaptive(scene, method="ida", system_factory=factory, **options)
     sol = _mechanics(scene, method, options)
     if wheel and scene.wheel_model != "none":
         from ..wheel import lumped_wheel, wheel_field
@@ -40,7 +71,8 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         if sol.t.size < 50:
             raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
                              "simulate without t_eval (or with a fine one)")
-        sol.wheel = lumped_wheel(sol) if scene.wheel_model == "lumped" else wheel_field(sol)
+        sol.wheel = lumped_wheel(sol) if scene.wheel_model == "lumped" else \
+            wheel_field(sol, mesh=mesh, dt=wheel_dt, snapshot_times=snapshots)
     return sol
 
 

@@ -37,7 +37,8 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                       atol: float | None = None, t_eval=None, fields: bool = True,
                       energy: bool = True, linsolver: str = "auto", max_steps: int = 2_000_000,
                       max_step: float = 0.0, first_step: float = 0.0,
-                      max_order: int = 5, n_field_times: int = 501) -> Solution:
+                      max_order: int = 5, n_field_times: int = 501,
+                      system_factory=None) -> Solution:
     """Integrate ``scene`` with IDA (residual form) or CVODE (modal explicit form).
 
     Parameters
@@ -68,6 +69,10 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         Passed to SUNDIALS (0: unbounded / automatic).
     max_order : int
         Maximum BDF order (1–5).
+    system_factory : callable, optional
+        ``factory(scene, energy) -> system`` replacing the method's own system (used by the
+        monolithic wheel coupling, :mod:`.monolithic`); a system with ``wheel_result()``
+        attaches its wheel outputs to the Solution.
     """
     if scene.friction == "switching":
         raise SceneError("friction = 'switching' (exact stick-slip) runs with method 'ida' "
@@ -92,7 +97,7 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         from .cvode import CVODESystem as System
     else:  # pragma: no cover - dispatch checks this
         raise SceneError(f"method = {method!r}")
-    system = System(scene, energy=energy)
+    system = (System if system_factory is None else system_factory)(scene, energy=energy)
     stepper = system.make_solver(rtol=rtol, atol=atol, linsolver=linsolver, max_step=max_step,
                                  first_step=first_step, max_order=max_order,
                                  max_steps=max_steps)
@@ -112,7 +117,8 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
             keep[0] = False
             T, Y = T[keep], Y[keep]
         O = np.array([system.observe(t, y) for t, y in zip(T, Y)])
-        kept = list(zip(T, Y))
+        compact = getattr(system, "compact", lambda y: y)
+        kept = [(t, compact(y)) for t, y in zip(T, Y)]
     if status < 0:
         t_fail = max(float(O[-1, 0]), system.last_t)
         omega = float(O[-1, 1])
@@ -135,7 +141,7 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     stats["sundials_function_evals"] = int(res.nfev)
     stats["sundials_jacobian_evals"] = int(res.njev)
     stats.update(setup_time=setup, solver_time=integrate, wall_time=time.perf_counter() - wall0)
-    return Solution(
+    sol = Solution(
         scene=scene, method=method, t=O[:, 0], omega=O[:, 1], tip_displacement=O[:, 2],
         tip_temperature=O[:, 3], wear=O[:, 4], pressure=O[:, 5], frictional_power=O[:, 6],
         slip=O[:, 7], x=np.arange(scene.n_elements + 1) / scene.n_elements,
@@ -148,6 +154,9 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                  "eps": scene.eps,
                  "regularization": scene.regularization},
     )
+    if hasattr(system, "wheel_result"):
+        sol.wheel = system.wheel_result()
+    return sol
 
 
 def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray):
@@ -157,9 +166,10 @@ def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray):
     each time of ``field_grid`` (and the last one) are kept whole, so memory stays bounded
     on fine meshes.
     """
+    compact = getattr(system, "compact", lambda y: y)
     y = system.start(stepper)
     obs = [system.observe(0.0, y)]
-    kept = [(0.0, y)]
+    kept = [(0.0, compact(y))]
     nxt = 1
     while True:
         res = stepper.step(scene.t_end, method="onestep", tstop=scene.t_end)
@@ -169,7 +179,7 @@ def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray):
         obs.append(system.observe(t, res.y))
         last = res.status == 2 or t >= scene.t_end
         if last or (nxt < field_grid.size and t >= field_grid[nxt]):
-            kept.append((t, res.y))
+            kept.append((t, compact(res.y)))
             while nxt < field_grid.size and t >= field_grid[nxt]:
                 nxt += 1
         if last:

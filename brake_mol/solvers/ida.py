@@ -206,6 +206,10 @@ class IDASystem(ResidualSystem, AttemptCounter):
                       self.iv, self.ith, self.iq, self.layout.energy, out, self._work)
         return out
 
+    def compact(self, y):
+        """What the driver keeps of a state for the beam fields (all of it here)."""
+        return y
+
     def fields(self, y):
         u = np.zeros(self.scene.n_elements + 1)
         th = np.zeros(self.scene.n_elements + 1)
