@@ -169,11 +169,9 @@ def _wheel_options(args, scene) -> dict:
     if args.wheel_coupling:
         out["wheel_coupling"] = args.wheel_coupling
     if args.wheel_resolution is not None:
-        from .wheel import WheelMesh
-
         if not (math.isfinite(args.wheel_resolution) and args.wheel_resolution > 0):
             raise ValueError(f"--wheel-resolution = {args.wheel_resolution!r}: must be > 0")
-        out["wheel_mesh"] = WheelMesh.for_scene(scene, per_radius=args.wheel_resolution)
+        out["wheel_resolution"] = args.wheel_resolution
     if args.wheel_dt is not None:
         out["wheel_dt"] = args.wheel_dt
     if args.wheel_times:

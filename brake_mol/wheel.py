@@ -33,6 +33,18 @@ __all__ = ["WheelMesh", "WheelField", "lumped_wheel", "wheel_field", "WheelResul
            "WheelGeometryWarning"]
 
 
+def _graded(length: float, first: float, ratio: float) -> np.ndarray:
+    """Nodes 0 = x_0 < … < x_n = length with x_1 = first, spacings growing by ``ratio``."""
+    x, d = [0.0], first
+    while x[-1] < length - 1e-14:
+        nxt = x[-1] + d
+        if length - nxt < 0.5 * d:
+            nxt = length
+        x.append(nxt)
+        d *= ratio
+    return np.array(x)
+
+
 def _zoned(a: float, b: float, lo: float, hi: float, h_fine: float, ratio: float) -> np.ndarray:
     """Nodes on [a, b]: uniform spacing ≤ h_fine on [lo, hi], growing by ``ratio`` outside."""
     lo, hi = max(a, lo), min(b, hi)
@@ -57,30 +69,60 @@ def _zoned(a: float, b: float, lo: float, hi: float, h_fine: float, ratio: float
 
 @dataclass(frozen=True)
 class WheelMesh:
-    """Structured cylindrical grid: ``r`` (rings), ``phi`` (sectors), ``x`` (layers, x ≤ 0)."""
+    """Structured cylindrical grid: ``r`` (rings), ``phi`` (sectors), ``x`` (layers, x ≤ 0),
+    and the time-derivative ``mass`` matrix: ``"lumped"`` (row sums, default: the field
+    stays ≥ θ_amb up to the flat elements' small dips) or ``"consistent"`` (Galerkin: dips
+    of a few % ahead of a fast patch on coarse meshes). The two bracket the peak surface
+    temperature — lumped below, consistent above — and their gap closes at second order."""
 
     r: np.ndarray
     phi: np.ndarray
     x: np.ndarray
+    mass: str = "lumped"
 
     @classmethod
-    def for_scene(cls, scene, per_radius: float = 4.0, t_scale: float | None = None,
-                  r0: float | None = None, ratio: float = 1.25) -> "WheelMesh":
-        """A mesh that resolves the patch and the thermal layer.
+    def for_scene(cls, scene, per_radius: float = 4.0, r0: float | None = None,
+                  ratio: float = 1.25, track: tuple[float, float] | None = None,
+                  speed: float | None = None, layer_ratio: float = 1.2,
+                  mass: str = "lumped") -> "WheelMesh":
+        """A mesh that resolves the patch and the thermal layer under it.
 
-        ``per_radius`` elements across the patch radius in r and in arc length along the
-        track, uniform over the track band h ± 2 r_p and growing by ``ratio`` outside; layers
-        of the same size near the face over the thermal depth √(k_w t_scale) (t_scale:
-        t_end), growing by ``ratio`` below.
+        In r and in arc length: ``per_radius`` elements across the patch radius r_p, uniform
+        over the band the patch sweeps — ``track`` = (r_lo, r_hi), the range of the patch
+        centre's radius (default (h, h): a tip near u = 0), widened by 2 r_p — and growing by
+        ``ratio`` outside. Through the thickness: layers growing by ``layer_ratio`` from a
+        first one of δ/(2 per_radius) at the face (at most r_p/per_radius), δ = √(2 k_w r_p/v)
+        the depth the heat reaches while the patch passes a point at speed v (``speed``,
+        default h ω0), so that every direction refines with ``per_radius``. The peak surface
+        temperature is set in that layer: on Example 1 a first layer of r_p/3 instead of δ/8
+        gave a peak 2 % low. Outside the uniform band the patch is
+        under-resolved: use :meth:`for_path` when the tip moves far from u = 0.
         """
         R, hw, rp, h = scene.R, scene.wheel_thickness, scene.patch_radius, scene.h
+        if not (isinstance(per_radius, (int, float)) and math.isfinite(per_radius)
+                and per_radius > 0):
+            raise SceneError(f"per_radius = {per_radius!r}: must be > 0")
         r0 = R / 15 if r0 is None else r0
         hf = rp / per_radius
-        n_phi = int(math.ceil(2 * math.pi * h / hf / 8) * 8)
-        r = _zoned(r0, R, h - 2 * rp, h + 2 * rp, hf, ratio)
-        depth = math.sqrt(scene.k_wheel * (scene.t_end if t_scale is None else t_scale))
-        x = -_zoned(0.0, hw, 0.0, min(hw, max(depth, hf)), hf, ratio)[::-1]
-        return cls(r=r, phi=np.arange(n_phi) * 2 * np.pi / n_phi, x=x)
+        lo, hi = (h, h) if track is None else (float(min(track)), float(max(track)))
+        lo, hi = max(r0, lo - 2 * rp), min(R, hi + 2 * rp)
+        n_phi = int(math.ceil(2 * math.pi * hi / hf / 8) * 8)
+        r = _zoned(r0, R, lo, hi, hf, ratio)
+        v = abs(scene.h * scene.omega0) if speed is None else float(speed)
+        delta = math.sqrt(2 * scene.k_wheel * rp / max(v, 1e-12))
+        x = -_graded(hw, min(hf, delta / (2 * per_radius)), layer_ratio)[::-1]
+        if mass not in ("lumped", "consistent"):
+            raise SceneError(f"mass = {mass!r}: must be 'lumped' or 'consistent'")
+        return cls(r=r, phi=np.arange(n_phi) * 2 * np.pi / n_phi, x=x, mass=mass)
+
+    @classmethod
+    def for_path(cls, scene, sol, per_radius: float = 4.0, **kw) -> "WheelMesh":
+        """:meth:`for_scene` for a recorded mechanics run: the band the patch path sweeps,
+        r = √(u(0)² + h²), and the thermal layer of its largest speed over the material
+        (:func:`patch_speed`) — the staggered default."""
+        r = np.hypot(np.asarray(sol.tip_displacement), scene.h)
+        kw.setdefault("speed", patch_speed(sol))
+        return cls.for_scene(scene, per_radius, track=(float(r.min()), float(r.max())), **kw)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -102,6 +144,7 @@ class WheelField:
     def __init__(self, scene, mesh: WheelMesh | None = None) -> None:
         self.scene = scene
         self.mesh = m = mesh or WheelMesh.for_scene(scene)
+        self.mass = mass = m.mass
         nr, nphi, nx = m.shape
         k, hs = scene.k_wheel, scene.h_exchange
         Mr, Kr = p1_matrices(m.r, weight=lambda r: r)
@@ -117,9 +160,16 @@ class WheelField:
                           for T in (Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax))
         self._work = tuple(np.zeros(m.size) for _ in range(3))
         self._shape = np.array(m.shape, dtype=np.int64)
-        self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi)
         kron = lambda a, b, c: sp.kron(sp.kron(a, b), c, format="csr")
-        self.M = kron(Mr, Mp, Mx)
+        lump = lambda T: sp.diags(np.asarray(T.sum(axis=1)).ravel())
+        if mass == "lumped":   # row sums: a diagonal M (the discrete maximum principle's)
+            self.M = kron(lump(Mr), lump(Mp), lump(Mx))
+            self._diag_mass = self.M.diagonal().copy()
+            self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi, (lump(Mr), lump(Mx)))
+        else:
+            self.M = kron(Mr, Mp, Mx)
+            self._diag_mass = None
+            self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi, None)
         self.A = (kron(Ar, Mp, Mx) + kron(Kr_phi, Kp, Mx) + kron(Mr, Mp, Ax)).tocsc()
         self.robin = hs * (kron(Mr, Mp, ex) + kron(eR, Mp, Mx))
         self.ones = np.ones(m.size)
@@ -147,7 +197,12 @@ class WheelField:
               out: np.ndarray | None = None) -> np.ndarray:
         """a M v + b A w by tensor-product sweeps (no 3-D sparse product)."""
         out = np.empty(self.mesh.size) if out is None else out
-        kron3_apply(a, v, b, w, *self._tri, self._shape, out, *self._work)
+        if self._diag_mass is None:
+            kron3_apply(a, v, b, w, *self._tri, self._shape, out, *self._work)
+        else:
+            kron3_apply(0.0, v, b, w, *self._tri, self._shape, out, *self._work)
+            if a != 0.0:
+                out += a * self._diag_mass * v
         return out
 
     def fourier_solver(self) -> FourierBandSolver:
@@ -275,8 +330,13 @@ def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
 
 @dataclass
 class WheelResult:
-    """Wheel outputs on ``t``: contact (patch-averaged) and peak temperature, heat stored,
-    heat lost through the Robin surfaces, and face snapshots at ``snapshot_t``."""
+    """Wheel outputs on ``t``: contact (patch-averaged), peak and lowest temperature, heat
+    stored ∫(θ_w − θ_w0) dV, heat that entered and heat lost through the Robin surfaces, and
+    face snapshots (material frame, lab angle = material + ``angles``) at ``snapshot_t``.
+
+    Staggered BDF2 counts its heat the way the scheme conserves it: heat_in[n] − heat_lost[n]
+    = 3/2 H_n − 1/2 H_{n−1} − H_0, the input through t_n + dt/2.
+    """
 
     t: np.ndarray
     contact_temperature: np.ndarray
@@ -286,6 +346,7 @@ class WheelResult:
     heat_lost: np.ndarray
     snapshot_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     snapshots: list = field(default_factory=list)
+    min_temperature: np.ndarray | None = None
     angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     model: str = "field"
     stats: dict = field(default_factory=dict)
@@ -341,7 +402,8 @@ def lumped_wheel(sol) -> WheelResult:
     heat_in = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (P[1:] + P[:-1]))])
     heat = V * (T - s.theta_w0)
     return WheelResult(t=t, contact_temperature=T, max_temperature=T.copy(), heat=heat,
-                       heat_in=heat_in, heat_lost=heat_in - heat, model="lumped")
+                       heat_in=heat_in, heat_lost=heat_in - heat, model="lumped",
+                       min_temperature=T.copy())
 
 
 def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
@@ -357,7 +419,8 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     sol : Solution
         Needs P_f(t), u(0,t), ω(t) on ``sol.t`` (every step, or a fine output grid).
     mesh : WheelMesh, optional
-        Default :meth:`WheelMesh.for_scene`.
+        Default :meth:`WheelMesh.for_path` (4 elements per patch radius over the band the
+        recorded patch path sweeps).
     dt : float, optional
         Time step of BDF2. Default: the patch moves a quarter of its radius per step over the
         material (:func:`patch_speed`), at most t_end/600 (measured on Example 1: peak
@@ -371,7 +434,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
 
     wall0 = time.perf_counter()
     s = sol.scene
-    F = WheelField(s, mesh)
+    F = WheelField(s, mesh or WheelMesh.for_path(s, sol))
     t_end = float(sol.t[-1])
     ang_rec = _angle(sol.t, sol.omega)
     if dt is None:
@@ -405,7 +468,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     if isinstance(snapshot_times, str):
         snapshot_times = np.linspace(0.0, t_end, 5)[1:]
     snaps_t = [] if snapshot_times is None else sorted(float(x) for x in snapshot_times)
-    out_ct, out_max, out_heat, out_in, out_lost = [], [], [], [0.0], [0.0]
+    out_ct, out_max, out_min, out_heat, out_in, out_lost = [], [], [], [], [0.0], [0.0]
     snapshot_t, snapshots, snap_i = [], [], 0
     amb_total = float(F.ambient_load.sum())
     prev = None
@@ -421,6 +484,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
         off_max = max(off_max, off)
         out_ct.append(float(w @ th[nodes]))
         out_max.append(float(th.max()))
+        out_min.append(float(th.min()))
         out_heat.append(float(F.volume_weights @ th - s.theta_w0 * F.volume_weights.sum()))
         while snap_i < len(snaps_t) and snaps_t[snap_i] <= tg[n] + 0.5 * dt:
             snapshot_t.append(tg[n])
@@ -469,7 +533,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
                        heat=np.array(out_heat), heat_in=np.array(out_in),
                        heat_lost=np.array(out_lost), snapshot_t=np.array(snapshot_t),
                        snapshots=snapshots, angles=a_g, model="field", stats=stats,
-                       mesh=F.mesh)
+                       mesh=F.mesh, min_temperature=np.array(out_min))
 
 
 def patch_speed(sol) -> float:

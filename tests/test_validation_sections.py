@@ -45,6 +45,20 @@ def test_scene_needs_quick(tmp_path):
     assert rows[("Example 1", "no thermal expansion (α = 0 in p)")]["ΔT*/T*"] > 0.05
 
 
+def test_wheel_field_quick(tmp_path):
+    res = load("wheel_field").main(["--quick", "--outdir", str(tmp_path)])
+    for f in ("wheel_field.md", "wheel_field.csv", "wheel_work_precision.png",
+              "wheel_convergence.png", "wheel_face.png", "wheel_track.png"):
+        assert (tmp_path / f).stat().st_size > 200
+    # the staggered BDF2's time error falls with dt; a monolithic run is listed with its cost
+    st = [r for r in res["wp"] if r["coupling"] == "staggered"]
+    assert st[0]["peak_error"] > 4 * st[-1]["peak_error"]
+    assert any(r["coupling"] == "monolithic" and r["steps"] > 0 for r in res["wp"])
+    assert res["best_staggered"] is not None
+    # no spurious oscillation: the field stays above the ambient temperature to 1e-3 of its peak
+    assert all(r["undershoot"] < 1e-3 for r in res["mesh"])
+
+
 def test_report_stitches_sections(tmp_path):
     status = load("report").main(["--quick", "--outdir", str(tmp_path), "--only",
                                   "scene_needs,bench_paper_step"])

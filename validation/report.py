@@ -29,6 +29,7 @@ SECTIONS = [
     ("bench_switching", "Exact stick–slip vs regularised", lambda d: ["--out", str(d / "bench_switching.md")]),
     ("bench_paper_step", "Paper scheme: cost per step", lambda d: ["--out", str(d / "bench_paper_step.md")]),
     ("bench_ida_cost", "IDA: cost and scaling", lambda d: ["--out", str(d / "bench_ida_cost.md")]),
+    ("wheel_field", "Wheel temperature field", lambda d: ["--outdir", str(d)]),
 ]
 MD = {"work_precision": "work_precision.md", "bench_switching": "bench_switching.md",
       "bench_paper_step": "bench_paper_step.md", "bench_ida_cost": "bench_ida_cost.md"}

@@ -76,7 +76,7 @@ def tridiagonal(A, periodic: bool = False) -> np.ndarray:
     return T
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, t3):
     """out = a (Mr⊗Mp⊗Mx) v + b [(Ar⊗Mp⊗Mx) + (Kr_phi⊗Kp⊗Mx) + (Mr⊗Mp⊗Ax)] w.
 
@@ -86,7 +86,7 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
     """
     nr, nph, nx = shape[0], shape[1], shape[2]
     # 1) along x: t1 = Mx w, t2 = a Mx v + b Ax w
-    for ij in range(nr * nph):
+    for ij in nb.prange(nr * nph):
         o = ij * nx
         for k in range(nx):
             mw = Mx[1, k] * w[o + k]
@@ -103,7 +103,7 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
             t1[o + k] = mw
             t2[o + k] = a * mv + b * aw
     # 2) along φ (periodic): t3 = Mp t2, then t2 ← Kp t1, t1 ← Mp t1
-    for i in range(nr):
+    for i in nb.prange(nr):
         base = i * nph * nx
         for j in range(nph):
             jm = j - 1 if j > 0 else nph - 1
@@ -126,7 +126,7 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
     # now t2 = Mp Mx w, out = Kp Mx w, t3 = Mp (a Mx v + b Ax w)
     # 3) along r: result = Mr t3 + b (Ar t2 + Kr_phi out)
     plane = nph * nx
-    for i in range(nr):
+    for i in nb.prange(nr):
         o = i * plane
         for m in range(plane):
             s = Mr[1, i] * t3[o + m] + b * (Ar[1, i] * t2[o + m] + Kr_phi[1, i] * out[o + m])
@@ -141,36 +141,39 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
             for m in range(plane):
                 t1[o + m] += Mr[2, i] * t3[op + m] + b * (Ar[2, i] * t2[op + m]
                                                           + Kr_phi[2, i] * out[op + m])
-    for m in range(nr * plane):
+    for m in nb.prange(nr * plane):
         out[m] = t1[m]
 
 
-@nb.njit(cache=True)
-def _factor_modes(lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
-    """LDLᵀ of lm (a Bm + b Ba) + lk b Bk for every Fourier mode (band storage); LT[m, i, k]
-    = L_m[i, i − k] is the row-wise copy the solves read."""
-    for m in range(lam_m.size):
+@nb.njit(cache=True, parallel=True)
+def _factor_modes(lam_mass, lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
+    """LDLᵀ of a lmass Bm + b (lm Ba + lk Bk) for every Fourier mode (band storage);
+    LT[m, i, k] = L_m[i, i − k] is the row-wise copy the solves read."""
+    for m in nb.prange(lam_m.size):
+        work = np.empty_like(Bm)
         for r in range(Bm.shape[0]):
             for i in range(Bm.shape[1]):
-                work[r, i] = lam_m[m] * (a * Bm[r, i] + b * Ba[r, i]) + lam_k[m] * b * Bk[r, i]
+                work[r, i] = a * lam_mass[m] * Bm[r, i] + b * (lam_m[m] * Ba[r, i]
+                                                               + lam_k[m] * Bk[r, i])
         ldl_factor_into(work, L[m], D[m])
         for r in range(Bm.shape[0]):
             for i in range(r, Bm.shape[1]):
                 LT[m, i, r] = L[m, r, i - r]
 
 
-@nb.njit(cache=True)
-def _solve_modes(Z, LT, D, x):
-    """Solve every mode's band system for the real and imaginary parts at once, in place.
+@nb.njit(cache=True, parallel=True)
+def _solve_modes(Z, LT, D):
+    """Solve every mode's band system for the real and imaginary parts at once, in place
+    (modes in parallel).
 
     Z: (n_r, n_modes, n_x, 2) the φ-transformed right side (a float view of the complex
-    array); x: (n, 2) work array. LT[m, i, k] = L_m[i, i − k] (unit lower band factor), D[m]
-    its D.
+    array). LT[m, i, k] = L_m[i, i − k] (unit lower band factor), D[m] its D.
     """
     nr, nm, nx = Z.shape[0], Z.shape[1], Z.shape[2]
     n = nr * nx
     bw = LT.shape[2] - 1
-    for m in range(nm):
+    for m in nb.prange(nm):
+        x = np.empty((n, 2))
         for i in range(nr):
             for k in range(nx):
                 x[i * nx + k, 0] = Z[i, m, k, 0]
@@ -211,19 +214,23 @@ class FourierBandSolver:
     Mr, Ar, Kr_phi, Mx, Ax : sparse 1-D matrices (tridiagonal).
     n_phi : int
         Sectors (uniform periodic grid, spacing 2π/n_φ).
+    lumped : (Mr_L, Mx_L), optional
+        Diagonal (row-sum) r and x mass factors: then M = Mr_L ⊗ Mp_L ⊗ Mx_L with the lumped
+        circulant Mp_L = (2π/n_φ) I, while A keeps the consistent factors.
     """
 
-    def __init__(self, Mr, Ar, Kr_phi, Mx, Ax, n_phi: int) -> None:
+    def __init__(self, Mr, Ar, Kr_phi, Mx, Ax, n_phi: int, lumped=None) -> None:
         self.nr, self.nx, self.nphi = Mr.shape[0], Mx.shape[0], n_phi
         bw = self.nx + 1
         kr = lambda p, q: sp.kron(p, q, format="csr")
-        self._Bm = to_lower_band(kr(Mr, Mx), bw)
+        self._Bm = to_lower_band(kr(Mr, Mx) if lumped is None else kr(*lumped), bw)
         self._Ba = to_lower_band(kr(Ar, Mx) + kr(Mr, Ax), bw)
         self._Bk = to_lower_band(kr(Kr_phi, Mx), bw)
         dphi = 2 * np.pi / n_phi
         c = np.cos(2 * np.pi * np.arange(n_phi // 2 + 1) / n_phi)
         self.lam_m = dphi / 6 * (4 + 2 * c)   # eigenvalues of the circulant P1 mass
         self.lam_k = (2 - 2 * c) / dphi       # and stiffness
+        self.lam_mass = self.lam_m if lumped is None else np.full(c.size, dphi)
         nm = self.lam_m.size
         self._L = np.zeros((nm,) + self._Bm.shape)
         self._D = np.zeros((nm, self._Bm.shape[1]))
@@ -236,14 +243,15 @@ class FourierBandSolver:
         """Factorise every Fourier mode of a M + b A (skipped if (a, b) is unchanged)."""
         if self.coefficients == (a, b):
             return
-        _factor_modes(self.lam_m, self.lam_k, float(a), float(b), self._Bm, self._Ba,
-                      self._Bk, self._work, self._L, self._D, self._LT)
+        _factor_modes(self.lam_mass, self.lam_m, self.lam_k, float(a), float(b), self._Bm,
+                      self._Ba, self._Bk, self._work, self._L, self._D, self._LT)
         self.coefficients = (a, b)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         """z with (a M + b A) z = f for the factorised (a, b)."""
         from scipy import fft
 
-        F = np.ascontiguousarray(fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1))
-        _solve_modes(F.view(np.float64).reshape(F.shape + (2,)), self._LT, self._D, self._x)
-        return fft.irfft(F, n=self.nphi, axis=1).reshape(-1)
+        F = np.ascontiguousarray(fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1,
+                                          workers=-1))
+        _solve_modes(F.view(np.float64).reshape(F.shape + (2,)), self._LT, self._D)
+        return fft.irfft(F, n=self.nphi, axis=1, workers=-1).reshape(-1)

@@ -30,7 +30,8 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         Also, for ``scene.wheel_model = "field"``: ``wheel_coupling`` (``"staggered"``,
         default: the mechanics first, then the field from the recorded P_f, u(0), ω;
         ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`), ``wheel_mesh``
-        (:class:`~brake_mol.wheel.WheelMesh`), ``wheel_dt`` (staggered BDF2 step),
+        (:class:`~brake_mol.wheel.WheelMesh`) or ``wheel_resolution`` (elements per patch
+        radius over the band the patch sweeps; default 4), ``wheel_dt`` (staggered BDF2 step),
         ``wheel_snapshots`` (times of the face snapshots, ``"auto"``: four). ``wheel=False``
         skips the wheel.
 
@@ -43,6 +44,9 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     wheel = options.pop("wheel", True)
     coupling = options.pop("wheel_coupling", "staggered")
     mesh = options.pop("wheel_mesh", None)
+    resolution = options.pop("wheel_resolution", None)
+    if resolution is not None and mesh is not None:
+        raise SceneError("give wheel_mesh or wheel_resolution, not both")
     wheel_dt = options.pop("wheel_dt", None)
     snapshots = options.pop("wheel_snapshots", "auto")
     if coupling not in WHEEL_COUPLINGS:
@@ -59,6 +63,11 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         from .adaptive import simulate_adaptive
         from .monolithic import MonolithicSystem
 
+        if resolution is not None:  # the path is unknown before the run: the outer face
+            from ..wheel import WheelMesh
+
+            mesh = WheelMesh.for_scene(scene, resolution, track=(scene.h, scene.R))
+
         def factory(sc, energy):
             return MonolithicSystem(sc, energy=energy, mesh=mesh, snapshot_times=snapshots)
 
@@ -66,8 +75,10 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         return simulate_adaptive(scene, method="ida", system_factory=factory, **options)
     sol = _mechanics(scene, method, options)
     if wheel and scene.wheel_model != "none":
-        from ..wheel import lumped_wheel, wheel_field
+        from ..wheel import WheelMesh, lumped_wheel, wheel_field
 
+        if resolution is not None:
+            mesh = WheelMesh.for_path(scene, sol, resolution)
         if sol.t.size < 50:
             raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
                              "simulate without t_eval (or with a fine one)")

@@ -83,6 +83,10 @@ class MonolithicSystem(IDASystem):
             raise SceneError("wheel_coupling = 'monolithic' runs with friction = 'regularised' "
                              f"only, not {scene.friction!r} (use the staggered coupling)")
         super().__init__(scene, energy=energy)
+        if mesh is None:  # the patch's path is not known before the run: the whole outer face
+            from ..wheel import WheelMesh
+
+            mesh = WheelMesh.for_scene(scene, track=(scene.h, scene.R))
         self.field = W = WheelField(scene, mesh)
         self.nm = nm = self.layout.size
         self.nw = W.mesh.size
@@ -263,7 +267,7 @@ class MonolithicSystem(IDASystem):
             self._rows.append((t, float(w @ th[nodes]), float(th.max()),
                                float(W.volume_weights @ th) - s.theta_w0 * W.volume_weights.sum(),
                                P, float(W.robin_weights @ th) - float(W.ambient_load.sum()),
-                               float(y[nm])))
+                               float(y[nm]), float(th.min())))
             while self._snap_times and self._snap_times[0] <= t + 1e-12:
                 self._snap_times.pop(0)
                 self._snapshot_t.append(t)
@@ -291,7 +295,8 @@ class MonolithicSystem(IDASystem):
         return WheelResult(t=t, contact_temperature=R[:, 1], max_temperature=R[:, 2],
                            heat=R[:, 3], heat_in=trap(P), heat_lost=trap(loss),
                            snapshot_t=np.array(self._snapshot_t), snapshots=self._snapshots,
-                           angles=R[:, 6], model="field", stats=stats, mesh=self.field.mesh)
+                           angles=R[:, 6], model="field", stats=stats, mesh=self.field.mesh,
+                           min_temperature=R[:, 7])
 
     def stats(self, solver):
         out = super().stats(solver)
