@@ -134,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="wheel_model=field: the field after the mechanics (staggered, "
                           "default) or in IDA's state (monolithic)")
     run.add_argument("--wheel-resolution", type=float, metavar="N",
-                     help="wheel mesh: elements per patch radius (default 4)")
+                     help="wheel mesh: elements per patch radius (default 2)")
     run.add_argument("--wheel-dt", type=float, help="staggered wheel: BDF2 time step")
     run.add_argument("--wheel-times", metavar="T1,T2,...",
                      help="times of the contact-face snapshots (default: four, end included)")

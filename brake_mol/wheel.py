@@ -7,15 +7,18 @@ No upwinding is needed and nothing oscillates at any Péclet number. Results are
 the lab frame (the temperature under the patch, the peak, the heat stored).
 
 Discretisation: Q1 elements on a structured cylindrical grid (rings × sectors × layers) of the
-annulus r0 ≤ r ≤ R, −h_w ≤ x ≤ 0, tensor products of 1-D P1 matrices with the weight r of the
-cylindrical volume element; the inner hole r < r0 (r0 = R/15 by default, far from the track at
-r ≈ h) is insulated — a documented approximation that avoids the axis singularity. Robin loss
-h*(θ_amb − θ) on both faces and the rim; the patch flux (1 − γ)P_f/(π r_p²) over the disc of
-radius ``patch_radius`` centred at (y, z) = (u(0,t), h), integrated onto the face by a fixed
-polar quadrature of the disc carried along with the patch (smooth in t), and averaged over
-each time step by sub-sampling the patch path. The field is one-way coupled (nothing reads
-θ_w back in the paper's model), so it is integrated after the mechanics from the recorded
-P_f(t), u(0,t) and ω(t): BDF2 with a fixed step and one sparse factorisation.
+annulus r0 ≤ r ≤ R, −h_w ≤ x ≤ 0 (:class:`WheelMesh`), tensor products of 1-D P1 matrices with
+the weight r of the cylindrical volume element (:mod:`brake_mol.fem.cylinder`); the inner hole
+r < r0 (r0 = R/15 by default, far from the track at r ≈ h) is insulated — a documented
+approximation that avoids the axis singularity. Robin loss h*(θ_amb − θ) on both faces and
+the rim (Γ_e of SPEC §2.8; kept under the moving patch too — it covers (r_p/R)² of the face,
+0.16 % by default, and leaving it out would make A time-dependent);
+the patch flux (1 − γ)P_f/(π r_p²) over the disc of radius ``patch_radius`` centred at
+(y, z) = (u(0,t), h), integrated onto the face by a fixed polar quadrature of the disc carried
+along with the patch (smooth in t). The field is one-way coupled (nothing reads θ_w back in the
+paper's model), so by default it is integrated after the mechanics from the recorded P_f(t),
+u(0,t) and ω(t) (:func:`wheel_field`: BDF2, fixed step, one factorisation); the monolithic
+coupling, θ_w in IDA's state, is :mod:`brake_mol.solvers.monolithic`.
 """
 from __future__ import annotations
 
@@ -81,7 +84,7 @@ class WheelMesh:
     mass: str = "lumped"
 
     @classmethod
-    def for_scene(cls, scene, per_radius: float = 4.0, r0: float | None = None,
+    def for_scene(cls, scene, per_radius: float = 2.0, r0: float | None = None,
                   ratio: float = 1.25, track: tuple[float, float] | None = None,
                   speed: float | None = None, layer_ratio: float = 1.2,
                   mass: str = "lumped") -> "WheelMesh":
@@ -116,7 +119,7 @@ class WheelMesh:
         return cls(r=r, phi=np.arange(n_phi) * 2 * np.pi / n_phi, x=x, mass=mass)
 
     @classmethod
-    def for_path(cls, scene, sol, per_radius: float = 4.0, **kw) -> "WheelMesh":
+    def for_path(cls, scene, sol, per_radius: float = 2.0, **kw) -> "WheelMesh":
         """:meth:`for_scene` for a recorded mechanics run: the band the patch path sweeps,
         r = √(u(0)² + h²), and the thermal layer of its largest speed over the material
         (:func:`patch_speed`) — the staggered default."""
@@ -419,7 +422,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     sol : Solution
         Needs P_f(t), u(0,t), ω(t) on ``sol.t`` (every step, or a fine output grid).
     mesh : WheelMesh, optional
-        Default :meth:`WheelMesh.for_path` (4 elements per patch radius over the band the
+        Default :meth:`WheelMesh.for_path` (2 elements per patch radius over the band the
         recorded patch path sweeps).
     dt : float, optional
         Time step of BDF2. Default: the patch moves a quarter of its radius per step over the

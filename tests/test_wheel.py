@@ -36,7 +36,7 @@ def test_stationary_patch_against_carslaw_jaeger():
     half-space, T = 2q√(κt)/K (1/√π − ierfc(a / 2√(κt))), before heat reaches the far faces."""
     scene = bm.Scene(wheel_thickness=0.1, h_exchange=0.0, gamma=0.5, t_end=0.5)
     rec = _recorded(scene, 2.0, 0.5)  # (1 − γ) P_f = 1 into the wheel
-    mesh = WheelMesh.for_scene(scene, per_radius=4.0)
+    mesh = WheelMesh.for_scene(scene, per_radius=2.0)  # measured −0.57 % (−0.21 % at 4)
     W = wheel_field(rec, mesh=mesh, dt=0.0025, snapshot_times=[0.5])
     F = WheelField(scene, mesh)
     nr, nphi, nx = mesh.shape
@@ -56,7 +56,7 @@ def test_stationary_patch_against_carslaw_jaeger():
 def test_heat_balance_with_rotation_and_robin_loss():
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.3, R=0.25)
     sol = bm.simulate(scene, method="ida", rtol=1e-6, fields=False, wheel=False)
-    W = wheel_field(sol, mesh=WheelMesh.for_scene(scene, per_radius=2.0))
+    W = wheel_field(sol, mesh=WheelMesh.for_path(scene, sol, per_radius=1.0))
     H, qin, qout = W.heat, W.heat_in, W.heat_lost
     assert qout[-1] > 0.01 * qin[-1]
     # BDF2 conserves exactly: 1.5 ΔH_N − 0.5 ΔH_{N−1} = heat in − heat lost since step 1
@@ -107,7 +107,7 @@ def test_wheel_plots_and_cli(tmp_path):
     png = tmp_path / "w.png"
     assert main(["run", "example1", "--set", "n_elements=10", "--set", "t_end=0.3",
                  "--set", "wheel_model=field", "--set", "patch_radius=0.02",
-                 "--set", "R=0.25", "--plot", str(png)]) == 0
+                 "--set", "R=0.25", "--wheel-resolution", "1", "--plot", str(png)]) == 0
     assert png.stat().st_size > 10_000
     assert (tmp_path / "w_face.png").stat().st_size > 10_000
     assert (tmp_path / "w_track.png").stat().st_size > 10_000

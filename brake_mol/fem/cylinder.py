@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from .banded import ldl_factor_into, to_lower_band
 
-__all__ = ["p1_matrices", "tridiagonal", "kron3_apply", "FourierBandSolver"]
+__all__ = ["p1_matrices", "tridiagonal", "kron3_apply", "FourierBandSolver", "flush_subnormal"]
 
 
 def p1_matrices(nodes: np.ndarray, weight=None, periodic: bool = False):
@@ -76,7 +76,7 @@ def tridiagonal(A, periodic: bool = False) -> np.ndarray:
     return T
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, t3):
     """out = a (Mr⊗Mp⊗Mx) v + b [(Ar⊗Mp⊗Mx) + (Kr_phi⊗Kp⊗Mx) + (Mr⊗Mp⊗Ax)] w.
 
@@ -86,7 +86,7 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
     """
     nr, nph, nx = shape[0], shape[1], shape[2]
     # 1) along x: t1 = Mx w, t2 = a Mx v + b Ax w
-    for ij in nb.prange(nr * nph):
+    for ij in range(nr * nph):
         o = ij * nx
         for k in range(nx):
             mw = Mx[1, k] * w[o + k]
@@ -103,7 +103,7 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
             t1[o + k] = mw
             t2[o + k] = a * mv + b * aw
     # 2) along φ (periodic): t3 = Mp t2, then t2 ← Kp t1, t1 ← Mp t1
-    for i in nb.prange(nr):
+    for i in range(nr):
         base = i * nph * nx
         for j in range(nph):
             jm = j - 1 if j > 0 else nph - 1
@@ -126,7 +126,7 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
     # now t2 = Mp Mx w, out = Kp Mx w, t3 = Mp (a Mx v + b Ax w)
     # 3) along r: result = Mr t3 + b (Ar t2 + Kr_phi out)
     plane = nph * nx
-    for i in nb.prange(nr):
+    for i in range(nr):
         o = i * plane
         for m in range(plane):
             s = Mr[1, i] * t3[o + m] + b * (Ar[1, i] * t2[o + m] + Kr_phi[1, i] * out[o + m])
@@ -141,15 +141,15 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
             for m in range(plane):
                 t1[o + m] += Mr[2, i] * t3[op + m] + b * (Ar[2, i] * t2[op + m]
                                                           + Kr_phi[2, i] * out[op + m])
-    for m in nb.prange(nr * plane):
+    for m in range(nr * plane):
         out[m] = t1[m]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _factor_modes(lam_mass, lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
     """LDLᵀ of a lmass Bm + b (lm Ba + lk Bk) for every Fourier mode (band storage);
     LT[m, i, k] = L_m[i, i − k] is the row-wise copy the solves read."""
-    for m in nb.prange(lam_m.size):
+    for m in range(lam_m.size):
         work = np.empty_like(Bm)
         for r in range(Bm.shape[0]):
             for i in range(Bm.shape[1]):
@@ -161,10 +161,12 @@ def _factor_modes(lam_mass, lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
                 LT[m, i, r] = L[m, r, i - r]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _solve_modes(Z, LT, D):
-    """Solve every mode's band system for the real and imaginary parts at once, in place
-    (modes in parallel).
+    """Solve every mode's band system for the real and imaginary parts at once, in place.
+
+    Serial on purpose: numba's threads (OpenMP, spinning after each parallel region) ran
+    2.5× faster alone but 12× slower inside the time loop on this shared 2-core machine.
 
     Z: (n_r, n_modes, n_x, 2) the φ-transformed right side (a float view of the complex
     array). LT[m, i, k] = L_m[i, i − k] (unit lower band factor), D[m] its D.
@@ -172,7 +174,7 @@ def _solve_modes(Z, LT, D):
     nr, nm, nx = Z.shape[0], Z.shape[1], Z.shape[2]
     n = nr * nx
     bw = LT.shape[2] - 1
-    for m in nb.prange(nm):
+    for m in range(nm):
         x = np.empty((n, 2))
         for i in range(nr):
             for k in range(nx):
@@ -203,6 +205,16 @@ def _solve_modes(Z, LT, D):
             for k in range(nx):
                 Z[i, m, k, 0] = x[i * nx + k, 0]
                 Z[i, m, k, 1] = x[i * nx + k, 1]
+
+
+@nb.njit(cache=True)
+def flush_subnormal(x, tiny=1e-200):
+    """Set |x_i| < tiny to zero, in place. Heat diffusing away from the patch leaves values
+    that decay into the subnormal range, where every floating-point operation is ~30× slower
+    (measured: kron3_apply 0.3 → 10 ms on 23k unknowns)."""
+    for i in range(x.size):
+        if abs(x[i]) < tiny:
+            x[i] = 0.0
 
 
 class FourierBandSolver:
@@ -251,7 +263,8 @@ class FourierBandSolver:
         """z with (a M + b A) z = f for the factorised (a, b)."""
         from scipy import fft
 
-        F = np.ascontiguousarray(fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1,
-                                          workers=-1))
+        F = np.ascontiguousarray(fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1))
         _solve_modes(F.view(np.float64).reshape(F.shape + (2,)), self._LT, self._D)
-        return fft.irfft(F, n=self.nphi, axis=1, workers=-1).reshape(-1)
+        z = fft.irfft(F, n=self.nphi, axis=1).reshape(-1)
+        flush_subnormal(z)
+        return z

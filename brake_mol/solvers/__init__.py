@@ -31,7 +31,7 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         default: the mechanics first, then the field from the recorded P_f, u(0), ω;
         ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`), ``wheel_mesh``
         (:class:`~brake_mol.wheel.WheelMesh`) or ``wheel_resolution`` (elements per patch
-        radius over the band the patch sweeps; default 4), ``wheel_dt`` (staggered BDF2 step),
+        radius over the band the patch sweeps; default 2), ``wheel_dt`` (staggered BDF2 step),
         ``wheel_snapshots`` (times of the face snapshots, ``"auto"``: four). ``wheel=False``
         skips the wheel.
 
