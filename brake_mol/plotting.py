@@ -131,7 +131,7 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
         t = W.snapshot_t[i]
         angle = float(np.interp(t, W.t, W.angles))
         face = W.snapshots[i]
-        phi = np.concatenate([mesh.phi, [2 * np.pi]]) + angle  # material → lab
+        phi = np.concatenate([mesh.phi, [2 * np.pi]]) - angle  # material → lab
         r = mesh.r
         data = np.concatenate([face, face[:, :1]], axis=1)
         pc = ax.pcolormesh(phi, r, data, shading="gouraud", cmap="inferno")

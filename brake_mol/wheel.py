@@ -2,7 +2,10 @@
 
 The wheel is rigid and turns about its axis, so in the co-rotating (material) frame the
 advection term of (2.13) vanishes: θ_t = k_w Δθ on a fixed domain with constant matrices, and
-only the heated patch moves, its material-frame angle turning by −Θ(t), Θ = ∫ω dt (SPEC §5).
+only the heated patch moves (SPEC §5). The wheel turns as v = ω(z, −y) (2.14): the face at the
+contact point (0, h) moves along +y, with the tip when s = hω − u_t(0) = 0. With angles
+φ = atan2(z, y) a material point's lab angle is φ_mat − Θ(t), Θ = ∫ω dt, so the patch, fixed
+in the lab up to u(0,t), sits at material angle φ_lab + Θ.
 No upwinding is needed and nothing oscillates at any Péclet number. Results are reported in
 the lab frame (the temperature under the patch, the peak, the heat stored).
 
@@ -279,7 +282,7 @@ def accumulate_patch_load(b, u_s, a_s, p_s, k0, k1, h, qdy, qdz, qw, rn, nphi, n
 def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
     """Bilinear face weights of the patch quadrature points and their derivatives.
 
-    Point q sits at lab (y, z) = (u0 + dy_q, h + dz_q), material angle atan2(z, y) − Θ;
+    Point q sits at lab (y, z) = (u0 + dy_q, h + dz_q), material angle atan2(z, y) + Θ;
     entries 4q..4q+3 of the outputs are its four face nodes. Returns the weight fraction of
     points beyond the rim.
     """
@@ -290,7 +293,7 @@ def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
         y = u0 + qdy[q]
         z = h + qdz[q]
         r = math.sqrt(y * y + z * z)
-        phi = math.atan2(z, y) - angle
+        phi = math.atan2(z, y) + angle
         i = np.searchsorted(rn, r) - 1
         i = min(max(i, 0), nr - 2)
         dr = rn[i + 1] - rn[i]
@@ -309,7 +312,7 @@ def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
         # derivatives of (tr, tp) w.r.t. u0 and Θ
         tr_u = dtr * y / r
         tp_u = -z / (r * r) / dphi
-        tp_a = -1.0 / dphi
+        tp_a = 1.0 / dphi
         c = 4 * q
         nodes[c] = (i * nphi + j) * nx + nx - 1
         nodes[c + 1] = ((i + 1) * nphi + j) * nx + nx - 1
@@ -335,7 +338,7 @@ def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
 class WheelResult:
     """Wheel outputs on ``t``: contact (patch-averaged), peak and lowest temperature, heat
     stored ∫(θ_w − θ_w0) dV, heat that entered and heat lost through the Robin surfaces, and
-    face snapshots (material frame, lab angle = material + ``angles``) at ``snapshot_t``.
+    face snapshots (material frame, lab angle = material − ``angles``) at ``snapshot_t``.
 
     Staggered BDF2 counts its heat the way the scheme conserves it: heat_in[n] − heat_lost[n]
     = 3/2 H_n − 1/2 H_{n−1} − H_0, the input through t_n + dt/2.
@@ -365,7 +368,7 @@ class WheelResult:
         w = (rad - r[k]) / (r[k + 1] - r[k])
         ring = (1 - w) * self.snapshots[i][k] + w * self.snapshots[i][k + 1]
         angle = float(np.interp(self.snapshot_t[i], self.t, self.angles))
-        lab = np.mod(m.phi + angle, 2 * np.pi)
+        lab = np.mod(m.phi - angle, 2 * np.pi)
         order = np.argsort(lab)
         return lab[order], ring[order]
 

@@ -250,3 +250,20 @@ def test_patch_beyond_the_rim_warns():
     assert 0 < W.stats["patch_off_face"] < 1
     # the heat still all enters the wheel
     assert W.heat_in[-1] == pytest.approx(1.5 * 0.005 + 0.05 - 0.005, rel=1e-9)
+
+
+def test_rotation_sense_matches_the_slip():
+    """v = ω(z, −y) (2.14): the face at the contact moves along +y. A tip that rides with the
+    wheel (u_t(0) = hω, s = 0) keeps the patch on the same material spot; a tip at rest sees
+    the material pass at speed hω (SPEC §1: s = hω − u_t(0))."""
+    scene = bm.Scene()
+    F = WheelField(scene, WheelMesh.for_scene(scene, per_radius=2.0))
+    g = np.random.default_rng(5).standard_normal(F.mesh.size)
+    at = lambda u, a: F.patch_load(u, a, 1.0) @ g
+    da = 1e-4
+    # riding with the wheel: u advances by h·dΘ as the wheel turns by dΘ → load unchanged
+    ride = at(scene.h * da, da) - at(0.0, 0.0)
+    rest = at(0.0, da) - at(0.0, 0.0)
+    # measured 1.5 % (a translated disc is a rotated one up to its quadrature points'
+    # spin about the centre); the opposite sense of rotation gives 200 %
+    assert abs(ride) < 0.05 * abs(rest)
