@@ -100,8 +100,7 @@ class WheelMesh:
         first one of δ/(2 per_radius) at the face (at most r_p/per_radius), δ = √(2 k_w r_p/v)
         the depth the heat reaches while the patch passes a point at speed v (``speed``,
         default h ω0), so that every direction refines with ``per_radius``. The peak surface
-        temperature is set in that layer: on Example 1 a first layer of r_p/3 instead of δ/8
-        gave a peak 2 % low. Outside the uniform band the patch is
+        temperature is set in that layer. Outside the uniform band the patch is
         under-resolved: use :meth:`for_path` when the tip moves far from u = 0.
         """
         R, hw, rp, h = scene.R, scene.wheel_thickness, scene.patch_radius, scene.h
@@ -429,8 +428,9 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
         recorded patch path sweeps).
     dt : float, optional
         Time step of BDF2. Default: the patch moves a quarter of its radius per step over the
-        material (:func:`patch_speed`), at most t_end/600 (measured on Example 1: peak
-        surface temperature within 0.2 % of the dt → 0 limit).
+        material (:func:`patch_speed`), at most t_end/600 (measured on Example 1, 3 elements
+        per patch radius: peak surface temperature 2.7 % below the dt → 0 limit, 1.2 % at
+        dt/2 — pass a smaller dt, or use the adaptive monolithic coupling, for more).
     snapshot_times : sequence of float, "auto" or None
         Times at which the contact face is kept ("auto": four evenly spaced, end included).
     substeps : int
