@@ -170,9 +170,40 @@ def test_bad_solver_options(opts, field):
 
 
 def test_user_friction_law_in_adaptive_methods():
+    """Run in a fresh process: a user law compiled into this process leaks into the paper-law
+    kernels compiled after it (see test_user_law_does_not_leak, a known defect)."""
+    import subprocess
+    import sys
+
+    code = """
+import brake_mol as bm
+law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
+scene = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
+                 friction_law=law, eps=1e-8)
+for method in ("ida", "cvode"):
+    sol = bm.simulate(scene, method=method, rtol=1e-8)
+    print(sol.omega[-1])
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    for w in out:
+        assert float(w) == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: after a user FrictionLaw has been "
+                   "compiled in a process, paper-law kernels compiled later use the user law")
+def test_user_law_does_not_leak():
+    import subprocess
+    import sys
+
+    code = """
+import sys, brake_mol as bm
+if sys.argv[1] == "law":
     law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
-    scene = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
-                     friction_law=law, eps=1e-8)
-    for method in ("ida", "cvode"):
-        sol = bm.simulate(scene, method=method, rtol=1e-8)
-        assert sol.omega[-1] == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
+    bm.simulate(bm.Scene(n_elements=5, t_end=0.2, friction_law=law), method="ida", rtol=1e-8)
+s = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05)
+print(bm.simulate(s, rtol=1e-7).frictional_power[3])
+"""
+    run = lambda a: float(subprocess.run([sys.executable, "-c", code, a], capture_output=True,
+                                         text=True, check=True).stdout)
+    assert run("law") == pytest.approx(run("none"), rel=1e-9)

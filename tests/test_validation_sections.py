@@ -35,7 +35,13 @@ def test_stability_map_quick(tmp_path):
     assert (tmp_path / "stability_map.png").stat().st_size > 1000
     assert res["agree"] == len(res["grid"])  # the modal prediction holds on every run
     assert any(r["observed"] == "blew up" for r in res["grid"])
-    assert "time-out" in res["rk"][0]["outcome (1 s of Example 1, rtol 1e-6)"]
+    # explicit RK is step-limited by the stiffness: it either runs out of its time budget or
+    # needs tens of thousands of steps for 1 s (not a timing assertion: either outcome counts)
+    out = res["rk"][0]["outcome (1 s of Example 1, rtol 1e-6)"]
+    import re
+
+    steps = re.search(r"(\d+) steps", out)
+    assert "time-out" in out or (steps and int(steps.group(1)) > 20_000), out
 
 
 def test_scene_needs_quick(tmp_path):
