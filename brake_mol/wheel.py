@@ -479,7 +479,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     amb_total = float(F.ambient_load.sum())
     prev = None
     q_in = q_lost = off_max = 0.0
-    t_load = t_solve = 0.0
+    t_load = t_solve = t_refactor = 0.0
     rhs = np.empty(F.mesh.size)
     u_g = np.interp(tg, sol.t, sol.tip_displacement)
     a_g = np.interp(tg, sol.t, ang_rec)
@@ -498,7 +498,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
             snap_i += 1
 
     record(0, theta)
-    m, qs = F.mesh, (s.h, F.q_dy, F.q_dz, F.q_w, F.mesh.r, F.mesh.phi.size, F.mesh.x.size)
+    qs = (s.h, F.q_dy, F.q_dz, F.q_w, F.mesh.r, F.mesh.phi.size, F.mesh.x.size)
     b = np.empty(F.mesh.size)
     hist = np.empty(F.mesh.size)
     for n in range(N):
@@ -517,7 +517,8 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
         if n == 1:
             c = time.perf_counter()
             S.factor(1.5, dt)      # then BDF2
-            t_factor += time.perf_counter() - c
+            t_refactor = time.perf_counter() - c
+            t_factor += t_refactor
         new = S.solve(rhs)
         t_solve += time.perf_counter() - c1
         t_load += c1 - c0
@@ -533,7 +534,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     _warn_off_face(s, off_max)
     stats = {"coupling": "staggered", "h": s.h, "mesh": F.mesh.shape, "unknowns": F.mesh.size,
              "steps": N, "dt": dt, "substeps": substeps, "factor_time": t_factor,
-             "load_time": t_load, "solve_time": t_solve - t_factor,
+             "load_time": t_load, "solve_time": t_solve - t_refactor,
              "wall_time": time.perf_counter() - wall0, "patch_off_face": off_max}
     return WheelResult(t=tg, contact_temperature=np.array(out_ct), max_temperature=np.array(out_max),
                        heat=np.array(out_heat), heat_in=np.array(out_in),

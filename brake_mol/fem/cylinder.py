@@ -150,7 +150,6 @@ def _factor_modes(lam_mass, lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
     """LDLᵀ of a lmass Bm + b (lm Ba + lk Bk) for every Fourier mode (band storage);
     LT[m, i, k] = L_m[i, i − k] is the row-wise copy the solves read."""
     for m in range(lam_m.size):
-        work = np.empty_like(Bm)
         for r in range(Bm.shape[0]):
             for i in range(Bm.shape[1]):
                 work[r, i] = a * lam_mass[m] * Bm[r, i] + b * (lam_m[m] * Ba[r, i]
@@ -162,20 +161,19 @@ def _factor_modes(lam_mass, lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
 
 
 @nb.njit(cache=True)
-def _solve_modes(Z, LT, D):
+def _solve_modes(Z, LT, D, x):
     """Solve every mode's band system for the real and imaginary parts at once, in place.
 
     Serial on purpose: numba's threads (OpenMP, spinning after each parallel region) ran
     2.5× faster alone but 12× slower inside the time loop on this shared 2-core machine.
 
     Z: (n_r, n_modes, n_x, 2) the φ-transformed right side (a float view of the complex
-    array). LT[m, i, k] = L_m[i, i − k] (unit lower band factor), D[m] its D.
+    array); x: (n, 2) work array. LT[m, i, k] = L_m[i, i − k] (unit lower band factor), D[m] its D.
     """
     nr, nm, nx = Z.shape[0], Z.shape[1], Z.shape[2]
     n = nr * nx
     bw = LT.shape[2] - 1
     for m in range(nm):
-        x = np.empty((n, 2))
         for i in range(nr):
             for k in range(nx):
                 x[i * nx + k, 0] = Z[i, m, k, 0]
@@ -264,7 +262,7 @@ class FourierBandSolver:
         from scipy import fft
 
         F = np.ascontiguousarray(fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1))
-        _solve_modes(F.view(np.float64).reshape(F.shape + (2,)), self._LT, self._D)
+        _solve_modes(F.view(np.float64).reshape(F.shape + (2,)), self._LT, self._D, self._x)
         z = fft.irfft(F, n=self.nphi, axis=1).reshape(-1)
         flush_subnormal(z)
         return z
