@@ -11,6 +11,7 @@ call them without Python overhead; a user law is compiled the same way on first 
 """
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Callable
 
@@ -221,8 +222,23 @@ def kernel_for(kernel, scene):
             if getattr(getattr(dep, "py_func", None), "calls_mu_law", False):
                 g[name] = kernel_for(dep, scene)
         fn = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+        # a name of its own: numba mangles symbols from module + qualified name + a per-process
+        # counter, and kernels loaded from the on-disk cache link their callees by those names
+        # (counters of the process that wrote the cache). A copy named like the original could
+        # take the place of the paper-law helper inside a cached kernel loaded later.
+        fn.__qualname__ = f"{py.__qualname__}__{_law_tag(law)}"
         _SPECIALISED[key] = (law, nb.njit(fn))
     return _SPECIALISED[key][1]
+
+
+def _law_tag(law) -> str:
+    """A process-unique identifier for a user law's specialised kernels."""
+    if not hasattr(law, "_tag"):
+        law._tag = f"user_law_{next(_LAW_COUNTER)}"
+    return law._tag
+
+
+_LAW_COUNTER = itertools.count(1)
 
 
 def calls_mu_law(fn):

@@ -170,8 +170,8 @@ def test_bad_solver_options(opts, field):
 
 
 def test_user_friction_law_in_adaptive_methods():
-    """Run in a fresh process: a user law compiled into this process leaks into the paper-law
-    kernels compiled after it (see test_user_law_does_not_leak, a known defect)."""
+    """A constant μ gives the rigid-beam closed form ω(t) = ω0 − h μ p t/J (in a fresh
+    process, so that the kernels come from the on-disk cache as a user's would)."""
     import subprocess
     import sys
 
@@ -190,8 +190,6 @@ for method in ("ida", "cvode"):
         assert float(w) == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: after a user FrictionLaw has been "
-                   "compiled in a process, paper-law kernels compiled later use the user law")
 def test_user_law_does_not_leak():
     import subprocess
     import sys
@@ -207,3 +205,28 @@ print(bm.simulate(s, rtol=1e-7).frictional_power[3])
     run = lambda a: float(subprocess.run([sys.executable, "-c", code, a], capture_output=True,
                                          text=True, check=True).stdout)
     assert run("law") == pytest.approx(run("none"), rel=1e-9)
+
+
+def test_two_user_laws_and_the_paper_law_in_one_process():
+    """Kernels specialised for a user law carry names of their own: numba links cached
+    kernels' callees by mangled name, and a copy named like the paper-law helper once took its
+    place (a user law compiled first made Example 1's P_f 25.0 instead of 36.2)."""
+    import subprocess
+    import sys
+
+    code = """
+import brake_mol as bm
+base = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0, eps=1e-8)
+for mu in (0.25, 0.5):
+    law = bm.FrictionLaw(lambda s, th, mu=mu: mu, name=str(mu))
+    print(bm.simulate(base.replace(friction_law=law), method="ida", rtol=1e-8).omega[-1])
+s = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05)
+print(bm.simulate(s, rtol=1e-7).frictional_power[3])
+"""
+    w1, w2, pf = (float(x) for x in subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split())
+    assert w1 == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
+    assert w2 == pytest.approx(10.0 - 0.1 * 0.5 * 100, rel=1e-7)
+    ref = bm.simulate(s := bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05),
+                      rtol=1e-7).frictional_power[3]
+    assert pf == pytest.approx(ref, rel=1e-9)
