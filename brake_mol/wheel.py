@@ -33,7 +33,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import SceneError
-from .fem.cylinder import FourierBandSolver, kron3_apply, p1_matrices, tridiagonal
+from .fem.cylinder import FourierBandSolver, circulant_eigenvalues, kron3_apply, lumped_mix, p1_matrices, tridiagonal
+from .fem.modes import TensorModes, decay_weights, face_load_into, load_and_step
 
 __all__ = ["WheelMesh", "WheelField", "lumped_wheel", "wheel_field", "WheelResult",
            "WheelGeometryWarning"]
@@ -73,35 +74,46 @@ def _zoned(a: float, b: float, lo: float, hi: float, h_fine: float, ratio: float
     return np.unique(np.concatenate([left, mid, right]))
 
 
+MASS_LUMPING = {"consistent": 0.0, "mixed": 0.5, "lumped": 1.0}
+
+
 @dataclass(frozen=True)
 class WheelMesh:
     """Structured cylindrical grid: ``r`` (rings), ``phi`` (sectors), ``x`` (layers, x ≤ 0),
-    and the time-derivative ``mass`` matrix: ``"lumped"`` (row sums, default: the field
-    stays ≥ θ_amb up to the flat elements' small dips) or ``"consistent"`` (Galerkin: dips
-    of a few % ahead of a fast patch on coarse meshes). The two bracket the peak surface
-    temperature — lumped below, consistent above — and their gap closes at second order."""
+    and the time-derivative ``mass`` matrix: ``"lumped"`` (row sums: the field stays
+    ≥ θ_amb up to the flat elements' small dips), ``"consistent"`` (Galerkin: dips of a few %
+    ahead of a fast patch on coarse meshes) or ``"mixed"`` (default: the average of the two
+    in each direction, 1-D stencil (1, 10, 1)/12, the fourth-order compact one). Lumped and
+    consistent bracket the peak surface temperature — lumped below, consistent above; mixed
+    sits inside the bracket and converges fastest (validation/wheel_field.md)."""
 
     r: np.ndarray
     phi: np.ndarray
     x: np.ndarray
-    mass: str = "lumped"
+    mass: str = "mixed"
+
+    def __post_init__(self) -> None:
+        if self.mass not in MASS_LUMPING:
+            raise SceneError(f"mass = {self.mass!r}: must be one of {sorted(MASS_LUMPING)}")
 
     @classmethod
     def for_scene(cls, scene, per_radius: float = 2.0, r0: float | None = None,
                   ratio: float = 1.25, track: tuple[float, float] | None = None,
                   speed: float | None = None, layer_ratio: float = 1.2,
-                  mass: str = "lumped") -> "WheelMesh":
+                  mass: str = "mixed") -> "WheelMesh":
         """A mesh that resolves the patch and the thermal layer under it.
 
         In r and in arc length: ``per_radius`` elements across the patch radius r_p, uniform
         over the band the patch sweeps — ``track`` = (r_lo, r_hi), the range of the patch
         centre's radius (default (h, h): a tip near u = 0), widened by 2 r_p — and growing by
         ``ratio`` outside. Through the thickness: layers growing by ``layer_ratio`` from a
-        first one of δ/(2 per_radius) at the face (at most r_p/per_radius), δ = √(2 k_w r_p/v)
+        first one of δ/(8 per_radius) at the face (at most r_p/per_radius), δ = √(2 k_w r_p/v)
         the depth the heat reaches while the patch passes a point at speed v (``speed``,
         default h ω0), so that every direction refines with ``per_radius``. The peak surface
-        temperature is set in that layer. Outside the uniform band the patch is
-        under-resolved: use :meth:`for_path` when the tip moves far from u = 0.
+        temperature is set in that layer, and it is the finest direction: on Example 1 a
+        first layer of δ/4 at 2 per radius leaves the peak 1.3 % low, δ/16 0.45 %
+        (validation/wheel_field.md). Outside the uniform band the patch is under-resolved:
+        use :meth:`for_path` when the tip moves far from u = 0.
         """
         R, hw, rp, h = scene.R, scene.wheel_thickness, scene.patch_radius, scene.h
         if not (isinstance(per_radius, (int, float)) and math.isfinite(per_radius)
@@ -115,9 +127,7 @@ class WheelMesh:
         r = _zoned(r0, R, lo, hi, hf, ratio)
         v = abs(scene.h * scene.omega0) if speed is None else float(speed)
         delta = math.sqrt(2 * scene.k_wheel * rp / max(v, 1e-12))
-        x = -_graded(hw, min(hf, delta / (2 * per_radius)), layer_ratio)[::-1]
-        if mass not in ("lumped", "consistent"):
-            raise SceneError(f"mass = {mass!r}: must be 'lumped' or 'consistent'")
+        x = -_graded(hw, min(hf, delta / (8 * per_radius)), layer_ratio)[::-1]
         return cls(r=r, phi=np.arange(n_phi) * 2 * np.pi / n_phi, x=x, mass=mass)
 
     @classmethod
@@ -158,28 +168,33 @@ class WheelField:
         Mx, Kx = p1_matrices(m.x)
         ex = sp.diags(np.eye(nx)[0] + np.eye(nx)[-1])          # faces x = −h_w and x = 0
         eR = sp.csr_matrix(([m.r[-1]], ([nr - 1], [nr - 1])), shape=(nr, nr))  # rim r = R
-        Ar = k * Kr + hs * eR       # ⊗ Mp ⊗ Mx
-        Kr_phi = k * Mr_inv         # ⊗ Kp ⊗ Mx  (the (1/r²)∂φ² term times r)
+        c = MASS_LUMPING[mass]
+        mix = lambda T: lumped_mix(T, c)
+        Mxc = mix(Mx)               # x-mass of M and of the conduction terms alike
+        Ar = k * Kr + hs * eR       # ⊗ Mp ⊗ Mxc
+        Kr_phi = k * Mr_inv         # ⊗ Kp ⊗ Mxc  (the (1/r²)∂φ² term times r)
         Ax = k * Kx + hs * ex       # Mr ⊗ Mp ⊗
         self._tri = tuple(tridiagonal(T, periodic=T is Mp or T is Kp)
-                          for T in (Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax))
+                          for T in (Mr, Ar, Kr_phi, Mp, Kp, Mxc, Ax))
+        self._factors = (Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, c)
         self._work = tuple(np.zeros(m.size) for _ in range(3))
+        self._mass_out = np.zeros(m.size)
         self._shape = np.array(m.shape, dtype=np.int64)
-        kron = lambda a, b, c: sp.kron(sp.kron(a, b), c, format="csr")
-        lump = lambda T: sp.diags(np.asarray(T.sum(axis=1)).ravel())
-        if mass == "lumped":   # row sums: a diagonal M (the discrete maximum principle's)
-            self.M = kron(lump(Mr), lump(Mp), lump(Mx))
-            self._diag_mass = self.M.diagonal().copy()
-            self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi, (lump(Mr), lump(Mx)))
-        else:
-            self.M = kron(Mr, Mp, Mx)
-            self._diag_mass = None
-            self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi, None)
-        self.A = (kron(Ar, Mp, Mx) + kron(Kr_phi, Kp, Mx) + kron(Mr, Mp, Ax)).tocsc()
-        self.robin = hs * (kron(Mr, Mp, ex) + kron(eR, Mp, Mx))
+        self._sparse = (mix(Mr), mix(Mp), Mxc, Ar, Mp, Kr_phi, Kp, Mr, Ax, ex, eR)
+        # lumped: a diagonal M (the discrete maximum principle's); mixed: its own factors
+        rowsum = lambda T: np.asarray(T.sum(axis=1)).ravel()
+        k3 = lambda a, b, c: np.kron(np.kron(a, b), c)
+        self._diag_mass = k3(rowsum(Mr), rowsum(Mp), rowsum(Mx)) if c == 1.0 else None
+        self._mass_tri = None if c in (0.0, 1.0) else tuple(
+            tridiagonal(mix(T), periodic=T is Mp) for T in (Mr, Mp, Mx))
+        self._modes = None
+        self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi, c)
         self.ones = np.ones(m.size)
-        self.volume_weights = self.M @ self.ones               # ∫θ dV = wᵀθ
-        self.robin_weights = np.asarray(self.robin.sum(axis=0)).ravel()  # ∫_Γe h* θ dS = wᵀθ
+        # ∫θ dV = wᵀθ and ∫_Γe h* θ dS = wᵀθ: tensor products of 1-D row sums (every lumping
+        # keeps the row sums of the consistent factors)
+        self.volume_weights = k3(rowsum(Mr), rowsum(Mp), rowsum(Mx))
+        self.robin_weights = hs * (k3(rowsum(Mr), rowsum(Mp), rowsum(ex))
+                                   + k3(rowsum(eR), rowsum(Mp), rowsum(Mx)))
         self.ambient_load = scene.theta_amb * self.robin_weights
         # disc quadrature of the patch: polar Gauss, area-weighted, fixed in patch coordinates,
         # finer than the mesh under the patch so that the load does not alias with the grid
@@ -198,21 +213,65 @@ class WheelField:
         self._pw, self._pu, self._ppsi = np.zeros(nq4), np.zeros(nq4), np.zeros(nq4)
 
     # ---------------------------------------------------------------- operators
+    @property
+    def M(self) -> sp.csr_matrix:
+        """The mass matrix Mr_c ⊗ Mp_c ⊗ Mx_c as a sparse matrix (built on first use; the
+        solvers use tensor sweeps instead)."""
+        if not hasattr(self, "_M"):
+            Mr_c, Mp_c, Mx_c, *_ = self._sparse
+            self._M = _kron3(Mr_c, Mp_c, Mx_c)
+        return self._M
+
+    @property
+    def A(self) -> sp.csc_matrix:
+        """Conduction + Robin: Ar ⊗ Mp ⊗ Mx_c + Kr_φ ⊗ Kp ⊗ Mx_c + Mr ⊗ Mp ⊗ Ax (sparse)."""
+        if not hasattr(self, "_A"):
+            _, _, Mx_c, Ar, Mp, Kr_phi, Kp, Mr, Ax, _, _ = self._sparse
+            self._A = (_kron3(Ar, Mp, Mx_c) + _kron3(Kr_phi, Kp, Mx_c)
+                       + _kron3(Mr, Mp, Ax)).tocsc()
+        return self._A
+
+    @property
+    def robin(self) -> sp.csr_matrix:
+        """The Robin part of A: h* ∫_Γe θ v on the faces x = 0, −h_w and the rim (sparse)."""
+        if not hasattr(self, "_robin"):
+            _, _, Mx_c, _, Mp, _, _, Mr, _, ex, eR = self._sparse
+            hs = self.scene.h_exchange
+            self._robin = hs * (_kron3(Mr, Mp, ex) + _kron3(eR, Mp, Mx_c))
+        return self._robin
+
     def apply(self, a: float, v: np.ndarray, b: float, w: np.ndarray,
               out: np.ndarray | None = None) -> np.ndarray:
         """a M v + b A w by tensor-product sweeps (no 3-D sparse product)."""
         out = np.empty(self.mesh.size) if out is None else out
-        if self._diag_mass is None:
+        if self._diag_mass is None and self._mass_tri is None:
             kron3_apply(a, v, b, w, *self._tri, self._shape, out, *self._work)
-        else:
-            kron3_apply(0.0, v, b, w, *self._tri, self._shape, out, *self._work)
-            if a != 0.0:
+            return out
+        kron3_apply(0.0, v, b, w, *self._tri, self._shape, out, *self._work)
+        if a != 0.0:
+            if self._diag_mass is not None:
                 out += a * self._diag_mass * v
+            else:   # the mixed mass: the same sweeps with its factors and b = 0
+                Mr, _, Kr_phi, Mp, Kp, Mx, _ = self._tri
+                mr, mp, mx = self._mass_tri
+                tmp = self._mass_out
+                kron3_apply(a, v, 0.0, v, mr, Mr, Kr_phi, mp, Kp, mx, Mx, self._shape, tmp,
+                            *self._work)
+                out += tmp
         return out
 
     def fourier_solver(self) -> FourierBandSolver:
         """A solver of (a M + b A) z = f, exact, by FFT in φ and band LDLᵀ per mode."""
         return FourierBandSolver(*self._fourier)
+
+    def modes(self) -> TensorModes:
+        """The eigenmodes of (A, M) (:class:`~brake_mol.fem.modes.TensorModes`), built once."""
+        if self._modes is None:
+            Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, c = self._factors
+            n_phi = self.mesh.phi.size
+            self._modes = TensorModes(Mr, Ar, Kr_phi, lumped_mix(Mr, c), n_phi,
+                                      *circulant_eigenvalues(n_phi, c), lumped_mix(Mx, c), Ax)
+        return self._modes
 
     def solver(self, a: float, b: float):
         """A solve of (a M + b A) z = rhs, factorised once for this (a, b)."""
@@ -265,6 +324,10 @@ class WheelField:
         """θ on the contact face x = 0, shape (rings, sectors), material frame."""
         nr, nphi, nx = self.mesh.shape
         return theta.reshape(nr, nphi, nx)[:, :, -1]
+
+
+def _kron3(a, b, c):
+    return sp.kron(sp.kron(a, b), c, format="csr")
 
 
 @nb.njit(cache=True)
@@ -412,12 +475,19 @@ def lumped_wheel(sol) -> WheelResult:
 
 
 def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
-                snapshot_times="auto", substeps: int = 8) -> WheelResult:
+                snapshot_times="auto", substeps: int | None = None,
+                integrator: str = "modal") -> WheelResult:
     """The wheel's temperature field from a mechanics Solution (staggered, one-way coupling).
 
-    BDF2 with a fixed step (implicit Euler for the first) on M θ' + A θ = b(t), the load
-    averaged over each step from ``substeps`` samples of the recorded patch path; one
-    factorisation per step size (:class:`~brake_mol.fem.cylinder.FourierBandSolver`).
+    ``integrator="modal"`` (default): exact in time. In the eigenmodes of (A, M)
+    (:class:`~brake_mol.fem.modes.TensorModes`) M θ' + A θ = b(t) is a set of scalar ODEs,
+    stepped exactly for a load linear between ``substeps`` samples of the recorded patch
+    path per step; outputs at every step. The only time error is that sampling of the moving
+    patch (second order in dt/substeps), and a step touches only the face rows of the modes.
+
+    ``integrator="bdf2"``: BDF2 with a fixed step (implicit Euler for the first), the load
+    averaged over each step from ``substeps`` samples; one factorisation per step size
+    (:class:`~brake_mol.fem.cylinder.FourierBandSolver`). Kept as the cross-check.
 
     Parameters
     ----------
@@ -427,19 +497,26 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
         Default :meth:`WheelMesh.for_path` (2 elements per patch radius over the band the
         recorded patch path sweeps).
     dt : float, optional
-        Time step of BDF2. Default: the patch moves a quarter of its radius per step over the
-        material (:func:`patch_speed`), at most t_end/600 (measured on Example 1, 3 elements
-        per patch radius: peak surface temperature 2.7 % below the dt → 0 limit, 1.2 % at
-        dt/2 — pass a smaller dt, or use the adaptive monolithic coupling, for more).
+        Output step (modal) or time step (BDF2). Default: the patch moves a quarter of its
+        radius per step over the material (:func:`patch_speed`), at most t_end/600.
+        Measured on Example 1 (validation/wheel_field.md): BDF2 at that step is 2–4 % below
+        the dt → 0 peak surface temperature, the modal integrator with its default substeps
+        within 0.1 %.
     snapshot_times : sequence of float, "auto" or None
         Times at which the contact face is kept ("auto": four evenly spaced, end included).
-    substeps : int
-        Sub-samples of the patch path per step for the time-averaged load.
+    substeps : int, optional
+        Samples of the patch path per step: modal default 4 (the load is linear between
+        them, its heat the exact integral of the recorded power), BDF2 default 8 (averaged
+        into the step's load).
+    integrator : {"modal", "bdf2"}
     """
     import time
 
     wall0 = time.perf_counter()
     s = sol.scene
+    if integrator not in ("modal", "bdf2"):
+        raise SceneError(f"wheel integrator = {integrator!r}: must be 'modal' or 'bdf2'")
+    substeps = (4 if integrator == "modal" else 8) if substeps is None else substeps
     F = WheelField(s, mesh or WheelMesh.for_path(s, sol))
     t_end = float(sol.t[-1])
     ang_rec = _angle(sol.t, sol.omega)
@@ -453,6 +530,11 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     dt = t_end / N
     tg = np.linspace(0.0, t_end, N + 1)
     P = (1 - s.gamma) * sol.frictional_power
+    if isinstance(snapshot_times, str):
+        snapshot_times = np.linspace(0.0, t_end, 5)[1:]
+    snaps_t = [] if snapshot_times is None else sorted(float(x) for x in snapshot_times)
+    if integrator == "modal":
+        return _modal_field(sol, F, tg, P, ang_rec, substeps, snaps_t, wall0)
     # the patch path at sub-samples centred on each new time level: the average of the load
     # over [t_{n+1} − dt/2, t_{n+1} + dt/2] is b(t_{n+1}) + O(dt²), so BDF2 stays second
     # order while the patch's discrete positions are smeared into a continuous track (an
@@ -471,9 +553,6 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     t_factor = time.perf_counter()
     S.factor(1.0, dt)             # first step: implicit Euler
     t_factor = time.perf_counter() - t_factor
-    if isinstance(snapshot_times, str):
-        snapshot_times = np.linspace(0.0, t_end, 5)[1:]
-    snaps_t = [] if snapshot_times is None else sorted(float(x) for x in snapshot_times)
     out_ct, out_max, out_min, out_heat, out_in, out_lost = [], [], [], [], [0.0], [0.0]
     snapshot_t, snapshots, snap_i = [], [], 0
     amb_total = float(F.ambient_load.sum())
@@ -532,8 +611,9 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
         out_lost.append(q_lost)
         record(n + 1, theta)
     _warn_off_face(s, off_max)
-    stats = {"coupling": "staggered", "h": s.h, "mesh": F.mesh.shape, "unknowns": F.mesh.size,
-             "steps": N, "dt": dt, "substeps": substeps, "factor_time": t_factor,
+    stats = {"coupling": "staggered", "integrator": "bdf2", "h": s.h, "mesh": F.mesh.shape,
+             "unknowns": F.mesh.size, "steps": N, "dt": dt, "substeps": substeps,
+             "factor_time": t_factor,
              "load_time": t_load, "solve_time": t_solve - t_refactor,
              "wall_time": time.perf_counter() - wall0, "patch_off_face": off_max}
     return WheelResult(t=tg, contact_temperature=np.array(out_ct), max_temperature=np.array(out_max),
@@ -541,6 +621,139 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
                        heat_lost=np.array(out_lost), snapshot_t=np.array(snapshot_t),
                        snapshots=snapshots, angles=a_g, model="field", stats=stats,
                        mesh=F.mesh, min_temperature=np.array(out_min))
+
+
+def _modal_field(sol, F, tg, P, ang_rec, substeps, snaps_t, wall0) -> WheelResult:
+    """:func:`wheel_field` with the modal integrator: exact steps of η' + Λη = Vᵀ b(t) for b
+    linear between the samples t_n + k dt/substeps of the patch path."""
+    import time
+
+    s = sol.scene
+    c0 = time.perf_counter()
+    T = F.modes()
+    t_modes = time.perf_counter() - c0
+    nm, nl, nr = T.lam.shape
+    nphi, nx = F.mesh.phi.size, F.mesh.x.size
+    N, dt = tg.size - 1, float(tg[1] - tg[0])
+    h = dt / substeps
+    ts = np.linspace(0.0, tg[-1], N * substeps + 1)
+    u_s = np.interp(ts, sol.t, sol.tip_displacement)
+    a_s = np.interp(ts, sol.t, ang_rec)
+    p_s = np.interp(ts, sol.t, P)
+    # the sub-steps' mean power, exact for the recorded (piecewise-linear) P: the heat input
+    # is ∫P dt of the mechanics whatever the sampling
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(sol.t) * (P[1:] + P[:-1]))])
+    cum_s = np.interp(ts, sol.t, cum)
+    cum_s[-1] = cum[-1]
+    p_bar = np.diff(cum_s) / h
+    E, a0, a1 = (np.ascontiguousarray(x.reshape(-1)) for x in decay_weights(T.lam, h))
+    # heat content and Robin loss: φ-uniform weights, so only the m = 0 coefficients count
+    # (Parseval for the rfft: Σ_j a_j b_j = â_0 b̂_0 / n_φ when a is uniform in φ)
+    cH = T.project(F.volume_weights)[0].real.reshape(-1) / nphi
+    cR = T.project(F.robin_weights)[0].real.reshape(-1) / nphi
+    amb_total = float(F.ambient_load.sum())
+    pairs = lambda z: np.ascontiguousarray(np.stack([z.real, z.imag], -1).reshape(-1, 2))
+    g_amb = pairs(T.project(F.ambient_load))
+    c_amb = (a0 + a1)[:, None] * g_amb
+    eta = pairs(T.coefficients(np.full(F.mesh.size, s.theta_w0), F.M))
+    g = np.zeros((2,) + eta.shape)       # the load at the two ends of a sub-step
+    nlr = nl * nr
+    H0 = float(cH @ eta[:nlr, 0])
+    quad = (s.h, F.q_dy, F.q_dz, F.q_w, F.mesh.r, nphi, nx, F._pn, F._pw, F._pu, F._ppsi)
+    march = (E, a0, a1, c_amb, T.face_weights, T._twiddle, nm, cR, T.lam[0].reshape(-1),
+             g_amb[:nlr, 0].copy(), h, amb_total, u_s, a_s, p_s, p_bar)
+
+    out_ct, out_max, out_min, out_heat, out_in, out_lost = [], [], [], [], [0.0], [0.0]
+    snapshot_t, snapshots = [], []
+    off_max = q_in = q_lost = 0.0
+    snap_i = 0
+    t_load = t_face = 0.0
+
+    def record(n):
+        nonlocal snap_i, off_max
+        face = T.face(eta.view(np.complex128).reshape(nm, nl, nr)).reshape(-1)
+        nodes, w, _, _, off = F.patch(u_s[n * substeps], a_s[n * substeps])
+        off_max = max(off_max, off)
+        out_ct.append(float(w @ face[nodes // nx]))
+        out_max.append(float(face.max()))
+        out_min.append(float(face.min()))
+        out_heat.append(float(cH @ eta[:nlr, 0]) - H0)
+        while snap_i < len(snaps_t) and snaps_t[snap_i] <= tg[n] + 0.5 * dt:
+            snapshot_t.append(tg[n])
+            snapshots.append(face.reshape(nr, nphi).copy())
+            snap_i += 1
+
+    record(0)
+    _patch_modal_load(0, g[0], *quad, T.face_weights, T._twiddle, u_s, a_s, p_s)
+    parity = np.zeros(1, dtype=np.int64)
+    for n in range(N):
+        c1 = time.perf_counter()
+        q_lost += _modal_march(n * substeps, (n + 1) * substeps, eta, g, parity, *march,
+                               *quad)
+        q_in = float(cum_s[(n + 1) * substeps])
+        c2 = time.perf_counter()
+        out_in.append(q_in)
+        out_lost.append(q_lost)
+        record(n + 1)
+        t_load += c2 - c1
+        t_face += time.perf_counter() - c2
+    _warn_off_face(s, off_max)
+    stats = {"coupling": "staggered", "integrator": "modal", "h": s.h, "mesh": F.mesh.shape,
+             "unknowns": F.mesh.size, "modes": int(T.lam.size), "steps": N, "dt": dt,
+             "substeps": substeps, "factor_time": t_modes, "load_time": t_load,
+             "solve_time": t_face, "wall_time": time.perf_counter() - wall0,
+             "patch_off_face": off_max}
+    return WheelResult(t=tg, contact_temperature=np.array(out_ct),
+                       max_temperature=np.array(out_max), heat=np.array(out_heat),
+                       heat_in=np.array(out_in), heat_lost=np.array(out_lost),
+                       snapshot_t=np.array(snapshot_t), snapshots=snapshots,
+                       angles=a_s[::substeps].copy(), model="field", stats=stats, mesh=F.mesh,
+                       min_temperature=np.array(out_min))
+
+
+@nb.njit(cache=True)
+def _patch_modal_load(k, out, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi, W, tw, u_s,
+                      a_s, p_s):
+    """out = Vᵀ (p_k L(u_k, Θ_k)): the modal load of the patch at path sample k."""
+    patch_weights(u_s[k], a_s[k], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi)
+    for c in range(w.size):
+        w[c] *= p_s[k]
+    face_load_into(nodes, w, nphi, nx, W, tw, out.reshape(W.shape[0], W.shape[2], 2))
+
+
+@nb.njit(cache=True)
+def _modal_march(k0, k1, eta, g, parity, E, a0, a1, c_amb, W, tw, nm, cR, lam0, g_amb0, dt,
+                 amb_total, u_s, a_s, p_s, p_bar, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu,
+                 wpsi):
+    """Exact sub-steps k0 → k1 of the modal heat equation under the moving patch.
+
+    The load is P(t) L(u(0,t), Θ(t)) linear between the samples, plus a constant share that
+    makes each sub-step's heat input the exact integral p_bar[k] dt of the recorded power.
+    g[parity[0]] holds the modal load at sample k0 on entry, and g[parity[0]] that at k1 on
+    return. Returns ∫ h*(θ − θ_amb) dS dt over the sub-steps (exact: ∫η dt = (∫g dt − Δη)/λ
+    per mode, m = 0 modes only)."""
+    nlr = cR.size
+    old = np.empty(nlr)
+    l0 = np.empty(nlr)
+    lost = 0.0
+    with_c = amb_total != 0.0
+    cur = parity[0]
+    for k in range(k0, k1):
+        nxt = 1 - cur
+        patch_weights(u_s[k + 1], a_s[k + 1], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu,
+                      wpsi)
+        for i in range(nlr):
+            old[i] = eta[i, 0]
+        d = p_bar[k] - 0.5 * (p_s[k] + p_s[k + 1])
+        load_and_step(nodes, w, nphi, nx, W, tw, eta, E, a0, a1, g[cur], g[nxt], p_s[k + 1],
+                      d, c_amb, with_c, l0)
+        for i in range(nlr):
+            ig = dt * (0.5 * (g[cur, i, 0] + g[nxt, i, 0]) + d * l0[i] + g_amb0[i])
+            lost += cR[i] * (ig - (eta[i, 0] - old[i])) / lam0[i]
+        lost -= dt * amb_total
+        cur = nxt
+    parity[0] = cur
+    return lost
 
 
 def patch_speed(sol) -> float:

@@ -23,12 +23,43 @@ def _orders(values):
     return np.log2(d[:-1] / d[1:])
 
 
-def test_fourier_solve_is_exact():
+MASSES = ("lumped", "mixed", "consistent")
+
+
+@pytest.mark.parametrize("mass", MASSES)
+def test_fourier_solve_is_exact(mass):
     scene = bm.Scene()
-    F = WheelField(scene, WheelMesh.for_scene(scene, per_radius=1.0))
+    F = WheelField(scene, WheelMesh.for_scene(scene, per_radius=1.0, mass=mass))
     rhs = np.random.default_rng(3).standard_normal(F.mesh.size)
     z = F.solver(1.5, 0.01)(rhs)
     np.testing.assert_allclose((1.5 * F.M + 0.01 * F.A) @ z, rhs, atol=1e-10)
+
+
+@pytest.mark.parametrize("mass", MASSES)
+def test_modes_diagonalise_the_wheel_operators(mass):
+    """V is M-orthonormal and VᵀA = ΛVᵀM; the face-only load projection and face
+    reconstruction equal the full transforms; the steady state Λ⁻¹Vᵀf solves A θ = f."""
+    import scipy.sparse.linalg as spl
+
+    scene = bm.Scene(patch_radius=0.02)
+    F = WheelField(scene, WheelMesh.for_scene(scene, per_radius=1.0, mass=mass))
+    T = F.modes()
+    rng = np.random.default_rng(2)
+    th = rng.standard_normal(F.mesh.size)
+    eta = T.coefficients(th, F.M)
+    np.testing.assert_allclose(T.field(eta), th, atol=1e-12)                  # V Vᵀ M = I
+    np.testing.assert_allclose(T.project(F.A @ th), T.lam * eta, rtol=1e-10,
+                               atol=1e-11 * abs(T.lam * eta).max())              # VᵀA = ΛVᵀM
+    assert T.lam.min() > 0                                  # Robin loss: A is SPD
+    f = F.patch_load(0.01, 0.3, 1.0)
+    nodes, w, *_ = F.patch(0.01, 0.3)
+    out = np.zeros(T.lam.shape + (2,))
+    T.face_load(nodes.copy(), w.copy(), out)
+    g = T.project(f)
+    np.testing.assert_allclose(out[..., 0] + 1j * out[..., 1], g, atol=1e-14 * abs(g).max())
+    steady = spl.spsolve(F.A.tocsc(), f)
+    np.testing.assert_allclose(T.field(g / T.lam), steady, atol=1e-11 * abs(steady).max())
+    np.testing.assert_allclose(T.face(g / T.lam), F.face(steady), atol=1e-11 * abs(steady).max())
 
 
 def test_stationary_patch_against_carslaw_jaeger():
@@ -54,9 +85,17 @@ def test_stationary_patch_against_carslaw_jaeger():
 
 
 def test_heat_balance_with_rotation_and_robin_loss():
+    """Modal: ∫θ_w − ∫θ_w0 = heat in − heat lost to rounding (the steps are exact, the loss
+    integrated exactly mode by mode); BDF2 conserves its own heat content exactly."""
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.3, R=0.25)
     sol = bm.simulate(scene, method="ida", rtol=1e-6, fields=False, wheel=False)
-    W = wheel_field(sol, mesh=WheelMesh.for_path(scene, sol, per_radius=1.0))
+    mesh = WheelMesh.for_path(scene, sol, per_radius=1.0)
+    M = wheel_field(sol, mesh=mesh)
+    assert M.heat_lost[-1] > 0.01 * M.heat_in[-1]
+    np.testing.assert_allclose(M.heat, M.heat_in - M.heat_lost, rtol=0,
+                               atol=1e-12 * M.heat_in[-1])
+    # the loss is an independent integral: it equals h* ∫(θ − θ_amb) dS dt of the face fields
+    W = wheel_field(sol, mesh=mesh, integrator="bdf2")
     H, qin, qout = W.heat, W.heat_in, W.heat_lost
     assert qout[-1] > 0.01 * qin[-1]
     # BDF2 conserves exactly: 1.5 ΔH_N − 0.5 ΔH_{N−1} = heat in − heat lost since step 1
@@ -67,6 +106,9 @@ def test_heat_balance_with_rotation_and_robin_loss():
     # the heat that entered is (1 − γ) ∫ P_f dt of the mechanics
     pin = np.trapezoid((1 - scene.gamma) * sol.frictional_power, sol.t)
     assert W.heat_in[-1] == pytest.approx(pin, rel=1e-2)
+    assert M.heat_in[-1] == pytest.approx(pin, rel=1e-3)
+    # the two integrators describe the same field
+    assert M.heat[-1] == pytest.approx(W.heat[-1], rel=1e-2)
 
 
 def test_lumped_equals_field_average_for_fast_conduction():
@@ -78,8 +120,8 @@ def test_lumped_equals_field_average_for_fast_conduction():
     V_field = F.volume_weights.sum()
     avg = W.heat / V_field
     # same heat input; the field's annulus (insulated hole r < R/15) has 0.4 % less volume
-    # (the first two BDF2 steps carry the start-up error of the field run)
-    np.testing.assert_allclose(avg[3:], np.interp(W.t, L.t, L.contact_temperature)[3:], rtol=2e-2)
+    np.testing.assert_allclose(np.interp(L.t, W.t, avg)[1:], L.contact_temperature[1:],
+                               rtol=1e-2)
 
 
 def test_lumped_closed_form_constant_power():
@@ -155,28 +197,43 @@ def test_patch_weights_sum_to_one_and_their_derivatives():
 def test_peak_and_contact_temperature_converge_in_space_and_time():
     """A patch on a turning wheel (ω = 2, constant power). The nodal peak is bracketed by
     the lumped-mass (below) and consistent-mass (above) fields, and the bracket closes at
-    second order in the mesh; the temperature under the patch converges at order ≥ 1.3 in
-    the mesh and at second order in dt (BDF2)."""
+    second order in the mesh; the mixed mass sits inside it, and from 4 elements per radius
+    on nearer the limit than either;
+    the temperature under the patch converges at order ≥ 1.3 in the mesh. In time: the
+    modal integrator converges at second order in its load sampling, BDF2 at second order
+    in dt, onto the same field."""
     scene = bm.Scene(t_end=0.3, patch_radius=0.02)
     rec = _recorded(scene, 2.0, 0.3, omega=2.0)
-    dt = scene.patch_radius / (32 * 2.0 * scene.h)
+    dt = scene.patch_radius / (8 * 2.0 * scene.h)
     peak, contact = {}, {}
-    for mass in ("lumped", "consistent"):
+    for mass in MASSES:
         runs = [wheel_field(rec, mesh=WheelMesh.for_scene(scene, per_radius=pr, mass=mass),
-                            dt=dt, snapshot_times=None) for pr in (1, 2, 4, 8)]
+                            dt=dt, substeps=4, snapshot_times=None) for pr in (1, 2, 4, 8)]
         peak[mass] = np.array([W.max_temperature.max() for W in runs])
         contact[mass] = [W.contact_temperature[-1] for W in runs]
     assert np.all(peak["lumped"] < peak["consistent"])
     gap = peak["consistent"] - peak["lumped"]
-    assert np.all(np.log2(gap[1:-1] / gap[2:]) > 1.7)           # 1.97, 2.04
+    assert np.all(np.log2(gap[1:-1] / gap[2:]) > 1.7)           # 1.94, 2.04
     assert gap[-1] < 5e-3 * peak["lumped"][-1]
+    assert np.all((peak["mixed"] > peak["lumped"]) & (peak["mixed"] < peak["consistent"]))
+    # from 4 per radius on (at 2 it overshoots by 1.3 %, lumped undershoots by 0.4 %)
+    limit = 0.5 * (peak["lumped"][-1] + peak["consistent"][-1])
+    err = {m: abs(peak[m][2] - limit) for m in MASSES}
+    assert err["mixed"] < 0.5 * min(err["lumped"], err["consistent"])      # 11, 29, 50
     for mass in contact:
-        assert np.all(_orders(contact[mass]) > 1.3)                # 1.36, 1.67 / 1.46, 1.55
+        assert np.all(_orders(contact[mass]) > 1.3)
     mesh = WheelMesh.for_scene(scene, per_radius=2)
+    c = [wheel_field(rec, mesh=mesh, dt=dt, substeps=k, snapshot_times=None)
+         .contact_temperature[-1] for k in (1, 2, 4, 8, 16, 32)]
+    o = _orders(c)                                                  # 2.13, 1.69, 2.13, 1.93
+    assert np.all(o > 1.6) and 1.8 < o.mean() < 2.2
     runs = [wheel_field(rec, mesh=mesh, dt=scene.patch_radius / (f * 2.0 * scene.h),
-                        snapshot_times=None) for f in (8, 16, 32, 64)]
-    c = [W.contact_temperature[-1] for W in runs]
-    assert np.all((_orders(c) > 1.8) & (_orders(c) < 2.2))         # 1.90, 1.98
+                        snapshot_times=None, integrator="bdf2") for f in (8, 16, 32, 64)]
+    b = [W.contact_temperature[-1] for W in runs]
+    assert np.all((_orders(b) > 1.8) & (_orders(b) < 2.2))         # 1.90, 1.98
+    # BDF2's error against the modal limit shrinks fourfold per halving of dt
+    e = np.abs(np.array(b) - c[-1])
+    assert np.all(e[:-1] / e[1:] > 3.0) and e[-1] < 2e-4 * c[-1]
 
 
 @pytest.fixture(scope="module")
@@ -186,8 +243,9 @@ def couplings():
                                               wheel_model="field")
     mesh = WheelMesh.for_scene(scene, per_radius=1.0)
     mono = bm.simulate(scene, rtol=1e-7, wheel_coupling="monolithic", wheel_mesh=mesh)
-    stag = {dt: bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh, wheel_dt=dt)
-            for dt in (5e-4, 1.25e-4)}
+    stag = {dt: bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh, wheel_dt=dt,
+                            wheel_integrator="bdf2") for dt in (5e-4, 1.25e-4)}
+    stag["modal"] = bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh)
     return scene, mono, stag
 
 
@@ -204,8 +262,9 @@ def test_monolithic_and_staggered_couplings_agree(couplings):
         gaps[dt] = {q: np.max(np.abs(np.interp(S.t[keep], W.t, getattr(W, q))
                                      - getattr(S, q)[keep])) / np.max(np.abs(getattr(W, q)))
                     for q in ("contact_temperature", "max_temperature", "heat")}
-    # measured (dt = 1.25e-4): 1.5e-4, 4.0e-5, 1.5e-5
+    # measured (BDF2, dt = 1.25e-4): 1.5e-4, 4.0e-5, 1.5e-5
     assert max(gaps[1.25e-4].values()) < 5e-4
+    assert max(gaps["modal"].values()) < 5e-4
     assert gaps[5e-4]["heat"] / gaps[1.25e-4]["heat"] > 2 ** (2 * 1.5)   # measured 26
     # the mechanics is the same problem in both (rtol-level agreement)
     sol = stag[1.25e-4]
@@ -248,8 +307,9 @@ def test_patch_beyond_the_rim_warns():
         W = wheel_field(_recorded(scene, 2.0, 0.05, omega=1.0),
                         mesh=WheelMesh.for_scene(scene, per_radius=1.0), dt=0.005)
     assert 0 < W.stats["patch_off_face"] < 1
-    # the heat still all enters the wheel
-    assert W.heat_in[-1] == pytest.approx(1.5 * 0.005 + 0.05 - 0.005, rel=1e-9)
+    # the heat still all enters the wheel: (1 − γ) P_f t = 0.05, and stays in it up to the loss
+    assert W.heat_in[-1] == pytest.approx(0.05, rel=1e-12)
+    assert W.heat[-1] == pytest.approx(W.heat_in[-1] - W.heat_lost[-1], rel=1e-12)
 
 
 def test_rotation_sense_matches_the_slip():

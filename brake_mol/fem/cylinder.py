@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from .banded import ldl_factor_into, to_lower_band
 
-__all__ = ["p1_matrices", "tridiagonal", "kron3_apply", "FourierBandSolver", "flush_subnormal"]
+__all__ = ["p1_matrices", "lumped_mix", "circulant_eigenvalues", "tridiagonal", "kron3_apply", "FourierBandSolver", "flush_subnormal"]
 
 
 def p1_matrices(nodes: np.ndarray, weight=None, periodic: bool = False):
@@ -51,6 +51,15 @@ def p1_matrices(nodes: np.ndarray, weight=None, periodic: bool = False):
     M = sp.csr_matrix((np.concatenate(mv), (r, c)), shape=(n, n))
     K = sp.csr_matrix((np.concatenate(kv), (r, c)), shape=(n, n))
     return M, K
+
+
+def lumped_mix(M, lumping: float):
+    """(1 − c) M + c diag(row sums of M), c = ``lumping`` ∈ [0, 1]: consistent (0), mixed
+    (½) or lumped (1) 1-D mass. Row sums keep ∫ v dx exact for every c."""
+    M = sp.csr_matrix(M)
+    if lumping == 0.0:
+        return M
+    return sp.csr_matrix((1 - lumping) * M + lumping * sp.diags(np.asarray(M.sum(axis=1)).ravel()))
 
 
 def tridiagonal(A, periodic: bool = False) -> np.ndarray:
@@ -215,32 +224,42 @@ def flush_subnormal(x, tiny=1e-200):
             x[i] = 0.0
 
 
+def circulant_eigenvalues(n_phi: int, lumping: float = 0.0):
+    """Eigenvalues of the periodic P1 φ matrices for the rfft modes m = 0 … n_φ/2: the mass
+    Mp, the time-derivative mass (1 − c) Mp + c lump(Mp) and the stiffness Kp."""
+    dphi = 2 * np.pi / n_phi
+    c = np.cos(2 * np.pi * np.arange(n_phi // 2 + 1) / n_phi)
+    lam_m = dphi / 6 * (4 + 2 * c)
+    return lam_m, (1 - lumping) * lam_m + lumping * dphi, (2 - 2 * c) / dphi
+
+
 class FourierBandSolver:
-    """Exact solve of (a M + b A) z = f for M = Mr⊗Mp⊗Mx and A = Ar⊗Mp⊗Mx + Kr_φ⊗Kp⊗Mx +
-    Mr⊗Mp⊗Ax, with Mp, Kp circulant on a uniform periodic φ grid.
+    """Exact solve of (a M + b A) z = f for M = Mr_c⊗Mp_c⊗Mx_c and A = Ar⊗Mp⊗Mx_c +
+    Kr_φ⊗Kp⊗Mx_c + Mr⊗Mp⊗Ax, with Mp, Kp circulant on a uniform periodic φ grid.
 
     Parameters
     ----------
     Mr, Ar, Kr_phi, Mx, Ax : sparse 1-D matrices (tridiagonal).
     n_phi : int
         Sectors (uniform periodic grid, spacing 2π/n_φ).
-    lumped : (Mr_L, Mx_L), optional
-        Diagonal (row-sum) r and x mass factors: then M = Mr_L ⊗ Mp_L ⊗ Mx_L with the lumped
-        circulant Mp_L = (2π/n_φ) I, while A keeps the consistent factors.
+    lumping : float
+        The time-derivative mass is M_c = Mr_c ⊗ Mp_c ⊗ Mx_c of the 1-D factors
+        Mr_c = (1 − c) Mr + c lump(Mr) (and so for φ, x), c = ``lumping``: 0 the consistent
+        Galerkin mass, 1 the row-sum lumped one (diagonal), ½ the "mixed" mass, whose 1-D
+        stencil (1, 10, 1)/12 is the fourth-order compact one on a uniform grid. The
+        conduction terms of A take the same x-mass Mx_c (so that x separates, see
+        :mod:`brake_mol.fem.modes`); their r and φ factors stay consistent.
     """
 
-    def __init__(self, Mr, Ar, Kr_phi, Mx, Ax, n_phi: int, lumped=None) -> None:
+    def __init__(self, Mr, Ar, Kr_phi, Mx, Ax, n_phi: int, lumping: float = 0.0) -> None:
         self.nr, self.nx, self.nphi = Mr.shape[0], Mx.shape[0], n_phi
         bw = self.nx + 1
         kr = lambda p, q: sp.kron(p, q, format="csr")
-        self._Bm = to_lower_band(kr(Mr, Mx) if lumped is None else kr(*lumped), bw)
-        self._Ba = to_lower_band(kr(Ar, Mx) + kr(Mr, Ax), bw)
-        self._Bk = to_lower_band(kr(Kr_phi, Mx), bw)
-        dphi = 2 * np.pi / n_phi
-        c = np.cos(2 * np.pi * np.arange(n_phi // 2 + 1) / n_phi)
-        self.lam_m = dphi / 6 * (4 + 2 * c)   # eigenvalues of the circulant P1 mass
-        self.lam_k = (2 - 2 * c) / dphi       # and stiffness
-        self.lam_mass = self.lam_m if lumped is None else np.full(c.size, dphi)
+        Mxm = lumped_mix(Mx, lumping)
+        self._Bm = to_lower_band(kr(lumped_mix(Mr, lumping), Mxm), bw)
+        self._Ba = to_lower_band(kr(Ar, Mxm) + kr(Mr, Ax), bw)
+        self._Bk = to_lower_band(kr(Kr_phi, Mxm), bw)
+        self.lam_m, self.lam_mass, self.lam_k = circulant_eigenvalues(n_phi, lumping)
         nm = self.lam_m.size
         self._L = np.zeros((nm,) + self._Bm.shape)
         self._D = np.zeros((nm, self._Bm.shape[1]))

@@ -31,9 +31,10 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         default: the mechanics first, then the field from the recorded P_f, u(0), ω;
         ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`), ``wheel_mesh``
         (:class:`~brake_mol.wheel.WheelMesh`) or ``wheel_resolution`` (elements per patch
-        radius over the band the patch sweeps; default 2), ``wheel_dt`` (staggered BDF2 step),
-        ``wheel_snapshots`` (times of the face snapshots, ``"auto"``: four). ``wheel=False``
-        skips the wheel.
+        radius over the band the patch sweeps; default 2), ``wheel_integrator`` (staggered:
+        ``"modal"``, default, exact in time in the eigenmodes of the wheel's operator, or
+        ``"bdf2"``), ``wheel_dt`` (staggered output/time step), ``wheel_snapshots`` (times
+        of the face snapshots, ``"auto"``: four). ``wheel=False`` skips the wheel.
 
     Returns
     -------
@@ -48,6 +49,7 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     if resolution is not None and mesh is not None:
         raise SceneError("give wheel_mesh or wheel_resolution, not both")
     wheel_dt = options.pop("wheel_dt", None)
+    integrator = options.pop("wheel_integrator", None)
     snapshots = options.pop("wheel_snapshots", "auto")
     if coupling not in WHEEL_COUPLINGS:
         raise SceneError(f"wheel_coupling = {coupling!r}: must be one of "
@@ -57,9 +59,9 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         if method != "ida":
             raise SceneError(f"wheel_coupling = 'monolithic' runs with method 'ida', not "
                              f"{method!r}")
-        if wheel_dt is not None:
-            raise SceneError("wheel_dt is the staggered coupling's step; the monolithic one "
-                             "is adaptive (rtol)")
+        if wheel_dt is not None or integrator is not None:
+            raise SceneError("wheel_dt and wheel_integrator are the staggered coupling's; "
+                             "the monolithic one is IDA's (adaptive, rtol)")
         from .adaptive import simulate_adaptive
         from .monolithic import MonolithicSystem
 
@@ -83,7 +85,8 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
             raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
                              "simulate without t_eval (or with a fine one)")
         sol.wheel = lumped_wheel(sol) if scene.wheel_model == "lumped" else \
-            wheel_field(sol, mesh=mesh, dt=wheel_dt, snapshot_times=snapshots)
+            wheel_field(sol, mesh=mesh, dt=wheel_dt, snapshot_times=snapshots,
+                        integrator="modal" if integrator is None else integrator)
     return sol
 
 
