@@ -243,15 +243,20 @@ def couplings():
                                               wheel_model="field")
     mesh = WheelMesh.for_scene(scene, per_radius=1.0)
     mono = bm.simulate(scene, rtol=1e-7, wheel_coupling="monolithic", wheel_mesh=mesh)
+    nodal = bm.simulate(scene, rtol=1e-7, wheel_coupling="monolithic", wheel_mesh=mesh,
+                        wheel_basis="nodal")
+    stag_ = {"nodal monolithic": nodal}
     stag = {dt: bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh, wheel_dt=dt,
                             wheel_integrator="bdf2") for dt in (5e-4, 1.25e-4)}
     stag["modal"] = bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh)
+    stag.update(stag_)
     return scene, mono, stag
 
 
 def test_monolithic_and_staggered_couplings_agree(couplings):
-    """Past the first 10 ms (where the flux switches on and θ_w grows like √t) the two
-    couplings agree to 1e-4 of the peak, and the staggered heat content converges onto the
+    """Past the first 10 ms (where the flux switches on and θ_w grows like √t) the
+    couplings agree to a few 1e-4 of the peak — staggered modal and BDF2, monolithic in the
+    eigenmodes and in nodal values — and the BDF2 heat content converges onto the
     monolithic one as dt shrinks."""
     scene, mono, stag = couplings
     W = mono.wheel
@@ -265,6 +270,10 @@ def test_monolithic_and_staggered_couplings_agree(couplings):
     # measured (BDF2, dt = 1.25e-4): 1.5e-4, 4.0e-5, 1.5e-5
     assert max(gaps[1.25e-4].values()) < 5e-4
     assert max(gaps["modal"].values()) < 5e-4
+    # the monolithic coupling in nodal values and in the eigenmodes: the same field
+    # measured 3.8e-5, 1.8e-4 (max: interpolated between different step times), 5.5e-6
+    assert max(gaps["nodal monolithic"].values()) < 3e-4
+    assert gaps["nodal monolithic"]["heat"] < 3e-5
     assert gaps[5e-4]["heat"] / gaps[1.25e-4]["heat"] > 2 ** (2 * 1.5)   # measured 26
     # the mechanics is the same problem in both (rtol-level agreement)
     sol = stag[1.25e-4]
@@ -282,9 +291,11 @@ def test_monolithic_heat_balance_and_preconditioner(couplings):
     assert W.heat_in[-1] == pytest.approx(pin, rel=1e-12)
     # the block-triangular preconditioner is J⁻¹ at the current iterate: IDA's left-
     # preconditioned GMRES needs its minimum of two preconditioner solves per Newton iteration
-    st = mono.stats
-    assert st["linear_solves"] / st["residual_evals"] < 2.2
-    assert st["wheel_unknowns"] == W.stats["unknowns"] and W.stats["coupling"] == "monolithic"
+    for sol in (mono, couplings[2]["nodal monolithic"]):
+        st = sol.stats
+        assert st["linear_solves"] / st["residual_evals"] < 2.2
+        assert sol.wheel.stats["coupling"] == "monolithic"
+    assert W.stats["basis"] == "modal" and mono.stats["wheel_unknowns"] == 2 * W.stats["modes"]
 
 
 def test_wheel_option_errors():

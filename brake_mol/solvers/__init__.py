@@ -29,7 +29,8 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     **options
         Also, for ``scene.wheel_model = "field"``: ``wheel_coupling`` (``"staggered"``,
         default: the mechanics first, then the field from the recorded P_f, u(0), ω;
-        ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`), ``wheel_mesh``
+        ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`, in the wheel's eigenmodes
+        with ``wheel_basis="modal"`` (default) or as nodal values, ``"nodal"``), ``wheel_mesh``
         (:class:`~brake_mol.wheel.WheelMesh`) or ``wheel_resolution`` (elements per patch
         radius over the band the patch sweeps; default 2), ``wheel_integrator`` (staggered:
         ``"modal"``, default, exact in time in the eigenmodes of the wheel's operator, or
@@ -50,6 +51,9 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         raise SceneError("give wheel_mesh or wheel_resolution, not both")
     wheel_dt = options.pop("wheel_dt", None)
     integrator = options.pop("wheel_integrator", None)
+    basis = options.pop("wheel_basis", "modal")
+    if basis not in ("modal", "nodal"):
+        raise SceneError(f"wheel_basis = {basis!r}: must be 'modal' or 'nodal'")
     snapshots = options.pop("wheel_snapshots", "auto")
     if coupling not in WHEEL_COUPLINGS:
         raise SceneError(f"wheel_coupling = {coupling!r}: must be one of "
@@ -63,7 +67,7 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
             raise SceneError("wheel_dt and wheel_integrator are the staggered coupling's; "
                              "the monolithic one is IDA's (adaptive, rtol)")
         from .adaptive import simulate_adaptive
-        from .monolithic import MonolithicSystem
+        from .monolithic import MonolithicSystem, ModalMonolithicSystem
 
         if resolution is not None:  # the path is unknown before the run: the outer face
             from ..wheel import WheelMesh
@@ -71,7 +75,8 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
             mesh = WheelMesh.for_scene(scene, resolution, track=(scene.h, scene.R))
 
         def factory(sc, energy):
-            return MonolithicSystem(sc, energy=energy, mesh=mesh, snapshot_times=snapshots)
+            cls = ModalMonolithicSystem if basis == "modal" else MonolithicSystem
+            return cls(sc, energy=energy, mesh=mesh, snapshot_times=snapshots)
 
         options.setdefault("linsolver", "gmres")
         return simulate_adaptive(scene, method="ida", system_factory=factory, **options)

@@ -95,7 +95,7 @@ class MonolithicSystem(IDASystem):
         self._dP = np.zeros(4)
         self._dP_setup = np.zeros(4)
         self._dP_jt = np.zeros(4)
-        self._fourier = W.fourier_solver()
+        self._fourier = None          # the nodal wheel's solver, built at the first set-up
         self._rhs = np.zeros(self.nw)
         self._wres = np.zeros(self.nw)
         self.timers = {"mechanics": 0.0, "wheel_residual": 0.0, "wheel_precond": 0.0,
@@ -109,11 +109,12 @@ class MonolithicSystem(IDASystem):
         self._snapshots: list = []
         self._snapshot_t: list = []
         self._off = 0.0
+        self._base_resfn = self._resfn
         self._resfn = self._make_monolithic_resfn()
 
     # ---------------------------------------------------------------- residual
     def _make_monolithic_resfn(self):
-        mech = self._resfn
+        mech = self._base_resfn
         nm, W, src = self.nm, self.field, self._src
         args = (self.params, self.lam, self.iu, self.iv, self.ith, self.iq)
         amb = W.ambient_load
@@ -148,6 +149,8 @@ class MonolithicSystem(IDASystem):
         super()._psetup(t, y[:nm], yp[:nm], res[:nm], cj)
         c1 = time.perf_counter()
         self._P_setup, self._patch_setup = self._coupling_at(t, y, self._dP_setup)
+        if self._fourier is None:
+            self._fourier = self.field.fourier_solver()
         if self._fourier.coefficients != (cj, 1.0):
             self._fourier.factor(cj, 1.0)
             self.n_factor += 1
@@ -301,5 +304,218 @@ class MonolithicSystem(IDASystem):
     def stats(self, solver):
         out = super().stats(solver)
         out["unknowns"] = self.size
+        out["wheel_unknowns"] = self.nw
+        return out
+
+
+@nb.njit(cache=True)
+def source_weights(z, nm, h, iu0, iv0, ith0, iq0, P, dP, w, wu, wpsi, out):
+    """out = w dp + P (wu du + wpsi dΘ): the patch source's linearisation in direction z, as
+    weights on the patch's face nodes (d[(P) L(u0, Θ)], see :func:`source_derivative`)."""
+    ds = h * z[OMEGA] - z[iv0]
+    dp = dP[0] * ds + dP[1] * z[ith0] + dP[2] * z[iq0] + dP[3] * z[XI]
+    du = z[iu0]
+    da = z[nm]
+    for k in range(w.size):
+        out[k] = w[k] * dp + P * (wu[k] * du + wpsi[k] * da)
+
+
+class ModalMonolithicSystem(MonolithicSystem):
+    """The monolithic coupling with the wheel in its eigenmodes: state (y, Θ, η), θ_w = V η
+    (:class:`~brake_mol.fem.modes.TensorModes`, real and imaginary parts of the φ-Fourier
+    coefficients as unknowns).
+
+    The wheel's rows become η' + Λ η − Vᵀ[(1 − γ) P_f L(u(0), Θ) + b_amb] = 0: Λ diagonal,
+    and the patch load projected from its few face nodes. The Newton matrix keeps the block
+    lower-triangular form with the wheel block c_j + Λ diagonal, so the preconditioner is
+    exact with no factorisation and no 3-D transform: the mechanics' O(n) inverse, then Θ,
+    then one projection of the source's linearisation and a division. The error test sees
+    η through its largest effect on the contact face: atol_p = atol_θ / max_face |θ_p|,
+    |θ_p| the face temperature of a unit η_p.
+    """
+
+    def __init__(self, scene, energy: bool = True, mesh=None, snapshot_times="auto") -> None:
+        super().__init__(scene, energy=energy, mesh=mesh, snapshot_times=snapshot_times)
+        W = self.field
+        c0 = time.perf_counter()
+        self.modes = T = W.modes()
+        self.timers["wheel_factor"] += time.perf_counter() - c0
+        self.nm_phi, self.nl, self.nr = T.lam.shape
+        self.K = K = T.lam.size
+        self.nw = 2 * K
+        self.size = self.nm + 1 + self.nw
+        self._lam2 = np.repeat(T.lam.reshape(-1), 2)
+        pairs = lambda z: np.ascontiguousarray(np.stack([z.real, z.imag], -1).reshape(-1))
+        self._g_amb = pairs(T.project(W.ambient_load))
+        nphi = W.mesh.phi.size
+        self._cH = T.project(W.volume_weights)[0].real.reshape(-1) / nphi
+        self._cR = T.project(W.robin_weights)[0].real.reshape(-1) / nphi
+        self._amb_total = float(W.ambient_load.sum())
+        self._G = np.zeros(self.nw)
+        self._wc = np.zeros(W._pw.size)
+        # face influence of each modal unknown (rfft synthesis: 1/n for m = 0, n/2, else 2/n)
+        m = np.arange(self.nm_phi)
+        cm = np.where((m == 0) | (2 * m == nphi), 1.0, 2.0) / nphi
+        infl = cm[:, None] * np.abs(T.face_weights).max(axis=1)         # (m, l·q)
+        infl2 = np.repeat(infl.reshape(-1), 2)
+        im = np.zeros((self.nm_phi, self.nl * self.nr, 2), bool)
+        im[:, :, 1] = True
+        dead = im.reshape(-1) & np.repeat(cm.reshape(-1) == 1.0 / nphi, self.nl * self.nr * 2)
+        infl2[dead] = 0.0                 # imaginary parts of m = 0, n/2: identically zero
+        self._influence = infl2
+        self._resfn = self._make_modal_resfn()
+
+    def _load(self, P, u0, angle, weights=None):
+        """Vᵀ of the patch load P L(u0, Θ) (or of given weights on its nodes) into self._G."""
+        from ..fem.modes import face_load_into
+
+        W, T = self.field, self.modes
+        nodes, w, _, _, off = W.patch(u0, angle)
+        wt = P * w if weights is None else weights
+        face_load_into(nodes, wt, W.mesh.phi.size, W.mesh.x.size, T.face_weights, T._twiddle,
+                       self._G.reshape(self.nm_phi, -1, 2))
+        return off
+
+    def _make_modal_resfn(self):
+        mech = self._base_resfn
+        nm, src = self.nm, self._src
+        args = (self.params, self.lam, self.iu, self.iv, self.ith, self.iq)
+        timers, lam2, g_amb, G = self.timers, self._lam2, self._g_amb, self._G
+
+        def resfn(t, y, yp, res):
+            c0 = time.perf_counter()
+            mech(t, y[:nm], yp[:nm], res[:nm])
+            c1 = time.perf_counter()
+            res[nm] = yp[nm] - y[OMEGA]
+            P, u0 = src(y, self.pstar(t), *args, self._dP)
+            self._load(P, u0, y[nm])
+            rw = res[nm + 1:]
+            np.multiply(lam2, y[nm + 1:], out=rw)
+            rw += yp[nm + 1:]
+            rw -= G
+            rw -= g_amb
+            timers["mechanics"] += c1 - c0
+            timers["wheel_residual"] += time.perf_counter() - c1
+
+        return resfn
+
+    # ---------------------------------------------------------------- linear algebra
+    def _psetup(self, t, y, yp, res, cj):
+        nm = self.nm
+        c0 = time.perf_counter()
+        IDASystem._psetup(self, t, y[:nm], yp[:nm], res[:nm], cj)
+        c1 = time.perf_counter()
+        self._P_setup, self._patch_setup = self._coupling_at(t, y, self._dP_setup)
+        self._diag = 1.0 / (cj + self._lam2)
+        self.timers["mechanics"] += c1 - c0
+        self.timers["wheel_factor"] += time.perf_counter() - c1
+
+    def _psolve(self, t, y, yp, res, rvec, zvec, cj, delta):
+        nm = self.nm
+        c0 = time.perf_counter()
+        IDASystem._psolve(self, t, y[:nm], yp[:nm], res[:nm], rvec[:nm], zvec[:nm], cj, delta)
+        c1 = time.perf_counter()
+        zvec[nm] = (rvec[nm] + zvec[OMEGA]) / self._cj_setup
+        nodes, w, wu, wpsi = self._patch_setup
+        source_weights(zvec, nm, self.params[P_H], self.iu[0], self.iv[0], self.ith[0],
+                       self.iq[0], self._P_setup, self._dP_setup, w, wu, wpsi, self._wc)
+        self._project(nodes, self._wc)
+        zw = zvec[nm + 1:]
+        np.add(rvec[nm + 1:], self._G, out=zw)
+        zw *= self._diag
+        self.timers["mechanics"] += c1 - c0
+        self.timers["wheel_precond"] += time.perf_counter() - c1
+
+    def _project(self, nodes, weights):
+        from ..fem.modes import face_load_into
+
+        W, T = self.field, self.modes
+        face_load_into(nodes, weights, W.mesh.phi.size, W.mesh.x.size, T.face_weights,
+                       T._twiddle, self._G.reshape(self.nm_phi, -1, 2))
+
+    def _jtsolve(self, t, y, yp, res, v, Jv, cj):
+        nm = self.nm
+        c0 = time.perf_counter()
+        IDASystem._jtsolve(self, t, y[:nm], yp[:nm], res[:nm], v[:nm], Jv[:nm], cj)
+        Jv[nm] = cj * v[nm] - v[OMEGA]
+        c1 = time.perf_counter()
+        nodes, w, wu, wpsi = self._patch_jt
+        source_weights(v, nm, self.params[P_H], self.iu[0], self.iv[0], self.ith[0],
+                       self.iq[0], self._P_jt, self._dP_jt, w, wu, wpsi, self._wc)
+        self._project(nodes, self._wc)
+        out = Jv[nm + 1:]
+        np.add(self._lam2, cj, out=out)
+        out *= v[nm + 1:]
+        out -= self._G
+        self.timers["mechanics"] += c1 - c0
+        self.timers["wheel_jv"] += time.perf_counter() - c1
+
+    # ---------------------------------------------------------------- set-up
+    def atol_vector(self, rtol: float, atol: float | None) -> np.ndarray:
+        out = np.empty(self.size)
+        out[:self.nm + 1] = IDASystem.atol_vector(self, rtol, atol)[:self.nm + 1]
+        a_theta = rtol * self.wheel_scale() if atol is None else float(atol)
+        with np.errstate(divide="ignore"):
+            out[self.nm + 1:] = np.where(self._influence > 0, a_theta / self._influence, 1e30)
+        return out
+
+    def scales(self) -> np.ndarray:
+        sc = np.empty(self.size)
+        sc[:self.nm] = IDASystem.scales(self)
+        sc[self.nm] = 1.0
+        sc[self.nm + 1:] = self.wheel_scale()
+        return sc
+
+    def initial_state(self):
+        nm, s, T = self.nm, self.scene, self.modes
+        y0, yp0 = IDASystem.initial_state(self)
+        y = np.zeros(self.size)
+        yp = np.zeros(self.size)
+        y[:nm], yp[:nm] = y0, yp0
+        eta = T.coefficients(np.full(self.field.mesh.size, s.theta_w0), self.field.M)
+        y[nm + 1:] = np.stack([eta.real, eta.imag], -1).reshape(-1)
+        yp[nm] = y[OMEGA]
+        res = np.zeros(self.size)
+        self._resfn(0.0, y, yp, res)   # with η' = 0: res = Λη − loads
+        yp[nm + 1:] = -res[nm + 1:]
+        return y, yp
+
+    # ---------------------------------------------------------------- outputs
+    def observe(self, t, y):
+        c0 = time.perf_counter()
+        nm, W, T = self.nm, self.field, self.modes
+        out = IDASystem.observe(self, t, y[:nm])
+        eta = y[nm + 1:]
+        P, u0 = self._src(y, self.pstar(t), self.params, self.lam, self.iu, self.iv, self.ith,
+                          self.iq, self._dP)
+        if not self._rows or t > self._rows[-1][0]:
+            nodes, w, _, _, off = W.patch(u0, y[nm])
+            self._off = max(self._off, off)
+            face = T.face(np.ascontiguousarray(eta).view(np.complex128)
+                          .reshape(self.nm_phi, self.nl, self.nr)).reshape(-1)
+            m0 = eta[:2 * self.nl * self.nr:2]
+            self._rows.append((t, float(w @ face[nodes // W.mesh.x.size]), float(face.max()),
+                               float(self._cH @ m0) - float(self._cH @ self._eta0_m0),
+                               P, float(self._cR @ m0) - self._amb_total, float(y[nm]),
+                               float(face.min())))
+            while self._snap_times and self._snap_times[0] <= t + 1e-12:
+                self._snap_times.pop(0)
+                self._snapshot_t.append(t)
+                self._snapshots.append(face.reshape(self.nr, W.mesh.phi.size).copy())
+        self.timers["outputs"] += time.perf_counter() - c0
+        return out
+
+    def start(self, solver):
+        y0 = super().start(solver)
+        self._eta0_m0 = y0[self.nm + 1:self.nm + 1 + 2 * self.nl * self.nr:2].copy()
+        return y0
+
+    def wheel_result(self):
+        W = super().wheel_result()
+        W.stats.update(basis="modal", modes=self.K, unknowns=self.field.mesh.size)
+        return W
+
+    def stats(self, solver):
+        out = super().stats(solver)
         out["wheel_unknowns"] = self.nw
         return out
