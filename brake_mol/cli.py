@@ -135,7 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "default) or in IDA's state (monolithic)")
     run.add_argument("--wheel-resolution", type=float, metavar="N",
                      help="wheel mesh: elements per patch radius (default 2)")
-    run.add_argument("--wheel-dt", type=float, help="staggered wheel: BDF2 time step")
+    run.add_argument("--wheel-integrator", choices=("modal", "bdf2"),
+                     help="staggered wheel: exact in the eigenmodes (modal, default) or BDF2")
+    run.add_argument("--wheel-dt", type=float,
+                     help="staggered wheel: output step (modal) or time step (BDF2)")
     run.add_argument("--wheel-times", metavar="T1,T2,...",
                      help="times of the contact-face snapshots (default: four, end included)")
     sw = sub.add_parser("sweep", help="T* over a parameter (Figs 9-10); resumable with --csv",
@@ -161,8 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _wheel_options(args, scene) -> dict:
     """simulate() options of the wheel field from the run command's flags."""
     out: dict = {}
-    given = [f for f in ("wheel_coupling", "wheel_resolution", "wheel_dt", "wheel_times")
-             if getattr(args, f) is not None]
+    given = [f for f in ("wheel_coupling", "wheel_resolution", "wheel_integrator", "wheel_dt",
+                         "wheel_times") if getattr(args, f) is not None]
     if given and scene.wheel_model != "field":
         raise ValueError(f"--{given[0].replace('_', '-')} needs --set wheel_model=field "
                          f"(wheel_model is {scene.wheel_model!r})")
@@ -172,6 +175,8 @@ def _wheel_options(args, scene) -> dict:
         if not (math.isfinite(args.wheel_resolution) and args.wheel_resolution > 0):
             raise ValueError(f"--wheel-resolution = {args.wheel_resolution!r}: must be > 0")
         out["wheel_resolution"] = args.wheel_resolution
+    if args.wheel_integrator:
+        out["wheel_integrator"] = args.wheel_integrator
     if args.wheel_dt is not None:
         out["wheel_dt"] = args.wheel_dt
     if args.wheel_times:

@@ -20,8 +20,10 @@ the patch flux (1 − γ)P_f/(π r_p²) over the disc of radius ``patch_radius``
 (y, z) = (u(0,t), h), integrated onto the face by a fixed polar quadrature of the disc carried
 along with the patch (smooth in t). The field is one-way coupled (nothing reads θ_w back in the
 paper's model), so by default it is integrated after the mechanics from the recorded P_f(t),
-u(0,t) and ω(t) (:func:`wheel_field`: BDF2, fixed step, one factorisation); the monolithic
-coupling, θ_w in IDA's state, is :mod:`brake_mol.solvers.monolithic`.
+u(0,t) and ω(t) (:func:`wheel_field`): exactly in time in the eigenmodes of the wheel's operator
+(:mod:`brake_mol.fem.modes`; the patch load linear between samples of its path), or by BDF2
+with one factorisation. The monolithic coupling, θ_w in IDA's state (in those eigenmodes or
+as nodal values), is :mod:`brake_mol.solvers.monolithic`.
 """
 from __future__ import annotations
 

@@ -56,18 +56,18 @@ def test_wheel_field_quick(tmp_path):
     for f in ("wheel_field.md", "wheel_field.csv", "wheel_work_precision.png",
               "wheel_face.png", "wheel_track.png"):
         assert (tmp_path / f).stat().st_size > 200
-    # lumped and consistent mass bracket the peak, and the bracket narrows with the mesh
-    m = res["mesh"]
-    assert all(r["peak_lumped"] < r["peak_consistent"] for r in m)
+    # lumped and consistent mass bracket the peak, mixed lies inside the bracket
+    m = [r for r in res["mesh"] if "peak_lumped" in r]
+    assert all(r["peak_lumped"] < r["peak_mixed"] < r["peak_consistent"] for r in m)
     assert m[-1]["bracket_halfwidth"] < m[0]["bracket_halfwidth"]
-    # the staggered BDF2's time error falls with dt; both couplings ran the whole example
-    st = [r for r in res["wp"] if r["coupling"] == "staggered"]
-    assert st[0]["peak_error"] > 4 * st[-1]["peak_error"]
-    assert set(res["full"]) <= {"staggered", "monolithic"} and res["full"]
-    # the dip below ambient ahead of the fast patch: smaller with lumped mass, and it shrinks
-    # with the mesh (measured 2.9 → 2.3 % lumped, 12.7 → 8.6 % consistent)
-    assert all(r["undershoot_lumped"] < r["undershoot_consistent"] for r in m)
-    assert m[-1]["undershoot_lumped"] < m[0]["undershoot_lumped"]
+    # the modal integrator's time error falls with the load samples (second order), BDF2 at
+    # the same dt is far less accurate; the monolithic coupling ran
+    modal = [r for r in res["wp"] if r["integrator"] == "modal"]
+    assert abs(modal[0]["time_error"]) > 3 * abs(modal[-1]["time_error"])
+    bdf2 = next(r for r in res["wp"] if r["integrator"] == "BDF2")
+    assert abs(bdf2["time_error"]) > abs(modal[-1]["time_error"])
+    assert any(r["coupling"] == "monolithic" and not r["failure"] for r in res["wp"])
+    assert res["default"]["modes"] > 0 and math.isfinite(res["default"]["total_error"])
 
 
 def test_report_stitches_sections(tmp_path):

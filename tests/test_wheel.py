@@ -64,24 +64,27 @@ def test_modes_diagonalise_the_wheel_operators(mass):
 
 def test_stationary_patch_against_carslaw_jaeger():
     """ω = 0, thick insulated wheel: centre temperature under a uniform disc flux on a
-    half-space, T = 2q√(κt)/K (1/√π − ierfc(a / 2√(κt))), before heat reaches the far faces."""
+    half-space, T = 2q√(κt)/K (1/√π − ierfc(a / 2√(κt))), before heat reaches the far faces.
+    Measured (mixed mass): −0.51 % at 2 elements per patch radius, −0.21 % at 4."""
     scene = bm.Scene(wheel_thickness=0.1, h_exchange=0.0, gamma=0.5, t_end=0.5)
     rec = _recorded(scene, 2.0, 0.5)  # (1 − γ) P_f = 1 into the wheel
-    mesh = WheelMesh.for_scene(scene, per_radius=2.0)  # measured −0.57 % (−0.21 % at 4)
-    W = wheel_field(rec, mesh=mesh, dt=0.0025, snapshot_times=[0.5])
-    F = WheelField(scene, mesh)
-    nr, nphi, nx = mesh.shape
-    full = np.zeros((nr, nphi, nx))
-    full[:, :, -1] = W.snapshots[-1]
-    nodes, w = F.face_values(np.array([scene.h]), np.array([math.pi / 2]))
-    Tc = float(np.sum(w * full.ravel()[nodes]))
     k, a, t = scene.k_wheel, scene.patch_radius, 0.5
     q = 1.0 / (math.pi * a * a)
     ierfc = lambda x: math.exp(-x * x) / math.sqrt(math.pi) - x * erfc(x)
     exact = 2 * q * math.sqrt(k * t) / k * (1 / math.sqrt(math.pi) - ierfc(a / (2 * math.sqrt(k * t))))
-    assert Tc == pytest.approx(exact, rel=1e-2)
-    # insulated: every joule stays in the wheel
-    assert W.heat[-1] == pytest.approx(0.5, rel=1e-12)
+    err = []
+    for pr in (2.0, 4.0):
+        mesh = WheelMesh.for_scene(scene, per_radius=pr)
+        W = wheel_field(rec, mesh=mesh, dt=0.0025, snapshot_times=[0.5])
+        F = WheelField(scene, mesh)
+        nr, nphi, nx = mesh.shape
+        full = np.zeros((nr, nphi, nx))
+        full[:, :, -1] = W.snapshots[-1]
+        nodes, w = F.face_values(np.array([scene.h]), np.array([math.pi / 2]))
+        err.append(float(np.sum(w * full.ravel()[nodes])) / exact - 1)
+        # insulated: every joule stays in the wheel
+        assert W.heat[-1] == pytest.approx(0.5, rel=1e-12)
+    assert abs(err[0]) < 1e-2 and abs(err[1]) < 0.5 * abs(err[0])
 
 
 def test_heat_balance_with_rotation_and_robin_loss():
@@ -159,6 +162,10 @@ def test_wheel_plots_and_cli(tmp_path):
                  "monolithic", "--wheel-resolution", "1", "--wheel-times", "0.02,0.05",
                  "--plot", str(png)]) == 0
     assert main(["run", "example1", "--wheel-coupling", "monolithic"]) == 2  # needs field
+    assert main(["run", "example1", "--wheel-integrator", "bdf2"]) == 2
+    assert main(["run", "example1", "--set", "n_elements=10", "--set", "t_end=0.05",
+                 "--set", "wheel_model=field", "--set", "R=0.25", "--wheel-integrator", "bdf2",
+                 "--wheel-resolution", "1"]) == 0
 
 
 def test_tensor_product_operators_match_the_sparse_matrices():
@@ -308,6 +315,15 @@ def test_wheel_option_errors():
         bm.simulate(scene, wheel_coupling="monolithic", wheel_dt=1e-3)
     with pytest.raises(bm.SceneError, match="switching"):
         bm.simulate(scene.replace(friction="switching"), wheel_coupling="monolithic")
+    with pytest.raises(bm.SceneError, match="wheel_basis"):
+        bm.simulate(scene, wheel_coupling="monolithic", wheel_basis="fourier")
+    with pytest.raises(bm.SceneError, match="integrator"):
+        bm.simulate(scene, wheel_integrator="rk4")
+    with pytest.raises(bm.SceneError, match="mass"):
+        WheelMesh.for_scene(scene, mass="diagonal")
+    with pytest.raises(bm.SceneError, match="substeps"):
+        wheel_field(_recorded(scene, 1.0, 0.05), mesh=WheelMesh.for_scene(scene, 1.0),
+                    substeps=0)
 
 
 def test_patch_beyond_the_rim_warns():

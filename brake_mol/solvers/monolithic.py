@@ -18,6 +18,10 @@ inverse at the setup state, by block forward substitution: the mechanics' O(n) N
 (:mod:`.precond`), then Θ, then the wheel by FFT in φ and one band LDLᵀ per Fourier mode
 (:class:`~brake_mol.fem.cylinder.FourierBandSolver`). Jacobian–vector products are analytic.
 
+:class:`ModalMonolithicSystem` (the default, ``wheel_basis="modal"``) holds the wheel in its
+eigenmodes instead (θ_w = V η, :mod:`brake_mol.fem.modes`): the wheel block of the Newton
+matrix is then the diagonal c_j + Λ, and neither factorisation nor 3-D transform is needed.
+
 IDA's error test is a weighted RMS over all unknowns, and the wheel adds 10⁴–10⁵ of them to a
 few hundred: left as it is, that norm would dilute every error (the mechanics' included) by
 √(N/n_mech). The tolerances are therefore rescaled by √(n_mech/N), so the error test means
