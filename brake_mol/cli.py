@@ -134,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="wheel_model=field: the field after the mechanics (staggered, "
                           "default) or in IDA's state (monolithic)")
     run.add_argument("--wheel-resolution", type=float, metavar="N",
-                     help="wheel mesh: elements per patch radius (default 2)")
+                     help="wheel mesh: elements per patch radius (default 2.5)")
     run.add_argument("--wheel-integrator", choices=("modal", "bdf2"),
                      help="staggered wheel: exact in the eigenmodes (modal, default) or BDF2")
     run.add_argument("--wheel-dt", type=float,

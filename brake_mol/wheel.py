@@ -99,7 +99,7 @@ class WheelMesh:
             raise SceneError(f"mass = {self.mass!r}: must be one of {sorted(MASS_LUMPING)}")
 
     @classmethod
-    def for_scene(cls, scene, per_radius: float = 2.0, r0: float | None = None,
+    def for_scene(cls, scene, per_radius: float = 2.5, r0: float | None = None,
                   ratio: float = 1.25, track: tuple[float, float] | None = None,
                   speed: float | None = None, layer_ratio: float = 1.2,
                   mass: str = "mixed") -> "WheelMesh":
@@ -112,10 +112,11 @@ class WheelMesh:
         first one of δ/(8 per_radius) at the face (at most r_p/per_radius), δ = √(2 k_w r_p/v)
         the depth the heat reaches while the patch passes a point at speed v (``speed``,
         default h ω0), so that every direction refines with ``per_radius``. The peak surface
-        temperature is set in that layer, and it is the finest direction: on Example 1 a
-        first layer of δ/4 at 2 per radius leaves the peak 1.3 % low, δ/16 0.45 %
-        (validation/wheel_field.md). Outside the uniform band the patch is under-resolved:
-        use :meth:`for_path` when the tip moves far from u = 0.
+        temperature is set in that layer, the finest direction. On Example 1 (3 s) the
+        default 2.5 per radius puts the peak within 0.3 % of a 4-per-radius reference; at 2 it
+        is 1 % low — the convergence is not monotone below 3 (validation/wheel_field.md).
+        Outside the uniform band the patch is under-resolved: use :meth:`for_path` when the
+        tip moves far from u = 0.
         """
         R, hw, rp, h = scene.R, scene.wheel_thickness, scene.patch_radius, scene.h
         if not (isinstance(per_radius, (int, float)) and math.isfinite(per_radius)
@@ -133,7 +134,7 @@ class WheelMesh:
         return cls(r=r, phi=np.arange(n_phi) * 2 * np.pi / n_phi, x=x, mass=mass)
 
     @classmethod
-    def for_path(cls, scene, sol, per_radius: float = 2.0, **kw) -> "WheelMesh":
+    def for_path(cls, scene, sol, per_radius: float = 2.5, **kw) -> "WheelMesh":
         """:meth:`for_scene` for a recorded mechanics run: the band the patch path sweeps,
         r = √(u(0)² + h²), and the thermal layer of its largest speed over the material
         (:func:`patch_speed`) — the staggered default."""
@@ -404,6 +405,10 @@ class WheelResult:
     stored ∫(θ_w − θ_w0) dV, heat that entered and heat lost through the Robin surfaces, and
     face snapshots (material frame, lab angle = material − ``angles``) at ``snapshot_t``.
 
+    Peak and lowest temperature are taken over the contact face by the modal integrator and
+    the modal monolithic basis (which reconstruct only the face), over every node by BDF2
+    and the nodal basis; the peak is on the face either way (heat enters only there).
+    The modal integrator's heat balance is exact: heat_in − heat_lost = heat to rounding.
     Staggered BDF2 counts its heat the way the scheme conserves it: heat_in[n] − heat_lost[n]
     = 3/2 H_n − 1/2 H_{n−1} − H_0, the input through t_n + dt/2.
     """
@@ -496,7 +501,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     sol : Solution
         Needs P_f(t), u(0,t), ω(t) on ``sol.t`` (every step, or a fine output grid).
     mesh : WheelMesh, optional
-        Default :meth:`WheelMesh.for_path` (2 elements per patch radius over the band the
+        Default :meth:`WheelMesh.for_path` (2.5 elements per patch radius over the band the
         recorded patch path sweeps).
     dt : float, optional
         Output step (modal) or time step (BDF2). Default: the patch moves a quarter of its

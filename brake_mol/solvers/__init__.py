@@ -32,7 +32,7 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`, in the wheel's eigenmodes
         with ``wheel_basis="modal"`` (default) or as nodal values, ``"nodal"``), ``wheel_mesh``
         (:class:`~brake_mol.wheel.WheelMesh`) or ``wheel_resolution`` (elements per patch
-        radius over the band the patch sweeps; default 2), ``wheel_integrator`` (staggered:
+        radius over the band the patch sweeps; default 2.5), ``wheel_integrator`` (staggered:
         ``"modal"``, default, exact in time in the eigenmodes of the wheel's operator, or
         ``"bdf2"``), ``wheel_dt`` (staggered output/time step), ``wheel_snapshots`` (times
         of the face snapshots, ``"auto"``: four). ``wheel=False`` skips the wheel.
