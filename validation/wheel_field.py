@@ -305,12 +305,13 @@ def main(argv=None) -> dict:
         "the rim nodes. Every run here uses R = 0.25.",
         "- The peak sits in a thin layer under a patch moving at Péclet ≈ 37: the x-layers "
         "(first one δ/(8 per_radius), δ = √(2 k_w r_p/v)) matter most; a first layer of δ/4 "
-        "left the peak 1.3 % low at 2 per radius.",
+        "left the peak 1.3 % low at 2 per radius (measured on [0, 0.5]).",
         "- `undershoot` = −min θ_w / max θ_w on the face (the exact field is ≥ θ_amb = 0). The "
         "co-rotating frame has no advection term, so nothing oscillates; the Galerkin dip "
         "ahead of the fast patch shrinks with the mesh.",
-        "- Monolithic: the mechanics is integrated at the same rtol as the wheel, and the "
-        "stick–slip trajectory needs rtol ≤ 1e-5 for a peak within 0.3 % (section above); "
+        "- Monolithic: the mechanics is integrated at the same rtol as the wheel; the stick–"
+        "slip trajectory moves the peak by 0.3 % between mechanics rtol 1e-7 and 1e-5 (section "
+        "above), so the monolithic errors are not monotone in rtol; "
         "the tolerances are rescaled by √(n_mech/N) so that the wheel's unknowns do not dilute "
         "the mechanics' error test, and each modal unknown's atol is the temperature atol "
         "over its largest effect on the face.", "",
