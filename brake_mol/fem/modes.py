@@ -15,7 +15,7 @@ eigenproblem A V = M V Λ cheap:
 
 In the M-orthonormal modal coordinates η = Vᵀ M θ the semi-discrete heat equation
 M θ' + A θ = f(t) is η' + Λ η = Vᵀ f: decoupled scalar ODEs, integrated *exactly* for a load
-that is linear in time between samples (:meth:`TensorModes.step`). The load of the contact
+that is linear in time between samples (:func:`load_and_step`). The load of the contact
 patch lives on a few face nodes and the outputs (peak, contact temperature) are face values,
 so a step touches only the face rows of V — no 3-D solve at all. The only time discretisation
 error left is the sampling of the moving patch.
@@ -29,7 +29,7 @@ import numpy as np
 import scipy.linalg as sl
 from scipy import fft
 
-__all__ = ["TensorModes", "decay_weights", "exact_step", "face_load_into", "load_and_step"]
+__all__ = ["TensorModes", "decay_weights", "face_load_into", "load_and_step"]
 
 
 def _dense(T) -> np.ndarray:
@@ -231,13 +231,3 @@ def load_and_step(nodes, w, nphi, nx, W, tw, eta, E, a0, a1, g0, g1, P1, d, c, w
             eta[k, 1] = r1
             g1[k, 0] = P1 * lr[p]
             g1[k, 1] = P1 * li[p]
-
-
-@nb.njit(cache=True)
-def exact_step(eta, E, a0, a1, g0, g1, c):
-    """η ← E η + a0 g0 + a1 g1 + c elementwise (complex as re/im pairs, flat): one exact step
-    for the load linear from g0 to g1, plus a constant load's share c = (a0 + a1) g_const."""
-    for i in range(eta.shape[0]):
-        e, p, q = E[i], a0[i], a1[i]
-        eta[i, 0] = e * eta[i, 0] + p * g0[i, 0] + q * g1[i, 0] + c[i, 0]
-        eta[i, 1] = e * eta[i, 1] + p * g0[i, 1] + q * g1[i, 1] + c[i, 1]

@@ -36,6 +36,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import SceneError
+from ..fem.modes import face_load_into
 from ..physics import calls_mu_law, kernel_for
 from .ida import IDASystem
 from .layout import OMEGA, XI
@@ -369,16 +370,10 @@ class ModalMonolithicSystem(MonolithicSystem):
         self._influence = infl2
         self._resfn = self._make_modal_resfn()
 
-    def _load(self, P, u0, angle, weights=None):
-        """Vᵀ of the patch load P L(u0, Θ) (or of given weights on its nodes) into self._G."""
-        from ..fem.modes import face_load_into
-
-        W, T = self.field, self.modes
-        nodes, w, _, _, off = W.patch(u0, angle)
-        wt = P * w if weights is None else weights
-        face_load_into(nodes, wt, W.mesh.phi.size, W.mesh.x.size, T.face_weights, T._twiddle,
-                       self._G.reshape(self.nm_phi, -1, 2))
-        return off
+    def _load(self, P, u0, angle):
+        """Vᵀ of the patch load P L(u0, Θ) into self._G."""
+        nodes, w, _, _, _ = self.field.patch(u0, angle)
+        self._project(nodes, P * w)
 
     def _make_modal_resfn(self):
         mech = self._base_resfn
@@ -431,8 +426,7 @@ class ModalMonolithicSystem(MonolithicSystem):
         self.timers["wheel_precond"] += time.perf_counter() - c1
 
     def _project(self, nodes, weights):
-        from ..fem.modes import face_load_into
-
+        """self._G = Vᵀ of the load with ``weights`` on the face ``nodes``."""
         W, T = self.field, self.modes
         face_load_into(nodes, weights, W.mesh.phi.size, W.mesh.x.size, T.face_weights,
                        T._twiddle, self._G.reshape(self.nm_phi, -1, 2))
