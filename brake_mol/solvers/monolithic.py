@@ -120,9 +120,8 @@ class MonolithicSystem(IDASystem):
     # ---------------------------------------------------------------- residual
     def _make_monolithic_resfn(self):
         mech = self._base_resfn
-        nm, W, src = self.nm, self.field, self._src
+        nm, src, wheel = self.nm, self._src, self._wheel_residual
         args = (self.params, self.lam, self.iu, self.iv, self.ith, self.iq)
-        amb = W.ambient_load
         timers = self.timers
 
         def resfn(t, y, yp, res):
@@ -131,15 +130,19 @@ class MonolithicSystem(IDASystem):
             c1 = time.perf_counter()
             res[nm] = yp[nm] - y[OMEGA]
             P, u0 = src(y, self.pstar(t), *args, self._dP)
-            nodes, w, _, _, _ = W.patch(u0, y[nm])
-            rw = res[nm + 1:]
-            W.apply(1.0, yp[nm + 1:], 1.0, y[nm + 1:], out=rw)
-            rw -= amb
-            scatter_add(rw, nodes, w, -P)
+            wheel(y, yp, res[nm + 1:], P, u0)
             timers["mechanics"] += c1 - c0
             timers["wheel_residual"] += time.perf_counter() - c1
 
         return resfn
+
+    def _wheel_residual(self, y, yp, rw, P, u0):
+        """The wheel's rows: M θ_w' + A θ_w − b_amb − P L(u0, Θ), into rw."""
+        W, nm = self.field, self.nm
+        nodes, w, _, _, _ = W.patch(u0, y[nm])
+        W.apply(1.0, yp[nm + 1:], 1.0, y[nm + 1:], out=rw)
+        rw -= W.ambient_load
+        scatter_add(rw, nodes, w, -P)
 
     # ---------------------------------------------------------------- preconditioner
     def _coupling_at(self, t, y, dP_out):
@@ -368,35 +371,19 @@ class ModalMonolithicSystem(MonolithicSystem):
         dead = im.reshape(-1) & np.repeat(cm.reshape(-1) == 1.0 / nphi, self.nl * self.nr * 2)
         infl2[dead] = 0.0                 # imaginary parts of m = 0, n/2: identically zero
         self._influence = infl2
-        self._resfn = self._make_modal_resfn()
 
     def _load(self, P, u0, angle):
         """Vᵀ of the patch load P L(u0, Θ) into self._G."""
         nodes, w, _, _, _ = self.field.patch(u0, angle)
         self._project(nodes, P * w)
 
-    def _make_modal_resfn(self):
-        mech = self._base_resfn
-        nm, src = self.nm, self._src
-        args = (self.params, self.lam, self.iu, self.iv, self.ith, self.iq)
-        timers, lam2, g_amb, G = self.timers, self._lam2, self._g_amb, self._G
-
-        def resfn(t, y, yp, res):
-            c0 = time.perf_counter()
-            mech(t, y[:nm], yp[:nm], res[:nm])
-            c1 = time.perf_counter()
-            res[nm] = yp[nm] - y[OMEGA]
-            P, u0 = src(y, self.pstar(t), *args, self._dP)
-            self._load(P, u0, y[nm])
-            rw = res[nm + 1:]
-            np.multiply(lam2, y[nm + 1:], out=rw)
-            rw += yp[nm + 1:]
-            rw -= G
-            rw -= g_amb
-            timers["mechanics"] += c1 - c0
-            timers["wheel_residual"] += time.perf_counter() - c1
-
-        return resfn
+    def _wheel_residual(self, y, yp, rw, P, u0):
+        """The wheel's rows in the modes: η' + Λη − Vᵀ(P L(u0, Θ) + b_amb), into rw."""
+        self._load(P, u0, y[self.nm])
+        np.multiply(self._lam2, y[self.nm + 1:], out=rw)
+        rw += yp[self.nm + 1:]
+        rw -= self._G
+        rw -= self._g_amb
 
     # ---------------------------------------------------------------- linear algebra
     def _psetup(self, t, y, yp, res, cj):
