@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numba as nb
 import numpy as np
@@ -179,11 +180,12 @@ class WheelField:
         Ax = k * Kx + hs * ex       # Mr ⊗ Mp ⊗
         self._tri = tuple(tridiagonal(T, periodic=T is Mp or T is Kp)
                           for T in (Mr, Ar, Kr_phi, Mp, Kp, Mxc, Ax))
-        self._factors = (Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, c)
         self._work = tuple(np.zeros(m.size) for _ in range(3))
         self._mass_out = np.zeros(m.size)
         self._shape = np.array(m.shape, dtype=np.int64)
-        self._sparse = (mix(Mr), mix(Mp), Mxc, Ar, Mp, Kr_phi, Kp, Mr, Ax, ex, eR)
+        # the 1-D factors every operator is built from (consistent ones, the lumping c)
+        self._f = SimpleNamespace(Mr=Mr, Ar=Ar, Kr_phi=Kr_phi, Mp=Mp, Kp=Kp, Mx=Mx, Mxc=Mxc,
+                                  Ax=Ax, ex=ex, eR=eR, c=c)
         # lumped: a diagonal M (the discrete maximum principle's); mixed: its own factors
         rowsum = lambda T: np.asarray(T.sum(axis=1)).ravel()
         k3 = lambda a, b, c: np.kron(np.kron(a, b), c)
@@ -191,7 +193,6 @@ class WheelField:
         self._mass_tri = None if c in (0.0, 1.0) else tuple(
             tridiagonal(mix(T), periodic=T is Mp) for T in (Mr, Mp, Mx))
         self._modes = None
-        self._fourier = (Mr, Ar, Kr_phi, Mx, Ax, nphi, c)
         self.ones = np.ones(m.size)
         # ∫θ dV = wᵀθ and ∫_Γe h* θ dS = wᵀθ: tensor products of 1-D row sums (every lumping
         # keeps the row sums of the consistent factors)
@@ -221,26 +222,26 @@ class WheelField:
         """The mass matrix Mr_c ⊗ Mp_c ⊗ Mx_c as a sparse matrix (built on first use; the
         solvers use tensor sweeps instead)."""
         if not hasattr(self, "_M"):
-            Mr_c, Mp_c, Mx_c, *_ = self._sparse
-            self._M = _kron3(Mr_c, Mp_c, Mx_c)
+            f = self._f
+            self._M = _kron3(lumped_mix(f.Mr, f.c), lumped_mix(f.Mp, f.c), f.Mxc)
         return self._M
 
     @property
     def A(self) -> sp.csc_matrix:
         """Conduction + Robin: Ar ⊗ Mp ⊗ Mx_c + Kr_φ ⊗ Kp ⊗ Mx_c + Mr ⊗ Mp ⊗ Ax (sparse)."""
         if not hasattr(self, "_A"):
-            _, _, Mx_c, Ar, Mp, Kr_phi, Kp, Mr, Ax, _, _ = self._sparse
-            self._A = (_kron3(Ar, Mp, Mx_c) + _kron3(Kr_phi, Kp, Mx_c)
-                       + _kron3(Mr, Mp, Ax)).tocsc()
+            f = self._f
+            self._A = (_kron3(f.Ar, f.Mp, f.Mxc) + _kron3(f.Kr_phi, f.Kp, f.Mxc)
+                       + _kron3(f.Mr, f.Mp, f.Ax)).tocsc()
         return self._A
 
     @property
     def robin(self) -> sp.csr_matrix:
         """The Robin part of A: h* ∫_Γe θ v on the faces x = 0, −h_w and the rim (sparse)."""
         if not hasattr(self, "_robin"):
-            _, _, Mx_c, _, Mp, _, _, Mr, _, ex, eR = self._sparse
-            hs = self.scene.h_exchange
-            self._robin = hs * (_kron3(Mr, Mp, ex) + _kron3(eR, Mp, Mx_c))
+            f = self._f
+            self._robin = self.scene.h_exchange * (_kron3(f.Mr, f.Mp, f.ex)
+                                                   + _kron3(f.eR, f.Mp, f.Mxc))
         return self._robin
 
     def apply(self, a: float, v: np.ndarray, b: float, w: np.ndarray,
@@ -265,15 +266,15 @@ class WheelField:
 
     def fourier_solver(self) -> FourierBandSolver:
         """A solver of (a M + b A) z = f, exact, by FFT in φ and band LDLᵀ per mode."""
-        return FourierBandSolver(*self._fourier)
+        f = self._f
+        return FourierBandSolver(f.Mr, f.Ar, f.Kr_phi, f.Mx, f.Ax, self.mesh.phi.size, f.c)
 
     def modes(self) -> TensorModes:
         """The eigenmodes of (A, M) (:class:`~brake_mol.fem.modes.TensorModes`), built once."""
         if self._modes is None:
-            Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, c = self._factors
-            n_phi = self.mesh.phi.size
-            self._modes = TensorModes(Mr, Ar, Kr_phi, lumped_mix(Mr, c), n_phi,
-                                      *circulant_eigenvalues(n_phi, c), lumped_mix(Mx, c), Ax)
+            f, n_phi = self._f, self.mesh.phi.size
+            self._modes = TensorModes(f.Mr, f.Ar, f.Kr_phi, lumped_mix(f.Mr, f.c), n_phi,
+                                      *circulant_eigenvalues(n_phi, f.c), f.Mxc, f.Ax)
         return self._modes
 
     def solver(self, a: float, b: float):

@@ -54,3 +54,16 @@ class Timer:
 
     def __exit__(self, *exc):
         self.seconds = time.perf_counter() - self.t0
+
+
+def timed(fn, repeats: int, stop_after: float = math.inf):
+    """(minimum wall time over ``repeats`` calls of ``fn``, its last result); a run slower
+    than ``stop_after`` seconds is not repeated."""
+    best, value = math.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = fn()
+        best = min(best, time.perf_counter() - t0)
+        if best > stop_after:
+            break
+    return best, value

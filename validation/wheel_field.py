@@ -40,9 +40,9 @@ import brake_mol as bm
 from brake_mol.wheel import WheelMesh, patch_speed, wheel_field
 
 try:
-    from _common import parser, table, write_csv
+    from _common import parser, table, timed, write_csv
 except ImportError:
-    from validation._common import parser, table, write_csv
+    from validation._common import parser, table, timed, write_csv
 
 
 def quantities(W) -> dict:
@@ -50,15 +50,6 @@ def quantities(W) -> dict:
             "t_peak": float(W.t[int(np.argmax(W.max_temperature))]),
             "contact_end": float(W.contact_temperature[-1]), "heat_end": float(W.heat[-1]),
             "undershoot": float(-min(W.min_temperature.min(), 0.0) / W.max_temperature.max())}
-
-
-def timed(fn, repeats):
-    best, out = math.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def stag_row(W, setting, wall, integrator) -> dict:

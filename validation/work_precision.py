@@ -32,6 +32,11 @@ import numpy as np
 
 import brake_mol as bm
 
+try:
+    from _common import timed
+except ImportError:
+    from validation._common import timed
+
 HERE = Path(__file__).resolve().parent
 
 
@@ -126,17 +131,6 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
     return scene.omega0 - float(sol.y[0, -1]), steps, ser
 
 
-def timed(fn, repeats):
-    best, value = math.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        value = fn()
-        best = min(best, time.perf_counter() - t0)
-        if best > 2.0:  # slow runs are not repeated
-            break
-    return best, value
-
-
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -193,7 +187,9 @@ def main(argv=None) -> dict:
                                        args.time_limit / 2 if big else args.time_limit)))
         for method, setting, fn in jobs:
             try:
-                wall, (value, steps, ser) = timed(fn, 1 if method.startswith("scipy") or big else repeats)
+                n_rep = 1 if method.startswith("scipy") or big else repeats
+                # slow runs are not repeated
+                wall, (value, steps, ser) = timed(fn, n_rep, stop_after=2.0)
             except Exception as exc:  # noqa: BLE001 - every failure is listed with its cause
                 failures.append({"case": case, "method": method, "setting": setting,
                                  "cause": f"{type(exc).__name__}: {exc}"})

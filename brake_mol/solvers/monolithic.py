@@ -392,7 +392,9 @@ class ModalMonolithicSystem(MonolithicSystem):
         IDASystem._psetup(self, t, y[:nm], yp[:nm], res[:nm], cj)
         c1 = time.perf_counter()
         self._P_setup, self._patch_setup = self._coupling_at(t, y, self._dP_setup)
-        self._diag = 1.0 / (cj + self._lam2)
+        if getattr(self, "_diag_cj", None) != cj:   # (c_j + Λ)⁻¹, only when c_j changed
+            self._diag = 1.0 / (cj + self._lam2)
+            self._diag_cj = cj
         self.timers["mechanics"] += c1 - c0
         self.timers["wheel_factor"] += time.perf_counter() - c1
 
