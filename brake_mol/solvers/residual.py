@@ -392,11 +392,18 @@ class ResidualSystem:
         sc[XI] = r["xi"]
         sc[self.iu[0::2]] = r["u"]
         sc[self.iu[1::2]] = 1.5 * r["u"]
-        sc[self.iv[0::2]] = r["v"]
-        # rotation rates: on fine meshes the overdamped high modes carry large, irrelevant
-        # slope velocities; an absolute tolerance of rtol·v_ref on them stalls the step size
-        # (measured: 3758 → 1233 steps on 400 elements at rtol 1e-8), so it grows with n
-        sc[self.iv[1::2]] = 1.5 * max(1.0, self.scene.n_elements / 100.0) * r["v"]
+        # Velocities on meshes finer than the resolved band (~100 elements: T* is converged
+        # to 1e-4 at 80). The extra modes of a fine mesh are overdamped Kelvin–Voigt creep
+        # modes: kicked at every stick/slip switch, they relax at the rate 1/d with large,
+        # short-scale velocities, the tip's included, that barely move ω or u. Error control
+        # at rtol·v_ref on them makes IDA re-factorise at almost every step (Example 1, 1000
+        # elements, rtol 1e-8, switching: t ≤ 1 took 64k steps, 57k Jacobians, 69 s; to the
+        # stop with these scales 26k steps, 9.5k Jacobians, 17 s, T* moved by 4e-7). So the
+        # velocity scale grows like n/100 and the rotation rates' (one more 1/Δx) like
+        # (n/100)²; meshes up to 100 elements are unchanged.
+        fine = max(1.0, self.scene.n_elements / 100.0)
+        sc[self.iv[0::2]] = fine * r["v"]
+        sc[self.iv[1::2]] = 1.5 * fine**2 * r["v"]
         sc[self.ith] = r["theta"]
         sc[self.iq] = r["theta"]
         if L.energy:

@@ -38,11 +38,14 @@ class SwitchingSystem(IDASystem):
 
     def __init__(self, scene, energy: bool = True) -> None:
         super().__init__(scene, energy=energy)
+        self.slip_band = self.force_band = 0.0
+        self.widenings = 0
         self.params[P_KIND] = KIND_FIXED_SIGN
         self.set_mode("slip", 1.0)
 
     def set_mode(self, mode: str, sign: float) -> None:
         self.mode, self.sign = mode, sign
+        self.armed = False
         self.params[P_STICK] = 1.0 if mode == STICK else 0.0
         self.params[P_EPS] = sign if mode != STICK else 1.0
 
@@ -66,6 +69,11 @@ class SwitchingSystem(IDASystem):
         y[OMEGA] = y[self.iv[0]] / self.scene.h
         return y
 
+    def slip_acceleration(self, t: float, y: np.ndarray) -> float:
+        """s' = hω' − v_0' in the current mode, from the consistent y'."""
+        yp = self.consistent_yp(t, y)
+        return self.scene.h * yp[OMEGA] - yp[self.iv[0]]
+
     def stopped(self, y: np.ndarray) -> bool:
         return y[OMEGA] <= self.scene.stop_omega * (1 + 1e-9)
 
@@ -86,18 +94,60 @@ class SwitchingSystem(IDASystem):
         p = max(self.pstar(t) + s.alpha_eff * y[self.iq[0]] - s.delta_w_eff * y[XI], 0.0)
         return mu_law_value(s, slip, y[self.ith[0]]) * hardness(p, s.delta_star)
 
+    def set_bands(self, rtol: float, atol: np.ndarray) -> None:
+        """Hysteresis widths of the phase-end roots, from the tolerances.
+
+        A phase that starts on its own switching surface (s = 0 after a stick → slip switch,
+        |σ| = μH after slip → stick) starts with its root function at zero, and the corrector's
+        noise (≈ atol) can push it back across at once: the phase would end where it began and
+        the same switch repeat (the "Zeno" bursts of a naive event loop). A new phase's root
+        is therefore offset by a band, ``g + band``, until ``g`` has grown past twice the band
+        ("armed"); from then on the root is the exact surface ``g = 0``. A phase that falls
+        back before it is armed ends at ``g = −band``, and the state is projected back onto
+        the surface (s = 0) before the inclusion decides again. The bands are ten times the
+        tolerance of s (h·atol_ω + atol_v0) and of the friction force (rtol · λ1 max p*).
+        """
+        s = self.scene
+        force = max(s.lambda1 * float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 17)))),
+                    1e-300)
+        self.slip_band = 10.0 * (s.h * atol[OMEGA] + atol[self.iv[0]])
+        self.force_band = 10.0 * rtol * force
+        self.armed = False
+
+    def widen_bands(self) -> bool:
+        """Ten times wider hysteresis after a burst of switches; False once 10⁴ times the
+        initial width would not resolve it (a real pathology, not rounding)."""
+        if self.widenings >= 4:
+            return False
+        self.widenings += 1
+        self.slip_band *= 10.0
+        self.force_band *= 10.0
+        return True
+
+    def phase_gap(self, t: float, y: np.ndarray, yp: np.ndarray) -> float:
+        """The current phase's distance from its end, positive inside it: g·s in slip,
+        μ(0, θ_0)H(p) − |σ| in stick."""
+        if self.mode == STICK:
+            return self.friction_bound(t, y) - abs(self.stick_force(t, y, yp))
+        return self.sign * self.slip_rate(y)
+
     def event_function(self):
         """Roots: ω = stop_omega, and the end of the current phase (s = 0 in slip,
-        |σ| = μ(0, θ_0)H(p) in stick), each written to be positive inside the phase."""
+        |σ| = μ(0, θ_0)H(p) in stick), each positive inside the phase, offset by the
+        hysteresis band until armed (:meth:`set_bands`)."""
         stop = self.scene.stop_omega
         system = self
 
         def events(t, y, yp, out):
             out[0] = y[OMEGA] - stop
-            if system.mode == STICK:
-                out[1] = system.friction_bound(t, y) - abs(system.stick_force(t, y, yp))
-            else:
-                out[1] = system.sign * (system.scene.h * y[OMEGA] - y[system.iv[0]])
+            g = system.phase_gap(t, y, yp)
+            band = system.force_band if system.mode == STICK else system.slip_band
+            if not system.armed:
+                if g > 2.0 * band:
+                    system.armed = True
+                else:
+                    g += band
+            out[1] = g
 
         events.terminal = [True, True]
         events.direction = [-1, -1]
@@ -174,12 +224,15 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
             zeno = zeno + 1 if t - t_last_switch < zeno_window * (1.0 + t) else 0
             t_last_switch = t
             restart_time += time.perf_counter() - t0
+            if zeno >= zeno_count and getattr(system, "widen_bands", lambda: False)():
+                zeno = 0
             if zeno >= zeno_count:
                 raise SolverError(
                     f"switching: {zeno} stick/slip switches within {zeno_window:g} s each by "
-                    f"t = {t:.9g}: chattering (Zeno) accumulation of switches; the "
-                    "regularised method (friction='regularised') passes it", t=t,
-                    omega=float(y[0]))
+                    f"t = {t:.9g} in {_label(system)} (omega = {y[0]:.6g}), and they went on "
+                    "after the hysteresis bands of the phase ends were widened 10^4 times: a "
+                    "real accumulation of switches (Zeno), not rounding; the regularised "
+                    "method (friction='regularised') passes it", t=t, omega=float(y[0]))
             if switches > max_switches:
                 raise SolverError(f"switching: more than max_switches = {max_switches} by t = "
                                   f"{t:.6g}", t=t, omega=float(y[0]))
@@ -215,6 +268,7 @@ def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, 
     system = SwitchingSystem(scene, energy=energy)
     solver = system.make_solver(rtol=rtol, atol=atol, linsolver="band", max_step=max_step,
                                 max_order=max_order, max_steps=max_steps)
+    system.set_bands(rtol, system.atol_vector(rtol, atol))
     setup = time.perf_counter() - wall0
     y, _ = system.initial_state()
     r = run_phases(system, solver, scene.t_end, y, t_eval=t_eval, fields=fields,
@@ -224,6 +278,7 @@ def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, 
     O, sig, kept = r["obs"], r["sigma"], r["kept"]
     stats: dict[str, Any] = system.stats(solver)
     stats.update(switches=r["switches"], restart_time=r["restart_time"], setup_time=setup,
+                 band_widenings=system.widenings,
                  solver_time=integrate, wall_time=time.perf_counter() - wall0,
                  stick_phases=sum(1 for m in r["modes"] if m[2] == STICK))
     sol = Solution(
@@ -249,20 +304,31 @@ def _label(system) -> str:
 
 
 def _next_mode(system, t, y, yp):
-    """Decide the mode after an event from the inclusion (2.20)–(2.22)."""
+    """Decide the mode after an event from the inclusion (2.20)–(2.22).
+
+    From stick (|σ| reached μ(0, θ_0)H(p)): slip in the direction of σ. From slip (s reached
+    0, or fell back to −band before the phase was armed): project onto s = 0, then compute
+    the force σ needed to stay stuck and the bound B = μ(0, θ_0)H(p). |σ| ≤ B: stick.
+    Otherwise slip in the direction g = sgn σ, whose slip acceleration is then
+    g s' = b (|σ| − B) > 0 with b = h²/J + (M⁻¹)_tip > 0, so the phase leaves the surface;
+    the sign of s' is checked, and a slip that would not leave it (rounding at |σ| ≈ B)
+    is taken as stick, the Filippov limit of s = 0.
+    """
     if system.mode == STICK and yp is not None:
         sig = system.stick_force(t, y, yp)
         return "slip", (1.0 if sig > 0 else -1.0), np.array(y)
-    # slip reached s = 0: project onto s = 0 and test the force needed to stay stuck
     y = system.project_stick(y)
     old = (system.mode, system.sign)
     system.set_mode(STICK, 0.0)
     sig = system.stick_force(t, y, system.consistent_yp(t, y))
     bound = system.friction_bound(t, y)
-    system.set_mode(*old)
     if abs(sig) <= bound:
         return STICK, 0.0, y
-    return "slip", (1.0 if sig > 0 else -1.0), y
+    g = 1.0 if sig > 0 else -1.0
+    system.set_mode("slip", g)
+    leaves = g * system.slip_acceleration(t, y) > 0.0
+    system.set_mode(*old)
+    return ("slip", g, y) if leaves else (STICK, 0.0, y)
 
 
 class BlockOnBelt:
@@ -286,6 +352,9 @@ class BlockOnBelt:
 
     def project_stick(self, y):
         return np.array([y[0], self.vb])
+
+    def slip_acceleration(self, t, y):
+        return -self.consistent_yp(t, y)[1]
 
     def stopped(self, y):
         return False
