@@ -7,6 +7,7 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 >>> scene = bm.Scene.paper_example(1)
 >>> sol = bm.simulate(scene, method="paper", dt=1e-3)
 """
+from .estimate import StopTimeEstimate, stopping_time_estimate
 from .errors import BrakeMolError, InstabilityError, SceneError, SolverError
 from .physics import FrictionLaw
 from .scene import PiecewiseLinear, Scene
@@ -18,5 +19,6 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Scene", "PiecewiseLinear", "FrictionLaw", "Solution", "simulate", "stopping_time",
+    "stopping_time_estimate", "StopTimeEstimate",
     "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
 ]

@@ -158,6 +158,11 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser("stop-time", help="print the stopping time T* (inf: not stopped by t_end)",
                         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     common(st)
+    st.add_argument("--error-bar", action="store_true",
+                    help="also run the companions (rtol/10, twice the elements, and the exact "
+                         "inclusion for regularised friction) and print T* ± its error")
+    for p in (run, st):
+        p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return parser
 
 
@@ -196,8 +201,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         opts = _method_options(args)
         if args.command == "run":
             opts.update(_wheel_options(args, scene))
+            if args.method != "paper" and not args.quiet:
+                opts["progress"] = True
             sol = simulate(scene, method=args.method, **opts)
             print(sol.summary())
+            if sol.status == "interrupted":
+                print(f"interrupted: {sol.message}; the outputs below hold the run up to there")
             if args.csv:
                 sol.to_csv(args.csv)
                 print(f"wrote {args.csv}")
@@ -216,6 +225,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     plot_wheel_face(sol, face)
                     plot_wheel_track(sol, track)
                     print(f"wrote {face}\nwrote {track}")
+            if sol.status == "interrupted":
+                return 130
         elif args.command == "sweep":
             from .sweep import sweep
 
@@ -234,18 +245,60 @@ def main(argv: Sequence[str] | None = None) -> int:
                 plot_sweep(res, args.plot)
                 print(f"wrote {args.plot}")
         elif args.command == "stop-time":
-            T = stopping_time(scene, method=args.method, **opts)
-            if args.method != "paper":
-                opts.setdefault("rtol", 1e-6)
-                opts["eps"] = scene.eps
-            detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
-            opts.pop("eps", None)
-            print(f"T* = {T!r}" if math.isfinite(T) else f"T* = inf (not stopped by t_end = {scene.t_end:g})",
-                  f"  [method {args.method}{', ' + detail if detail else ''}]")
+            return _stop_time(args, scene, opts)
         return 0
     except (BrakeMolError, ValueError, OSError) as exc:
         print(f"brake-mol: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("brake-mol: interrupted", file=sys.stderr)
+        return 130
+
+
+def _stop_time(args, scene: Scene, opts: dict) -> int:
+    """``stop-time``: T* with the settings used, or with its error bar."""
+    from .solvers import simulate
+
+    if args.error_bar:
+        from .estimate import stopping_time_estimate
+
+        if args.method == "paper":
+            raise BrakeMolError("--error-bar: needs an adaptive method (ida or cvode), not "
+                                "the paper scheme (it has no tolerance)")
+        opts.setdefault("rtol", 1e-8)
+        est = stopping_time_estimate(scene, method=args.method, **opts)
+        print(est)
+        for r in est.runs:
+            print(f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
+                  f"friction={r['friction']:<11} T* = {r['stop_time']:.10g}  "
+                  f"({r['wall_time']:.2f} s)")
+        print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
+        return 0
+    run_opts = dict(opts, fields=False, wheel=False)
+    if args.method == "paper":
+        run_opts.setdefault("save_every", 1_000_000_000)
+    else:
+        run_opts.update(t_eval=[0.0, scene.t_end], energy=False)
+        if not args.quiet:
+            run_opts["progress"] = True
+    sol = simulate(scene, method=args.method, **run_opts)
+    if args.method != "paper":
+        opts.setdefault("rtol", 1e-6)
+        opts["eps"] = scene.eps
+    detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
+    where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
+             f"elements, friction {scene.friction}]")
+    if sol.status == "interrupted":
+        print(f"T* not reached: {sol.message}{where}")
+        return 130
+    if sol.stop_time is None:
+        print(f"T* = inf (not stopped by t_end = {scene.t_end:g}){where}")
+    else:
+        note = ("the fixed-step scheme's error is O(dt) and it chatters in stick phases"
+                if args.method == "paper" else
+                "integration error ~ rtol; --error-bar adds the mesh and friction parts")
+        print(f"T* = {sol.stop_time:.8g}{where}\n   ({note})")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -48,6 +48,11 @@ class Solution:
         First time ω reaches ``scene.stop_omega``; None if the wheel had not stopped by t_end.
     stats : dict
         Solver statistics: steps, function and Jacobian evaluations, wall time, …
+    status : str
+        Why the run ended: ``"stopped"`` (ω reached stop_omega), ``"t_end"`` or
+        ``"interrupted"`` (Ctrl-C: the series end where the run was cut).
+    message : str
+        A sentence on how it ended.
     """
 
     scene: Scene
@@ -68,10 +73,18 @@ class Solution:
     stop_time: float | None = None
     stats: dict[str, Any] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
+    status: str = ""
+    message: str = ""
 
     wheel: Any = None
 
     def __post_init__(self) -> None:
+        if not self.status:
+            self.status = "t_end" if self.stop_time is None else "stopped"
+        if not self.message:
+            self.message = (f"the wheel stopped (omega = {self.scene.stop_omega:g}) at t = "
+                            f"{self.stop_time:.9g}" if self.stop_time is not None else
+                            f"reached t_end = {self.scene.t_end:g} without stopping")
         if self.field_t is None and self.displacement is not None:
             self.field_t = self.t
 
@@ -141,8 +154,11 @@ class Solution:
     def summary(self) -> str:
         """A few lines a person reads after a run."""
         s = self.scene
-        T = "not stopped by t_end = %g" % s.t_end if self.stop_time is None else "%.9g" % self.stop_time
+        T = ("not reached (run interrupted)" if self.status == "interrupted" else
+             "not stopped by t_end = %g" % s.t_end) if self.stop_time is None else \
+            "%.9g" % self.stop_time
         lines = [
+            f"status        {self.status}: {self.message}",
             f"method        {self.method} {self.options}",
             f"elements      {s.n_elements}",
             f"stop time T*  {T}",

@@ -28,6 +28,7 @@ from .scene import Scene
 __all__ = ["sweep", "SweepResult"]
 
 _FIELDS = ("value", "stop_time", "error", "wall_time")
+_BARS = ("stop_time_error", "near_jump")
 
 
 @dataclass
@@ -47,6 +48,11 @@ class SweepResult:
         The failure message per value ('' where the run succeeded).
     wall_times : ndarray
         Seconds per point.
+    stop_time_errors : ndarray or None
+        With ``error_bars=True``: the error bar of each T*
+        (:func:`~brake_mol.stopping_time_estimate`); NaN where the point failed.
+    near_jump : ndarray of bool or None
+        With ``error_bars=True``: the point sits at a jump of T* (its companions differ).
     """
 
     param: str
@@ -55,6 +61,8 @@ class SweepResult:
     errors: list[str]
     wall_times: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
+    stop_time_errors: np.ndarray | None = None
+    near_jump: np.ndarray | None = None
 
     @property
     def failed(self) -> np.ndarray:
@@ -62,29 +70,44 @@ class SweepResult:
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """The table as CSV text (written to ``path`` when given)."""
-        lines = [",".join((self.param,) + _FIELDS[1:])]
-        for v, T, e, w in zip(self.values, self.stop_times, self.errors, self.wall_times):
-            lines.append(_row(v, T, e, w))
+        bars = self.stop_time_errors is not None
+        lines = [",".join((self.param,) + _FIELDS[1:] + (_BARS if bars else ()))]
+        for i, (v, T, e, w) in enumerate(zip(self.values, self.stop_times, self.errors,
+                                             self.wall_times)):
+            extra = (float(self.stop_time_errors[i]), bool(self.near_jump[i])) if bars else ()
+            lines.append(_row(v, T, e, w, *extra))
         text = "\n".join(lines) + "\n"
         if path is not None:
             Path(path).write_text(text)
         return text
 
 
-def _row(v, T, e, w) -> str:
+def _row(v, T, e, w, *bars) -> str:
     err = (e or "").replace("\n", " ").replace('"', "'")
-    return f"{float(v)!r},{float(T)!r},\"{err}\",{float(w)!r}"
+    extra = "".join(f",{float(b)!r}" if not isinstance(b, bool) else f",{int(b)}"
+                    for b in bars)
+    return f"{float(v)!r},{float(T)!r},\"{err}\",{float(w)!r}{extra}"
 
 
-def _point(scene: Scene, param: str, value: float, method: str, options: dict):
+def _point(scene: Scene, param: str, value: float, method: str, options: dict,
+           error_bars: bool = False):
+    """(value, T*, error message, wall time[, error bar, near_jump]) of one point."""
     from .solvers import stopping_time
 
     t0 = time.perf_counter()
     try:
+        if error_bars:
+            from .estimate import stopping_time_estimate
+
+            est = stopping_time_estimate(scene.replace(**{param: value}), method=method,
+                                         **options)
+            return (value, est.value, "", time.perf_counter() - t0, est.error,
+                    bool(est.near_jump))
         T = stopping_time(scene.replace(**{param: value}), method=method, **options)
         return value, T, "", time.perf_counter() - t0
     except Exception as exc:  # noqa: BLE001 - the failure is the result of this point
-        return value, math.nan, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0
+        fail = (value, math.nan, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+        return fail + ((math.nan, False) if error_bars else ())
 
 
 def _warm(scene: Scene, method: str, options: dict) -> None:
@@ -97,21 +120,26 @@ def _warm(scene: Scene, method: str, options: dict) -> None:
         pass
 
 
-def _read_done(path: Path, param: str) -> dict[float, tuple]:
+def _read_done(path: Path, param: str, error_bars: bool = False) -> dict[float, tuple]:
     done: dict[float, tuple] = {}
     if not path.exists() or path.stat().st_size == 0:
         return done
+    width = len(_FIELDS) + (len(_BARS) if error_bars else 0)
     with open(path, newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if not header or header[0] != param:
             raise SceneError(f"{path}: holds a sweep of {header[0] if header else '?'!r}, "
                              f"not {param!r}; use another file")
+        if len(header) != width:
+            raise SceneError(f"{path}: holds a sweep {'without' if error_bars else 'with'} "
+                             "error bars; use another file")
         for row in reader:
-            if len(row) != 4:
+            if len(row) != width:
                 continue  # a line cut off by a kill: that point is recomputed
             try:
-                done[float(row[0])] = (float(row[1]), row[2], float(row[3]))
+                extra = ((float(row[4]), row[5] == "1") if error_bars else ())
+                done[float(row[0])] = (float(row[1]), row[2], float(row[3])) + extra
             except ValueError:
                 continue
     return done
@@ -119,7 +147,7 @@ def _read_done(path: Path, param: str) -> dict[float, tuple]:
 
 def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida", *,
           workers: int = 1, out: str | Path | None = None, progress: bool = True,
-          **options: Any) -> SweepResult:
+          error_bars: bool = False, **options: Any) -> SweepResult:
     """T* for ``scene`` with ``param`` set to each of ``values``.
 
     Parameters
@@ -136,6 +164,9 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
         CSV file appended to as points finish; points already in it are not recomputed.
     progress : bool
         A one-line progress report on stderr.
+    error_bars : bool
+        Each point is a :func:`~brake_mol.stopping_time_estimate` (4–6 runs): the result
+        carries ``stop_time_errors`` and ``near_jump``.
     """
     if param not in {f for f in Scene.__dataclass_fields__} or param == "friction_law":
         raise SceneError(f"sweep: unknown scene field {param!r}")
@@ -146,7 +177,7 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
         raise SceneError(f"sweep: workers = {workers!r}: must be an integer >= 1")
     scene.replace(**{param: float(values[0])})  # validate the field and a value up front
     path = Path(out) if out is not None else None
-    done = _read_done(path, param) if path is not None else {}
+    done = _read_done(path, param, error_bars) if path is not None else {}
     todo = [float(v) for v in dict.fromkeys(values.tolist()) if float(v) not in done]
     fh = None
     if path is not None:
@@ -159,19 +190,20 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
         if not new and cut:
             fh.write("\n")
         if new:
-            fh.write(",".join((param,) + _FIELDS[1:]) + "\n")
+            fh.write(",".join((param,) + _FIELDS[1:] + (_BARS if error_bars else ()))
+                     + "\n")
             fh.flush()
     t_start = time.perf_counter()
     n_total, n_done, n_failed = len(todo), 0, 0
 
     def record(res):
         nonlocal n_done, n_failed
-        v, T, e, w = res
-        done[v] = (T, e, w)
+        v, T, e, w = res[:4]
+        done[v] = tuple(res[1:])
         n_done += 1
         n_failed += bool(e)
         if fh is not None:
-            fh.write(_row(v, T, e, w) + "\n")
+            fh.write(_row(*res) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
         if progress:
@@ -183,11 +215,12 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     try:
         if workers == 1 or len(todo) <= 1:
             for v in todo:
-                record(_point(scene, param, v, method, options))
+                record(_point(scene, param, v, method, options, error_bars))
         else:
             with ProcessPoolExecutor(max_workers=workers, initializer=_warm,
                                      initargs=(scene, method, options)) as pool:
-                futures = [pool.submit(_point, scene, param, v, method, options) for v in todo]
+                futures = [pool.submit(_point, scene, param, v, method, options, error_bars)
+                           for v in todo]
                 for fut in as_completed(futures):
                     record(fut.result())
     finally:
@@ -198,7 +231,10 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     T = np.array([done[float(v)][0] for v in values])
     errors = [done[float(v)][1] for v in values]
     walls = np.array([done[float(v)][2] for v in values])
+    bars = np.array([done[float(v)][3] for v in values]) if error_bars else None
+    near = np.array([done[float(v)][4] for v in values]) if error_bars else None
     return SweepResult(param=param, values=values, stop_times=T, errors=errors, wall_times=walls,
+                       stop_time_errors=bars, near_jump=near,
                        meta={"method": method, "options": dict(options), "workers": workers,
                              "wall_time": time.perf_counter() - t_start,
                              "computed": n_total})

@@ -76,3 +76,14 @@ def test_report_stitches_sections(tmp_path):
     assert all(s.startswith("ok") for s in status.values()), status
     text = (tmp_path / "REPORT.md").read_text()
     assert "What a scene needs" in text and "Paper scheme: cost per step" in text
+
+
+def test_stop_time_trust_quick(tmp_path):
+    res = load("stop_time_trust").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
+    for f in ("stop_time_trust.md", "fig09_exact.png", "fig10_exact.png",
+              "fig09_jump_omega.png", "stop_time_trust_sweeps.csv",
+              "stop_time_trust_coverage.csv"):
+        assert (tmp_path / f).stat().st_size > 100
+    assert res["failures"] == 0
+    assert res["coverage"] == 1.0
+    assert res["cost_ratio"] < 6.0

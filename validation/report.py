@@ -23,6 +23,8 @@ HERE = Path(__file__).resolve().parent
 SECTIONS = [
     ("fig03_08_examples", "Figures 3–8: Examples 1 and 2", lambda d: ["--outdir", str(d)]),
     ("fig09_10_sweeps", "Figures 9–10: stopping-time sweeps", lambda d: ["--outdir", str(d)]),
+    ("stop_time_trust", "Trust in the stopping time: the exact model, fine meshes, error bars",
+     lambda d: ["--outdir", str(d)]),
     ("work_precision", "Work-precision", lambda d: ["--out", str(d / "work_precision")]),
     ("stability_map", "Where methods fail", lambda d: ["--outdir", str(d)]),
     ("scene_needs", "What a scene needs", lambda d: ["--outdir", str(d)]),

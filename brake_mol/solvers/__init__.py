@@ -99,6 +99,8 @@ def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
     if method == "paper":
         from .paper import simulate_paper
 
+        options.pop("progress", None)  # the fixed-step scheme runs in one numba call
+
         return simulate_paper(scene, **options)
     if method == "ida" and scene.friction == "switching":
         from .switching import simulate_switching

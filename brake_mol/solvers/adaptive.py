@@ -38,7 +38,7 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                       energy: bool = True, linsolver: str = "auto", max_steps: int = 2_000_000,
                       max_step: float = 0.0, first_step: float = 0.0,
                       max_order: int = 5, n_field_times: int = 501,
-                      system_factory=None) -> Solution:
+                      system_factory=None, progress=None) -> Solution:
     """Integrate ``scene`` with IDA (residual form) or CVODE (modal explicit form).
 
     Parameters
@@ -73,6 +73,11 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         ``factory(scene, energy) -> system`` replacing the method's own system (used by the
         monolithic wheel coupling, :mod:`.monolithic`); a system with ``wheel_result()``
         attaches its wheel outputs to the Solution.
+    progress : bool or Progress, optional
+        Report t, ω and steps on stderr while running (:mod:`brake_mol.progress`).
+
+    A KeyboardInterrupt (Ctrl-C) ends the run where it is: the Solution holds what was
+    computed, with ``status = "interrupted"``.
     """
     if scene.friction == "switching":
         raise SceneError("friction = 'switching' (exact stick-slip) runs with method 'ida' "
@@ -102,24 +107,34 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                                  first_step=first_step, max_order=max_order,
                                  max_steps=max_steps)
     setup = time.perf_counter() - wall0
+    from ..progress import make_progress
+
+    report = make_progress(progress, scene.t_end)
+    interrupted = False
     if t_eval is None:
-        O, kept, res = _every_step(system, stepper, scene, max_steps,
-                                   np.linspace(0.0, scene.t_end, n_field_times))
+        O, kept, res, interrupted = _every_step(
+            system, stepper, scene, max_steps, np.linspace(0.0, scene.t_end, n_field_times),
+            report)
         status, message = res.status, res.message
     else:
         tspan = t_eval if t_eval[0] == 0.0 else np.concatenate([[0.0], t_eval])
-        if tspan.size == 2:  # scikit-sundae would return every step for two times
+        if tspan.size < 2:
+            raise SceneError("t_eval: must hold a time > 0 (0 alone is the initial state)")
+        if tspan.size == 2:  # as scikit-sundae's solve: CVODE's first step depends on it
             tspan = np.array([0.0, 0.5 * tspan[1], tspan[1]])
-        res = system.solve(stepper, tspan)
-        T, Y, status, message = np.asarray(res.t), np.asarray(res.y), res.status, res.message
-        if t_eval[0] != 0.0 and status >= 0:
-            keep = np.isin(T, t_eval) | (np.arange(T.size) == T.size - 1)
+        T, Y, res, interrupted = _at_outputs(system, stepper, tspan, report)
+        status, message = res.status, res.message
+        T, Y = np.asarray(T), np.asarray(Y)
+        keep = np.isin(T, t_eval) | (np.arange(T.size) == T.size - 1)
+        if t_eval[0] != 0.0:
             keep[0] = False
-            T, Y = T[keep], Y[keep]
+        T, Y = T[keep], Y[keep]
         O = np.array([system.observe(t, y) for t, y in zip(T, Y)])
         compact = getattr(system, "compact", lambda y: y)
         kept = [(t, compact(y)) for t, y in zip(T, Y)]
-    if status < 0:
+    if report is not None:
+        report.close()
+    if status < 0 and not interrupted:
         t_fail = max(float(O[-1, 0]), system.last_t)
         omega = float(O[-1, 1])
         st = system.stats(stepper)
@@ -131,7 +146,7 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
             f"{st.get('steps', '?')} steps): flag {status}: {message} Hint: loosen rtol, or "
             f"raise eps (now {scene.eps:g}) if the friction switches too sharply.",
             t=t_fail, omega=omega, step=float("nan"))
-    stop_time = float(O[-1, 0]) if status == 2 else None
+    stop_time = float(O[-1, 0]) if status == 2 and not interrupted else None
     integrate = time.perf_counter() - wall0 - setup
     field_t = None
     if fields:
@@ -150,6 +165,9 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         energy=({"kinetic": O[:, 8], "strain": O[:, 9], "viscous_work": O[:, 10],
                  "friction_work": O[:, 11]} if energy else {}),
         stop_time=stop_time, stats=stats,
+        status="interrupted" if interrupted else "",
+        message=(f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = "
+                 f"{O[-1, 1]:.6g}" if interrupted else ""),
         options={"rtol": float(rtol), "atol": "rtol*scale" if atol is None else float(atol),
                  "eps": scene.eps,
                  "regularization": scene.regularization},
@@ -159,33 +177,76 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     return sol
 
 
-def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray):
+class _Interrupted:
+    """The result of a run cut by Ctrl-C: no SUNDIALS flag, nothing more computed."""
+
+    status, message, success, nfev, njev = 0, "interrupted", False, 0, 0
+
+    def __init__(self, last=None) -> None:
+        if last is not None:
+            self.nfev, self.njev = int(last.nfev), int(last.njev)
+
+
+def _at_outputs(system, stepper, tspan: np.ndarray, report):
+    """Interpolated outputs at ``tspan`` (one ``normal`` SUNDIALS call per output: the
+    outputs never end a step), until the terminal root or a failure.
+
+    Returns (times, states, last result, interrupted).
+    """
+    y = system.start(stepper)
+    T, Y = [0.0], [np.array(y)]
+    res = None
+    try:
+        for t_out in tspan[1:]:
+            res = stepper.step(float(t_out), method="normal", tstop=float(tspan[-1]))
+            if not res.success:
+                break
+            T.append(float(res.t))
+            Y.append(np.array(res.y))
+            if report is not None:
+                report.update(float(res.t), float(res.y[0]), system.attempts)
+            if res.status == 2:
+                break
+    except KeyboardInterrupt:
+        return T, Y, _Interrupted(res), True
+    return T, Y, res, False
+
+
+def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray, report=None):
     """Step by step (``onestep``, tstop = t_end): observe the state after every step.
 
-    Returns (observations, kept states, last result). Only the states at the first step past
-    each time of ``field_grid`` (and the last one) are kept whole, so memory stays bounded
-    on fine meshes.
+    Returns (observations, kept states, last result, interrupted). Only the states at the
+    first step past each time of ``field_grid`` (and the last one) are kept whole, so memory
+    stays bounded on fine meshes.
     """
     compact = getattr(system, "compact", lambda y: y)
     y = system.start(stepper)
     obs = [system.observe(0.0, y)]
     kept = [(0.0, compact(y))]
     nxt = 1
-    while True:
-        res = stepper.step(scene.t_end, method="onestep", tstop=scene.t_end)
-        if not res.success:
-            break
-        t = float(res.t)
-        obs.append(system.observe(t, res.y))
-        last = res.status == 2 or t >= scene.t_end
-        if last or (nxt < field_grid.size and t >= field_grid[nxt]):
-            kept.append((t, compact(res.y)))
-            while nxt < field_grid.size and t >= field_grid[nxt]:
-                nxt += 1
-        if last:
-            break
-        if len(obs) > max_steps:
-            raise SolverError(f"more than max_steps = {max_steps} steps by t = {t:.6g} "
-                              f"(omega = {res.y[0]:.6g}); raise max_steps or loosen the "
-                              "tolerances", t=t, omega=float(res.y[0]))
-    return np.array(obs), kept, res
+    res = None
+    try:
+        while True:
+            res = stepper.step(scene.t_end, method="onestep", tstop=scene.t_end)
+            if not res.success:
+                break
+            t = float(res.t)
+            obs.append(system.observe(t, res.y))
+            if report is not None:
+                report.update(t, float(res.y[0]), len(obs) - 1)
+            last = res.status == 2 or t >= scene.t_end
+            if last or (nxt < field_grid.size and t >= field_grid[nxt]):
+                kept.append((t, compact(res.y)))
+                while nxt < field_grid.size and t >= field_grid[nxt]:
+                    nxt += 1
+            if last:
+                break
+            if len(obs) > max_steps:
+                raise SolverError(f"more than max_steps = {max_steps} steps by t = {t:.6g} "
+                                  f"(omega = {res.y[0]:.6g}); raise max_steps or loosen the "
+                                  "tolerances", t=t, omega=float(res.y[0]))
+    except KeyboardInterrupt:
+        if kept[-1][0] != obs[-1][0] and res is not None:
+            kept.append((float(obs[-1][0]), compact(res.y)))
+        return np.array(obs), kept, _Interrupted(res), True
+    return np.array(obs), kept, res, False

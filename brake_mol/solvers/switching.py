@@ -156,7 +156,7 @@ class SwitchingSystem(IDASystem):
 
 def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
                fields: bool = True, n_field_times: int = 501, max_switches: int = 1_000_000,
-               zeno_window: float = 1e-9, zeno_count: int = 50) -> dict:
+               zeno_window: float = 1e-9, zeno_count: int = 50, report=None) -> dict:
     """Integrate a mode-switching system phase by phase with one IDA solver.
 
     ``system`` provides ``set_mode(mode, sign)``, ``mode``, ``sign``, ``consistent_yp(t, y)``,
@@ -164,7 +164,9 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
     ``project_stick(y)``, ``slip_rate(y)``, ``stopped(y)``, ``observe(t, y)``, ``fields(y)``
     and ``last_t``; ``solver`` is an IDA whose second root function ends the current phase.
     The first phase is slip in the direction of the initial slip rate (or decided by the
-    inclusion when that is zero).
+    inclusion when that is zero). ``report`` (a :class:`~brake_mol.progress.Progress`) is
+    updated after every step or output; a KeyboardInterrupt ends the run where it is
+    (``interrupted`` in the result).
     """
     t = 0.0
     s0 = system.slip_rate(y)
@@ -180,8 +182,27 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
     obs, sigma = [system.observe(0.0, y)], [system.force(0.0, y, yp)]
     kept = [(0.0, np.array(y))] if fields else []
     modes: list[tuple[float, float, str]] = []
-    phase_start, nxt = 0.0, 1
-    switches, zeno, t_last_switch, restart_time = 0, 0, -math.inf, 0.0
+    interrupted = False
+    counters = {"switches": 0, "restart_time": 0.0, "phase_start": 0.0}
+    try:
+        stop_time, t = _phase_loop(system, solver, t_end, y, yp, t, outputs, grid, obs, sigma,
+                                   kept, modes, fields, max_switches, zeno_window, zeno_count,
+                                   report, counters)
+    except KeyboardInterrupt:
+        interrupted = True
+        stop_time, t = None, float(obs[-1][0])
+    switches, restart_time = counters["switches"], counters["restart_time"]
+    modes.append((counters["phase_start"], t, _label(system)))
+    return {"obs": np.array(obs), "sigma": np.array(sigma), "kept": kept, "modes": modes,
+            "stop_time": stop_time, "switches": switches, "restart_time": restart_time,
+            "interrupted": interrupted}
+
+
+def _phase_loop(system, solver, t_end, y, yp, t, outputs, grid, obs, sigma, kept, modes,
+                fields, max_switches, zeno_window, zeno_count, report, counters):
+    """The event loop of :func:`run_phases`; appends to its lists, returns (T*, t)."""
+    nxt = 1
+    switches, zeno, t_last_switch = 0, 0, -math.inf
     stop_time = None
     k_out = 0
     while True:
@@ -202,6 +223,8 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
         if event or outputs is None or t >= outputs[k_out]:
             obs.append(system.observe(t, y))
             sigma.append(system.force(t, y, yp))
+            if report is not None:
+                report.update(t, float(y[OMEGA]), getattr(system, "attempts", len(obs)))
             if fields and (event or t >= t_end or outputs is not None or
                            (nxt < grid.size and t >= grid[nxt])):
                 kept.append((t, np.array(y)))
@@ -214,16 +237,17 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
             break
         if event:
             t0 = time.perf_counter()
-            modes.append((phase_start, t, _label(system)))
-            phase_start = t
+            modes.append((counters["phase_start"], t, _label(system)))
+            counters["phase_start"] = t
             mode, sign, y = _next_mode(system, t, y, yp)
             system.set_mode(mode, sign)
             yp = system.consistent_yp(t, y)
             solver.init_step(t, y, yp)
             switches += 1
+            counters["switches"] = switches
             zeno = zeno + 1 if t - t_last_switch < zeno_window * (1.0 + t) else 0
             t_last_switch = t
-            restart_time += time.perf_counter() - t0
+            counters["restart_time"] += time.perf_counter() - t0
             if zeno >= zeno_count and getattr(system, "widen_bands", lambda: False)():
                 zeno = 0
             if zeno >= zeno_count:
@@ -239,16 +263,14 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
             continue
         if t >= t_end:
             break
-    modes.append((phase_start, t, _label(system)))
-    return {"obs": np.array(obs), "sigma": np.array(sigma), "kept": kept, "modes": modes,
-            "stop_time": stop_time, "switches": switches, "restart_time": restart_time}
+    return stop_time, t
 
 
 def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, t_eval=None,
                        fields: bool = True, energy: bool = True, max_steps: int = 2_000_000,
                        max_switches: int = 1_000_000, zeno_window: float = 1e-9,
                        zeno_count: int = 50, max_step: float = 0.0, max_order: int = 5,
-                       n_field_times: int = 501) -> Solution:
+                       n_field_times: int = 501, progress=None) -> Solution:
     """Integrate ``scene`` with the exact stick–slip inclusion (``friction="switching"``).
 
     Parameters are those of :func:`.adaptive.simulate_adaptive`, plus ``max_switches`` and a
@@ -271,9 +293,16 @@ def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, 
     system.set_bands(rtol, system.atol_vector(rtol, atol))
     setup = time.perf_counter() - wall0
     y, _ = system.initial_state()
-    r = run_phases(system, solver, scene.t_end, y, t_eval=t_eval, fields=fields,
-                   n_field_times=n_field_times, max_switches=max_switches,
-                   zeno_window=zeno_window, zeno_count=zeno_count)
+    from ..progress import make_progress
+
+    report = make_progress(progress, scene.t_end)
+    try:
+        r = run_phases(system, solver, scene.t_end, y, t_eval=t_eval, fields=fields,
+                       n_field_times=n_field_times, max_switches=max_switches,
+                       zeno_window=zeno_window, zeno_count=zeno_count, report=report)
+    finally:
+        if report is not None:
+            report.close()
     integrate = time.perf_counter() - wall0 - setup
     O, sig, kept = r["obs"], r["sigma"], r["kept"]
     stats: dict[str, Any] = system.stats(solver)
@@ -292,6 +321,9 @@ def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, 
         energy=({"kinetic": O[:, 8], "strain": O[:, 9], "viscous_work": O[:, 10],
                  "friction_work": O[:, 11]} if energy else {}),
         stop_time=r["stop_time"], stats=stats,
+        status="interrupted" if r["interrupted"] else "",
+        message=(f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = "
+                 f"{O[-1, 1]:.6g}" if r["interrupted"] else ""),
         options={"rtol": float(rtol), "friction": "switching"},
     )
     sol.friction_modes = r["modes"]

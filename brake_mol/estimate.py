@@ -1,0 +1,190 @@
+"""The stopping time with an error bar: one query and its companion runs.
+
+>>> est = bm.stopping_time_estimate(bm.Scene.paper_example(1).replace(n_elements=50,
+...                                 t_end=20), rtol=1e-8)
+>>> print(est)                 # T* = 4.4808 ± 0.0004 (tolerance 2e-06, mesh 3e-04, friction 0)
+>>> est.value, est.error, est.components, est.near_jump, est.runs
+
+T* is decided near the stop, where the tip sticks to the wheel and slips again, so its error
+has three sources, each measured by a companion of the query (the same scene and options but
+one setting):
+
+* ``tolerance``: |T − T(rtol/10)|, the integration error at the query's rtol;
+* ``mesh``: 2·|T − T(2n elements)|, the Richardson estimate of the space error for a first
+  order: T* converges at second order on coarse meshes (Example 1, exact inclusion:
+  differences 2.8e-4, 7e-5 from 50 to 100 to 200 elements) but more slowly beyond (2.7e-5,
+  2.4e-5 from 200 to 400 to 800), so the bar assumes the lower order;
+* ``friction``: for the regularised model, |T − T(exact inclusion)|, the error of sgn_ε
+  against the model itself (no ε); 0 for the exact inclusion, which has none.
+
+``error`` is their sum. ``near_jump`` is set where the answer cannot be trusted to the bar:
+the switching runs among query and companions end in a different phase sequence (number of
+stick phases, or the mode in which the wheel stops: T*(p*) jumps where a phase appears or
+disappears), one run stops and another does not, or a companion is more than 1 % of T* away
+(a jump-sized difference: resolved errors are ~1e-4 of T* at worst). The cost is about 4–6 queries (the finer mesh costs 2–3).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import SceneError
+from .scene import Scene
+
+__all__ = ["StopTimeEstimate", "stopping_time_estimate"]
+
+#: A companion farther than this fraction of T* is on another branch of T*(parameter): the
+#: resolved errors are 1e-4 of T* at worst on the paper's scenes, its jumps 2–40 %.
+JUMP_FRACTION = 0.01
+
+
+@dataclass(frozen=True)
+class StopTimeEstimate:
+    """T* with its error bar (:func:`stopping_time_estimate`).
+
+    Attributes
+    ----------
+    value : float
+        T* of the query itself (``math.inf`` if the wheel did not stop by t_end).
+    error : float
+        The error bar: the sum of ``components`` (``math.inf`` when the runs disagree on
+        whether the wheel stops at all).
+    components : dict
+        ``tolerance``, ``mesh``, ``friction`` (see the module docstring).
+    near_jump : bool
+        The switching runs differ in their phase sequence, or a companion is more than
+        ``JUMP_FRACTION`` of T* away: T* sits at (or near) a jump of T*(parameter).
+    runs : list of dict
+        Each run: ``label`` (query, tolerance, mesh, friction), ``n_elements``, ``rtol``,
+        ``friction``, ``stop_time``, ``stick_phases`` and ``final_mode`` (switching runs),
+        ``wall_time``.
+    wall_time : float
+        Seconds for all runs.
+    """
+
+    value: float
+    error: float
+    components: dict[str, float]
+    near_jump: bool
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    wall_time: float = 0.0
+
+    @property
+    def cost_ratio(self) -> float:
+        """Wall time of all runs over that of the query alone."""
+        q = self.runs[0]["wall_time"] if self.runs else 0.0
+        return self.wall_time / q if q > 0 else math.nan
+
+    def __str__(self) -> str:
+        parts = ", ".join(f"{k} {v:.0e}" if v else f"{k} 0" for k, v in self.components.items())
+        flag = "  [near a jump of T*: companions disagree]" if self.near_jump else ""
+        return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}"
+
+
+def format_with_error(value: float, error: float) -> str:
+    """``value ± error`` with the value's digits cut where the error starts.
+
+    The error is rounded up to one significant digit (two when it starts with 1), the value
+    to the same decimal place: 4.480834 ± 3.4e-4 → ``4.4808 ± 0.0004``.
+    """
+    if not math.isfinite(value):
+        return f"{value}"
+    if not math.isfinite(error):
+        return f"{value:.6g} ± inf"
+    if error <= 0.0:
+        return f"{value:.10g} ± 0"
+    exp = math.floor(math.log10(error))
+    lead = error / 10.0**exp
+    if lead < 2.0:  # 1.x: keep two digits
+        exp -= 1
+    q = 10.0**exp
+    err = math.ceil(error / q - 1e-9) * q
+    decimals = max(0, -exp)
+    return f"{value:.{decimals}f} ± {err:.{decimals}f}"
+
+
+def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> dict[str, Any]:
+    from .solvers import simulate
+
+    opts = dict(options)
+    opts.update(rtol=rtol, fields=False, energy=False, wheel=False,
+                t_eval=[0.0, scene.t_end])
+    t0 = time.perf_counter()
+    sol = simulate(scene, method, **opts)
+    modes = getattr(sol, "friction_modes", None)
+    return {"label": label, "n_elements": scene.n_elements, "rtol": rtol,
+            "friction": scene.friction,
+            "stop_time": math.inf if sol.stop_time is None else float(sol.stop_time),
+            "stick_phases": (sum(1 for m in modes if m[2] == "stick") if modes else None),
+            "final_mode": modes[-1][2] if modes else None,
+            "wall_time": time.perf_counter() - t0}
+
+
+def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1e-8,
+                           refine: int = 2, tighten: float = 10.0,
+                           **options: Any) -> StopTimeEstimate:
+    """T* of ``scene`` with an error bar from companion runs.
+
+    Parameters
+    ----------
+    scene : Scene
+        The query; ``scene.friction`` chooses the model (``"switching"``: the exact
+        inclusion, ``"regularised"``: sgn_ε, whose error against the exact one is then a
+        component of the bar).
+    method : {"ida", "cvode"}
+        An adaptive method (the exact inclusion runs with ``ida``).
+    rtol : float
+        The query's relative tolerance; the tolerance companion uses ``rtol / tighten``.
+    refine : int
+        The mesh companion has ``refine × n_elements`` elements.
+    **options
+        Passed to every run (e.g. ``atol``, ``max_steps``).
+
+    Returns
+    -------
+    StopTimeEstimate
+    """
+    if not isinstance(scene, Scene):
+        raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
+    if method not in ("ida", "cvode"):
+        raise SceneError(f"stopping_time_estimate: method = {method!r}: must be 'ida' or "
+                         "'cvode' (the paper's fixed-step scheme has no tolerance)")
+    if not (isinstance(rtol, (int, float)) and 1e-12 <= rtol <= 1e-2):
+        raise SceneError(f"rtol = {rtol!r}: valid range [1e-12, 1e-2] (the tolerance "
+                         "companion runs at rtol/10)")
+    if not (isinstance(refine, int) and refine >= 2):
+        raise SceneError(f"refine = {refine!r}: must be an integer >= 2")
+    if not (isinstance(tighten, (int, float)) and tighten > 1 and rtol / tighten >= 1e-13):
+        raise SceneError(f"tighten = {tighten!r}: must be > 1 with rtol/tighten >= 1e-13")
+    t0 = time.perf_counter()
+    query = _run("query", scene, method, rtol, options)
+    tol = _run("tolerance", scene, method, rtol / tighten, options)
+    fine = _run("mesh", scene.replace(n_elements=refine * scene.n_elements), method, rtol,
+                options)
+    runs = [query, tol, fine]
+    exact = None
+    if scene.friction != "switching":
+        exact = _run("friction", scene.replace(friction="switching"), "ida", rtol, options)
+        runs.append(exact)
+    T = query["stop_time"]
+    order = 1.0  # the lower of T*'s observed orders in Δx (module docstring)
+    richardson = refine**order / (refine**order - 1.0)
+    stops = {math.isfinite(r["stop_time"]) for r in runs}
+    if stops == {False}:
+        comp = {"tolerance": 0.0, "mesh": 0.0, "friction": 0.0}
+        return StopTimeEstimate(T, 0.0, comp, False, runs, time.perf_counter() - t0)
+    if len(stops) > 1:
+        comp = {"tolerance": math.inf if not math.isfinite(tol["stop_time"]) or not
+                math.isfinite(T) else abs(T - tol["stop_time"]),
+                "mesh": math.inf, "friction": math.inf}
+        return StopTimeEstimate(T, math.inf, comp, True, runs, time.perf_counter() - t0)
+    comp = {"tolerance": abs(T - tol["stop_time"]),
+            "mesh": richardson * abs(T - fine["stop_time"]),
+            "friction": abs(T - exact["stop_time"]) if exact is not None else 0.0}
+    error = sum(comp.values())
+    sequences = {(r["stick_phases"], r["final_mode"]) for r in runs
+                 if r["friction"] == "switching"}
+    near = len(sequences) > 1 or max(comp.values()) > JUMP_FRACTION * T
+    return StopTimeEstimate(T, error, comp, near, runs, time.perf_counter() - t0)

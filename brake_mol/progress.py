@@ -1,0 +1,70 @@
+"""Progress of a long run on stderr: one rewritten line on a terminal, a quiet line per
+interval otherwise (a log file gets readable lines, not carriage returns)."""
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class Progress:
+    """Reports simulated time, ω and steps of a run.
+
+    Parameters
+    ----------
+    t_end : float
+        The run's final time (for the percentage).
+    stream : file, optional
+        Default ``sys.stderr``.
+    interval : float, optional
+        Seconds of wall time between reports: 0.2 on a terminal, 10 otherwise.
+    label : str
+        Put in front of each report.
+    """
+
+    def __init__(self, t_end: float, stream: TextIO | None = None, interval: float | None = None,
+                 label: str = "") -> None:
+        self.t_end = float(t_end)
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty()) if callable(isatty) else False
+        self.interval = interval if interval is not None else (0.2 if self.tty else 10.0)
+        self.label = label
+        self.t0 = time.perf_counter()
+        self._last = self.t0
+        self._written = False
+
+    def update(self, t: float, omega: float, steps: int) -> None:
+        """Called by the drivers after each step or output; prints at most once per interval."""
+        now = time.perf_counter()
+        if now - self._last < self.interval:
+            return
+        self._last = now
+        text = (f"{self.label}t = {t:.6g} / {self.t_end:g} ({100 * t / self.t_end:.0f} %)  "
+                f"omega = {omega:.6g}  steps {steps}  {now - self.t0:.1f} s")
+        if self.tty:
+            self.stream.write("\r" + text + "\033[K")
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+        self._written = True
+
+    def close(self) -> None:
+        if self._written and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def make_progress(progress, t_end: float, label: str = "") -> Progress | None:
+    """``progress`` as given to :func:`~brake_mol.simulate`: None/False (none), True (stderr),
+    or a :class:`Progress`."""
+    if progress is None or progress is False:
+        return None
+    if progress is True:
+        return Progress(t_end, label=label)
+    if isinstance(progress, Progress):
+        return progress
+    from .errors import SceneError
+
+    raise SceneError(f"progress = {progress!r}: must be True, False, None or a "
+                     "brake_mol.progress.Progress")

@@ -1,0 +1,94 @@
+"""Stopping time with an error bar, progress reports and Ctrl-C (issue: trustworthy T*)."""
+import io
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import brake_mol as bm
+from brake_mol.estimate import format_with_error
+from brake_mol.progress import Progress
+
+
+def test_error_bar_covers_finer_tighter_exact_reference():
+    # Example 1 on 50 elements: the bar must cover the distance to the exact T* on a mesh
+    # four times finer at a tolerance 100 times tighter, and must not be vacuous
+    scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0, friction="switching")
+    est = bm.stopping_time_estimate(scene, rtol=1e-8)
+    ref = bm.stopping_time(scene.replace(n_elements=200), rtol=1e-10)
+    assert abs(est.value - ref) <= est.error
+    assert est.error < 0.02 * est.value
+    assert est.components["friction"] == 0.0  # the exact inclusion has no ε
+    assert est.components["mesh"] > est.components["tolerance"]  # 50 elements: mesh-bound
+    assert not est.near_jump
+    assert [r["label"] for r in est.runs] == ["query", "tolerance", "mesh"]
+    assert est.runs[2]["n_elements"] == 100 and est.runs[1]["rtol"] == pytest.approx(1e-9)
+
+
+def test_error_bar_of_regularised_model_counts_epsilon():
+    scene = bm.Scene.paper_example(3).replace(n_elements=10, p_star=300.0)
+    est = bm.stopping_time_estimate(scene, rtol=1e-7)
+    exact = bm.stopping_time(scene.replace(friction="switching"), rtol=1e-7)
+    assert est.components["friction"] == pytest.approx(abs(est.value - exact))
+    assert est.error == pytest.approx(sum(est.components.values()))
+    assert len(est.runs) == 4
+
+
+def test_format_with_error_cuts_digits_at_the_error():
+    assert format_with_error(4.480834, 3.4e-4) == "4.4808 ± 0.0004"
+    assert format_with_error(4.480834, 1.2e-4) == "4.48083 ± 0.00012"
+    assert format_with_error(12.7, 2.0) == "13 ± 2"
+    assert format_with_error(math.inf, 0.0) == "inf"
+
+
+def test_estimate_refuses_bad_options():
+    scene = bm.Scene.paper_example(3).replace(n_elements=10)
+    with pytest.raises(bm.SceneError, match="method"):
+        bm.stopping_time_estimate(scene, method="paper")
+    with pytest.raises(bm.SceneError, match="refine"):
+        bm.stopping_time_estimate(scene, refine=1)
+
+
+def test_sweep_with_error_bars_resumes_from_its_file(tmp_path):
+    scene = bm.Scene.paper_example(3).replace(n_elements=10, friction="switching")
+    out = tmp_path / "bars.csv"
+    a = bm.sweep(scene, "p_star", [100.0, 300.0], out=out, error_bars=True, rtol=1e-7,
+                 progress=False)
+    b = bm.sweep(scene, "p_star", [100.0, 300.0, 400.0], out=out, error_bars=True,
+                 rtol=1e-7, progress=False)
+    assert b.meta["computed"] == 1
+    np.testing.assert_array_equal(a.stop_time_errors, b.stop_time_errors[:2])
+    assert np.all(b.stop_time_errors > 0) and not b.near_jump.any()
+    with pytest.raises(bm.SceneError, match="error bars"):
+        bm.sweep(scene, "p_star", [100.0], out=out, rtol=1e-7, progress=False)
+
+
+def test_progress_lines_when_not_a_terminal():
+    buf = io.StringIO()
+    rep = Progress(2.0, stream=buf, interval=0.0)
+    scene = bm.Scene.paper_example(3).replace(n_elements=10, t_end=2.0)
+    sol = bm.simulate(scene, rtol=1e-6, t_eval=np.linspace(0, 2, 5), progress=rep)
+    text = buf.getvalue()
+    assert "\r" not in text and text.count("\n") >= 3
+    assert "omega =" in text and sol.status == "t_end"
+
+
+def test_ctrl_c_returns_what_was_computed(tmp_path):
+    # a real process: SIGINT mid-run; the CLI writes the partial result and says so
+    csv = tmp_path / "partial.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "brake_mol.cli", "run", "example1", "--set", "n_elements=200",
+         "--set", "t_end=20", "--rtol", "1e-10", "--csv", str(csv)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)  # past the imports and the compiled kernels' load
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (out, err)
+    assert "interrupted" in out and "Traceback" not in err
+    rows = np.genfromtxt(csv, delimiter=",", skip_header=2)
+    assert rows.shape[0] > 10 and rows[-1, 0] < 20.0  # partial, time series up to the cut
+    assert np.all(np.diff(rows[:, 0]) > 0)

@@ -1,0 +1,303 @@
+"""Trust in the stopping time: the exact inclusion on every scene, fine meshes, error bars.
+
+1. Sweeps of Figs 9 (Example 3, p*) and 10 (Example 4, ω0) with the exact stick–slip
+   inclusion (``friction="switching"``) per mesh × rtol: points, failures, wall time, and the
+   largest distance from the regularised limit (ε = 1e-5, rtol 1e-9, same mesh) away from
+   jumps of T*; the regularised method (ε = 1e-3) at the same settings for the cost ratio.
+2. Example 1 on 50 … 1000 elements at rtol 1e-8 to the stop, both friction treatments:
+   steps, rejections, Jacobians, time, T* (the mesh convergence of T*).
+3. Error-bar coverage: ``stopping_time_estimate`` on scenes of Figs 9–10 against a finer,
+   tighter exact reference; the fraction covered and the cost of an estimate over a query.
+4. The headline figures: T*(p*) and T*(ω0) with the exact method on a converged mesh with
+   error bars, the regularised curve as the approximation, and ω(t) on both sides of a jump.
+
+Writes ``stop_time_trust.md`` and its CSV/PNG files.
+
+    python validation/stop_time_trust.py [--quick] [--workers 2]
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+import brake_mol as bm
+
+try:
+    from _common import Timer, parser, table, write_csv
+except ImportError:
+    from validation._common import Timer, parser, table, write_csv
+
+import matplotlib.pyplot as plt
+
+EX3, EX4 = bm.Scene.paper_example(3), bm.Scene.paper_example(4)
+
+
+def jump_mask(T: np.ndarray, factor: float = 5.0, frac: float = 0.02) -> np.ndarray:
+    """Points next to a jump of T(parameter): a step more than ``factor`` times the median
+    of its neighbours' and more than ``frac`` of T (both ends of it, and one more each side)."""
+    d = np.diff(T)
+    mask = np.zeros(T.size, bool)
+    for i in range(d.size):
+        nb = np.abs(np.concatenate([d[max(0, i - 3):i], d[i + 1:i + 4]]))
+        nb = nb[np.isfinite(nb)]
+        if np.isfinite(d[i]) and nb.size and abs(d[i]) > factor * np.median(nb) and \
+                abs(d[i]) > frac * abs(T[i]):
+            mask[max(0, i - 1):i + 3] = True
+    return mask
+
+
+def sweeps(meshes, rtols, figs, workers):
+    rows, curves = [], {}
+    for name, scene, param, vals in figs:
+        for n in meshes:
+            sc = scene.replace(n_elements=n)
+            with Timer() as tm:
+                ref = bm.sweep(sc.replace(eps=1e-5), param, vals, rtol=1e-9, workers=workers,
+                               progress=False)
+            t_ref = tm.seconds
+            near = jump_mask(ref.stop_times)
+            curves[(name, n, "limit")] = ref.stop_times
+            for rtol in rtols:
+                with Timer() as tm:
+                    sw = bm.sweep(sc.replace(friction="switching"), param, vals, rtol=rtol,
+                                  workers=workers, progress=False)
+                t_sw = tm.seconds
+                with Timer() as tm:
+                    reg = bm.sweep(sc, param, vals, rtol=rtol, workers=workers, progress=False)
+                t_reg = tm.seconds
+                curves[(name, n, rtol)] = sw.stop_times
+                ok = np.isfinite(sw.stop_times) & np.isfinite(ref.stop_times) & ~near
+                dev = np.abs(sw.stop_times - ref.stop_times)[ok] / ref.stop_times[ok]
+                dev_reg = np.abs(reg.stop_times - ref.stop_times)[ok] / ref.stop_times[ok]
+                rows.append({"figure": name, "elements": n, "rtol": rtol, "points": len(vals),
+                             "exact: failures": int(sw.failed.sum()),
+                             "exact: time (s)": round(t_sw, 2),
+                             "regularised ε 1e-3: failures": int(reg.failed.sum()),
+                             "regularised: time (s)": round(t_reg, 2),
+                             "exact / regularised time": round(t_sw / t_reg, 2),
+                             "away from jumps": int(ok.sum()),
+                             "exact: max |T − limit|/limit": float(dev.max()) if dev.size else math.nan,
+                             "ε 1e-3: max |T − limit|/limit": float(dev_reg.max()) if dev_reg.size else math.nan,
+                             "limit sweep (s)": round(t_ref, 1)})
+                print(rows[-1], flush=True)
+    return rows, curves
+
+
+def fine_meshes(meshes, rtol=1e-8):
+    rows = []
+    for n in meshes:
+        sc = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0)
+        for fr in ("regularised", "switching"):
+            best, sol = math.inf, None
+            for _ in range(2 if n <= 400 else 1):
+                sol = bm.simulate(sc.replace(friction=fr), rtol=rtol, t_eval=[0.0, 20.0],
+                                  fields=False, energy=False)
+                best = min(best, sol.stats["wall_time"])
+            st = sol.stats
+            rows.append({"elements": n, "friction": fr, "T*": sol.stop_time,
+                         "steps": st["steps"], "rejected": st["rejected_steps"],
+                         "Jacobians": st["jacobian_evals"], "time (s)": round(best, 2)})
+            print(rows[-1], flush=True)
+    for fr in ("regularised", "switching"):
+        base = [r for r in rows if r["friction"] == fr and r["elements"] == meshes[0]][0]
+        for r in rows:
+            if r["friction"] == fr:
+                r["time / first mesh"] = round(r["time (s)"] / base["time (s)"], 1)
+    return rows
+
+
+def coverage(scenes, base_n, ref_n, rtol, ref_rtol):
+    rows = []
+    for label, sc in scenes:
+        sc = sc.replace(friction="switching")
+        est = bm.stopping_time_estimate(sc.replace(n_elements=base_n), rtol=rtol)
+        query_t = est.runs[0]["wall_time"]
+        ref = bm.stopping_time(sc.replace(n_elements=ref_n), rtol=ref_rtol)
+        dist = abs(est.value - ref)
+        rows.append({"scene": label, "T*": est.value, "error bar": est.error,
+                     "tolerance": est.components["tolerance"], "mesh": est.components["mesh"],
+                     f"|T* − T*({ref_n} el, {ref_rtol:g})|": dist,
+                     "covered": bool(dist <= est.error), "near_jump": est.near_jump,
+                     "bar / T*": est.error / est.value if math.isfinite(est.value) else math.nan,
+                     "cost / query": round(est.wall_time / query_t, 2)})
+        print(rows[-1], flush=True)
+    return rows
+
+
+def headline(out: Path, n, rtol, pstars, omegas, workers):
+    """Figs 9 and 10 with the exact method and error bars; returns the two sweeps."""
+    res = {}
+    for name, scene, param, vals, fig in (
+            ("fig09", EX3, "p_star", pstars, "fig09_exact.png"),
+            ("fig10", EX4, "omega0", omegas, "fig10_exact.png")):
+        sc = scene.replace(n_elements=n)
+        with Timer() as tm:
+            ex = bm.sweep(sc.replace(friction="switching"), param, vals, rtol=rtol,
+                          workers=workers, progress=False, error_bars=True)
+        t_ex = tm.seconds
+        reg = bm.sweep(sc, param, vals, rtol=rtol, workers=workers, progress=False)
+        f, ax = plt.subplots(figsize=(8, 4.5))
+        ax.errorbar(vals, ex.stop_times, yerr=ex.stop_time_errors, fmt=".-", ms=3, lw=0.8,
+                    elinewidth=0.8, capsize=1.5, label=f"exact inclusion, {n} elements, rtol "
+                    f"{rtol:g}, error bar (tolerance + mesh)")
+        ax.plot(vals, reg.stop_times, "-", lw=0.8, alpha=0.8,
+                label="regularised ε = 1e-3 (the approximation)")
+        nj = ex.near_jump
+        if nj.any():
+            ax.plot(vals[nj], ex.stop_times[nj], "o", mfc="none", mec="r", ms=6,
+                    label="near a jump (companions differ in phase sequence)")
+        ax.set_xlabel(param)
+        ax.set_ylabel("T*")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        f.tight_layout()
+        f.savefig(out / fig, dpi=110)
+        plt.close(f)
+        rows = [{param: float(v), "T*_exact": float(T), "error_bar": float(e),
+                 "near_jump": bool(j), "T*_regularised": float(r)}
+                for v, T, e, j, r in zip(vals, ex.stop_times, ex.stop_time_errors, nj,
+                                         reg.stop_times)]
+        write_csv(rows, out / f"{name}_exact.csv")
+        res[name] = (ex, reg, t_ex)
+    return res
+
+
+def explain_jump(out: Path, sweep_res, n, rtol):
+    """The largest jump of T*(p*) in the exact sweep: ω(t) and the phases on both sides."""
+    ex = sweep_res[0]
+    T, vals = ex.stop_times, ex.values
+    d = np.abs(np.diff(T))
+    d[~np.isfinite(d)] = 0
+    marked = np.flatnonzero(jump_mask(T))
+    # the first detected jump (a step standing out from its neighbours), else the largest step
+    cand = [j for j in range(d.size) if j in set(marked) and j + 1 in set(marked)]
+    i = max(cand, key=lambda j: d[j]) if cand else int(np.argmax(d))
+    f, ax = plt.subplots(figsize=(8, 4.5))
+    rows = []
+    for v, style in ((vals[i], "-"), (vals[i + 1], "--")):
+        sc = EX3.replace(n_elements=n, friction="switching", p_star=float(v))
+        sol = bm.simulate(sc, rtol=rtol, fields=False, energy=False)
+        ax.plot(sol.t, sol.omega, style, lw=1, label=f"p* = {v:.4g}: T* = {sol.stop_time:.4f}")
+        for a, b, m in sol.friction_modes:
+            if m == "stick":
+                ax.axvspan(a, b, color="C0" if style == "-" else "C1", alpha=0.12)
+        modes = [m for _, _, m in sol.friction_modes]
+        rows.append({"p*": float(v), "T*": sol.stop_time,
+                     "stick phases": modes.count("stick"), "phases": len(modes),
+                     "last phases": " → ".join(modes[-4:]),
+                     "last stick phase": next(((round(a, 4), round(b, 4)) for a, b, m in
+                                               reversed(sol.friction_modes) if m == "stick"),
+                                              None)})
+    ax.set_xlabel("t")
+    ax.set_ylabel("ω")
+    ax.set_yscale("log")
+    ax.set_title("both sides of the largest jump of T*(p*) (shaded: stick phases)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    f.tight_layout()
+    f.savefig(out / "fig09_jump_omega.png", dpi=110)
+    plt.close(f)
+    return rows
+
+
+def main(argv=None) -> dict:
+    ap = parser(__doc__)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--skip-sweeps", action="store_true", help="sections 2–4 only")
+    args = ap.parse_args(argv)
+    out = Path(args.outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.quick:
+        meshes, rtols = [10], [1e-6, 1e-8]
+        pst, oms = np.linspace(20, 500, 12), np.linspace(1, 30, 6)
+        fine, cov_n, cov_scenes = [20, 40], (10, 40), 4
+        head_n, head_p, head_o = 10, np.linspace(20, 500, 12), np.linspace(1, 30, 6)
+    else:
+        meshes, rtols = [10, 40, 80], [1e-6, 1e-7, 1e-8, 1e-9]
+        pst, oms = np.linspace(20, 500, 200), np.linspace(1, 30, 59)
+        fine, cov_n, cov_scenes = [50, 200, 400, 1000], (20, 160), 24
+        head_n, head_p, head_o = 40, np.linspace(20, 500, 200), np.linspace(1, 30, 59)
+    figs = [("fig09", EX3, "p_star", pst), ("fig10", EX4, "omega0", oms)]
+    lines = ["# Trust in the stopping time", ""]
+    result = {}
+    if not args.skip_sweeps:
+        rows, _ = sweeps(meshes, rtols, figs, args.workers)
+        write_csv(rows, out / "stop_time_trust_sweeps.csv")
+        result["failures"] = sum(r["exact: failures"] for r in rows)
+        lines += ["## The exact inclusion on every scene of Figs 9–10", "",
+                  "Each row: one sweep with the exact inclusion and one with the regularised "
+                  "sign (ε = 1e-3) at the same mesh and rtol, both against the regularised "
+                  "limit (ε = 1e-5, rtol 1e-9, same mesh), away from the jumps of T* (points "
+                  "next to a step of T* more than 5× its neighbours' and 2 % of T*).", "",
+                  *table(rows, ".3g"), "",
+                  f"Failures of the exact method over all sweeps: **{result['failures']}** "
+                  "(before the hysteresis of the phase-end roots: 7 of 200 on Fig 9, 40 "
+                  "elements, rtol 1e-8, each a burst of 50 switches within 1e-9 s).", ""]
+    frows = fine_meshes(fine)
+    write_csv(frows, out / "stop_time_trust_fine.csv")
+    lines += ["## The paper's mesh at tight tolerance", "",
+              "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
+              "of two runs up to 400 elements.", "", *table(frows, ".8g"), "",
+              "Before the velocity tolerance scales grew with the mesh (measured on the same "
+              "machine this session): 1000 elements, rtol 1e-8 took 8.6 s for t ≤ 0.2 "
+              "(12k steps, 4.8k Jacobians, regularised) and 69 s for t ≤ 1 (64k steps, 57k "
+              "Jacobians, switching); the run to the stop did not finish in 10 min. The "
+              "extra modes of a fine mesh are overdamped creep modes kicked at every "
+              "stick/slip switch; their velocities now have tolerances that grow like "
+              "n/100 (rotation rates (n/100)²), so meshes up to 100 elements are unchanged.",
+              ""]
+    scenes = [(f"Ex3 p*={p:.4g}", EX3.replace(p_star=float(p)))
+              for p in np.linspace(25, 490, (2 * cov_scenes) // 3)] + \
+             [(f"Ex4 ω0={w:.4g}", EX4.replace(omega0=float(w)))
+              for w in np.linspace(2, 29, cov_scenes - (2 * cov_scenes) // 3)]
+    crows = coverage(scenes, cov_n[0], cov_n[1], 1e-7, 1e-10)
+    write_csv(crows, out / "stop_time_trust_coverage.csv")
+    cov = float(np.mean([r["covered"] for r in crows]))
+    cost = float(np.median([r["cost / query"] for r in crows]))
+    result.update(coverage=cov, cost_ratio=cost)
+    lines += ["## Error bars: do they cover?", "",
+              f"`stopping_time_estimate` (exact inclusion, {cov_n[0]} elements, rtol 1e-7) "
+              f"against the exact T* on {cov_n[1]} elements at rtol 1e-10:", "",
+              *table(crows, ".3g"), "",
+              f"Covered: **{100 * cov:.0f} %** of {len(crows)} scenes; median cost of an "
+              f"estimate: **{cost:.1f}×** one query.", ""]
+    head = headline(out, head_n, 1e-7, head_p, head_o, args.workers)
+    jrows = explain_jump(out, head["fig09"], head_n, 1e-8)
+    for name in ("fig09", "fig10"):
+        ex, reg, t_ex = head[name]
+        ok = np.isfinite(ex.stop_times) & np.isfinite(reg.stop_times)
+        dev = np.abs(reg.stop_times - ex.stop_times)[ok] / ex.stop_times[ok]
+        lines += [f"## {'Figure 9: T* against p*' if name == 'fig09' else 'Figure 10: T* against ω0'}"
+                  " — the exact model", "", f"![{name}]({name}_exact.png)", "",
+                  f"{len(ex.values)} points, exact inclusion on {head_n} elements at rtol 1e-7 "
+                  f"with error bars ({t_ex:.0f} s with {args.workers} workers); failures "
+                  f"{int(ex.failed.sum())}; near a jump: {int(ex.near_jump.sum())}. Median error "
+                  f"bar {np.nanmedian(ex.stop_time_errors):.2g}. The regularised curve "
+                  f"(ε = 1e-3) is {100 * np.median(dev):.2f} % off the exact one in the median, "
+                  f"{100 * dev.max():.2f} % at most.", ""]
+    a, b = jrows
+    change = b["stick phases"] - a["stick phases"]
+    lines += ["## What a jump of T*(p*) is", "", "![jump](fig09_jump_omega.png)", "",
+              *table(jrows, ".6g"), "",
+              f"From p* = {a['p*']:.5g} to {b['p*']:.5g} T* moves from {a['T*']:.5g} to "
+              f"{b['T*']:.5g}. The two runs go through the same stick–slip cycles until near "
+              f"the stop; then the larger p* has {abs(change)} "
+              f"{'more' if change > 0 else 'fewer'} stick phase{'s' if abs(change) != 1 else ''}"
+              f" ({a['stick phases']} → {b['stick phases']}; last phases "
+              f"{a['last phases']} / {b['last phases']}). Near the stop the tip sticks to the "
+              "slowing wheel and ω falls only as fast as the stuck beam lets it: whether the "
+              "wheel reaches stop_omega in a slip phase or must first go through one more "
+              "stick phase is decided by a small change of p*, and T* jumps by the length of "
+              "the phase that appears or disappears." if change else
+              f"From p* = {a['p*']:.5g} to {b['p*']:.5g} T* moves from {a['T*']:.5g} to "
+              f"{b['T*']:.5g} with the same number of stick phases: the steep part of the "
+              "curve, not a jump.", ""]
+    (out / "stop_time_trust.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return result
+
+
+if __name__ == "__main__":
+    main()
