@@ -17,6 +17,7 @@ examples:
   brake-mol run example1 --plot example1.png              (IDA, rtol 1e-6)
   brake-mol run example1 --method paper --plot paper.png   (the paper's scheme, dt 1e-3)
   brake-mol stop-time example1 --set t_end=20 --rtol 1e-8
+  brake-mol stop-time example1 --set t_end=20 --set n_elements=50 --error-bar
   brake-mol stop-time example3 --set p_star=50
   brake-mol run example2 --method cvode --csv ex2.csv
   brake-mol run my_brake.toml --set n_elements=50 --set omega0=20
@@ -151,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--csv", metavar="FILE.csv",
                     help="append each finished point here; a rerun skips the points it holds")
     sw.add_argument("--plot", metavar="FILE.png", help="plot T* against PARAM")
+    sw.add_argument("--error-bars", action="store_true",
+                    help="each point with its error bar (stop-time --error-bar per point)")
     va = sub.add_parser("validate", help="regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")
@@ -234,9 +237,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.method != "paper":
                 opts.setdefault("rtol", 1e-7)
             res = sweep(scene, args.param, values, method=args.method, workers=args.workers,
-                        out=args.csv, **opts)
-            for v, T, e in zip(res.values, res.stop_times, res.errors):
-                print(f"{args.param} = {v:.10g}  T* = {float(T)!r}" + (f"  FAILED {e}" if e else ""))
+                        out=args.csv, error_bars=args.error_bars, **opts)
+            from .estimate import format_with_error
+
+            for i, (v, T, e) in enumerate(zip(res.values, res.stop_times, res.errors)):
+                shown = (format_with_error(float(T), float(res.stop_time_errors[i])) +
+                         ("  (near a jump)" if res.near_jump[i] else "")
+                         if args.error_bars and not e else f"{float(T):.10g}")
+                print(f"{args.param} = {v:.10g}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
             print(f"{len(values)} points, {int(res.failed.sum())} failed, "
                   f"{res.meta['computed']} computed in {res.meta['wall_time']:.2f} s")
             if args.plot:
@@ -257,8 +265,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _stop_time(args, scene: Scene, opts: dict) -> int:
     """``stop-time``: T* with the settings used, or with its error bar."""
-    from .solvers import simulate
+    from .solvers import simulate, stop_time_scene
 
+    scene = stop_time_scene(scene, args.method)
     if args.error_bar:
         from .estimate import stopping_time_estimate
 

@@ -130,9 +130,9 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
     Parameters
     ----------
     scene : Scene
-        The query; ``scene.friction`` chooses the model (``"switching"``: the exact
-        inclusion, ``"regularised"``: sgn_ε, whose error against the exact one is then a
-        component of the bar).
+        The query; ``scene.friction`` chooses the model (``"switching"``, or ``"auto"`` with
+        ida: the exact inclusion; ``"regularised"``: sgn_ε, whose error against the exact
+        one is then a component of the bar).
     method : {"ida", "cvode"}
         An adaptive method (the exact inclusion runs with ``ida``).
     rtol : float
@@ -158,6 +158,9 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
         raise SceneError(f"refine = {refine!r}: must be an integer >= 2")
     if not (isinstance(tighten, (int, float)) and tighten > 1 and rtol / tighten >= 1e-13):
         raise SceneError(f"tighten = {tighten!r}: must be > 1 with rtol/tighten >= 1e-13")
+    from .solvers import stop_time_scene
+
+    scene = stop_time_scene(scene, method)
     t0 = time.perf_counter()
     query = _run("query", scene, method, rtol, options)
     tol = _run("tolerance", scene, method, rtol / tighten, options)

@@ -100,7 +100,7 @@ _REAL_RANGES: dict[str, tuple[float, bool, float, bool]] = {
 _CHOICES: dict[str, tuple[str, ...]] = {
     "regularization": ("tanh", "sqrt"),
     "wheel_model": ("none", "lumped", "field"),
-    "friction": ("regularised", "switching"),
+    "friction": ("auto", "regularised", "switching"),
 }
 
 _BOOLS = ("thermal_expansion", "wear_feedback")
@@ -165,7 +165,12 @@ class Scene:
     thermal_expansion, wear_feedback : bool
         Keep the α ∫θ and −δ_w ξ terms of (2.6).
     friction : str
-        ``"regularised"`` or ``"switching"`` (exact stick–slip).
+        ``"auto"`` (default): the exact stick–slip inclusion for stop-time queries with IDA
+        (:func:`~brake_mol.stopping_time`, :func:`~brake_mol.sweep`,
+        :func:`~brake_mol.stopping_time_estimate`, ``brake-mol stop-time``), where it is as
+        fast as the regularised sign and has no ε; the regularised sign in
+        :func:`~brake_mol.simulate` and with the other methods. ``"regularised"``: sgn_ε
+        everywhere; ``"switching"``: the exact inclusion everywhere (IDA only).
     friction_law : FrictionLaw or None
         A user-supplied μ(|s|, θ_tip); ``None`` is the paper's law (4.8).
     """
@@ -201,7 +206,7 @@ class Scene:
     theta_w0: float = 0.0
     thermal_expansion: bool = True
     wear_feedback: bool = True
-    friction: str = "regularised"
+    friction: str = "auto"
     friction_law: Any = field(default=None, compare=False)
 
     # ------------------------------------------------------------------ validation

@@ -195,6 +195,8 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
             fh.flush()
     t_start = time.perf_counter()
     n_total, n_done, n_failed = len(todo), 0, 0
+    tty = sys.stderr.isatty()  # a rewritten line on a terminal, a line per 10 s in a log
+    last_line = [0.0]
 
     def record(res):
         nonlocal n_done, n_failed
@@ -208,8 +210,12 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
             os.fsync(fh.fileno())
         if progress:
             el = time.perf_counter() - t_start
-            sys.stderr.write(f"\rsweep {param}: {n_done}/{n_total} ({n_failed} failed) "
-                             f"{el:.1f} s")
+            text = f"sweep {param}: {n_done}/{n_total} ({n_failed} failed) {el:.1f} s"
+            if tty:
+                sys.stderr.write("\r" + text)
+            elif el - last_line[0] >= 10.0 or n_done == n_total:
+                last_line[0] = el
+                sys.stderr.write(text + "\n")
             sys.stderr.flush()
 
     try:
@@ -226,7 +232,7 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     finally:
         if fh is not None:
             fh.close()
-        if progress and n_total:
+        if progress and n_total and tty:
             sys.stderr.write("\n")
     T = np.array([done[float(v)][0] for v in values])
     errors = [done[float(v)][1] for v in values]

@@ -23,7 +23,7 @@ def test_rigid_beam_closed_form(method):
 
 @pytest.mark.parametrize("energy", [True, False])
 def test_analytic_jacobian_matches_finite_differences(energy):
-    scene = bm.Scene.paper_example(1).replace(n_elements=5, delta_star=1e-3, eps=0.05)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=5, delta_star=1e-3, eps=0.05)
     system = IDASystem(scene, energy=energy)
     N = system.layout.size
     rng = np.random.default_rng(7)
@@ -57,7 +57,7 @@ def test_analytic_jacobian_matches_finite_differences(energy):
 
 @pytest.mark.parametrize("linsolver", ["band", "sparse"])
 def test_sundials_uses_the_analytic_jacobian(linsolver):
-    scene = bm.Scene.paper_example(1).replace(n_elements=8, t_end=0.3)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=8, t_end=0.3)
     sol = bm.simulate(scene, method="ida", rtol=1e-6, linsolver=linsolver)
     st = sol.stats
     assert st["jacobian_evals"] > 0
@@ -67,7 +67,7 @@ def test_sundials_uses_the_analytic_jacobian(linsolver):
 
 def test_energy_balance_example1():
     rtol = 1e-6
-    scene = bm.Scene.paper_example(1).replace(n_elements=20)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=20)
     sol = bm.simulate(scene, method="ida", rtol=rtol, fields=False)
     assert sol.relative_energy_mismatch() < 100 * rtol
     # the tip does outrun the wheel in Example 1: friction reverses, and still the balance holds
@@ -75,7 +75,7 @@ def test_energy_balance_example1():
 
 
 def test_tolerance_proportionality():
-    scene = bm.Scene.paper_example(3).replace(p_star=50.0)
+    scene = bm.Scene.paper_example(3).replace(friction="regularised", p_star=50.0)
     ref = bm.stopping_time(scene, method="ida", rtol=1e-11)
     errs = [abs(bm.stopping_time(scene, method="ida", rtol=r) - ref) / ref
             for r in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
@@ -84,7 +84,7 @@ def test_tolerance_proportionality():
 
 
 def test_mesh_convergence_example1():
-    scene = bm.Scene.paper_example(1).replace(t_end=20.0)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", t_end=20.0)
     T = [bm.stopping_time(scene.replace(n_elements=n), method="ida", rtol=1e-9)
          for n in (10, 20, 40, 80)]
     d = np.abs(np.diff(T))
@@ -92,7 +92,7 @@ def test_mesh_convergence_example1():
 
 
 def test_eps_study_example1():
-    scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=50, t_end=20.0)
     T = [bm.stopping_time(scene.replace(eps=e), method="ida", rtol=1e-9) for e in (1e-2, 1e-3, 1e-4)]
     d = np.abs(np.diff(T))
     assert d[0] > d[1], (T, d)
@@ -100,7 +100,7 @@ def test_eps_study_example1():
 
 
 def test_ida_and_cvode_agree_example1():
-    scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=50, t_end=20.0)
     Ti = bm.stopping_time(scene, method="ida", rtol=1e-8)
     Tc = bm.stopping_time(scene, method="cvode", rtol=1e-8)
     assert abs(Ti - T_EX1_50) / T_EX1_50 < 1e-6
@@ -109,7 +109,7 @@ def test_ida_and_cvode_agree_example1():
 
 def test_paper_scheme_converges_to_ida_example2():
     """Permanent slip: the fixed-step scheme approaches IDA at first order in dt."""
-    scene = bm.Scene.paper_example(2).replace(n_elements=10, t_end=3.0)
+    scene = bm.Scene.paper_example(2).replace(friction="regularised", n_elements=10, t_end=3.0)
     ref = bm.simulate(scene, method="ida", rtol=1e-10, t_eval=np.linspace(0, 3, 31))
     errs = []
     for dt in (1e-3, 5e-4, 2.5e-4):
@@ -128,7 +128,7 @@ def test_paper_scheme_stop_time_example2_first_order():
     (Down to ω = 0.001 the tip outruns the wheel near the end, and at dt = 1e-3 the paper
     scheme's exact-sign friction chatters and the wheel hangs — see the validation report.)
     """
-    scene = bm.Scene.paper_example(2).replace(n_elements=10, stop_omega=99.0, t_end=20.0)
+    scene = bm.Scene.paper_example(2).replace(friction="regularised", n_elements=10, stop_omega=99.0, t_end=20.0)
     ref_sol = bm.simulate(scene, method="ida", rtol=1e-10, fields=False)
     ref = ref_sol.stop_time
     assert ref is not None and np.all(ref_sol.slip > 0)
@@ -138,7 +138,7 @@ def test_paper_scheme_stop_time_example2_first_order():
 
 
 def test_outputs_do_not_force_steps():
-    scene = bm.Scene.paper_example(3).replace(p_star=50.0)
+    scene = bm.Scene.paper_example(3).replace(friction="regularised", p_star=50.0)
     few = bm.simulate(scene, method="ida", rtol=1e-7, t_eval=[0.0, scene.t_end], fields=False)
     many = bm.simulate(scene, method="ida", rtol=1e-7, t_eval=np.linspace(0, scene.t_end, 20001),
                        fields=False)
@@ -148,13 +148,13 @@ def test_outputs_do_not_force_steps():
 
 
 def test_not_stopped_is_inf_and_none():
-    scene = bm.Scene.paper_example(2).replace(n_elements=10, t_end=1.0)
+    scene = bm.Scene.paper_example(2).replace(friction="regularised", n_elements=10, t_end=1.0)
     assert bm.stopping_time(scene, method="ida") == math.inf
     assert bm.simulate(scene, method="cvode", fields=False).stop_time is None
 
 
 def test_solver_failure_is_reported():
-    scene = bm.Scene.paper_example(1).replace(n_elements=10)
+    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10)
     with pytest.raises(bm.SolverError) as info:
         bm.simulate(scene, method="ida", rtol=1e-8, max_steps=50)
     msg = str(info.value)
@@ -166,7 +166,7 @@ def test_solver_failure_is_reported():
                                         ({"t_eval": [0.0, 99.0]}, "t_eval")])
 def test_bad_solver_options(opts, field):
     with pytest.raises(bm.SceneError, match=field):
-        bm.simulate(bm.Scene.paper_example(1).replace(n_elements=5), method="ida", **opts)
+        bm.simulate(bm.Scene.paper_example(1).replace(friction="regularised", n_elements=5), method="ida", **opts)
 
 
 def test_user_friction_law_in_adaptive_methods():
@@ -178,7 +178,7 @@ def test_user_friction_law_in_adaptive_methods():
     code = """
 import brake_mol as bm
 law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
-scene = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
+scene = bm.Scene(friction="regularised", c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
                  friction_law=law, eps=1e-8)
 for method in ("ida", "cvode"):
     sol = bm.simulate(scene, method=method, rtol=1e-8)
@@ -199,7 +199,7 @@ import sys, brake_mol as bm
 if sys.argv[1] == "law":
     law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
     bm.simulate(bm.Scene(n_elements=5, t_end=0.2, friction_law=law), method="ida", rtol=1e-8)
-s = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05)
+s = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05)
 print(bm.simulate(s, rtol=1e-7).frictional_power[3])
 """
     run = lambda a: float(subprocess.run([sys.executable, "-c", code, a], capture_output=True,
@@ -216,17 +216,17 @@ def test_two_user_laws_and_the_paper_law_in_one_process():
 
     code = """
 import brake_mol as bm
-base = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0, eps=1e-8)
+base = bm.Scene(friction="regularised", c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0, eps=1e-8)
 for mu in (0.25, 0.5):
     law = bm.FrictionLaw(lambda s, th, mu=mu: mu, name=str(mu))
     print(bm.simulate(base.replace(friction_law=law), method="ida", rtol=1e-8).omega[-1])
-s = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05)
+s = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05)
 print(bm.simulate(s, rtol=1e-7).frictional_power[3])
 """
     w1, w2, pf = (float(x) for x in subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split())
     assert w1 == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
     assert w2 == pytest.approx(10.0 - 0.1 * 0.5 * 100, rel=1e-7)
-    ref = bm.simulate(s := bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05),
+    ref = bm.simulate(s := bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05),
                       rtol=1e-7).frictional_power[3]
     assert pf == pytest.approx(ref, rel=1e-9)

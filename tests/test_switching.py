@@ -38,7 +38,7 @@ def _T(scene, **kw):
 
 
 def test_regularised_converges_to_switching_example1_coarse():
-    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=20.0)
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=20.0, friction="regularised")
     T_sw = _T(scene.replace(friction="switching"), rtol=1e-10)
     d = [abs(_T(scene.replace(eps=e), rtol=1e-9) - T_sw) for e in (1e-2, 1e-3, 1e-4, 1e-5)]
     assert all(a > b for a, b in zip(d, d[1:])), d
@@ -46,7 +46,7 @@ def test_regularised_converges_to_switching_example1_coarse():
 
 
 def test_regularised_converges_to_switching_example3_small_pstar():
-    scene = bm.Scene.paper_example(3).replace(p_star=20.0)
+    scene = bm.Scene.paper_example(3).replace(p_star=20.0, friction="regularised")
     T_sw = _T(scene.replace(friction="switching"), rtol=1e-10)
     d = [abs(_T(scene.replace(eps=e), rtol=1e-9) - T_sw) for e in (1e-2, 1e-3, 1e-4)]
     assert d[0] > d[1] > d[2], d
@@ -102,7 +102,8 @@ def test_zeno_guard_raises():
 @pytest.mark.parametrize("p_star", [53.768844221105525, 299.79899497487435,
                                     405.929648241206])
 def test_switching_former_zeno_scenes_reach_regularised_limit(p_star):
-    scene = bm.Scene.paper_example(3).replace(n_elements=40, p_star=p_star)
+    scene = bm.Scene.paper_example(3).replace(n_elements=40, p_star=p_star,
+                                              friction="regularised")
     limit = bm.stopping_time(scene.replace(eps=1e-5), rtol=1e-9)
     for rtol in (1e-6, 1e-8):
         T = bm.stopping_time(scene.replace(friction="switching"), rtol=rtol)

@@ -30,12 +30,25 @@ def test_error_bar_covers_finer_tighter_exact_reference():
 
 
 def test_error_bar_of_regularised_model_counts_epsilon():
-    scene = bm.Scene.paper_example(3).replace(n_elements=10, p_star=300.0)
+    scene = bm.Scene.paper_example(3).replace(n_elements=10, p_star=300.0,
+                                              friction="regularised")
     est = bm.stopping_time_estimate(scene, rtol=1e-7)
     exact = bm.stopping_time(scene.replace(friction="switching"), rtol=1e-7)
     assert est.components["friction"] == pytest.approx(abs(est.value - exact))
     assert est.error == pytest.approx(sum(est.components.values()))
     assert len(est.runs) == 4
+
+
+def test_auto_friction_is_exact_for_stop_time_queries_only():
+    scene = bm.Scene.paper_example(3).replace(n_elements=10, p_star=300.0)
+    assert scene.friction == "auto"
+    exact = bm.stopping_time(scene.replace(friction="switching"), rtol=1e-7)
+    reg = bm.stopping_time(scene.replace(friction="regularised"), rtol=1e-7)
+    assert bm.stopping_time(scene, rtol=1e-7) == exact != reg
+    assert bm.stopping_time(scene, method="cvode", rtol=1e-7) == \
+        bm.stopping_time(scene.replace(friction="regularised"), method="cvode", rtol=1e-7)
+    sol = bm.simulate(scene.replace(t_end=0.5), rtol=1e-7)  # simulate: the regularised sign
+    assert not hasattr(sol, "friction_modes") or sol.friction_modes is None
 
 
 def test_format_with_error_cuts_digits_at_the_error():

@@ -36,7 +36,7 @@ def main(argv=None) -> dict:
     n, repeats = (10, 1) if args.quick else (50, 3)
     rtols = (1e-6,) if args.quick else (1e-6, 1e-8)
     epss = (1e-2, 1e-3) if args.quick else (1e-2, 1e-3, 1e-4, 1e-5)
-    scene = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0)
+    scene = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0, friction="regularised")
     best_run(scene.replace(t_end=0.05, friction="switching"), 1e-6, 1)  # warm caches
     rows = []
     for rtol in rtols:

@@ -77,7 +77,10 @@ def main(argv=None) -> dict:
         pstars, omegas, fine, bars_every = np.linspace(50, 450, 9), np.linspace(2, 20, 5), 20, 4
     else:
         pstars, omegas, fine, bars_every = np.linspace(20, 500, 200), np.linspace(1, 30, 59), 40, 10
-    ex3, ex4 = bm.Scene.paper_example(3), bm.Scene.paper_example(4)
+    # the regularised model explicitly ("auto", the default, is exact in stop-time queries);
+    # the exact model's Figs 9-10 are in stop_time_trust.py
+    ex3 = bm.Scene.paper_example(3).replace(friction="regularised")
+    ex4 = bm.Scene.paper_example(4).replace(friction="regularised")
     lines = ["# Figures 9 and 10: stopping time against p* and ω0", ""]
     result = {}
     for name, scene, param, vals, fig in (

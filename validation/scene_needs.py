@@ -41,8 +41,9 @@ def main(argv=None) -> dict:
     q = args.quick
     ref_n = 20 if q else 40
     rtol = 1e-7 if q else 1e-9
-    cases = [("Example 1", bm.Scene.paper_example(1).replace(t_end=20.0)),
-             ("Example 3, p* = 300", bm.Scene.paper_example(3).replace(p_star=300.0, t_end=20.0))]
+    cases = [("Example 1", bm.Scene.paper_example(1).replace(t_end=20.0, friction="regularised")),
+             ("Example 3, p* = 300", bm.Scene.paper_example(3).replace(
+                 p_star=300.0, t_end=20.0, friction="regularised"))]
     variants = [
         ("reference: switching friction", {"friction": "switching"}),
         ("ε = 1e-2", {"eps": 1e-2}), ("ε = 1e-3 (default)", {"eps": 1e-3}),

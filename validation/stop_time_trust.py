@@ -31,7 +31,9 @@ except ImportError:
 
 import matplotlib.pyplot as plt
 
-EX3, EX4 = bm.Scene.paper_example(3), bm.Scene.paper_example(4)
+# the regularised model explicitly: "auto" (the default) is the exact one in stop-time queries
+EX3 = bm.Scene.paper_example(3).replace(friction="regularised")
+EX4 = bm.Scene.paper_example(4).replace(friction="regularised")
 
 
 def jump_mask(T: np.ndarray, factor: float = 5.0, frac: float = 0.02) -> np.ndarray:
@@ -161,6 +163,29 @@ def headline(out: Path, n, rtol, pstars, omegas, workers):
                                          reg.stop_times)]
         write_csv(rows, out / f"{name}_exact.csv")
         res[name] = (ex, reg, t_ex)
+    import json
+
+    (out / "stop_time_trust_headline.json").write_text(
+        json.dumps({k: v[2] for k, v in res.items()}))
+    return res
+
+
+def headline_from_csv(out: Path, n):
+    """The two headline sweeps as written by :func:`headline` (for ``--reuse``)."""
+    import json
+    from types import SimpleNamespace
+
+    times = json.loads((out / "stop_time_trust_headline.json").read_text()) \
+        if (out / "stop_time_trust_headline.json").exists() else {}
+    res = {}
+    for name, param in (("fig09", "p_star"), ("fig10", "omega0")):
+        rows = _load(out / f"{name}_exact.csv")
+        arr = lambda k: np.array([r[k] for r in rows])  # noqa: E731
+        ex = SimpleNamespace(values=arr(param), stop_times=arr("T*_exact"),
+                             stop_time_errors=arr("error_bar"), near_jump=arr("near_jump"),
+                             failed=~np.isfinite(arr("T*_exact")))
+        reg = SimpleNamespace(stop_times=arr("T*_regularised"))
+        res[name] = (ex, reg, times.get(name, math.nan))
     return res
 
 
@@ -184,7 +209,8 @@ def explain_jump(out: Path, sweep_res, n, rtol):
             if m == "stick":
                 ax.axvspan(a, b, color="C0" if style == "-" else "C1", alpha=0.12)
         modes = [m for _, _, m in sol.friction_modes]
-        rows.append({"p*": float(v), "T*": sol.stop_time,
+        rows.append({"sequence": [(a, b, m) for a, b, m in sol.friction_modes],
+                     "p*": float(v), "T*": sol.stop_time,
                      "stick phases": modes.count("stick"), "phases": len(modes),
                      "last phases": " → ".join(modes[-4:]),
                      "last stick phase": next(((round(a, 4), round(b, 4)) for a, b, m in
@@ -202,10 +228,62 @@ def explain_jump(out: Path, sweep_res, n, rtol):
     return rows
 
 
+def jump_text(rows) -> str:
+    """What changes between the two sides of a jump, read off their phase sequences."""
+    a, b = rows
+    sa, sb = a["sequence"], b["sequence"]
+    k = 0
+    while k < min(len(sa), len(sb)) and sa[k][2] == sb[k][2] and k < min(len(sa), len(sb)) - 1:
+        k += 1
+    common = " → ".join(m for _, _, m in sa[:k]) or "(nothing)"
+    ra = " → ".join(m for _, _, m in sa[k:])
+    rb = " → ".join(m for _, _, m in sb[k:])
+    pa, pb = sa[k], sb[k]
+    text = (f"From p* = {a['p*']:.5g} to {b['p*']:.5g}, T* moves from {a['T*']:.5g} to "
+            f"{b['T*']:.5g}. Both runs begin with the same phases ({common}); phase {k + 1} "
+            f"is {pa[2]} on both sides, from t = {pa[0]:.4g}.")
+    if pa[2] == "stick" and pa[1] < pb[1]:
+        text += (f" At p* = {a['p*']:.5g} it breaks at t = {pa[1]:.4g} — the force needed to "
+                 "hold the tip reaches μ(0, θ)H(p) — and the run goes on with "
+                 f"{ra.split(' → ', 1)[1] if ' → ' in ra else ra} until the stop; at p* = "
+                 f"{b['p*']:.5g} the larger pressure holds it until ω reaches stop_omega "
+                 f"(t = {pb[1]:.4g}).")
+    elif pb[2] == "stick" and pb[1] < pa[1]:
+        text += (f" At p* = {b['p*']:.5g} it breaks at t = {pb[1]:.4g} and the run goes on "
+                 f"with {rb}; at p* = {a['p*']:.5g} it holds until the stop.")
+    else:
+        text += f" Then the sequences part: {ra} against {rb}."
+    return text + (" Whether the stick phase that decelerates the wheel lasts to the stop or "
+                   "breaks just before it is decided by a small change of p*, and T* jumps "
+                   "by the length of the phases that follow the break.")
+
+
+def _load(path: Path) -> list[dict]:
+    """A CSV written by this script, with numbers and booleans converted back."""
+    import csv
+
+    def conv(x: str):
+        if x in ("True", "False"):
+            return x == "True"
+        try:
+            return int(x)
+        except ValueError:
+            try:
+                return float(x)
+            except ValueError:
+                return x
+
+    with open(path, newline="") as fh:
+        return [{k: conv(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
 def main(argv=None) -> dict:
     ap = parser(__doc__)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--skip-sweeps", action="store_true", help="sections 2–4 only")
+    ap.add_argument("--reuse", action="store_true",
+                    help="rebuild the report from the CSVs of a previous run (sweeps, fine "
+                         "meshes, coverage, headline); only the jump runs are redone")
     args = ap.parse_args(argv)
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -222,9 +300,12 @@ def main(argv=None) -> dict:
     figs = [("fig09", EX3, "p_star", pst), ("fig10", EX4, "omega0", oms)]
     lines = ["# Trust in the stopping time", ""]
     result = {}
-    if not args.skip_sweeps:
+    if args.reuse:
+        rows = _load(out / "stop_time_trust_sweeps.csv")
+    elif not args.skip_sweeps:
         rows, _ = sweeps(meshes, rtols, figs, args.workers)
         write_csv(rows, out / "stop_time_trust_sweeps.csv")
+    if args.reuse or not args.skip_sweeps:
         result["failures"] = sum(r["exact: failures"] for r in rows)
         lines += ["## The exact inclusion on every scene of Figs 9–10", "",
                   "Each row: one sweep with the exact inclusion and one with the regularised "
@@ -235,8 +316,11 @@ def main(argv=None) -> dict:
                   f"Failures of the exact method over all sweeps: **{result['failures']}** "
                   "(before the hysteresis of the phase-end roots: 7 of 200 on Fig 9, 40 "
                   "elements, rtol 1e-8, each a burst of 50 switches within 1e-9 s).", ""]
-    frows = fine_meshes(fine)
-    write_csv(frows, out / "stop_time_trust_fine.csv")
+    if args.reuse:
+        frows = _load(out / "stop_time_trust_fine.csv")
+    else:
+        frows = fine_meshes(fine)
+        write_csv(frows, out / "stop_time_trust_fine.csv")
     lines += ["## The paper's mesh at tight tolerance", "",
               "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
               "of two runs up to 400 elements.", "", *table(frows, ".8g"), "",
@@ -252,8 +336,11 @@ def main(argv=None) -> dict:
               for p in np.linspace(25, 490, (2 * cov_scenes) // 3)] + \
              [(f"Ex4 ω0={w:.4g}", EX4.replace(omega0=float(w)))
               for w in np.linspace(2, 29, cov_scenes - (2 * cov_scenes) // 3)]
-    crows = coverage(scenes, cov_n[0], cov_n[1], 1e-7, 1e-10)
-    write_csv(crows, out / "stop_time_trust_coverage.csv")
+    if args.reuse:
+        crows = _load(out / "stop_time_trust_coverage.csv")
+    else:
+        crows = coverage(scenes, cov_n[0], cov_n[1], 1e-7, 1e-10)
+        write_csv(crows, out / "stop_time_trust_coverage.csv")
     cov = float(np.mean([r["covered"] for r in crows]))
     cost = float(np.median([r["cost / query"] for r in crows]))
     result.update(coverage=cov, cost_ratio=cost)
@@ -263,7 +350,8 @@ def main(argv=None) -> dict:
               *table(crows, ".3g"), "",
               f"Covered: **{100 * cov:.0f} %** of {len(crows)} scenes; median cost of an "
               f"estimate: **{cost:.1f}×** one query.", ""]
-    head = headline(out, head_n, 1e-7, head_p, head_o, args.workers)
+    head = (headline_from_csv(out, head_n) if args.reuse else
+            headline(out, head_n, 1e-7, head_p, head_o, args.workers))
     jrows = explain_jump(out, head["fig09"], head_n, 1e-8)
     for name in ("fig09", "fig10"):
         ex, reg, t_ex = head[name]
@@ -275,25 +363,13 @@ def main(argv=None) -> dict:
                   f"with error bars ({t_ex:.0f} s with {args.workers} workers); failures "
                   f"{int(ex.failed.sum())}; near a jump: {int(ex.near_jump.sum())}. Median error "
                   f"bar {np.nanmedian(ex.stop_time_errors):.2g}. The regularised curve "
-                  f"(ε = 1e-3) is {100 * np.median(dev):.2f} % off the exact one in the median, "
-                  f"{100 * dev.max():.2f} % at most.", ""]
-    a, b = jrows
-    change = b["stick phases"] - a["stick phases"]
+                  f"(ε = 1e-3) is {100 * np.median(dev):.2f} % off the exact one in the median "
+                  f"and {100 * np.percentile(dev, 90):.2f} % at the 90th percentile; its largest "
+                  f"difference, {100 * dev.max():.3g} %, is at a jump: the approximation jumps "
+                  "at a slightly different parameter value than the model.", ""]
     lines += ["## What a jump of T*(p*) is", "", "![jump](fig09_jump_omega.png)", "",
-              *table(jrows, ".6g"), "",
-              f"From p* = {a['p*']:.5g} to {b['p*']:.5g} T* moves from {a['T*']:.5g} to "
-              f"{b['T*']:.5g}. The two runs go through the same stick–slip cycles until near "
-              f"the stop; then the larger p* has {abs(change)} "
-              f"{'more' if change > 0 else 'fewer'} stick phase{'s' if abs(change) != 1 else ''}"
-              f" ({a['stick phases']} → {b['stick phases']}; last phases "
-              f"{a['last phases']} / {b['last phases']}). Near the stop the tip sticks to the "
-              "slowing wheel and ω falls only as fast as the stuck beam lets it: whether the "
-              "wheel reaches stop_omega in a slip phase or must first go through one more "
-              "stick phase is decided by a small change of p*, and T* jumps by the length of "
-              "the phase that appears or disappears." if change else
-              f"From p* = {a['p*']:.5g} to {b['p*']:.5g} T* moves from {a['T*']:.5g} to "
-              f"{b['T*']:.5g} with the same number of stick phases: the steep part of the "
-              "curve, not a jump.", ""]
+              *table([{k: v for k, v in r.items() if k != "sequence"} for r in jrows],
+                     ".6g"), "", jump_text(jrows), ""]
     (out / "stop_time_trust.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return result

@@ -47,8 +47,10 @@ class TimeOut(Exception):
 def case_scene(name: str) -> tuple[bm.Scene, str]:
     ex, n = name.split("-")
     if ex == "ex1":
-        return bm.Scene.paper_example(1).replace(n_elements=int(n), t_end=20.0), "T*"
-    return bm.Scene.paper_example(2).replace(n_elements=int(n), t_end=3.0), "dOmega(3)"
+        return bm.Scene.paper_example(1).replace(n_elements=int(n), t_end=20.0,
+                                                 friction="regularised"), "T*"
+    return bm.Scene.paper_example(2).replace(n_elements=int(n), t_end=3.0,
+                                             friction="regularised"), "dOmega(3)"
 
 
 def answer(sol: bm.Solution, quantity: str) -> float:

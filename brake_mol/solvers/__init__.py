@@ -113,11 +113,23 @@ def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
     raise SceneError(f"method = {method!r}: must be one of {', '.join(map(repr, METHODS))}")
 
 
+def stop_time_scene(scene: Scene, method: str) -> Scene:
+    """The scene a stop-time query solves: ``friction="auto"`` becomes the exact inclusion
+    with IDA (as fast as the regularised sign on Figs 9–10, no ε: validation/
+    stop_time_trust.md), the regularised sign with the other methods."""
+    if scene.friction != "auto":
+        return scene
+    return scene.replace(friction="switching" if method == "ida" else "regularised")
+
+
 def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> float:
     """The stopping time T*: first time ω reaches ``scene.stop_omega``; math.inf if not by t_end.
 
-    Runs :func:`simulate` without keeping the beam fields.
+    Runs :func:`simulate` without keeping the beam fields. With ``scene.friction = "auto"``
+    (the default) and ``method="ida"`` it solves the exact stick–slip inclusion
+    (:func:`stop_time_scene`).
     """
+    scene = stop_time_scene(scene, method)
     options.setdefault("fields", False)
     options["wheel"] = False  # the wheel temperature does not feed back on T*
     if method == "paper":

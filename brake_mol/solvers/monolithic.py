@@ -84,7 +84,7 @@ class MonolithicSystem(IDASystem):
                  snapshot_times="auto") -> None:
         from ..wheel import WheelField
 
-        if scene.friction != "regularised":
+        if scene.friction == "switching":
             raise SceneError("wheel_coupling = 'monolithic' runs with friction = 'regularised' "
                              f"only, not {scene.friction!r} (use the staggered coupling)")
         super().__init__(scene, energy=energy)

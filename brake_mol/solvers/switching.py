@@ -213,10 +213,11 @@ def _phase_loop(system, solver, t_end, y, yp, t, outputs, grid, obs, sigma, kept
         else:
             res = solver.step(t_end, method="onestep", tstop=t_end)
         if not res.success:
+            why = ("more than max_steps steps; raise max_steps or loosen rtol"
+                   if res.status == -1 else f"flag {res.status}: {res.message} Hint: loosen rtol")
             raise SolverError(
                 f"switching IDA failed at t = {system.last_t:.9g} in {_label(system)} "
-                f"(state[0] = {obs[-1][1]:.6g}): flag {res.status}: {res.message} "
-                "Hint: loosen rtol", t=system.last_t, omega=float(obs[-1][1]))
+                f"(omega = {obs[-1][1]:.6g}): {why}", t=system.last_t, omega=float(obs[-1][1]))
         t = float(res.t)
         y, yp = res.y, res.yp
         event = res.status == 2
