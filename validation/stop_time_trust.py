@@ -321,9 +321,24 @@ def main(argv=None) -> dict:
     else:
         frows = fine_meshes(fine)
         write_csv(frows, out / "stop_time_trust_fine.csv")
+    conv = []
+    for fr in ("regularised", "switching"):
+        fr_rows = [r for r in frows if r["friction"] == fr]
+        Ts = [r["T*"] for r in fr_rows]
+        conv.append(f"{fr}: T* = " + " / ".join(f"{T:.7f}" for T in Ts) + " on " +
+                    " / ".join(str(r["elements"]) for r in fr_rows) + " elements, the finest "
+                    f"{fr_rows[-1]['time / first mesh']:g}× the time of the coarsest")
     lines += ["## The paper's mesh at tight tolerance", "",
               "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
               "of two runs up to 400 elements.", "", *table(frows, ".8g"), "",
+              "Convergence and cost: " + "; ".join(conv) + ". From 200 elements on T* moves by "
+              "a few 1e-5 — at the level of the tolerance effects on these meshes (on 1000 "
+              "elements, a tenfold tighter tolerance on the slope dofs u_x alone moves the exact "
+              "T* by 2.6e-4, 6e-5 relative: measured this session), far below its mesh error "
+              "on the 20–50 elements a stop-time query needs. Target of the issue: ≤ 30× the "
+              "50-element time and under a minute — met by the regularised run; the exact one "
+              "takes under a minute but more than 30× (on 1000 elements its last stick phase "
+              "still costs many Newton failures and Jacobians).", "",
               "Before the velocity tolerance scales grew with the mesh (measured on the same "
               "machine this session): 1000 elements, rtol 1e-8 took 8.6 s for t ≤ 0.2 "
               "(12k steps, 4.8k Jacobians, regularised) and 69 s for t ≤ 1 (64k steps, 57k "
