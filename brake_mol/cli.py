@@ -122,7 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--slip-sign", choices=("kept", "paper"),
                        help="paper scheme friction direction: sgn(s) kept (default) or +1")
         p.add_argument("--rtol", type=float,
-                       help="relative tolerance of ida/cvode (default 1e-6; T* error ~ rtol)")
+                       help="relative tolerance of ida/cvode (default: run 1e-6, stop-time "
+                            "1e-8, sweep 1e-7)")
         p.add_argument("--atol", type=float,
                        help="absolute tolerance of ida/cvode (default rtol x each unknown's scale)")
 
@@ -164,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--error-bar", action="store_true",
                     help="also run the companions (rtol/10, twice the elements, and the exact "
                          "inclusion for regularised friction) and print T* ± its error")
-    for p in (run, st):
+    for p in (run, st, sw):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return parser
 
@@ -237,16 +238,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.method != "paper":
                 opts.setdefault("rtol", 1e-7)
             res = sweep(scene, args.param, values, method=args.method, workers=args.workers,
-                        out=args.csv, error_bars=args.error_bars, **opts)
+                        out=args.csv, error_bars=args.error_bars, progress=not args.quiet,
+                        **opts)
             from .estimate import format_with_error
 
             for i, (v, T, e) in enumerate(zip(res.values, res.stop_times, res.errors)):
                 shown = (format_with_error(float(T), float(res.stop_time_errors[i])) +
                          ("  (near a jump)" if res.near_jump[i] else "")
-                         if args.error_bars and not e else f"{float(T):.10g}")
-                print(f"{args.param} = {v:.10g}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
+                         if args.error_bars and not e else f"{float(T):.6g}")
+                print(f"{args.param} = {v:.6g}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
             print(f"{len(values)} points, {int(res.failed.sum())} failed, "
                   f"{res.meta['computed']} computed in {res.meta['wall_time']:.2f} s")
+            if args.csv:
+                print(f"wrote {args.csv}")
             if args.plot:
                 from .plotting import plot_sweep
 
@@ -283,6 +287,8 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
                   f"({r['wall_time']:.2f} s)")
         print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
         return 0
+    if args.method != "paper":
+        opts.setdefault("rtol", 1e-8)
     run_opts = dict(opts, fields=False, wheel=False)
     if args.method == "paper":
         run_opts.setdefault("save_every", 1_000_000_000)
@@ -291,9 +297,8 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         if not args.quiet:
             run_opts["progress"] = True
     sol = simulate(scene, method=args.method, **run_opts)
-    if args.method != "paper":
-        opts.setdefault("rtol", 1e-6)
-        opts["eps"] = scene.eps
+    if args.method != "paper" and scene.friction != "switching":
+        opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
     where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
              f"elements, friction {scene.friction}]")
@@ -306,7 +311,7 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         note = ("the fixed-step scheme's error is O(dt) and it chatters in stick phases"
                 if args.method == "paper" else
                 "integration error ~ rtol; --error-bar adds the mesh and friction parts")
-        print(f"T* = {sol.stop_time:.8g}{where}\n   ({note})")
+        print(f"T* = {sol.stop_time:.6g}{where}\n   ({note})")
     return 0
 
 

@@ -78,6 +78,8 @@ class StopTimeEstimate:
         return self.wall_time / q if q > 0 else math.nan
 
     def __str__(self) -> str:
+        if math.isinf(self.value) and self.error == 0.0:
+            return "T* = inf (the wheel did not stop by t_end in any of the runs)"
         parts = ", ".join(f"{k} {v:.0e}" if v else f"{k} 0" for k, v in self.components.items())
         flag = "  [near a jump of T*: companions disagree]" if self.near_jump else ""
         return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}"

@@ -40,8 +40,8 @@ class Progress:
         if now - self._last < self.interval:
             return
         self._last = now
-        text = (f"{self.label}t = {t:.6g} / {self.t_end:g} ({100 * t / self.t_end:.0f} %)  "
-                f"omega = {omega:.6g}  steps {steps}  {now - self.t0:.1f} s")
+        text = (f"{self.label}t = {t:.6g} (t_end {self.t_end:g})  omega = {omega:.6g}  "
+                f"steps {steps}  {now - self.t0:.1f} s")
         if self.tty:
             self.stream.write("\r" + text + "\033[K")
         else:
