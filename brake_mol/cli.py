@@ -197,7 +197,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        from .solvers import simulate, stopping_time
+        from .solvers import simulate
 
         if args.command == "validate":
             return _validate(args)
@@ -269,7 +269,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _stop_time(args, scene: Scene, opts: dict) -> int:
     """``stop-time``: T* with the settings used, or with its error bar."""
-    from .solvers import simulate, stop_time_scene
+    from .solvers import stop_time_run, stop_time_scene
 
     scene = stop_time_scene(scene, args.method)
     if args.error_bar:
@@ -289,14 +289,9 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         return 0
     if args.method != "paper":
         opts.setdefault("rtol", 1e-8)
-    run_opts = dict(opts, fields=False, wheel=False)
-    if args.method == "paper":
-        run_opts.setdefault("save_every", 1_000_000_000)
-    else:
-        run_opts.update(t_eval=[0.0, scene.t_end], energy=False)
-        if not args.quiet:
-            run_opts["progress"] = True
-    sol = simulate(scene, method=args.method, **run_opts)
+    sol = stop_time_run(scene, args.method, **opts,
+                        **({"progress": True} if args.method != "paper" and not args.quiet
+                           else {}))
     if args.method != "paper" and scene.friction != "switching":
         opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))

@@ -108,13 +108,10 @@ def format_with_error(value: float, error: float) -> str:
 
 
 def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> dict[str, Any]:
-    from .solvers import simulate
+    from .solvers import stop_time_run
 
-    opts = dict(options)
-    opts.update(rtol=rtol, fields=False, energy=False, wheel=False,
-                t_eval=[0.0, scene.t_end])
     t0 = time.perf_counter()
-    sol = simulate(scene, method, **opts)
+    sol = stop_time_run(scene, method, **dict(options, rtol=rtol))
     modes = getattr(sol, "friction_modes", None)
     return {"label": label, "n_elements": scene.n_elements, "rtol": rtol,
             "friction": scene.friction,

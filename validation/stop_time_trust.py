@@ -51,7 +51,7 @@ def jump_mask(T: np.ndarray, factor: float = 5.0, frac: float = 0.02) -> np.ndar
 
 
 def sweeps(meshes, rtols, figs, workers):
-    rows, curves = [], {}
+    rows = []
     for name, scene, param, vals in figs:
         for n in meshes:
             sc = scene.replace(n_elements=n)
@@ -60,7 +60,6 @@ def sweeps(meshes, rtols, figs, workers):
                                progress=False)
             t_ref = tm.seconds
             near = jump_mask(ref.stop_times)
-            curves[(name, n, "limit")] = ref.stop_times
             for rtol in rtols:
                 with Timer() as tm:
                     sw = bm.sweep(sc.replace(friction="switching"), param, vals, rtol=rtol,
@@ -69,7 +68,6 @@ def sweeps(meshes, rtols, figs, workers):
                 with Timer() as tm:
                     reg = bm.sweep(sc, param, vals, rtol=rtol, workers=workers, progress=False)
                 t_reg = tm.seconds
-                curves[(name, n, rtol)] = sw.stop_times
                 ok = np.isfinite(sw.stop_times) & np.isfinite(ref.stop_times) & ~near
                 dev = np.abs(sw.stop_times - ref.stop_times)[ok] / ref.stop_times[ok]
                 dev_reg = np.abs(reg.stop_times - ref.stop_times)[ok] / ref.stop_times[ok]
@@ -84,7 +82,7 @@ def sweeps(meshes, rtols, figs, workers):
                              "ε 1e-3: max |T − limit|/limit": float(dev_reg.max()) if dev_reg.size else math.nan,
                              "limit sweep (s)": round(t_ref, 1)})
                 print(rows[-1], flush=True)
-    return rows, curves
+    return rows
 
 
 def fine_meshes(meshes, rtol=1e-8):
@@ -303,7 +301,7 @@ def main(argv=None) -> dict:
     if args.reuse:
         rows = _load(out / "stop_time_trust_sweeps.csv")
     elif not args.skip_sweeps:
-        rows, _ = sweeps(meshes, rtols, figs, args.workers)
+        rows = sweeps(meshes, rtols, figs, args.workers)
         write_csv(rows, out / "stop_time_trust_sweeps.csv")
     if args.reuse or not args.skip_sweeps:
         result["failures"] = sum(r["exact: failures"] for r in rows)

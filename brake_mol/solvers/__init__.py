@@ -122,20 +122,27 @@ def stop_time_scene(scene: Scene, method: str) -> Scene:
     return scene.replace(friction="switching" if method == "ida" else "regularised")
 
 
-def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> float:
-    """The stopping time T*: first time ω reaches ``scene.stop_omega``; math.inf if not by t_end.
-
-    Runs :func:`simulate` without keeping the beam fields. With ``scene.friction = "auto"``
-    (the default) and ``method="ida"`` it solves the exact stick–slip inclusion
-    (:func:`stop_time_scene`).
+def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solution:
+    """The run behind a stop-time query: :func:`stop_time_scene`, no beam fields, no wheel
+    (θ_w does not feed back on T*), and outputs at t_end only (SUNDIALS runs its own loop;
+    the root ends it) without the energy quadratures. ``options`` override these defaults.
     """
     scene = stop_time_scene(scene, method)
     options.setdefault("fields", False)
-    options["wheel"] = False  # the wheel temperature does not feed back on T*
+    options["wheel"] = False
     if method == "paper":
         options.setdefault("save_every", 1_000_000_000)
-    else:  # outputs at t_end only: SUNDIALS runs its own loop, the root ends it
+    else:
         options.setdefault("t_eval", [0.0, scene.t_end])
         options.setdefault("energy", False)
-    sol = simulate(scene, method, **options)
+    return simulate(scene, method, **options)
+
+
+def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> float:
+    """The stopping time T*: first time ω reaches ``scene.stop_omega``; math.inf if not by t_end.
+
+    Runs :func:`stop_time_run`. With ``scene.friction = "auto"`` (the default) and
+    ``method="ida"`` it solves the exact stick–slip inclusion (:func:`stop_time_scene`).
+    """
+    sol = stop_time_run(scene, method, **options)
     return math.inf if sol.stop_time is None else float(sol.stop_time)

@@ -253,9 +253,6 @@ class CVODESystem(AttemptCounter):
         solver.init_step(0.0, y0)
         return y0
 
-    def solve(self, solver, tspan):
-        return solver.solve(tspan, self.initial_state())
-
     def initial_state(self):
         y = np.zeros(self.size)
         y[OMEGA] = self.scene.omega0

@@ -193,11 +193,6 @@ class IDASystem(ResidualSystem, AttemptCounter):
         solver.init_step(0.0, y0, yp0)
         return y0
 
-    def solve(self, solver, tspan):
-        """Outputs at ``tspan`` in one call (SUNDIALS interpolates; no forced stops)."""
-        y0, yp0 = self.initial_state()
-        return solver.solve(tspan, y0, yp0)
-
     # ---------------------------------------------------------------- outputs
     def observe(self, t, y):
         out = np.zeros(12)

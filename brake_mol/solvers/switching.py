@@ -182,89 +182,78 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
     obs, sigma = [system.observe(0.0, y)], [system.force(0.0, y, yp)]
     kept = [(0.0, np.array(y))] if fields else []
     modes: list[tuple[float, float, str]] = []
+    phase_start, nxt = 0.0, 1
+    switches, zeno, t_last_switch, restart_time = 0, 0, -math.inf, 0.0
+    stop_time = None
+    k_out = 0
     interrupted = False
-    counters = {"switches": 0, "restart_time": 0.0, "phase_start": 0.0}
     try:
-        stop_time, t = _phase_loop(system, solver, t_end, y, yp, t, outputs, grid, obs, sigma,
-                                   kept, modes, fields, max_switches, zeno_window, zeno_count,
-                                   report, counters)
+        while True:
+            if outputs is not None:
+                if k_out >= len(outputs):
+                    break
+                res = solver.step(outputs[k_out], method="normal")
+            else:
+                res = solver.step(t_end, method="onestep", tstop=t_end)
+            if not res.success:
+                why = ("more than max_steps steps; raise max_steps or loosen rtol"
+                       if res.status == -1 else
+                       f"flag {res.status}: {res.message} Hint: loosen rtol")
+                raise SolverError(
+                    f"switching IDA failed at t = {system.last_t:.9g} in {_label(system)} "
+                    f"(omega = {obs[-1][1]:.6g}): {why}", t=system.last_t,
+                    omega=float(obs[-1][1]))
+            t = float(res.t)
+            y, yp = res.y, res.yp
+            event = res.status == 2
+            if event or outputs is None or t >= outputs[k_out]:
+                obs.append(system.observe(t, y))
+                sigma.append(system.force(t, y, yp))
+                if report is not None:
+                    report.update(t, float(y[OMEGA]), getattr(system, "attempts", len(obs)))
+                if fields and (event or t >= t_end or outputs is not None or
+                               (nxt < grid.size and t >= grid[nxt])):
+                    kept.append((t, np.array(y)))
+                    while nxt < grid.size and t >= grid[nxt]:
+                        nxt += 1
+            if outputs is not None and not event and t >= outputs[k_out]:
+                k_out += 1
+            if event and system.stopped(y):
+                stop_time = t
+                break
+            if event:
+                t0 = time.perf_counter()
+                modes.append((phase_start, t, _label(system)))
+                phase_start = t
+                mode, sign, y = _next_mode(system, t, y, yp)
+                system.set_mode(mode, sign)
+                yp = system.consistent_yp(t, y)
+                solver.init_step(t, y, yp)
+                switches += 1
+                zeno = zeno + 1 if t - t_last_switch < zeno_window * (1.0 + t) else 0
+                t_last_switch = t
+                restart_time += time.perf_counter() - t0
+                if zeno >= zeno_count and getattr(system, "widen_bands", lambda: False)():
+                    zeno = 0
+                if zeno >= zeno_count:
+                    raise SolverError(
+                        f"switching: {zeno} stick/slip switches within {zeno_window:g} s each by "
+                        f"t = {t:.9g} in {_label(system)} (omega = {y[0]:.6g}), and they went on "
+                        "after the hysteresis bands of the phase ends were widened 10^4 times: a "
+                        "real accumulation of switches (Zeno), not rounding; the regularised "
+                        "method (friction='regularised') passes it", t=t, omega=float(y[0]))
+                if switches > max_switches:
+                    raise SolverError(f"switching: more than max_switches = {max_switches} "
+                                      f"by t = {t:.6g}", t=t, omega=float(y[0]))
+                continue
+            if t >= t_end:
+                break
     except KeyboardInterrupt:
-        interrupted = True
-        stop_time, t = None, float(obs[-1][0])
-    switches, restart_time = counters["switches"], counters["restart_time"]
-    modes.append((counters["phase_start"], t, _label(system)))
+        interrupted, stop_time, t = True, None, float(obs[-1][0])
+    modes.append((phase_start, t, _label(system)))
     return {"obs": np.array(obs), "sigma": np.array(sigma), "kept": kept, "modes": modes,
             "stop_time": stop_time, "switches": switches, "restart_time": restart_time,
             "interrupted": interrupted}
-
-
-def _phase_loop(system, solver, t_end, y, yp, t, outputs, grid, obs, sigma, kept, modes,
-                fields, max_switches, zeno_window, zeno_count, report, counters):
-    """The event loop of :func:`run_phases`; appends to its lists, returns (T*, t)."""
-    nxt = 1
-    switches, zeno, t_last_switch = 0, 0, -math.inf
-    stop_time = None
-    k_out = 0
-    while True:
-        if outputs is not None:
-            if k_out >= len(outputs):
-                break
-            res = solver.step(outputs[k_out], method="normal")
-        else:
-            res = solver.step(t_end, method="onestep", tstop=t_end)
-        if not res.success:
-            why = ("more than max_steps steps; raise max_steps or loosen rtol"
-                   if res.status == -1 else f"flag {res.status}: {res.message} Hint: loosen rtol")
-            raise SolverError(
-                f"switching IDA failed at t = {system.last_t:.9g} in {_label(system)} "
-                f"(omega = {obs[-1][1]:.6g}): {why}", t=system.last_t, omega=float(obs[-1][1]))
-        t = float(res.t)
-        y, yp = res.y, res.yp
-        event = res.status == 2
-        if event or outputs is None or t >= outputs[k_out]:
-            obs.append(system.observe(t, y))
-            sigma.append(system.force(t, y, yp))
-            if report is not None:
-                report.update(t, float(y[OMEGA]), getattr(system, "attempts", len(obs)))
-            if fields and (event or t >= t_end or outputs is not None or
-                           (nxt < grid.size and t >= grid[nxt])):
-                kept.append((t, np.array(y)))
-                while nxt < grid.size and t >= grid[nxt]:
-                    nxt += 1
-        if outputs is not None and not event and t >= outputs[k_out]:
-            k_out += 1
-        if event and system.stopped(y):
-            stop_time = t
-            break
-        if event:
-            t0 = time.perf_counter()
-            modes.append((counters["phase_start"], t, _label(system)))
-            counters["phase_start"] = t
-            mode, sign, y = _next_mode(system, t, y, yp)
-            system.set_mode(mode, sign)
-            yp = system.consistent_yp(t, y)
-            solver.init_step(t, y, yp)
-            switches += 1
-            counters["switches"] = switches
-            zeno = zeno + 1 if t - t_last_switch < zeno_window * (1.0 + t) else 0
-            t_last_switch = t
-            counters["restart_time"] += time.perf_counter() - t0
-            if zeno >= zeno_count and getattr(system, "widen_bands", lambda: False)():
-                zeno = 0
-            if zeno >= zeno_count:
-                raise SolverError(
-                    f"switching: {zeno} stick/slip switches within {zeno_window:g} s each by "
-                    f"t = {t:.9g} in {_label(system)} (omega = {y[0]:.6g}), and they went on "
-                    "after the hysteresis bands of the phase ends were widened 10^4 times: a "
-                    "real accumulation of switches (Zeno), not rounding; the regularised "
-                    "method (friction='regularised') passes it", t=t, omega=float(y[0]))
-            if switches > max_switches:
-                raise SolverError(f"switching: more than max_switches = {max_switches} by t = "
-                                  f"{t:.6g}", t=t, omega=float(y[0]))
-            continue
-        if t >= t_end:
-            break
-    return stop_time, t
 
 
 def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, t_eval=None,
