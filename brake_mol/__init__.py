@@ -10,7 +10,7 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 from .estimate import StopTimeEstimate, stopping_time_estimate
 from .errors import BrakeMolError, InstabilityError, SceneError, SolverError
 from .physics import FrictionLaw
-from .scene import PiecewiseLinear, Scene
+from .scene import PiecewiseLinear, PrescribedSpeed, Scene
 from .solution import Solution
 from .solvers import METHODS, simulate, stopping_time
 from .sweep import SweepResult, sweep
@@ -18,7 +18,8 @@ from .sweep import SweepResult, sweep
 __version__ = "0.1.0"
 
 __all__ = [
-    "Scene", "PiecewiseLinear", "FrictionLaw", "Solution", "simulate", "stopping_time",
+    "Scene", "PiecewiseLinear", "PrescribedSpeed", "FrictionLaw", "Solution", "simulate",
+    "stopping_time",
     "stopping_time_estimate", "StopTimeEstimate",
     "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
 ]

@@ -4,11 +4,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
 from .errors import BrakeMolError
 from .scene import Scene
+from .scene_fields import FIELDS_BY_NAME, field_names
 
 EPILOG = """\
 SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields.
@@ -22,11 +24,7 @@ examples:
   brake-mol run example2 --method cvode --csv ex2.csv
   brake-mol run my_brake.toml --set n_elements=50 --set omega0=20
 
-Scene fields (see README): c2 d k_beam k_wheel alpha h J gamma delta_w lambda1 lambda2
-lambda3 k_wear delta_star p_star omega0 xi0 n_elements t_end stop_omega eps regularization
-wheel_model R wheel_thickness patch_radius h_exchange theta_amb theta_w0
-thermal_expansion wear_feedback friction
-"""
+""" + textwrap.fill("Scene fields (see README): " + " ".join(field_names()), width=88) + "\n"
 
 
 def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
@@ -42,7 +40,11 @@ def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
         if "=" not in item:
             raise BrakeMolError(f"--set {item!r}: expected name=value")
         key, value = item.split("=", 1)
-        changes[key.strip()] = _parse_value(value.strip())
+        key, value = key.strip(), _parse_value(value.strip())
+        spec = FIELDS_BY_NAME.get(key)
+        if spec is not None and spec.kind == "speed" and value in ("none", "None"):
+            value = None  # omega_prescribed=none: a free wheel
+        changes[key] = value
     return scene.replace(**changes) if changes else scene
 
 
@@ -87,9 +89,15 @@ def _parse_value(text: str):
         return text.strip('"').strip("'")
 
 
+def _adaptive(args) -> bool:
+    from .solvers.base import method_info
+
+    return method_info(args.method).adaptive
+
+
 def _method_options(args) -> dict:
     opts = {}
-    if args.method == "paper":
+    if not _adaptive(args):
         if args.dt is not None:
             opts["dt"] = args.dt
         if args.slip_sign is not None:
@@ -115,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     def common(p):
         p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
         p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                       help="change a scene field (repeatable)")
+                       help="change a scene field (repeatable; the fields are listed below)")
         p.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
                        help=f"time integrator (default {DEFAULT_METHOD})")
         p.add_argument("--dt", type=float, help="time step of the paper scheme (default 1e-3)")
@@ -205,7 +213,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         opts = _method_options(args)
         if args.command == "run":
             opts.update(_wheel_options(args, scene))
-            if args.method != "paper" and not args.quiet:
+            if _adaptive(args) and not args.quiet:
                 opts["progress"] = True
             sol = simulate(scene, method=args.method, **opts)
             print(sol.summary())
@@ -219,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
                 plot_solution(sol, args.plot)
                 print(f"wrote {args.plot}")
-                if getattr(sol, "wheel", None) is not None and sol.wheel.model == "field":
+                if sol.wheel is not None and sol.wheel.model == "field":
                     from .plotting import plot_wheel_face
 
                     from .plotting import plot_wheel_track
@@ -235,7 +243,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .sweep import sweep
 
             values = parse_values(args.values)
-            if args.method != "paper":
+            if _adaptive(args):
                 opts.setdefault("rtol", 1e-7)
             res = sweep(scene, args.param, values, method=args.method, workers=args.workers,
                         out=args.csv, error_bars=args.error_bars, progress=not args.quiet,
@@ -275,9 +283,9 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
     if args.error_bar:
         from .estimate import stopping_time_estimate
 
-        if args.method == "paper":
-            raise BrakeMolError("--error-bar: needs an adaptive method (ida or cvode), not "
-                                "the paper scheme (it has no tolerance)")
+        if not _adaptive(args):
+            raise BrakeMolError(f"--error-bar: needs an adaptive method (ida or cvode), not "
+                                f"{args.method!r} (it has no tolerance)")
         opts.setdefault("rtol", 1e-8)
         est = stopping_time_estimate(scene, method=args.method, **opts)
         print(est)
@@ -287,12 +295,11 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
                   f"({r['wall_time']:.2f} s)")
         print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
         return 0
-    if args.method != "paper":
+    if _adaptive(args):
         opts.setdefault("rtol", 1e-8)
     sol = stop_time_run(scene, args.method, **opts,
-                        **({"progress": True} if args.method != "paper" and not args.quiet
-                           else {}))
-    if args.method != "paper" and scene.friction != "switching":
+                        **({"progress": True} if _adaptive(args) and not args.quiet else {}))
+    if _adaptive(args) and scene.friction != "switching":
         opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
     where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
@@ -304,7 +311,7 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         print(f"T* = inf (not stopped by t_end = {scene.t_end:g}){where}")
     else:
         note = ("the fixed-step scheme's error is O(dt) and it chatters in stick phases"
-                if args.method == "paper" else
+                if not _adaptive(args) else
                 "integration error ~ rtol; --error-bar adds the mesh and friction parts")
         print(f"T* = {sol.stop_time:.6g}{where}\n   ({note})")
     return 0

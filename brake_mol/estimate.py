@@ -112,7 +112,7 @@ def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> d
 
     t0 = time.perf_counter()
     sol = stop_time_run(scene, method, **dict(options, rtol=rtol))
-    modes = getattr(sol, "friction_modes", None)
+    modes = sol.friction_modes
     return {"label": label, "n_elements": scene.n_elements, "rtol": rtol,
             "friction": scene.friction,
             "stop_time": math.inf if sol.stop_time is None else float(sol.stop_time),

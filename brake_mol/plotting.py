@@ -70,7 +70,10 @@ def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | N
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=8)
     s = solutions[0].scene
-    fig.suptitle(title or f"ω0 = {s.omega0:g}, p* = {_pstar(s)}, {s.n_elements} elements", fontsize=11)
+    drive = (f"ω0 = {s.omega0:g}" if s.omega_prescribed is None else
+             f"ω prescribed ({s.omega_prescribed:g})" if isinstance(s.omega_prescribed, float)
+             else "ω prescribed (points)")
+    fig.suptitle(title or f"{drive}, p* = {_pstar(s)}, {s.n_elements} elements", fontsize=11)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)

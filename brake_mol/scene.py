@@ -4,175 +4,39 @@ Field names follow SPEC §7; the paper's symbols are given in brackets. Defaults
 paper's data (5.0) and, where the paper is silent, the documented assumptions of SPEC §2.6.
 A Scene is frozen and validated on creation: a bad value raises :class:`SceneError` naming
 the field, the value and the valid range.
+
+Each field's kind, valid range, paper symbol, equation and meaning are declared once, in
+:data:`brake_mol.scene_fields.FIELDS`; the validation here and the Attributes section of the
+Scene docstring are generated from it. TOML input and output live in :mod:`brake_mol.scene_toml`.
 """
 from __future__ import annotations
 
 import dataclasses
-import math
-import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Union
 
 import numpy as np
 
+from . import scene_toml
 from .errors import SceneError
-from .physics import FrictionLaw
+from .piecewise import PiecewiseLinear, PrescribedSpeed
+from .scene_fields import FIELDS, docstring_attributes
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
-__all__ = ["Scene", "PiecewiseLinear"]
-
-
-class PiecewiseLinear:
-    """Applied force p*(t) given by points (t_i, p_i), linear in between, constant outside.
-
-    Parameters
-    ----------
-    t, p : sequence of float
-        Strictly increasing times and the force at each (p ≥ 0, finite).
-    """
-
-    def __init__(self, t, p) -> None:
-        t = np.asarray(t, dtype=float)
-        p = np.asarray(p, dtype=float)
-        if t.ndim != 1 or t.size < 1 or t.shape != p.shape:
-            raise SceneError(f"p_star: points need equal-length 1-D t and p, got {t.shape} and {p.shape}")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
-            raise SceneError("p_star: points must be finite numbers")
-        if np.any(np.diff(t) <= 0):
-            raise SceneError("p_star: point times t must be strictly increasing")
-        if np.any(p < 0):
-            raise SceneError(f"p_star: applied force must be >= 0, got min {p.min()!r}")
-        self.t = t
-        self.p = p
-        self.t.setflags(write=False)
-        self.p.setflags(write=False)
-
-    def __call__(self, t):
-        return np.interp(t, self.t, self.p)
-
-    def __eq__(self, other: object) -> bool:
-        return (isinstance(other, PiecewiseLinear) and np.array_equal(self.t, other.t)
-                and np.array_equal(self.p, other.p))
-
-    def __hash__(self) -> int:
-        return hash((self.t.tobytes(), self.p.tobytes()))
-
-    def __repr__(self) -> str:
-        return f"PiecewiseLinear(t={self.t.tolist()}, p={self.p.tolist()})"
+__all__ = ["Scene", "PiecewiseLinear", "PrescribedSpeed"]
 
 
 PStar = Union[float, PiecewiseLinear, Callable[[float], float]]
-
-# name: (kind, low, low_inclusive, high, high_inclusive, meaning)
-_REAL_RANGES: dict[str, tuple[float, bool, float, bool]] = {
-    "c2": (0.0, False, math.inf, False),
-    "d": (0.0, True, math.inf, False),
-    "k_beam": (0.0, False, math.inf, False),
-    "k_wheel": (0.0, False, math.inf, False),
-    "alpha": (0.0, True, math.inf, False),
-    "h": (0.0, False, math.inf, False),
-    "J": (0.0, False, math.inf, False),
-    "gamma": (0.0, True, 1.0, True),
-    "delta_w": (0.0, True, math.inf, False),
-    "lambda1": (0.0, False, math.inf, False),
-    "lambda2": (0.0, True, math.inf, False),
-    "lambda3": (0.0, True, math.inf, False),
-    "k_wear": (0.0, True, math.inf, False),
-    "delta_star": (0.0, True, math.inf, False),
-    "omega0": (0.0, False, math.inf, False),
-    "xi0": (0.0, True, math.inf, False),
-    "t_end": (0.0, False, math.inf, False),
-    "stop_omega": (0.0, True, math.inf, False),
-    "eps": (0.0, False, math.inf, False),
-    "R": (0.0, False, math.inf, False),
-    "wheel_thickness": (0.0, False, math.inf, False),
-    "patch_radius": (0.0, False, math.inf, False),
-    "h_exchange": (0.0, True, math.inf, False),
-    "theta_amb": (-math.inf, False, math.inf, False),
-    "theta_w0": (-math.inf, False, math.inf, False),
-}
-
-_CHOICES: dict[str, tuple[str, ...]] = {
-    "regularization": ("tanh", "sqrt"),
-    "wheel_model": ("none", "lumped", "field"),
-    "friction": ("auto", "regularised", "switching"),
-}
-
-_BOOLS = ("thermal_expansion", "wear_feedback")
-
-
-def _range_text(lo: float, lo_in: bool, hi: float, hi_in: bool) -> str:
-    if hi == math.inf and lo == -math.inf:
-        return "any finite number"
-    if hi == math.inf:
-        return f"{'>=' if lo_in else '>'} {lo:g}"
-    return f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
+OmegaPrescribed = Union[None, float, PrescribedSpeed]
 
 
 @dataclass(frozen=True)
 class Scene:
     """Every parameter of the braking-wheel problem (SPEC §1, §3, §7), scaled so L = 1.
 
-    Attributes
-    ----------
-    c2 : float
-        Scaled bending stiffness c² = EI/(ρ|A_b|) of (2.8).
-    d : float
-        Kelvin–Voigt viscosity of (2.1), d ≥ 0.
-    k_beam : float
-        Beam thermal diffusivity k_B of (2.9).
-    k_wheel : float
-        Wheel thermal diffusivity k_w of (2.13).
-    alpha : float
-        Thermal-expansion coefficient α of the pressure (2.6).
-    h : float
-        Height of the contact point above the wheel axis (torque arm of (2.22)).
-    J : float
-        Wheel moment of inertia.
-    gamma : float
-        Fraction γ of the frictional heat entering the beam (2.19).
-    delta_w : float
-        Wear–pressure coefficient δ_w of (2.6).
-    lambda1, lambda2, lambda3 : float
-        Parameters of the friction law (4.8).
-    k_wear : float
-        Archard wear coefficient k_we of (2.23) (not given by the paper; SPEC §2.6).
-    delta_star : float
-        δ* of the hardness law H(p) = p (1 − δ* p)₊; 0 is Coulomb.
-    p_star : float, PiecewiseLinear or callable
-        Applied force p*(t) of (2.6): a number, points (t, p), or a function of t.
-    omega0, xi0 : float
-        Initial angular speed and wear (2.24).
-    n_elements : int
-        Number of beam elements (uniform mesh).
-    t_end : float
-        Final time.
-    stop_omega : float
-        The wheel counts as stopped when ω reaches this value (paper: 0.001).
-    eps, regularization : float, str
-        Friction smoothing sgn_ε for the adaptive methods (SPEC §4): ``"tanh"`` or ``"sqrt"``.
-    wheel_model : str
-        ``"none"``, ``"lumped"`` or ``"field"`` (SPEC §5).
-    R, wheel_thickness, patch_radius, h_exchange : float
-        Wheel radius, thickness, contact-patch radius and Robin coefficient h* (SPEC §2.6).
-    theta_amb, theta_w0 : float
-        Ambient and initial wheel temperature.
-    thermal_expansion, wear_feedback : bool
-        Keep the α ∫θ and −δ_w ξ terms of (2.6).
-    friction : str
-        ``"auto"`` (default): the exact stick–slip inclusion for stop-time queries with IDA
-        (:func:`~brake_mol.stopping_time`, :func:`~brake_mol.sweep`,
-        :func:`~brake_mol.stopping_time_estimate`, ``brake-mol stop-time``), where it is as
-        fast as the regularised sign and has no ε; the regularised sign in
-        :func:`~brake_mol.simulate` and with the other methods. ``"regularised"``: sgn_ε
-        everywhere; ``"switching"``: the exact inclusion everywhere (IDA only).
-    friction_law : FrictionLaw or None
-        A user-supplied μ(|s|, θ_tip); ``None`` is the paper's law (4.8).
+    The Attributes below are generated from :data:`brake_mol.scene_fields.FIELDS` (kind,
+    meaning, paper symbol and equation, valid values, default); a test checks that FIELDS and
+    these dataclass fields agree in names, defaults and order.
     """
 
     c2: float = 100.0
@@ -189,8 +53,9 @@ class Scene:
     lambda3: float = 1.0
     k_wear: float = 1e-4
     delta_star: float = 0.0
-    p_star: Any = 100.0
+    p_star: PStar = 100.0
     omega0: float = 10.0
+    omega_prescribed: OmegaPrescribed = None
     xi0: float = 0.0
     n_elements: int = 1000
     t_end: float = 3.0
@@ -211,48 +76,16 @@ class Scene:
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
-        for name, (lo, lo_in, hi, hi_in) in _REAL_RANGES.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise SceneError(f"{name} = {value!r}: must be a number, valid range "
-                                 f"{_range_text(lo, lo_in, hi, hi_in)}")
-            v = float(value)
-            ok = math.isfinite(v) and (v > lo or (lo_in and v == lo)) and (v < hi or (hi_in and v == hi))
-            if not ok:
-                raise SceneError(f"{name} = {value!r} is out of range: valid range "
-                                 f"{_range_text(lo, lo_in, hi, hi_in)}")
-            object.__setattr__(self, name, v)
-        n = self.n_elements
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or float(n) != int(n) \
-                or not 1 <= int(n) <= 1_000_000:
-            if isinstance(n, float) and n.is_integer() and 1 <= n <= 1_000_000:
-                object.__setattr__(self, "n_elements", int(n))
-            else:
-                raise SceneError(f"n_elements = {n!r}: must be an integer in [1, 1000000]")
-        object.__setattr__(self, "n_elements", int(self.n_elements))
-        for name, choices in _CHOICES.items():
-            value = getattr(self, name)
-            if value not in choices:
-                raise SceneError(f"{name} = {value!r}: must be one of {', '.join(map(repr, choices))}")
-        for name in _BOOLS:
-            value = getattr(self, name)
-            if not isinstance(value, (bool, np.bool_)):
-                raise SceneError(f"{name} = {value!r}: must be true or false")
-            object.__setattr__(self, name, bool(value))
-        if self.stop_omega >= self.omega0:
-            raise SceneError(f"stop_omega = {self.stop_omega!r}: must be below omega0 = {self.omega0!r}")
-        if self.h >= self.R:
-            raise SceneError(f"h = {self.h!r}: the contact point must lie on the wheel face, "
-                             f"valid range (0, R = {self.R!r})")
-        if self.patch_radius >= self.R:
-            raise SceneError(f"patch_radius = {self.patch_radius!r}: valid range (0, R = {self.R!r})")
-        object.__setattr__(self, "p_star", _check_p_star(self.p_star))
-        if self.friction_law is not None and not isinstance(self.friction_law, FrictionLaw):
-            if callable(self.friction_law):
-                object.__setattr__(self, "friction_law", FrictionLaw(self.friction_law))
-            else:
-                raise SceneError(f"friction_law = {self.friction_law!r}: must be None (the paper's "
-                                 "law 4.8) or a FrictionLaw / callable mu(s_abs, theta_tip)")
+        for f in FIELDS:
+            object.__setattr__(self, f.name, f.check(getattr(self, f.name)))
+        unused = {"omega0"} if self.is_prescribed else set()
+        for f in FIELDS:
+            if f.below and f.below not in unused:
+                value, bound = getattr(self, f.name), getattr(self, f.below)
+                if value >= bound:
+                    raise SceneError(f"{f.name} = {value!r}: must be below {f.below} = {bound!r}, "
+                                     f"valid range {'[' if f.lo_inclusive else '('}{f.lo:g}, "
+                                     f"{f.below} = {bound!r})")
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -317,6 +150,42 @@ class Scene:
         return ps if isinstance(ps, float) else float(self.p_star_at(np.array([t]))[0])
 
     @property
+    def is_prescribed(self) -> bool:
+        """Whether the wheel speed is prescribed (``omega_prescribed`` set); False: a free wheel."""
+        return self.omega_prescribed is not None
+
+    def drive_points(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The prescribed speed as points for ``np.interp``; None for a free wheel.
+
+        Returns
+        -------
+        (t, omega) : pair of float64 arrays, or None
+            Strictly increasing times and ω at each; ω is linear in between and constant
+            outside. A constant speed c gives ``(array([0.0]), array([c]))``. Fresh, writable
+            arrays, so solver kernels may keep them.
+        """
+        w = self.omega_prescribed
+        if w is None:
+            return None
+        if isinstance(w, float):
+            return np.array([0.0]), np.array([w])
+        return np.array(w.t, dtype=np.float64), np.array(w.values, dtype=np.float64)
+
+    def omega_prescribed_at(self, t: Any) -> np.ndarray:
+        """The prescribed wheel speed ω(t) on an array of times (float64, shape of ``t``).
+
+        Raises
+        ------
+        SceneError
+            If the scene has a free wheel (``omega_prescribed = None``): ω is then an unknown.
+        """
+        points = self.drive_points()
+        if points is None:
+            raise SceneError("omega_prescribed_at: the scene has a free wheel (omega_prescribed "
+                             "= None); omega is an unknown, not a given function of t")
+        return np.interp(np.asarray(t, dtype=float), *points)
+
+    @property
     def alpha_eff(self) -> float:
         """α as it enters (2.6): 0 when ``thermal_expansion`` is off."""
         return self.alpha if self.thermal_expansion else 0.0
@@ -328,74 +197,33 @@ class Scene:
 
     # ------------------------------------------------------------------ TOML
     def to_toml(self) -> str:
-        """The scene as TOML text; :meth:`from_toml` reads it back to an equal Scene."""
-        lines = ["# brake_mol scene (scaled units, L = 1); see README for each field"]
-        table = None
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name == "friction_law":
-                if value is not None:
-                    raise SceneError("friction_law: a user friction law is Python code and cannot be "
-                                     "written to TOML")
-                continue
-            if f.name == "p_star" and not isinstance(value, (int, float)):
-                if not isinstance(value, PiecewiseLinear):
-                    raise SceneError("p_star: a Python function cannot be written to TOML; "
-                                     "use a number or PiecewiseLinear points")
-                table = value
-                continue
-            lines.append(f"{f.name} = {_toml_value(value)}")
-        if table is not None:
-            lines.append("")
-            lines.append("[p_star]")
-            lines.append("t = [" + ", ".join(_toml_value(float(x)) for x in table.t) + "]")
-            lines.append("p = [" + ", ".join(_toml_value(float(x)) for x in table.p) + "]")
-        return "\n".join(lines) + "\n"
+        """The scene as TOML text; :meth:`from_toml` reads it back to an equal Scene.
+
+        See :func:`brake_mol.scene_toml.scene_to_toml`.
+        """
+        return scene_toml.scene_to_toml(self)
 
     @classmethod
     def from_toml(cls, source: str | Path) -> "Scene":
         """Read a scene from a TOML file (path) or TOML text.
 
         Missing fields take the defaults; an optional ``example = N`` key starts from
-        ``Scene.paper_example(N)``. ``p_star`` is a number or a table with arrays ``t`` and ``p``.
+        ``Scene.paper_example(N)``. ``p_star`` is a number or a table with arrays ``t`` and ``p``;
+        ``omega_prescribed`` a number or a table with arrays ``t`` and ``omega``.
+        See :func:`brake_mol.scene_toml.scene_from_toml`.
         """
-        path = None
-        if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source
-                                         and "=" not in source):
-            path = Path(source)
-            try:
-                text = path.read_text()
-            except OSError as exc:
-                raise SceneError(f"{path}: cannot read scene file ({exc.strerror})") from None
-        else:
-            text = str(source)
-        where = str(path) if path is not None else "scene TOML"
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise SceneError(f"{where}: malformed TOML: {exc}") from None
-        return cls.from_dict(data, where=where)
+        return scene_toml.scene_from_toml(cls, source)
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "scene") -> "Scene":
-        """A scene from a mapping of field names (as read from TOML)."""
-        data = dict(data)
-        base = cls()
-        if "example" in data:
-            base = cls.paper_example(data.pop("example"))
-        names = {f.name for f in fields(cls)} - {"friction_law"}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise SceneError(f"{where}: unknown field(s) {', '.join(unknown)}")
-        if isinstance(data.get("p_star"), dict):
-            tab = data["p_star"]
-            if set(tab) != {"t", "p"}:
-                raise SceneError(f"{where}: [p_star] table needs exactly the arrays t and p")
-            data["p_star"] = PiecewiseLinear(tab["t"], tab["p"])
-        try:
-            return base.replace(**data)
-        except SceneError as exc:
-            raise SceneError(f"{where}: {exc}") from None
+        """A scene from a mapping of field names (as read from TOML).
+
+        See :func:`brake_mol.scene_toml.scene_from_dict`.
+        """
+        return scene_toml.scene_from_dict(cls, data, where=where)
+
+
+Scene.__doc__ = f"{Scene.__doc__.rstrip()}\n\n{docstring_attributes()}\n    "
 
 
 #: Named model choices (:meth:`Scene.preset`), from the measurements of the validation report.
@@ -407,32 +235,3 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the paper's figures: fine mesh for the tip fields
     "figures": {"n_elements": 1000},
 }
-
-
-def _check_p_star(ps: Any) -> PStar:
-    if isinstance(ps, bool):
-        raise SceneError(f"p_star = {ps!r}: must be a number >= 0, PiecewiseLinear points or a function of t")
-    if isinstance(ps, (int, float, np.floating, np.integer)):
-        v = float(ps)
-        if not math.isfinite(v) or v < 0:
-            raise SceneError(f"p_star = {ps!r} is out of range: valid range finite and >= 0")
-        return v
-    if isinstance(ps, PiecewiseLinear) or callable(ps):
-        return ps
-    raise SceneError(f"p_star = {ps!r}: must be a number >= 0, PiecewiseLinear points or a function of t")
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        if math.isnan(v):
-            return "nan"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    raise SceneError(f"cannot write {v!r} to TOML")

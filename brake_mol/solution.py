@@ -1,12 +1,13 @@
 """The result of a simulation: time series at the saved times, beam fields, energy terms.
 
-Data flows one way: a solver fills a :class:`Solution`; plotting, CSV export and the
-checks read it.
+Data flows one way: a solver records its observations in the columns of
+:data:`OBSERVATIONS` and builds its :class:`Solution` with :meth:`Solution.from_observations`;
+plotting, CSV export and the checks read it. Every method reports the same statistics keys
+(:data:`STATS_KEYS`) and a ``status`` saying why the run ended.
 """
 from __future__ import annotations
 
 import io
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,11 +16,25 @@ import numpy as np
 
 from .scene import Scene
 
-__all__ = ["Solution"]
+__all__ = ["Solution", "OBSERVATIONS", "STATS_KEYS", "STATUSES"]
 
-_SERIES = ("t", "omega", "tip_displacement", "tip_temperature", "wear", "pressure",
-           "frictional_power", "slip")
-_ENERGY = ("kinetic", "strain", "viscous_work", "friction_work")
+#: The observation columns every solver records, in this order (one row per saved time):
+#: t, ω (the prescribed ω_p(t) when driven), u(0, t), θ(0, t), ξ, p (2.6), P_f, s = hω − v_0,
+#: ½vᵀM_b v, ½c²uᵀK_b u, ∫ d c² vᵀK_b v dt, ∫ P_f dt, the friction force F on the beam
+#: (μ H(p) sgn s, the stick force in stick phases) and the drive's work ∫ h F ω dt (0 for a
+#: free wheel).
+OBSERVATIONS = ("t", "omega", "tip_displacement", "tip_temperature", "wear", "pressure",
+                "frictional_power", "slip", "kinetic", "strain", "viscous_work",
+                "friction_work", "friction_force", "drive_work")
+N_OBSERVATIONS = len(OBSERVATIONS)
+_COL = {name: i for i, name in enumerate(OBSERVATIONS)}
+_SERIES = OBSERVATIONS[:8] + ("friction_force",)
+_ENERGY = ("kinetic", "strain", "viscous_work", "friction_work", "drive_work")
+#: Statistics every method reports (more may follow, method by method).
+STATS_KEYS = ("steps", "rejected_steps", "function_evals", "jacobian_evals", "linear_solves",
+              "setup_time", "solver_time", "wall_time")
+#: Why a run ended.
+STATUSES = ("stopped", "t_end", "interrupted")
 
 
 @dataclass
@@ -34,6 +49,10 @@ class Solution:
         ``"paper"``, ``"ida"`` or ``"cvode"``.
     t, omega, tip_displacement, tip_temperature, wear, pressure, frictional_power, slip : ndarray
         ω(t), u(0,t), θ(0,t), ξ(t), p(t) (2.6), P_f(t) = μ H(p)|s| and s = hω − u_t(0) on ``t``.
+        With a prescribed speed (``scene.omega_prescribed``) ω is ω_p(t).
+    friction_force : ndarray
+        The friction force on the beam, F = μ H(p) sgn s (2.21) in slip, the stick force σ in
+        stick phases, on ``t``. The wheel feels the torque h F (:attr:`drive_torque`).
     x : ndarray
         Beam node coordinates, tip (x = 0) to clamp (x = 1).
     displacement, temperature : ndarray or None
@@ -43,16 +62,23 @@ class Solution:
         Times of the field snapshots (``t`` itself unless the solver thinned them).
     energy : dict of ndarray
         ``kinetic`` ½vᵀM_b v, ``strain`` ½c²uᵀK_b u, ``viscous_work`` ∫ d c² vᵀK_b v dt and
-        ``friction_work`` ∫ P_f dt, on ``t`` (SPEC §8).
+        ``friction_work`` ∫ P_f dt, on ``t`` (SPEC §8); with a prescribed speed also
+        ``drive_work`` ∫ h F ω dt, the work the drive puts in.
     stop_time : float or None
         First time ω reaches ``scene.stop_omega``; None if the wheel had not stopped by t_end.
     stats : dict
-        Solver statistics: steps, function and Jacobian evaluations, wall time, …
+        Solver statistics, the keys of :data:`STATS_KEYS` for every method (steps, rejected
+        steps, function and Jacobian evaluations, linear solves, times) and more per method.
     status : str
         Why the run ended: ``"stopped"`` (ω reached stop_omega), ``"t_end"`` or
         ``"interrupted"`` (Ctrl-C: the series end where the run was cut).
     message : str
         A sentence on how it ended.
+    wheel : WheelResult or None
+        Wheel temperatures (``scene.wheel_model`` "lumped" or "field").
+    friction_modes : list of (start, end, mode) or None
+        The phases of the exact inclusion (``"slip+"``, ``"slip-"``, ``"stick"``); None for
+        the regularised sign and the paper's scheme.
     """
 
     scene: Scene
@@ -75,8 +101,59 @@ class Solution:
     options: dict[str, Any] = field(default_factory=dict)
     status: str = ""
     message: str = ""
-
+    friction_force: np.ndarray | None = None
     wheel: Any = None
+    friction_modes: list | None = None
+
+    @classmethod
+    def from_observations(cls, scene: Scene, method: str, O: np.ndarray, *, energy: bool,
+                          fields: tuple | None = None, stop_time: float | None = None,
+                          stats: dict | None = None, options: dict | None = None,
+                          interrupted: bool = False, **extra: Any) -> "Solution":
+        """The one constructor solvers use: a Solution from observation rows ``O`` (columns
+        :data:`OBSERVATIONS`).
+
+        Parameters
+        ----------
+        fields : (field_t, displacement, temperature) or None
+        stats : dict
+            Must hold the keys of :data:`STATS_KEYS`.
+        interrupted : bool
+            The run was cut by Ctrl-C: status "interrupted".
+        **extra
+            Further declared fields (``wheel``, ``friction_modes``, …).
+        """
+        O = np.asarray(O, dtype=float)
+        if O.ndim != 2 or O.shape[1] != N_OBSERVATIONS:
+            raise ValueError(f"observations need {N_OBSERVATIONS} columns, got {O.shape}")
+        stats = dict(stats or {})
+        missing = [k for k in STATS_KEYS if k not in stats]
+        if missing:
+            raise ValueError(f"{method}: stats lack {missing}")
+        col = {name: np.ascontiguousarray(O[:, i]) for name, i in _COL.items()}
+        en = {}
+        if energy:
+            en = {k: col[k] for k in _ENERGY[:4]}
+            if scene.omega_prescribed is not None:
+                en["drive_work"] = col["drive_work"]
+        field_t, U, T = fields if fields is not None else (None, None, None)
+        return cls(scene=scene, method=method, t=col["t"], omega=col["omega"],
+                   tip_displacement=col["tip_displacement"],
+                   tip_temperature=col["tip_temperature"], wear=col["wear"],
+                   pressure=col["pressure"], frictional_power=col["frictional_power"],
+                   slip=col["slip"], friction_force=col["friction_force"],
+                   x=np.arange(scene.n_elements + 1) / scene.n_elements,
+                   displacement=U, temperature=T, field_t=field_t, energy=en,
+                   stop_time=stop_time, stats=stats, options=dict(options or {}),
+                   status="interrupted" if interrupted else "",
+                   message=(f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = "
+                            f"{O[-1, 1]:.6g}" if interrupted else ""), **extra)
+
+    def with_wheel(self, wheel: Any) -> "Solution":
+        """This solution with the wheel temperatures ``wheel`` (a new object)."""
+        import dataclasses
+
+        return dataclasses.replace(self, wheel=wheel)
 
     def __post_init__(self) -> None:
         if not self.status:
@@ -84,7 +161,10 @@ class Solution:
         if not self.message:
             self.message = (f"the wheel stopped (omega = {self.scene.stop_omega:g}) at t = "
                             f"{self.stop_time:.9g}" if self.stop_time is not None else
-                            f"reached t_end = {self.scene.t_end:g} without stopping")
+                            f"reached t_end = {self.scene.t_end:g}" +
+                            (" (the wheel is driven at a prescribed speed)"
+                             if self.scene.omega_prescribed is not None else
+                             " without stopping"))
         if self.field_t is None and self.displacement is not None:
             self.field_t = self.t
 
@@ -120,27 +200,49 @@ class Solution:
         J, w0 = self.scene.J, self.scene.omega0
         return 0.5 * J * (w0 * w0 - self.omega**2)
 
+    @property
+    def stick_force(self) -> np.ndarray:
+        """The friction force on the beam on ``t`` (alias of :attr:`friction_force`, the name
+        the exact inclusion's results had first)."""
+        return self.friction_force
+
+    @property
+    def drive_torque(self) -> np.ndarray:
+        """h F on ``t``: the friction torque on the wheel — the torque a prescribed drive
+        supplies (for a free wheel, the braking torque of (2.22))."""
+        return self.scene.h * self.friction_force
+
+    @property
+    def energy_input(self) -> np.ndarray:
+        """The energy put into the contact by ``t``: ½J(ω0² − ω²) for a free wheel, the
+        drive's work ∫ h F ω dt for a prescribed speed."""
+        if self.scene.omega_prescribed is not None:
+            return self.energy["drive_work"]
+        return self.wheel_energy_drop
+
     def energy_mismatch(self) -> np.ndarray:
         """SPEC §8 energy balance residual on ``t``:
 
-        ½J(ω0² − ω²) − [∫P_f dt + ½vᵀM_b v + ½c² uᵀK_b u + ∫ d c² vᵀK_b v dt].
+        ½J(ω0² − ω²) − [∫P_f dt + ½vᵀM_b v + ½c² uᵀK_b u + ∫ d c² vᵀK_b v dt], with the
+        drive's work ∫ h F ω dt in place of ½J(ω0² − ω²) for a prescribed speed.
         """
         e = self.energy
-        return self.wheel_energy_drop - (e["friction_work"] + e["kinetic"] + e["strain"]
-                                         + e["viscous_work"])
+        return self.energy_input - (e["friction_work"] + e["kinetic"] + e["strain"]
+                                    + e["viscous_work"])
 
     def relative_energy_mismatch(self) -> float:
-        """max |energy mismatch| divided by the largest energy the wheel gave up."""
-        scale = float(np.max(np.abs(self.wheel_energy_drop)))
+        """max |energy mismatch| divided by the largest energy put in."""
+        scale = float(np.max(np.abs(self.energy_input)))
         if scale == 0.0:
             return 0.0
         return float(np.max(np.abs(self.energy_mismatch()))) / scale
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """Time series as CSV (one row per saved time); written to ``path`` when given."""
-        cols = list(_SERIES) + [f"energy_{k}" for k in _ENERGY if k in self.energy]
-        data = [getattr(self, c) for c in _SERIES] + [self.energy[k] for k in _ENERGY
-                                                       if k in self.energy]
+        series = [c for c in _SERIES if getattr(self, c) is not None]
+        cols = series + [f"energy_{k}" for k in _ENERGY if k in self.energy]
+        data = [getattr(self, c) for c in series] + [self.energy[k] for k in _ENERGY
+                                                      if k in self.energy]
         buf = io.StringIO()
         buf.write(f"# brake_mol {self.method}; stop_time = "
                   f"{'none' if self.stop_time is None else repr(self.stop_time)}\n")
@@ -157,6 +259,8 @@ class Solution:
         T = ("not reached (run interrupted)" if self.status == "interrupted" else
              "not stopped by t_end = %g" % s.t_end) if self.stop_time is None else \
             "%.9g" % self.stop_time
+        if s.omega_prescribed is not None and self.status != "interrupted":
+            T = "none: the wheel is driven at a prescribed speed (omega_prescribed)"
         lines = [
             f"status        {self.status}: {self.message}",
             f"method        {self.method} {self.options}",
@@ -166,6 +270,8 @@ class Solution:
             f"tip u(0,t)    min {self.tip_displacement.min():.6g}  max {self.tip_displacement.max():.6g}",
             f"tip theta     max {self.tip_temperature.max():.6g}",
             f"wear xi       {self.wear[-1]:.6g}",
+            f"drive         torque h*F max {np.max(np.abs(self.drive_torque)):.6g}, work "
+            f"{self.energy['drive_work'][-1]:.6g}" if "drive_work" in self.energy else "",
             f"energy check  relative mismatch {self.relative_energy_mismatch():.3g}"
             if self.energy else "",
             "stats         " + ", ".join(f"{k}={_fmt(v)}" for k, v in self.stats.items()),

@@ -176,6 +176,16 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     if not (isinstance(workers, int) and workers >= 1):
         raise SceneError(f"sweep: workers = {workers!r}: must be an integer >= 1")
     scene.replace(**{param: float(values[0])})  # validate the field and a value up front
+    if scene.omega_prescribed is not None:
+        raise SceneError("sweep: omega_prescribed is set: a driven wheel does not stop, so it "
+                         "has no stopping time to sweep (omega_prescribed = None)")
+    from .solvers import stop_time_scene
+    from .solvers.base import check_capabilities, check_options
+
+    query = stop_time_scene(scene, method)  # a bad method or option fails here, not per point
+    check_capabilities(method, query)
+    if not error_bars:
+        check_options(method, query, options)
     path = Path(out) if out is not None else None
     done = _read_done(path, param, error_bars) if path is not None else {}
     todo = [float(v) for v in dict.fromkeys(values.tolist()) if float(v) not in done]

@@ -7,7 +7,7 @@ import pytest
 
 import brake_mol as bm
 from brake_mol.cli import main
-from brake_mol.scene import _REAL_RANGES
+from brake_mol.scene_fields import FIELDS
 
 
 def test_paper_examples():
@@ -23,7 +23,7 @@ def test_paper_examples():
 
 BAD = {name: [(-1.0 if lo_in or lo > -math.inf else math.nan) if lo > -math.inf else math.nan,
               math.nan, math.inf, "x"]
-       for name, (lo, lo_in, hi, hi_in) in _REAL_RANGES.items()}
+       for name, lo, lo_in in ((f.name, f.lo, f.lo_inclusive) for f in FIELDS if f.kind == "real")}
 
 
 @pytest.mark.parametrize("name", sorted(BAD))

@@ -305,11 +305,50 @@ def test_monolithic_heat_balance_and_preconditioner(couplings):
     assert W.stats["basis"] == "modal" and mono.stats["wheel_unknowns"] == 2 * W.stats["modes"]
 
 
+@pytest.mark.parametrize("basis", ["modal", "nodal"])
+def test_monolithic_system_composes_mechanics_and_wheel_block(basis):
+    """The monolithic system holds the mechanics' IDASystem and a wheel block: its analytic
+    J v (J = ∂F/∂Y + c_j ∂F/∂Y') is the derivative of its residual, and the block-triangular
+    preconditioner inverts it exactly at the set-up state."""
+    from brake_mol.solvers.ida import IDASystem
+    from brake_mol.solvers.monolithic import ModalMonolithicSystem, MonolithicSystem
+    from brake_mol.wheel import ModalWheelBlock, NodalWheelBlock
+
+    scene = bm.Scene.paper_example(1).replace(n_elements=6, R=0.25, t_end=0.1,
+                                              wheel_model="field")
+    cls = ModalMonolithicSystem if basis == "modal" else MonolithicSystem
+    S = cls(scene, mesh=WheelMesh.for_scene(scene, per_radius=1.0))
+    assert not isinstance(S, IDASystem) and isinstance(S.mechanics, IDASystem)
+    assert isinstance(S.wheel, ModalWheelBlock if basis == "modal" else NodalWheelBlock)
+    assert S.size == S.mechanics.layout.size + S.wheel.size
+    S.make_solver(rtol=1e-6, atol=None)
+    y, yp = S.initial_state()
+    y[S.nm] = 0.3                            # Θ: the patch between grid lines
+    y[S.mechanics.iu[0]] = 2e-3              # u(0)
+    y[S.mechanics.iv[0]] = 0.5               # s = hω − v_0 ≠ 0
+    sc = np.where(np.isfinite(S.scales()), S.scales(), 1.0)
+    v = sc * np.random.default_rng(4).standard_normal(S.size)
+    t, cj, eps = 0.01, 40.0, 1e-6
+    F = lambda a, b: (lambda r: (S._resfn(t, a, b, r), r)[1])(np.zeros(S.size))
+    fd = (F(y + eps * v, yp + cj * eps * v) - F(y - eps * v, yp - cj * eps * v)) / (2 * eps)
+    res = F(y, yp)
+    S._jtsetup(t, y, yp, res, cj)
+    Jv = np.zeros(S.size)
+    S._jtsolve(t, y, yp, res, v, Jv, cj)
+    # measured ≤ 2e-10 (FD error); leaving out the source's P ∂L terms gives 1e-5 (modal)
+    for rows in (slice(0, S.nm), slice(S.nm, S.nm + 1), slice(S.nm + 1, None)):
+        np.testing.assert_allclose(Jv[rows], fd[rows], rtol=0,
+                                   atol=1e-8 * np.abs(fd[rows]).max())
+    z = np.zeros(S.size)
+    S._psolve(t, y, yp, res, Jv, z, cj, 0.0)
+    np.testing.assert_allclose(z, v, rtol=0, atol=1e-8 * np.abs(v).max())
+
+
 def test_wheel_option_errors():
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.05, wheel_model="field")
     with pytest.raises(bm.SceneError, match="wheel_coupling"):
         bm.simulate(scene, wheel_coupling="implicit")
-    with pytest.raises(bm.SceneError, match="method 'ida'"):
+    with pytest.raises(bm.SceneError, match="'ida', not 'paper'"):
         bm.simulate(scene, method="paper", wheel_coupling="monolithic")
     with pytest.raises(bm.SceneError, match="wheel_dt"):
         bm.simulate(scene, wheel_coupling="monolithic", wheel_dt=1e-3)

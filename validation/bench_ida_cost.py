@@ -3,13 +3,13 @@
 For Example 1 (stopping time, rtol fixed) on 50 and 1000 elements: solver time, steps,
 Jacobian evaluations and linear solves, and — in the same run — the time of the linear algebra
 alone: as many band LU factorisations (LAPACK dgbtrf) and band solves (dgbtrs) of the same
-size and bandwidths as IDA performed. Writes ``bench_ida_cost.md`` beside this file.
+size and bandwidths as IDA performed. Writes ``bench_ida_cost.md`` in ``--outdir`` (default:
+this folder).
 
-    python validation/bench_ida_cost.py [--quick] [--rtol 1e-6]
+    python validation/bench_ida_cost.py [--quick] [--outdir DIR] [--rtol 1e-6]
 """
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -19,7 +19,10 @@ import scipy.linalg.lapack as lapack
 import brake_mol as bm
 from brake_mol.solvers.ida import IDASystem
 
-HERE = Path(__file__).resolve().parent
+try:
+    from _common import parser
+except ImportError:  # imported as validation._common
+    from validation._common import parser
 
 
 def linalg_alone(n_elements: int, n_factor: int, n_solve: int, repeats: int = 3) -> float:
@@ -48,11 +51,11 @@ def linalg_alone(n_elements: int, n_factor: int, n_solve: int, repeats: int = 3)
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
+    ap = parser(__doc__)
     ap.add_argument("--rtol", type=float, default=1e-6)
-    ap.add_argument("--out", default=str(HERE / "bench_ida_cost.md"))
     args = ap.parse_args(argv)
+    out = Path(args.outdir)
+    out.mkdir(parents=True, exist_ok=True)
     meshes = (10, 20) if args.quick else (50, 1000)
     repeats = 1 if args.quick else 3
     rows = []
@@ -83,7 +86,7 @@ def main(argv=None) -> dict:
     L += ["", f"Cost ratio {rows[-1]['elements']} / {rows[0]['elements']} elements: {ratio:.1f}× "
           f"(unknowns {rows[-1]['unknowns'] / rows[0]['unknowns']:.0f}×, steps "
           f"{rows[-1]['steps'] / rows[0]['steps']:.2f}×)."]
-    Path(args.out).write_text("\n".join(L) + "\n")
+    (out / "bench_ida_cost.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return {"rows": rows, "ratio": ratio}
 

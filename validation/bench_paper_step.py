@@ -2,13 +2,12 @@
 
 Compares the time per step with the linear algebra a step cannot avoid — one banded solve
 and one banded matrix–vector product of the beam's size (2n unknowns, half-bandwidth 3) —
-measured in the same run. Writes ``bench_paper_step.md`` beside this file.
+measured in the same run. Writes ``bench_paper_step.md`` in ``--outdir`` (default: this folder).
 
-    python validation/bench_paper_step.py [--quick]
+    python validation/bench_paper_step.py [--quick] [--outdir DIR]
 """
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -19,7 +18,10 @@ import brake_mol as bm
 from brake_mol.fem import BeamFEM
 from brake_mol.fem.banded import ldl_factor, ldl_solve, sym_band_matvec
 
-HERE = Path(__file__).resolve().parent
+try:
+    from _common import parser
+except ImportError:  # imported as validation._common
+    from validation._common import parser
 
 
 def best_of(fn, repeats: int) -> float:
@@ -32,10 +34,9 @@ def best_of(fn, repeats: int) -> float:
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small case for the test suite")
-    ap.add_argument("--out", default=str(HERE / "bench_paper_step.md"))
-    args = ap.parse_args(argv)
+    args = parser(__doc__).parse_args(argv)
+    out = Path(args.outdir)
+    out.mkdir(parents=True, exist_ok=True)
     n, repeats = (50, 3) if args.quick else (1000, 7)
     scene = bm.Scene.paper_example(1).replace(n_elements=n)
     bm.simulate(scene, method="paper", fields=False)  # compile / load the cache
@@ -84,7 +85,7 @@ def main(argv=None) -> dict:
     lines += ["", "`linalg_per_step_us`: one band LDLᵀ solve + one banded product of size 2n "
               "(numba, the kernels the scheme uses). `lapack_solve_per_step_us`: scipy "
               "`cho_solve_banded` alone, Python call overhead included."]
-    Path(args.out).write_text("\n".join(lines) + "\n")
+    (out / "bench_paper_step.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return res
 

@@ -2,20 +2,23 @@
 
 Example 1 on 50 elements (t_end = 20 so the wheel stops): T*, wall time (minimum of repeated
 runs), steps, switches and the time spent restarting IDA, at the same rtol; then the
-regularised T* for ε = 1e-2 … 1e-5 against the switching T*. Writes ``bench_switching.md``.
+regularised T* for ε = 1e-2 … 1e-5 against the switching T*. Writes ``bench_switching.md``
+in ``--outdir`` (default: this folder).
 
-    python validation/bench_switching.py [--quick]
+    python validation/bench_switching.py [--quick] [--outdir DIR]
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 
 import brake_mol as bm
 
-HERE = Path(__file__).resolve().parent
+try:
+    from _common import parser
+except ImportError:  # imported as validation._common
+    from validation._common import parser
 
 
 def best_run(scene, rtol, repeats):
@@ -29,10 +32,9 @@ def best_run(scene, rtol, repeats):
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--out", default=str(HERE / "bench_switching.md"))
-    args = ap.parse_args(argv)
+    args = parser(__doc__).parse_args(argv)
+    out = Path(args.outdir)
+    out.mkdir(parents=True, exist_ok=True)
     n, repeats = (10, 1) if args.quick else (50, 3)
     rtols = (1e-6,) if args.quick else (1e-6, 1e-8)
     epss = (1e-2, 1e-3) if args.quick else (1e-2, 1e-3, 1e-4, 1e-5)
@@ -62,7 +64,7 @@ def main(argv=None) -> dict:
     L += ["", f"T*(switching, rtol 1e-10) = {T_sw!r}", "",
           "| eps | T*(eps), rtol 1e-9 | T*(eps) − T*(switching) |", "|---|---|---|"]
     L += [f"| {r['eps']:g} | {r['T']:.10g} | {r['T - T_switching']:.3e} |" for r in eps_rows]
-    Path(args.out).write_text("\n".join(L) + "\n")
+    (out / "bench_switching.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return {"rows": rows, "eps": eps_rows, "T_switching": T_sw}
 

@@ -106,10 +106,7 @@ def explicit_rk(meshes, time_limit):
             calls[0] += 1
             if time.perf_counter() - t0 > time_limit:
                 raise TimeOut(t)
-            yp = np.empty_like(y)
-            S.rhs_kernel(t, y, yp, S.pstar(t), S.params, S.lam, S.lam_b, S.phi, S.kap, S.psi,
-                         S.what, S.m, S.nt)
-            return yp
+            return S.rhs(t, y)
 
         try:
             sol = solve_ivp(f, (0, 1.0), S.initial_state(), method="RK45", rtol=1e-6, atol=1e-9)

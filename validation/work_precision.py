@@ -15,14 +15,13 @@ so its "error" includes the regularisation ε — see the note in the table), an
 Python user would reach for; the friction couples every mode, so its finite-difference
 Jacobian needs one f evaluation per column).
 
-Writes ``work_precision.csv``, ``work_precision.png`` and ``work_precision.md`` beside this
-file (``--quick``: a 10-element case only, for the test suite).
+Writes ``work_precision.csv``, ``work_precision.png`` and ``work_precision.md`` in
+``--outdir`` (default: this folder; ``--quick``: a 10-element case only, for the test suite).
 
-    python validation/work_precision.py [--quick] [--cases ex1-50,ex2-50,...]
+    python validation/work_precision.py [--quick] [--outdir DIR] [--cases ex1-50,ex2-50,...]
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import time
@@ -33,11 +32,9 @@ import numpy as np
 import brake_mol as bm
 
 try:
-    from _common import timed
-except ImportError:
-    from validation._common import timed
-
-HERE = Path(__file__).resolve().parent
+    from _common import parser, timed
+except ImportError:  # imported as validation._common
+    from validation._common import parser, timed
 
 
 class TimeOut(Exception):
@@ -108,10 +105,7 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
     def f(t, y):
         if time.perf_counter() - t0 > time_limit:
             raise TimeOut(f"time-out after {time_limit:.0f} s at t = {t:.4g}")
-        yp = np.empty(N)
-        S.rhs_kernel(t, y, yp, S.pstar(t), S.params, S.lam, S.lam_b, S.phi, S.kap, S.psi, S.what,
-                     m, nt)
-        return yp
+        return S.rhs(t, y)
 
     def stop(t, y):
         return y[0] - scene.stop_omega
@@ -134,19 +128,19 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
 
 
 def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true")
+    ap = parser(__doc__)
     ap.add_argument("--cases", default=None)
     ap.add_argument("--time-limit", type=float, default=120.0, help="per run, seconds")
-    ap.add_argument("--out", default=str(HERE / "work_precision"))
     ap.add_argument("--replot", action="store_true", help="redraw the PNG from the CSV only")
     args = ap.parse_args(argv)
+    Path(args.outdir).mkdir(parents=True, exist_ok=True)
+    out = Path(args.outdir) / "work_precision"  # work_precision.csv / .png / .md
     if args.replot:
-        with open(Path(args.out).with_suffix(".csv")) as fh:
+        with open(out.with_suffix(".csv")) as fh:
             rows = [{k: (v if k in ("case", "quantity", "method") else float(v))
                      for k, v in r.items()} for r in csv.DictReader(fh)]
         cases = list(dict.fromkeys(r["case"] for r in rows))
-        plot(rows, cases, Path(args.out).with_suffix(".png"))
+        plot(rows, cases, out.with_suffix(".png"))
         return {"rows": rows}
     if args.quick:
         cases = ["ex1-10"]
@@ -163,7 +157,6 @@ def main(argv=None) -> dict:
         dts = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
         ref_rtol, repeats = 1e-11, 3
     rows, failures = [], []
-    out = Path(args.out)
     out.with_suffix(".partial.csv").unlink(missing_ok=True)
     for case in cases:
         scene, quantity = case_scene(case)

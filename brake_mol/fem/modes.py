@@ -66,6 +66,9 @@ class TensorModes:
     ----------
     lam : (n_m, n_l, n_r) the eigenvalues of M⁻¹A (decay rates, all > 0 with a Robin loss).
     vx : (n_x, n_l) Mx'-orthonormal x-modes; Vr : (n_m, n_l, n_r, n_r) Mr-pencil modes.
+    face_weights : (n_m, n_r, n_l n_r) the face rows of V; twiddle : (n_φ, 2) the DFT factors
+    e^{−2πij/n_φ} (real, imaginary) — the arguments of the face kernels
+    (:func:`face_load_into`, :func:`load_and_step`).
     """
 
     def __init__(self, Mr, Ar, Kr_phi, Mr_mass, n_phi: int, lam_p, lam_p_mass, lam_k,
@@ -93,7 +96,7 @@ class TensorModes:
             np.einsum("l,mliq->milq", vx[-1], self.Vr).reshape(nm, nr, nl * nr))
         self.n_modes = nm
         tw = np.exp(-2j * np.pi * np.arange(n_phi) / n_phi)
-        self._twiddle = np.ascontiguousarray(np.stack([tw.real, tw.imag], axis=1))
+        self.twiddle = np.ascontiguousarray(np.stack([tw.real, tw.imag], axis=1))
 
     # ------------------------------------------------------------- full transforms
     def project(self, f: np.ndarray) -> np.ndarray:
@@ -125,7 +128,7 @@ class TensorModes:
     def face_load(self, nodes: np.ndarray, w: np.ndarray, out: np.ndarray) -> np.ndarray:
         """out = Vᵀ f for a load f = Σ w_c e_{nodes_c} on face nodes (the patch): a DFT over
         the few sectors it covers, then the face rows of V for the rings it covers."""
-        face_load_into(nodes, w, self.nphi, self.nx, self.face_weights, self._twiddle,
+        face_load_into(nodes, w, self.nphi, self.nx, self.face_weights, self.twiddle,
                        out.reshape(self.n_modes, -1, 2))
         return out
 

@@ -7,8 +7,10 @@ from typing import Any
 from ..errors import SceneError
 from ..scene import Scene
 from ..solution import Solution
+from .base import METHODS, check_capabilities, check_options, method_info, runner
 
-METHODS = ("paper", "ida", "cvode")
+__all__ = ["METHODS", "simulate", "stopping_time", "stop_time_run", "stop_time_scene"]
+
 WHEEL_COUPLINGS = ("staggered", "monolithic")
 DEFAULT_METHOD = "ida"
 
@@ -43,6 +45,7 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     """
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
+    method_info(method)
     wheel = options.pop("wheel", True)
     coupling = options.pop("wheel_coupling", "staggered")
     mesh = options.pop("wheel_mesh", None)
@@ -59,10 +62,9 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         raise SceneError(f"wheel_coupling = {coupling!r}: must be one of "
                          f"{', '.join(map(repr, WHEEL_COUPLINGS))}")
     field = wheel and scene.wheel_model == "field"
+    check_capabilities(method, scene, coupling if field else None)
+    check_options(method, scene, options)
     if field and coupling == "monolithic":
-        if method != "ida":
-            raise SceneError(f"wheel_coupling = 'monolithic' runs with method 'ida', not "
-                             f"{method!r}")
         if wheel_dt is not None or integrator is not None:
             raise SceneError("wheel_dt and wheel_integrator are the staggered coupling's; "
                              "the monolithic one is IDA's (adaptive, rtol)")
@@ -89,28 +91,16 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         if sol.t.size < 50:
             raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
                              "simulate without t_eval (or with a fine one)")
-        sol.wheel = lumped_wheel(sol) if scene.wheel_model == "lumped" else \
+        sol = sol.with_wheel(
+            lumped_wheel(sol) if scene.wheel_model == "lumped" else
             wheel_field(sol, mesh=mesh, dt=wheel_dt, snapshot_times=snapshots,
-                        integrator="modal" if integrator is None else integrator)
+                        integrator="modal" if integrator is None else integrator))
     return sol
 
 
 def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
-    if method == "paper":
-        from .paper import simulate_paper
-
-        options.pop("progress", None)  # the fixed-step scheme runs in one numba call
-
-        return simulate_paper(scene, **options)
-    if method == "ida" and scene.friction == "switching":
-        from .switching import simulate_switching
-
-        return simulate_switching(scene, **options)
-    if method in ("ida", "cvode"):
-        from .adaptive import simulate_adaptive
-
-        return simulate_adaptive(scene, method=method, **options)
-    raise SceneError(f"method = {method!r}: must be one of {', '.join(map(repr, METHODS))}")
+    """The registered runner of ``method`` (:mod:`.base`) on ``scene``."""
+    return runner(method, scene)(scene, **options)
 
 
 def stop_time_scene(scene: Scene, method: str) -> Scene:
@@ -127,10 +117,14 @@ def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
     (θ_w does not feed back on T*), and outputs at t_end only (SUNDIALS runs its own loop;
     the root ends it) without the energy quadratures. ``options`` override these defaults.
     """
+    if isinstance(scene, Scene) and scene.omega_prescribed is not None:
+        raise SceneError("omega_prescribed: the wheel is driven at a prescribed speed and "
+                         "does not stop; a stop-time query needs a free wheel "
+                         "(omega_prescribed = None)")
     scene = stop_time_scene(scene, method)
     options.setdefault("fields", False)
     options["wheel"] = False
-    if method == "paper":
+    if not method_info(method).adaptive:
         options.setdefault("save_every", 1_000_000_000)
     else:
         options.setdefault("t_eval", [0.0, scene.t_end])

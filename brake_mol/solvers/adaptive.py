@@ -17,22 +17,6 @@ from ..errors import SceneError, SolverError
 from ..scene import Scene
 from ..solution import Solution
 
-class AttemptCounter:
-    """Counts IDA/CVODE step attempts from the times of the f/F calls: a new t is a new
-    attempt, a t earlier than the last attempt's is a retry after an error-test or
-    convergence failure (scikit-sundae does not report these counters)."""
-
-    attempts = rejected = 0
-    last_t = 0.0
-
-    def count(self, t: float) -> None:
-        if t != self.last_t:
-            if t < self.last_t:
-                self.rejected += 1
-            self.attempts += 1
-            self.last_t = t
-
-
 def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                       atol: float | None = None, t_eval=None, fields: bool = True,
                       energy: bool = True, linsolver: str = "auto", max_steps: int = 2_000_000,
@@ -79,9 +63,12 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     A KeyboardInterrupt (Ctrl-C) ends the run where it is: the Solution holds what was
     computed, with ``status = "interrupted"``.
     """
+    from .base import check_capabilities, load, method_info
+
     if scene.friction == "switching":
-        raise SceneError("friction = 'switching' (exact stick-slip) runs with method 'ida' "
-                         f"only, not {method!r}")
+        raise SceneError("friction = 'switching': the exact stick-slip inclusion runs in "
+                         "brake_mol.simulate(scene, 'ida') (solvers.switching), not here")
+    check_capabilities(method, scene)
     if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol <= 1e-2):
         raise SceneError(f"rtol = {rtol!r}: valid range [1e-13, 1e-2]")
     if atol is not None and not (isinstance(atol, (int, float)) and math.isfinite(atol)
@@ -96,12 +83,7 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
                 t_eval[0] < 0 or t_eval[-1] > scene.t_end:
             raise SceneError("t_eval: must be increasing times within [0, t_end]")
     wall0 = time.perf_counter()
-    if method == "ida":
-        from .ida import IDASystem as System
-    elif method == "cvode":
-        from .cvode import CVODESystem as System
-    else:  # pragma: no cover - dispatch checks this
-        raise SceneError(f"method = {method!r}")
+    System = load(method_info(method).system)
     system = (System if system_factory is None else system_factory)(scene, energy=energy)
     stepper = system.make_solver(rtol=rtol, atol=atol, linsolver=linsolver, max_step=max_step,
                                  first_step=first_step, max_order=max_order,
@@ -156,25 +138,13 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     stats["sundials_function_evals"] = int(res.nfev)
     stats["sundials_jacobian_evals"] = int(res.njev)
     stats.update(setup_time=setup, solver_time=integrate, wall_time=time.perf_counter() - wall0)
-    sol = Solution(
-        scene=scene, method=method, t=O[:, 0], omega=O[:, 1], tip_displacement=O[:, 2],
-        tip_temperature=O[:, 3], wear=O[:, 4], pressure=O[:, 5], frictional_power=O[:, 6],
-        slip=O[:, 7], x=np.arange(scene.n_elements + 1) / scene.n_elements,
-        displacement=np.array(UF) if fields else None,
-        temperature=np.array(TF) if fields else None, field_t=field_t,
-        energy=({"kinetic": O[:, 8], "strain": O[:, 9], "viscous_work": O[:, 10],
-                 "friction_work": O[:, 11]} if energy else {}),
-        stop_time=stop_time, stats=stats,
-        status="interrupted" if interrupted else "",
-        message=(f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = "
-                 f"{O[-1, 1]:.6g}" if interrupted else ""),
+    return Solution.from_observations(
+        scene, method, O, energy=energy,
+        fields=(field_t, np.array(UF), np.array(TF)) if fields else None,
+        stop_time=stop_time, stats=stats, interrupted=interrupted,
         options={"rtol": float(rtol), "atol": "rtol*scale" if atol is None else float(atol),
-                 "eps": scene.eps,
-                 "regularization": scene.regularization},
-    )
-    if hasattr(system, "wheel_result"):
-        sol.wheel = system.wheel_result()
-    return sol
+                 "eps": scene.eps, "regularization": scene.regularization},
+        wheel=system.wheel_result() if hasattr(system, "wheel_result") else None)
 
 
 class _Interrupted:
@@ -204,7 +174,7 @@ def _at_outputs(system, stepper, tspan: np.ndarray, report):
             T.append(float(res.t))
             Y.append(np.array(res.y))
             if report is not None:
-                report.update(float(res.t), float(res.y[0]), system.attempts)
+                report.update(float(res.t), system.omega(float(res.t), res.y), system.attempts)
             if res.status == 2:
                 break
     except KeyboardInterrupt:
@@ -233,7 +203,7 @@ def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray, 
             t = float(res.t)
             obs.append(system.observe(t, res.y))
             if report is not None:
-                report.update(t, float(res.y[0]), len(obs) - 1)
+                report.update(t, float(obs[-1][1]), len(obs) - 1)
             last = res.status == 2 or t >= scene.t_end
             if last or (nxt < field_grid.size and t >= field_grid[nxt]):
                 kept.append((t, compact(res.y)))
@@ -243,8 +213,8 @@ def _every_step(system, stepper, scene, max_steps: int, field_grid: np.ndarray, 
                 break
             if len(obs) > max_steps:
                 raise SolverError(f"more than max_steps = {max_steps} steps by t = {t:.6g} "
-                                  f"(omega = {res.y[0]:.6g}); raise max_steps or loosen the "
-                                  "tolerances", t=t, omega=float(res.y[0]))
+                                  f"(omega = {obs[-1][1]:.6g}); raise max_steps or loosen the "
+                                  "tolerances", t=t, omega=float(obs[-1][1]))
     except KeyboardInterrupt:
         if kept[-1][0] != obs[-1][0] and res is not None:
             kept.append((float(obs[-1][0]), compact(res.y)))

@@ -7,6 +7,9 @@ K_b Φ = M_b Φ Λ (ΦᵀM_bΦ = I) and K_t Ψ = M_t Ψ K (ΨᵀM_tΨ = I), u = 
     a' = b,   b' = −c²Λa − d c²Λb + φ F,   c' = −k_B K c + γ P_f ψ
     J ω' = −h F,   ξ' = k_we p |s|_ε,   E_f' = P_f,   E_v' = d c² bᵀΛb
 
+(with a prescribed speed ω_p(t) the ω slot carries the drive's work instead, W' = h F ω_p,
+:mod:`brake_mol.contact`)
+
 with φ = Φᵀe_tip, ψ = Ψᵀe_0, v_0 = φ·b, θ_0 = ψ·c, ∫θ = (Ψᵀw)·c. The modes decouple except
 through the friction force, so the Jacobian is block diagonal (2×2 per beam mode, 1×1 per
 heat mode) plus a rank-3 term (F, P_f, wear rate against (s, θ_0, ∫θ, ξ)). The Newton systems
@@ -22,11 +25,13 @@ import numpy as np
 import scipy.linalg as sl
 from sksundae.cvode import CVODE, CVODEPrecond
 
+from ..contact import (DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_KB, drive_points,
+                       friction_state, kernel_parameters, wheel_rate, wheel_speed)
 from ..fem import BeamFEM, HeatFEM
-from ..physics import calls_mu_law, friction_parameters, kernel_for, reference_scales
-from .adaptive import AttemptCounter
-from .residual import (P_C2, P_D, P_GAMMA, P_H, P_J, P_KB, atol_vector, friction_state,
-                       kernel_parameters)
+from ..physics import friction_parameters, kernel_for, reference_scales
+from .base import AttemptCounter
+from .cvode_precond import _modal_friction, precond_setup, precond_solve
+from .residual import atol_vector
 
 OMEGA, XI, EF, EV = 0, 1, 2, 3
 
@@ -41,30 +46,16 @@ def modal_bases(n_elements: int):
 
 
 @nb.njit(cache=True)
-@calls_mu_law
-def _modal_friction(y, pstar, params, lam, phi, psi, what, m, nt):
-    """friction_state at the tip values v_0 = φ·b, θ_0 = ψ·c, ∫θ = ŵ·c of a modal state."""
-    ib, ic = 4 + m, 4 + 2 * m
-    v0 = 0.0
-    for k in range(m):
-        v0 += phi[k] * y[ib + k]
-    th0 = 0.0
-    q0 = 0.0
-    for j in range(nt):
-        th0 += psi[j] * y[ic + j]
-        q0 += what[j] * y[ic + j]
-    return friction_state(params[P_H] * y[OMEGA] - v0, th0, q0, y[XI], pstar, params, lam)
-
-
-@nb.njit(cache=True)
-def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt):
+def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, drive_t,
+              drive_w):
     """y' = f(y) in the modal coordinates."""
     c2 = params[P_C2]
     dc2 = params[P_D] * c2
-    h = params[P_H]
     ia, ib, ic = 4, 4 + m, 4 + 2 * m
-    F, dF, Pf, dP, r, dr, p = _modal_friction(y, pstar, params, lam, phi, psi, what, m, nt)
-    yp[OMEGA] = -h * F / params[P_J]
+    omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
+    F, dF, Pf, dP, r, dr, p = _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
+                                              nt)
+    yp[OMEGA] = wheel_rate(F, omega, params)
     yp[XI] = r
     yp[EF] = Pf
     ev = 0.0
@@ -80,96 +71,6 @@ def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt):
         yp[ic + j] = -kB * kap[j] * y[ic + j] + g * psi[j]
 
 
-@nb.njit(cache=True)
-def precond_setup(y, gamma, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, AU, S):
-    """Build A⁻¹U (3 columns) and the 3×3 capacitance S = I − γ Vᵀ A⁻¹ U, with A = I − γD.
-
-    Returns the 3×N matrix Vᵀ as well (rows: dF, dr, dP_f as functionals of δy).
-    """
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    h = params[P_H]
-    N = y.size
-    ib, ic = 4 + m, 4 + 2 * m
-    F, dF, Pf, dP, r, dr, p = _modal_friction(y, pstar, params, lam, phi, psi, what, m, nt)
-    # Vt rows: gradient of (F, r, Pf) w.r.t. y via s = hω − φ·b, θ0 = ψ·c, q0 = ŵ·c, ξ
-    Vt = np.zeros((3, N))
-    grads = (dF, dr, dP)
-    for row in range(3):
-        g = grads[row]
-        Vt[row, OMEGA] = h * g[0]
-        Vt[row, XI] = g[3]
-        for k in range(m):
-            Vt[row, ib + k] = -g[0] * phi[k]
-        for j in range(nt):
-            Vt[row, ic + j] = g[1] * psi[j] + g[2] * what[j]
-    # U columns: where F, r, Pf enter f
-    U = np.zeros((N, 3))
-    U[OMEGA, 0] = -h / params[P_J]
-    for k in range(m):
-        U[ib + k, 0] = phi[k]
-    U[XI, 1] = 1.0
-    U[EF, 2] = 1.0
-    for j in range(nt):
-        U[ic + j, 2] = params[P_GAMMA] * psi[j]
-    for col in range(3):
-        block_solve(U[:, col], AU[:, col], gamma, c2, dc2, params[P_KB], lam_b, kap, m, nt)
-    for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for k in range(N):
-                acc += Vt[i, k] * AU[k, j]
-            S[i, j] = (1.0 if i == j else 0.0) - gamma * acc
-    return Vt
-
-
-@nb.njit(cache=True)
-def block_solve(r, z, gamma, c2, dc2, kB, lam_b, kap, m, nt):
-    """z = (I − γD)⁻¹ r for the block-diagonal part D (2×2 per beam mode)."""
-    z[OMEGA] = r[OMEGA]
-    z[XI] = r[XI]
-    z[EF] = r[EF]
-    z[EV] = r[EV]
-    ia, ib, ic = 4, 4 + m, 4 + 2 * m
-    for k in range(m):
-        # [[1, −γ], [γ c² λ, 1 + γ d c² λ]] [za, zb] = [ra, rb]
-        a11, a12 = 1.0, -gamma
-        a21, a22 = gamma * c2 * lam_b[k], 1.0 + gamma * dc2 * lam_b[k]
-        det = a11 * a22 - a12 * a21
-        ra, rb = r[ia + k], r[ib + k]
-        z[ia + k] = (a22 * ra - a12 * rb) / det
-        z[ib + k] = (a11 * rb - a21 * ra) / det
-    for j in range(nt):
-        z[ic + j] = r[ic + j] / (1.0 + gamma * kB * kap[j])
-
-
-@nb.njit(cache=True)
-def precond_solve(r, z, gamma, params, lam_b, kap, m, nt, AU, Sinv, Vt, y):
-    """z = (I − γJ)⁻¹ r exactly for J = D + U Vᵀ (Woodbury), plus the E_v row."""
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    block_solve(r, z, gamma, c2, dc2, params[P_KB], lam_b, kap, m, nt)
-    w = np.zeros(3)
-    for i in range(3):
-        acc = 0.0
-        for k in range(z.size):
-            acc += Vt[i, k] * z[k]
-        w[i] = acc
-    for i in range(3):
-        coef = 0.0
-        for j in range(3):
-            coef += Sinv[i, j] * w[j]
-        coef *= gamma
-        for k in range(z.size):
-            z[k] += AU[k, i] * coef
-    # E_v row: z_Ev − γ 2 d c² Σ λ b δb = r_Ev
-    ib = 4 + m
-    acc = 0.0
-    for k in range(m):
-        acc += lam_b[k] * y[ib + k] * z[ib + k]
-    z[EV] = r[EV] + gamma * 2.0 * dc2 * acc
-
-
 class CVODESystem(AttemptCounter):
     """A scene in modal coordinates, wired to scikit-sundae's CVODE (BDF, GMRES)."""
 
@@ -183,6 +84,8 @@ class CVODESystem(AttemptCounter):
         self.psi = np.ascontiguousarray(self.Psi[0, :])
         self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM(n).integral_weights)
         self.params = kernel_parameters(scene)
+        self.drive_t, self.drive_w = drive_points(scene)
+        self.prescribed = self.params[P_DRIVE] != DRIVE_FREE
         self.lam = friction_parameters(scene)
         self.size = 4 + 2 * self.m + self.nt
         self.rhs_kernel = kernel_for(modal_rhs, scene)
@@ -202,14 +105,28 @@ class CVODESystem(AttemptCounter):
         self.n_rhs += 1
         self.count(t)
         self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
-                        self.kap, self.psi, self.what, self.m, self.nt)
+                        self.kap, self.psi, self.what, self.m, self.nt, self.drive_t,
+                        self.drive_w)
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """y' = f(t, y) of the modal explicit form (for explicit integrators outside
+        SUNDIALS, e.g. scipy's ``solve_ivp``)."""
+        yp = np.empty_like(y)
+        self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
+                        self.kap, self.psi, self.what, self.m, self.nt, self.drive_t,
+                        self.drive_w)
+        return yp
+
+    def omega(self, t: float, y: np.ndarray) -> float:
+        """ω at (t, y): the state's for a free wheel, ω_p(t) for a prescribed one."""
+        return float(wheel_speed(t, y[OMEGA], self.params, self.drive_t, self.drive_w))
 
     def _psetup(self, t, y, yp, jok, jnew, gamma):
         self.n_psetup += 1
         self._y_setup = np.array(y)
-        self.Vt = self.setup_kernel(y, gamma, self.pstar(t), self.params, self.lam, self.lam_b,
-                                    self.phi, self.kap, self.psi, self.what, self.m, self.nt,
-                                    self.AU, self.S)
+        self.Vt = self.setup_kernel(y, self.omega(t, y), gamma, self.pstar(t), self.params,
+                                    self.lam, self.lam_b, self.phi, self.kap, self.psi,
+                                    self.what, self.m, self.nt, self.AU, self.S)
         self.Sinv = np.linalg.inv(self.S)
         self._gamma = gamma
         jnew[0] = 1
@@ -224,9 +141,10 @@ class CVODESystem(AttemptCounter):
     def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
                     max_order=5, max_steps=2_000_000):
         stop = self.scene.stop_omega
+        prescribed = self.prescribed
 
-        def events(t, y, out):
-            out[0] = y[OMEGA] - stop
+        def events(t, y, out):  # no stop with a prescribed speed
+            out[0] = 1.0 if prescribed else y[OMEGA] - stop
 
         events.terminal = [True]
         events.direction = [-1]
@@ -241,7 +159,7 @@ class CVODESystem(AttemptCounter):
         """Tolerances as for IDA (modal amplitudes are M-norm weighted, same scales)."""
         r = reference_scales(self.scene)
         sc = np.empty(self.size)
-        sc[OMEGA], sc[XI] = r["omega"], r["xi"]
+        sc[OMEGA], sc[XI] = (np.inf if self.prescribed else r["omega"]), r["xi"]
         sc[[EF, EV]] = np.inf
         sc[4:4 + self.m] = r["u"]
         sc[4 + self.m:4 + 2 * self.m] = r["v"]
@@ -255,7 +173,7 @@ class CVODESystem(AttemptCounter):
 
     def initial_state(self):
         y = np.zeros(self.size)
-        y[OMEGA] = self.scene.omega0
+        y[OMEGA] = 0.0 if self.prescribed else self.scene.omega0
         y[XI] = self.scene.xi0
         return y
 
@@ -265,11 +183,14 @@ class CVODESystem(AttemptCounter):
         a, b, c = y[4:4 + m], y[4 + m:4 + 2 * m], y[4 + 2 * m:]
         s = self.scene
         v0, th0, q0 = self.phi @ b, self.psi @ c, self.what @ c
-        slip = s.h * y[OMEGA] - v0
+        omega = self.omega(t, y)
+        slip = s.h * omega - v0
         F, dF, Pf, dP, r, dr, p = self.friction(slip, th0, q0, y[XI], self.pstar(t),
                                                 self.params, self.lam)
-        return np.array([t, y[OMEGA], self.phi @ a, th0, y[XI], p, Pf, slip, 0.5 * b @ b,
-                         0.5 * s.c2 * (self.lam_b * a) @ a, y[EV], y[EF]])
+        out = np.array([t, omega, self.phi @ a, th0, y[XI], p, Pf, slip, 0.5 * b @ b,
+                        0.5 * s.c2 * (self.lam_b * a) @ a, y[EV], y[EF], F,
+                        y[OMEGA] if self.prescribed else 0.0])
+        return out
 
     def fields(self, y):
         m = self.m
@@ -281,6 +202,7 @@ class CVODESystem(AttemptCounter):
 
     def stats(self, solver):
         return {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
+                "function_evals": self.n_rhs, "jacobian_evals": self.n_psetup,
                 "rhs_evals": self.n_rhs, "preconditioner_setups": self.n_psetup,
                 "linear_solves": self.n_psolve, "linear_solver": "gmres+exact-modal-precond",
                 "unknowns": self.size}

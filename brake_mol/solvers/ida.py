@@ -12,10 +12,12 @@ import numpy as np
 from sksundae.ida import IDA
 
 from ..fem.banded import sym_band_matvec
+from ..contact import DRIVE_FREE, P_C2, P_DRIVE, P_H, friction_state, wheel_speed
 from ..physics import kernel_for
-from .adaptive import AttemptCounter
+from ..solution import N_OBSERVATIONS
+from .base import AttemptCounter
 from .layout import EF, EV, OMEGA, XI
-from .residual import ResidualSystem, friction_state
+from .residual import ResidualSystem
 
 
 @nb.njit(cache=True)
@@ -25,11 +27,14 @@ def _scatter_dense(data, rows, cols, JJ):
 
 
 @nb.njit(cache=True)
-def observe_state(y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work):
-    """Recorded quantities of one state into out[1:12]: ω, u(0), θ(0), ξ, p, P_f, s,
-    ½vᵀM_b v, ½c²uᵀK_b u, viscous work, frictional work (out[0] is t)."""
-    h = params[3]
-    s = h * y[OMEGA] - y[iv[0]]
+def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work,
+                  drive_t, drive_w):
+    """The observation columns (:data:`brake_mol.solution.OBSERVATIONS`) of one state into
+    out: t, ω, u(0), θ(0), ξ, p, P_f, s, ½vᵀM_b v, ½c²uᵀK_b u, viscous work, frictional
+    work, friction force F, the drive's work."""
+    h = params[P_H]
+    omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
+    s = h * omega - y[iv[0]]
     F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
     nbd = iv.size
     v = np.empty(nbd)
@@ -45,7 +50,8 @@ def observe_state(y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, w
     strain = 0.0
     for i in range(nbd):
         strain += u[i] * work[i]
-    out[1] = y[OMEGA]
+    out[0] = t
+    out[1] = omega
     out[2] = y[iu[0]]
     out[3] = y[ith[0]]
     out[4] = y[XI]
@@ -53,10 +59,12 @@ def observe_state(y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, w
     out[6] = Pf
     out[7] = s
     out[8] = 0.5 * kin
-    out[9] = 0.5 * params[0] * strain
+    out[9] = 0.5 * params[P_C2] * strain
     if energy:
         out[10] = y[EV]
         out[11] = y[EF]
+    out[12] = F
+    out[13] = y[OMEGA] if params[P_DRIVE] != DRIVE_FREE else 0.0
 
 
 class IDASystem(ResidualSystem, AttemptCounter):
@@ -80,7 +88,8 @@ class IDASystem(ResidualSystem, AttemptCounter):
         """
         kernel = self.residual_kernel
         args = (self.params, self.lam, self.Mb, self.Kb, self.Mt, self.Kt, self.wint, self.iu,
-                self.iv, self.ith, self.iq, self.iz, self.layout.head, self.layout.energy)
+                self.iv, self.ith, self.iq, self.iz, self.layout.head, self.layout.energy,
+                self.drive_t, self.drive_w)
         const = isinstance(self.scene.p_star, float)
         pstar = self.pstar
 
@@ -160,14 +169,15 @@ class IDASystem(ResidualSystem, AttemptCounter):
         self._newton_setup(y, cj, self.pstar(t), self.params, self.lam, self.Mb, self.Kb,
                            self.Mt, self.Kt, self.iv, self.ith, self.iq, self._Ab, self._Lb,
                            self._Db, self._At, self._Lt, self._Dt, self._gu, self._gth,
-                           self._grads)
+                           self._grads, self.omega(t, y))
+        self._omega_setup = self.omega(t, y)
 
     def _psolve(self, t, y, yp, res, rvec, zvec, cj, delta):
         self.n_psolve += 1
         self._newton_solve(rvec, zvec, self._ysetup, self._cj_setup, self.params, self.Mb,
                            self.Kb, self.wint, self.iu, self.iv, self.ith, self.iq, self.iz,
                            self._Lb, self._Db, self._Lt, self._Dt, self._gu, self._gth,
-                           self._grads, self.layout.energy)
+                           self._grads, self.layout.energy, self._omega_setup)
 
     def _jtsetup(self, t, y, yp, res, cj):
         self.n_jac += 1
@@ -178,11 +188,13 @@ class IDASystem(ResidualSystem, AttemptCounter):
         self._csc_matvec(self._jdata, P.indices, P.indptr, v, Jv)
 
     def event_function(self):
-        """Root functions for IDA: the terminal root ω = stop_omega (ω decreasing)."""
+        """Root functions for IDA: the terminal root ω = stop_omega (ω decreasing); none
+        (a constant) with a prescribed speed, where stop_omega does not apply."""
         stop = self.scene.stop_omega
+        prescribed = self.prescribed
 
         def events(t, y, yp, out):
-            out[0] = y[OMEGA] - stop
+            out[0] = 1.0 if prescribed else y[OMEGA] - stop
 
         events.terminal = [True]
         events.direction = [-1]
@@ -195,10 +207,10 @@ class IDASystem(ResidualSystem, AttemptCounter):
 
     # ---------------------------------------------------------------- outputs
     def observe(self, t, y):
-        out = np.zeros(12)
-        out[0] = t
-        self.observe_kernel(y, self.pstar(t), self.params, self.lam, self.Mb, self.Kb, self.iu,
-                      self.iv, self.ith, self.iq, self.layout.energy, out, self._work)
+        out = np.zeros(N_OBSERVATIONS)
+        self.observe_kernel(t, y, self.pstar(t), self.params, self.lam, self.Mb, self.Kb,
+                            self.iu, self.iv, self.ith, self.iq, self.layout.energy, out,
+                            self._work, self.drive_t, self.drive_w)
         return out
 
     def compact(self, y):
@@ -214,9 +226,9 @@ class IDASystem(ResidualSystem, AttemptCounter):
 
     def stats(self, solver):
         out = {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
-               "residual_evals": self.n_res, "jacobian_evals": self.n_jac,
+               "function_evals": self.n_res, "jacobian_evals": self.n_jac,
                "linear_solves": self.n_res, "linear_solver": self.linsolver,
-               "unknowns": self.layout.size}
+               "unknowns": self.layout.size, "residual_evals": self.n_res}
         if self.linsolver.startswith("gmres"):
             out.update(preconditioner_setups=self.n_psetup, linear_solves=self.n_psolve)
         return out

@@ -3,7 +3,7 @@
 Per step n, with μ, H(p), p and the slip direction taken from step n − 1:
 
     (M_b + k d c² K_b) v_n = M_b v_{n−1} − k c² K_b u_{n−1} + k F_{n−1} e_tip      (4.1)
-    J (ω_n − ω_{n−1}) / k   = −h F_{n−1}                                          (4.2)
+    J (ω_n − ω_{n−1}) / k   = −h F_{n−1}   (or ω_n = ω_p(t_n), prescribed)          (4.2)
     (ξ_n − ξ_{n−1}) / k     = k_we p_{n−1} |v_n(0) − h ω_n|                       (4.3)
     (M_t + k k_B K_t) θ_n   = M_t θ_{n−1} + k γ μ_{n−1} H(p_{n−1}) |v_n(0) − hω_n| e_0   (4.4)
     p_n = (p*_n + α ∫θ_n − δ_w ξ_n)₊                                               (4.6)
@@ -24,12 +24,13 @@ import time
 import numba as nb
 import numpy as np
 
+from ..contact import wheel_step
 from ..errors import InstabilityError, SceneError
 from ..fem import BeamFEM, HeatFEM
 from ..fem.banded import ldl_factor, ldl_solve, sym_band_matvec
-from ..physics import friction_parameters, hardness, kernel_for, mu_law
+from ..physics import contact_pressure, friction_parameters, hardness, kernel_for, mu_law
 from ..scene import Scene
-from ..solution import Solution
+from ..solution import N_OBSERVATIONS, Solution
 
 SLIP_SIGNS = {"kept": 0, "paper": 1}
 
@@ -40,10 +41,13 @@ _OK, _STOPPED, _NONFINITE, _ENERGY = 0, 1, 2, 3
 @nb.njit(cache=True)
 def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alpha,
            delta_w, delta_star, lam, omega0, xi0, stop_omega, sign_mode,
-           save_every, energy_bound, out_s, out_u, out_th, save_fields):
+           save_every, energy_bound, out_s, out_u, out_th, save_fields, prescribed, omega_p):
     """Run the scheme; returns (status, n_saved, step reached, stop time).
 
-    out_s[i, :] = t, ω, u(0), θ(0), ξ, p, P_f, s, E_kin, E_strain, W_visc, W_fric.
+    out_s[i, :] = the observation columns (:data:`brake_mol.solution.OBSERVATIONS`): t, ω,
+    u(0), θ(0), ξ, p, P_f, s, E_kin, E_strain, W_visc, W_fric, F, W_drive. With
+    ``prescribed``, ω_n = omega_p[n] replaces (4.2) and the drive's work
+    W_drive += k h F_{n−1} ω_n is summed; there is no stop.
     """
     nb_ = Db.size
     nt = Dt.size
@@ -56,10 +60,11 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
     rhs = np.zeros(nb_)
     th = np.zeros(nt)
     rt = np.zeros(nt)
-    omega = omega0
+    omega = omega_p[0] if prescribed else omega0
     xi = xi0
     thint = 0.0
-    p = max(pstar[0] + alpha * thint - delta_w * xi, 0.0)
+    p = contact_pressure(pstar[0], alpha, thint, delta_w, xi)
+    w_drive = 0.0
     w_visc = 0.0
     w_fric = 0.0
     e_kin = 0.0
@@ -71,7 +76,8 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
     s0 = h * omega - v[0]
     mu0 = mu_law(abs(s0), th[0], lam)
     _record(out_s, out_u, out_th, 0, 0.0, omega, u, th, xi, p, mu0 * hardness(p, delta_star) * abs(s0),
-            s0, e_kin, e_strain, w_visc, w_fric, save_fields)
+            s0, e_kin, e_strain, w_visc, w_fric, save_fields,
+            mu0 * hardness(p, delta_star) * _direction(s0, sign_mode), w_drive)
     isave = 1
     n = 0
     for n in range(1, nsteps + 1):
@@ -79,11 +85,7 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
         s_prev = h * omega - v[0]
         mu = mu_law(abs(s_prev), th[0], lam)
         muH = mu * hardness(p, delta_star)
-        if sign_mode == 0:
-            sg = 1.0 if s_prev > 0.0 else (-1.0 if s_prev < 0.0 else 0.0)
-        else:
-            sg = 1.0
-        F = muH * sg
+        F = muH * _direction(s_prev, sign_mode)
         # (4.1): Mv and Ku hold M_b v_{n-1} and K_b u_{n-1}
         for i in range(nb_):
             rhs[i] = Mv[i] - k * c2 * Ku[i]
@@ -99,7 +101,9 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
             vKv += v[i] * Kv[i]
         # (4.2)
         omega_old = omega
-        omega = omega - k * h * F / J
+        omega = wheel_step(omega, k, h, F, J, prescribed, omega_p[n if prescribed else 0])
+        if prescribed:
+            w_drive += k * h * F * omega
         # (4.3)
         s_abs = abs(v[0] - h * omega)
         xi += k * kwe * p * s_abs
@@ -112,7 +116,7 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
             th[i] = rt[i]
             thint += wint[i] * rt[i]
         # (4.6)
-        p = max(pstar[n] + alpha * thint - delta_w * xi, 0.0)
+        p = contact_pressure(pstar[n], alpha, thint, delta_w, xi)
         # (4.7) and the products the next step needs: K u_n = K u_{n-1} + k K v_n,
         # M v_n = rhs_n - k d c² K v_n (from (4.1) itself)
         vMv = 0.0
@@ -135,7 +139,7 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
             status = _NONFINITE
         elif e_beam > energy_bound:
             status = _ENERGY
-        if omega <= stop_omega and status == _OK:
+        if omega <= stop_omega and status == _OK and not prescribed:
             t_stop = t - k + k * (omega_old - stop_omega) / (omega_old - omega)
             status = _STOPPED
         if status != _OK or n % save_every == 0 or n == nsteps:
@@ -143,7 +147,8 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
             mu_n = mu_law(abs(s_n), th[0], lam)
             _record(out_s, out_u, out_th, isave, t, omega, u, th, xi, p,
                     mu_n * hardness(p, delta_star) * abs(s_n), s_n, e_kin, e_strain, w_visc,
-                    w_fric, save_fields)
+                    w_fric, save_fields, mu_n * hardness(p, delta_star) *
+                    _direction(s_n, sign_mode), w_drive)
             isave += 1
         if status != _OK:
             break
@@ -151,8 +156,16 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
 
 
 @nb.njit(cache=True)
+def _direction(s, sign_mode):
+    """The friction direction: sgn(s) (``slip_sign="kept"``) or +1 (``"paper"``)."""
+    if sign_mode == 0:
+        return 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    return 1.0
+
+
+@nb.njit(cache=True)
 def _record(out_s, out_u, out_th, i, t, omega, u, th, xi, p, pf, s, e_kin, e_strain, w_visc,
-            w_fric, save_fields):
+            w_fric, save_fields, F, w_drive):
     out_s[i, 0] = t
     out_s[i, 1] = omega
     out_s[i, 2] = u[0]
@@ -165,6 +178,8 @@ def _record(out_s, out_u, out_th, i, t, omega, u, th, xi, p, pf, s, e_kin, e_str
     out_s[i, 9] = e_strain
     out_s[i, 10] = w_visc
     out_s[i, 11] = w_fric
+    out_s[i, 12] = F
+    out_s[i, 13] = w_drive
     if save_fields:
         for j in range(out_u.shape[1] - 1):
             out_u[i, j] = u[2 * j]
@@ -174,7 +189,7 @@ def _record(out_s, out_u, out_th, i, t, omega, u, th, xi, p, pf, s, e_kin, e_str
 
 def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
                    integral: str = "exact", save_every: int | None = None,
-                   fields: bool = True) -> Solution:
+                   fields: bool = True, progress=None) -> Solution:
     """Integrate ``scene`` with the paper's fixed-step scheme (4.1)–(4.7).
 
     Parameters
@@ -192,6 +207,8 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         Save every this many steps (default: about 1000 saved times in all).
     fields : bool
         Keep the beam fields u(x,t), θ(x,t) at the saved times.
+    progress : ignored
+        The whole time loop is one numba call (no progress to show).
 
     Returns
     -------
@@ -209,9 +226,9 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         raise SceneError(f"integral = {integral!r}: must be 'exact' or 'right'")
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= scene.t_end):
         raise SceneError(f"dt = {dt!r}: valid range (0, t_end = {scene.t_end}]")
-    if scene.friction == "switching":
-        raise SceneError("friction = 'switching' is not available with method 'paper' "
-                         "(the scheme has its own exact-sign friction)")
+    from .base import check_capabilities
+
+    check_capabilities("paper", scene)
     wall0 = time.perf_counter()
     nsteps = int(math.ceil(scene.t_end / dt - 1e-9))
     k = scene.t_end / nsteps
@@ -229,17 +246,21 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
     march = kernel_for(_march, scene)
     nsave = nsteps // save_every + 3
     nx = scene.n_elements + 1
-    out_s = np.zeros((nsave, 12))
+    out_s = np.zeros((nsave, N_OBSERVATIONS))
     out_u = np.zeros((nsave if fields else 1, nx))
     out_th = np.zeros((nsave if fields else 1, nx))
-    energy_bound = 1e3 * (0.5 * scene.J * scene.omega0**2 + 1.0)
+    prescribed = scene.omega_prescribed is not None
+    omega_p = scene.omega_prescribed_at(np.arange(nsteps + 1) * k) if prescribed else \
+        np.zeros(1)
+    w_max = float(np.max(omega_p)) if prescribed else scene.omega0
+    energy_bound = 1e3 * (0.5 * scene.J * w_max**2 + 1.0)
     t_setup = time.perf_counter() - wall0
     status, nsaved, nreached, t_stop = march(
         Lb, Db, beam.stiffness_band, Lt, Dt, heat.mass_band, wint, pstar, k,
         scene.c2, scene.d, scene.h, scene.J, scene.gamma, scene.k_wear, scene.alpha_eff,
         scene.delta_w_eff, scene.delta_star, lam, scene.omega0, scene.xi0,
         scene.stop_omega, SLIP_SIGNS[slip_sign], int(save_every), energy_bound, out_s, out_u,
-        out_th, fields)
+        out_th, fields, prescribed, np.asarray(omega_p, dtype=float))
     wall = time.perf_counter() - wall0
     S = out_s[:nsaved]
     if status in (_NONFINITE, _ENERGY):
@@ -251,18 +272,13 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
             f"paper scheme unstable at t = {t_fail:.6g} (step {nreached}, dt = {k:.3g}, "
             f"omega = {om:.6g}): {what}, tip u = {S[-1, 2]:.3g}. The scheme needs dt < 2d = "
             f"{2 * scene.d:.3g} on fine meshes; reduce dt", t=t_fail, omega=om, step=k)
-    sol = Solution(
-        scene=scene, method="paper", t=S[:, 0].copy(), omega=S[:, 1].copy(),
-        tip_displacement=S[:, 2].copy(), tip_temperature=S[:, 3].copy(), wear=S[:, 4].copy(),
-        pressure=S[:, 5].copy(), frictional_power=S[:, 6].copy(), slip=S[:, 7].copy(),
-        x=np.arange(nx) / scene.n_elements,
-        displacement=out_u[:nsaved].copy() if fields else None,
-        temperature=out_th[:nsaved].copy() if fields else None,
-        energy={"kinetic": S[:, 8].copy(), "strain": S[:, 9].copy(),
-                "viscous_work": S[:, 10].copy(), "friction_work": S[:, 11].copy()},
+    return Solution.from_observations(
+        scene, "paper", S, energy=True,
+        fields=(S[:, 0].copy(), out_u[:nsaved].copy(), out_th[:nsaved].copy()) if fields
+        else None,
         stop_time=float(t_stop) if status == _STOPPED else None,
-        stats={"steps": int(nreached), "dt": k, "factorizations": 2,
-               "setup_time": t_setup, "wall_time": wall, "solver_time": wall - t_setup},
-        options={"dt": k, "slip_sign": slip_sign, "integral": integral},
-    )
-    return sol
+        stats={"steps": int(nreached), "rejected_steps": 0, "function_evals": int(nreached),
+               "jacobian_evals": 0, "linear_solves": 2 * int(nreached), "dt": k,
+               "factorizations": 2, "setup_time": t_setup, "wall_time": wall,
+               "solver_time": wall - t_setup},
+        options={"dt": k, "slip_sign": slip_sign, "integral": integral})

@@ -14,6 +14,11 @@ constant-structure SPD band matrices factorised (half-bandwidths 3 and 1) and th
 to a unit tip load, Z solves a 4×4 system and everything else follows by back-substitution —
 the exact inverse of J at the setup state, at the cost of two band solves. In a stick phase
 the ω row is h δω − δv_0 = r_ω, the tip dof carries c_j J/h², and there is no friction term.
+
+With a prescribed speed ω_p(t) the wheel slot is the drive's work W (row c_j δW − h ω_p δF
+= r_W, solved last) and δs = −δv_0, so the ω elimination drops out of the 4×4 system; in a
+stick phase the tip row is the constraint −δv_0 = r_v0, imposed on the beam solve through
+the unit-load response: δu = x_u + λ g_u with λ fixing δu_0 = (δv_0 + r_u0)/c_j.
 The energy rows (E_f, the z chain, E_v) are solved after, by substitution.
 Used as the preconditioner of IDA's GMRES (converging in one iteration at the setup state),
 with the Jacobian–vector product from the analytic Jacobian.
@@ -24,15 +29,16 @@ import numba as nb
 import numpy as np
 
 from ..fem.banded import ldl_factor_into, ldl_solve, sym_band_matvec
-from .layout import EF, EV, OMEGA, XI
+from ..contact import (DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_H, P_J, P_KB, P_STICK,
+                       friction_state)
 from ..physics import calls_mu_law
-from .residual import P_C2, P_D, P_GAMMA, P_H, P_J, P_KB, P_STICK, friction_state
+from .layout import EF, EV, OMEGA, XI
 
 
 @nb.njit(cache=True)
 @calls_mu_law
 def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb, Db, At, Lt,
-                 Dt, gu, gth, grads):
+                 Dt, gu, gth, grads, omega):
     """Factorise the two band blocks at c_j and store the friction gradients.
 
     grads[0:3, 0:4]: ∂(F, P_f, r)/∂(s, θ_0, q_0, ξ).
@@ -45,7 +51,7 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
         for i in range(nbd):
             Ab[k, i] = cj * cj * Mb[k, i] + (cj * dc2 + c2) * Kb[k, i]
     stick = params[P_STICK] != 0.0
-    if stick:
+    if stick and params[P_DRIVE] == DRIVE_FREE:
         Ab[0, 0] += cj * cj * params[P_J] / (h * h)
     ldl_factor_into(Ab, Lb, Db)
     nt = gth.size
@@ -66,7 +72,7 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
             for b in range(4):
                 grads[a, b] = 0.0
     else:
-        s = h * y[OMEGA] - y[iv[0]]
+        s = h * omega - y[iv[0]]
         F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params,
                                                  lam)
         for b in range(4):
@@ -77,7 +83,7 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
 
 @nb.njit(cache=True)
 def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db, Lt, Dt, gu,
-                 gth, grads, energy):
+                 gth, grads, energy, omega):
     """z = J⁻¹ r for the Newton matrix at the setup state ``y`` (see the module docstring)."""
     c2 = params[P_C2]
     dc2 = params[P_D] * c2
@@ -85,6 +91,7 @@ def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db,
     Jw = params[P_J]
     gamma = params[P_GAMMA]
     stick = params[P_STICK] != 0.0
+    prescribed = params[P_DRIVE] != DRIVE_FREE
     nbd = iu.size
     nt = ith.size
     ru = np.empty(nbd)
@@ -97,7 +104,7 @@ def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db,
     xu = np.empty(nbd)
     for i in range(nbd):
         xu[i] = r[iv[i]] + cj * mr[i] + dc2 * kr[i]
-    if stick:
+    if stick and not prescribed:
         xu[0] += cj * Jw / (h * h) * ru[0]
     ldl_solve(Lb, Db, xu)
     xt = np.empty(nt)
@@ -112,10 +119,17 @@ def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db,
     dF = 0.0
     dP = 0.0
     dr = 0.0
+    if stick and prescribed:  # δu_0 = (δv_0 + r_u0)/c_j with δv_0 = −r_v0: a tip load λ
+        dF = ((ru[0] - r[iv[0]]) / cj - xu[0]) / gu[0]
     if not stick:
-        a_s = h * h / (cj * Jw) + cj * gu[0]
-        Z0 = np.empty(4)
-        Z0[0] = h * r[OMEGA] / (cj * Jw) - cj * xu[0] + ru[0]
+        if prescribed:
+            a_s = cj * gu[0]
+            Z0 = np.empty(4)
+            Z0[0] = -cj * xu[0] + ru[0]
+        else:
+            a_s = h * h / (cj * Jw) + cj * gu[0]
+            Z0 = np.empty(4)
+            Z0[0] = h * r[OMEGA] / (cj * Jw) - cj * xu[0] + ru[0]
         Z0[1] = xt[0]
         Z0[2] = Q0
         Z0[3] = r[XI] / cj
@@ -139,7 +153,9 @@ def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db,
         du = xu[i] + dF * gu[i]
         z[iu[i]] = du
         z[iv[i]] = cj * du - ru[i]
-    if stick:
+    if prescribed:
+        z[OMEGA] = r[OMEGA] / cj if stick else (r[OMEGA] + h * omega * dF) / cj
+    elif stick:
         z[OMEGA] = (r[OMEGA] + z[iv[0]]) / h
     else:
         z[OMEGA] = (r[OMEGA] - h * dF) / (cj * Jw)

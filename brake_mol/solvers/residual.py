@@ -20,101 +20,37 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..fem import BeamFEM, HeatFEM
-from ..physics import (calls_mu_law, hardness, hardness_dp, mu_law, mu_law_grad,
-                       reference_scales, sgn_eps, sgn_eps_ds)
+from ..contact import (DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_H, P_J, P_KB, P_STICK,
+                       drive_points, drive_rate, friction_state, kernel_parameters, wheel_row,
+                       wheel_speed)
+from ..physics import reference_scales
 from .layout import EF, EV, OMEGA, XI, StateLayout
-
-# params vector (see kernel_parameters)
-(P_C2, P_D, P_KB, P_H, P_J, P_GAMMA, P_KWE, P_ALPHA, P_DW, P_DSTAR, P_EPS, P_KIND,
- P_STICK) = range(13)
-KIND_FIXED_SIGN = 3
-
-
-def kernel_parameters(scene) -> np.ndarray:
-    """The float vector the kernels read their scalars from.
-
-    P_EPS/P_KIND: ε and the form of sgn_ε; in a slip phase of the switching method P_KIND is
-    3 and P_EPS holds the fixed sign ±1. P_STICK = 1 in a stick phase (s ≡ 0).
-    """
-    from ..physics import REGULARIZATIONS
-
-    return np.array([
-        scene.c2, scene.d, scene.k_beam, scene.h, scene.J, scene.gamma, scene.k_wear,
-        scene.alpha_eff, scene.delta_w_eff, scene.delta_star, scene.eps,
-        REGULARIZATIONS[scene.regularization], 0.0], dtype=float)
-
-
-@nb.njit(cache=True)
-@calls_mu_law
-def friction_state(s, theta0, q0, xi, pstar, params, lam):
-    """F, P_f, wear rate and their derivatives w.r.t. (s, θ_0, q_0, ξ).
-
-    Returns (F, dF[4], Pf, dPf[4], r, dr[4], p).
-    """
-    eps = params[P_EPS]
-    kind = int(params[P_KIND])
-    g = sgn_eps(s, eps, kind)
-    gs = sgn_eps_ds(s, eps, kind)
-    a = s * g  # |s|_eps
-    a_s = g + s * gs
-    p_raw = pstar + params[P_ALPHA] * q0 - params[P_DW] * xi
-    if p_raw > 0.0:
-        p = p_raw
-        p_q = params[P_ALPHA]
-        p_xi = -params[P_DW]
-    else:
-        p = 0.0
-        p_q = 0.0
-        p_xi = 0.0
-    H = hardness(p, params[P_DSTAR])
-    Hp = hardness_dp(p, params[P_DSTAR])
-    mu = mu_law(a, theta0, lam)
-    mu_a, mu_th = mu_law_grad(a, theta0, lam)
-    muH = mu * H
-    F = muH * g
-    Pf = muH * a
-    kwe = params[P_KWE]
-    r = kwe * p * a
-    dF = np.empty(4)
-    dP = np.empty(4)
-    dr = np.empty(4)
-    # d/ds
-    dF[0] = mu_a * a_s * H * g + muH * gs
-    dP[0] = mu_a * a_s * H * a + muH * a_s
-    dr[0] = kwe * p * a_s
-    # d/dtheta0
-    dF[1] = mu_th * H * g
-    dP[1] = mu_th * H * a
-    dr[1] = 0.0
-    # d/dq0 and d/dxi through p
-    dF[2] = mu * Hp * p_q * g
-    dP[2] = mu * Hp * p_q * a
-    dr[2] = kwe * p_q * a
-    dF[3] = mu * Hp * p_xi * g
-    dP[3] = mu * Hp * p_xi * a
-    dr[3] = kwe * p_xi * a
-    return F, dF, Pf, dP, r, dr, p
-
 
 @nb.njit(cache=True)
 def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, ith, iq, iz,
-             head, energy):
-    """Fill ``res`` with F(t, y, y'); Mb, Kb, Mt, Kt in lower band storage (FEM dof order)."""
+             head, energy, drive_t, drive_w):
+    """Fill ``res`` with F(t, y, y'); Mb, Kb, Mt, Kt in lower band storage (FEM dof order).
+
+    The wheel slot's row is :func:`~brake_mol.contact.wheel_row`; with a prescribed speed
+    (drive points ``drive_t``, ``drive_w``) in a stick phase, the tip row becomes the
+    constraint h ω_p(t) − v_0 = 0 and the tip force it needs, σ = (M_b v' + K_b w)_0, is
+    the friction force that drives the wheel slot's work.
+    """
     nbd = iu.size
     nt = ith.size
     c2 = params[P_C2]
     dc2 = params[P_D] * c2
     h = params[P_H]
     v0 = y[iv[0]]
-    s = h * y[OMEGA] - v0
+    omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
+    s = h * omega - v0
     stick = params[P_STICK] != 0.0
-    if stick:  # s ≡ 0: ω = v_0/h is algebraic, the wheel's inertia J/h² joins the tip dof
+    prescribed = params[P_DRIVE] != DRIVE_FREE
+    if stick:  # s ≡ 0: free wheel: ω = v_0/h is algebraic, its inertia J/h² joins the tip dof
         F, Pf, r = 0.0, 0.0, 0.0
-        res[OMEGA] = s
     else:
         F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params,
                                                  lam)
-        res[OMEGA] = params[P_J] * yp[OMEGA] + h * F
     res[XI] = yp[XI] - r
     # u' - v
     for i in range(nbd):
@@ -136,10 +72,14 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
             out[i] += Mb[k, i] * a[i + k] + Kb[k, i] * w[i + k]
     for i in range(nbd):
         res[iv[i]] = out[i]
-    if stick:
+    if stick and prescribed:
+        F = out[0]  # the stick force σ
+        res[iv[0]] = s
+    elif stick:
         res[iv[0]] += params[P_J] / (h * h) * yp[iv[0]]
     else:
         res[iv[0]] -= F
+    res[OMEGA] = wheel_row(y[OMEGA], yp[OMEGA], v0, F, omega, params)
     # heat: M_t theta' + kB K_t theta
     kB = params[P_KB]
     for j in range(nt):
@@ -167,28 +107,44 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
 
 @nb.njit(cache=True)
 def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv, ith, iq, iz,
-                  energy):
+                  energy, drive_t, drive_w, pos_tip):
     """Fill ``data`` (values on the fixed sparsity pattern) with dF/dy + c_j dF/dy'.
 
     pos_f[r, c]: position of (friction row r, friction column c) with rows
     (ω, ξ, v_0, θ_0, E_f) and columns (ω, ξ, v_0, θ_0, q_0); pos_z[j, m]: position of
-    (z_j, v dof m of nodes j−1..j+1), −1 where absent.
+    (z_j, v dof m of nodes j−1..j+1), −1 where absent; pos_tip: the positions of the tip
+    velocity's row. With a prescribed speed the wheel slot is the drive's work W
+    (W' − h F ω_p): nothing depends on it, so its row keeps c_j and the friction terms,
+    and in stick the stick force's terms are left out (they would only speed up W's own
+    Newton convergence; W has no error control).
     """
     for k in range(data.size):
         data[k] = A[k] + cj * B[k]
     h = params[P_H]
+    prescribed = params[P_DRIVE] != DRIVE_FREE
     if params[P_STICK] != 0.0:
-        data[pos_f[0, 0]] = h                      # ω row: hω − v_0
-        data[pos_f[0, 2]] = -1.0
-        data[pos_f[2, 2]] += cj * params[P_J] / (h * h)
+        if prescribed:
+            for k in pos_tip:                      # v_0 row: h ω_p(t) − v_0
+                data[k] = 0.0
+            data[pos_f[2, 2]] = -1.0
+            data[pos_f[0, 0]] = cj                 # W row
+        else:
+            data[pos_f[0, 0]] = h                  # ω row: hω − v_0
+            data[pos_f[0, 2]] = -1.0
+            data[pos_f[2, 2]] += cj * params[P_J] / (h * h)
         _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
         return
-    s = h * y[OMEGA] - y[iv[0]]
+    omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
+    s = h * omega - y[iv[0]]
     F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
+    if prescribed:
+        data[pos_f[0, 0]] = cj
     # derivative of (s, θ0, q0, ξ) w.r.t. columns (ω, ξ, v0, θ0, q0)
     # column order: 0 ω, 1 ξ, 2 v0, 3 θ0, 4 q0
     for c in range(5):
         if c == 0:
+            if prescribed:  # ω_p(t) is not an unknown
+                continue
             gF, gP, gr = h * dF[0], h * dP[0], h * dr[0]
         elif c == 1:
             gF, gP, gr = dF[3], dP[3], dr[3]
@@ -198,7 +154,10 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
             gF, gP, gr = dF[1], dP[1], dr[1]
         else:
             gF, gP, gr = dF[2], dP[2], dr[2]
-        data[pos_f[0, c]] += h * gF                       # ω row: +h F
+        if prescribed:
+            data[pos_f[0, c]] -= h * omega * gF           # W row: −h F ω_p
+        else:
+            data[pos_f[0, c]] += h * gF                   # ω row: +h F
         data[pos_f[1, c]] -= gr                           # ξ row: −r
         data[pos_f[2, c]] -= gF                           # v_0 row: −F
         data[pos_f[3, c]] -= params[P_GAMMA] * gP         # θ_0 row: −γ P_f
@@ -267,6 +226,8 @@ class ResidualSystem:
         self.heat = HeatFEM(scene.n_elements)
         self.lam = friction_parameters(scene)
         self.params = kernel_parameters(scene)
+        self.drive_t, self.drive_w = drive_points(scene)
+        self.prescribed = self.params[P_DRIVE] != DRIVE_FREE
         self.residual_kernel = kernel_for(residual, scene)
         self.jacobian_kernel = kernel_for(jacobian_data, scene)
         self.Mb, self.Kb = self.beam.mass_band, self.beam.stiffness_band
@@ -360,6 +321,7 @@ class ResidualSystem:
         # row/col of each data position (for dense/band layouts)
         self.data_rows = P.indices.astype(np.int64)
         self.data_cols = np.repeat(np.arange(N), np.diff(P.indptr)).astype(np.int64)
+        self.pos_tip = np.flatnonzero(self.data_rows == iv[0]).astype(np.int64)
 
     # ------------------------------------------------------------------ evaluation
     def pstar(self, t: float) -> float:
@@ -368,12 +330,32 @@ class ResidualSystem:
     def residual(self, t, y, yp, res) -> None:
         self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, self.lam, self.Mb,
                              self.Kb, self.Mt, self.Kt, self.wint, self.iu, self.iv, self.ith,
-                             self.iq, self.iz, self.layout.head, self.layout.energy)
+                             self.iq, self.iz, self.layout.head, self.layout.energy,
+                             self.drive_t, self.drive_w)
 
     def jacobian(self, t, y, cj, data) -> None:
         self.jacobian_kernel(t, y, cj, data, self.A_data, self.B_data, self.pos_f,
                              self.pos_z, self.pstar(t), self.params, self.lam, self.Kb,
-                             self.iv, self.ith, self.iq, self.iz, self.layout.energy)
+                             self.iv, self.ith, self.iq, self.iz, self.layout.energy,
+                             self.drive_t, self.drive_w, self.pos_tip)
+
+    # ------------------------------------------------------------------ the wheel
+    def omega(self, t: float, y: np.ndarray) -> float:
+        """ω at (t, y): the state's for a free wheel, ω_p(t) for a prescribed one."""
+        return float(wheel_speed(t, y[OMEGA], self.params, self.drive_t, self.drive_w))
+
+    def drive_rate(self, t: float) -> float:
+        """ω_p'(t) of a prescribed speed (right derivative at the points), 0 if free."""
+        return drive_rate(t, self.drive_t, self.drive_w) if self.prescribed else 0.0
+
+    def tip_load(self, y: np.ndarray, yp: np.ndarray) -> float:
+        """(M_b v' + c²K_b u + d c²K_b v)_0: the force on the tip dof the beam's own terms
+        ask for — the stick force σ when the tip is held on a prescribed wheel."""
+        s = self.scene
+        bw = self.Mb.shape[0] - 1
+        iv, iu = self.iv[: bw + 1], self.iu[: bw + 1]
+        w = s.c2 * y[iu] + s.d * s.c2 * y[iv]
+        return float(self.Mb[:, 0] @ yp[iv] + self.Kb[:, 0] @ w)
 
     def jacobian_matrix(self, t, y, cj) -> sp.csc_matrix:
         """The Jacobian as a scipy matrix (for tests and diagnostics)."""
@@ -388,7 +370,7 @@ class ResidualSystem:
         the energy quadratures get no error control (nothing feeds back on them): inf."""
         L, r = self.layout, reference_scales(self.scene)
         sc = np.empty(L.size)
-        sc[OMEGA] = r["omega"]
+        sc[OMEGA] = np.inf if self.prescribed else r["omega"]  # prescribed: the drive's work
         sc[XI] = r["xi"]
         sc[self.iu[0::2]] = r["u"]
         sc[self.iu[1::2]] = 1.5 * r["u"]
@@ -419,7 +401,7 @@ class ResidualSystem:
         """Consistent (y0, y0') at t = 0 for the paper's initial data u0 = v0 = θ0 = 0."""
         L, s = self.layout, self.scene
         y = np.zeros(L.size)
-        y[OMEGA] = s.omega0
+        y[OMEGA] = 0.0 if self.prescribed else s.omega0  # prescribed: the drive's work W(0)
         y[XI] = s.xi0
         return y, self.consistent_yp(0.0, y)
 
@@ -442,9 +424,19 @@ class ResidualSystem:
         res = np.zeros(L.size)
         self.residual(t, y, yp, res)  # with y' = 0: res = −f(y) on the differential rows
         yp[self.iu] = y[self.iv]
-        yp[self.iv] = self._mass_lu[stick].solve(-res[self.iv])
+        if stick and self.prescribed:  # v_0' = h ω_p': M_b v' = −K_b w + σ e_tip
+            w = s.c2 * y[self.iu] + s.d * s.c2 * y[self.iv]
+            free = self._mass_lu[False].solve(-(self.beam.stiffness @ w))
+            unit = self._mass_lu[False].solve(np.eye(1, self.iv.size)[0])
+            sigma = (s.h * self.drive_rate(t) - free[0]) / unit[0]
+            yp[self.iv] = free + sigma * unit
+        else:
+            yp[self.iv] = self._mass_lu[stick and not self.prescribed].solve(-res[self.iv])
         yp[self.ith] = self._heat_lu.solve(-res[self.ith])
-        yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
+        if self.prescribed:  # the drive's power h F ω_p (the residual's, at y' = 0, in slip)
+            yp[OMEGA] = s.h * sigma * self.omega(t, y) if stick else -res[OMEGA]
+        else:
+            yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
         yp[XI] = -res[XI]
         # algebraic chains, differentiated: q' from w θ', z' from d c² (v'ᵀK v + vᵀK v')
         yp[self.iq] = np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]

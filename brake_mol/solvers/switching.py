@@ -7,7 +7,8 @@ No regularisation: the run is a sequence of phases, each an index-1 DAE solved b
 * stick (s ≡ 0): the tip moves with the wheel surface. ω = v_0/h becomes an algebraic unknown
   and the wheel's inertia J/h² joins the tip dof; no frictional power, heating or wear. The
   friction force on the beam is recovered as σ = −(J/h²) v_0'; the phase ends at the root
-  |σ| = μ(0, θ_0) H(p).
+  |σ| = μ(0, θ_0) H(p). With a prescribed speed ω_p(t) (pin-on-disc) the tip is held at
+  v_0 = h ω_p(t) and σ = (M_b v' + K_b w)_0 is the force that takes.
 
 At each switch the inclusion decides: from slip at s = 0, stick if the force needed to stay
 stuck satisfies |σ| ≤ μ(0, θ_0)H(p), else slip on in the direction of σ; from stick at
@@ -23,12 +24,14 @@ from typing import Any
 
 import numpy as np
 
+from ..contact import KIND_FIXED_SIGN, P_EPS, P_KIND, P_STICK
 from ..errors import SceneError, SolverError
-from ..physics import hardness, mu_law_value
-from ..solution import Solution
+from ..physics import contact_pressure, hardness, mu_law_value
+from ..solution import OBSERVATIONS, Solution
+
+OBS = {name: i for i, name in enumerate(OBSERVATIONS)}
 from .ida import IDASystem
 from .layout import OMEGA, XI
-from .residual import KIND_FIXED_SIGN, P_EPS, P_KIND, P_STICK
 
 STICK = "stick"
 
@@ -52,34 +55,42 @@ class SwitchingSystem(IDASystem):
     def friction_bound(self, t: float, y: np.ndarray) -> float:
         """μ(0, θ_0) H(p): the largest friction force the contact can hold while stuck."""
         s = self.scene
-        p = max(self.pstar(t) + s.alpha_eff * y[self.iq[0]] - s.delta_w_eff * y[XI], 0.0)
+        p = contact_pressure(self.pstar(t), s.alpha_eff, y[self.iq[0]], s.delta_w_eff, y[XI])
         return self.mu0(y[self.ith[0]]) * hardness(p, s.delta_star)
 
     def mu0(self, theta_tip: float) -> float:
         return mu_law_value(self.scene, 0.0, theta_tip)
 
     def stick_force(self, t: float, y: np.ndarray, yp: np.ndarray) -> float:
-        """σ = −(J/h²) v_0': the friction force on the beam needed to keep the tip stuck."""
+        """σ: the friction force on the beam needed to keep the tip stuck: −(J/h²) v_0' for
+        a free wheel, (M_b v' + K_b w)_0 for a prescribed speed."""
+        if self.prescribed:
+            return self.tip_load(y, yp)
         s = self.scene
         return -s.J / s.h**2 * yp[self.iv[0]]
 
-    def project_stick(self, y: np.ndarray) -> np.ndarray:
-        """The state with s = 0 exactly (ω = v_0/h), for entering a stick phase."""
+    def project_stick(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The state with s = 0 exactly, for entering a stick phase: ω = v_0/h for a free
+        wheel, v_0 = h ω_p(t) for a prescribed one."""
         y = np.array(y)
-        y[OMEGA] = y[self.iv[0]] / self.scene.h
+        if self.prescribed:
+            y[self.iv[0]] = self.scene.h * self.omega(t, y)
+        else:
+            y[OMEGA] = y[self.iv[0]] / self.scene.h
         return y
 
     def slip_acceleration(self, t: float, y: np.ndarray) -> float:
         """s' = hω' − v_0' in the current mode, from the consistent y'."""
         yp = self.consistent_yp(t, y)
-        return self.scene.h * yp[OMEGA] - yp[self.iv[0]]
+        rate = self.drive_rate(t) if self.prescribed else yp[OMEGA]
+        return self.scene.h * rate - yp[self.iv[0]]
 
     def stopped(self, y: np.ndarray) -> bool:
-        return y[OMEGA] <= self.scene.stop_omega * (1 + 1e-9)
+        return not self.prescribed and y[OMEGA] <= self.scene.stop_omega * (1 + 1e-9)
 
-    def slip_rate(self, y: np.ndarray) -> float:
+    def slip_rate(self, t: float, y: np.ndarray) -> float:
         """s = hω − v_0."""
-        return self.scene.h * y[OMEGA] - y[self.iv[0]]
+        return self.scene.h * self.omega(t, y) - y[self.iv[0]]
 
     def force(self, t, y, yp) -> tuple[float, float]:
         """(friction force on the beam, 1 if stuck else 0)."""
@@ -90,8 +101,8 @@ class SwitchingSystem(IDASystem):
     def friction_bound_slip(self, t: float, y: np.ndarray) -> float:
         """μ(|s|, θ_0) H(p) in the current slip phase (|s| = g s)."""
         s = self.scene
-        slip = abs(s.h * y[OMEGA] - y[self.iv[0]])
-        p = max(self.pstar(t) + s.alpha_eff * y[self.iq[0]] - s.delta_w_eff * y[XI], 0.0)
+        slip = abs(self.slip_rate(t, y))
+        p = contact_pressure(self.pstar(t), s.alpha_eff, y[self.iq[0]], s.delta_w_eff, y[XI])
         return mu_law_value(s, slip, y[self.ith[0]]) * hardness(p, s.delta_star)
 
     def set_bands(self, rtol: float, atol: np.ndarray) -> None:
@@ -105,12 +116,13 @@ class SwitchingSystem(IDASystem):
         ("armed"); from then on the root is the exact surface ``g = 0``. A phase that falls
         back before it is armed ends at ``g = −band``, and the state is projected back onto
         the surface (s = 0) before the inclusion decides again. The bands are ten times the
-        tolerance of s (h·atol_ω + atol_v0) and of the friction force (rtol · λ1 max p*).
+        tolerance of s (h·atol_ω + atol_v0; atol_v0 for a prescribed ω) and of the friction force (rtol · λ1 max p*).
         """
         s = self.scene
         force = max(s.lambda1 * float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 17)))),
                     1e-300)
-        self.slip_band = 10.0 * (s.h * atol[OMEGA] + atol[self.iv[0]])
+        omega_tol = 0.0 if self.prescribed else atol[OMEGA]  # a prescribed ω is exact
+        self.slip_band = 10.0 * (s.h * omega_tol + atol[self.iv[0]])
         self.force_band = 10.0 * rtol * force
         self.armed = False
 
@@ -129,7 +141,7 @@ class SwitchingSystem(IDASystem):
         μ(0, θ_0)H(p) − |σ| in stick."""
         if self.mode == STICK:
             return self.friction_bound(t, y) - abs(self.stick_force(t, y, yp))
-        return self.sign * self.slip_rate(y)
+        return self.sign * self.slip_rate(t, y)
 
     def event_function(self):
         """Roots: ω = stop_omega, and the end of the current phase (s = 0 in slip,
@@ -137,9 +149,10 @@ class SwitchingSystem(IDASystem):
         hysteresis band until armed (:meth:`set_bands`)."""
         stop = self.scene.stop_omega
         system = self
+        prescribed = self.prescribed
 
         def events(t, y, yp, out):
-            out[0] = y[OMEGA] - stop
+            out[0] = 1.0 if prescribed else y[OMEGA] - stop
             g = system.phase_gap(t, y, yp)
             band = system.force_band if system.mode == STICK else system.slip_band
             if not system.armed:
@@ -161,7 +174,7 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
 
     ``system`` provides ``set_mode(mode, sign)``, ``mode``, ``sign``, ``consistent_yp(t, y)``,
     ``stick_force(t, y, yp)``, ``friction_bound(t, y)`` (the static bound), ``force(t, y, yp)``,
-    ``project_stick(y)``, ``slip_rate(y)``, ``stopped(y)``, ``observe(t, y)``, ``fields(y)``
+    ``project_stick(t, y)``, ``slip_rate(t, y)``, ``stopped(y)``, ``observe(t, y)``, ``fields(y)``
     and ``last_t``; ``solver`` is an IDA whose second root function ends the current phase.
     The first phase is slip in the direction of the initial slip rate (or decided by the
     inclusion when that is zero). ``report`` (a :class:`~brake_mol.progress.Progress`) is
@@ -169,7 +182,7 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
     (``interrupted`` in the result).
     """
     t = 0.0
-    s0 = system.slip_rate(y)
+    s0 = system.slip_rate(0.0, y)
     if s0 != 0.0:
         system.set_mode("slip", 1.0 if s0 > 0 else -1.0)
     else:
@@ -210,7 +223,7 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
                 obs.append(system.observe(t, y))
                 sigma.append(system.force(t, y, yp))
                 if report is not None:
-                    report.update(t, float(y[OMEGA]), getattr(system, "attempts", len(obs)))
+                    report.update(t, float(obs[-1][1]), getattr(system, "attempts", len(obs)))
                 if fields and (event or t >= t_end or outputs is not None or
                                (nxt < grid.size and t >= grid[nxt])):
                     kept.append((t, np.array(y)))
@@ -238,13 +251,13 @@ def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
                 if zeno >= zeno_count:
                     raise SolverError(
                         f"switching: {zeno} stick/slip switches within {zeno_window:g} s each by "
-                        f"t = {t:.9g} in {_label(system)} (omega = {y[0]:.6g}), and they went on "
+                        f"t = {t:.9g} in {_label(system)} (omega = {obs[-1][1]:.6g}), and they went on "
                         "after the hysteresis bands of the phase ends were widened 10^4 times: a "
                         "real accumulation of switches (Zeno), not rounding; the regularised "
-                        "method (friction='regularised') passes it", t=t, omega=float(y[0]))
+                        "method (friction='regularised') passes it", t=t, omega=float(obs[-1][1]))
                 if switches > max_switches:
                     raise SolverError(f"switching: more than max_switches = {max_switches} "
-                                      f"by t = {t:.6g}", t=t, omega=float(y[0]))
+                                      f"by t = {t:.6g}", t=t, omega=float(obs[-1][1]))
                 continue
             if t >= t_end:
                 break
@@ -300,25 +313,16 @@ def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, 
                  band_widenings=system.widenings,
                  solver_time=integrate, wall_time=time.perf_counter() - wall0,
                  stick_phases=sum(1 for m in r["modes"] if m[2] == STICK))
-    sol = Solution(
-        scene=scene, method="ida", t=O[:, 0], omega=O[:, 1], tip_displacement=O[:, 2],
-        tip_temperature=O[:, 3], wear=O[:, 4], pressure=O[:, 5],
-        frictional_power=np.where(sig[:, 1] > 0, 0.0, O[:, 6]), slip=O[:, 7],
-        x=np.arange(scene.n_elements + 1) / scene.n_elements,
-        displacement=np.array([system.fields(v)[0] for _, v in kept]) if fields else None,
-        temperature=np.array([system.fields(v)[1] for _, v in kept]) if fields else None,
-        field_t=np.array([tt for tt, _ in kept]) if fields else None,
-        energy=({"kinetic": O[:, 8], "strain": O[:, 9], "viscous_work": O[:, 10],
-                 "friction_work": O[:, 11]} if energy else {}),
-        stop_time=r["stop_time"], stats=stats,
-        status="interrupted" if r["interrupted"] else "",
-        message=(f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = "
-                 f"{O[-1, 1]:.6g}" if r["interrupted"] else ""),
-        options={"rtol": float(rtol), "friction": "switching"},
-    )
-    sol.friction_modes = r["modes"]
-    sol.stick_force = sig[:, 0]
-    return sol
+    O = np.array(O)
+    O[:, OBS["frictional_power"]] = np.where(sig[:, 1] > 0, 0.0, O[:, OBS["frictional_power"]])
+    O[:, OBS["friction_force"]] = sig[:, 0]  # μH sgn s in slip, the stick force σ in stick
+    return Solution.from_observations(
+        scene, "ida", O, energy=energy,
+        fields=(np.array([tt for tt, _ in kept]),
+                np.array([system.fields(v)[0] for _, v in kept]),
+                np.array([system.fields(v)[1] for _, v in kept])) if fields else None,
+        stop_time=r["stop_time"], stats=stats, interrupted=r["interrupted"],
+        options={"rtol": float(rtol), "friction": "switching"}, friction_modes=r["modes"])
 
 
 def _label(system) -> str:
@@ -339,7 +343,7 @@ def _next_mode(system, t, y, yp):
     if system.mode == STICK and yp is not None:
         sig = system.stick_force(t, y, yp)
         return "slip", (1.0 if sig > 0 else -1.0), np.array(y)
-    y = system.project_stick(y)
+    y = system.project_stick(t, y)
     old = (system.mode, system.sign)
     system.set_mode(STICK, 0.0)
     sig = system.stick_force(t, y, system.consistent_yp(t, y))
@@ -369,10 +373,10 @@ class BlockOnBelt:
     def set_mode(self, mode, sign):
         self.mode, self.sign = mode, sign
 
-    def slip_rate(self, y):
+    def slip_rate(self, t, y):
         return self.vb - y[1]
 
-    def project_stick(self, y):
+    def project_stick(self, t, y):
         return np.array([y[0], self.vb])
 
     def slip_acceleration(self, t, y):

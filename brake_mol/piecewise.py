@@ -1,0 +1,102 @@
+"""Functions of time given by points: linear in between, constant outside.
+
+:class:`PiecewiseLinear` is the applied force p*(t) of ``Scene.p_star``;
+:class:`PrescribedSpeed` the same kind of points for the wheel speed ω(t) of
+``Scene.omega_prescribed`` (the paper's pin-on-disc drive, §1). Both check their points on
+creation and name their scene field in every error.
+"""
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .errors import SceneError
+
+__all__ = ["PiecewiseLinear", "PrescribedSpeed"]
+
+
+class PiecewiseLinear:
+    """Applied force p*(t) given by points (t_i, p_i), linear in between, constant outside.
+
+    Parameters
+    ----------
+    t, p : sequence of float
+        Strictly increasing times and the force at each (p ≥ 0, finite).
+
+    Notes
+    -----
+    Subclasses set the class attributes ``field`` (the scene field named in errors),
+    ``value_name`` (the name of the value array, also the key of the TOML table) and
+    ``quantity`` (what the values are, for messages).
+    """
+
+    field: ClassVar[str] = "p_star"
+    value_name: ClassVar[str] = "p"
+    quantity: ClassVar[str] = "applied force"
+
+    def __init__(self, t: Any, p: Any) -> None:
+        name, vn = self.field, self.value_name
+        try:
+            t = np.array(t, dtype=float)
+            p = np.array(p, dtype=float)
+        except (TypeError, ValueError):
+            raise SceneError(f"{name}: points must be numbers, got t = {t!r}, "
+                             f"{vn} = {p!r}") from None
+        if t.ndim != 1 or t.size < 1 or t.shape != p.shape:
+            raise SceneError(f"{name}: points need equal-length 1-D t and {vn}, got {t.shape} "
+                             f"and {p.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
+            raise SceneError(f"{name}: points must be finite numbers, got t = {t.tolist()}, "
+                             f"{vn} = {p.tolist()}")
+        if np.any(np.diff(t) <= 0):
+            raise SceneError(f"{name}: point times t = {t.tolist()} must be strictly increasing")
+        if np.any(p < 0):
+            i = int(np.argmin(p))
+            raise SceneError(f"{name}: {self.quantity} {vn} = {float(p[i])!r} at t = "
+                             f"{float(t[i])!r} is out of range: valid range >= 0")
+        t.setflags(write=False)
+        p.setflags(write=False)
+        self.t = t
+        self.values = p
+
+    @property
+    def p(self) -> np.ndarray:
+        """The values at the points (read-only)."""
+        return self.values
+
+    def __call__(self, t: Any) -> Any:
+        return np.interp(t, self.t, self.values)
+
+    def __eq__(self, other: object) -> bool:
+        return (type(other) is type(self) and np.array_equal(self.t, other.t)
+                and np.array_equal(self.values, other.values))
+
+    def __hash__(self) -> int:
+        return hash((type(self).__name__, self.t.tobytes(), self.values.tobytes()))
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(t={self.t.tolist()}, "
+                f"{self.value_name}={self.values.tolist()})")
+
+
+class PrescribedSpeed(PiecewiseLinear):
+    """Prescribed wheel speed ω(t) given by points (t_i, ω_i), linear in between, constant outside.
+
+    Parameters
+    ----------
+    t, omega : sequence of float
+        Strictly increasing times and the wheel speed at each (ω ≥ 0, finite).
+    """
+
+    field: ClassVar[str] = "omega_prescribed"
+    value_name: ClassVar[str] = "omega"
+    quantity: ClassVar[str] = "wheel speed"
+
+    def __init__(self, t: Any, omega: Any) -> None:
+        super().__init__(t, omega)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """The wheel speeds at the points (read-only)."""
+        return self.values
