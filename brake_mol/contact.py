@@ -1,6 +1,6 @@
 """The contact and the wheel drive as every solver kernel sees them — one owner per equation.
 
-* the kernels' parameter vector (:func:`kernel_parameters`, indices ``P_*``);
+* the kernels' parameter record (:func:`kernel_parameters`);
 * the contact pressure (2.6) with its derivatives (:func:`pressure_state`, which calls
   :func:`~brake_mol.physics.contact_pressure`);
 * the friction force F = μ H(p) sgn_ε(s), the frictional power P_f = μ H(p) |s|_ε (§2,
@@ -22,31 +22,45 @@ import numpy as np
 from .physics import REGULARIZATIONS, calls_mu_law, contact_pressure, hardness, hardness_dp
 from .physics import mu_law, mu_law_grad, sgn_eps, sgn_eps_ds
 
-__all__ = ["kernel_parameters", "drive_points", "friction_state", "pressure_state",
+__all__ = ["KERNEL_PARAMS", "kernel_parameters", "drive_points", "friction_state", "pressure_state",
            "wheel_speed", "drive_rate", "wheel_rate", "wheel_step", "wheel_row", "DRIVE_FREE", "DRIVE_PRESCRIBED"]
 
-# the kernels' parameter vector (see kernel_parameters)
-(P_C2, P_D, P_KB, P_H, P_J, P_GAMMA, P_KWE, P_ALPHA, P_DW, P_DSTAR, P_EPS, P_KIND,
- P_STICK, P_DRIVE) = range(14)
-#: P_KIND of a slip phase of the exact inclusion: sgn ≡ P_EPS (±1)
+#: KernelParams.kind of a slip phase of the exact inclusion: sgn ≡ KernelParams.sign (±1)
 KIND_FIXED_SIGN = 3
-#: P_DRIVE: the wheel's equation of motion (2.22), or a prescribed speed ω_p(t)
+#: KernelParams.drive: the wheel's equation of motion (2.22), or a prescribed speed ω_p(t)
 DRIVE_FREE, DRIVE_PRESCRIBED = 0, 1
 
 
-def kernel_parameters(scene) -> np.ndarray:
-    """The float vector the kernels read their scalars from.
+#: The fields of the kernels' parameter record (:func:`kernel_parameters`).
+KERNEL_PARAMS = np.dtype([
+    ("c2", "f8"), ("d", "f8"), ("k_beam", "f8"), ("h", "f8"), ("J", "f8"), ("gamma", "f8"),
+    ("k_wear", "f8"), ("alpha", "f8"), ("delta_w", "f8"), ("delta_star", "f8"), ("eps", "f8"),
+    ("kind", "i8"), ("sign", "f8"), ("stick", "?"), ("drive", "i8")], align=True)
 
-    P_EPS/P_KIND: ε and the form of sgn_ε; in a slip phase of the switching method P_KIND is
-    3 and P_EPS holds the fixed sign ±1. P_STICK = 1 in a stick phase (s ≡ 0). P_DRIVE:
-    :data:`DRIVE_FREE` or :data:`DRIVE_PRESCRIBED`.
+
+def kernel_parameters(scene) -> np.ndarray:
+    """The scalars every kernel reads: a one-element record array of :data:`KERNEL_PARAMS`
+    (kernels read ``params[0].c2`` …; a record array crosses into numba at the cost of a
+    plain array, a NamedTuple at five times that).
+
+    Fields: c2, d, k_beam, h, J, gamma, k_wear, delta_star — the scene's c², d, k_B, h, J,
+    γ, k_we, δ*; alpha, delta_w — α and δ_w as they enter (2.6) (0 when the scene switches
+    the term off); eps — ε of sgn_ε (SPEC §4); kind — the form of sgn_ε (0 tanh,
+    1 s/√(s²+ε²), :data:`~brake_mol.physics.REGULARIZATIONS`) or :data:`KIND_FIXED_SIGN` in a
+    slip phase of the exact inclusion, whose sign ±1 is ``sign``; stick — a stick phase of
+    the exact inclusion (s ≡ 0); drive — :data:`DRIVE_FREE` or :data:`DRIVE_PRESCRIBED`.
     """
-    return np.array([
-        scene.c2, scene.d, scene.k_beam, scene.h, scene.J, scene.gamma, scene.k_wear,
-        scene.alpha_eff, scene.delta_w_eff, scene.delta_star, scene.eps,
-        REGULARIZATIONS[scene.regularization], 0.0,
-        DRIVE_FREE if getattr(scene, "omega_prescribed", None) is None
-        else DRIVE_PRESCRIBED], dtype=float)
+    rec = np.zeros(1, dtype=KERNEL_PARAMS)
+    for name, value in (("c2", scene.c2), ("d", scene.d), ("k_beam", scene.k_beam),
+                        ("h", scene.h), ("J", scene.J), ("gamma", scene.gamma),
+                        ("k_wear", scene.k_wear), ("alpha", scene.alpha_eff),
+                        ("delta_w", scene.delta_w_eff), ("delta_star", scene.delta_star),
+                        ("eps", scene.eps), ("kind", REGULARIZATIONS[scene.regularization]),
+                        ("sign", 1.0), ("stick", False),
+                        ("drive", DRIVE_FREE if scene.omega_prescribed is None
+                         else DRIVE_PRESCRIBED)):
+        rec[name] = value
+    return rec
 
 
 def drive_points(scene) -> tuple[np.ndarray, np.ndarray]:
@@ -62,9 +76,9 @@ def drive_points(scene) -> tuple[np.ndarray, np.ndarray]:
 @nb.njit(cache=True)
 def pressure_state(pstar, q0, xi, params):
     """Contact pressure (2.6) p = (p* + α ∫θ − δ_w ξ)₊ and (∂p/∂∫θ, ∂p/∂ξ) (0 where p = 0)."""
-    p = contact_pressure(pstar, params[P_ALPHA], q0, params[P_DW], xi)
+    p = contact_pressure(pstar, params[0].alpha, q0, params[0].delta_w, xi)
     if p > 0.0:
-        return p, params[P_ALPHA], -params[P_DW]
+        return p, params[0].alpha, -params[0].delta_w
     return 0.0, 0.0, 0.0
 
 
@@ -76,21 +90,21 @@ def friction_state(s, theta0, q0, xi, pstar, params, lam):
     F = μ(|s|_ε, θ_0) H(p) sgn_ε(s) (2.21), P_f = μ H(p) |s|_ε (2.19), r = k_we p |s|_ε
     (2.23), |s|_ε = s sgn_ε(s). Returns (F, dF[4], Pf, dPf[4], r, dr[4], p).
     """
-    eps = params[P_EPS]
-    kind = int(params[P_KIND])
+    kind = params[0].kind
+    eps = params[0].sign if kind == KIND_FIXED_SIGN else params[0].eps
     g = sgn_eps(s, eps, kind)
     gs = sgn_eps_ds(s, eps, kind)
     a = s * g  # |s|_eps
     a_s = g + s * gs
     p, p_q, p_xi = pressure_state(pstar, q0, xi, params)
-    H = hardness(p, params[P_DSTAR])
-    Hp = hardness_dp(p, params[P_DSTAR])
+    H = hardness(p, params[0].delta_star)
+    Hp = hardness_dp(p, params[0].delta_star)
     mu = mu_law(a, theta0, lam)
     mu_a, mu_th = mu_law_grad(a, theta0, lam)
     muH = mu * H
     F = muH * g
     Pf = muH * a
-    kwe = params[P_KWE]
+    kwe = params[0].k_wear
     r = kwe * p * a
     dF = np.empty(4)
     dP = np.empty(4)
@@ -116,7 +130,7 @@ def friction_state(s, theta0, q0, xi, pstar, params, lam):
 @nb.njit(cache=True)
 def wheel_speed(t, y_omega, params, drive_t, drive_w):
     """ω at time t: the state's ω for a free wheel, ω_p(t) for a prescribed one."""
-    if params[P_DRIVE] == DRIVE_FREE:
+    if params[0].drive == DRIVE_FREE:
         return y_omega
     return np.interp(t, drive_t, drive_w)
 
@@ -134,9 +148,9 @@ def drive_rate(t: float, drive_t: np.ndarray, drive_w: np.ndarray) -> float:
 def wheel_rate(F, omega, params):
     """Rate of the wheel slot in slip: ω' = −h F / J (2.22), or, prescribed, the drive's
     power W' = h F ω_p."""
-    if params[P_DRIVE] == DRIVE_FREE:
-        return -params[P_H] * F / params[P_J]
-    return params[P_H] * F * omega
+    if params[0].drive == DRIVE_FREE:
+        return -params[0].h * F / params[0].J
+    return params[0].h * F * omega
 
 
 @nb.njit(cache=True)
@@ -152,8 +166,8 @@ def wheel_step(omega, k, h, F, J, prescribed, omega_next):
 def wheel_row(y_slot, yp_slot, v0, F, omega, params):
     """Residual of the wheel slot: J ω' + h F (2.22); in a stick phase of a free wheel
     h ω − v_0 (ω algebraic); prescribed, W' − h F ω_p (F the stick force when stuck)."""
-    if params[P_DRIVE] != DRIVE_FREE:
-        return yp_slot - params[P_H] * F * omega
-    if params[P_STICK] != 0.0:
-        return params[P_H] * y_slot - v0
-    return params[P_J] * yp_slot + params[P_H] * F
+    if params[0].drive != DRIVE_FREE:
+        return yp_slot - params[0].h * F * omega
+    if params[0].stick:
+        return params[0].h * y_slot - v0
+    return params[0].J * yp_slot + params[0].h * F

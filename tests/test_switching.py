@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.solvers.switching import STICK, BlockOnBelt, run_phases
+from brake_mol.solvers.block_on_belt import BlockOnBelt
+from brake_mol.solvers.switching import STICK, run_phases
 
 
 def test_block_on_belt_limit_cycle_closed_form():

@@ -22,8 +22,6 @@ error left is the sampling of the moving patch.
 """
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 import scipy.linalg as sl

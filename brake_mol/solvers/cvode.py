@@ -25,8 +25,8 @@ import numpy as np
 import scipy.linalg as sl
 from sksundae.cvode import CVODE, CVODEPrecond
 
-from ..contact import (DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_KB, drive_points,
-                       friction_state, kernel_parameters, wheel_rate, wheel_speed)
+from ..contact import (DRIVE_FREE, drive_points, friction_state, kernel_parameters, wheel_rate,
+                       wheel_speed)
 from ..fem import BeamFEM, HeatFEM
 from ..physics import friction_parameters, kernel_for, reference_scales
 from .base import AttemptCounter
@@ -49,8 +49,8 @@ def modal_bases(n_elements: int):
 def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, drive_t,
               drive_w):
     """y' = f(y) in the modal coordinates."""
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
+    c2 = params[0].c2
+    dc2 = params[0].d * c2
     ia, ib, ic = 4, 4 + m, 4 + 2 * m
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
     F, dF, Pf, dP, r, dr, p = _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
@@ -65,8 +65,8 @@ def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, d
         yp[ib + k] = -lam_b[k] * (c2 * y[ia + k] + dc2 * b) + phi[k] * F
         ev += lam_b[k] * b * b
     yp[EV] = dc2 * ev
-    kB = params[P_KB]
-    g = params[P_GAMMA] * Pf
+    kB = params[0].k_beam
+    g = params[0].gamma * Pf
     for j in range(nt):
         yp[ic + j] = -kB * kap[j] * y[ic + j] + g * psi[j]
 
@@ -85,7 +85,7 @@ class CVODESystem(AttemptCounter):
         self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM(n).integral_weights)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
-        self.prescribed = self.params[P_DRIVE] != DRIVE_FREE
+        self.prescribed = bool(self.params[0]["drive"] != DRIVE_FREE)
         self.lam = friction_parameters(scene)
         self.size = 4 + 2 * self.m + self.nt
         self.rhs_kernel = kernel_for(modal_rhs, scene)
@@ -179,7 +179,7 @@ class CVODESystem(AttemptCounter):
 
     # ---------------------------------------------------------------- outputs
     def observe(self, t, y):
-        m, nt = self.m, self.nt
+        m = self.m
         a, b, c = y[4:4 + m], y[4 + m:4 + 2 * m], y[4 + 2 * m:]
         s = self.scene
         v0, th0, q0 = self.phi @ b, self.psi @ c, self.what @ c

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..contact import DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_H, P_J, P_KB, friction_state
+from ..contact import DRIVE_FREE, friction_state
 from ..physics import calls_mu_law
 
 OMEGA, XI, EF, EV = 0, 1, 2, 3
@@ -34,7 +34,7 @@ def _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt):
     for j in range(nt):
         th0 += psi[j] * y[ic + j]
         q0 += what[j] * y[ic + j]
-    return friction_state(params[P_H] * omega - v0, th0, q0, y[XI], pstar, params, lam)
+    return friction_state(params[0].h * omega - v0, th0, q0, y[XI], pstar, params, lam)
 
 
 @nb.njit(cache=True)
@@ -44,14 +44,14 @@ def precond_setup(y, omega, gamma, pstar, params, lam, lam_b, phi, kap, psi, wha
 
     Returns the 3×N matrix Vᵀ as well (rows: dF, dr, dP_f as functionals of δy).
     """
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    h = params[P_H]
+    c2 = params[0].c2
+    dc2 = params[0].d * c2
+    h = params[0].h
     N = y.size
     ib, ic = 4 + m, 4 + 2 * m
     F, dF, Pf, dP, r, dr, p = _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
                                               nt)
-    free = params[P_DRIVE] == DRIVE_FREE
+    free = params[0].drive == DRIVE_FREE
     # Vt rows: gradient of (F, r, Pf) w.r.t. y via s = hω − φ·b, θ0 = ψ·c, q0 = ŵ·c, ξ
     Vt = np.zeros((3, N))
     grads = (dF, dr, dP)
@@ -65,15 +65,15 @@ def precond_setup(y, omega, gamma, pstar, params, lam, lam_b, phi, kap, psi, wha
             Vt[row, ic + j] = g[1] * psi[j] + g[2] * what[j]
     # U columns: where F, r, Pf enter f
     U = np.zeros((N, 3))
-    U[OMEGA, 0] = -h / params[P_J] if free else h * omega  # ω' = −hF/J, or W' = hFω_p
+    U[OMEGA, 0] = -h / params[0].J if free else h * omega  # ω' = −hF/J, or W' = hFω_p
     for k in range(m):
         U[ib + k, 0] = phi[k]
     U[XI, 1] = 1.0
     U[EF, 2] = 1.0
     for j in range(nt):
-        U[ic + j, 2] = params[P_GAMMA] * psi[j]
+        U[ic + j, 2] = params[0].gamma * psi[j]
     for col in range(3):
-        block_solve(U[:, col], AU[:, col], gamma, c2, dc2, params[P_KB], lam_b, kap, m, nt)
+        block_solve(U[:, col], AU[:, col], gamma, c2, dc2, params[0].k_beam, lam_b, kap, m, nt)
     for i in range(3):
         for j in range(3):
             acc = 0.0
@@ -106,9 +106,9 @@ def block_solve(r, z, gamma, c2, dc2, kB, lam_b, kap, m, nt):
 @nb.njit(cache=True)
 def precond_solve(r, z, gamma, params, lam_b, kap, m, nt, AU, Sinv, Vt, y):
     """z = (I − γJ)⁻¹ r exactly for J = D + U Vᵀ (Woodbury), plus the E_v row."""
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    block_solve(r, z, gamma, c2, dc2, params[P_KB], lam_b, kap, m, nt)
+    c2 = params[0].c2
+    dc2 = params[0].d * c2
+    block_solve(r, z, gamma, c2, dc2, params[0].k_beam, lam_b, kap, m, nt)
     w = np.zeros(3)
     for i in range(3):
         acc = 0.0

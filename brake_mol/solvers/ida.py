@@ -12,7 +12,7 @@ import numpy as np
 from sksundae.ida import IDA
 
 from ..fem.banded import sym_band_matvec
-from ..contact import DRIVE_FREE, P_C2, P_DRIVE, P_H, friction_state, wheel_speed
+from ..contact import DRIVE_FREE, friction_state, wheel_speed
 from ..physics import kernel_for
 from ..solution import N_OBSERVATIONS
 from .base import AttemptCounter
@@ -32,7 +32,7 @@ def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out
     """The observation columns (:data:`brake_mol.solution.OBSERVATIONS`) of one state into
     out: t, ω, u(0), θ(0), ξ, p, P_f, s, ½vᵀM_b v, ½c²uᵀK_b u, viscous work, frictional
     work, friction force F, the drive's work."""
-    h = params[P_H]
+    h = params[0].h
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
     s = h * omega - y[iv[0]]
     F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
@@ -59,12 +59,12 @@ def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out
     out[6] = Pf
     out[7] = s
     out[8] = 0.5 * kin
-    out[9] = 0.5 * params[P_C2] * strain
+    out[9] = 0.5 * params[0].c2 * strain
     if energy:
         out[10] = y[EV]
         out[11] = y[EF]
     out[12] = F
-    out[13] = y[OMEGA] if params[P_DRIVE] != DRIVE_FREE else 0.0
+    out[13] = y[OMEGA] if params[0].drive != DRIVE_FREE else 0.0
 
 
 class IDASystem(ResidualSystem, AttemptCounter):
@@ -80,14 +80,15 @@ class IDASystem(ResidualSystem, AttemptCounter):
 
     # ---------------------------------------------------------------- SUNDIALS callbacks
     def _make_resfn(self):
-        """The residual callback, with the kernel's arguments bound once.
+        """The residual callback, with the kernel's arguments bound once (a mode switch of
+        the exact inclusion changes the parameter record in place).
 
         It also counts step attempts (a new t) and rejections (a retry at an earlier t than
         the last attempt: an error-test or convergence failure), which scikit-sundae does not
         report.
         """
         kernel = self.residual_kernel
-        args = (self.params, self.lam, self.Mb, self.Kb, self.Mt, self.Kt, self.wint, self.iu,
+        args = (self.lam, self.Mb, self.Kb, self.Mt, self.Kt, self.wint, self.iu,
                 self.iv, self.ith, self.iq, self.iz, self.layout.head, self.layout.energy,
                 self.drive_t, self.drive_w)
         const = isinstance(self.scene.p_star, float)
@@ -98,7 +99,7 @@ class IDASystem(ResidualSystem, AttemptCounter):
         def resfn(t, y, yp, res):
             self.n_res += 1
             count(t)
-            kernel(t, y, yp, res, self.scene.p_star if const else pstar(t), *args)
+            kernel(t, y, yp, res, self.scene.p_star if const else pstar(t), self.params, *args)
 
         return resfn
 

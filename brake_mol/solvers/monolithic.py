@@ -48,16 +48,16 @@ from ..physics import calls_mu_law, kernel_for
 from ..wheel.block import ModalWheelBlock, NodalWheelBlock
 from .ida import IDASystem
 from .layout import OMEGA, XI
-from .residual import P_GAMMA, P_H, friction_state
+from ..contact import friction_state
 
 
 @nb.njit(cache=True)
 @calls_mu_law
 def wheel_source(y, pstar, params, lam, iu, iv, ith, iq, dP):
     """(1 − γ) P_f, u(0) and ∂((1 − γ) P_f)/∂(s, θ_0, q_0, ξ) into dP."""
-    s = params[P_H] * y[OMEGA] - y[iv[0]]
+    s = params[0].h * y[OMEGA] - y[iv[0]]
     F, dF, Pf, dPf, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
-    g = 1.0 - params[P_GAMMA]
+    g = 1.0 - params[0].gamma
     for k in range(4):
         dP[k] = g * dPf[k]
     return g * Pf, y[iu[0]]
@@ -99,7 +99,7 @@ class MonolithicSystem:
         self.size = self.nm + wheel.size
         self._src = kernel_for(wheel_source, scene)
         self._src_args = (mech.params, mech.lam, mech.iu, mech.iv, mech.ith, mech.iq)
-        self._dir_args = (float(mech.params[P_H]), int(mech.iu[0]), int(mech.iv[0]),
+        self._dir_args = (float(mech.params[0]["h"]), int(mech.iu[0]), int(mech.iv[0]),
                           int(mech.ith[0]), int(mech.iq[0]))
         self._dP = np.zeros(4)
         self._dP_setup = np.zeros(4)

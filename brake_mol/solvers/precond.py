@@ -29,8 +29,7 @@ import numba as nb
 import numpy as np
 
 from ..fem.banded import ldl_factor_into, ldl_solve, sym_band_matvec
-from ..contact import (DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_H, P_J, P_KB, P_STICK,
-                       friction_state)
+from ..contact import DRIVE_FREE, friction_state
 from ..physics import calls_mu_law
 from .layout import EF, EV, OMEGA, XI
 
@@ -43,21 +42,21 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
 
     grads[0:3, 0:4]: ∂(F, P_f, r)/∂(s, θ_0, q_0, ξ).
     """
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    h = params[P_H]
+    c2 = params[0].c2
+    dc2 = params[0].d * c2
+    h = params[0].h
     nbd = gu.size
     for k in range(Ab.shape[0]):
         for i in range(nbd):
             Ab[k, i] = cj * cj * Mb[k, i] + (cj * dc2 + c2) * Kb[k, i]
-    stick = params[P_STICK] != 0.0
-    if stick and params[P_DRIVE] == DRIVE_FREE:
-        Ab[0, 0] += cj * cj * params[P_J] / (h * h)
+    stick = params[0].stick
+    if stick and params[0].drive == DRIVE_FREE:
+        Ab[0, 0] += cj * cj * params[0].J / (h * h)
     ldl_factor_into(Ab, Lb, Db)
     nt = gth.size
     for k in range(At.shape[0]):
         for i in range(nt):
-            At[k, i] = cj * Mt[k, i] + params[P_KB] * Kt[k, i]
+            At[k, i] = cj * Mt[k, i] + params[0].k_beam * Kt[k, i]
     ldl_factor_into(At, Lt, Dt)
     for i in range(nbd):
         gu[i] = 0.0
@@ -85,13 +84,13 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
 def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db, Lt, Dt, gu,
                  gth, grads, energy, omega):
     """z = J⁻¹ r for the Newton matrix at the setup state ``y`` (see the module docstring)."""
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    h = params[P_H]
-    Jw = params[P_J]
-    gamma = params[P_GAMMA]
-    stick = params[P_STICK] != 0.0
-    prescribed = params[P_DRIVE] != DRIVE_FREE
+    c2 = params[0].c2
+    dc2 = params[0].d * c2
+    h = params[0].h
+    Jw = params[0].J
+    gamma = params[0].gamma
+    stick = params[0].stick
+    prescribed = params[0].drive != DRIVE_FREE
     nbd = iu.size
     nt = ith.size
     ru = np.empty(nbd)

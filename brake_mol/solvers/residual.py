@@ -20,9 +20,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..fem import BeamFEM, HeatFEM
-from ..contact import (DRIVE_FREE, P_C2, P_D, P_DRIVE, P_GAMMA, P_H, P_J, P_KB, P_STICK,
-                       drive_points, drive_rate, friction_state, kernel_parameters, wheel_row,
-                       wheel_speed)
+from ..contact import (DRIVE_FREE, drive_points, drive_rate, friction_state, kernel_parameters,
+                       wheel_row, wheel_speed)
 from ..physics import reference_scales
 from .layout import EF, EV, OMEGA, XI, StateLayout
 
@@ -38,14 +37,14 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
     """
     nbd = iu.size
     nt = ith.size
-    c2 = params[P_C2]
-    dc2 = params[P_D] * c2
-    h = params[P_H]
+    c2 = params[0].c2
+    dc2 = params[0].d * c2
+    h = params[0].h
     v0 = y[iv[0]]
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
     s = h * omega - v0
-    stick = params[P_STICK] != 0.0
-    prescribed = params[P_DRIVE] != DRIVE_FREE
+    stick = params[0].stick
+    prescribed = params[0].drive != DRIVE_FREE
     if stick:  # s ≡ 0: free wheel: ω = v_0/h is algebraic, its inertia J/h² joins the tip dof
         F, Pf, r = 0.0, 0.0, 0.0
     else:
@@ -76,18 +75,18 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
         F = out[0]  # the stick force σ
         res[iv[0]] = s
     elif stick:
-        res[iv[0]] += params[P_J] / (h * h) * yp[iv[0]]
+        res[iv[0]] += params[0].J / (h * h) * yp[iv[0]]
     else:
         res[iv[0]] -= F
     res[OMEGA] = wheel_row(y[OMEGA], yp[OMEGA], v0, F, omega, params)
     # heat: M_t theta' + kB K_t theta
-    kB = params[P_KB]
+    kB = params[0].k_beam
     for j in range(nt):
         res[ith[j]] = Mt[0, j] * yp[ith[j]] + kB * Kt[0, j] * y[ith[j]]
     for j in range(nt - 1):
         res[ith[j + 1]] += Mt[1, j] * yp[ith[j]] + kB * Kt[1, j] * y[ith[j]]
         res[ith[j]] += Mt[1, j] * yp[ith[j + 1]] + kB * Kt[1, j] * y[ith[j + 1]]
-    res[ith[0]] -= params[P_GAMMA] * Pf
+    res[ith[0]] -= params[0].gamma * Pf
     # integral chain
     for j in range(nt):
         nxt = y[iq[j + 1]] if j + 1 < nt else 0.0
@@ -120,9 +119,9 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
     """
     for k in range(data.size):
         data[k] = A[k] + cj * B[k]
-    h = params[P_H]
-    prescribed = params[P_DRIVE] != DRIVE_FREE
-    if params[P_STICK] != 0.0:
+    h = params[0].h
+    prescribed = params[0].drive != DRIVE_FREE
+    if params[0].stick:
         if prescribed:
             for k in pos_tip:                      # v_0 row: h ω_p(t) − v_0
                 data[k] = 0.0
@@ -131,7 +130,7 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
         else:
             data[pos_f[0, 0]] = h                  # ω row: hω − v_0
             data[pos_f[0, 2]] = -1.0
-            data[pos_f[2, 2]] += cj * params[P_J] / (h * h)
+            data[pos_f[2, 2]] += cj * params[0].J / (h * h)
         _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
         return
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
@@ -160,7 +159,7 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
             data[pos_f[0, c]] += h * gF                   # ω row: +h F
         data[pos_f[1, c]] -= gr                           # ξ row: −r
         data[pos_f[2, c]] -= gF                           # v_0 row: −F
-        data[pos_f[3, c]] -= params[P_GAMMA] * gP         # θ_0 row: −γ P_f
+        data[pos_f[3, c]] -= params[0].gamma * gP         # θ_0 row: −γ P_f
         if energy:
             data[pos_f[4, c]] -= gP                       # E_f row: −P_f
     _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
@@ -170,9 +169,8 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
 def _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy):
     """Entries of the z chain rows (viscous power d c² vᵀK_b v) in ``data``."""
     if energy:
-        dc2 = params[P_D] * params[P_C2]
+        dc2 = params[0].d * params[0].c2
         nbd = iv.size
-        bw = Kb.shape[0] - 1
         nt = iz.size
         # d/dv_m of  -dc2 sum_{i in node j} v_i (K v)_i  =  -dc2 [ (K v)_m [m in node j] + sum_i v_i K_im ]
         for j in range(nt):
@@ -227,7 +225,7 @@ class ResidualSystem:
         self.lam = friction_parameters(scene)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
-        self.prescribed = self.params[P_DRIVE] != DRIVE_FREE
+        self.prescribed = bool(self.params[0]["drive"] != DRIVE_FREE)
         self.residual_kernel = kernel_for(residual, scene)
         self.jacobian_kernel = kernel_for(jacobian_data, scene)
         self.Mb, self.Kb = self.beam.mass_band, self.beam.stiffness_band
@@ -414,7 +412,7 @@ class ResidualSystem:
         import scipy.sparse.linalg as spl
 
         L, s = self.layout, self.scene
-        stick = self.params[P_STICK] != 0.0
+        stick = bool(self.params[0]["stick"])
         if not hasattr(self, "_mass_lu"):
             tip = sp.csc_matrix(([s.J / s.h**2], ([0], [0])), shape=self.beam.mass.shape)
             self._mass_lu = {False: spl.splu(self.beam.mass.tocsc()),
