@@ -8,7 +8,7 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 >>> sol = bm.simulate(scene, method="paper", dt=1e-3)
 """
 from .estimate import StopTimeEstimate, stopping_time_estimate
-from .errors import BrakeMolError, InstabilityError, SceneError, SolverError
+from .errors import BrakeMolError, EnergyBalanceWarning, InstabilityError, SceneError, SolverError
 from .physics import FrictionLaw
 from .scene import PiecewiseLinear, PrescribedSpeed, Scene
 from .solution import Solution
@@ -22,4 +22,5 @@ __all__ = [
     "stopping_time",
     "stopping_time_estimate", "StopTimeEstimate",
     "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
+    "EnergyBalanceWarning",
 ]

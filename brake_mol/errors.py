@@ -39,3 +39,9 @@ class SolverError(BrakeMolError, RuntimeError):
 
 class InstabilityError(SolverError):
     """A fixed-step run blew up: a quantity grew beyond any physical bound."""
+
+
+class EnergyBalanceWarning(UserWarning):
+    """A run's energy balance (SPEC §8) is off by more than
+    :data:`brake_mol.solution.ENERGY_TOLERANCE`: its numbers are not to be trusted as they
+    are (the Solution's ``warnings`` and ``message`` say so too)."""

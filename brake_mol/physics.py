@@ -27,6 +27,7 @@ __all__ = [
     "sgn_eps",
     "sgn_eps_ds",
     "FrictionLaw",
+    "FrictionLawError",
 ]
 
 
@@ -108,6 +109,12 @@ def sgn_eps_ds(s: float, eps: float, kind: int) -> float:
 REGULARIZATIONS = {"tanh": 0, "sqrt": 1}
 
 
+class FrictionLawError(ValueError):
+    """A user friction law returned a μ that is not finite and ≥ 0 (raised inside the kernels
+    with args (μ, |s|, θ_tip); the solvers turn it into a :class:`~brake_mol.errors.SceneError`
+    that names the law, the value and where)."""
+
+
 class FrictionLaw:
     """A friction coefficient μ(|s|, θ_tip) usable by every solver.
 
@@ -142,18 +149,43 @@ class FrictionLaw:
         return f"FrictionLaw(name={self.name!r})"
 
     def compiled(self) -> tuple:
-        """Numba-compiled (μ, ∂μ/∂s, ∂μ/∂θ), each a function of (s_abs, θ_tip)."""
+        """Numba-compiled (μ, ∂μ/∂s, ∂μ/∂θ), each a function of (s_abs, θ_tip).
+
+        Compiled and tried once at (|s|, θ) = (0.1, 0): a law numba cannot compile, or
+        that raises, is refused in one line naming it.
+        """
         if not hasattr(self, "_compiled"):
-            mu = _jit(self.mu)
+            from .errors import SceneError
+
+            jitted = {what: _jit(fn) for fn, what in ((self.mu, "mu"), (self.dmu_ds, "dmu_ds"),
+                                                      (self.dmu_dtheta, "dmu_dtheta"))
+                      if fn is not None}
+            for what, fn in jitted.items():
+                try:
+                    value = fn(0.1, 0.0)
+                except nb.core.errors.NumbaError as exc:
+                    first = next((ln.strip() for ln in str(exc).splitlines()
+                                  if ln.strip() and not ln.startswith("-")), "")
+                    raise SceneError(f"friction_law {self.name!r}: numba cannot compile {what}"
+                                     f"(s_abs, theta_tip) — write it with math/numpy scalar "
+                                     f"functions of two floats returning a float ({first})"
+                                     ) from None
+                except Exception as exc:  # noqa: BLE001 - the user's code, reported in one line
+                    raise SceneError(f"friction_law {self.name!r}: {what}(0.1, 0.0) raised "
+                                     f"{type(exc).__name__}: {exc}") from None
+                if not isinstance(value, (float, int)):
+                    raise SceneError(f"friction_law {self.name!r}: {what}(0.1, 0.0) returned "
+                                     f"{type(value).__name__}, not a float")
+            mu = jitted["mu"]
             if self.dmu_ds is not None:
-                ds = _jit(self.dmu_ds)
+                ds = jitted["dmu_ds"]
             else:
                 @nb.njit
                 def ds(s, th):
                     e = 1e-7 * (1.0 + abs(s))
                     return (mu(s + e, th) - mu(s - e, th)) / (2.0 * e)
             if self.dmu_dtheta is not None:
-                dth = _jit(self.dmu_dtheta)
+                dth = jitted["dmu_dtheta"]
             else:
                 @nb.njit
                 def dth(s, th):
@@ -207,7 +239,10 @@ def kernel_for(kernel, scene):
 
         @nb.njit
         def user_mu(s_abs, theta_tip, lam):
-            return mu(s_abs, theta_tip)
+            m = mu(s_abs, theta_tip)
+            if not (m >= 0.0 and m < math.inf):  # NaN fails both
+                raise FrictionLawError(m, s_abs, theta_tip)
+            return m
 
         @nb.njit
         def user_grad(s_abs, theta_tip, lam):
@@ -283,3 +318,60 @@ def mu_law_value(scene, s_abs: float, theta_tip: float) -> float:
         return paper_friction(float(s_abs), float(theta_tip), scene.lambda1, scene.lambda2,
                               scene.lambda3)
     return float(scene.friction_law.compiled()[0](float(s_abs), float(theta_tip)))
+
+
+def extreme_scales(scene, uses_eps: bool = True) -> list[str]:
+    """The scene's characteristic numbers that lie beyond what double precision and the
+    integrators resolve (each a sentence naming the input fields), for failure messages.
+
+    In the scaled units (beam length 1): the beam's first period 2π/(3.516 c) and its
+    Kelvin–Voigt damping rate d c² β₁⁴ against t_end, the rigid-beam stopping time
+    J ω0/(h λ1 p*), the static tip deflection λ1 p*/(3c²), the tip temperature scale
+    γ λ1 p* h ω0 / k_B, the heat time 1/k_B, ε against the slip speed h ω0, and the wheel's
+    inertia at the tip J/h² against the beam's mass 1 (ε only when ``uses_eps``: the paper's
+    scheme and the exact inclusion have none). Each must lie within about 1e±10 of its
+    reference.
+    """
+    import numpy as np
+
+    s = scene
+    T = s.t_end
+    p = max(float(np.max(s.p_star_at(np.linspace(0.0, T, 17)))), 0.0)
+    free = s.omega_prescribed is None  # a driven wheel has no inertia or stop in play
+    w = s.omega0 if free else max(float(np.max(s.drive_points()[1])), 1e-300)
+    out = []
+    with np.errstate(all="ignore"):
+        t_beam = 2 * math.pi / (3.516 * math.sqrt(s.c2))
+        if T / t_beam > 1e10:
+            out.append(f"c2 = {s.c2:g}: the beam's first period {t_beam:.3g} is {T / t_beam:.1e}"
+                       " times shorter than t_end")
+        rate = s.d * s.c2 * 1.8751**4
+        if rate * T > 1e12:
+            out.append(f"d = {s.d:g} with c2 = {s.c2:g}: the viscous damping rate d c^2 beta1^4"
+                       f" = {rate:.3g} is {rate * T:.1e} per t_end")
+        if free and p > 0 and s.h > 0:
+            t_stop = float(np.float64(s.J) * s.omega0 / (np.float64(s.h) * s.lambda1 * p))
+            if t_stop < 1e-10 * T:
+                out.append(f"J = {s.J:g}, p_star = {p:g}, h = {s.h:g}: the rigid-beam stopping "
+                           f"time J omega0/(h lambda1 p*) = {t_stop:.3g} is {t_stop / T:.1e} "
+                           "of t_end")
+        u = s.lambda1 * p / (3 * s.c2)
+        if u > 1e6:
+            out.append(f"p_star = {p:g} with c2 = {s.c2:g}: the static tip deflection "
+                       f"lambda1 p*/(3 c^2) = {u:.3g} (the beam has length 1)")
+        theta = float(np.float64(s.gamma) * s.lambda1 * p * s.h * w / s.k_beam)
+        if theta > 1e12:
+            out.append(f"p_star = {p:g}, k_beam = {s.k_beam:g}: the tip temperature scale "
+                       f"gamma lambda1 p* h omega0 / k_B = {theta:.3g}")
+        if s.k_beam * T > 1e12:
+            out.append(f"k_beam = {s.k_beam:g}: the heat time 1/k_B is {s.k_beam * T:.1e} times "
+                       "shorter than t_end")
+        if uses_eps and s.eps < 1e-10 * s.h * w:
+            out.append(f"eps = {s.eps:g}: the regularisation is "
+                       f"{float(np.float64(s.eps) / (s.h * w)):.1e} "
+                       "of the slip speed h omega0 (friction='switching' has no eps)")
+        inertia = float(np.float64(s.J) / np.float64(s.h) ** 2)  # inf if h² underflows
+        if free and not 1e-12 < inertia < 1e14:
+            out.append(f"J = {s.J:g}, h = {s.h:g}: the wheel's inertia at the tip J/h^2 = "
+                       f"{inertia:.3g} against the beam's mass 1")
+    return out

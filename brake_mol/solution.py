@@ -35,6 +35,12 @@ STATS_KEYS = ("steps", "rejected_steps", "function_evals", "jacobian_evals", "li
               "setup_time", "solver_time", "wall_time")
 #: Why a run ended.
 STATUSES = ("stopped", "t_end", "interrupted")
+#: Every run with the energy rows judges its balance (SPEC §8): a relative mismatch above this
+#: adds a warning to the Solution (``warnings``, ``message``) and an
+#: :class:`~brake_mol.errors.EnergyBalanceWarning`. The adaptive methods hold it to ~rtol
+#: (measured 1e-6 at rtol 1e-6); the paper's scheme is off by ~0.25 at dt = 1e-3 (its
+#: explicit friction chatters in stick phases: validation/fig03_08_examples.md).
+ENERGY_TOLERANCE = 1e-2
 
 
 @dataclass
@@ -104,6 +110,7 @@ class Solution:
     friction_force: np.ndarray | None = None
     wheel: Any = None
     friction_modes: list | None = None
+    warnings: list = field(default_factory=list)
 
     @classmethod
     def from_observations(cls, scene: Scene, method: str, O: np.ndarray, *, energy: bool,
@@ -167,6 +174,27 @@ class Solution:
                              " without stopping"))
         if self.field_t is None and self.displacement is not None:
             self.field_t = self.t
+        self._judge_energy()
+
+    def _judge_energy(self) -> None:
+        """The balance check of every run with energy rows (:data:`ENERGY_TOLERANCE`)."""
+        if not self.energy or self.t.size < 2 or any("energy balance" in w for w in
+                                                       self.warnings):
+            return
+        mismatch = self.relative_energy_mismatch()
+        if not (mismatch <= ENERGY_TOLERANCE):  # NaN too
+            why = ("the paper scheme's explicit friction update is first order and chatters "
+                   "in stick phases: reduce dt, or use ida" if self.method == "paper" else
+                   "tighten rtol/atol (the balance holds to about rtol)")
+            text = (f"energy balance off by {mismatch:.3g} of the energy put in (threshold "
+                    f"{ENERGY_TOLERANCE:g}): {why}")
+            self.warnings.append(text)
+            self.message += f"; WARNING: {text}"
+            import warnings
+
+            from .errors import EnergyBalanceWarning
+
+            warnings.warn(text, EnergyBalanceWarning, stacklevel=4)
 
     def _wheel_on_t(self, name: str) -> np.ndarray:
         if self.wheel is None:
@@ -273,6 +301,7 @@ class Solution:
             f"drive         torque h*F max {np.max(np.abs(self.drive_torque)):.6g}, work "
             f"{self.energy['drive_work'][-1]:.6g}" if "drive_work" in self.energy else "",
             f"energy check  relative mismatch {self.relative_energy_mismatch():.3g}"
+            + ("" if not self.warnings else "  (ABOVE the threshold: see the status line)")
             if self.energy else "",
             "stats         " + ", ".join(f"{k}={_fmt(v)}" for k, v in self.stats.items()),
         ]

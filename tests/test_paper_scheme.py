@@ -69,14 +69,36 @@ def test_heat_balance_of_the_scheme():
 
 
 def test_stability_limit_dt_two_d():
+    """dt* = d + sqrt(d² + 4/(c²λ_max)) → 2d on fine meshes: a step at or above it is refused
+    up front; allowed explicitly, it blows up and the watch says when."""
+    from brake_mol.solvers.paper import stability_limit
+
     scene = bm.Scene.paper_example(1).replace(n_elements=200)
+    limit = stability_limit(scene)
+    assert limit == pytest.approx(2 * scene.d, rel=1e-6)
+    coarse = scene.replace(n_elements=5)
+    assert stability_limit(coarse) == pytest.approx(
+        scene.d + np.sqrt(scene.d**2 + 4 / (100.0 * 3585.338374 * 5**4)), rel=1e-4)
+    assert stability_limit(scene.replace(d=0.0)) == pytest.approx(
+        2 / (10.0 * np.sqrt(3585.338374 * 200**4)), rel=1e-6)
     sol = bm.simulate(scene, method="paper", dt=0.0015, fields=False)
     assert np.all(np.isfinite(sol.tip_displacement)) and np.max(np.abs(sol.tip_displacement)) < 1.0
+    with pytest.raises(bm.SceneError, match=r"dt = 0.0021 is at or above .* dt\* = 0.002"):
+        bm.simulate(scene, method="paper", dt=0.0021, fields=False)
     with pytest.raises(bm.InstabilityError) as info:
-        bm.simulate(scene, method="paper", dt=0.003, fields=False)
+        bm.simulate(scene, method="paper", dt=0.0021, fields=False, allow_unstable=True)
     err = info.value
-    assert 0 < err.t < scene.t_end and err.step == pytest.approx(0.003)
-    assert "dt < 2d" in str(err)
+    assert 0 < err.t < scene.t_end and err.step == pytest.approx(0.0021, rel=1e-3)
+    assert "dt < dt* = 0.002" in str(err)
+
+
+def test_blow_up_watch_trips_early_just_above_the_limit():
+    """Just above dt* the unstable mode grows slowly from rounding; the watch (beam energy
+    above 4x the energy put in) trips before it would show in a short run's outputs."""
+    scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=3.0)
+    with pytest.raises(bm.InstabilityError) as info:
+        bm.simulate(scene, method="paper", dt=0.00205, fields=False, allow_unstable=True)
+    assert info.value.t < 3.0
 
 
 def test_pstar_function_and_points_agree():

@@ -55,7 +55,7 @@ def paper_grid(meshes, dts, t_end):
         for dt in dts:
             rho = spectral_radius(n, dt, scene.c2, scene.d)
             try:
-                bm.simulate(scene, method="paper", dt=dt, fields=False)
+                bm.simulate(scene, method="paper", dt=dt, fields=False, allow_unstable=True)
                 outcome, t_fail = "stable", math.nan
             except bm.InstabilityError as exc:
                 outcome, t_fail = "blew up", exc.t

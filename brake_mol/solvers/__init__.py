@@ -8,10 +8,10 @@ from ..errors import SceneError
 from ..scene import Scene
 from ..solution import Solution
 from .base import METHODS, check_capabilities, check_options, method_info, runner
+from .base import resolve_friction as stop_friction
 
 __all__ = ["METHODS", "simulate", "stopping_time", "stop_time_run", "stop_time_scene"]
 
-WHEEL_COUPLINGS = ("staggered", "monolithic")
 DEFAULT_METHOD = "ida"
 
 
@@ -46,6 +46,7 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
     method_info(method)
+    options = check_options(method, scene, options)
     wheel = options.pop("wheel", True)
     coupling = options.pop("wheel_coupling", "staggered")
     mesh = options.pop("wheel_mesh", None)
@@ -55,15 +56,16 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     wheel_dt = options.pop("wheel_dt", None)
     integrator = options.pop("wheel_integrator", None)
     basis = options.pop("wheel_basis", "modal")
-    if basis not in ("modal", "nodal"):
-        raise SceneError(f"wheel_basis = {basis!r}: must be 'modal' or 'nodal'")
     snapshots = options.pop("wheel_snapshots", "auto")
-    if coupling not in WHEEL_COUPLINGS:
-        raise SceneError(f"wheel_coupling = {coupling!r}: must be one of "
-                         f"{', '.join(map(repr, WHEEL_COUPLINGS))}")
     field = wheel and scene.wheel_model == "field"
-    check_capabilities(method, scene, coupling if field else None)
-    check_options(method, scene, options)
+    info = check_capabilities(method, scene, coupling if field else None)
+    from ..physics import extreme_scales
+
+    extremes = extreme_scales(scene, uses_eps=info.adaptive and
+                              stop_friction(scene) == "regularised")
+    if extremes:
+        raise SceneError(f"the scene has scales no integrator resolves in double precision: "
+                         f"{'; '.join(extremes)}")
     if field and coupling == "monolithic":
         if wheel_dt is not None or integrator is not None:
             raise SceneError("wheel_dt and wheel_integrator are the staggered coupling's; "
@@ -99,8 +101,17 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
 
 
 def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
-    """The registered runner of ``method`` (:mod:`.base`) on ``scene``."""
-    return runner(method, scene)(scene, **options)
+    """The registered runner of ``method`` (:mod:`.base`) on ``scene``; a user friction
+    law's bad μ becomes one line naming the law, the value and where."""
+    from ..physics import FrictionLawError
+
+    try:
+        return runner(method, scene)(scene, **options)
+    except FrictionLawError as exc:
+        mu, s_abs, theta = exc.args
+        raise SceneError(f"friction_law {scene.friction_law.name!r} returned mu = {mu!r} at "
+                         f"|s| = {s_abs:.6g}, theta_tip = {theta:.6g}: a friction coefficient "
+                         "must be finite and >= 0") from None
 
 
 def stop_time_scene(scene: Scene, method: str) -> Scene:

@@ -7,7 +7,6 @@ is a terminal root ω = stop_omega found by SUNDIALS' root finder. A failure rai
 """
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -69,19 +68,13 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
         raise SceneError("friction = 'switching': the exact stick-slip inclusion runs in "
                          "brake_mol.simulate(scene, 'ida') (solvers.switching), not here")
     check_capabilities(method, scene)
-    if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol <= 1e-2):
-        raise SceneError(f"rtol = {rtol!r}: valid range [1e-13, 1e-2]")
-    if atol is not None and not (isinstance(atol, (int, float)) and math.isfinite(atol)
-                                 and atol > 0):
-        raise SceneError(f"atol = {atol!r}: must be a number > 0 (or None: rtol × scales)")
-    if linsolver not in ("auto", "band", "sparse", "gmres"):
-        raise SceneError(f"linsolver = {linsolver!r}: must be 'auto', 'band', 'sparse' or "
-                         "'gmres'")
-    if t_eval is not None:
-        t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size < 1 or np.any(np.diff(t_eval) <= 0) or \
-                t_eval[0] < 0 or t_eval[-1] > scene.t_end:
-            raise SceneError("t_eval: must be increasing times within [0, t_end]")
+    from .options import check_all
+
+    v = check_all(scene, rtol=rtol, atol=atol, t_eval=t_eval, fields=fields, energy=energy,
+                  linsolver=linsolver, max_steps=max_steps, max_step=max_step,
+                  first_step=first_step, max_order=max_order, n_field_times=n_field_times,
+                  system_factory=system_factory, progress=progress)
+    rtol, atol, t_eval = v["rtol"], v["atol"], v["t_eval"]
     wall0 = time.perf_counter()
     System = load(method_info(method).system)
     system = (System if system_factory is None else system_factory)(scene, energy=energy)

@@ -134,16 +134,14 @@ METHODS: dict[str, MethodInfo] = {
         "paper", "the paper's fixed-step scheme (4.1)-(4.7), exact sign of the slip",
         "brake_mol.solvers.paper:simulate_paper", frictions=("regularised",),
         drives=("free", "prescribed"), couplings=("staggered",),
-        options=("dt", "slip_sign", "integral", "save_every", "fields", "progress"),
+        options=("dt", "slip_sign", "integral", "save_every", "fields", "progress",
+                 "allow_unstable"),
         adaptive=False),
 }
 
 #: Options of the exact inclusion's runner (IDA with ``friction="switching"``).
 SWITCHING_RUN = "brake_mol.solvers.switching:simulate_switching"
 SWITCHING_OPTIONS = _ADAPTIVE_OPTIONS + ("max_switches", "zeno_window", "zeno_count")
-#: Options of :func:`~brake_mol.simulate` itself (the wheel temperature), for every method.
-WHEEL_OPTIONS = ("wheel", "wheel_coupling", "wheel_mesh", "wheel_resolution", "wheel_dt",
-                 "wheel_integrator", "wheel_basis", "wheel_snapshots")
 
 
 def method_info(method: str) -> MethodInfo:
@@ -182,17 +180,16 @@ def check_capabilities(method: str, scene, coupling: str | None = None) -> Metho
     return info
 
 
-def check_options(method: str, scene, options: dict) -> None:
-    """Refuse options the method does not take, naming them and the valid ones."""
+def check_options(method: str, scene, options: dict) -> dict:
+    """Refuse options the method does not take (naming them, with a close match and the
+    valid ones) and bad values (:mod:`.options`); return them normalised."""
+    from .options import validate
+
     info = method_info(method)
-    valid = SWITCHING_OPTIONS if (method == "ida" and resolve_friction(scene) == "switching") \
-        else info.options
-    unknown = sorted(set(options) - set(valid))
-    if unknown:
-        what = "the exact inclusion (friction='switching')" if valid is SWITCHING_OPTIONS \
-            else f"method {method!r}"
-        raise SceneError(f"option(s) {', '.join(unknown)} not taken by {what}; its options: "
-                         f"{', '.join(valid)} (and {', '.join(WHEEL_OPTIONS)})")
+    switching = method == "ida" and resolve_friction(scene) == "switching"
+    valid = SWITCHING_OPTIONS if switching else info.options
+    what = "the exact inclusion (friction='switching')" if switching else f"method {method!r}"
+    return validate(valid, what, scene, options)
 
 
 def load(path: str) -> Any:

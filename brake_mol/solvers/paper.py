@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from functools import lru_cache
 
 import numba as nb
 import numpy as np
@@ -36,18 +37,50 @@ SLIP_SIGNS = {"kept": 0, "paper": 1}
 
 # Status codes returned by the kernel.
 _OK, _STOPPED, _NONFINITE, _ENERGY = 0, 1, 2, 3
+#: The blow-up watch's factor: a beam holding more than this times the energy put in has an
+#: unstable mode (a stable run holds less than the input: friction dissipates the rest).
+GROWTH = 4.0
+
+
+@lru_cache(maxsize=32)
+def _beam_lambda_max(n_elements: int) -> float:
+    """Largest generalised eigenvalue of K_b v = λ M_b v (≈ 3585.34 n⁴ for Hermite cubics)."""
+    import scipy.sparse.linalg as spl
+
+    beam = BeamFEM(n_elements)
+    return float(spl.eigsh(beam.stiffness.tocsc(), k=1, M=beam.mass.tocsc(), which="LA",
+                           return_eigenvectors=False, tol=1e-10)[0])
+
+
+def stability_limit(scene: Scene) -> float:
+    """The largest Δt at which the scheme is stable on ``scene``'s mesh (friction-free modal
+    analysis, validated in validation/stability_map.md).
+
+    Per beam mode λ of K_b v = λ M_b v the update (4.1)/(4.7) has the amplification matrix
+    with trace (2 + a − b)/(1 + a) and determinant 1/(1 + a), a = Δt d c²λ, b = Δt² c²λ; it
+    is stable while b < 4 + 2a, i.e. Δt < Δt* = d + √(d² + 4/(c²λ_max)): 2d on fine meshes,
+    2/(c√λ_max) without viscosity.
+    """
+    lam = _beam_lambda_max(scene.n_elements)
+    return scene.d + math.sqrt(scene.d ** 2 + 4.0 / (scene.c2 * lam))
 
 
 @nb.njit(cache=True)
 def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alpha,
            delta_w, delta_star, lam, omega0, xi0, stop_omega, sign_mode,
-           save_every, energy_bound, out_s, out_u, out_th, save_fields, prescribed, omega_p):
+           save_every, energy_floor, out_s, out_u, out_th, save_fields, prescribed, omega_p):
     """Run the scheme; returns (status, n_saved, step reached, stop time).
 
     out_s[i, :] = the observation columns (:data:`brake_mol.solution.OBSERVATIONS`): t, ω,
     u(0), θ(0), ξ, p, P_f, s, E_kin, E_strain, W_visc, W_fric, F, W_drive. With
     ``prescribed``, ω_n = omega_p[n] replaces (4.2) and the drive's work
     W_drive += k h F_{n−1} ω_n is summed; there is no stop.
+
+    Blow-up watch: the beam's energy ½vᵀM_b v + ½c²uᵀK_b u can only come from the wheel
+    (½J(ω0² − ω²), or the drive's work): it trips when the beam holds more than
+    :data:`GROWTH` times the energy put in so far plus ``energy_floor`` (the strain energy of
+    the static deflection under the largest friction force, (λ1 max p*)²/(6c²), which a
+    stuck beam may hold) — a mode growing from rounding, not a physical state.
     """
     nb_ = Db.size
     nt = Dt.size
@@ -137,7 +170,9 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
         e_beam = e_kin + e_strain
         if not (math.isfinite(e_beam) and math.isfinite(omega) and math.isfinite(th[0])):
             status = _NONFINITE
-        elif e_beam > energy_bound:
+        elif e_beam > GROWTH * ((w_drive if prescribed else 0.5 * J * (omega0 * omega0
+                                                                        - omega * omega))
+                                + energy_floor):
             status = _ENERGY
         if omega <= stop_omega and status == _OK and not prescribed:
             t_stop = t - k + k * (omega_old - stop_omega) / (omega_old - omega)
@@ -189,7 +224,7 @@ def _record(out_s, out_u, out_th, i, t, omega, u, th, xi, p, pf, s, e_kin, e_str
 
 def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
                    integral: str = "exact", save_every: int | None = None,
-                   fields: bool = True, progress=None) -> Solution:
+                   fields: bool = True, progress=None, allow_unstable: bool = False) -> Solution:
     """Integrate ``scene`` with the paper's fixed-step scheme (4.1)–(4.7).
 
     Parameters
@@ -209,6 +244,9 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         Keep the beam fields u(x,t), θ(x,t) at the saved times.
     progress : ignored
         The whole time loop is one numba call (no progress to show).
+    allow_unstable : bool
+        Run at a Δt at or above :func:`stability_limit` (to watch the blow-up, as the
+        stability map does); refused otherwise.
 
     Returns
     -------
@@ -220,22 +258,24 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         When the beam energy or any state grows beyond a physical bound (the scheme is
         stable only for dt < 2d on fine meshes, SPEC §6).
     """
-    if slip_sign not in SLIP_SIGNS:
-        raise SceneError(f"slip_sign = {slip_sign!r}: must be one of 'kept', 'paper'")
-    if integral not in ("exact", "right"):
-        raise SceneError(f"integral = {integral!r}: must be 'exact' or 'right'")
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0 < dt <= scene.t_end):
-        raise SceneError(f"dt = {dt!r}: valid range (0, t_end = {scene.t_end}]")
     from .base import check_capabilities
+    from .options import check_all
 
     check_capabilities("paper", scene)
+    dt = check_all(scene, dt=dt, slip_sign=slip_sign, integral=integral, save_every=save_every,
+                   fields=fields, allow_unstable=allow_unstable)["dt"]
     wall0 = time.perf_counter()
     nsteps = int(math.ceil(scene.t_end / dt - 1e-9))
     k = scene.t_end / nsteps
+    limit = stability_limit(scene)
+    if k >= limit and not allow_unstable:
+        raise SceneError(
+            f"dt = {dt!r} is at or above the paper scheme's stability limit dt* = {limit:.6g} "
+            f"on this mesh ({scene.n_elements} elements, d = {scene.d:g}, c2 = {scene.c2:g}: "
+            f"dt* = d + sqrt(d^2 + 4/(c2 lambda_max)), 2d on fine meshes); use dt < "
+            f"{limit:.4g}, or allow_unstable=True to watch it blow up")
     if save_every is None:
         save_every = max(1, nsteps // 1000)
-    if not (isinstance(save_every, (int, np.integer)) and save_every >= 1):
-        raise SceneError(f"save_every = {save_every!r}: must be an integer >= 1")
     beam = BeamFEM(scene.n_elements)
     heat = HeatFEM(scene.n_elements)
     Lb, Db = ldl_factor(beam.mass_band + k * scene.d * scene.c2 * beam.stiffness_band)
@@ -252,14 +292,16 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
     prescribed = scene.omega_prescribed is not None
     omega_p = scene.omega_prescribed_at(np.arange(nsteps + 1) * k) if prescribed else \
         np.zeros(1)
-    w_max = float(np.max(omega_p)) if prescribed else scene.omega0
-    energy_bound = 1e3 * (0.5 * scene.J * w_max**2 + 1.0)
+    # the strain energy of the static deflection under the largest friction force λ1 max p*
+    # (what a stuck beam holds); an unstable mode passes it within a few growth periods
+    f_ref = scene.lambda1 * float(np.max(pstar))
+    energy_floor = f_ref * f_ref / (6.0 * scene.c2)
     t_setup = time.perf_counter() - wall0
     status, nsaved, nreached, t_stop = march(
         Lb, Db, beam.stiffness_band, Lt, Dt, heat.mass_band, wint, pstar, k,
         scene.c2, scene.d, scene.h, scene.J, scene.gamma, scene.k_wear, scene.alpha_eff,
         scene.delta_w_eff, scene.delta_star, lam, scene.omega0, scene.xi0,
-        scene.stop_omega, SLIP_SIGNS[slip_sign], int(save_every), energy_bound, out_s, out_u,
+        scene.stop_omega, SLIP_SIGNS[slip_sign], int(save_every), energy_floor, out_s, out_u,
         out_th, fields, prescribed, np.asarray(omega_p, dtype=float))
     wall = time.perf_counter() - wall0
     S = out_s[:nsaved]
@@ -267,11 +309,13 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         t_fail, om = S[-1, 0], S[-1, 1]
         e_beam = S[-1, 8] + S[-1, 9]
         what = ("a state became non-finite" if status == _NONFINITE else
-                f"beam energy grew to {e_beam:.3g} (bound {energy_bound:.3g})")
+                f"beam energy grew to {e_beam:.3g}, more than {GROWTH:g}x the energy put in")
         raise InstabilityError(
             f"paper scheme unstable at t = {t_fail:.6g} (step {nreached}, dt = {k:.3g}, "
-            f"omega = {om:.6g}): {what}, tip u = {S[-1, 2]:.3g}. The scheme needs dt < 2d = "
-            f"{2 * scene.d:.3g} on fine meshes; reduce dt", t=t_fail, omega=om, step=k)
+            f"omega = {om:.6g}): {what}, tip u = {S[-1, 2]:.3g}. The scheme needs dt < dt* = "
+            f"{limit:.4g} on this mesh (dt < 2d on fine meshes)" +
+            ("" if k >= limit else "; it went unstable below dt*, through the friction terms: "
+             "reduce dt"), t=t_fail, omega=om, step=k)
     return Solution.from_observations(
         scene, "paper", S, energy=True,
         fields=(S[:, 0].copy(), out_u[:nsaved].copy(), out_th[:nsaved].copy()) if fields

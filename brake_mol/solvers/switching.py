@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..contact import KIND_FIXED_SIGN
-from ..errors import SceneError, SolverError
+from ..errors import SolverError
 from ..physics import contact_pressure, hardness, mu_law_value
 from ..solution import OBSERVATIONS, Solution
 
@@ -287,8 +287,13 @@ def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, 
         ``"stick"``), ``stick_force`` (the friction force on the beam, σ(t), on ``t``) and
         ``stats["switches"]``, ``stats["restart_time"]``.
     """
-    if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol <= 1e-2):
-        raise SceneError(f"rtol = {rtol!r}: valid range [1e-13, 1e-2]")
+    from .options import check_all
+
+    v = check_all(scene, rtol=rtol, atol=atol, t_eval=t_eval, fields=fields, energy=energy,
+                  max_steps=max_steps, max_switches=max_switches, zeno_window=zeno_window,
+                  zeno_count=zeno_count, max_step=max_step, max_order=max_order,
+                  n_field_times=n_field_times, progress=progress)
+    rtol, atol, t_eval = v["rtol"], v["atol"], v["t_eval"]
     wall0 = time.perf_counter()
     system = SwitchingSystem(scene, energy=energy)
     solver = system.make_solver(rtol=rtol, atol=atol, linsolver="band", max_step=max_step,

@@ -1,0 +1,256 @@
+"""The options of the methods and of :func:`~brake_mol.simulate`, declared once with their
+valid values.
+
+:func:`validate` checks a call's options before any work: an unknown name is refused with a
+close-match suggestion and the list of the method's options (from the registry,
+:mod:`.base`), a bad value with one line naming the option, the value and the valid range
+or choices. The runners' keyword defaults are the defaults (:func:`defaults` reads them).
+"""
+from __future__ import annotations
+
+import difflib
+import inspect
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import SceneError
+
+__all__ = ["OptionSpec", "OPTIONS", "validate", "check_value", "check_all", "defaults"]
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """One option: what it is and what values it takes.
+
+    Attributes
+    ----------
+    name, meaning : str
+    check : callable
+        ``check(value, scene) -> value`` (normalised) or raises :class:`SceneError`.
+    """
+
+    name: str
+    meaning: str
+    check: Callable[[Any, Any], Any]
+
+
+def _fail(name: str, value: Any, valid: str) -> None:
+    raise SceneError(f"{name} = {value!r}: {valid}")
+
+
+def _real(name, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, none=False,
+          text=None):
+    def check(value, scene):
+        if value is None and none:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
+                                                             np.floating)):
+            _fail(name, value, text or _range(lo, hi, lo_open, hi_open, none))
+        v = float(value)
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and \
+            (v < hi if hi_open else v <= hi)
+        if not ok:
+            _fail(name, value, text or _range(lo, hi, lo_open, hi_open, none))
+        return v
+    return check
+
+
+def _range(lo, hi, lo_open, hi_open, none) -> str:
+    if hi == math.inf:
+        r = f"must be a finite number {'>' if lo_open else '>='} {lo:g}"
+    else:
+        r = f"valid range {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    return r + (" (or None)" if none else "")
+
+
+def _integer(name, lo, hi=None):
+    def check(value, scene):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo \
+                or (hi is not None and value > hi):
+            _fail(name, value, f"must be an integer {'in [%d, %d]' % (lo, hi) if hi else '>= %d' % lo}")
+        return int(value)
+    return check
+
+
+def _choice(name, choices):
+    def check(value, scene):
+        if not isinstance(value, str) or value not in choices:
+            _fail(name, value, f"must be one of {', '.join(map(repr, choices))}")
+        return value
+    return check
+
+
+def _flag(name):
+    def check(value, scene):
+        if not isinstance(value, (bool, np.bool_)):
+            _fail(name, value, "must be True or False")
+        return bool(value)
+    return check
+
+
+def _t_eval(value, scene):
+    if value is None:
+        return None
+    try:
+        t = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        _fail("t_eval", value, "must be a sequence of times")
+    if t.ndim != 1 or t.size < 1:
+        raise SceneError(f"t_eval: must be a non-empty 1-D sequence of times, got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise SceneError(f"t_eval: every time must be finite, got {t[~np.isfinite(t)][0]!r}")
+    if np.any(np.diff(t) <= 0):
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise SceneError(f"t_eval: times must be strictly increasing, got {t[k]!r} then "
+                         f"{t[k + 1]!r}")
+    if t[0] < 0 or t[-1] > scene.t_end:
+        raise SceneError(f"t_eval: times must lie in [0, t_end = {scene.t_end:g}], got "
+                         f"[{t[0]:g}, {t[-1]:g}]")
+    if t[-1] <= 0:
+        raise SceneError("t_eval: must hold a time > 0 (0 alone is the initial state)")
+    return t
+
+
+def _atol(value, scene):
+    v = _real("atol", 0.0, 1.0, lo_open=True, hi_open=True, none=True,
+              text="must be a number in (0, 1) (or None: rtol x each unknown's typical "
+                   "size); above 1 it controls nothing, the unknowns are O(0.01-10)")(value, scene)
+    return v
+
+
+def _dt(value, scene):
+    return _real("dt", 0.0, scene.t_end, lo_open=True,
+                 text=f"valid range (0, t_end = {scene.t_end:g}]")(value, scene)
+
+
+def _progress(value, scene):
+    if value is None or isinstance(value, bool) or hasattr(value, "update"):
+        return value
+    _fail("progress", value, "must be True, False, None or a brake_mol.progress.Progress")
+
+
+def _callable(name):
+    def check(value, scene):
+        if value is not None and not callable(value):
+            _fail(name, value, "must be callable")
+        return value
+    return check
+
+
+def _snapshots(value, scene):
+    if value is None or (isinstance(value, str) and value == "auto"):
+        return value
+    try:
+        t = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        _fail("wheel_snapshots", value, "must be 'auto', None or a sequence of times")
+    if not (np.all(np.isfinite(t)) and np.all((t >= 0) & (t <= scene.t_end))):
+        raise SceneError(f"wheel_snapshots: times must lie in [0, t_end = {scene.t_end:g}]")
+    return value
+
+
+def _wheel_mesh(value, scene):
+    if value is None:
+        return None
+    from ..wheel import WheelMesh
+
+    if not isinstance(value, WheelMesh):
+        _fail("wheel_mesh", value, "must be a brake_mol.wheel.WheelMesh")
+    return value
+
+
+_SPECS = [
+    OptionSpec("rtol", "relative tolerance of the adaptive methods",
+               _real("rtol", 1e-13, 1e-2)),
+    OptionSpec("atol", "absolute tolerance of every unknown (None: rtol x its typical size)",
+               _atol),
+    OptionSpec("t_eval", "output times (interpolated; default every step)", _t_eval),
+    OptionSpec("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields")),
+    OptionSpec("energy", "carry the work quadratures of the energy balance",
+               _flag("energy")),
+    OptionSpec("linsolver", "IDA's linear solver", _choice("linsolver",
+                                                           ("auto", "band", "sparse", "gmres"))),
+    OptionSpec("max_steps", "internal steps allowed", _integer("max_steps", 1)),
+    OptionSpec("max_step", "largest step (0: unbounded)", _real("max_step", 0.0)),
+    OptionSpec("first_step", "first step (0: automatic)", _real("first_step", 0.0)),
+    OptionSpec("max_order", "highest BDF order", _integer("max_order", 1, 5)),
+    OptionSpec("n_field_times", "field snapshots when saving every step",
+               _integer("n_field_times", 2)),
+    OptionSpec("progress", "report t, omega and steps on stderr", _progress),
+    OptionSpec("system_factory", "a replacement system (the monolithic coupling)",
+               _callable("system_factory")),
+    OptionSpec("max_switches", "stick/slip switches allowed", _integer("max_switches", 1)),
+    OptionSpec("zeno_window", "Zeno guard: a switch this soon after the last one counts",
+               _real("zeno_window", 0.0, lo_open=True)),
+    OptionSpec("zeno_count", "Zeno guard: this many counted switches raise",
+               _integer("zeno_count", 1)),
+    OptionSpec("dt", "time step of the paper's scheme", _dt),
+    OptionSpec("slip_sign", "the paper scheme's friction direction",
+               _choice("slip_sign", ("kept", "paper"))),
+    OptionSpec("integral", "the paper scheme's integral of theta",
+               _choice("integral", ("exact", "right"))),
+    OptionSpec("save_every", "the paper scheme saves every this many steps",
+               lambda v, s: None if v is None else _integer("save_every", 1)(v, s)),
+    OptionSpec("allow_unstable", "run the paper scheme at a step above its stability limit",
+               _flag("allow_unstable")),
+    OptionSpec("wheel", "compute the wheel temperature of scene.wheel_model", _flag("wheel")),
+    OptionSpec("wheel_coupling", "the wheel field's coupling",
+               _choice("wheel_coupling", ("staggered", "monolithic"))),
+    OptionSpec("wheel_mesh", "the wheel field's mesh", _wheel_mesh),
+    OptionSpec("wheel_resolution", "elements per patch radius over the swept band",
+               lambda v, s: None if v is None else _real("wheel_resolution", 0.0,
+                                                         lo_open=True)(v, s)),
+    OptionSpec("wheel_dt", "the staggered field's output/time step",
+               lambda v, s: None if v is None else _real("wheel_dt", 0.0, lo_open=True)(v, s)),
+    OptionSpec("wheel_integrator", "the staggered field's integrator",
+               lambda v, s: None if v is None else _choice("wheel_integrator",
+                                                           ("modal", "bdf2"))(v, s)),
+    OptionSpec("wheel_basis", "the monolithic field's basis",
+               _choice("wheel_basis", ("modal", "nodal"))),
+    OptionSpec("wheel_snapshots", "times of the face snapshots ('auto': four)", _snapshots),
+]
+#: Every option, by name.
+OPTIONS: dict[str, OptionSpec] = {s.name: s for s in _SPECS}
+#: The options of :func:`~brake_mol.simulate` itself, for every method (the wheel).
+WHEEL_OPTIONS = ("wheel", "wheel_coupling", "wheel_mesh", "wheel_resolution", "wheel_dt",
+                 "wheel_integrator", "wheel_basis", "wheel_snapshots")
+
+
+def check_value(name: str, value: Any, scene) -> Any:
+    """One option's value, checked (and normalised)."""
+    return OPTIONS[name].check(value, scene)
+
+
+def check_all(scene, **values: Any) -> dict:
+    """Every given option's value checked and normalised (a runner's own arguments)."""
+    return {k: check_value(k, v, scene) for k, v in values.items()}
+
+
+def validate(valid: tuple[str, ...], what: str, scene, options: dict) -> dict:
+    """Check ``options`` against the names ``valid`` (those of ``what``, e.g. "method 'ida'")
+    and each value against its declaration; return the normalised options.
+
+    Wheel options need a wheel: with ``scene.wheel_model = "none"`` they are refused.
+    """
+    names = tuple(valid) + WHEEL_OPTIONS
+    for key in options:
+        if key not in names:
+            near = difflib.get_close_matches(key, names, n=1)
+            hint = f" — did you mean {near[0]!r}?" if near else ""
+            raise SceneError(f"option {key!r} is not taken by {what}{hint}; its options: "
+                             f"{', '.join(valid)} (and {', '.join(WHEEL_OPTIONS)})")
+    if scene.wheel_model == "none":
+        given = [k for k in options if k in WHEEL_OPTIONS and k != "wheel"]
+        if given:
+            raise SceneError(f"{given[0]}: scene.wheel_model is 'none' (no wheel temperature "
+                             "to compute); set wheel_model = 'lumped' or 'field', or drop it")
+    return {k: check_value(k, v, scene) for k, v in options.items()}
+
+
+def defaults(fn: Callable) -> dict:
+    """The keyword defaults of a runner (the one place they are stated)."""
+    return {k: p.default for k, p in inspect.signature(fn).parameters.items()
+            if p.default is not inspect.Parameter.empty}

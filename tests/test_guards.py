@@ -1,0 +1,146 @@
+"""Bad options, user code and extreme scenes are refused in one line naming the input; a run
+judges its own energy balance."""
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import brake_mol as bm
+
+SCENE = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.3, friction="regularised")
+
+
+def _one_line(exc_info, *names):
+    text = str(exc_info.value)
+    assert "\n" not in text
+    for name in names:
+        assert name in text, (name, text)
+    return text
+
+
+@pytest.mark.parametrize("method, options, names", [
+    ("ida", {"rtol": 0.0}, ["rtol = 0.0", "[1e-13, 0.01]"]),
+    ("ida", {"rtol": float("nan")}, ["rtol = nan"]),
+    ("ida", {"rtol": "1e-6"}, ["rtol = '1e-6'"]),
+    ("cvode", {"atol": 1e300}, ["atol = 1e+300", "(0, 1)"]),
+    ("ida", {"atol": -1.0}, ["atol = -1.0"]),
+    ("ida", {"t_eval": [0.1, float("nan")]}, ["t_eval", "finite"]),
+    ("ida", {"t_eval": [0.2, 0.1]}, ["t_eval", "increasing"]),
+    ("ida", {"t_eval": [0.1, 5.0]}, ["t_eval", "t_end = 0.3"]),
+    ("ida", {"t_eval": []}, ["t_eval", "non-empty"]),
+    ("ida", {"max_steps": 0}, ["max_steps = 0", "integer >= 1"]),
+    ("ida", {"max_steps": 2.5}, ["max_steps = 2.5"]),
+    ("ida", {"max_order": 9}, ["max_order = 9", "[1, 5]"]),
+    ("ida", {"linsolver": "foo"}, ["linsolver = 'foo'", "'band'"]),
+    ("ida", {"max_step": -1.0}, ["max_step = -1.0"]),
+    ("paper", {"dt": 0.0}, ["dt = 0.0", "t_end = 0.3"]),
+    ("paper", {"save_every": 0}, ["save_every = 0"]),
+    ("paper", {"slip_sign": "always"}, ["slip_sign = 'always'", "'kept'"]),
+    ("ida", {"rtoll": 1e-6}, ["'rtoll'", "did you mean 'rtol'"]),
+    ("ida", {"dt": 1e-3}, ["'dt'", "method 'ida'"]),
+    ("paper", {"rtol": 1e-6}, ["'rtol'", "method 'paper'"]),
+    ("ida", {"wheel_coupling": "monolithic"}, ["wheel_coupling", "wheel_model is 'none'"]),
+    ("ida", {"wheel_dt": 0.01}, ["wheel_dt", "wheel_model is 'none'"]),
+])
+def test_bad_options_refused_up_front(method, options, names):
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE, method, **options)
+    _one_line(info, *names)
+
+
+def test_switching_takes_its_own_options_only():
+    sw = SCENE.replace(friction="switching")
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(sw, "ida", linsolver="band")
+    _one_line(info, "linsolver", "exact inclusion")
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(sw, "ida", zeno_count=0)
+    _one_line(info, "zeno_count = 0")
+
+
+@pytest.mark.parametrize("method", ["ida", "cvode", "paper"])
+@pytest.mark.parametrize("law, names", [
+    (lambda s, th: 0.3 - s, ["friction_law 'bad'", "mu = ", "|s| = ", "theta_tip = "]),
+    (lambda s, th: math.nan, ["friction_law 'bad'", "mu = nan"]),
+    (lambda s, th: 1.0 / 0.0, ["friction_law 'bad'", "ZeroDivisionError"]),
+    (lambda s, th: [s], ["friction_law 'bad'", "not a float"]),
+])
+def test_bad_friction_laws_named_with_where(method, law, names):
+    scene = SCENE.replace(friction_law=bm.FrictionLaw(law, name="bad"))
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(scene, method)
+    _one_line(info, *names)
+
+
+def test_friction_law_numba_cannot_compile_is_one_line():
+    import fractions
+
+    law = bm.FrictionLaw(lambda s, th: float(fractions.Fraction(1, 3)), name="fractions")
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE.replace(friction_law=law), "ida")
+    _one_line(info, "friction_law 'fractions'", "numba cannot compile mu")
+
+
+def test_p_star_callable_errors_name_p_star_and_t():
+    def table(t):
+        if t > 0.1:
+            raise KeyError("beyond the measured table")
+        return 100.0
+
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE.replace(p_star=table), "ida")
+    text = _one_line(info, "p_star(", "KeyError")
+    assert float(text.split("p_star(")[1].split(")")[0]) > 0.1
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE.replace(p_star=lambda t: -1.0), "paper")
+    _one_line(info, "p_star(0.0) = -1.0", ">= 0")
+
+
+@pytest.mark.parametrize("changes, names", [
+    ({"c2": 1e300}, ["c2 = 1e+300", "first period"]),
+    ({"p_star": 1e300}, ["p_star = 1e+300", "stopping time"]),
+    ({"J": 1e-300}, ["J = 1e-300"]),
+    ({"eps": 1e-300}, ["eps = 1e-300"]),
+    ({"d": 1e300}, ["d = 1e+300"]),
+    ({"k_beam": 1e300}, ["k_beam = 1e+300"]),
+    ({"h": 1e-300}, ["h = 1e-300"]),
+])
+def test_extreme_scenes_refused_naming_the_input(changes, names):
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE.replace(**changes), "ida")
+    _one_line(info, *names)
+
+
+def test_eps_is_not_judged_where_it_is_not_used():
+    """The paper's scheme and the exact inclusion have no ε: a tiny one does not stop them."""
+    tiny = SCENE.replace(eps=1e-300)
+    bm.simulate(tiny.replace(friction="switching"), "ida")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bm.EnergyBalanceWarning)
+        bm.simulate(tiny, "paper")
+
+
+def test_every_run_judges_its_energy_balance():
+    """IDA holds the balance to ~rtol: no warning; the paper scheme is off by ~0.2 at
+    dt = 1e-3 (its explicit friction): the Solution and a warning say so."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", bm.EnergyBalanceWarning)
+        good = bm.simulate(SCENE, "ida", rtol=1e-7)
+    assert good.warnings == [] and good.relative_energy_mismatch() < 1e-4
+    with pytest.warns(bm.EnergyBalanceWarning, match="energy balance off by"):
+        bad = bm.simulate(SCENE.replace(t_end=1.0), "paper")
+    assert bad.relative_energy_mismatch() > bm.solution.ENERGY_TOLERANCE
+    assert len(bad.warnings) == 1 and "WARNING: energy balance" in bad.message
+    assert "ABOVE the threshold" in bad.summary()
+    # no energy rows, nothing to judge
+    quiet = bm.simulate(SCENE, "ida", energy=False)
+    assert quiet.warnings == [] and quiet.energy == {}
+
+
+def test_valid_extremes_still_run():
+    """Large but resolvable numbers run and keep the balance (measured at rtol 1e-8: 5e-10,
+    9e-7, 2e-7, 2e-7; a sharp ε = 1e-6 at rtol 1e-6 is off by 5e-3, under the threshold)."""
+    for changes in ({"c2": 1e8}, {"p_star": 1e4}, {"J": 1e-3}, {"eps": 1e-6}):
+        sol = bm.simulate(SCENE.replace(**changes), "ida", rtol=1e-8)
+        assert np.all(np.isfinite(sol.omega)) and sol.relative_energy_mismatch() < 1e-5
