@@ -1,34 +1,43 @@
 """Parameter sweeps of the stopping time (the paper's Figures 9 and 10), resumable.
 
 >>> res = bm.sweep(bm.Scene.paper_example(3), "p_star", np.linspace(10, 500, 200),
-...                workers=2, out="fig9.csv")
+...                workers=2, out="fig9.csv", rtol=1e-7)
 >>> res.values, res.stop_times, res.errors
 
 Every point's result or failure is kept. With ``out``, each finished point is appended to the
-CSV file at once, and a rerun with the same file skips the points it already holds, so a
-killed sweep resumes where it stopped and nothing finished is recomputed or lost.
+CSV file at once (flushed and fsynced), so a killed sweep loses at most the points it was
+computing, and a rerun with the same file resumes where it stopped.
+
+The file (fingerprint, format, loaders) is :mod:`brake_mol.sweep_file`; the worker processes
+:mod:`brake_mol.sweep_workers`.
 """
 from __future__ import annotations
 
-import csv
 import math
 import os
 import sys
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, TextIO
 
 import numpy as np
 
 from .errors import SceneError
 from .scene import Scene
+from .sweep_file import (FORMAT, SweepFile, check_file, digest, file_columns, file_text,
+                         header_lines, read_sweep_file, row_text, sweep_description,
+                         sweep_fingerprint, write_atomic)
+from .sweep_workers import init_worker, run_point, stop_workers
 
-__all__ = ["sweep", "SweepResult"]
+__all__ = ["sweep", "SweepResult", "sweep_fingerprint", "sweep_description", "read_sweep_file",
+           "SweepFile", "FORMAT"]
 
-_FIELDS = ("value", "stop_time", "error", "wall_time")
-_BARS = ("stop_time_error", "near_jump")
+_LOG_INTERVAL = 10.0  # s between progress lines when stderr is not a terminal
+_TTY_INTERVAL = 0.2   # s between redraws of the bar on a terminal
+_ON_MISMATCH = ("error", "overwrite")
 
 
 @dataclass
@@ -45,9 +54,17 @@ class SweepResult:
         T* per value: ``math.inf`` where the wheel did not stop by t_end, NaN where the run
         failed.
     errors : list of str
-        The failure message per value ('' where the run succeeded).
+        The failure message per value ('' where the run succeeded), as the file stores it
+        (one line; ``,`` → ``;``, ``"`` → ``'``, ``#`` → ``No.``).
     wall_times : ndarray
         Seconds per point.
+    meta : dict
+        ``method``, ``options``, ``workers``, ``wall_time`` (s, this call), ``computed``
+        (points computed by this call), ``retried`` (of those, failed points of the file
+        recomputed), ``from_file`` (points taken from ``out``), ``dropped_lines`` (cut or
+        malformed lines of ``out``), ``fingerprint`` and ``description``
+        (:func:`sweep_fingerprint`, :func:`sweep_description`; None for a scene holding
+        Python code), ``out`` (the file, or None).
     stop_time_errors : ndarray or None
         With ``error_bars=True``: the error bar of each T*
         (:func:`~brake_mol.stopping_time_estimate`); NaN where the point failed.
@@ -69,85 +86,81 @@ class SweepResult:
         return np.array([bool(e) for e in self.errors])
 
     def to_csv(self, path: str | Path | None = None) -> str:
-        """The table as CSV text (written to ``path`` when given)."""
+        """The table as CSV text in the sweep file format (written to ``path`` when given).
+
+        One row per distinct value, in the order of :attr:`values`. With a fingerprint in
+        :attr:`meta` the header lines are written too, so the file can be given to
+        :func:`sweep` as ``out`` to extend or resume this sweep.
+        """
         bars = self.stop_time_errors is not None
-        lines = [",".join((self.param,) + _FIELDS[1:] + (_BARS if bars else ()))]
-        for i, (v, T, e, w) in enumerate(zip(self.values, self.stop_times, self.errors,
-                                             self.wall_times)):
-            extra = (float(self.stop_time_errors[i]), bool(self.near_jump[i])) if bars else ()
-            lines.append(_row(v, T, e, w, *extra))
-        text = "\n".join(lines) + "\n"
+        rows: dict[float, tuple] = {}
+        for i, v in enumerate(self.values.tolist()):
+            if float(v) not in rows:
+                extra = (float(self.stop_time_errors[i]), bool(self.near_jump[i])) if bars else ()
+                rows[float(v)] = (float(self.stop_times[i]), self.errors[i],
+                                  float(self.wall_times[i])) + extra
+        desc, fp = self.meta.get("description"), self.meta.get("fingerprint")
+        header = header_lines(desc, fp) if desc and fp else []
+        text = file_text(file_columns(self.param, bars), header, rows.items())
         if path is not None:
             Path(path).write_text(text)
         return text
 
 
-def _row(v, T, e, w, *bars) -> str:
-    err = (e or "").replace("\n", " ").replace('"', "'")
-    extra = "".join(f",{float(b)!r}" if not isinstance(b, bool) else f",{int(b)}"
-                    for b in bars)
-    return f"{float(v)!r},{float(T)!r},\"{err}\",{float(w)!r}{extra}"
+# ---------------------------------------------------------------------------- points
 
 
-def _point(scene: Scene, param: str, value: float, method: str, options: dict,
-           error_bars: bool = False):
-    """(value, T*, error message, wall time[, error bar, near_jump]) of one point."""
-    from .solvers import stopping_time
+class _Progress:
+    """A bar rewritten in place on a terminal; a plain line per interval otherwise."""
 
-    t0 = time.perf_counter()
-    try:
-        if error_bars:
-            from .estimate import stopping_time_estimate
+    def __init__(self, param: str, total: int, stream: TextIO | None = None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty()) if callable(isatty) else False
+        self.param, self.total = param, total
+        self.t0 = time.perf_counter()
+        self._last = -math.inf if self.tty else self.t0  # a bar at once, a log line per interval
+        self._drawn = False
 
-            est = stopping_time_estimate(scene.replace(**{param: value}), method=method,
-                                         **options)
-            return (value, est.value, "", time.perf_counter() - t0, est.error,
-                    bool(est.near_jump))
-        T = stopping_time(scene.replace(**{param: value}), method=method, **options)
-        return value, T, "", time.perf_counter() - t0
-    except Exception as exc:  # noqa: BLE001 - the failure is the result of this point
-        fail = (value, math.nan, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
-        return fail + ((math.nan, False) if error_bars else ())
+    def line(self, text: str) -> None:
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def update(self, n: int, failed: int) -> None:
+        now = time.perf_counter()
+        final = n >= self.total
+        if not final and now - self._last < (_TTY_INTERVAL if self.tty else _LOG_INTERVAL):
+            return
+        self._last = now
+        el = now - self.t0
+        eta = "" if final else f" eta {el / n * (self.total - n):.0f} s" if n else " eta ?"
+        if self.tty:
+            k = int(20 * n / self.total) if self.total else 20
+            self.stream.write(f"\rsweep {self.param} [{'#' * k}{'.' * (20 - k)}] "
+                              f"{n}/{self.total} {failed} failed {el:.1f} s{eta}\033[K")
+            self._drawn = True
+            if final:
+                self.stream.write("\n")
+                self._drawn = False
+            self.stream.flush()
+        else:
+            self.line(f"sweep {self.param}: {n}/{self.total} computed, {failed} failed, "
+                      f"{el:.1f} s" + eta.replace(" eta", ", eta"))
+
+    def close(self) -> None:
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
 
 
-def _warm(scene: Scene, method: str, options: dict) -> None:
-    """Load the compiled kernels in a worker before the first real point."""
-    from .solvers import stopping_time
-
-    try:
-        stopping_time(scene.replace(t_end=min(scene.t_end, 1e-3)), method=method, **options)
-    except Exception:  # noqa: BLE001 - a real point will report it
-        pass
-
-
-def _read_done(path: Path, param: str, error_bars: bool = False) -> dict[float, tuple]:
-    done: dict[float, tuple] = {}
-    if not path.exists() or path.stat().st_size == 0:
-        return done
-    width = len(_FIELDS) + (len(_BARS) if error_bars else 0)
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if not header or header[0] != param:
-            raise SceneError(f"{path}: holds a sweep of {header[0] if header else '?'!r}, "
-                             f"not {param!r}; use another file")
-        if len(header) != width:
-            raise SceneError(f"{path}: holds a sweep {'without' if error_bars else 'with'} "
-                             "error bars; use another file")
-        for row in reader:
-            if len(row) != width:
-                continue  # a line cut off by a kill: that point is recomputed
-            try:
-                extra = ((float(row[4]), row[5] == "1") if error_bars else ())
-                done[float(row[0])] = (float(row[1]), row[2], float(row[3])) + extra
-            except ValueError:
-                continue
-    return done
+# ---------------------------------------------------------------------------- sweep
 
 
 def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida", *,
           workers: int = 1, out: str | Path | None = None, progress: bool = True,
-          error_bars: bool = False, **options: Any) -> SweepResult:
+          error_bars: bool = False, on_mismatch: str = "error", retry_failed: bool = True,
+          **options: Any) -> SweepResult:
     """T* for ``scene`` with ``param`` set to each of ``values``.
 
     Parameters
@@ -159,14 +172,33 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     method : str
         Passed to :func:`stopping_time` with ``options`` (e.g. ``rtol``).
     workers : int
-        Processes (1: in this process).
+        Processes (1: in this process). They die with this process, even if it is SIGKILLed.
     out : path, optional
-        CSV file appended to as points finish; points already in it are not recomputed.
+        CSV file (format: see :mod:`brake_mol.sweep_file`) appended to as points finish; the
+        points it already holds for this sweep (same :func:`sweep_fingerprint`) are not
+        recomputed. At the end it is rewritten atomically, one row per value, in the order
+        of ``values`` (other values it held follow). Not possible for a scene holding Python
+        code (a function ``p_star``, a ``friction_law``): :class:`SceneError`.
     progress : bool
-        A one-line progress report on stderr.
+        Progress on stderr: a bar on a terminal, a line every 10 s otherwise.
     error_bars : bool
         Each point is a :func:`~brake_mol.stopping_time_estimate` (4–6 runs): the result
         carries ``stop_time_errors`` and ``near_jump``.
+    on_mismatch : {"error", "overwrite"}
+        When ``out`` holds another sweep (another scene, parameter, method, options,
+        error_bars or brake_mol version), a file without fingerprint (an older brake_mol's)
+        or not a sweep file at all: ``"error"`` (default) raises :class:`SceneError` naming
+        the file and what differs and leaves the file alone; ``"overwrite"`` replaces it by
+        this sweep's file (its old points are lost). A file of this sweep is resumed either
+        way.
+    retry_failed : bool
+        Recompute the points the file holds as failed (default); False keeps them.
+
+    Warns
+    -----
+    RuntimeWarning
+        When ``out`` has cut or malformed lines (a kill while writing): they are dropped and
+        their points recomputed.
     """
     if param not in {f for f in Scene.__dataclass_fields__} or param == "friction_law":
         raise SceneError(f"sweep: unknown scene field {param!r}")
@@ -175,6 +207,9 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
         raise SceneError("sweep: values must be a non-empty 1-D sequence of finite numbers")
     if not (isinstance(workers, int) and workers >= 1):
         raise SceneError(f"sweep: workers = {workers!r}: must be an integer >= 1")
+    if on_mismatch not in _ON_MISMATCH:
+        raise SceneError(f"sweep: on_mismatch = {on_mismatch!r}: must be 'error' or "
+                         "'overwrite'")
     scene.replace(**{param: float(values[0])})  # validate the field and a value up front
     if scene.omega_prescribed is not None:
         raise SceneError("sweep: omega_prescribed is set: a driven wheel does not stop, so it "
@@ -187,63 +222,108 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     if not error_bars:
         check_options(method, query, options)
     path = Path(out) if out is not None else None
-    done = _read_done(path, param, error_bars) if path is not None else {}
-    todo = [float(v) for v in dict.fromkeys(values.tolist()) if float(v) not in done]
-    fh = None
+    try:
+        description = sweep_description(scene, param, method, options, error_bars)
+    except SceneError:
+        if path is not None:
+            raise
+        description = None
+    fingerprint = digest(description) if description is not None else None
+    columns = file_columns(param, error_bars)
+    header = header_lines(description, fingerprint) if description is not None else []
+
+    done: dict[float, tuple] = {}  # value -> row, the file's content in its order
+    dropped: list[tuple[int, str]] = []
+    dirty = False  # the file's text is not what its rows would write
     if path is not None:
-        new = not path.exists() or path.stat().st_size == 0
-        if not new:  # a kill may have cut the last line: start on a fresh one
-            with open(path, "rb") as chk:
-                chk.seek(-1, os.SEEK_END)
-                cut = chk.read(1) != b"\n"
-        fh = open(path, "a", newline="")
-        if not new and cut:
-            fh.write("\n")
-        if new:
-            fh.write(",".join((param,) + _FIELDS[1:] + (_BARS if error_bars else ()))
-                     + "\n")
-            fh.flush()
+        f = read_sweep_file(path) if path.exists() else None
+        if f is not None and f.columns:
+            try:
+                check_file(path, f, description, fingerprint)
+            except SceneError:
+                if on_mismatch == "error":
+                    raise
+                f = None  # overwrite: a fresh file
+            else:
+                done, dropped = dict(f.rows), f.dropped
+                dirty = not f.clean
+                if dropped:
+                    shown = "; ".join(f"line {n}: {why}" for n, why in dropped[:3])
+                    more = f"; and {len(dropped) - 3} more" if len(dropped) > 3 else ""
+                    warnings.warn(f"{path}: dropped {len(dropped)} cut or malformed line(s) "
+                                  f"({shown}{more}); their points are recomputed",
+                                  RuntimeWarning, stacklevel=2)
+        if f is None or not f.columns or dirty:  # a fresh or cleaned file before appending
+            write_atomic(path, file_text(columns, header, done.items()))
+    distinct = [float(v) for v in dict.fromkeys(values.tolist())]
+    todo = [v for v in distinct if v not in done or (retry_failed and done[v][1])]
+    n_retried = sum(1 for v in todo if v in done)
+    n_from_file = len(distinct) - len(todo)
+
     t_start = time.perf_counter()
     n_total, n_done, n_failed = len(todo), 0, 0
-    tty = sys.stderr.isatty()  # a rewritten line on a terminal, a line per 10 s in a log
-    last_line = [0.0]
+    bar = _Progress(param, n_total) if progress else None
+    if bar is not None:
+        plan = f"{n_total} to compute" + (f" ({n_retried} failed ones again)" if n_retried
+                                            else "")
+        if path is not None:
+            plan = f"{n_from_file} from {path}, {plan}"
+        if workers > 1 and n_total > 1:
+            plan += f" on {min(workers, n_total)} workers"
+        bar.line(f"sweep {param}: {len(distinct)} points, {plan}")
+    fh = open(path, "a", newline="", encoding="utf-8") if path is not None and todo else None
 
     def record(res):
         nonlocal n_done, n_failed
-        v, T, e, w = res[:4]
-        done[v] = tuple(res[1:])
+        v, row = float(res[0]), tuple(res[1:])
+        done.pop(v, None)  # a retried point's row supersedes the old one
+        done[v] = row
         n_done += 1
-        n_failed += bool(e)
+        n_failed += bool(row[1])
         if fh is not None:
-            fh.write(_row(*res) + "\n")
+            fh.write(row_text(v, row) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
-        if progress:
-            el = time.perf_counter() - t_start
-            text = f"sweep {param}: {n_done}/{n_total} ({n_failed} failed) {el:.1f} s"
-            if tty:
-                sys.stderr.write("\r" + text)
-            elif el - last_line[0] >= 10.0 or n_done == n_total:
-                last_line[0] = el
-                sys.stderr.write(text + "\n")
-            sys.stderr.flush()
+        if bar is not None:
+            bar.update(n_done, n_failed)
 
+    ok = False
     try:
         if workers == 1 or len(todo) <= 1:
             for v in todo:
-                record(_point(scene, param, v, method, options, error_bars))
+                record(run_point(scene, param, v, method, options, error_bars))
         else:
-            with ProcessPoolExecutor(max_workers=workers, initializer=_warm,
-                                     initargs=(scene, method, options)) as pool:
-                futures = [pool.submit(_point, scene, param, v, method, options, error_bars)
+            pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)),
+                                       initializer=init_worker,
+                                       initargs=(os.getpid(), scene, method, options))
+            futures = []
+            try:
+                futures = [pool.submit(run_point, scene, param, v, method, options, error_bars)
                            for v in todo]
                 for fut in as_completed(futures):
                     record(fut.result())
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                stop_workers(pool)
+                raise
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
+        ok = True
     finally:
         if fh is not None:
             fh.close()
-        if progress and n_total and tty:
-            sys.stderr.write("\n")
+        if bar is not None:
+            bar.close()
+        if path is not None and (n_done or dirty):
+            # one row per value, this sweep's values in their order, then the file's others
+            wanted = set(distinct)
+            order = [v for v in distinct if v in done] + [v for v in done if v not in wanted]
+            try:
+                write_atomic(path, file_text(columns, header, ((v, done[v]) for v in order)))
+            except OSError:
+                if ok:
+                    raise  # else the appended file stands; the first error is the one to see
     T = np.array([done[float(v)][0] for v in values])
     errors = [done[float(v)][1] for v in values]
     walls = np.array([done[float(v)][2] for v in values])
@@ -253,4 +333,7 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
                        stop_time_errors=bars, near_jump=near,
                        meta={"method": method, "options": dict(options), "workers": workers,
                              "wall_time": time.perf_counter() - t_start,
-                             "computed": n_total})
+                             "computed": n_total, "retried": n_retried,
+                             "from_file": n_from_file, "dropped_lines": len(dropped),
+                             "fingerprint": fingerprint, "description": description,
+                             "out": str(path) if path is not None else None})
