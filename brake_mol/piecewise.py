@@ -15,6 +15,39 @@ from .errors import SceneError
 
 __all__ = ["PiecewiseLinear", "PrescribedSpeed"]
 
+_REAL = (int, float, np.integer, np.floating)
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, np.generic):
+        value = value.item()
+    text = " ".join(repr(value).splitlines())
+    return text if len(text) <= 60 else text[:56] + " ..."
+
+
+def _numbers(field: str, label: str, values: Any) -> np.ndarray:
+    """``values`` as a fresh float array, or :class:`SceneError` naming the first entry that
+    is not a real number (a string, a bool, None, a list, …)."""
+    if isinstance(values, np.ndarray):
+        if values.dtype.kind in "iuf":
+            return np.array(values, dtype=float)  # the shape check names a 2-D array
+        if values.ndim != 1:
+            raise SceneError(f"{field}: {label} = {_short(values)}: points must be a 1-D list "
+                             "of numbers")
+        values = values.tolist()
+    elif isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__"):
+        raise SceneError(f"{field}: {label} = {_short(values)}: points must be numbers, given "
+                         "as a list")
+    out = []
+    for i, x in enumerate(values):
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, _REAL):
+            raise SceneError(f"{field}: {label}[{i}] = {_short(x)}: points must be numbers")
+        try:
+            out.append(float(x))
+        except OverflowError:
+            out.append(float("inf"))  # refused as not finite
+    return np.array(out, dtype=float)
+
 
 class PiecewiseLinear:
     """Applied force p*(t) given by points (t_i, p_i), linear in between, constant outside.
@@ -37,18 +70,16 @@ class PiecewiseLinear:
 
     def __init__(self, t: Any, p: Any) -> None:
         name, vn = self.field, self.value_name
-        try:
-            t = np.array(t, dtype=float)
-            p = np.array(p, dtype=float)
-        except (TypeError, ValueError):
-            raise SceneError(f"{name}: points must be numbers, got t = {t!r}, "
-                             f"{vn} = {p!r}") from None
+        t = _numbers(name, "t", t)
+        p = _numbers(name, vn, p)
         if t.ndim != 1 or t.size < 1 or t.shape != p.shape:
             raise SceneError(f"{name}: points need equal-length 1-D t and {vn}, got {t.shape} "
                              f"and {p.shape}")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
-            raise SceneError(f"{name}: points must be finite numbers, got t = {t.tolist()}, "
-                             f"{vn} = {p.tolist()}")
+        for label, x in (("t", t), (vn, p)):
+            if not np.all(np.isfinite(x)):
+                i = int(np.flatnonzero(~np.isfinite(x))[0])
+                raise SceneError(f"{name}: {label}[{i}] = {float(x[i])!r}: points must be finite "
+                                 "numbers")
         if np.any(np.diff(t) <= 0):
             raise SceneError(f"{name}: point times t = {t.tolist()} must be strictly increasing")
         if np.any(p < 0):

@@ -12,7 +12,8 @@ Scene docstring are generated from it. TOML input and output live in :mod:`brake
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field, fields
+import functools
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Union
 
@@ -21,18 +22,21 @@ import numpy as np
 from . import scene_toml
 from .errors import SceneError
 from .piecewise import PiecewiseLinear, PrescribedSpeed
-from .scene_fields import FIELDS, docstring_attributes
+from .scene_fields import FIELDS, docstring_attributes, show, suggest, unknown_field_message
 
-__all__ = ["Scene", "PiecewiseLinear", "PrescribedSpeed"]
+__all__ = ["Scene", "PiecewiseLinear", "PrescribedSpeed", "FrozenSceneError"]
 
 
 PStar = Union[float, PiecewiseLinear, Callable[[float], float]]
 OmegaPrescribed = Union[None, float, PrescribedSpeed]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Scene:
     """Every parameter of the braking-wheel problem (SPEC §1, §3, §7), scaled so L = 1.
+
+    Fields are given by name, ``Scene(n_elements=50, p_star=20.0)``; an unknown name, a
+    positional argument or a bad value raises :class:`SceneError` in one line.
 
     The Attributes below are generated from :data:`brake_mol.scene_fields.FIELDS` (kind,
     meaning, paper symbol and equation, valid values, default); a test checks that FIELDS and
@@ -96,13 +100,16 @@ class Scene:
         3 and 4: the data of Example 1 on the paper's coarse 10-element mesh, with t_end = 600 so
         that every case of the paper's sweeps (T* against p* and against ω0) stops.
         """
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) \
+                or n not in (1, 2, 3, 4):
+            raise SceneError(f"paper example {show(n)}: the paper has examples 1, 2, 3 and 4")
         if n == 1:
             return cls()
         if n == 2:
             return cls(omega0=100.0, p_star=10.0)
         if n in (3, 4):
             return cls(n_elements=10, t_end=600.0)
-        raise SceneError(f"paper example {n!r}: the paper has examples 1, 2, 3 and 4")
+        raise AssertionError(n)  # pragma: no cover
 
     def preset(self, name: str) -> "Scene":
         """This scene with the model choices of a named preset (see :data:`PRESETS`).
@@ -111,37 +118,54 @@ class Scene:
         no wheel temperature field and little mesh; the exact switching friction removes the
         O(ε) model error of the regularisation.
         """
-        if name not in PRESETS:
-            raise SceneError(f"preset {name!r}: must be one of {', '.join(map(repr, PRESETS))}")
+        if not isinstance(name, str) or name not in PRESETS:
+            raise SceneError(f"preset {show(name)}: must be one of "
+                             f"{', '.join(map(repr, PRESETS))}{suggest(name, PRESETS)}")
         return self.replace(**PRESETS[name])
 
     def replace(self, **changes: Any) -> "Scene":
         """A copy with some fields changed (validated like a new Scene)."""
-        names = {f.name for f in fields(self)}
-        for key in changes:
-            if key not in names:
-                raise SceneError(f"unknown scene field {key!r}; fields are: {', '.join(sorted(names))}")
+        _check_names(changes)
         return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ derived quantities
     def p_star_at(self, t) -> np.ndarray:
-        """p*(t) on an array of times, checked finite and ≥ 0."""
+        """p*(t) on an array of times, checked finite and ≥ 0.
+
+        A function ``p_star`` is called on the whole array first and, if that fails or does
+        not give one number per time, on each time alone. Whatever goes wrong (it raises,
+        returns a string, None, a complex number, a list, NaN, a negative force) is a
+        one-line :class:`SceneError` naming p_star, the time and what it gave.
+        """
         t = np.asarray(t, dtype=float)
         ps = self.p_star
         if isinstance(ps, (int, float)):
             out = np.full(t.shape, float(ps))
         else:
             try:
-                out = np.asarray(ps(t), dtype=float)
-                if out.shape != t.shape:
-                    out = np.broadcast_to(out, t.shape).astype(float)
-            except Exception:
-                out = np.array([float(ps(float(ti))) for ti in t.ravel()]).reshape(t.shape)
+                with np.errstate(all="ignore"):
+                    out = _force_values(ps(t), t.shape)
+            except Exception:  # noqa: BLE001 - retried time by time, where it is named
+                out = np.empty(t.shape)
+                flat = out.reshape(-1)
+                for i, ti in enumerate(t.ravel()):
+                    try:
+                        with np.errstate(all="ignore"):
+                            got = ps(float(ti))
+                    except Exception as exc:  # noqa: BLE001 - the user's function failed
+                        raise SceneError(f"p_star({float(ti)!r}) raised {type(exc).__name__}: "
+                                         f"{' '.join(str(exc).split())}") from None
+                    try:
+                        flat[i] = _force_values(got, ())
+                    except (TypeError, ValueError):
+                        raise SceneError(f"p_star({float(ti)!r}) returned {show(got)}: the "
+                                         "applied force must be a number (finite, >= 0)") \
+                            from None
         bad = ~np.isfinite(out) | (out < 0)
         if np.any(bad):
             i = int(np.flatnonzero(bad.ravel())[0])
-            raise SceneError(f"p_star({t.ravel()[i]!r}) = {out.ravel()[i]!r}: the applied force must be "
-                             "finite and >= 0")
+            raise SceneError(f"p_star({float(t.ravel()[i])!r}) = {float(out.ravel()[i])!r}: the "
+                             "applied force must be finite and >= 0")
         return out
 
     def p_star_value(self, t: float) -> float:
@@ -197,22 +221,34 @@ class Scene:
 
     # ------------------------------------------------------------------ TOML
     def to_toml(self) -> str:
-        """The scene as TOML text; :meth:`from_toml` reads it back to an equal Scene.
+        """The scene as TOML text; :meth:`from_toml_text` reads it back to an equal Scene
+        (:meth:`from_toml` from a file).
 
         See :func:`brake_mol.scene_toml.scene_to_toml`.
         """
         return scene_toml.scene_to_toml(self)
 
     @classmethod
-    def from_toml(cls, source: str | Path) -> "Scene":
-        """Read a scene from a TOML file (path) or TOML text.
+    def from_toml(cls, path: str | Path) -> "Scene":
+        """Read a scene from the TOML file at ``path`` (a str or :class:`~pathlib.Path`).
 
         Missing fields take the defaults; an optional ``example = N`` key starts from
         ``Scene.paper_example(N)``. ``p_star`` is a number or a table with arrays ``t`` and ``p``;
         ``omega_prescribed`` a number or a table with arrays ``t`` and ``omega``.
+        TOML text goes to :meth:`from_toml_text`. (For older code a string that names no
+        existing file and holds a newline or ``=`` is still read as text; an existing file
+        always wins; ``""``, ``None`` or another name of no file are refused in one line.)
         See :func:`brake_mol.scene_toml.scene_from_toml`.
         """
-        return scene_toml.scene_from_toml(cls, source)
+        return scene_toml.scene_from_toml(cls, path)
+
+    @classmethod
+    def from_toml_text(cls, text: str) -> "Scene":
+        """A scene from TOML text (the inverse of :meth:`to_toml`); as :meth:`from_toml`.
+
+        See :func:`brake_mol.scene_toml.scene_from_toml_text`.
+        """
+        return scene_toml.scene_from_toml_text(cls, text)
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "scene") -> "Scene":
@@ -223,7 +259,69 @@ class Scene:
         return scene_toml.scene_from_dict(cls, data, where=where)
 
 
+def _force_values(got: Any, shape: tuple) -> np.ndarray:
+    """A p* function's result as floats of ``shape``; TypeError/ValueError if it is no
+    number per time (a string, None, complex, an array of another shape)."""
+    if got is None or isinstance(got, (str, bytes)):
+        raise TypeError(f"not a number: {got!r}")
+    a = np.asarray(got)
+    if a.dtype.kind not in "biuf":
+        raise TypeError(f"not a real number: {got!r}")
+    if a.shape != shape:
+        if a.size != 1:
+            raise ValueError(f"shape {a.shape}, expected {shape}")
+        a = np.full(shape, a.reshape(()))
+    return a.astype(float)
+
+
 Scene.__doc__ = f"{Scene.__doc__.rstrip()}\n\n{docstring_attributes()}\n    "
+
+_FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Scene))
+
+
+def _check_names(given: dict) -> None:
+    """Refuse a name that is no Scene field, with the close match."""
+    for key in given:
+        if key not in _FIELD_NAMES:
+            raise SceneError(unknown_field_message(key, _FIELD_NAMES))
+
+
+_dataclass_init = Scene.__init__
+
+
+@functools.wraps(_dataclass_init)
+def _scene_init(self, *args: Any, **changes: Any) -> None:
+    # the generated __init__, behind a check that turns its TypeErrors into one-line
+    # SceneErrors (dataclasses.replace and pickling go through it or around it unchanged)
+    if args:
+        named = ", ".join(f"{n}={show(v, 20)}" for n, v in zip(_FIELD_NAMES, args[:2]))
+        raise SceneError(f"Scene takes its fields by name: got {len(args)} positional "
+                         f"argument(s) {show(args, 40)}; write e.g. Scene({named}"
+                         f"{', ...' if len(args) > 2 else ''})")
+    _check_names(changes)
+    _dataclass_init(self, **changes)
+
+
+Scene.__init__ = _scene_init
+
+
+class FrozenSceneError(SceneError, dataclasses.FrozenInstanceError):
+    """Assigning to a field of a (frozen) Scene: use ``scene.replace(name=value)``."""
+
+
+def _frozen(self, name: str, value: Any = None) -> None:
+    raise FrozenSceneError(f"cannot assign to field {name!r}: a Scene is frozen; use "
+                           f"scene.replace({name}=...) for a changed copy")
+
+
+def _frozen_del(self, name: str) -> None:
+    raise FrozenSceneError(f"cannot delete field {name!r}: a Scene is frozen")
+
+
+# the dataclass's own __setattr__ raises a bare FrozenInstanceError; this one is also a
+# SceneError (one line, names the field)
+Scene.__setattr__ = _frozen
+Scene.__delattr__ = _frozen_del
 
 
 #: Named model choices (:meth:`Scene.preset`), from the measurements of the validation report.

@@ -64,7 +64,7 @@ def test_toml_round_trip_exact(tmp_path):
     path.write_text(scene.to_toml())
     assert bm.Scene.from_toml(path) == scene
     pts = scene.replace(p_star=bm.PiecewiseLinear([0, 1.5, 2], [10, 20.125, 0.1]))
-    assert bm.Scene.from_toml(pts.to_toml()) == pts
+    assert bm.Scene.from_toml_text(pts.to_toml()) == pts
 
 
 def test_toml_example_key_and_errors(tmp_path):

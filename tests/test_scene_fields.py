@@ -178,12 +178,12 @@ def test_piecewise_linear_stays_compatible():
 def test_toml_round_trip_of_omega_prescribed(tmp_path):
     free = bm.Scene(n_elements=20)
     assert "omega_prescribed" not in free.to_toml()
-    assert bm.Scene.from_toml(free.to_toml()).omega_prescribed is None
+    assert bm.Scene.from_toml_text(free.to_toml()).omega_prescribed is None
     number = free.replace(omega_prescribed=2.5)
     text = number.to_toml()
     assert "\nomega_prescribed = 2.5\n" in text
     assert text.index("omega0 =") < text.index("omega_prescribed =") < text.index("xi0 =")
-    assert bm.Scene.from_toml(text) == number
+    assert bm.Scene.from_toml_text(text) == number
     table = number.replace(omega_prescribed=bm.PrescribedSpeed([0, 0.5, 3], [10, 1.0 / 3.0, 0]),
                            p_star=bm.PiecewiseLinear([0, 1], [0, 100]))
     text = table.to_toml()
@@ -198,14 +198,14 @@ def test_toml_round_trip_of_omega_prescribed(tmp_path):
 def test_toml_omega_prescribed_errors():
     with pytest.raises(bm.SceneError, match=r"scene TOML: \[omega_prescribed\] table needs "
                                             "exactly the arrays t and omega, got p, t"):
-        bm.Scene.from_toml("[omega_prescribed]\nt = [0.0, 1.0]\np = [1.0, 2.0]\n")
+        bm.Scene.from_toml_text("[omega_prescribed]\nt = [0.0, 1.0]\np = [1.0, 2.0]\n")
     with pytest.raises(bm.SceneError, match=r"scene TOML: omega_prescribed: wheel speed omega = "
                                             r"-2\.0 at t = 1\.0 is out of range"):
-        bm.Scene.from_toml("[omega_prescribed]\nt = [0.0, 1.0]\nomega = [1.0, -2.0]\n")
+        bm.Scene.from_toml_text("[omega_prescribed]\nt = [0.0, 1.0]\nomega = [1.0, -2.0]\n")
     with pytest.raises(bm.SceneError, match="scene TOML: omega_prescribed = 'fast'"):
-        bm.Scene.from_toml('omega_prescribed = "fast"\n')
+        bm.Scene.from_toml_text('omega_prescribed = "fast"\n')
     with pytest.raises(bm.SceneError, match=r"scene TOML: omega_prescribed = -1\.0 is out of range"):
-        bm.Scene.from_toml("omega_prescribed = -1.0\n")
+        bm.Scene.from_toml_text("omega_prescribed = -1.0\n")
 
 
 def test_cli_set_omega_prescribed():

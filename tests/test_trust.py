@@ -76,7 +76,7 @@ def test_sweep_with_error_bars_resumes_from_its_file(tmp_path):
     assert b.meta["computed"] == 1
     np.testing.assert_array_equal(a.stop_time_errors, b.stop_time_errors[:2])
     assert np.all(b.stop_time_errors > 0) and not b.near_jump.any()
-    with pytest.raises(bm.SceneError, match="error bars"):
+    with pytest.raises(bm.SceneError, match=r"error_bars True \(now False\)"):
         bm.sweep(scene, "p_star", [100.0], out=out, rtol=1e-7, progress=False)
 
 
