@@ -9,33 +9,21 @@ the run is refused). Output paths are used as given.
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import re
 import sys
 import textwrap
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from .errors import BrakeMolError
 from .scene import Scene
-from .scene_fields import FIELDS_BY_NAME, field_names, suggest, unknown_field_message
+from .cli_inputs import (DEFAULTS, adaptive, check_outputs, check_writable, load_scene,
+                         method_options, needs_adaptive, parse_set, parse_values,
+                         wheel_options, wheel_plot_paths)
+from .scene_fields import field_names, suggest, unknown_field_message
 
-#: The CLI's defaults of the method options, per command: the help text states these and the
-#: commands pass them to the method (each default is stated here only).
-DEFAULTS: dict[str, dict[str, Any]] = {
-    "run": {"rtol": 1e-6, "dt": 1e-3, "slip_sign": "kept"},
-    "stop-time": {"rtol": 1e-8, "dt": 1e-3, "slip_sign": "kept"},
-    "sweep": {"rtol": 1e-7, "dt": 1e-3, "slip_sign": "kept"},
-}
-#: The method options the CLI sets, and their flags.
-METHOD_FLAGS = {"rtol": "--rtol", "atol": "--atol", "dt": "--dt", "slip_sign": "--slip-sign"}
-#: The run command's wheel-field flags (``wheel_model = "field"`` only) and the simulate()
-#: option each sets.
-WHEEL_FLAGS = {"wheel_coupling": "wheel_coupling", "wheel_resolution": "wheel_resolution",
-               "wheel_integrator": "wheel_integrator", "wheel_dt": "wheel_dt",
-               "wheel_times": "wheel_snapshots"}
-EXAMPLE_SCENES = ("example1", "example2", "example3", "example4")
+__all__ = ["main", "build_parser", "DEFAULTS", "EPILOG", "EXAMPLES", "load_scene", "parse_set",
+           "parse_values", "check_writable"]
 
 _SCENE_TEXT = "SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields."
 _FIELDS_TEXT = textwrap.fill("Scene fields (see README): " + " ".join(field_names()), width=88)
@@ -104,64 +92,6 @@ EPILOG = f"""\
 """
 
 
-# ---------------------------------------------------------------------- the scene
-def _example_value(key: str) -> str:
-    spec = FIELDS_BY_NAME.get(key)
-    if spec is None:
-        return "50"
-    if spec.kind == "choice":
-        return spec.choices[-1]
-    if spec.kind == "bool":
-        return "false"
-    if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
-        return f"{spec.default:g}"
-    return "5"
-
-
-def parse_set(item: str) -> tuple[str, Any]:
-    """One ``--set NAME=VALUE``: the field name and its value (an int, float, bool, ``none``
-    for a free wheel, or a string), or :class:`BrakeMolError` in one line."""
-    names = field_names()
-    if "=" not in item:
-        key = item.strip()
-        example = key if key in names else "n_elements"
-        hint = "" if key in names else suggest(key, names)
-        raise BrakeMolError(f"--set {item!r}: expected NAME=VALUE, e.g. --set "
-                            f"{example}={_example_value(example)}{hint}")
-    key, text = (x.strip() for x in item.split("=", 1))
-    if not key:
-        raise BrakeMolError(f"--set {item!r}: no field name before '='; expected NAME=VALUE, "
-                            "e.g. --set n_elements=50")
-    if key not in names:
-        if key in FIELDS_BY_NAME:
-            raise BrakeMolError(f"--set {item}: {key} is Python only (a FrictionLaw), not "
-                                "settable from the command line")
-        raise BrakeMolError(f"--set {item}: " + unknown_field_message(key, names))
-    if not text:
-        raise BrakeMolError(f"--set {item!r}: no value after '='; e.g. --set "
-                            f"{key}={_example_value(key)}")
-    value = _parse_value(text)
-    if FIELDS_BY_NAME[key].kind == "speed" and value in ("none", "None"):
-        value = None  # omega_prescribed=none: a free wheel
-    return key, value
-
-
-def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
-    """A scene from ``exampleN`` or a TOML path, with ``name=value`` overrides."""
-    if re.fullmatch(r"example\d+", name):
-        if name not in EXAMPLE_SCENES:
-            raise BrakeMolError(f"scene {name!r}: no such paper example; the paper has examples "
-                                "1, 2, 3 and 4 (example1 .. example4)")
-        scene = Scene.paper_example(int(name[7:]))
-    elif Path(name).suffix == ".toml" or Path(name).exists():
-        scene = Scene.from_toml(Path(name))
-    else:
-        raise BrakeMolError(f"scene {name!r}: expected example1 .. example4 or a TOML file"
-                            f"{suggest(name, EXAMPLE_SCENES)}")
-    changes = dict(parse_set(item) for item in sets)
-    return scene.replace(**changes) if changes else scene
-
-
 def _validate(args) -> int:
     import importlib.util
 
@@ -187,179 +117,6 @@ def _validate(args) -> int:
     return 0 if all(s.startswith("ok") for s in status.values()) else 1
 
 
-def parse_values(text: str, what: str = "VALUES"):
-    """'start:stop:num' → num evenly spaced values; 'a,b,c' → those values (finite numbers,
-    at least one); else :class:`BrakeMolError` naming ``what``."""
-    import numpy as np
-
-    expected = "expected start:stop:num (num an integer >= 1) or a comma list of numbers"
-    try:
-        if ":" in text:
-            a, b, n = text.split(":")
-            if int(n) < 1:
-                raise BrakeMolError(f"{what} {text!r}: num = {int(n)}; {expected}")
-            values = np.linspace(float(a), float(b), int(n))
-        else:
-            values = np.array([float(x) for x in text.split(",") if x.strip()])
-    except ValueError:
-        raise BrakeMolError(f"{what} {text!r}: {expected}") from None
-    if values.size == 0:
-        raise BrakeMolError(f"{what} {text!r}: no values; {expected}")
-    if not np.all(np.isfinite(values)):
-        bad = float(values[~np.isfinite(values)][0])
-        raise BrakeMolError(f"{what} {text!r}: {bad!r} is not a finite number")
-    return values
-
-
-def _parse_value(text: str):
-    low = text.lower()
-    if low in ("true", "false"):
-        return low == "true"
-    try:
-        if low.lstrip("+-").isdigit():
-            return int(low)
-        return float(text)
-    except ValueError:
-        return text.strip('"').strip("'")
-
-
-# ---------------------------------------------------------------------- options
-def _adaptive(args) -> bool:
-    from .solvers.base import method_info
-
-    return method_info(args.method).adaptive
-
-
-def _show_option(value: Any) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _method_options(args) -> dict:
-    """The method options of ``args.command`` for ``args.method``: the CLI's defaults
-    (:data:`DEFAULTS`) of the options the method takes, and the given flags. A flag the
-    method does not take (``--rtol`` with the fixed-step scheme, ``--dt`` with an adaptive
-    one) is refused in one line."""
-    from .solvers.base import METHODS, method_info
-
-    info = method_info(args.method)
-    given = {k: getattr(args, k) for k in METHOD_FLAGS if getattr(args, k, None) is not None}
-    for key, value in given.items():
-        if key not in info.options:
-            kind = ("adaptive: its steps follow the tolerances" if info.adaptive else
-                    "a fixed-step scheme: no error control")
-            takes = [flag for k, flag in METHOD_FLAGS.items() if k in info.options]
-            able = [m for m, i in METHODS.items() if key in i.options]
-            raise BrakeMolError(f"{METHOD_FLAGS[key]} {_show_option(value)}: not taken by "
-                                f"--method {args.method} ({kind}; it takes "
-                                f"{', '.join(takes) or 'none of these'}); "
-                                f"{METHOD_FLAGS[key]} is for --method {' or '.join(able)}")
-    opts = {k: v for k, v in DEFAULTS[args.command].items() if k in info.options}
-    opts.update(given)
-    return opts
-
-
-def _needs_adaptive(flag: str, args) -> None:
-    from .solvers.base import METHODS
-
-    if not _adaptive(args):
-        able = " or ".join(m for m, i in METHODS.items() if i.adaptive)
-        raise BrakeMolError(f"{flag}: needs an adaptive method ({able}), not --method "
-                            f"{args.method} (it has no tolerance)")
-
-
-def _wheel_options(args, scene) -> dict:
-    """simulate() options of the wheel field from the run command's flags (refused unless
-    ``wheel_model = "field"``)."""
-    given = {f: getattr(args, f) for f in WHEEL_FLAGS if getattr(args, f, None) is not None}
-    if given and scene.wheel_model != "field":
-        flag, value = next(iter(given.items()))
-        raise BrakeMolError(f"--{flag.replace('_', '-')} {_show_option(value)}: an option of "
-                            f"the wheel temperature field, and the scene has wheel_model = "
-                            f"{scene.wheel_model!r}; add --set wheel_model=field or drop it")
-    out: dict = {}
-    for flag, value in given.items():
-        if flag in ("wheel_resolution", "wheel_dt") and not (math.isfinite(value) and value > 0):
-            raise BrakeMolError(f"--{flag.replace('_', '-')} {value!r}: must be a finite "
-                                "number > 0")
-        if flag == "wheel_times":
-            value = parse_values(value, "--wheel-times")
-        out[WHEEL_FLAGS[flag]] = value
-    return out
-
-
-# ---------------------------------------------------------------------- output paths
-def _wheel_plot_paths(plot: str) -> list[str]:
-    """The wheel-field figures written beside ``--plot`` (face and track)."""
-    stem = str(Path(plot).with_suffix(""))
-    return [stem + "_face.png", stem + "_track.png"]
-
-
-def _check_plot_name(flag: str, path: str) -> None:
-    from matplotlib.backend_bases import FigureCanvasBase
-
-    formats = sorted(FigureCanvasBase.get_supported_filetypes())
-    suffix = Path(path).suffix.lower().lstrip(".")
-    if Path(path).is_dir():
-        raise BrakeMolError(f"{flag} {path}: is a directory; give a file name, e.g. {flag} "
-                            f"{os.path.join(path, 'run.png')}")
-    if not suffix:
-        raise BrakeMolError(f"{flag} {path}: no file type; give a file name that ends in one "
-                            f"(.png, .pdf, .svg, ...), e.g. {flag} {path}.png")
-    if suffix not in formats:
-        raise BrakeMolError(f"{flag} {path}: cannot write .{suffix} figures; use one of "
-                            f"{', '.join('.' + f for f in formats)}{suggest(suffix, formats)}")
-
-
-def check_writable(flag: str, path: str) -> None:
-    """Refuse an output path that cannot be written, before any work and creating nothing:
-    an empty name, a directory, a missing or non-directory parent, no permission. An
-    existing file is opened for appending (its contents stay as they are); a new one is
-    created and removed."""
-    if not path:
-        raise BrakeMolError(f"{flag} {path!r}: an empty file name")
-    p = Path(path)
-    if p.is_dir():
-        raise BrakeMolError(f"{flag} {path}: is a directory; give a file name")
-    parent = p.parent
-    if not p.exists():
-        if not parent.exists():
-            raise BrakeMolError(f"{flag} {path}: the directory {parent} does not exist")
-        if not parent.is_dir():
-            raise BrakeMolError(f"{flag} {path}: {parent} is not a directory")
-    try:
-        if p.exists():
-            with open(p, "ab"):
-                pass
-        else:
-            fd = os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-            os.close(fd)
-            os.unlink(p)
-    except OSError as exc:
-        raise BrakeMolError(f"{flag} {path}: cannot write this file ({exc.strerror or exc})") \
-            from None
-
-
-def _check_outputs(args, scene) -> None:
-    """Every output path of the command, checked before the run (see check_writable)."""
-    outputs: list[tuple[str, str]] = []
-    if getattr(args, "csv", None) is not None:
-        outputs.append(("--csv", args.csv))
-    if getattr(args, "plot", None) is not None:
-        _check_plot_name("--plot", args.plot)
-        outputs.append(("--plot", args.plot))
-        if args.command == "run" and scene.wheel_model == "field":
-            outputs += [("--plot", extra) for extra in _wheel_plot_paths(args.plot)]
-    seen: dict[str, tuple[str, str]] = {}
-    for flag, path in outputs:
-        check_writable(flag, path)
-        key = os.path.realpath(path)
-        if key in seen:
-            raise BrakeMolError(f"{seen[key][0]} {seen[key][1]} and {flag} {path}: the same "
-                                "file; give each output its own name")
-        seen[key] = (flag, path)
-
-
-# ---------------------------------------------------------------------- parser
 class _Parser(argparse.ArgumentParser):
     """argparse with its errors in one line (``brake-mol: error: …``, exit status 2), an
     invalid choice with its close match."""
@@ -456,9 +213,9 @@ def _prepare(args) -> tuple[Scene, dict]:
     """Every input of a run, stop-time or sweep command checked (nothing run yet): the
     scene, the method options, the command's own flags and the output paths."""
     scene = load_scene(args.scene, args.set)
-    opts = _method_options(args)
+    opts = method_options(args)
     if args.command == "run":
-        opts.update(_wheel_options(args, scene))
+        opts.update(wheel_options(args, scene))
     elif args.command == "sweep":
         names = field_names()
         if args.param not in names:
@@ -467,10 +224,10 @@ def _prepare(args) -> tuple[Scene, dict]:
         if args.workers < 1:
             raise BrakeMolError(f"--workers {args.workers}: must be an integer >= 1")
         if args.error_bars:
-            _needs_adaptive("--error-bars", args)
+            needs_adaptive("--error-bars", args)
     elif args.command == "stop-time" and args.error_bar:
-        _needs_adaptive("--error-bar", args)
-    _check_outputs(args, scene)
+        needs_adaptive("--error-bar", args)
+    check_outputs(args, scene)
     return scene, opts
 
 
@@ -502,7 +259,7 @@ def _run(args, scene: Scene, opts: dict) -> int:
     """``run``: simulate, print the summary, write the CSV and the figures."""
     from .solvers import simulate
 
-    if _adaptive(args) and not args.quiet:
+    if adaptive(args) and not args.quiet:
         opts["progress"] = True
     sol = simulate(scene, method=args.method, **opts)
     print(sol.summary())
@@ -519,7 +276,7 @@ def _run(args, scene: Scene, opts: dict) -> int:
         if sol.wheel is not None and sol.wheel.model == "field":
             from .plotting import plot_wheel_face, plot_wheel_track
 
-            face, track = _wheel_plot_paths(args.plot)
+            face, track = wheel_plot_paths(args.plot)
             plot_wheel_face(sol, face)
             plot_wheel_track(sol, track)
             print(f"wrote {face}\nwrote {track}")
@@ -568,8 +325,8 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
         return 0
     sol = stop_time_run(scene, args.method, **opts,
-                        **({"progress": True} if _adaptive(args) and not args.quiet else {}))
-    if _adaptive(args) and scene.friction != "switching":
+                        **({"progress": True} if adaptive(args) and not args.quiet else {}))
+    if adaptive(args) and scene.friction != "switching":
         opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
     where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
@@ -581,7 +338,7 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         print(f"T* = inf (not stopped by t_end = {scene.t_end:g}){where}")
     else:
         note = ("the fixed-step scheme's error is O(dt) and it chatters in stick phases"
-                if not _adaptive(args) else
+                if not adaptive(args) else
                 "integration error ~ rtol; --error-bar adds the mesh and friction parts")
         print(f"T* = {sol.stop_time:.6g}{where}\n   ({note})")
     return 0
