@@ -344,34 +344,44 @@ def extreme_scales(scene, uses_eps: bool = True) -> list[str]:
         t_beam = 2 * math.pi / (3.516 * math.sqrt(s.c2))
         if T / t_beam > 1e10:
             out.append(f"c2 = {s.c2:g}: the beam's first period {t_beam:.3g} is {T / t_beam:.1e}"
-                       " times shorter than t_end")
+                       " times shorter than t_end (valid: within 1e10)")
         rate = s.d * s.c2 * 1.8751**4
         if rate * T > 1e12:
             out.append(f"d = {s.d:g} with c2 = {s.c2:g}: the viscous damping rate d c^2 beta1^4"
-                       f" = {rate:.3g} is {rate * T:.1e} per t_end")
+                       f" = {rate:.3g} is {rate * T:.1e} per t_end (valid: below 1e12)")
         if free and p > 0 and s.h > 0:
             t_stop = float(np.float64(s.J) * s.omega0 / (np.float64(s.h) * s.lambda1 * p))
             if t_stop < 1e-10 * T:
                 out.append(f"J = {s.J:g}, p_star = {p:g}, h = {s.h:g}: the rigid-beam stopping "
                            f"time J omega0/(h lambda1 p*) = {t_stop:.3g} is {t_stop / T:.1e} "
-                           "of t_end")
+                           "of t_end (valid: above 1e-10)")
         u = s.lambda1 * p / (3 * s.c2)
         if u > 1e6:
             out.append(f"p_star = {p:g} with c2 = {s.c2:g}: the static tip deflection "
-                       f"lambda1 p*/(3 c^2) = {u:.3g} (the beam has length 1)")
+                       f"lambda1 p*/(3 c^2) = {u:.3g} (the beam has length 1; valid: below 1e6)")
         theta = float(np.float64(s.gamma) * s.lambda1 * p * s.h * w / s.k_beam)
         if theta > 1e12:
             out.append(f"p_star = {p:g}, k_beam = {s.k_beam:g}: the tip temperature scale "
-                       f"gamma lambda1 p* h omega0 / k_B = {theta:.3g}")
+                       f"gamma lambda1 p* h omega0 / k_B = {theta:.3g} (valid: below 1e12)")
         if s.k_beam * T > 1e12:
             out.append(f"k_beam = {s.k_beam:g}: the heat time 1/k_B is {s.k_beam * T:.1e} times "
-                       "shorter than t_end")
+                       "shorter than t_end (valid: within 1e12)")
         if uses_eps and s.eps < 1e-10 * s.h * w:
             out.append(f"eps = {s.eps:g}: the regularisation is "
                        f"{float(np.float64(s.eps) / (s.h * w)):.1e} "
-                       "of the slip speed h omega0 (friction='switching' has no eps)")
+                       "of the slip speed h omega0 (valid: above 1e-10; friction='switching' has no "
+                       "eps)")
+        if uses_eps and s.eps > s.h * w:
+            out.append(f"eps = {s.eps:g}: larger than the slip speed h omega = {s.h * w:g}, so "
+                       "sgn_eps(s) ~ s/eps switches the friction nearly off (valid: eps well "
+                       "below h omega)")
+        if T < 1e-10 * t_beam:
+            out.append(f"t_end = {T:g}: below 1e-10 of the beam's first period {t_beam:.3g}")
+        if theta > 0 and s.alpha * theta > 1e12 * max(p, 1e-300):
+            out.append(f"alpha = {s.alpha:g}: the thermal expansion alpha theta = "
+                       f"{s.alpha * theta:.3g} dwarfs p* = {p:g} (valid: within 1e12 of p*)")
         inertia = float(np.float64(s.J) / np.float64(s.h) ** 2)  # inf if h² underflows
         if free and not 1e-12 < inertia < 1e14:
             out.append(f"J = {s.J:g}, h = {s.h:g}: the wheel's inertia at the tip J/h^2 = "
-                       f"{inertia:.3g} against the beam's mass 1")
+                       f"{inertia:.3g} against the beam's mass 1 (valid: 1e-12 to 1e14)")
     return out

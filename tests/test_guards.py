@@ -105,6 +105,9 @@ def test_p_star_callable_errors_name_p_star_and_t():
     ({"d": 1e300}, ["d = 1e+300"]),
     ({"k_beam": 1e300}, ["k_beam = 1e+300"]),
     ({"h": 1e-300}, ["h = 1e-300"]),
+    ({"eps": 1e300}, ["eps = 1e+300", "nearly off"]),
+    ({"t_end": 1e-300}, ["t_end = 1e-300"]),
+    ({"alpha": 1e300}, ["alpha = 1e+300", "dwarfs p*"]),
 ])
 def test_extreme_scenes_refused_naming_the_input(changes, names):
     with pytest.raises(bm.SceneError) as info:
