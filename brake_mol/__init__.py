@@ -9,6 +9,8 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 """
 from .estimate import StopTimeEstimate, stopping_time_estimate
 from .errors import BrakeMolError, EnergyBalanceWarning, InstabilityError, SceneError, SolverError
+from .identify import IdentificationResult, identify
+from .measurements import Measurements
 from .physics import FrictionLaw
 from .scene import PiecewiseLinear, PrescribedSpeed, Scene
 from .solution import Solution
@@ -22,5 +24,5 @@ __all__ = [
     "stopping_time",
     "stopping_time_estimate", "StopTimeEstimate",
     "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
-    "EnergyBalanceWarning",
+    "EnergyBalanceWarning", "Measurements", "identify", "IdentificationResult",
 ]

@@ -1,4 +1,4 @@
-"""Command line: ``brake-mol run | stop-time | sweep | validate`` (``brake-mol COMMAND --help``).
+"""Command line: ``brake-mol run | stop-time | sweep | identify | validate`` (``brake-mol COMMAND --help``).
 
 Every input is checked before any work and a bad one is refused in one line naming it, its
 value and what is valid: the scene and its ``--set`` changes, the options of the chosen
@@ -67,6 +67,12 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
         ("brake-mol sweep example4 omega0 1,5,10,20,50 --csv fig10_cli.csv", "Fig 10"),
         ("brake-mol sweep example3 p_star 20:500:20 --set n_elements=40 --error-bars",
          "T* ± its error per point"),
+    ],
+    "identify": [
+        ("brake-mol identify rig.toml run42.csv --fit lambda1,lambda3",
+         "bounds: each field's range within [value/10, 10 value]"),
+        ("brake-mol identify example1 run42.csv --set n_elements=10 --set t_end=2 --fit "
+         "lambda1,lambda3 --bounds lambda1=0.05:1 --workers 2 --plot fit.png", ""),
     ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),
@@ -203,7 +209,33 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--error-bar", action="store_true",
                     help="also run the companions (rtol/10, twice the elements, and the exact "
                          "inclusion for regularised friction) and print T* ± its error")
-    for p in (run, st, sw):
+    idf = command("identify", "fit scene fields to measured series (a CSV file)")
+    idf.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
+    idf.add_argument("data", metavar="DATA.csv",
+                     help="a t column, series columns (omega, wheel_contact_temperature, "
+                          "tip_temperature, tip_displacement, wear, friction_force, "
+                          "frictional_power) and optional sigma_<series> columns; '#' lines "
+                          "are comments")
+    idf.add_argument("--fit", required=True, metavar="NAME,NAME,...",
+                     help="the scene fields to fit, e.g. lambda1,lambda3")
+    idf.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
+                     help="bounds of a fitted field (repeatable; default: the field's range "
+                          "clipped to [value/10, 10 value])")
+    idf.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="change a scene field (repeatable)")
+    idf.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
+                     help=f"time integrator of the forward runs (default {DEFAULT_METHOD}; "
+                          "friction auto: the exact stick-slip inclusion)")
+    idf.add_argument("--rtol", type=float, help=f"relative tolerance of --method {adaptive} "
+                     "(default 1e-8; difference step sqrt(rtol))")
+    idf.add_argument("--atol", type=float, help=f"absolute tolerance of --method {adaptive}")
+    idf.add_argument("--dt", type=float, help=f"time step of --method {fixed}")
+    idf.add_argument("--workers", type=int, default=1,
+                     help="processes for the forward runs (default 1)")
+    idf.add_argument("--multistart", type=int, default=0, metavar="K",
+                     help="K extra starts from Latin-hypercube points within the bounds")
+    idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
+    for p in (run, st, sw, idf):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return parser
 
@@ -241,6 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "validate":
             return _validate(args)
+        if args.command == "identify":
+            return _identify(args)
         scene, opts = _prepare(args)
         if args.command == "run":
             return _run(args, scene, opts)
@@ -304,6 +338,36 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
         from .plotting import plot_sweep
 
         plot_sweep(res, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _identify(args) -> int:
+    """``identify``: every input checked (scene, data file, fields and bounds, method
+    options, plot path), then the fit; its summary printed, the fit plotted."""
+    from .identify import identify, parse_fit
+    from .measurements import Measurements
+    from .solvers.base import method_info
+
+    scene = load_scene(args.scene, args.set)
+    data = Measurements.from_csv(args.data)
+    data.check_scene(scene)
+    fit = parse_fit(scene, args.fit, args.bounds)
+    info = method_info(args.method)
+    opts = {k: getattr(args, k) for k in ("rtol", "atol", "dt") if getattr(args, k) is not None}
+    for key, value in opts.items():
+        if key not in info.options:
+            raise BrakeMolError(f"--{key} {value:g}: not taken by --method {args.method}")
+    if args.workers < 1 or args.multistart < 0:
+        raise BrakeMolError(f"--workers {args.workers} / --multistart {args.multistart}: need "
+                            "workers >= 1 and multistart >= 0")
+    if args.plot:
+        check_outputs(args, scene)
+    res = identify(scene, data, fit=fit, method=args.method, workers=args.workers,
+                   multistart=args.multistart, verbose=not args.quiet, **opts)
+    print(res.summary())
+    if args.plot:
+        res.plot_fit(args.plot)
         print(f"wrote {args.plot}")
     return 0
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from .errors import BrakeMolError
+from .paths import check_writable
 from .scene import Scene
 from .scene_fields import FIELDS_BY_NAME, field_names, suggest, unknown_field_message
 
@@ -212,35 +213,6 @@ def check_plot_name(flag: str, path: str) -> None:
     if suffix not in formats:
         raise BrakeMolError(f"{flag} {path}: cannot write .{suffix} figures; use one of "
                             f"{', '.join('.' + f for f in formats)}{suggest(suffix, formats)}")
-
-
-def check_writable(flag: str, path: str) -> None:
-    """Refuse an output path that cannot be written, before any work and creating nothing:
-    an empty name, a directory, a missing or non-directory parent, no permission. An
-    existing file is opened for appending (its contents stay as they are); a new one is
-    created and removed."""
-    if not path:
-        raise BrakeMolError(f"{flag} {path!r}: an empty file name")
-    p = Path(path)
-    if p.is_dir():
-        raise BrakeMolError(f"{flag} {path}: is a directory; give a file name")
-    parent = p.parent
-    if not p.exists():
-        if not parent.exists():
-            raise BrakeMolError(f"{flag} {path}: the directory {parent} does not exist")
-        if not parent.is_dir():
-            raise BrakeMolError(f"{flag} {path}: {parent} is not a directory")
-    try:
-        if p.exists():
-            with open(p, "ab"):
-                pass
-        else:
-            fd = os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-            os.close(fd)
-            os.unlink(p)
-    except OSError as exc:
-        raise BrakeMolError(f"{flag} {path}: cannot write this file ({exc.strerror or exc})") \
-            from None
 
 
 def check_outputs(args, scene) -> None:

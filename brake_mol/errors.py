@@ -41,6 +41,11 @@ class InstabilityError(SolverError):
     """A fixed-step run blew up: a quantity grew beyond any physical bound."""
 
 
+class NoWheelError(BrakeMolError, AttributeError):
+    """A wheel output was asked of a run without a wheel temperature (``wheel_model =
+    "none"``); an AttributeError too, so ``hasattr`` stays False."""
+
+
 class EnergyBalanceWarning(UserWarning):
     """A run's energy balance (SPEC §8) is off by more than
     :data:`brake_mol.solution.ENERGY_TOLERANCE`: its numbers are not to be trusted as they

@@ -150,8 +150,8 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
     if method not in ("ida", "cvode"):
         raise SceneError(f"stopping_time_estimate: method = {method!r}: must be 'ida' or "
                          "'cvode' (the paper's fixed-step scheme has no tolerance)")
-    if not (isinstance(rtol, (int, float)) and 1e-12 <= rtol <= 1e-2):
-        raise SceneError(f"rtol = {rtol!r}: valid range [1e-12, 1e-2] (the tolerance "
+    if not (isinstance(rtol, (int, float)) and 1e-12 <= rtol <= 1e-4):
+        raise SceneError(f"rtol = {rtol!r}: valid range [1e-12, 1e-4] (the tolerance "
                          "companion runs at rtol/10)")
     if not (isinstance(refine, int) and refine >= 2):
         raise SceneError(f"refine = {refine!r}: must be an integer >= 2")

@@ -109,6 +109,11 @@ def sgn_eps_ds(s: float, eps: float, kind: int) -> float:
 REGULARIZATIONS = {"tanh": 0, "sqrt": 1}
 
 
+#: The largest friction coefficient a user law may return (measured coefficients are O(1);
+#: a law returning 1e300 only overflows the integrators).
+MU_MAX = 1e3
+
+
 class FrictionLawError(ValueError):
     """A user friction law returned a μ that is not finite and ≥ 0 (raised inside the kernels
     with args (μ, |s|, θ_tip); the solvers turn it into a :class:`~brake_mol.errors.SceneError`
@@ -138,8 +143,14 @@ class FrictionLaw:
                  dmu_ds: Callable[[float, float], float] | None = None,
                  dmu_dtheta: Callable[[float, float], float] | None = None,
                  name: str = "user") -> None:
-        if not callable(mu):
-            raise TypeError("FrictionLaw: mu must be callable mu(s_abs, theta_tip)")
+        from .errors import SceneError
+
+        for what, fn in (("mu", mu), ("dmu_ds", dmu_ds), ("dmu_dtheta", dmu_dtheta)):
+            if (fn is not None or what == "mu") and not callable(fn):
+                raise SceneError(f"FrictionLaw: {what} = {fn!r}: must be a function "
+                                 f"{what}(s_abs, theta_tip)" +
+                                 (" (or None: central differences of mu)" if what != "mu"
+                                  else ""))
         self.mu = mu
         self.dmu_ds = dmu_ds
         self.dmu_dtheta = dmu_dtheta
@@ -240,7 +251,7 @@ def kernel_for(kernel, scene):
         @nb.njit
         def user_mu(s_abs, theta_tip, lam):
             m = mu(s_abs, theta_tip)
-            if not (m >= 0.0 and m < math.inf):  # NaN fails both
+            if not (m >= 0.0 and m <= MU_MAX):  # NaN fails both
                 raise FrictionLawError(m, s_abs, theta_tip)
             return m
 
@@ -338,7 +349,11 @@ def extreme_scales(scene, uses_eps: bool = True) -> list[str]:
     T = s.t_end
     p = max(float(np.max(s.p_star_at(np.linspace(0.0, T, 17)))), 0.0)
     free = s.omega_prescribed is None  # a driven wheel has no inertia or stop in play
-    w = s.omega0 if free else max(float(np.max(s.drive_points()[1])), 1e-300)
+    w = s.omega0 if free else float(np.max(s.drive_points()[1]))
+    speed = "omega0" if free else "omega_prescribed"
+    if free and p > 0:  # a free wheel stops within ~ a few rigid-beam stopping times
+        with np.errstate(all="ignore"):
+            T = min(T, float(1e3 * np.float64(s.J) * s.omega0 / (s.h * s.lambda1 * p)))
     out = []
     with np.errstate(all="ignore"):
         t_beam = 2 * math.pi / (3.516 * math.sqrt(s.c2))
@@ -351,32 +366,34 @@ def extreme_scales(scene, uses_eps: bool = True) -> list[str]:
                        f" = {rate:.3g} is {rate * T:.1e} per t_end (valid: below 1e12)")
         if free and p > 0 and s.h > 0:
             t_stop = float(np.float64(s.J) * s.omega0 / (np.float64(s.h) * s.lambda1 * p))
-            if t_stop < 1e-10 * T:
+            if t_stop < 1e-12 * t_beam:
                 out.append(f"J = {s.J:g}, p_star = {p:g}, h = {s.h:g}: the rigid-beam stopping "
-                           f"time J omega0/(h lambda1 p*) = {t_stop:.3g} is {t_stop / T:.1e} "
-                           "of t_end (valid: above 1e-10)")
+                           f"time J omega0/(h lambda1 p*) = {t_stop:.3g} is "
+                           f"{t_stop / t_beam:.1e} of the beam's first period (valid: above "
+                           "1e-12)")
         u = s.lambda1 * p / (3 * s.c2)
         if u > 1e6:
             out.append(f"p_star = {p:g} with c2 = {s.c2:g}: the static tip deflection "
                        f"lambda1 p*/(3 c^2) = {u:.3g} (the beam has length 1; valid: below 1e6)")
         theta = float(np.float64(s.gamma) * s.lambda1 * p * s.h * w / s.k_beam)
         if theta > 1e12:
-            out.append(f"p_star = {p:g}, k_beam = {s.k_beam:g}: the tip temperature scale "
+            out.append(f"p_star = {p:g}, {speed} = {w:g}, k_beam = {s.k_beam:g}: the tip temperature scale "
                        f"gamma lambda1 p* h omega0 / k_B = {theta:.3g} (valid: below 1e12)")
         if s.k_beam * T > 1e12:
             out.append(f"k_beam = {s.k_beam:g}: the heat time 1/k_B is {s.k_beam * T:.1e} times "
                        "shorter than t_end (valid: within 1e12)")
-        if uses_eps and s.eps < 1e-10 * s.h * w:
+        if uses_eps and w > 0 and s.eps < 1e-10 * s.h * w:
             out.append(f"eps = {s.eps:g}: the regularisation is "
                        f"{float(np.float64(s.eps) / (s.h * w)):.1e} "
                        "of the slip speed h omega0 (valid: above 1e-10; friction='switching' has no "
                        "eps)")
-        if uses_eps and s.eps > s.h * w:
-            out.append(f"eps = {s.eps:g}: larger than the slip speed h omega = {s.h * w:g}, so "
+        if uses_eps and w > 0 and s.eps > s.h * w:
+            out.append(f"eps = {s.eps:g}: larger than the slip speed h {speed} = {s.h * w:g}, so "
                        "sgn_eps(s) ~ s/eps switches the friction nearly off (valid: eps well "
                        "below h omega)")
-        if T < 1e-10 * t_beam:
-            out.append(f"t_end = {T:g}: below 1e-10 of the beam's first period {t_beam:.3g}")
+        if s.t_end < 1e-10 * t_beam:
+            out.append(f"t_end = {s.t_end:g}: below 1e-10 of the beam's first period "
+                       f"{t_beam:.3g}")
         if theta > 0 and s.alpha * theta > 1e12 * max(p, 1e-300):
             out.append(f"alpha = {s.alpha:g}: the thermal expansion alpha theta = "
                        f"{s.alpha * theta:.3g} dwarfs p* = {p:g} (valid: within 1e12 of p*)")

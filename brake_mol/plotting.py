@@ -25,6 +25,18 @@ PANELS = {
 }
 
 
+def _save(fig, path, dpi: int) -> None:
+    """Write the figure to ``path`` (checked first: writable, a figure suffix)."""
+    from .paths import check_figure
+
+    try:
+        check_figure("path", path)
+    except Exception:
+        plt.close(fig)
+        raise
+    fig.savefig(path, dpi=dpi)
+
+
 def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | None = None,
                   panels: Sequence[str] = ("tip_displacement", "tip_temperature", "omega",
                                            "wear", "frictional_power", "slip"),
@@ -76,7 +88,7 @@ def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | N
     fig.suptitle(title or f"{drive}, p* = {_pstar(s)}, {s.n_elements} elements", fontsize=11)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110)
+        _save(fig, path, 110)
         plt.close(fig)
     return fig
 
@@ -111,7 +123,7 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
     if own:
         fig.tight_layout()
         if path is not None:
-            fig.savefig(path, dpi=110)
+            _save(fig, path, 110)
             plt.close(fig)
     return ax
 
@@ -144,7 +156,7 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
     fig.suptitle("wheel contact face (lab frame): θ_w", fontsize=10)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=100)
+        _save(fig, path, 100)
         plt.close(fig)
     return fig
 
@@ -180,6 +192,6 @@ def plot_wheel_track(sol: Solution, path=None, radius: float | None = None):
     fig.suptitle(f"wheel track ({W.stats.get('coupling', '')} coupling)", fontsize=10)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=100)
+        _save(fig, path, 100)
         plt.close(fig)
     return fig

@@ -198,8 +198,10 @@ class Solution:
 
     def _wheel_on_t(self, name: str) -> np.ndarray:
         if self.wheel is None:
-            raise AttributeError(f"{name}: no wheel temperature was computed "
-                                 "(scene.wheel_model = 'none')")
+            from .errors import NoWheelError
+
+            raise NoWheelError(f"wheel_{name}: no wheel temperature was computed "
+                               "(scene.wheel_model = 'none'; set 'lumped' or 'field')")
         return np.interp(self.t, self.wheel.t, getattr(self.wheel, name))
 
     @property
@@ -255,15 +257,21 @@ class Solution:
         drive's work ∫ h F ω dt in place of ½J(ω0² − ω²) for a prescribed speed.
         """
         e = self.energy
+        if not e:
+            from .errors import BrakeMolError
+
+            raise BrakeMolError("energy balance: this run has no energy rows (it ran with "
+                                "energy=False, as stop-time queries do)")
         return self.energy_input - (e["friction_work"] + e["kinetic"] + e["strain"]
                                     + e["viscous_work"])
 
     def relative_energy_mismatch(self) -> float:
         """max |energy mismatch| divided by the largest energy put in."""
+        mismatch = self.energy_mismatch()
         scale = float(np.max(np.abs(self.energy_input)))
         if scale == 0.0:
             return 0.0
-        return float(np.max(np.abs(self.energy_mismatch()))) / scale
+        return float(np.max(np.abs(mismatch))) / scale
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """Time series as CSV (one row per saved time); written to ``path`` when given."""
@@ -278,6 +286,9 @@ class Solution:
                    comments="", fmt="%.17g")
         text = buf.getvalue()
         if path is not None:
+            from .paths import check_writable
+
+            check_writable("to_csv:", path)
             Path(path).write_text(text)
         return text
 

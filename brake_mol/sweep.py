@@ -30,7 +30,7 @@ from .scene import Scene
 from .sweep_file import (FORMAT, SweepFile, check_file, digest, file_columns, file_text,
                          header_lines, read_sweep_file, row_text, sweep_description,
                          sweep_fingerprint, write_atomic)
-from .sweep_workers import init_worker, run_point, stop_workers
+from .sweep_workers import init_worker, run_point, run_shared_point, stop_workers
 
 __all__ = ["sweep", "SweepResult", "sweep_fingerprint", "sweep_description", "read_sweep_file",
            "SweepFile", "FORMAT"]
@@ -103,6 +103,9 @@ class SweepResult:
         header = header_lines(desc, fp) if desc and fp else []
         text = file_text(file_columns(self.param, bars), header, rows.items())
         if path is not None:
+            from .paths import check_writable
+
+            check_writable("to_csv:", path)
             Path(path).write_text(text)
         return text
 
@@ -202,26 +205,45 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
     """
     if param not in {f for f in Scene.__dataclass_fields__} or param == "friction_law":
         raise SceneError(f"sweep: unknown scene field {param!r}")
-    values = np.asarray(values, dtype=float)
+    if isinstance(values, (str, bytes)):
+        raise SceneError(f"sweep: values = {values!r}: must be a sequence of numbers, not text")
+    try:
+        values = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise SceneError(f"sweep: values = {values!r}: must be a sequence of numbers") from None
     if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
         raise SceneError("sweep: values must be a non-empty 1-D sequence of finite numbers")
-    if not (isinstance(workers, int) and workers >= 1):
+    if isinstance(workers, bool) or not (isinstance(workers, int) and workers >= 1):
         raise SceneError(f"sweep: workers = {workers!r}: must be an integer >= 1")
     if on_mismatch not in _ON_MISMATCH:
         raise SceneError(f"sweep: on_mismatch = {on_mismatch!r}: must be 'error' or "
                          "'overwrite'")
-    scene.replace(**{param: float(values[0])})  # validate the field and a value up front
-    if scene.omega_prescribed is not None:
-        raise SceneError("sweep: omega_prescribed is set: a driven wheel does not stop, so it "
-                         "has no stopping time to sweep (omega_prescribed = None)")
+    if scene.omega_prescribed is not None or param == "omega_prescribed":
+        raise SceneError("sweep: omega_prescribed: a driven wheel does not stop, so it has no "
+                         "stopping time to sweep (omega_prescribed = None)")
+    from .physics import extreme_scales
     from .solvers import stop_time_scene
     from .solvers.base import check_capabilities, check_options
 
     query = stop_time_scene(scene, method)  # a bad method or option fails here, not per point
-    check_capabilities(method, query)
-    if not error_bars:
-        check_options(method, query, options)
+    info = check_capabilities(method, query)
+    own = ("refine", "tighten") if error_bars else ()
+    check_options(method, query, {k: v for k, v in options.items() if k not in own})
+    uses_eps = info.adaptive and query.friction == "regularised"
+    for v in dict.fromkeys(values.tolist()):  # every point's scene, checked before any run
+        try:
+            point = scene.replace(**{param: float(v)})
+        except SceneError as exc:
+            raise SceneError(f"sweep: {param} = {v!r}: {exc}") from None
+        extremes = extreme_scales(point, uses_eps=uses_eps)
+        if extremes:
+            raise SceneError(f"sweep: {param} = {v!r}: the scene has scales no integrator "
+                             f"resolves: {'; '.join(extremes)}")
     path = Path(out) if out is not None else None
+    if path is not None:
+        from .paths import check_writable
+
+        check_writable("sweep: out", path)
     try:
         description = sweep_description(scene, param, method, options, error_bars)
     except SceneError:
@@ -293,13 +315,18 @@ def sweep(scene: Scene, param: str, values: Sequence[float], method: str = "ida"
             for v in todo:
                 record(run_point(scene, param, v, method, options, error_bars))
         else:
-            pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)),
+            # the scene reaches the workers through the initializer (inherited by fork, so a
+            # lambda p_star or friction law needs no pickling) and the tasks carry values only
+            import multiprocessing
+
+            ctx = multiprocessing.get_context("fork") \
+                if "fork" in multiprocessing.get_all_start_methods() else None
+            pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx,
                                        initializer=init_worker,
                                        initargs=(os.getpid(), scene, method, options))
             futures = []
             try:
-                futures = [pool.submit(run_point, scene, param, v, method, options, error_bars)
-                           for v in todo]
+                futures = [pool.submit(run_shared_point, param, v, error_bars) for v in todo]
                 for fut in as_completed(futures):
                     record(fut.result())
             except BaseException:

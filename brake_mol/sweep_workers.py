@@ -119,7 +119,18 @@ def _die_with_parent(owner: int) -> None:
                          name="brake_mol-sweep-owner-watch").start()
 
 
+#: The sweep's scene, method and options in a worker (set by :func:`init_worker`).
+_SHARED: dict = {}
+
+
+def run_shared_point(param: str, value: float, error_bars: bool = False):
+    """:func:`run_point` on the scene the worker was started with."""
+    return run_point(_SHARED["scene"], param, value, _SHARED["method"], _SHARED["options"],
+                     error_bars)
+
+
 def init_worker(owner: int, scene: Scene, method: str, options: dict) -> None:
+    _SHARED.update(scene=scene, method=method, options=options)
     _die_with_parent(owner)
     # Ctrl-C is the sweep's to handle: it stops the workers itself (no traceback per worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -20,10 +20,13 @@ def _one_line(exc_info, *names):
 
 
 @pytest.mark.parametrize("method, options, names", [
-    ("ida", {"rtol": 0.0}, ["rtol = 0.0", "[1e-13, 0.01]"]),
+    ("ida", {"rtol": 0.0}, ["rtol = 0.0", "[1e-13, 0.0001]"]),
+    ("ida", {"rtol": 1e-2}, ["rtol = 0.01", "[1e-13, 0.0001]"]),
+    ("ida", {"atol": 1e-300}, ["atol = 1e-300", "[1e-20, 1)"]),
+    ("ida", {"max_step": 1e-300}, ["max_step = 1e-300", "1e-12 t_end"]),
     ("ida", {"rtol": float("nan")}, ["rtol = nan"]),
     ("ida", {"rtol": "1e-6"}, ["rtol = '1e-6'"]),
-    ("cvode", {"atol": 1e300}, ["atol = 1e+300", "(0, 1)"]),
+    ("cvode", {"atol": 1e300}, ["atol = 1e+300", "[1e-20, 1)"]),
     ("ida", {"atol": -1.0}, ["atol = -1.0"]),
     ("ida", {"t_eval": [0.1, float("nan")]}, ["t_eval", "finite"]),
     ("ida", {"t_eval": [0.2, 0.1]}, ["t_eval", "increasing"]),
@@ -147,3 +150,90 @@ def test_valid_extremes_still_run():
     for changes in ({"c2": 1e8}, {"p_star": 1e4}, {"J": 1e-3}, {"eps": 1e-6}):
         sol = bm.simulate(SCENE.replace(**changes), "ida", rtol=1e-8)
         assert np.all(np.isfinite(sol.omega)) and sol.relative_energy_mismatch() < 1e-5
+
+
+def test_outputs_and_queries_refuse_bad_targets(tmp_path):
+    sol = bm.simulate(SCENE, "ida")
+    with pytest.raises(bm.BrakeMolError) as info:
+        sol.to_csv("/proc/x.csv")
+    _one_line(info, "/proc/x.csv")
+    with pytest.raises(bm.BrakeMolError) as info:
+        sol.to_csv(tmp_path)
+    _one_line(info, "is a directory")
+    from brake_mol.plotting import plot_solution
+
+    for bad in (tmp_path, tmp_path / "x.xyz", "/proc/x.png"):
+        with pytest.raises(bm.BrakeMolError):
+            plot_solution(sol, bad)
+    with pytest.raises(bm.BrakeMolError) as info:
+        sol.wheel_heat
+    _one_line(info, "wheel_model = 'none'")
+    assert not hasattr(sol, "wheel_contact_temperature")
+    with pytest.raises(bm.BrakeMolError) as info:
+        bm.simulate(SCENE, energy=False).relative_energy_mismatch()
+    _one_line(info, "energy=False")
+    for bad in ("example1", None):
+        with pytest.raises(bm.SceneError) as info:
+            bm.stopping_time(bad)
+        _one_line(info, "brake_mol.Scene")
+    with pytest.raises(bm.SceneError) as info:
+        bm.stopping_time(SCENE, t_eval=[0.1])
+    _one_line(info, "t_eval")
+
+
+def test_friction_law_checks_in_one_line():
+    with pytest.raises(bm.SceneError) as info:
+        bm.FrictionLaw(0.3)
+    _one_line(info, "mu = 0.3", "must be a function")
+    with pytest.raises(bm.SceneError) as info:
+        bm.FrictionLaw(lambda s, th: 0.3, dmu_ds=1.0)
+    _one_line(info, "dmu_ds = 1.0")
+
+    def late(s, th):
+        if s > 0.5:
+            raise ValueError("table ends")
+        return 0.3
+
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE.replace(friction_law=bm.FrictionLaw(late, name="late")), "ida")
+    _one_line(info, "friction_law 'late' raised ValueError during the run: table ends")
+    with pytest.raises(bm.SceneError) as info:
+        bm.simulate(SCENE.replace(friction_law=bm.FrictionLaw(lambda s, th: 1e300, name="big")))
+    _one_line(info, "mu = 1e+300", "<= 1000")
+
+
+def test_sweep_checks_every_point_and_its_file_up_front(tmp_path):
+    S = bm.Scene.paper_example(3).replace(n_elements=10)
+    for values, names in (([10, 20.5], ["n_elements = 20.5"]), ([50.0, -1.0], ["p_star = -1.0"]),
+                          ([1e300], ["p_star = 1e+300"]), (["a"], ["values"]),
+                          ("50,60", ["values", "not text"])):
+        param = "n_elements" if values == [10, 20.5] else "p_star"
+        with pytest.raises(bm.SceneError) as info:
+            bm.sweep(S, param, values, progress=False)
+        _one_line(info, *names)
+    with pytest.raises(bm.SceneError) as info:
+        bm.sweep(S, "omega0", [10.0, 0.0005], progress=False)
+    _one_line(info, "omega0 = 0.0005")
+    with pytest.raises(bm.SceneError) as info:
+        bm.sweep(S, "p_star", [50.0], workers=True, progress=False)
+    _one_line(info, "workers = True")
+    with pytest.raises(bm.SceneError) as info:
+        bm.sweep(S, "p_star", [50.0], error_bars=True, foo=1, progress=False)
+    _one_line(info, "'foo'")
+    for out in (tmp_path, "/proc/x.csv"):
+        with pytest.raises(bm.BrakeMolError):
+            bm.sweep(S, "p_star", [50.0], out=out, progress=False)
+    with pytest.raises(bm.SceneError) as info:
+        bm.sweep(S, "omega_prescribed", [1.0, 2.0], progress=False)
+    _one_line(info, "omega_prescribed")
+
+
+def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
+    """The scene reaches the workers through fork, so a lambda law needs no pickling."""
+    law = bm.FrictionLaw(lambda s, th: 0.4, name="constant")
+    S = bm.Scene.paper_example(3).replace(n_elements=10, friction_law=law, gamma=0.0,
+                                          alpha=0.0, delta_w=0.0, c2=1e6)
+    res = bm.sweep(S, "p_star", [50.0, 100.0], workers=2, progress=False)
+    # rigid beam, constant mu: T* = J (omega0 - stop) / (h mu p*)
+    expect = [(10.0 - 0.001) / (0.1 * 0.4 * p) for p in (50.0, 100.0)]
+    np.testing.assert_allclose(res.stop_times, expect, rtol=2e-3)

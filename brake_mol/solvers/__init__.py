@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..errors import SceneError
+from ..errors import BrakeMolError, SceneError
 from ..scene import Scene
 from ..solution import Solution
 from .base import METHODS, check_capabilities, check_options, method_info, runner
@@ -108,10 +108,32 @@ def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
     try:
         return runner(method, scene)(scene, **options)
     except FrictionLawError as exc:
+        from ..physics import MU_MAX
+
         mu, s_abs, theta = exc.args
         raise SceneError(f"friction_law {scene.friction_law.name!r} returned mu = {mu!r} at "
                          f"|s| = {s_abs:.6g}, theta_tip = {theta:.6g}: a friction coefficient "
-                         "must be finite and >= 0") from None
+                         f"must be finite, >= 0 and <= {MU_MAX:g}") from None
+    except BrakeMolError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - from the user's friction law, named in one line
+        if scene.friction_law is None or not _raised_in_user_code(exc, scene.friction_law):
+            raise
+        first = (str(exc).splitlines() or [""])[0]
+        raise SceneError(f"friction_law {scene.friction_law.name!r} raised "
+                         f"{type(exc).__name__} during the run: {first}") from None
+
+
+def _raised_in_user_code(exc: BaseException, law) -> bool:
+    """Whether ``exc`` came out of a friction law's functions (numba keeps no traceback of
+    the user's frames: an exception type the solvers never raise is taken as the law's)."""
+    import traceback
+
+    files = {getattr(getattr(fn, "__code__", None), "co_filename", None)
+             for fn in (law.mu, law.dmu_ds, law.dmu_dtheta) if fn is not None}
+    frames = {f.filename for f in traceback.extract_tb(exc.__traceback__)}
+    return bool(files & frames) or not isinstance(exc, (ArithmeticError, IndexError,
+                                                         AttributeError, KeyError))
 
 
 def stop_time_scene(scene: Scene, method: str) -> Scene:
@@ -128,7 +150,13 @@ def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
     (θ_w does not feed back on T*), and outputs at t_end only (SUNDIALS runs its own loop;
     the root ends it) without the energy quadratures. ``options`` override these defaults.
     """
-    if isinstance(scene, Scene) and scene.omega_prescribed is not None:
+    if not isinstance(scene, Scene):
+        raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__} "
+                         "(e.g. bm.Scene.paper_example(1))")
+    if "t_eval" in options:
+        raise SceneError("t_eval: a stop-time query runs to the stop or t_end and takes no "
+                         "output times (use simulate for a time series)")
+    if scene.omega_prescribed is not None:
         raise SceneError("omega_prescribed: the wheel is driven at a prescribed speed and "
                          "does not stop; a stop-time query needs a free wheel "
                          "(omega_prescribed = None)")

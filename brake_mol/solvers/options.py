@@ -115,9 +115,18 @@ def _t_eval(value, scene):
 
 
 def _atol(value, scene):
-    v = _real("atol", 0.0, 1.0, lo_open=True, hi_open=True, none=True,
-              text="must be a number in (0, 1) (or None: rtol x each unknown's typical "
-                   "size); above 1 it controls nothing, the unknowns are O(0.01-10)")(value, scene)
+    v = _real("atol", 1e-20, 1.0, hi_open=True, none=True,
+              text="must be a number in [1e-20, 1) (or None: rtol x each unknown's typical "
+                   "size); above 1 it controls nothing, the unknowns are O(0.01-10); below "
+                   "1e-20 SUNDIALS' error weights overflow")(value, scene)
+    return v
+
+
+def _max_step(value, scene):
+    v = _real("max_step", 0.0)(value, scene)
+    if 0.0 < v < 1e-12 * scene.t_end:
+        _fail("max_step", value, f"must be 0 (unbounded) or at least 1e-12 t_end = "
+              f"{1e-12 * scene.t_end:g} (smaller would need more than 1e12 steps)")
     return v
 
 
@@ -163,8 +172,9 @@ def _wheel_mesh(value, scene):
 
 
 _SPECS = [
-    OptionSpec("rtol", "relative tolerance of the adaptive methods",
-               _real("rtol", 1e-13, 1e-2)),
+    OptionSpec("rtol", "relative tolerance of the adaptive methods (above 1e-4 the stick-slip is "
+               "under-resolved: measured energy balance off by 0.02-8 at rtol 3e-4-1e-3, "
+               "T* 17 % off at 1e-2)", _real("rtol", 1e-13, 1e-4)),
     OptionSpec("atol", "absolute tolerance of every unknown (None: rtol x its typical size)",
                _atol),
     OptionSpec("t_eval", "output times (interpolated; default every step)", _t_eval),
@@ -174,7 +184,7 @@ _SPECS = [
     OptionSpec("linsolver", "IDA's linear solver", _choice("linsolver",
                                                            ("auto", "band", "sparse", "gmres"))),
     OptionSpec("max_steps", "internal steps allowed", _integer("max_steps", 1)),
-    OptionSpec("max_step", "largest step (0: unbounded)", _real("max_step", 0.0)),
+    OptionSpec("max_step", "largest step (0: unbounded)", _max_step),
     OptionSpec("first_step", "first step (0: automatic)", _real("first_step", 0.0)),
     OptionSpec("max_order", "highest BDF order", _integer("max_order", 1, 5)),
     OptionSpec("n_field_times", "field snapshots when saving every step",

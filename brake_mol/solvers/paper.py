@@ -265,6 +265,10 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
     dt = check_all(scene, dt=dt, slip_sign=slip_sign, integral=integral, save_every=save_every,
                    fields=fields, allow_unstable=allow_unstable)["dt"]
     wall0 = time.perf_counter()
+    if scene.t_end / dt > 1e9:
+        raise SceneError(f"dt = {dt!r}: t_end / dt = {scene.t_end / dt:.3g} steps, more than "
+                         "1e9 (the fixed-step scheme would run for days); raise dt or lower "
+                         "t_end")
     nsteps = int(math.ceil(scene.t_end / dt - 1e-9))
     k = scene.t_end / nsteps
     limit = stability_limit(scene)

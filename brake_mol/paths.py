@@ -1,0 +1,54 @@
+"""Output paths, checked before any work: writable, a file (not a directory), creating
+nothing when refused."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .errors import BrakeMolError
+
+__all__ = ["check_writable", "check_figure"]
+
+#: Figure formats matplotlib writes (by suffix).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif",
+                   ".tiff", ".webp", ".gif", ".pgf", ".raw", ".rgba", ".avif")
+
+
+def check_writable(flag: str, path) -> None:
+    """Refuse an output path that cannot be written, before any work and creating nothing:
+    an empty name, a directory, a missing or non-directory parent, no permission. An
+    existing file is opened for appending (its contents stay as they are); a new one is
+    created and removed."""
+    path = os.fspath(path) if path is not None else ""
+    if not path:
+        raise BrakeMolError(f"{flag} {path!r}: an empty file name")
+    p = Path(path)
+    if p.is_dir():
+        raise BrakeMolError(f"{flag} {path}: is a directory; give a file name")
+    parent = p.parent
+    if not p.exists():
+        if not parent.exists():
+            raise BrakeMolError(f"{flag} {path}: the directory {parent} does not exist")
+        if not parent.is_dir():
+            raise BrakeMolError(f"{flag} {path}: {parent} is not a directory")
+    try:
+        if p.exists():
+            with open(p, "ab"):
+                pass
+        else:
+            fd = os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            os.close(fd)
+            os.unlink(p)
+    except OSError as exc:
+        raise BrakeMolError(f"{flag} {path}: cannot write this file ({exc.strerror or exc})") \
+            from None
+
+
+def check_figure(flag: str, path) -> None:
+    """A figure path: writable (:func:`check_writable`) with a suffix matplotlib writes."""
+    check_writable(flag, path)
+    suffix = Path(os.fspath(path)).suffix.lower()
+    if suffix not in FIGURE_SUFFIXES:
+        raise BrakeMolError(f"{flag} {os.fspath(path)}: "
+                            + ("no file type" if not suffix else f"cannot write {suffix} figures")
+                            + f"; use one of {', '.join(FIGURE_SUFFIXES[:4])}, …")
