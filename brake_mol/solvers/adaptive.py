@@ -29,7 +29,7 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     scene : Scene
     method : {"ida", "cvode"}
     rtol : float
-        Relative tolerance, in [1e-13, 1e-2].
+        Relative tolerance, in [1e-13, 1e-4] (:mod:`.options`: looser under-resolves stick–slip).
     atol : float, optional
         Absolute tolerance for every unknown. Default: rtol times each unknown's typical
         magnitude (:meth:`ResidualSystem.scales`), so rtol alone sets the accuracy.
