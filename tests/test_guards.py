@@ -237,3 +237,38 @@ def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     # rigid beam, constant mu: T* = J (omega0 - stop) / (h mu p*)
     expect = [(10.0 - 0.001) / (0.1 * 0.4 * p) for p in (50.0, 100.0)]
     np.testing.assert_allclose(res.stop_times, expect, rtol=2e-3)
+
+
+def test_property_any_option_value_runs_sanely_or_is_refused_in_one_line():
+    """Hypothesis over the declared options and broad values: simulate either returns a finite,
+    energy-consistent result or raises a one-line BrakeMolError naming the option."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from brake_mol.solvers.options import OPTIONS
+
+    scene = SCENE.replace(t_end=0.05)
+    names = ["rtol", "atol", "max_steps", "max_step", "first_step", "max_order",
+             "n_field_times", "linsolver", "fields", "energy", "t_eval"]
+    values = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 10**7),
+                       st.booleans(), st.text(max_size=5), st.none(),
+                       st.lists(st.floats(0, 0.06), max_size=3),
+                       st.sampled_from([1e-300, 1e-20, 1e-13, 1e-9, 1e-6, 1e-4, 1e-2, 0.5]))
+
+    @settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.sampled_from(names), values)
+    def check(name, value):
+        assert name in OPTIONS
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", bm.EnergyBalanceWarning)
+                sol = bm.simulate(scene, "ida", **{name: value})
+        except bm.BrakeMolError as exc:
+            text = str(exc)
+            assert "\n" not in text and name in text, text
+            return
+        assert np.all(np.isfinite(sol.omega)) and np.all(np.isfinite(sol.tip_temperature))
+        if sol.energy:
+            assert sol.relative_energy_mismatch() <= bm.solution.ENERGY_TOLERANCE
+
+    check()
