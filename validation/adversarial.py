@@ -460,7 +460,10 @@ for v, q in [("0", True), ("-1", False), ("float('nan')", True), ("1e-20", False
 add("method", "rtol = np.float32(1e-6) (a valid value as numpy float32)", "run",
     "bm.simulate(B, rtol=np.float32(1e-6))", check="sol_ok(r)")
 add("method", "rtol = np.float64(1e-6)", "run", "bm.simulate(B, rtol=np.float64(1e-6))", check="sol_ok(r)")
-add("method", "rtol = 1e-2 (loosest allowed)", "run", "bm.simulate(B, rtol=1e-2)",
+add("method", "rtol = 1e-2 (above the loosest allowed 1e-4: stick-slip under-resolved, energy "
+    "off by 0.14)", "refuse", "bm.simulate(B, rtol=1e-2)", names=("rtol",), vals=("0.01",),
+    tol=True)
+add("method", "rtol = 1e-4 (loosest allowed)", "run", "bm.simulate(B, rtol=1e-4)",
     check="sol_ok(r, energy_tol=0.05)")
 add("method", "rtol = 1e-13 (tightest allowed), cvode", "either", "bm.simulate(B, 'cvode', rtol=1e-13, fields=False)",
     names=("rtol",), tol=True, check="sol_ok(r)")
@@ -627,8 +630,8 @@ for desc, code, chk, q in [
          "(math.isfinite(r.value) and 0 <= r.error < 1e-2 * r.value, str(r))", False),
         ("stopping_time_estimate, regularised friction", "bm.stopping_time_estimate(S.replace(friction='regularised'))",
          "(math.isfinite(r.value) and 0 <= r.error < 1e-2 * r.value, str(r))", False),
-        ("stopping_time with rtol = 1e-2 (loosest allowed): T* within 5 x rtol", "bm.stopping_time(S, rtol=1e-2)",
-         "T_ok(r, ref=bm.stopping_time(S), rel=0.05)", False),
+        ("stopping_time with rtol = 1e-4 (loosest allowed): T* within 1 %", "bm.stopping_time(S, rtol=1e-4)",
+         "T_ok(r, ref=bm.stopping_time(S), rel=0.01)", False),
         ("stopping_time with fields=True, wheel model lumped (ignored)", "bm.stopping_time(S.replace(wheel_model='lumped'), fields=True)",
          "T_ok(r, ref=bm.stopping_time(S), rel=1e-9)", False)]:
     add("stop_time", desc, "run", code, check=chk, quick=q)

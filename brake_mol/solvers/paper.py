@@ -266,9 +266,9 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
                    fields=fields, allow_unstable=allow_unstable)["dt"]
     wall0 = time.perf_counter()
     if scene.t_end / dt > 1e9:
-        raise SceneError(f"dt = {dt!r}: t_end / dt = {scene.t_end / dt:.3g} steps, more than "
-                         "1e9 (the fixed-step scheme would run for days); raise dt or lower "
-                         "t_end")
+        raise SceneError(f"t_end = {scene.t_end:g} with dt = {dt!r}: {scene.t_end / dt:.3g} "
+                         "steps, more than the 1e9 the fixed-step scheme allows (it would run "
+                         "for days); lower t_end or raise dt")
     nsteps = int(math.ceil(scene.t_end / dt - 1e-9))
     k = scene.t_end / nsteps
     limit = stability_limit(scene)
