@@ -36,5 +36,6 @@ def load_validation(name: str):
         sys.path.insert(0, str(VALIDATION))
     spec = importlib.util.spec_from_file_location(name, VALIDATION / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # dataclasses with postponed annotations look their module up
     spec.loader.exec_module(mod)
     return mod

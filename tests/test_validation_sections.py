@@ -87,3 +87,14 @@ def test_stop_time_trust_quick(tmp_path):
     assert res["failures"] == 0
     assert res["coverage"] == 1.0
     assert res["cost_ratio"] < 6.0
+
+
+def test_adversarial_quick_all_clear(tmp_path):
+    """The adversarial set's quick subset (validation/adversarial.py): every bad input refused
+    in one clear line, every valid extreme runs sanely."""
+    from conftest import load_validation
+
+    res = load_validation("adversarial").main(["--quick", "--outdir", str(tmp_path)])
+    bad = [r for r in res["rows"] if not r["ok"]]
+    assert not bad, bad[:3]
+    assert (tmp_path / "adversarial.md").exists()
