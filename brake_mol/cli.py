@@ -234,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="processes for the forward runs (default 1)")
     idf.add_argument("--multistart", type=int, default=0, metavar="K",
                      help="K extra starts from Latin-hypercube points within the bounds")
+    idf.add_argument("--stages", type=int, default=1, metavar="S",
+                     help="fit on growing horizons first (1/2^(S-1), ..., 1/2 of the data's "
+                          "span): long stick-slip runs from a rough first guess (default 1)")
     idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
     for p in (run, st, sw, idf):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -268,6 +271,12 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
+    from .errors import EnergyBalanceWarning
+
+    # the summary's status line says it already; no Python warning text on stderr
+    warnings.simplefilter("ignore", EnergyBalanceWarning)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -358,13 +367,15 @@ def _identify(args) -> int:
     for key, value in opts.items():
         if key not in info.options:
             raise BrakeMolError(f"--{key} {value:g}: not taken by --method {args.method}")
-    if args.workers < 1 or args.multistart < 0:
-        raise BrakeMolError(f"--workers {args.workers} / --multistart {args.multistart}: need "
-                            "workers >= 1 and multistart >= 0")
+    if args.workers < 1 or args.multistart < 0 or args.stages < 1:
+        raise BrakeMolError(f"--workers {args.workers} / --multistart {args.multistart} / "
+                            f"--stages {args.stages}: need workers >= 1, multistart >= 0, "
+                            "stages >= 1")
     if args.plot:
         check_outputs(args, scene)
     res = identify(scene, data, fit=fit, method=args.method, workers=args.workers,
-                   multistart=args.multistart, verbose=not args.quiet, **opts)
+                   multistart=args.multistart, stages=args.stages, verbose=not args.quiet,
+                   **opts)
     print(res.summary())
     if args.plot:
         res.plot_fit(args.plot)
@@ -393,8 +404,9 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
     if adaptive(args) and scene.friction != "switching":
         opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
+    friction = scene.friction if adaptive(args) else "exact sign (the paper's scheme)"
     where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
-             f"elements, friction {scene.friction}]")
+             f"elements, friction {friction}]")
     if sol.status == "interrupted":
         print(f"T* not reached: {sol.message}{where}")
         return 130

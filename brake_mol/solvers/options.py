@@ -111,6 +111,10 @@ def _t_eval(value, scene):
                          f"[{t[0]:g}, {t[-1]:g}]")
     if t[-1] <= 0:
         raise SceneError("t_eval: must hold a time > 0 (0 alone is the initial state)")
+    first = float(t[t > 0][0])
+    if first < 1e-12 * scene.t_end:
+        raise SceneError(f"t_eval: the first time > 0, {first!r}, is below 1e-12 t_end = "
+                         f"{1e-12 * scene.t_end:g} (no step resolves it)")
     return t
 
 
