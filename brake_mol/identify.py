@@ -23,13 +23,23 @@ regularised sign (a stiff sgn_ε); with ``friction="auto"`` the fit runs the exa
 tolerance. ``multistart=k`` adds k starts from Latin-hypercube points within the bounds and
 keeps the best.
 
+The fit ends when the Gauss–Newton step left is below :data:`STOP_STEP` standard errors (a
+callback of least_squares; near the optimum the forward runs' noise would otherwise shrink
+the trust region to xtol in many more runs). ``stages=k`` fits the first 1/2^(k−1), …, 1/2
+of the data's time span first: on a long stick–slip run a first guess a few percent off puts
+the late cycles out of phase, and the objective has local minima a short horizon lacks.
+
 Uncertainty: at the optimum, cov = (JᵀJ)⁻¹ with J the Jacobian of the weighted residuals in
 the physical parameters. A series with σ given is weighted by it; a series without σ gets
 σ estimated from its residuals at the optimum (s² = RSS/(n − p n/N)), and when several
 series are fitted the weights are re-estimated and the fit re-run from the optimum until
-they settle. A parameter is reported not identifiable when the information matrix is
-near-singular in it (a relative singular value of J·diag(|x|) below
-:data:`SINGULAR_TOL`; its error bar is then inf) or when its error bar exceeds |value|.
+they settle. J is checked against a second one at :data:`CHECK_FACTOR` times the step:
+where the quotients disagree they are not derivatives (:func:`_check_jacobian`) and are left
+out. A parameter is reported not identifiable when its column is noise in every series, when
+the information matrix is near-singular in it (a relative singular value of J·diag(|x|)
+below :data:`SINGULAR_TOL`; its error bar is then inf) or when its error bar exceeds
+|value|. The residuals' lag-1 autocorrelation says whether they look like the noise the
+error bars assume (``noise_like``): a local minimum or model error shows there.
 """
 from __future__ import annotations
 
@@ -51,7 +61,8 @@ from .scene import Scene
 from .scene_fields import FIELDS_BY_NAME, show, suggest, unknown_field_message
 
 __all__ = ["identify", "IdentificationResult", "fit_bounds", "default_bounds", "parse_fit",
-           "fittable_fields", "SINGULAR_TOL", "DEFAULT_RTOL", "CHECK_FACTOR", "NOISE_TOL"]
+           "fittable_fields", "SINGULAR_TOL", "DEFAULT_RTOL", "CHECK_FACTOR", "NOISE_TOL",
+           "STOP_STEP", "ACF_TOL", "WHEEL_GRID"]
 
 #: A relative singular value of the scaled Jacobian below this marks a direction of the
 #: parameters that the data do not determine.
@@ -62,13 +73,25 @@ DEFAULT_RTOL = 1e-8
 _NOT_FITTABLE = {"t_end": "the time span of the run, set by the data"}
 #: The Jacobian at the optimum is recomputed with steps this many times larger ...
 CHECK_FACTOR = 10.0
-#: ... and a column whose two difference quotients differ by more than this fraction is
-#: noise (the parameter's effect on the data is below the forward runs' accuracy)
+#: ... and an entry whose two difference quotients differ by more than this fraction is not
+#: a derivative (in most of a series: the forward runs' noise, the parameter's effect there
+#: below their accuracy; in a few values: a jump crossed by the step); see _check_jacobian
 NOISE_TOL = 0.3
+#: The fit ends once the Gauss–Newton step left is below this many standard errors ...
+STOP_STEP = 0.05
+#: ... and an earlier stage of ``stages`` once it is below this many
+STAGE_STOP_STEP = 0.5
+#: The move of the optimum from n to 2n elements times this is the mesh part of the error
+#: (second-order convergence in the element size: the move from n to infinity is 4/3 of it)
+MESH_FACTOR = 4.0 / 3.0
+#: Residuals whose lag-1 autocorrelation exceeds this are not noise-like
+ACF_TOL = 0.5
 #: least_squares' termination tolerances: the cost and gradient ones as scipy's; the step
 #: one looser (1e-6 of |z|, z in [0, 1]), since near the optimum the forward runs' noise
 #: (~rtol) makes trial steps fail and the trust region shrink to xtol before it ends
 _LSQ = {"ftol": 1e-8, "xtol": 1e-6, "gtol": 1e-8}
+#: Even output times added to the data's when the wheel temperature is measured
+WHEEL_GRID = 2000
 #: Consecutive failed forward evaluations that end the fit.
 _MAX_CONSECUTIVE_FAILURES = 5
 
@@ -189,9 +212,10 @@ def _fit_scene(scene: Scene, method: str) -> Scene:
 
 
 def _forward(scene: Scene, method: str, options: dict, params: dict, t: np.ndarray,
-             names: Sequence[str], own_steps: bool):
-    """One forward run: (model values {series: array on t} or None, error text, stopped
-    early before t[-1], wall time)."""
+             names: Sequence[str], t_eval: np.ndarray | None):
+    """One forward run with outputs at ``t_eval`` (None: the method's own steps), the
+    series picked at the data's times ``t``: (model values {series: array on t} or None,
+    error text, stopped early before t[-1], wall time)."""
     from .solvers import simulate
 
     t0 = time.perf_counter()
@@ -200,8 +224,8 @@ def _forward(scene: Scene, method: str, options: dict, params: dict, t: np.ndarr
 
         sc = scene.replace(**params)
         opts = dict(options)
-        if not own_steps:
-            opts["t_eval"] = t
+        if t_eval is not None:
+            opts["t_eval"] = t_eval
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # energy-balance notes: the residuals judge the fit
             sol = simulate(sc, method, **opts)
@@ -234,10 +258,9 @@ def _init_worker(owner: int, warm: list) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for args in warm:  # load the compiled kernels once per worker
         try:
-            scene, method, options, t, names, own = args
+            scene, method, options, t, names, _ = args
             short = scene.replace(t_end=min(scene.t_end, 1e-3))
-            _forward(short, method, {k: v for k, v in options.items()}, {},
-                     np.array([short.t_end]), names, True)
+            _forward(short, method, options, {}, np.array([short.t_end]), names, None)
         except Exception:  # noqa: BLE001 - a real run will report it
             pass
 
@@ -248,7 +271,7 @@ class _Experiment:
     data: Measurements
     names: list[str]
     options: dict
-    own_steps: bool
+    t_eval: np.ndarray | None  # the runs' output times (data times, + a fine grid for θ_w)
     where: str
     sigma: dict = field(default_factory=dict)  # σ per point per series (given or current)
     given: set = field(default_factory=set)
@@ -265,7 +288,8 @@ class _Problem:
     """Parameters, experiments, the forward-run cache, the pool and the counters."""
 
     def __init__(self, experiments: list[_Experiment], bounds: dict, method: str,
-                 diff_step: float, workers: int, speculative: bool, verbose: bool) -> None:
+                 diff_step: float, workers: int, speculative: bool, verbose: bool,
+                 pool: ProcessPoolExecutor | None = None) -> None:
         self.exps = experiments
         self.names = list(bounds)
         self.lo = np.array([bounds[n][0] for n in self.names])
@@ -276,7 +300,7 @@ class _Problem:
         self.workers = workers
         self.speculative = speculative and workers > 1
         self.verbose = verbose
-        self.pool: ProcessPoolExecutor | None = None
+        self.pool = pool
         self.cache: dict[bytes, list] = {}      # z → per experiment (models or None, error)
         self.jcache: dict[bytes, np.ndarray] = {}  # z → d(model)/dz, concatenated
         self.n_solves = self.n_failed = self.n_stopped = 0
@@ -284,6 +308,8 @@ class _Problem:
         self.errors: list[str] = []
         self.run_time = 0.0
         self.big = 1e3
+        self.stopped = False
+        self.stop_step = STOP_STEP
         self.n = sum(e.data.n_values for e in experiments)
 
     # --------------------------------------------------------------- parameters
@@ -299,7 +325,7 @@ class _Problem:
     # --------------------------------------------------------------- runs
     def _tasks(self, items: list[tuple[int, dict]]) -> list:
         return [(self.exps[k].scene, self.method, self.exps[k].options, p, self.exps[k].data.t,
-                 self.exps[k].names, self.exps[k].own_steps) for k, p in items]
+                 self.exps[k].names, self.exps[k].t_eval) for k, p in items]
 
     def run_many(self, items: list[tuple[int, dict]]) -> list:
         """Forward runs of (experiment, params), in the pool when there is one."""
@@ -382,17 +408,21 @@ class _Problem:
         return self.jcache[key]
 
     # --------------------------------------------------------------- least squares
-    def residual(self, z: np.ndarray) -> np.ndarray:
-        out = []
-        failed = ""
-        models = self._models(np.asarray(z, float))
-        for e, (m, err) in zip(self.exps, models):
+    def _weighted(self, z: np.ndarray) -> tuple[np.ndarray, str]:
+        """(model − data)/σ at z, and the error of a failed run ('' if none): a failed
+        experiment's residuals are all :attr:`big`."""
+        out, failed = [], ""
+        for e, (m, err) in zip(self.exps, self._models(np.asarray(z, float))):
             if m is None:
                 failed = err
                 out.append(np.full(e.data.n_values, self.big))
             else:
                 out.append((np.concatenate([m[n] for n in e.names]) - e.d) / e.w())
-        r = np.concatenate(out)
+        return np.concatenate(out), failed
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        """least_squares' residual function (counts consecutive failures, reports)."""
+        r, failed = self._weighted(z)
         if failed:
             self.consecutive += 1
             if self.consecutive >= _MAX_CONSECUTIVE_FAILURES:
@@ -411,6 +441,29 @@ class _Problem:
         z = np.asarray(z, float)
         W = np.concatenate([e.w() for e in self.exps])
         return self.model_jacobian(z) / W[:, None]
+
+    def converged(self, z) -> None:
+        """least_squares' callback: stop once the Gauss–Newton step left (within the
+        bounds) would move the parameters by less than :data:`STOP_STEP` standard errors,
+        i.e. its predicted cost reduction is below ½·STOP_STEP²·s² (s² = 1 with σ given,
+        else the residual variance). Without it the fit goes on until the trust region,
+        shrunk by trial steps that fail at the forward runs' noise level, reaches xtol."""
+        z = np.asarray(z, float)
+        key = z.tobytes() + repr(1.0).encode()
+        if key not in self.jcache or z.tobytes() not in self.cache:
+            return
+        r, failed = self._weighted(z)
+        if failed:
+            return
+        J = self.jacobian(z)
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        step = np.clip(z + step, 0.0, 1.0) - z
+        pred = 0.5 * float(r @ r) - 0.5 * float(np.sum((r + J @ step) ** 2))
+        given = all(n in e.given for e in self.exps for n in e.names)
+        s2 = 1.0 if given else float(r @ r) / max(self.n - len(self.names), 1)
+        if pred < 0.5 * self.stop_step ** 2 * s2:
+            self.stopped = True
+            raise StopIteration
 
     def _show(self, z) -> str:
         return ", ".join(f"{n}={v:.6g}" for n, v in self.params(np.asarray(z, float)).items())
@@ -433,6 +486,13 @@ class IdentificationResult:
     interval : dict
         95 % confidence interval per field (value ± t₀.₉₇₅ stderr, Student t with N − p
         degrees of freedom).
+    mesh_error : dict
+        The discretisation part of the error per field (``mesh_check``; NaN when not
+        computed): the move of the optimum the model on twice the elements implies, ×4/3.
+        The error bars of ``stderr`` are the noise's only: where the mesh part is
+        comparable, the values carry a bias of that size.
+    total_error, interval_total : dict
+        sqrt(stderr² + mesh_error²) and the 95 % interval with it.
     correlation : ndarray
         Correlation matrix of the estimates (NaN where a stderr is inf).
     covariance : ndarray
@@ -471,8 +531,19 @@ class IdentificationResult:
         J of the weighted residuals in the physical parameters at the optimum (a column
         found to be noise is 0).
     jacobian_check : dict
-        Per field, the relative difference of the difference quotients at steps h and
-        :data:`CHECK_FACTOR`·h (above :data:`NOISE_TOL`: the column is noise).
+        Per field, the fraction of the measured values on which the difference quotients
+        at steps h and :data:`CHECK_FACTOR`·h agree (to :data:`NOISE_TOL`); see
+        :func:`_check_jacobian`.
+    nonsmooth : dict
+        Per field, the Jacobian entries left out of the covariance as non-smooth (the
+        quotients disagree in a series where most agree: a jump of the series, such as the
+        friction force at a stick onset, crossed by the step).
+    residual_autocorrelation : dict or list of dict
+        Lag-1 autocorrelation of each series' weighted residuals (about 0 for white noise).
+    noise_like : bool
+        Every series' lag-1 autocorrelation is at most :data:`ACF_TOL`. False: the residuals
+        hold a pattern the model did not fit — a local minimum (try ``multistart``) or model
+        error — and the error bars, which assume independent noise, are too small.
     method, options : str, dict
         The forward runs' method and options (with the friction model used).
     """
@@ -481,6 +552,9 @@ class IdentificationResult:
     values: dict
     stderr: dict
     interval: dict
+    mesh_error: dict
+    total_error: dict
+    interval_total: dict
     correlation: np.ndarray
     covariance: np.ndarray
     identifiable: dict
@@ -508,6 +582,9 @@ class IdentificationResult:
     dof: int
     jacobian: np.ndarray = field(repr=False, default=None)
     jacobian_check: dict = field(default_factory=dict)
+    nonsmooth: dict = field(default_factory=dict)
+    residual_autocorrelation: Any = None
+    noise_like: bool = True
 
     @property
     def experiments(self) -> int:
@@ -529,18 +606,20 @@ class IdentificationResult:
                 f"{'converged' if self.success else 'NOT converged'}: {self.message}",
                 f"cost {self.cost:.6g}, {self.n_solves} forward solves ({self.n_failed} "
                 f"failed) in {self.wall_time:.2f} s"]
-        rows = [("name", "value", "± stderr", "95 % interval", "identifiable")]
+        mesh = any(math.isfinite(v) for v in self.mesh_error.values())
+        rows = [("name", "value", "± stderr", "± mesh" if mesh else "",
+                 "95 % interval" + (" (noise + mesh)" if mesh else ""), "identifiable")]
         for n in self.names:
-            v, s = self.values[n], self.stderr[n]
-            lo, hi = self.interval[n]
+            v, s, m = self.values[n], self.stderr[n], self.mesh_error[n]
+            lo, hi = self.interval_total[n]
             ok = "yes" if self.identifiable[n] else f"NO ({self.why[n]})"
             if self.at_bound[n]:
                 ok += " [at a bound]"
-            rows.append((n, f"{v:.6g}", f"± {s:.3g}", f"[{lo:.6g}, {hi:.6g}]"
-                         if math.isfinite(s) else "—", ok))
-        widths = [max(len(r[i]) for r in rows) for i in range(4)]
-        lines = head + [""] + ["  ".join(c.ljust(w) for c, w in zip(r[:4], widths)) + "  " +
-                               r[4] for r in rows]
+            rows.append((n, f"{v:.6g}", f"± {s:.3g}", f"± {m:.2g}" if mesh else "",
+                         f"[{lo:.6g}, {hi:.6g}]" if math.isfinite(s) else "—", ok))
+        widths = [max(len(r[i]) for r in rows) for i in range(5)]
+        lines = head + [""] + ["  ".join(c.ljust(w) for c, w in zip(r[:5], widths) if w) +
+                               "  " + r[5] for r in rows]
         sig = []
         for k, (d, s, est) in enumerate(zip(datas, self._per(self.sigma),
                                             self._per(self.sigma_estimated))):
@@ -550,6 +629,13 @@ class IdentificationResult:
                 sig.append(f"{n}{f' (exp {k + 1})' if len(datas) > 1 else ''} "
                            f"{val}{' (estimated)' if est[n] else ''}")
         lines += ["", "sigma: " + "; ".join(sig)]
+        acf = [f"{n}{f' (exp {k + 1})' if len(datas) > 1 else ''} {v:+.2f}"
+               for k, row in enumerate(self._per(self.residual_autocorrelation))
+               for n, v in row.items()]
+        lines.append("residuals, lag-1 autocorrelation: " + "; ".join(acf) +
+                     ("" if self.noise_like else
+                      f"  — NOT noise-like (> {ACF_TOL:g}): a local minimum (try multistart) "
+                      "or model error; the error bars assume independent noise"))
         if len(self.names) > 1:
             C = self.correlation
             pairs = [f"{self.names[i]}/{self.names[j]} " +
@@ -558,6 +644,11 @@ class IdentificationResult:
             lines.append("correlation: " + ", ".join(pairs))
         lines.append("singular values (relative): " +
                      " ".join(f"{s:.3g}" for s in self.singular_values))
+        if any(self.nonsmooth.values()):
+            lines.append("Jacobian entries left out of the error bars (the quotients at steps "
+                         f"h and {CHECK_FACTOR:g}h disagree: a jump of the series crossed by the "
+                         "step, or a zero of the derivative): " +
+                         ", ".join(f"{n} {k}" for n, k in self.nonsmooth.items() if k))
         if self.n_stopped_early:
             lines.append(f"note: in {self.n_stopped_early} run(s) the wheel stopped before the "
                          "last measured time; ω was taken 0 after the stop")
@@ -568,6 +659,9 @@ class IdentificationResult:
 
     def plot_fit(self, path: str | Path) -> None:
         """Per measured series: data and fit (top), residuals with ±2σ (bottom)."""
+        from .paths import check_figure
+
+        check_figure("plot_fit", path)
         import matplotlib
 
         matplotlib.use("Agg")
@@ -646,7 +740,7 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
              method: str = "ida", workers: int = 1, multistart: int = 0, *,
              diff_step: float | None = None, seed: int = 0, max_nfev: int | None = None,
              speculative: bool | None = None, verbose: bool = False, optimize: bool = True,
-             **options: Any) -> IdentificationResult:
+             stages: int = 1, mesh_check: bool = True, **options: Any) -> IdentificationResult:
     """Fit Scene fields to measurements by weighted least squares.
 
     Parameters
@@ -681,6 +775,16 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
         when workers > 1.
     verbose : bool
         A line per residual evaluation on stderr.
+    stages : int
+        Fit on growing time horizons first: the first 1/2^(stages−1), …, 1/2 of the data's
+        time span, each fit starting from the last (default 1: the whole data at once). A
+        stick–slip run's ω(t) and temperatures oscillate; on a long run a first guess a few
+        percent off puts the late cycles out of phase and the objective has local minima
+        that a short horizon does not have.
+    mesh_check : bool
+        Also run the model on twice the elements at the optimum (one run per experiment)
+        and report the discretisation part of the error (``mesh_error``, ``total_error``,
+        ``interval_total``): the move of the optimum it implies, ×4/3. Default True.
     optimize : bool
         False: no fit; the result holds the Jacobian, error bars and identifiability at the
         first guess (an experiment-design question: would these data, with these σ,
@@ -693,8 +797,6 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
     -------
     IdentificationResult
     """
-    from scipy.optimize import least_squares
-
     wall0 = time.perf_counter()
     from .solvers.base import method_info
 
@@ -731,98 +833,182 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
     else:
         step = 1e-6 if diff_step is None else float(diff_step)
 
-    exps: list[_Experiment] = []
-    for k, (sc, d) in enumerate(pairs):
-        where = f"experiment {k + 1} ({d.source})" if len(pairs) > 1 else d.source
-        d.check_scene(sc, where)
-        sc = _fit_scene(sc, method)
-        takes = _method_takes(method, sc)
-        opts = {"fields": False}
-        if "energy" in takes:
-            opts["energy"] = False
-        wheel = "wheel_contact_temperature" in d.names
-        if sc.wheel_model != "none" and not wheel:
-            opts["wheel"] = False  # no wheel temperature measured: not computed
-        own = wheel or "t_eval" not in takes
-        if not info.adaptive and "save_every" in takes:
-            opts.setdefault("save_every", 1)
-        opts.update(options)
-        from .solvers.base import check_options
-
-        check_options(method, sc, dict(opts, **({} if own else {"t_eval": d.t})))
-        e = _Experiment(sc, d, d.names, opts, own, where)
-        for n in d.names:
-            if n in d.sigma:
-                e.sigma[n] = d.sigma[n]
-                e.given.add(n)
-            else:
-                e.sigma[n] = np.full(len(d), _provisional(d[n]))
-        exps.append(e)
-
+    exps = [_experiment(sc, d, f"experiment {k + 1} ({d.source})" if len(pairs) > 1 else
+                        d.source, method, options)
+            for k, (sc, d) in enumerate(pairs)]
     x0 = np.array([float(getattr(pairs[0][0], n)) for n in bounds])
-    nfev = max_nfev or 30 * (len(bounds) + 1)
-    prob = _Problem(exps, bounds, method, step, workers,
-                    True if speculative is None else bool(speculative), verbose)
-    p, N = len(bounds), prob.n
-    if N <= p:
-        raise SceneError(f"identify: {N} measured values for {p} parameters; need more "
-                         "values than parameters")
-    starts = [prob.z(x0)]
+    p = len(bounds)
+    nfev = max_nfev or 30 * (p + 1)
+    if sum(e.data.n_values for e in exps) <= p:
+        raise SceneError(f"identify: {sum(e.data.n_values for e in exps)} measured values for "
+                         f"{p} parameters; need more values than parameters")
+    if isinstance(stages, bool) or not isinstance(stages, (int, np.integer)) or stages < 1:
+        raise SceneError(f"stages = {show(stages)}: must be an integer >= 1")
+    fractions = [2.0 ** -(stages - 1 - j) for j in range(stages)] if optimize else [1.0]
+    spec = True if speculative is None else bool(speculative)
+    pool = None
+    counts = {"n_solves": 0, "n_failed": 0, "n_stopped": 0, "errors": []}
+    records: list = []
+    try:
+        if workers > 1:
+            pool = ProcessPoolExecutor(
+                max_workers=workers, initializer=_init_worker,
+                initargs=(os.getpid(), [(e.scene, method, e.options, e.data.t, e.names, None)
+                                        for e in exps]))
+        z = None
+        for j, frac in enumerate(fractions):
+            stage = exps if frac == 1.0 else [_truncated(e, frac, p) for e in exps]
+            prob = _Problem(stage, bounds, method, step, workers, spec, verbose, pool)
+            if frac != 1.0:  # an earlier stage only has to reach the basin
+                prob.stop_step = STAGE_STOP_STEP
+            if z is None:
+                z = prob.z(x0)
+                first = prob._models(z)
+                if any(m is None for m, _ in first):
+                    err = next(e for m, e in first if m is None)
+                    raise BrakeMolError(f"identify: the first guess ({prob._show(z)}) does "
+                                        f"not run: {err}")
+            if verbose and len(fractions) > 1:
+                print(f"identify: stage {j + 1} of {len(fractions)}, the data up to t = "
+                      f"{max(e.data.t[-1] for e in stage):.4g}", file=sys.stderr, flush=True)
+            best = _fit_stage(prob, z, multistart if j == 0 else 0, seed, nfev, optimize,
+                              records, stage_label=j + 1 if len(fractions) > 1 else None)
+            z = np.asarray(best.x, float)
+            if frac != 1.0:
+                for key in ("n_solves", "n_failed", "n_stopped"):
+                    counts[key] += getattr(prob, key)
+                counts["errors"] += prob.errors
+        prob.n_solves += counts["n_solves"]
+        prob.n_failed += counts["n_failed"]
+        prob.n_stopped += counts["n_stopped"]
+        prob.errors = counts["errors"] + prob.errors
+        out = _result(prob, best, records, prob.x(prob.z(x0)), options, method, wall0,
+                      mesh_check)
+    except KeyboardInterrupt:
+        if pool is not None:
+            from .sweep_workers import stop_workers
+
+            stop_workers(pool)
+        raise
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return out
+
+
+def _experiment(sc: Scene, d: Measurements, where: str, method: str,
+                options: dict) -> _Experiment:
+    """One experiment's forward-run setup, checked before any run: the scene (friction
+    resolved), the options (no fields, no energy quadratures, no wheel unless its
+    temperature is measured), the output times, the first weights."""
+    from .solvers.base import check_options, method_info
+
+    d.check_scene(sc, where)
+    sc = _fit_scene(sc, method)
+    takes = _method_takes(method, sc)
+    opts = {"fields": False}
+    if "energy" in takes:
+        opts["energy"] = False
+    wheel = "wheel_contact_temperature" in d.names
+    if sc.wheel_model != "none" and not wheel:
+        opts["wheel"] = False  # no wheel temperature measured: not computed
+    if not method_info(method).adaptive and "save_every" in takes:
+        opts.setdefault("save_every", 1)
+    opts.update(options)
+    t_eval = _output_times(sc, d.t, wheel) if "t_eval" in takes else None
+    check_options(method, sc, dict(opts, **({} if t_eval is None else {"t_eval": t_eval})))
+    e = _Experiment(sc, d, d.names, opts, t_eval, where)
+    for n in d.names:
+        if n in d.sigma:
+            e.sigma[n] = d.sigma[n]
+            e.given.add(n)
+        else:
+            e.sigma[n] = np.full(len(d), _provisional(d[n]))
+    return e
+
+
+def _output_times(scene: Scene, t: np.ndarray, wheel: bool) -> np.ndarray:
+    """The data's times; with the wheel temperature measured also :data:`WHEEL_GRID` even
+    times (the lumped wheel integrates P_f piecewise linearly between the outputs)."""
+    if not wheel:
+        return t
+    grid = np.linspace(0.0, scene.t_end, WHEEL_GRID + 1)[1:]
+    return np.union1d(t, grid)
+
+
+def _truncated(e: _Experiment, frac: float, p: int) -> _Experiment:
+    """The experiment on the first ``frac`` of its data's time span (at least p + 2 times),
+    its scene ending at the last kept time (the first stages of ``stages``)."""
+    d = e.data
+    keep = d.t <= d.t[0] + frac * (d.t[-1] - d.t[0]) * (1 + 1e-12)
+    keep[:min(len(d), p + 2)] = True
+    t = d.t[keep]
+    sub = Measurements(t, sigma={n: d.sigma[n][keep] for n in d.sigma} or None,
+                       source=d.source, **{n: d[n][keep] for n in d.names})
+    sc = e.scene.replace(t_end=float(t[-1]))
+    wheel = "wheel_contact_temperature" in d.names
+    t_eval = None if e.t_eval is None else _output_times(sc, t, wheel)
+    out = _Experiment(sc, sub, e.names, e.options, t_eval, e.where)
+    out.given = set(e.given)
+    out.sigma = {n: (d.sigma[n][keep] if n in e.given else np.full(t.size, e.sigma[n][0]))
+                 for n in e.names}
+    return out
+
+
+def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev: int,
+               optimize: bool, records: list, stage_label: int | None = None):
+    """The fit on one problem: from z0 and ``multistart`` Latin-hypercube points (the best
+    kept), then the weights of the series without σ re-estimated at the optimum and the
+    fit re-run until they settle (with several series). Appends a record per start."""
+    p = len(prob.names)
+    starts = [z0]
     if multistart:
         from scipy.stats import qmc
 
         starts += list(qmc.LatinHypercube(d=p, seed=seed).random(multistart))
-    try:
-        if workers > 1:
-            prob.pool = ProcessPoolExecutor(
-                max_workers=workers, initializer=_init_worker,
-                initargs=(os.getpid(), prob._tasks([(k, {}) for k in range(len(exps))])))
-        first = prob.models_at(starts[0])
-        if any(m is None for m in first):
-            err = next(e for m, e in prob._models(starts[0]) if m is None)
-            raise BrakeMolError(f"identify: the first guess ({prob._show(starts[0])}) does not "
-                                f"run: {err}")
-        records = []
-        best = None
-        if not optimize:  # the information at the first guess: no fit
-            best = _AtStart(starts[0], 0.5 * float(np.sum(prob.residual(starts[0]) ** 2)))
-            starts = []
-        for j, z0 in enumerate(starts):
-            try:
-                res = least_squares(prob.residual, z0, jac=prob.jacobian, bounds=(0.0, 1.0),
-                                    method="trf", x_scale=1.0, max_nfev=nfev, **_LSQ)
-            except BrakeMolError as exc:
-                if j == 0:
-                    raise
-                records.append({"start": prob.params(z0), "end": None, "cost": math.inf,
-                                "nfev": 0, "status": -1, "error": str(exc)})
-                continue
-            records.append({"start": prob.params(z0), "end": prob.params(res.x),
-                            "cost": float(res.cost), "nfev": int(res.nfev),
-                            "status": int(res.status)})
-            if best is None or res.cost < best.cost:
-                best = res
-        # σ not given: estimated from the residuals; with several series the weights are
-        # re-estimated and the fit re-run from the optimum until they settle
-        estimated = [n for e in exps for n in e.names if n not in e.given]
-        for _ in range(4 if estimated else 0):
-            change = _estimate_sigma(prob, best.x)
-            if len(estimated) + sum(len(e.given) for e in exps) <= 1 or change < 0.05 \
-                    or not optimize:
-                break
-            best = least_squares(prob.residual, best.x, jac=prob.jacobian, bounds=(0.0, 1.0),
-                                 method="trf", x_scale=1.0, max_nfev=nfev, **_LSQ)
-        out = _result(prob, best, records, prob.x(starts[0]), options, method, wall0)
-    except KeyboardInterrupt:
-        if prob.pool is not None:
-            from .sweep_workers import stop_workers
+    best = None
+    if not optimize:  # the information at the first guess: no fit
+        best = _AtStart(z0, 0.5 * float(np.sum(prob._weighted(z0)[0] ** 2)))
+    for j, z in enumerate(starts if optimize else []):
+        try:
+            res = _solve(prob, np.asarray(z, float), nfev)
+        except BrakeMolError as exc:
+            if j == 0:
+                raise
+            records.append({"start": prob.params(z), "end": None, "cost": math.inf,
+                            "nfev": 0, "status": -1, "error": str(exc), "stage": stage_label})
+            continue
+        records.append({"start": prob.params(z), "end": prob.params(res.x),
+                        "cost": float(res.cost), "nfev": int(res.nfev),
+                        "status": int(res.status), "stage": stage_label})
+        if best is None or res.cost < best.cost:
+            best = res
+    # σ not given: estimated from the residuals; with several series the weights are
+    # re-estimated and the fit re-run from the optimum until they settle
+    exps = prob.exps
+    estimated = [n for e in exps for n in e.names if n not in e.given]
+    for _ in range(4 if estimated else 0):
+        change = _estimate_sigma(prob, best.x)
+        if len(estimated) + sum(len(e.given) for e in exps) <= 1 or change < 0.05 \
+                or not optimize:
+            break
+        best = _solve(prob, best.x, nfev)
+    return best
 
-            stop_workers(prob.pool)
-        raise
-    finally:
-        if prob.pool is not None:
-            prob.pool.shutdown(wait=True, cancel_futures=True)
-    return out
+
+def _solve(prob: _Problem, z0: np.ndarray, nfev: int):
+    """One least_squares run from z0 (trf, bounds [0, 1]); a stop by :meth:`_Problem.converged`
+    counts as success."""
+    from scipy.optimize import least_squares
+
+    prob.stopped = False
+    res = least_squares(prob.residual, z0, jac=prob.jacobian, bounds=(0.0, 1.0), method="trf",
+                        x_scale=1.0, max_nfev=nfev, callback=prob.converged, **_LSQ)
+    if prob.stopped:
+        res.success = True
+        res.message = (f"the Gauss-Newton step left is below {prob.stop_step:g} "
+                       "standard errors")
+    return res
 
 
 @dataclass
@@ -856,25 +1042,84 @@ def _estimate_sigma(prob: _Problem, z: np.ndarray) -> float:
     return change
 
 
+def _check_jacobian(prob: _Problem, J1: np.ndarray, J10: np.ndarray):
+    """The Jacobian the covariance uses: J1 (step h) with what is not a derivative removed.
+
+    Per series of each experiment and per parameter, the quotients at steps h and 10h are
+    compared value by value (relative difference above :data:`NOISE_TOL`: disagree). A
+    series where fewer than half agree is noise there — the parameter's effect on it is
+    below the forward runs' accuracy, and J1 is their noise (~rtol/h, which (JᵀJ)⁻¹ would
+    read as information): its entries are dropped. Where most agree, the disagreeing
+    entries are jumps crossed by the step (the friction force at a stick onset), huge and
+    meaningless: dropped too. Returns (J, agree fraction per parameter, dropped entries
+    per parameter counted in the kept series)."""
+    J = J1.copy()
+    big = np.maximum(np.abs(J1), np.abs(J10))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        bad = (np.abs(J1 - J10) > NOISE_TOL * big) & (big > 0)
+    p = J.shape[1]
+    agree_n, total_n, dropped = np.zeros(p), np.zeros(p), np.zeros(p, dtype=int)
+    start = 0
+    for e in prob.exps:
+        for n in e.names:
+            rows = slice(start, start + len(e.data))
+            start += len(e.data)
+            for i in range(p):
+                live = big[rows, i] > 0
+                k = int(np.sum(live))
+                if not k:
+                    continue
+                nbad = int(np.sum(bad[rows, i]))
+                agree_n[i] += k - nbad
+                total_n[i] += k
+                if nbad > 0.5 * k:
+                    J[rows, i] = 0.0
+                else:
+                    J[rows, i] = np.where(bad[rows, i], 0.0, J[rows, i])
+                    dropped[i] += nbad
+    agree = np.where(total_n > 0, agree_n / np.maximum(total_n, 1), 1.0)
+    return J, agree, dropped
+
+
+def _mesh_shift(prob: _Problem, z: np.ndarray, U, S, V, keep, typ) -> np.ndarray:
+    """The discretisation part of the error: the model on twice the elements at the
+    optimum; the first-order move of the optimum it implies, δ = −J⁺ (m_2n − m_n)/σ (the
+    same pseudo-inverse as the covariance), times :data:`MESH_FACTOR` (the move to the
+    converged mesh for second-order convergence in the element size). NaN where the runs
+    on the finer mesh fail or the mesh cannot be doubled."""
+    p = len(prob.names)
+    params = prob.params(z)
+    items = []
+    for k, e in enumerate(prob.exps):
+        if "n_elements" in params or 2 * e.scene.n_elements > 1_000_000:
+            return np.full(p, np.nan)
+        items.append((k, dict(params, n_elements=2 * e.scene.n_elements)))
+    fine = prob.run_many(items)
+    if any(r[0] is None for r in fine):
+        return np.full(p, np.nan)
+    coarse = prob.models_at(z)
+    dm = np.concatenate([(fine[k][0][n] - coarse[k][n]) / e.sigma[n]
+                         for k, e in enumerate(prob.exps) for n in e.names])
+    if not np.any(keep):
+        return np.full(p, np.nan)
+    shift_rel = -(V[:, keep] / S[keep]) @ (U[:, keep].T @ dm)
+    return MESH_FACTOR * np.abs(shift_rel * typ)
+
+
 def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, method: str,
-            wall0: float) -> IdentificationResult:
+            wall0: float, mesh_check: bool = True) -> IdentificationResult:
     from scipy import stats
 
     z = np.asarray(best.x, float)
     x = prob.x(z)
     names, p, N = prob.names, len(prob.names), prob.n
-    r = prob.residual(z)
+    r, _ = prob._weighted(z)
     Jz = prob.jacobian(z)
-    # the difference quotients checked against a 10x larger step: where they disagree the
-    # column is the forward runs' noise divided by the step, not the parameter's effect
+    # the difference quotients checked against a 10x larger step (see _check_jacobian)
     W = np.concatenate([e.w() for e in prob.exps])
     Jz10 = prob.model_jacobian(z, CHECK_FACTOR) / W[:, None]
-    n1, n10 = np.linalg.norm(Jz, axis=0), np.linalg.norm(Jz10, axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        disagree = np.linalg.norm(Jz - Jz10, axis=0) / np.maximum(n1, n10)
-    disagree = np.where(np.maximum(n1, n10) > 0, disagree, 0.0)
-    noisy = disagree > NOISE_TOL
-    Jz = np.where(noisy[None, :], 0.0, Jz)
+    Jz, agree, dropped = _check_jacobian(prob, Jz, Jz10)
+    noisy = ~np.any(Jz != 0.0, axis=0) & np.any(prob.model_jacobian(z) != 0.0, axis=0)
     Jx = Jz / prob.width[None, :]
     typ = np.maximum(np.abs(x), 1e-300)
     U, S, Vt = np.linalg.svd(Jx * typ[None, :], full_matrices=False)
@@ -891,6 +1136,8 @@ def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, 
     se[(weight_null > 1e-2) | noisy] = math.inf
     dof = max(N - p, 1)
     q = float(stats.t.ppf(0.975, dof))
+    mesh = _mesh_shift(prob, z, U, S, V, keep, typ) if mesh_check else np.full(p, np.nan)
+    total = np.sqrt(se ** 2 + np.where(np.isfinite(mesh), mesh, 0.0) ** 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
     corr[~np.isfinite(corr)] = np.nan
@@ -904,12 +1151,14 @@ def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, 
     for i, n in enumerate(names):
         if noisy[i]:
             why[n] = (f"its effect on the data is below the forward runs' accuracy: the "
-                      f"difference quotients at steps h and {CHECK_FACTOR:g}h differ by "
-                      f"{100 * disagree[i]:.0f} %")
+                      f"difference quotients at steps h and {CHECK_FACTOR:g}h agree on "
+                      f"{100 * agree[i]:.0f} % of the values; tighten rtol to resolve it")
         elif not math.isfinite(se[i]):
             why[n] = "the data do not determine it (near-singular information)"
         elif se[i] > abs(x[i]):
             why[n] = "error bar larger than |value|"
+        elif total[i] > abs(x[i]):
+            why[n] = "error bar (noise and mesh) larger than |value|"
         else:
             why[n] = ""
     at_bound = {n: bool(z[i] <= 1e-6 or z[i] >= 1 - 1e-6) for i, n in enumerate(names)}
@@ -922,6 +1171,16 @@ def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, 
                         else e.sigma[n].copy()) for n in e.names})
         est.append({n: n not in e.given for n in e.names})
         scenes.append(e.scene.replace(**values))
+    acf = []
+    for e, res_e in zip(prob.exps, resid):
+        row = {}
+        for n in e.names:
+            u = res_e[n] / e.sigma[n]
+            u = u - u.mean()
+            den = float(u @ u)
+            row[n] = float(u[1:] @ u[:-1]) / den if den > 0 else 0.0
+        acf.append(row)
+    noise_like = all(v <= ACF_TOL for row in acf for v in row.values())
     one = len(prob.exps) == 1
     pick = (lambda v: v[0]) if one else (lambda v: v)
     msg = str(best.message)
@@ -931,6 +1190,10 @@ def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, 
     return IdentificationResult(
         names=names, values=values, stderr=stderr,
         interval={n: (values[n] - q * stderr[n], values[n] + q * stderr[n]) for n in names},
+        mesh_error={n: float(m) for n, m in zip(names, mesh)},
+        total_error={n: float(t) for n, t in zip(names, total)},
+        interval_total={n: (values[n] - q * float(t), values[n] + q * float(t))
+                        for n, t in zip(names, total)},
         correlation=corr, covariance=cov,
         identifiable={n: not why[n] for n in names}, why=why, at_bound=at_bound,
         singular_values=rel, bounds={n: (float(a), float(b)) for n, a, b in
@@ -941,8 +1204,10 @@ def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, 
         n_failed=prob.n_failed, n_stopped_early=prob.n_stopped,
         wall_time=time.perf_counter() - wall0, success=bool(best.success), message=msg,
         starts=records, first_guess={n: float(v) for n, v in zip(names, x0)}, method=method,
-        options=opts, dof=dof, jacobian=Jx,
-        jacobian_check={n: float(d) for n, d in zip(names, disagree)})
+        options=opts, dof=dof, jacobian=Jx, residual_autocorrelation=pick(acf),
+        noise_like=noise_like,
+        jacobian_check={n: float(a) for n, a in zip(names, agree)},
+        nonsmooth={n: int(d) for n, d in zip(names, dropped)})
 
 
 # ---------------------------------------------------------------------- command line

@@ -279,6 +279,9 @@ class Measurements:
                    comments="", fmt="%.17g")
         text = buf.getvalue()
         if path is not None:
+            from .paths import check_writable
+
+            check_writable("to_csv", path)
             Path(path).write_text(text)
         return text
 
