@@ -13,6 +13,7 @@ import brake_mol as bm
 from brake_mol.cli import main
 
 idm = importlib.import_module("brake_mol.identify")  # bm.identify is the function
+runs = importlib.import_module("brake_mol.identify_runs")  # the forward runs
 
 LAMBDA_BOUNDS = {"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)}
 
@@ -71,20 +72,28 @@ def test_braking_run_recovers_lambda1_and_lambda3_within_the_reported_error(brak
         assert word in text
 
 
-def test_pin_on_disc_recovers_lambda1_and_k_wear(tmp_path):
-    """ω prescribed (5): the friction force and the wear are observed; σ estimated for
-    both series (the weights re-estimated at the optimum)."""
+@pytest.fixture(scope="module")
+def pin():
+    """ω prescribed (5) for 1 s: the friction force and the wear measured, σ not given."""
     true = bm.Scene.paper_example(1).replace(t_end=1.0, omega_prescribed=5.0)
     t = np.linspace(0.01, 1.0, 80)
     data = synthetic(true, ["friction_force", "wear"], t,
                      {"friction_force": 0.5, "wear": 5e-5}, seed=1, sigma=None)
-    guess = true.replace(n_elements=10, lambda1=0.3, k_wear=3e-4)
-    # a first guess 25 % off: on the whole second the friction force's stick-slip cycles
-    # are out of phase (local minima); the horizons 1/4, 1/2, 1 lead into the right basin
-    res = bm.identify(guess, data, fit={"lambda1": (0.05, 1.0), "k_wear": (1e-6, 1e-2)},
-                      stages=3)
+    far = true.replace(n_elements=10, lambda1=0.3, k_wear=3e-4)
+    return true, far, data
+
+
+PIN_BOUNDS = {"lambda1": (0.05, 1.0), "k_wear": (1e-6, 1e-2)}
+
+
+def test_pin_on_disc_recovers_lambda1_and_k_wear(pin, tmp_path):
+    """σ estimated for both series (the weights re-estimated at the optimum); a first guess
+    25 % off: on the whole second the friction force's stick-slip cycles are out of phase
+    (local minima), the horizons 1/4, 1/2, 1 (stages=3) lead into the right basin."""
+    true, far, data = pin
+    res = bm.identify(far, data, fit=PIN_BOUNDS, stages=3)
     assert [s["stage"] for s in res.starts] == [1, 2, 3]
-    assert res.success, res.message
+    assert res.success and res.noise_like, res.summary()
     for name in ("lambda1", "k_wear"):
         v, s = res.values[name], res.stderr[name]
         assert res.identifiable[name], res.why[name]
@@ -95,6 +104,17 @@ def test_pin_on_disc_recovers_lambda1_and_k_wear(tmp_path):
     assert 3.5e-5 < res.sigma["wear"] < 6.5e-5
     res.plot_fit(tmp_path / "pin.png")
     assert (tmp_path / "pin.png").stat().st_size > 5000
+
+
+def test_a_local_minimum_is_flagged_by_its_residuals(pin):
+    """The same fit on the whole data at once stops in a local minimum (λ1 ≈ 0.28): its
+    error bars say nothing of that, its residuals do (lag-1 autocorrelation ≫ 0)."""
+    true, far, data = pin
+    res = bm.identify(far, data, fit=PIN_BOUNDS)
+    assert abs(res.values["lambda1"] - 0.4) > 10 * res.stderr["lambda1"]  # a wrong value
+    assert not res.noise_like
+    assert max(res.residual_autocorrelation.values()) > idm.ACF_TOL
+    assert "WARNING: the residuals are not noise-like" in res.summary()
 
 
 def test_k_wear_from_omega_alone_is_not_identifiable(braking):
@@ -113,7 +133,7 @@ def test_k_wear_from_omega_alone_is_not_identifiable(braking):
 # ---------------------------------------------------------------------- failures
 def test_a_failed_forward_run_is_counted_not_fatal(braking, monkeypatch):
     true, guess, data = braking
-    real = idm._forward
+    real = runs._forward
     calls = {"n": 0}
 
     def flaky(*args):
@@ -122,7 +142,7 @@ def test_a_failed_forward_run_is_counted_not_fatal(braking, monkeypatch):
             return None, "SolverError: injected failure", False, 0.0
         return real(*args)
 
-    monkeypatch.setattr(idm, "_forward", flaky)
+    monkeypatch.setattr(runs, "_forward", flaky)
     res = bm.identify(guess.replace(lambda1=0.38, lambda3=1.0), data,
                       fit={"lambda1": (0.05, 1.0)})
     assert res.n_failed == 1 and "injected failure" in res.message
@@ -131,7 +151,7 @@ def test_a_failed_forward_run_is_counted_not_fatal(braking, monkeypatch):
 
 def test_a_first_guess_that_does_not_run_is_refused(braking, monkeypatch):
     true, guess, data = braking
-    monkeypatch.setattr(idm, "_forward",
+    monkeypatch.setattr(runs, "_forward",
                         lambda *a: (None, "SolverError: injected failure", False, 0.0))
     with pytest.raises(bm.BrakeMolError, match="first guess.*injected failure"):
         bm.identify(guess, data, fit={"lambda1": (0.05, 1.0)})
@@ -195,7 +215,7 @@ def test_measurements_round_trip_through_csv(tmp_path):
 
 
 def test_bad_fits_are_refused_before_any_run(monkeypatch):
-    monkeypatch.setattr(idm, "_forward", lambda *a: pytest.fail("a forward run was made"))
+    monkeypatch.setattr(runs, "_forward", lambda *a: pytest.fail("a forward run was made"))
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=1.0)
     data = bm.Measurements([0.1, 0.5, 1.0], omega=[9.9, 9.5, 9.0])
     cases = [
@@ -248,7 +268,7 @@ def test_cli_round_trip(braking, braking_fit, tmp_path, capsys):
 
 
 def test_cli_refuses_bad_inputs_in_one_line(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(idm, "_forward", lambda *a: pytest.fail("a forward run was made"))
+    monkeypatch.setattr(runs, "_forward", lambda *a: pytest.fail("a forward run was made"))
     good = write(tmp_path, "t,omega\n0.1,9.9\n0.5,9.5\n")
     bad = write(tmp_path, "t,omgea\n0.1,9.9\n0.5,9.5\n", "bad.csv")
     cases = [
