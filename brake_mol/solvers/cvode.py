@@ -30,10 +30,9 @@ from ..contact import (DRIVE_FREE, drive_points, friction_state, kernel_paramete
 from ..fem import BeamFEM, HeatFEM
 from ..physics import friction_parameters, kernel_for, reference_scales
 from .base import AttemptCounter
-from .cvode_precond import _modal_friction, precond_setup, precond_solve
+from .cvode_precond import EF, EV, OMEGA, XI, modal_friction, precond_setup, precond_solve
 from .residual import atol_vector
 
-OMEGA, XI, EF, EV = 0, 1, 2, 3
 
 
 @lru_cache(maxsize=8)
@@ -53,7 +52,7 @@ def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, d
     dc2 = params[0].d * c2
     ia, ib, ic = 4, 4 + m, 4 + 2 * m
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
-    F, dF, Pf, dP, r, dr, p = _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
+    F, dF, Pf, dP, r, dr, p = modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
                                               nt)
     yp[OMEGA] = wheel_rate(F, omega, params)
     yp[XI] = r

@@ -18,12 +18,13 @@ import numpy as np
 from ..contact import DRIVE_FREE, friction_state
 from ..physics import calls_mu_law
 
+#: Head of the modal state (ω or the drive's work, ξ, E_f, E_v), then a, b, c (:mod:`.cvode`).
 OMEGA, XI, EF, EV = 0, 1, 2, 3
 
 
 @nb.njit(cache=True)
 @calls_mu_law
-def _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt):
+def modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt):
     """friction_state at the tip values v_0 = φ·b, θ_0 = ψ·c, ∫θ = ŵ·c of a modal state."""
     ib, ic = 4 + m, 4 + 2 * m
     v0 = 0.0
@@ -49,7 +50,7 @@ def precond_setup(y, omega, gamma, pstar, params, lam, lam_b, phi, kap, psi, wha
     h = params[0].h
     N = y.size
     ib, ic = 4 + m, 4 + 2 * m
-    F, dF, Pf, dP, r, dr, p = _modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
+    F, dF, Pf, dP, r, dr, p = modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
                                               nt)
     free = params[0].drive == DRIVE_FREE
     # Vt rows: gradient of (F, r, Pf) w.r.t. y via s = hω − φ·b, θ0 = ψ·c, q0 = ŵ·c, ξ

@@ -418,6 +418,8 @@ class ResidualSystem:
             self._mass_lu = {False: spl.splu(self.beam.mass.tocsc()),
                              True: spl.splu((self.beam.mass + tip).tocsc())}
             self._heat_lu = spl.splu(self.heat.mass.tocsc())
+            # the free beam's response to a unit tip load (the stick force of a driven wheel)
+            self._unit_tip = self._mass_lu[False].solve(np.eye(1, self.iv.size)[0])
         yp = np.zeros(L.size)
         res = np.zeros(L.size)
         self.residual(t, y, yp, res)  # with y' = 0: res = −f(y) on the differential rows
@@ -425,7 +427,7 @@ class ResidualSystem:
         if stick and self.prescribed:  # v_0' = h ω_p': M_b v' = −K_b w + σ e_tip
             w = s.c2 * y[self.iu] + s.d * s.c2 * y[self.iv]
             free = self._mass_lu[False].solve(-(self.beam.stiffness @ w))
-            unit = self._mass_lu[False].solve(np.eye(1, self.iv.size)[0])
+            unit = self._unit_tip
             sigma = (s.h * self.drive_rate(t) - free[0]) / unit[0]
             yp[self.iv] = free + sigma * unit
         else:
