@@ -8,7 +8,8 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 >>> sol = bm.simulate(scene, method="paper", dt=1e-3)
 """
 from .estimate import StopTimeEstimate, stopping_time_estimate
-from .errors import BrakeMolError, EnergyBalanceWarning, InstabilityError, SceneError, SolverError
+from .errors import (BrakeMolError, EnergyBalanceWarning, IdentificationWarning, InstabilityError,
+                     SceneError, SolverError)
 from .identify import IdentificationResult, identify
 from .measurements import Measurements
 from .physics import FrictionLaw
@@ -24,5 +25,5 @@ __all__ = [
     "stopping_time",
     "stopping_time_estimate", "StopTimeEstimate",
     "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
-    "EnergyBalanceWarning", "Measurements", "identify", "IdentificationResult",
+    "EnergyBalanceWarning", "IdentificationWarning", "Measurements", "identify", "IdentificationResult",
 ]

@@ -69,10 +69,17 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
          "T* ± its error per point"),
     ],
     "identify": [
-        ("brake-mol identify rig.toml run42.csv --fit lambda1,lambda3",
-         "bounds: each field's range within [value/10, 10 value]"),
-        ("brake-mol identify example1 run42.csv --set n_elements=10 --set t_end=2 --fit "
-         "lambda1,lambda3 --bounds lambda1=0.05:1 --workers 2 --plot fit.png", ""),
+        ("brake-mol identify example1 example1-omega --set t_end=2 --set n_elements=10 "
+         "--set lambda1=0.35 --fit lambda1,lambda3 --plot fit.png",
+         "built-in noisy data of a braking run; bounds: each field's range within "
+         "[value/10, 10 value]"),
+        ("brake-mol identify example1 example1-pin --set t_end=1 --set omega_prescribed=5 "
+         "--set n_elements=10 --fit lambda1,k_wear --bounds k_wear=1e-6:1e-2 --workers 2",
+         "a pin-on-disc test: friction force and wear"),
+        ("brake-mol run example1 --set n_elements=40 --set t_end=2 --csv run.csv && "
+         "brake-mol identify example1 run.csv --series omega --set t_end=2 --set "
+         "n_elements=10 --fit lambda1", "a run's CSV as data (noise-free: its residuals are "
+         "the mesh error, flagged not noise-like)"),
     ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),
@@ -215,7 +222,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a t column, series columns (omega, wheel_contact_temperature, "
                           "tip_temperature, tip_displacement, wear, friction_force, "
                           "frictional_power) and optional sigma_<series> columns; '#' lines "
-                          "are comments")
+                          "are comments; or built-in synthetic data: example1-omega "
+                          "(example1, t_end=2), example1-pin (example1, t_end=1, "
+                          "omega_prescribed=5)")
+    idf.add_argument("--series", metavar="NAME,NAME,...",
+                     help="the columns of DATA.csv to fit (with their sigma_ columns); "
+                          "default every column, which must then all be measured series "
+                          "(a 'brake-mol run --csv' file holds more: name the ones to fit)")
     idf.add_argument("--fit", required=True, metavar="NAME,NAME,...",
                      help="the scene fields to fit, e.g. lambda1,lambda3")
     idf.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
@@ -237,6 +250,9 @@ def build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--stages", type=int, default=1, metavar="S",
                      help="fit on growing horizons first (1/2^(S-1), ..., 1/2 of the data's "
                           "span): long stick-slip runs from a rough first guess (default 1)")
+    idf.add_argument("--no-rescue", action="store_true",
+                     help="keep the first fit even if its residuals are not noise-like (by "
+                          "default it is fitted again with --stages 3, then 3 more starts)")
     idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
     for p in (run, st, sw, idf):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -359,7 +375,14 @@ def _identify(args) -> int:
     from .solvers.base import method_info
 
     scene = load_scene(args.scene, args.set)
-    data = Measurements.from_csv(args.data)
+    from .measurements import EXAMPLES
+
+    if args.data in EXAMPLES and not Path(args.data).exists():
+        data = Measurements.example(args.data)
+        if args.series:
+            data = data.select(args.series)
+    else:
+        data = Measurements.from_csv(args.data, series=args.series)
     data.check_scene(scene)
     fit = parse_fit(scene, args.fit, args.bounds)
     info = method_info(args.method)
@@ -375,7 +398,7 @@ def _identify(args) -> int:
         check_outputs(args, scene)
     res = identify(scene, data, fit=fit, method=args.method, workers=args.workers,
                    multistart=args.multistart, stages=args.stages, verbose=not args.quiet,
-                   **opts)
+                   rescue=not args.no_rescue, **opts)
     print(res.summary())
     if args.plot:
         res.plot_fit(args.plot)

@@ -50,3 +50,8 @@ class EnergyBalanceWarning(UserWarning):
     """A run's energy balance (SPEC §8) is off by more than
     :data:`brake_mol.solution.ENERGY_TOLERANCE`: its numbers are not to be trusted as they
     are (the Solution's ``warnings`` and ``message`` say so too)."""
+
+
+class IdentificationWarning(UserWarning):
+    """A fit whose residuals are not noise-like even after the rescue tries of
+    :func:`brake_mol.identify` (a local minimum or a model error)."""

@@ -65,7 +65,8 @@ from .identify_runs import (ACF_TOL, CHECK_FACTOR, DEFAULT_RTOL, MESH_FACTOR, NO
 
 __all__ = ["identify", "IdentificationResult", "fit_bounds", "default_bounds", "parse_fit",
            "fittable_fields", "SINGULAR_TOL", "DEFAULT_RTOL", "CHECK_FACTOR", "NOISE_TOL",
-           "STOP_STEP", "STAGE_STOP_STEP", "ACF_TOL", "WHEEL_GRID", "MESH_FACTOR"]
+           "STOP_STEP", "STAGE_STOP_STEP", "ACF_TOL", "WHEEL_GRID", "MESH_FACTOR",
+           "RESCUE_STARTS"]
 #: Fields that are not model parameters (the time span of the run).
 _NOT_FITTABLE = {"t_end": "the time span of the run, set by the data"}
 
@@ -208,7 +209,8 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
              method: str = "ida", workers: int = 1, multistart: int = 0, *,
              diff_step: float | None = None, seed: int = 0, max_nfev: int | None = None,
              speculative: bool | None = None, verbose: bool = False, optimize: bool = True,
-             stages: int = 1, mesh_check: bool = True, **options: Any) -> IdentificationResult:
+             stages: int = 1, mesh_check: bool = True, rescue: bool = True,
+             **options: Any) -> IdentificationResult:
     """Fit Scene fields to measurements by weighted least squares.
 
     Parameters
@@ -253,6 +255,14 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
         Also run the model on twice the elements at the optimum (one run per experiment)
         and report the discretisation part of the error (``mesh_error``, ``total_error``,
         ``interval_total``): the move of the optimum it implies, ×4/3. Default True.
+    rescue : bool
+        When the optimum's residuals are not noise-like (lag-1 autocorrelation above
+        :data:`ACF_TOL`: a local minimum or a model error), fit again with ``stages=3`` and
+        then with :data:`RESCUE_STARTS` more starts, and keep the best (noise-like residuals
+        first, then the smaller cost in the first weights; ``attempts`` lists every try).
+        Default True. If no try gives noise-like residuals every parameter is reported not
+        identifiable (``why`` says so) and an :class:`~brake_mol.errors.IdentificationWarning`
+        is issued: such values and error bars are not to be trusted.
     optimize : bool
         False: no fit; the result holds the Jacobian, error bars and identifiability at the
         first guess (an experiment-design question: would these data, with these σ,
@@ -265,6 +275,89 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
     -------
     IdentificationResult
     """
+    if not isinstance(rescue, bool):
+        raise SceneError(f"rescue = {show(rescue)}: must be True or False")
+    kw = dict(method=method, workers=workers, diff_step=diff_step, seed=seed,
+              max_nfev=max_nfev, speculative=speculative, verbose=verbose, optimize=optimize,
+              mesh_check=mesh_check)
+    wall0 = time.perf_counter()
+    res = _identify(scene_or_experiments, data, fit, multistart=multistart, stages=stages,
+                    options=dict(options), **kw)
+    tries = [(res, stages, multistart)]
+    if rescue and optimize and not res.noise_like:
+        plan = ([(3, multistart)] if stages < 3 else []) + \
+            [(max(stages, 3), max(multistart, RESCUE_STARTS))]
+        for st, ms in plan:
+            if verbose:
+                print(f"identify: residuals not noise-like; again with stages={st}, "
+                      f"multistart={ms}", file=sys.stderr, flush=True)
+            r = _identify(scene_or_experiments, data, fit, multistart=ms, stages=st,
+                          options=dict(options), **kw)
+            tries.append((r, st, ms))
+            if r.noise_like:
+                break
+    return _settle(tries, time.perf_counter() - wall0, rescue and optimize)
+
+
+#: The extra starts of the last rescue try (``rescue=True``).
+RESCUE_STARTS = 3
+
+
+def _comparable_cost(res: IdentificationResult) -> float:
+    """½ Σ (residual/σ)² with the data's σ where given, else each series' spread (the
+    first weights): the same weights for every try, unlike ``cost``, whose estimated σ
+    follow the residuals."""
+    total = 0.0
+    for d, r in zip(res._per(res.data), res._per(res.residuals)):
+        for n in d.names:
+            s = d.sigma[n] if n in d.sigma else _provisional(d[n])
+            total += float(np.sum((np.asarray(r[n]) / s) ** 2))
+    return 0.5 * total
+
+
+def _settle(tries: list, wall: float, rescued: bool) -> IdentificationResult:
+    """The best of the tries (noise-like residuals first, then the comparable cost), with
+    the tries' solves and time, and every parameter marked not identifiable when even the
+    best is not noise-like."""
+    import dataclasses
+    import warnings
+
+    from .errors import IdentificationWarning
+
+    ranked = sorted(range(len(tries)), key=lambda k: (not tries[k][0].noise_like,
+                                                       _comparable_cost(tries[k][0])))
+    best = tries[ranked[0]][0]
+    attempts = [{"stages": st, "multistart": ms, "values": dict(r.values),
+                 "noise_like": r.noise_like, "cost": _comparable_cost(r),
+                 "n_solves": r.n_solves, "wall_time": r.wall_time, "kept": k == ranked[0]}
+                for k, (r, st, ms) in enumerate(tries)]
+    changes: dict[str, Any] = {"attempts": attempts, "wall_time": wall,
+                               "n_solves": sum(r.n_solves for r, _, _ in tries),
+                               "n_failed": sum(r.n_failed for r, _, _ in tries)}
+    if len(tries) > 1:
+        k = ranked[0]
+        changes["message"] = (best.message + f"; residuals of the first fit not noise-like, "
+                              f"{len(tries) - 1} more fit(s) (rescue): kept stages="
+                              f"{tries[k][1]}, multistart={tries[k][2]}")
+    if not best.noise_like and rescued:
+        worst = max(v for row in best._per(best.residual_autocorrelation)
+                    for v in row.values())
+        why = (f"residuals not noise-like (lag-1 autocorrelation {worst:+.2f} > {ACF_TOL:g}) "
+               f"after {len(tries)} fit(s): a local minimum or a model error")
+        changes["identifiable"] = {n: False for n in best.names}
+        changes["why"] = {n: (why + ("; " + best.why[n] if best.why[n] else ""))
+                          for n in best.names}
+        warnings.warn(f"identify: {why}; the values and error bars are not to be trusted "
+                      "(try other bounds, more starts, or check the model and the data)",
+                      IdentificationWarning, stacklevel=3)
+    return dataclasses.replace(best, **changes)
+
+
+def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *, method: str,
+              workers: int, multistart: int, diff_step: float | None, seed: int,
+              max_nfev: int | None, speculative: bool | None, verbose: bool, optimize: bool,
+              stages: int, mesh_check: bool, options: dict) -> IdentificationResult:
+    """One fit (:func:`identify` without the rescue)."""
     wall0 = time.perf_counter()
     from .solvers.base import method_info
 

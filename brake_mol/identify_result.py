@@ -91,6 +91,11 @@ class IdentificationResult:
         Every series' lag-1 autocorrelation is at most :data:`ACF_TOL`. False: the residuals
         hold a pattern the model did not fit — a local minimum (try ``multistart``) or model
         error — and the error bars, which assume independent noise, are too small.
+    attempts : list of dict
+        Each fit :func:`~brake_mol.identify` ran: ``stages``, ``multistart``, ``values``,
+        ``noise_like``, ``cost`` (in the first weights, comparable across tries),
+        ``n_solves``, ``wall_time``, ``kept``. More than one when the first fit's residuals
+        were not noise-like (``rescue``).
     method, options : str, dict
         The forward runs' method and options (with the friction model used).
     """
@@ -132,6 +137,7 @@ class IdentificationResult:
     nonsmooth: dict = field(default_factory=dict)
     residual_autocorrelation: Any = None
     noise_like: bool = True
+    attempts: list = field(default_factory=list)
 
     @property
     def experiments(self) -> int:
@@ -158,8 +164,17 @@ class IdentificationResult:
                         for v in row.values())
             head.append(f"WARNING: the residuals are not noise-like (lag-1 autocorrelation "
                         f"{worst:+.2f} > {ACF_TOL:g}): a local minimum or model error; the "
-                        "values and error bars below are not to be trusted as they are — "
-                        "try multistart (--multistart 3) or stages (--stages 3)")
+                        "values and error bars below are not to be trusted as they are" +
+                        (f" (after {len(self.attempts)} fits: stages and more starts did "
+                         "not help; check the model, the bounds and the data)"
+                         if len(self.attempts) > 1 else
+                         " — try multistart (--multistart 3) or stages (--stages 3)"))
+        if len(self.attempts) > 1:
+            head.append("rescue: the first fit's residuals were not noise-like; fits tried: " +
+                        "; ".join(f"stages {a['stages']}, multistart {a['multistart']}: "
+                                  f"cost {a['cost']:.4g}, "
+                                  f"{'noise-like' if a['noise_like'] else 'NOT noise-like'}"
+                                  f"{' (kept)' if a['kept'] else ''}" for a in self.attempts))
         mesh = any(math.isfinite(v) for v in self.mesh_error.values())
         rows = [("name", "value", "± stderr", "± mesh" if mesh else "",
                  "95 % interval" + (" (noise + mesh)" if mesh else ""), "identifiable")]

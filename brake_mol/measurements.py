@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -35,6 +35,10 @@ SERIES: dict[str, str] = {
     "friction_force": "friction force on the beam F",
     "frictional_power": "frictional power P_f",
 }
+
+
+#: Columns of a Solution CSV that are not measured series (read with ``series=``).
+_RUN_ONLY = ("pressure", "slip")
 
 
 def _unknown(name: str, where: str) -> SceneError:
@@ -192,13 +196,34 @@ class Measurements:
 
     # ------------------------------------------------------------------ files
     @classmethod
-    def from_csv(cls, path: str | Path) -> "Measurements":
+    def from_csv(cls, path: str | Path, series: Sequence[str] | str | None = None
+                 ) -> "Measurements":
         """Read a CSV file: a header line naming the columns (``t``, the series of
         :data:`SERIES`, optional ``sigma_<series>``), then one row per time; lines that
         start with ``#`` are comments. Refused in one line naming the file, the column or
-        the row."""
+        the row.
+
+        Parameters
+        ----------
+        path : path
+        series : list of str or str, optional
+            The series to read (with their ``sigma_`` columns); the file's other columns are
+            left out, so a :meth:`Solution.to_csv <brake_mol.Solution.to_csv>` file (which
+            also holds ``pressure``, ``slip`` and ``energy_*``) can be read:
+            ``from_csv("run.csv", series="omega")``. Default: every column, each of which
+            must then be ``t``, a series or a ``sigma_`` column.
+        """
         p = Path(path)
         where = str(path)
+        if isinstance(series, str):
+            series = [x.strip() for x in series.split(",") if x.strip()]
+        if series is not None:
+            series = list(series)
+            if not series:
+                raise SceneError(f"{where}: series = []: name at least one series to read")
+            for name in series:
+                if name not in SERIES:
+                    raise _unknown(name, f"{where}: series")
         if p.is_dir():
             raise SceneError(f"{where}: is a directory, not a measurement file")
         try:
@@ -229,30 +254,46 @@ class Measurements:
             if c in seen:
                 raise SceneError(f"{where}: column {c!r} appears twice")
             seen.add(c)
+        if series is not None:
+            missing = [n for n in series if n not in cols]
+            if missing:
+                raise SceneError(f"{where}: no column {', '.join(missing)} (series asked "
+                                 f"for); columns are {', '.join(cols)}")
+        for c in cols:
             if c == "t":
                 continue
             base = c[6:] if c.startswith("sigma_") else c
+            if series is not None and base not in series:
+                continue  # a column not asked for: not read
             if base not in SERIES:
+                if base in _RUN_ONLY or base.startswith("energy_"):
+                    raise SceneError(
+                        f"{where}: column {c!r} is a run's output that is not a measured "
+                        f"series (a Solution CSV?); read the measured ones with series=, e.g. "
+                        f"from_csv(path, series='omega') (brake-mol identify --series omega)")
                 raise _unknown(c, f"{where}: column")
             if c.startswith("sigma_") and base not in cols:
                 raise SceneError(f"{where}: column {c} but no {base} column")
+        keep = [j for j, c in enumerate(cols) if series is None or c == "t" or
+                (c[6:] if c.startswith("sigma_") else c) in series]
         rows = []
         for no, line in lines[1:]:
             cells = [x.strip() for x in line.split(",")]
             if len(cells) != len(cols):
                 raise SceneError(f"{where}: line {no} has {len(cells)} values, the header "
                                  f"{len(cols)}")
+            cells = [cells[j] for j in keep]
             try:
                 rows.append([float(x) for x in cells])
             except ValueError:
                 bad = next(x for x in cells if not _is_float(x))
-                col = cols[cells.index(bad)]
+                col = cols[keep[cells.index(bad)]]
                 raise SceneError(f"{where}: line {no}, column {col}: {bad!r} is not a "
                                  "number") from None
         if not rows:
             raise SceneError(f"{where}: a header and no rows")
         A = np.array(rows)
-        byname = {c: A[:, j] for j, c in enumerate(cols)}
+        byname = {cols[j]: A[:, i] for i, j in enumerate(keep)}
         for c, v in byname.items():
             if not np.all(np.isfinite(v)):
                 k = int(np.flatnonzero(~np.isfinite(v))[0])
@@ -285,7 +326,41 @@ class Measurements:
             Path(path).write_text(text)
         return text
 
+    def select(self, series: Sequence[str] | str) -> "Measurements":
+        """These measurements with only ``series`` (names, or one comma list) and their σ."""
+        names = [x.strip() for x in series.split(",") if x.strip()] \
+            if isinstance(series, str) else list(series)
+        for name in names:
+            if name not in self.series:
+                raise SceneError(f"{self.source}: no series {show(name)} (it holds "
+                                 f"{', '.join(self.series)})")
+        if not names:
+            raise SceneError(f"{self.source}: select: name at least one series")
+        return Measurements(self.t, sigma={n: self.sigma[n] for n in names if n in self.sigma}
+                            or None, source=self.source, **{n: self.series[n] for n in names})
+
     # ------------------------------------------------------------------ synthetic data
+    @classmethod
+    def example(cls, name: str) -> "Measurements":
+        """Built-in synthetic measurements to try :func:`~brake_mol.identify` on
+        (:data:`EXAMPLES`; the same numbers on every call): ``"example1-omega"`` (fit with
+        ``Scene.paper_example(1).replace(t_end=2)``) or ``"example1-pin"`` (with
+        ``.replace(t_end=1, omega_prescribed=5)``). The data come from a finer mesh and a
+        tighter tolerance than a fit would use."""
+        if name not in EXAMPLES:
+            raise SceneError(f"measurements {show(name)}: no such example; examples are "
+                             f"{', '.join(EXAMPLES)}{suggest(name, list(EXAMPLES))}")
+        from .scene import Scene
+        from .solvers import simulate
+
+        ex = EXAMPLES[name]
+        scene = Scene.paper_example(1).replace(n_elements=40, friction="switching",
+                                               **ex["changes"])
+        t = np.linspace(*ex["times"])
+        sol = simulate(scene, "ida", rtol=1e-10, t_eval=t, fields=False, energy=False)
+        out = cls.from_solution(sol, list(ex["series"]), t=t, noise=ex["series"], seed=0)
+        return cls(out.t, sigma=out.sigma, source=f"example {name}", **out.series)
+
     @classmethod
     def from_solution(cls, sol: Any, series: Any, t: Any = None, noise: Any = None,
                       seed: Any = None, sigma: Any = "noise") -> "Measurements":
@@ -310,6 +385,22 @@ class Measurements:
         if sigma == "noise":
             sigma = {n: levels[n] for n in names if levels.get(n)} or None
         return cls(t, sigma=sigma, source="synthetic data", **out)
+
+
+#: Built-in synthetic measurements (:meth:`Measurements.example`): the paper's Example 1
+#: with these changes, run on 40 elements with the exact stick–slip inclusion at rtol 1e-10,
+#: sampled on ``times`` with Gaussian noise (σ recorded), ``numpy.random.default_rng(0)``.
+EXAMPLES: dict[str, dict] = {
+    "example1-omega": {
+        "changes": {"t_end": 2.0}, "series": {"omega": 0.01},
+        "times": (0.025, 2.0, 80),
+        "meaning": "a braking run: ω every 0.025 s over 2 s, σ 0.01"},
+    "example1-pin": {
+        "changes": {"t_end": 1.0, "omega_prescribed": 5.0},
+        "series": {"friction_force": 0.5, "wear": 5e-5}, "times": (0.0125, 1.0, 80),
+        "meaning": "a pin-on-disc test (ω held at 5): friction force σ 0.5 and wear σ 5e-5 "
+                   "every 0.0125 s over 1 s"},
+}
 
 
 def _is_float(x: str) -> bool:

@@ -106,15 +106,42 @@ def test_pin_on_disc_recovers_lambda1_and_k_wear(pin, tmp_path):
     assert (tmp_path / "pin.png").stat().st_size > 5000
 
 
-def test_a_local_minimum_is_flagged_by_its_residuals(pin):
-    """The same fit on the whole data at once stops in a local minimum (λ1 ≈ 0.28): its
-    error bars say nothing of that, its residuals do (lag-1 autocorrelation ≫ 0)."""
+def test_a_local_minimum_is_flagged_by_its_residuals_and_rescued(pin):
+    """The same fit on the whole data at once stops in a local minimum (λ1 ≈ 0.25): its
+    error bars say nothing of that, its residuals do (lag-1 autocorrelation ≫ 0). Without
+    the rescue such a fit comes back flagged; with it (the default) identify fits again with
+    stages=3 and keeps the noise-like optimum, the truth."""
     true, far, data = pin
-    res = bm.identify(far, data, fit=PIN_BOUNDS)
-    assert abs(res.values["lambda1"] - 0.4) > 10 * res.stderr["lambda1"]  # a wrong value
-    assert not res.noise_like
-    assert max(res.residual_autocorrelation.values()) > idm.ACF_TOL
-    assert "WARNING: the residuals are not noise-like" in res.summary()
+    stuck = bm.identify(far, data, fit=PIN_BOUNDS, rescue=False, mesh_check=False)
+    assert abs(stuck.values["lambda1"] - 0.4) > 10 * stuck.stderr["lambda1"]  # a wrong value
+    assert not stuck.noise_like
+    assert max(stuck.residual_autocorrelation.values()) > idm.ACF_TOL
+    assert "WARNING: the residuals are not noise-like" in stuck.summary()
+    assert len(stuck.attempts) == 1 and stuck.attempts[0]["kept"]
+
+    res = bm.identify(far, data, fit=PIN_BOUNDS, mesh_check=False)
+    assert res.noise_like and len(res.attempts) == 2, res.summary()
+    assert [a["noise_like"] for a in res.attempts] == [False, True]
+    assert res.attempts[1]["kept"] and res.attempts[1]["stages"] == 3
+    assert res.attempts[1]["cost"] < res.attempts[0]["cost"] / 10
+    assert res.n_solves == sum(a["n_solves"] for a in res.attempts)
+    assert abs(res.values["lambda1"] - true.lambda1) < 3 * res.stderr["lambda1"]
+    assert all(res.identifiable.values())
+    assert "rescue" in res.summary() and "rescue" in res.message
+
+
+def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypatch):
+    """If every try ends with patterned residuals (here: the acceptance bound set so low that
+    no residuals pass), every parameter is reported not identifiable, with a warning."""
+    true, far, data = pin
+    monkeypatch.setattr(importlib.import_module("brake_mol.identify_result"), "ACF_TOL", -2.0)
+    monkeypatch.setattr(idm, "RESCUE_STARTS", 1)
+    near = far.replace(lambda1=0.41, k_wear=1e-4)
+    with pytest.warns(bm.IdentificationWarning, match="not noise-like"):
+        res = bm.identify(near, data, fit=PIN_BOUNDS, mesh_check=False, max_nfev=4)
+    assert len(res.attempts) == 3 and not any(a["noise_like"] for a in res.attempts)
+    assert not any(res.identifiable.values())
+    assert all("not noise-like" in res.why[n] for n in res.names)
 
 
 def test_k_wear_from_omega_alone_is_not_identifiable(braking):
@@ -290,3 +317,43 @@ def test_cli_refuses_bad_inputs_in_one_line(tmp_path, capsys, monkeypatch):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("brake-mol: error: "), err
         assert words in err[0], (words, err[0])
+
+
+def test_a_run_csv_is_read_as_data_with_series(tmp_path):
+    """A ``Solution.to_csv`` file holds pressure, slip and energy columns as well: refused as
+    a whole (with the hint), read with ``series=``; a column asked for must exist."""
+    sol = bm.simulate(bm.Scene.paper_example(1).replace(n_elements=6, t_end=0.2), "ida",
+                      t_eval=np.linspace(0.01, 0.2, 12))
+    path = tmp_path / "run.csv"
+    sol.to_csv(path)
+    with pytest.raises(bm.SceneError, match=r"not a measured series.*series="):
+        bm.Measurements.from_csv(path)
+    d = bm.Measurements.from_csv(path, series="omega,tip_temperature")
+    assert d.names == ["omega", "tip_temperature"] and not d.sigma
+    np.testing.assert_array_equal(d.t, sol.t)
+    np.testing.assert_array_equal(d["omega"], sol.omega)
+    with pytest.raises(bm.SceneError, match="no column wheel_contact_temperature"):
+        bm.Measurements.from_csv(path, series=["wheel_contact_temperature"])
+    with pytest.raises(bm.SceneError, match="did you mean 'omega'"):
+        bm.Measurements.from_csv(path, series=["omgea"])
+    assert d.select("omega").names == ["omega"]
+
+
+def test_built_in_example_data_are_fitted_from_the_command_line(capsys):
+    """``brake-mol identify example1 example1-omega …`` (the --help example): noisy ω of a
+    braking run from a finer mesh; the fit from λ1 = 0.35 recovers λ1 = 0.4, λ3 = 1 within
+    its error bars (noise + mesh)."""
+    d = bm.Measurements.example("example1-omega")
+    assert d.names == ["omega"] and len(d) == 80 and d.sigma["omega"][0] == 0.01
+    np.testing.assert_array_equal(d["omega"], bm.Measurements.example("example1-omega")["omega"])
+    with pytest.raises(bm.SceneError, match="no such example"):
+        bm.Measurements.example("example9")
+    argv = ["identify", "example1", "example1-omega", "--set", "t_end=2", "--set",
+            "n_elements=10", "--set", "lambda1=0.35", "--fit", "lambda1,lambda3", "--quiet"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    for name, true in (("lambda1", 0.4), ("lambda3", 1.0)):
+        m = re.search(rf"^{name}\s+(\S+)\s+± (\S+)\s+± (\S+)\s+\S+\s+\S+\s+yes", out, flags=re.M)
+        assert m, out
+        v, s, mesh = (float(m.group(k)) for k in (1, 2, 3))
+        assert abs(v - true) < 3 * math.hypot(s, mesh), (name, v, s, mesh)

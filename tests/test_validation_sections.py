@@ -98,3 +98,20 @@ def test_adversarial_quick_all_clear(tmp_path):
     bad = [r for r in res["rows"] if not r["ok"]]
     assert not bad, bad[:3]
     assert (tmp_path / "adversarial.md").exists()
+
+
+def test_identification_quick(tmp_path):
+    """validation/identification.py on its quick configuration (2 seeds): the synthetic fits
+    recover the true values within the reported error (noise and mesh), the identifiability
+    table names what no data here fix, and the report's files are written."""
+    res = load("identification").main(["--quick", "--outdir", str(tmp_path), "--workers", "2",
+                                       "--seeds", "2"])
+    for row in res["recovery"]:
+        z = abs(row["fitted"] - row["true"]) / math.hypot(row["± stderr"], row["± mesh"])
+        assert z < 4, row
+        assert row["identifiable"] == "yes", row
+    for name in ("identification.md", "identification_fit.png", "identification_scan.png",
+                 "identification_coverage.csv"):
+        assert (tmp_path / name).stat().st_size > 500, name
+    text = (tmp_path / "identification.md").read_text()
+    assert "Coverage" in text and "Identifiability" in text

@@ -391,11 +391,13 @@ def multistart(quick: bool) -> list:
 def main(argv=None) -> dict:
     ap = parser(__doc__)
     ap.add_argument("--workers", type=int, default=2, help="processes for the seeds")
+    ap.add_argument("--seeds", type=int, help="noise seeds of the coverage section (default 5 "
+                    "with --quick, else 20)")
     args = ap.parse_args(argv)
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)
     quick, workers = args.quick, args.workers
-    seeds = 5 if quick else 20
+    seeds = args.seeds or (5 if quick else 20)
     t0 = time.perf_counter()
     timings = {}
 
@@ -532,7 +534,7 @@ def main(argv=None) -> dict:
           "above |value|, and a check of each column at a 10× step (section 3): a parameter "
           "whose effect is below the forward runs' accuracy has difference quotients that "
           "are rtol/step noise, which a plain (JᵀJ)⁻¹ would read as information.", "",
-          f"Section times: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) +
+          "Section times: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) +
           f"; total {time.perf_counter() - t0:.0f} s."]
     (out / "identification.md").write_text("\n".join(L) + "\n")
     return {"recovery": rec_rows, "coverage": cov_rows, "identifiability": id_rows,

@@ -32,6 +32,8 @@ SECTIONS = [
     ("bench_paper_step", "Paper scheme: cost per step", lambda d: ["--outdir", str(d)]),
     ("bench_ida_cost", "IDA: cost and scaling", lambda d: ["--outdir", str(d)]),
     ("wheel_field", "Wheel temperature field", lambda d: ["--outdir", str(d)]),
+    ("identification", "Parameter identification from measurements",
+     lambda d: ["--outdir", str(d), "--workers", "2"]),
 ]
 MD = {"work_precision": "work_precision.md", "bench_switching": "bench_switching.md",
       "bench_paper_step": "bench_paper_step.md", "bench_ida_cost": "bench_ida_cost.md"}
