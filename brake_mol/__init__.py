@@ -15,15 +15,16 @@ from .measurements import Measurements
 from .physics import FrictionLaw
 from .scene import PiecewiseLinear, PrescribedSpeed, Scene
 from .solution import Solution
+from .solution_io import load_solution
 from .solvers import METHODS, simulate, stopping_time
-from .sweep import SweepResult, sweep
+from .sweep import SweepResult, load_sweep, sweep
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Scene", "PiecewiseLinear", "PrescribedSpeed", "FrictionLaw", "Solution", "simulate",
+    "Scene", "PiecewiseLinear", "PrescribedSpeed", "FrictionLaw", "Solution", "load_solution", "simulate",
     "stopping_time",
     "stopping_time_estimate", "StopTimeEstimate",
-    "METHODS", "sweep", "SweepResult", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
+    "METHODS", "sweep", "SweepResult", "load_sweep", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
     "EnergyBalanceWarning", "IdentificationWarning", "Measurements", "identify", "IdentificationResult",
 ]

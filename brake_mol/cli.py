@@ -67,6 +67,13 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
         ("brake-mol sweep example4 omega0 1,5,10,20,50 --csv fig10_cli.csv", "Fig 10"),
         ("brake-mol sweep example3 p_star 20:500:20 --set n_elements=40 --error-bars",
          "T* ± its error per point"),
+        ("brake-mol sweep example3 p_star 20:500:20 omega0 1:30:6 --set n_elements=10 "
+         "--workers 2 --csv map.csv --out map.nc --plot map.png",
+         "a grid: T*(p*, omega0), NetCDF for xarray"),
+        ("brake-mol sweep example3 p_star 20:500:40 omega0 1:30:10 --set n_elements=10 "
+         "--engine dask --workers 2 --out map.nc",
+         "on a Dask LocalCluster (pip install 'brake-mol[dask]'); a cluster: --scheduler "
+         "tcp://HOST:8786 or a scheduler file"),
     ],
     "identify": [
         ("brake-mol identify example1 example1-omega --set t_end=2 --set n_elements=10 "
@@ -196,15 +203,28 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--wheel-times", metavar="T1,T2,...",
                      help="wheel_model=field: times of the contact-face snapshots (default: "
                           "four, end included)")
-    sw = command("sweep", "T* over a parameter (Figs 9-10); resumable with --csv")
+    sw = command("sweep", "T* over a parameter or a grid (Figs 9-10); resumable with --csv")
     common(sw, "sweep")
-    sw.add_argument("param", metavar="PARAM", help="scene field to sweep, e.g. p_star or omega0")
-    sw.add_argument("values", metavar="VALUES",
-                    help="start:stop:num (evenly spaced, num points) or a comma list")
-    sw.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    sw.add_argument("grid", nargs="+", metavar="PARAM VALUES",
+                    help="a scene field to sweep (e.g. p_star or omega0) and its values: "
+                         "start:stop:num (evenly spaced, num points) or a comma list; "
+                         "several pairs make a grid (every combination)")
+    sw.add_argument("--workers", type=int, default=1,
+                    help="processes (default 1); with --engine dask and no --scheduler, the "
+                         "LocalCluster's workers")
+    sw.add_argument("--engine", choices=("local", "dask"), default="local",
+                    help="local: this machine's processes (default); dask: a Dask cluster "
+                         "(pip install 'brake-mol[dask]')")
+    sw.add_argument("--scheduler", metavar="ADDRESS|FILE",
+                    help="--engine dask: the scheduler's address (tcp://host:8786) or its "
+                         "scheduler file (default: a LocalCluster of --workers processes)")
     sw.add_argument("--csv", metavar="FILE.csv",
                     help="append each finished point here; a rerun skips the points it holds")
-    sw.add_argument("--plot", metavar="FILE.png", help="plot T* against PARAM")
+    sw.add_argument("--out", metavar="FILE.nc",
+                    help="write the result as NetCDF (xarray; bm.load_sweep reads it back; "
+                         "needs the [dask] extra)")
+    sw.add_argument("--plot", metavar="FILE.png",
+                    help="plot T* against PARAM (a grid of two: the map of T*)")
     sw.add_argument("--error-bars", action="store_true",
                     help="each point with its error bar (stop-time --error-bar per point)")
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
@@ -244,7 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--atol", type=float, help=f"absolute tolerance of --method {adaptive}")
     idf.add_argument("--dt", type=float, help=f"time step of --method {fixed}")
     idf.add_argument("--workers", type=int, default=1,
-                     help="processes for the forward runs (default 1)")
+                     help="processes for the forward runs (default 1); with --engine dask "
+                          "and no --scheduler, the LocalCluster's workers")
+    idf.add_argument("--engine", choices=("local", "dask"), default="local",
+                     help="where the forward runs go: local processes (default) or a Dask "
+                          "cluster (pip install 'brake-mol[dask]')")
+    idf.add_argument("--scheduler", metavar="ADDRESS|FILE",
+                     help="--engine dask: the scheduler's address or scheduler file")
     idf.add_argument("--multistart", type=int, default=0, metavar="K",
                      help="K extra starts from Latin-hypercube points within the bounds")
     idf.add_argument("--stages", type=int, default=1, metavar="S",
@@ -269,11 +295,37 @@ def _prepare(args) -> tuple[Scene, dict]:
         opts.update(wheel_options(args, scene))
     elif args.command == "sweep":
         names = field_names()
-        if args.param not in names:
-            raise BrakeMolError("sweep PARAM: " + unknown_field_message(args.param, names))
-        args.values = parse_values(args.values)
+        if len(args.grid) % 2:
+            raise BrakeMolError(f"sweep {' '.join(args.grid)}: expected PARAM VALUES pairs "
+                                "(e.g. p_star 20:500:200 omega0 1:30:30)")
+        args.axes = {}
+        for param, text in zip(args.grid[::2], args.grid[1::2]):
+            if param not in names:
+                raise BrakeMolError("sweep PARAM: " + unknown_field_message(param, names))
+            if param in args.axes:
+                raise BrakeMolError(f"sweep: {param} given twice")
+            args.axes[param] = parse_values(text, f"{param} VALUES")
+        args.param = ",".join(args.axes)
         if args.workers < 1:
             raise BrakeMolError(f"--workers {args.workers}: must be an integer >= 1")
+        if args.scheduler and args.engine != "dask":
+            raise BrakeMolError("--scheduler: needs --engine dask")
+        if len(args.axes) > 2 and args.plot:
+            raise BrakeMolError(f"--plot: a grid of {len(args.axes)} fields has no plot; "
+                                "plot a grid of one or two")
+        if args.engine == "dask":
+            from .engines import need_extra
+
+            need_extra("--engine dask")
+        if args.out:
+            from .engines import need_extra
+            from .paths import check_writable
+
+            if Path(args.out).suffix.lower() not in (".nc", ".nc4", ".netcdf"):
+                raise BrakeMolError(f"--out {args.out}: a NetCDF file (.nc); the resumable "
+                                    "CSV file is --csv")
+            need_extra("--out (NetCDF)", "h5netcdf")
+            check_writable("--out", args.out)
         if args.error_bars:
             needs_adaptive("--error-bars", args)
     elif args.command == "stop-time" and args.error_bar:
@@ -347,24 +399,51 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
     from .estimate import format_with_error
     from .sweep import sweep
 
-    values = args.values
-    res = sweep(scene, args.param, values, method=args.method, workers=args.workers,
-                out=args.csv, error_bars=args.error_bars, progress=not args.quiet, **opts)
-    for i, (v, T, e) in enumerate(zip(res.values, res.stop_times, res.errors)):
-        shown = (format_with_error(float(T), float(res.stop_time_errors[i])) +
-                 ("  (near a jump)" if res.near_jump[i] else "")
-                 if args.error_bars and not e else f"{float(T):.6g}")
-        print(f"{args.param} = {v:.6g}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
-    print(f"{len(values)} points, {int(res.failed.sum())} failed, "
-          f"{res.meta['computed']} computed in {res.meta['wall_time']:.2f} s")
-    if args.csv:
-        print(f"wrote {args.csv}")
-    if args.plot:
-        from .plotting import plot_sweep
+    import numpy as np
 
-        plot_sweep(res, args.plot)
+    grid = len(args.axes) > 1
+    target = args.axes if grid else args.param
+    values = None if grid else args.axes[args.param]
+    res = sweep(scene, target, values, method=args.method, workers=args.workers,
+                engine=args.engine, scheduler=args.scheduler, out=args.csv,
+                error_bars=args.error_bars, progress=not args.quiet, **opts)
+    names = list(res.axes)
+    flat = res.values.reshape(-1, len(names))
+    T_all = np.asarray(res.stop_times).ravel()
+    E_all = np.asarray(res.errors, dtype=object).ravel()
+    bars = None if res.stop_time_errors is None else np.asarray(res.stop_time_errors).ravel()
+    near = None if res.near_jump is None else np.asarray(res.near_jump).ravel()
+    shown_rows = len(T_all) if len(T_all) <= _PRINT_ROWS else 0
+    for i in range(shown_rows):
+        T, e = T_all[i], E_all[i]
+        shown = (format_with_error(float(T), float(bars[i])) +
+                 ("  (near a jump)" if near[i] else "")
+                 if args.error_bars and not e else f"{float(T):.6g}")
+        where = "  ".join(f"{n} = {v:.6g}" for n, v in zip(names, flat[i]))
+        print(f"{where}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
+    if not shown_rows:
+        ok = T_all[np.isfinite(T_all)]
+        print(f"T* from {ok.min():.6g} to {ok.max():.6g} (median {np.median(ok):.6g}) over "
+              f"the {len(T_all)} points" if ok.size else "no point stopped by t_end")
+    shape = "x".join(str(len(a)) for a in res.axes.values())
+    print(f"{len(T_all)} points{f' ({shape})' if grid else ''}, {int(res.failed.sum())} "
+          f"failed, {res.meta['computed']} computed in {res.meta['wall_time']:.2f} s"
+          + (f" on Dask ({res.meta['scheduler']})" if args.engine == "dask" else ""))
+    if args.csv:
+        print(f"{'wrote' if res.meta['computed'] else 'unchanged:'} {args.csv}")
+    if args.out:
+        res.to_netcdf(args.out)
+        print(f"wrote {args.out}")
+    if args.plot:
+        from .plotting import plot_sweep, plot_sweep_map
+
+        (plot_sweep_map if grid else plot_sweep)(res, args.plot)
         print(f"wrote {args.plot}")
     return 0
+
+
+#: A sweep prints one line per point up to this many points, else a summary.
+_PRINT_ROWS = 400
 
 
 def _identify(args) -> int:
@@ -394,11 +473,14 @@ def _identify(args) -> int:
         raise BrakeMolError(f"--workers {args.workers} / --multistart {args.multistart} / "
                             f"--stages {args.stages}: need workers >= 1, multistart >= 0, "
                             "stages >= 1")
+    if args.scheduler and args.engine != "dask":
+        raise BrakeMolError("--scheduler: needs --engine dask")
     if args.plot:
         check_outputs(args, scene)
     res = identify(scene, data, fit=fit, method=args.method, workers=args.workers,
                    multistart=args.multistart, stages=args.stages, verbose=not args.quiet,
-                   rescue=not args.no_rescue, **opts)
+                   rescue=not args.no_rescue, engine=args.engine, scheduler=args.scheduler,
+                   **opts)
     print(res.summary())
     if args.plot:
         res.plot_fit(args.plot)

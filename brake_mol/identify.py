@@ -210,6 +210,7 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
              diff_step: float | None = None, seed: int = 0, max_nfev: int | None = None,
              speculative: bool | None = None, verbose: bool = False, optimize: bool = True,
              stages: int = 1, mesh_check: bool = True, rescue: bool = True,
+             engine: str = "local", scheduler: Any = None,
              **options: Any) -> IdentificationResult:
     """Fit Scene fields to measurements by weighted least squares.
 
@@ -229,7 +230,14 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
         The forward runs' method (default ``ida``; with the scene's ``friction="auto"`` it
         runs the exact stick–slip inclusion).
     workers : int
-        Processes for the forward runs of each Jacobian (and of the experiments).
+        Processes for the forward runs of each Jacobian (and of the experiments); with
+        ``engine="dask"`` and no ``scheduler``, the LocalCluster's workers.
+    engine : {"local", "dask"}
+        Where the forward runs go (:mod:`brake_mol.engines`): this machine's processes, or
+        a Dask cluster (``scheduler``: an address, a scheduler file, a Client, or None for a
+        LocalCluster of ``workers``); the same numbers either way.
+    scheduler : str, path, distributed.Client or None
+        With ``engine="dask"``.
     multistart : int
         Extra starts from Latin-hypercube points within the bounds (``seed``); the best
         optimum is kept.
@@ -277,10 +285,32 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
     """
     if not isinstance(rescue, bool):
         raise SceneError(f"rescue = {show(rescue)}: must be True or False")
+    from .engines import check_engine
+
+    check_engine(engine, scheduler)
     kw = dict(method=method, workers=workers, diff_step=diff_step, seed=seed,
               max_nfev=max_nfev, speculative=speculative, verbose=verbose, optimize=optimize,
               mesh_check=mesh_check)
     wall0 = time.perf_counter()
+    if engine == "dask":
+        # inputs checked first (a bad fit fails before a cluster starts): no optimisation
+        _identify(scene_or_experiments, data, fit, multistart=0, stages=1,
+                  options=dict(options), check_only=True, **kw)
+        from .engines import dask_client
+
+        ctx = dask_client(scheduler, workers)
+        with ctx as client:
+            kw["workers"] = max(1, len(client.scheduler_info().get("workers", {})))
+            kw["executor"] = client.get_executor(pure=False)
+            return _tries(scene_or_experiments, data, fit, multistart, stages, options,
+                          rescue, verbose, optimize, kw, wall0)
+    return _tries(scene_or_experiments, data, fit, multistart, stages, options, rescue,
+                  verbose, optimize, kw, wall0)
+
+
+def _tries(scene_or_experiments, data, fit, multistart, stages, options, rescue, verbose,
+           optimize, kw, wall0) -> IdentificationResult:
+    """The first fit, and the rescue's tries when its residuals are not noise-like."""
     res = _identify(scene_or_experiments, data, fit, multistart=multistart, stages=stages,
                     options=dict(options), **kw)
     tries = [(res, stages, multistart)]
@@ -356,8 +386,11 @@ def _settle(tries: list, wall: float, rescued: bool) -> IdentificationResult:
 def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *, method: str,
               workers: int, multistart: int, diff_step: float | None, seed: int,
               max_nfev: int | None, speculative: bool | None, verbose: bool, optimize: bool,
-              stages: int, mesh_check: bool, options: dict) -> IdentificationResult:
-    """One fit (:func:`identify` without the rescue)."""
+              stages: int, mesh_check: bool, options: dict, executor: Any = None,
+              check_only: bool = False) -> IdentificationResult | None:
+    """One fit (:func:`identify` without the rescue). ``executor``: where the forward runs
+    go (a Dask Client's executor); None: a process pool of ``workers`` (> 1) made here.
+    ``check_only``: the inputs checked, nothing run (None returned)."""
     wall0 = time.perf_counter()
     from .solvers.base import method_info
 
@@ -407,11 +440,17 @@ def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *,
         raise SceneError(f"stages = {show(stages)}: must be an integer >= 1")
     fractions = [2.0 ** -(stages - 1 - j) for j in range(stages)] if optimize else [1.0]
     spec = True if speculative is None else bool(speculative)
+    if check_only:
+        return None
     pool = None
     counts = {"n_solves": 0, "n_failed": 0, "n_stopped": 0, "errors": []}
     records: list = []
     try:
-        if workers > 1:
+        if executor is not None:
+            pool = executor
+            _warm_executor(executor, [(e.scene, method, e.options, e.data.t, e.names, None)
+                                      for e in exps])
+        elif workers > 1:
             pool = ProcessPoolExecutor(
                 max_workers=workers, initializer=_init_worker,
                 initargs=(os.getpid(), [(e.scene, method, e.options, e.data.t, e.names, None)
@@ -446,15 +485,28 @@ def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *,
         out = _result(prob, best, records, prob.x(prob.z(x0)), options, method, wall0,
                       mesh_check)
     except KeyboardInterrupt:
-        if pool is not None:
+        if pool is not None and executor is None:
             from .sweep_workers import stop_workers
 
             stop_workers(pool)
         raise
     finally:
-        if pool is not None:
+        if pool is not None and executor is None:
             pool.shutdown(wait=True, cancel_futures=True)
     return out
+
+
+def _warm_executor(executor: Any, warm: list) -> None:
+    """The kernels loaded on every worker of a Dask executor (one pinned task each)."""
+    client = getattr(executor, "_client", None)
+    if client is None:
+        return
+    from .identify_runs import _warm
+
+    addrs = list(client.scheduler_info().get("workers", {}))
+    futs = [client.submit(_warm, warm, workers=[a], allow_other_workers=False, pure=False)
+            for a in addrs]
+    client.gather(futs, errors="skip")
 
 
 def _experiment(sc: Scene, d: Measurements, where: str, method: str,

@@ -108,10 +108,16 @@ def _forward(scene: Scene, method: str, options: dict, params: dict, t: np.ndarr
 
 
 def _init_worker(owner: int, warm: list) -> None:
+    """A local pool's worker: dies with the fit, leaves Ctrl-C to it, kernels loaded."""
     from .sweep_workers import _die_with_parent
 
     _die_with_parent(owner)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _warm(warm)
+
+
+def _warm(warm: list) -> None:
+    """Load the compiled kernels (a short run per experiment)."""
     for args in warm:  # load the compiled kernels once per worker
         try:
             scene, method, options, t, names, _ = args

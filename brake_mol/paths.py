@@ -3,7 +3,9 @@ nothing when refused."""
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
+from typing import Callable
 
 from .errors import BrakeMolError
 
@@ -52,3 +54,46 @@ def check_figure(flag: str, path) -> None:
         raise BrakeMolError(f"{flag} {os.fspath(path)}: "
                             + ("no file type" if not suffix else f"cannot write {suffix} figures")
                             + f"; use one of {', '.join(FIGURE_SUFFIXES[:4])}, …")
+
+
+def replace_atomically(path: str | os.PathLike, write: Callable[[Path], None]) -> None:
+    """Replace ``path`` in one step: ``write(tmp)`` makes the new file beside it (same
+    folder, ``.<name>.<pid>.tmp``), which is synced, given the old file's mode and renamed
+    over ``path`` (``os.replace``), then the rename itself synced. A kill or an error leaves
+    the old file or the new one, never a part, and no temporary file after an error."""
+    path = Path(os.fspath(path))
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        if path.exists():
+            try:
+                shutil.copymode(path, tmp)
+            except OSError:
+                pass
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+    if os.name == "posix":  # the rename itself to disk
+        try:
+            fd = os.open(path.parent, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError:
+            pass
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """:func:`replace_atomically` with ``text`` (UTF-8, newlines as given)."""
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            fh.write(text)
+
+    replace_atomically(path, write)

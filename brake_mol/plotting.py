@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .solution import Solution  # noqa: E402
 
-__all__ = ["plot_solution", "plot_sweep", "plot_wheel_face", "plot_wheel_track", "PANELS"]
+__all__ = ["plot_solution", "plot_sweep", "plot_sweep_map", "plot_wheel_face",
+           "plot_wheel_track", "PANELS"]
 
 PANELS = {
     "tip_displacement": ("tip displacement u(0,t)", "Fig 3/6 left"),
@@ -124,6 +125,54 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
         fig.tight_layout()
         if path is not None:
             _save(fig, path, 110)
+            plt.close(fig)
+    return ax
+
+
+def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: int = 12):
+    """T* over a 2-D grid sweep (``sweep(scene, {a: [...], b: [...]})``) as a coloured map,
+    failed points marked with x; with ``jumps`` the lines where the number of stick phases
+    of the exact inclusion changes (the regime boundaries: contours at k + 1/2, labelled
+    k|k+1) drawn in white, for the counts up to ``max_lines``."""
+    import numpy as np
+
+    if len(result.axes) != 2:
+        raise ValueError(f"plot_sweep_map: a 2-D grid sweep is needed, this one has "
+                         f"{len(result.axes)} axis/axes ({result.param})")
+    (na, a), (nb, b) = result.axes.items()
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(8, 4.8))
+    T = np.where(np.isfinite(result.stop_times), result.stop_times, np.nan)
+    from matplotlib.colors import LogNorm
+
+    ok = T[np.isfinite(T) & (T > 0)]
+    norm = LogNorm(vmin=ok.min(), vmax=ok.max()) if ok.size and ok.min() > 0 else None
+    mesh = ax.pcolormesh(a, b, T.T, shading="nearest", norm=norm, cmap="viridis")
+    plt.colorbar(mesh, ax=ax, label="stopping time T*")
+    n_lines = 0
+    K = result.stick_phases
+    if jumps and K is not None and np.any(np.isfinite(K)) and min(len(a), len(b)) >= 2:
+        top = int(min(np.nanmax(K), max_lines))
+        levels = [k + 0.5 for k in range(int(np.nanmin(K)), top)]
+        if levels:
+            cs = ax.contour(a, b, np.ma.masked_invalid(K).T, levels=levels, colors="w",
+                            linewidths=0.7)
+            ax.clabel(cs, fmt=lambda v: f"{v - 0.5:.0f}|{v + 0.5:.0f}", fontsize=6)
+            n_lines = len(levels)
+    bad = result.failed
+    if bad.any():
+        ii, jj = np.nonzero(bad)
+        ax.plot(a[ii], b[jj], "rx", ms=4, label="failed")
+        ax.legend(fontsize=8)
+    ax.set_xlabel(na)
+    ax.set_ylabel(nb)
+    ax.set_title("T*" + (" — white: where the number of stick phases changes (k|k+1)"
+                          if n_lines else ""), fontsize=9)
+    if own:
+        fig.tight_layout()
+        if path is not None:
+            _save(fig, path, 120)
             plt.close(fig)
     return ax
 

@@ -7,7 +7,6 @@ plotting, CSV export and the checks read it. Every method reports the same stati
 """
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -274,23 +273,40 @@ class Solution:
         return float(np.max(np.abs(mismatch))) / scale
 
     def to_csv(self, path: str | Path | None = None) -> str:
-        """Time series as CSV (one row per saved time); written to ``path`` when given."""
-        series = [c for c in _SERIES if getattr(self, c) is not None]
-        cols = series + [f"energy_{k}" for k in _ENERGY if k in self.energy]
-        data = [getattr(self, c) for c in series] + [self.energy[k] for k in _ENERGY
-                                                      if k in self.energy]
-        buf = io.StringIO()
-        buf.write(f"# brake_mol {self.method}; stop_time = "
-                  f"{'none' if self.stop_time is None else repr(self.stop_time)}\n")
-        np.savetxt(buf, np.column_stack(data), delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.17g")
-        text = buf.getvalue()
-        if path is not None:
-            from .paths import check_writable
+        """Time series as CSV (one row per saved time); written to ``path`` when given.
 
-            check_writable("to_csv:", path)
-            Path(path).write_text(text)
-        return text
+        The column names are the first line (``t``, ``omega``, …, ``friction_force``,
+        ``energy_<key>``), then ``#`` lines hold the units of each column, the method,
+        options, status, stop time, message, statistics and the scene as TOML; then the rows
+        (``%.17g``: they read back bit for bit). Read it with ``numpy.genfromtxt(path,
+        names=True, delimiter=",", comments="#")``, ``pandas.read_csv(path, comment="#")``
+        or :func:`brake_mol.solution_io.load_solution` (a Solution without the beam fields
+        and the wheel outputs). Layout: :func:`brake_mol.solution_io.solution_to_csv`.
+        """
+        from .solution_io import solution_to_csv
+
+        return solution_to_csv(self, path)
+
+    def to_xarray(self):
+        """The Solution as an :class:`xarray.Dataset`: the series on ``t``, the beam fields on
+        (``field_t``, ``x``), the friction phases on ``phase``, the wheel outputs on their own
+        dimensions; units and meanings as attributes, status, stats, options and the scene's
+        TOML in the Dataset's attributes (layout: :mod:`brake_mol.solution_io`). Needs the
+        optional extra ``pip install 'brake-mol[dask]'``."""
+        from .solution_io import solution_to_xarray
+
+        return solution_to_xarray(self)
+
+    def to_netcdf(self, path: str | Path) -> None:
+        """Write the Solution to a NetCDF-4 file (h5netcdf, atomically);
+        :func:`brake_mol.solution_io.load_solution` reads it back to an equal Solution (every
+        array bit for bit). A scene holding Python code (a function ``p_star``, a
+        ``friction_law``) is refused with a :class:`~brake_mol.errors.SceneError` naming the
+        field: the file could not be read back. Needs the optional extra
+        ``pip install 'brake-mol[dask]'``."""
+        from .solution_io import solution_to_netcdf
+
+        solution_to_netcdf(self, path)
 
     def summary(self) -> str:
         """A few lines a person reads after a run."""

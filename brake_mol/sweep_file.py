@@ -19,13 +19,13 @@ The file keeps faith with its sweep
   rerun that computes nothing on a clean file leaves it untouched.
 * Worker processes die with the sweep: a SIGKILLed sweep leaves no orphans.
 
-File format (format 1)
+File format (format 2)
 ----------------------
 ::
 
-    p_star,stop_time,error,wall_time
+    p_star,stop_time,error,wall_time,stick_phases
     # brake_mol sweep
-    # format: 1
+    # format: 2
     # fingerprint: 6f1c…                     (sha256 hex, see sweep_fingerprint)
     # brake_mol: 0.1.0
     # param: p_star
@@ -33,8 +33,13 @@ File format (format 1)
     # error_bars: false
     # options: {"rtol": "1e-06"}             (JSON: option -> repr of its value)
     # scene: {"c2": 100.0, "d": 0.001, …}   (JSON: the scene's TOML fields, swept one left out)
-    100.0,4.471698872386586,,1.35
-    200.0,nan,SolverError: max_steps = 20 reached …,0.02
+    100.0,4.471698872386586,,1.35,3.0
+    200.0,nan,SolverError: max_steps = 20 reached …,0.02,nan
+
+A grid (``sweep(scene, {"p_star": …, "omega0": …})``) has one column per swept field before
+``stop_time`` and ``# param: p_star,omega0``; one row per grid point. ``stick_phases`` is
+the number of stick phases of the exact inclusion's run (``nan`` for the regularised
+sign, a failed point or an error-bar estimate).
 
 The column names come first and the metadata after them as ``#`` lines, because
 ``numpy.genfromtxt(names=True)`` takes its names from the first line even when it is a
@@ -55,8 +60,6 @@ import csv
 import hashlib
 import json
 import math
-import os
-import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,10 +79,12 @@ else:  # pragma: no cover
 
 __all__ = ["sweep_fingerprint", "sweep_description", "read_sweep_file", "SweepFile", "FORMAT"]
 
-_FIELDS = ("value", "stop_time", "error", "wall_time")
+_FIELDS = ("value", "stop_time", "error", "wall_time", "stick_phases")
 _BARS = ("stop_time_error", "near_jump")
 #: The version of the sweep file layout (the ``# format:`` line; part of the fingerprint).
-FORMAT = 1
+#: 2: the ``stick_phases`` column and grids of several parameters (format 1 files are
+#: refused as another sweep's).
+FORMAT = 2
 _MAGIC = "# brake_mol sweep"
 
 
@@ -95,11 +100,16 @@ def _plain(v: Any) -> Any:
     return v
 
 
+def swept(param: str) -> list[str]:
+    """The swept fields of ``param``: one name, or the comma list of a grid's."""
+    return str(param).split(",")
+
+
 def _code_field(scene: Scene, param: str) -> str | None:
     """The name of a field holding Python code (not writable to TOML), if any."""
     if scene.friction_law is not None:
         return "friction_law"
-    if param != "p_star" and not isinstance(scene.p_star, (float, PiecewiseLinear)):
+    if "p_star" not in swept(param) and not isinstance(scene.p_star, (float, PiecewiseLinear)):
         return "p_star"
     return None
 
@@ -114,13 +124,15 @@ def _scene_record(scene: Scene, param: str) -> dict:
             "file of its points could not be checked when resumed; give p_star as a number or "
             "PiecewiseLinear points (friction_law = None), or sweep without out= and save "
             "with res.to_csv()")
-    value = getattr(scene, param)
-    if not isinstance(value, (bool, int, float, str)) and value is not None:
-        # the swept field is set per point: what the scene holds there does not matter
-        default = {f.name: f.default for f in FIELDS}[param]
-        scene = scene.replace(**{param: default})
+    for name in swept(param):
+        value = getattr(scene, name)
+        if not isinstance(value, (bool, int, float, str)) and value is not None:
+            # the swept field is set per point: what the scene holds there does not matter
+            default = {f.name: f.default for f in FIELDS}[name]
+            scene = scene.replace(**{name: default})
     data = tomllib.loads(scene.to_toml())
-    data.pop(param, None)
+    for name in swept(param):
+        data.pop(name, None)
     return data
 
 
@@ -128,8 +140,8 @@ def sweep_description(scene: Scene, param: str, method: str = "ida",
                       options: dict | None = None, error_bars: bool = False) -> dict:
     """Everything that determines the numbers of a sweep, as a JSON-able dict.
 
-    Keys: ``format`` (:data:`FORMAT`), ``brake_mol`` (the package version), ``param``,
-    ``method``, ``error_bars``, ``options`` (name -> ``repr`` of the value, numpy scalars and
+    Keys: ``format`` (:data:`FORMAT`), ``brake_mol`` (the package version), ``param`` (the
+    swept field, or a grid's fields as a comma list in axis order), ``method``, ``error_bars``, ``options`` (name -> ``repr`` of the value, numpy scalars and
     arrays made plain first) and ``scene`` (the fields of ``scene.to_toml()`` as a dict,
     the swept field ``param`` left out, since every point sets it). Not included: the values,
     ``workers``, ``progress`` (they do not change a point's result).
@@ -182,7 +194,7 @@ def header_lines(description: dict, fingerprint: str) -> list[str]:
 
 
 def file_columns(param: str, error_bars: bool) -> list[str]:
-    return [param, *_FIELDS[1:], *(_BARS if error_bars else ())]
+    return [*swept(param), *_FIELDS[1:], *(_BARS if error_bars else ())]
 
 
 # ---------------------------------------------------------------------------- rows
@@ -193,11 +205,14 @@ def clean_error(e: Any) -> str:
     return text.replace(",", ";").replace('"', "'").replace("#", "No.")
 
 
-def row_text(v: float, row: tuple) -> str:
-    T, e, w = row[:3]
-    text = f"{float(v)!r},{float(T)!r},{clean_error(e)},{float(w)!r}"
-    if len(row) > 3:
-        text += f",{float(row[3])!r},{int(bool(row[4]))}"
+def row_text(v: float | tuple, row: tuple) -> str:
+    """A data line: the point (a value, or a grid point's values), then T*, the error
+    message, the wall time, the number of stick phases[, the error bar, near_jump]."""
+    T, e, w, k = row[:4]
+    point = ",".join(repr(float(x)) for x in v) if isinstance(v, tuple) else repr(float(v))
+    text = f"{point},{float(T)!r},{clean_error(e)},{float(w)!r},{float(k)!r}"
+    if len(row) > 4:
+        text += f",{float(row[4])!r},{int(bool(row[5]))}"
     return text
 
 
@@ -207,34 +222,11 @@ def file_text(columns: list[str], header: list[str], rows: Iterable[tuple[float,
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Replace ``path`` by ``text`` in one step: a kill leaves the old file or the new one."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if path.exists():
-            try:
-                shutil.copymode(path, tmp)
-            except OSError:
-                pass
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
-    if os.name == "posix":  # the rename itself to disk
-        try:
-            fd = os.open(path.parent, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-        except OSError:
-            pass
+    """Replace ``path`` by ``text`` in one step: a kill leaves the old file or the new one
+    (:func:`brake_mol.paths.write_text_atomic`)."""
+    from .paths import write_text_atomic
+
+    write_text_atomic(path, text)
 
 
 @dataclass
@@ -250,8 +242,9 @@ class SweepFile:
         The ``# key: value`` lines after the column line (``{}`` for a file written before
         sweeps were fingerprinted, or not a sweep file); ``"brake_mol sweep"`` maps to ``""``.
     rows : dict
-        value -> ``(stop_time, error, wall_time[, stop_time_error, near_jump])``, in file
-        order; where a value has several rows the last one wins.
+        value (a tuple of values for a grid) -> ``(stop_time, error, wall_time,
+        stick_phases[, stop_time_error, near_jump])``, in file order; where a value has
+        several rows the last one wins.
     dropped : list of (int, str)
         Line numbers (1-based) and reasons of the lines that were cut or malformed.
     superseded : int
@@ -266,18 +259,33 @@ class SweepFile:
     superseded: int = 0
 
     @property
+    def n_params(self) -> int:
+        """The swept fields' columns (before ``stop_time``; 0 if none)."""
+        return self.columns.index("stop_time") if "stop_time" in self.columns else 0
+
+    @property
     def is_sweep(self) -> bool:
-        """The column line is a sweep's (``PARAM,stop_time,error,wall_time[,…]``)."""
-        return bool(self.columns) and self.columns[1:] in (list(_FIELDS[1:]),
-                                                           list(_FIELDS[1:] + _BARS))
+        """The column line is a sweep's (``PARAM[,PARAM…],stop_time,error,wall_time,
+        stick_phases[,…]``), or a format-1 sweep's (no ``stick_phases``: :attr:`legacy`)."""
+        k = self.n_params
+        return k >= 1 and (self.columns[k:] in (list(_FIELDS[1:]), list(_FIELDS[1:] + _BARS))
+                           or self.legacy)
+
+    @property
+    def legacy(self) -> bool:
+        """A format-1 file (``PARAM,stop_time,error,wall_time[,…]``): its rows are not read,
+        and it is refused as another sweep's."""
+        return self.n_params == 1 and self.columns[1:] in (list(_FIELDS[1:4]),
+                                                           list(_FIELDS[1:4] + _BARS))
 
     @property
     def param(self) -> str | None:
-        return self.columns[0] if self.columns else None
+        return ",".join(self.columns[:self.n_params]) if self.n_params else \
+            (self.columns[0] if self.columns else None)
 
     @property
     def error_bars(self) -> bool:
-        return len(self.columns) == len(_FIELDS) + len(_BARS)
+        return self.columns[-len(_BARS):] == list(_BARS)
 
     @property
     def fingerprint(self) -> str | None:
@@ -307,8 +315,10 @@ class SweepFile:
         return out
 
 
-def _parse_row(line: str, width: int, bars: bool) -> tuple[float, tuple] | str:
-    """(value, row) of a data line, or the reason it is not one."""
+def _parse_row(line: str, width: int, bars: bool, k: int = 1
+               ) -> tuple[float | tuple, tuple] | str:
+    """(value, row) of a data line (the value a tuple of k for a grid), or the reason it is
+    not one."""
     try:
         fields = next(csv.reader([line], strict=True))
     except (csv.Error, StopIteration):
@@ -316,17 +326,19 @@ def _parse_row(line: str, width: int, bars: bool) -> tuple[float, tuple] | str:
     if len(fields) != width:
         return f"{len(fields)} fields, not {width}"
     try:
-        v, T, w = float(fields[0]), float(fields[1]), float(fields[3])
+        vs = tuple(float(x) for x in fields[:k])
+        T, w, n = float(fields[k]), float(fields[k + 2]), float(fields[k + 3])
         extra = ()
         if bars:
-            if fields[5] not in ("0", "1"):
-                return f"near_jump {fields[5]!r} is not 0 or 1"
-            extra = (float(fields[4]), fields[5] == "1")
+            if fields[k + 5] not in ("0", "1"):
+                return f"near_jump {fields[k + 5]!r} is not 0 or 1"
+            extra = (float(fields[k + 4]), fields[k + 5] == "1")
     except ValueError as exc:
         return f"not a number ({exc})"
-    if not math.isfinite(v):
-        return f"value {fields[0]!r} is not finite"
-    return v, (T, fields[2], w) + extra
+    for x, text in zip(vs, fields):
+        if not math.isfinite(x):
+            return f"value {text!r} is not finite"
+    return (vs[0] if k == 1 else vs), (T, fields[k + 1], w, n) + extra
 
 
 def read_sweep_file(path: str | Path) -> SweepFile:
@@ -352,7 +364,7 @@ def read_sweep_file(path: str | Path) -> SweepFile:
     if not lines:
         return out
     out.columns = lines[0].rstrip("\r").split(",")
-    width, bars = len(out.columns), out.error_bars
+    width, bars, k = len(out.columns), out.error_bars, out.n_params
     in_header = True
     for n, raw in enumerate(lines[1:], start=2):
         line = raw.rstrip("\r")
@@ -362,14 +374,14 @@ def read_sweep_file(path: str | Path) -> SweepFile:
                 out.header.setdefault(key.strip(), value.strip())
             continue
         in_header = False
-        if not out.is_sweep:
+        if not out.is_sweep or out.legacy:
             continue
         if n == len(lines) and last_cut:
             out.dropped.append((n, "cut (no end of line)"))
             continue
         if not line.strip():
             continue
-        parsed = _parse_row(line, width, bars)
+        parsed = _parse_row(line, width, bars, k)
         if isinstance(parsed, str):
             out.dropped.append((n, parsed))
             continue

@@ -14,29 +14,45 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from .scene import Scene
-from .sweep_file import clean_error
+from .sweep_file import clean_error, swept
 
 
-def run_point(scene: Scene, param: str, value: float, method: str, options: dict,
+def point_scene(scene: Scene, param: str, value: float | tuple) -> Scene:
+    """The scene of one point: ``param`` (one field, or a grid's comma list) set to
+    ``value`` (a number, or a tuple of one per field)."""
+    values = value if isinstance(value, tuple) else (value,)
+    return scene.replace(**dict(zip(swept(param), (float(v) for v in values))))
+
+
+def run_point(scene: Scene, param: str, value: float | tuple, method: str, options: dict,
               error_bars: bool = False):
-    """(value, T*, error message, wall time[, error bar, near_jump]) of one point."""
-    from .solvers import stopping_time
+    """(value, T*, error message, wall time, stick phases[, error bar, near_jump]) of one
+    point (``value`` a tuple for a grid point)."""
+    from .solvers import stop_time_run
 
     t0 = time.perf_counter()
     try:
+        point = point_scene(scene, param, value)
         if error_bars:
             from .estimate import stopping_time_estimate
 
-            est = stopping_time_estimate(scene.replace(**{param: value}), method=method,
-                                         **options)
-            return (value, est.value, "", time.perf_counter() - t0, est.error,
+            est = stopping_time_estimate(point, method=method, **options)
+            return (value, est.value, "", time.perf_counter() - t0, math.nan, est.error,
                     bool(est.near_jump))
-        T = stopping_time(scene.replace(**{param: value}), method=method, **options)
-        return value, T, "", time.perf_counter() - t0
+        sol = stop_time_run(point, method=method, **dict(options))
+        T = math.inf if sol.stop_time is None else float(sol.stop_time)
+        stick = float(sol.stats.get("stick_phases", math.nan))
+        return value, T, "", time.perf_counter() - t0, stick
     except Exception as exc:  # noqa: BLE001 - the failure is the result of this point
         fail = (value, math.nan, clean_error(f"{type(exc).__name__}: {exc}"),
-                time.perf_counter() - t0)
+                time.perf_counter() - t0, math.nan)
         return fail + ((math.nan, False) if error_bars else ())
+
+
+def run_points(scene: Scene, param: str, values: list, method: str, options: dict,
+               error_bars: bool = False) -> list:
+    """:func:`run_point` of several points in a row (one Dask task: fewer round trips)."""
+    return [run_point(scene, param, v, method, options, error_bars) for v in values]
 
 
 def warm(scene: Scene, method: str, options: dict) -> None:

@@ -132,6 +132,6 @@ def test_csv_round_trip(tmp_path):
     sol = bm.simulate(scene, method="paper")
     path = tmp_path / "s.csv"
     sol.to_csv(path)
-    data = np.genfromtxt(path, delimiter=",", names=True, skip_header=1)
+    data = np.genfromtxt(path, delimiter=",", names=True, comments="#")  # names first
     np.testing.assert_array_equal(data["omega"], sol.omega)
     np.testing.assert_array_equal(data["t"], sol.t)

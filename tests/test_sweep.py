@@ -35,7 +35,7 @@ def test_sweep_matches_single_runs_and_keeps_failures(tmp_path):
     bad = bm.sweep(scene, "p_star", [100.0, 200.0], rtol=1e-7, max_steps=20, progress=False)
     assert np.all(np.isnan(bad.stop_times)) and all("max_steps" in e for e in bad.errors)
     text = res.to_csv(tmp_path / "r.csv")
-    assert text.splitlines()[0] == "p_star,stop_time,error,wall_time"
+    assert text.splitlines()[0] == "p_star,stop_time,error,wall_time,stick_phases"
 
 
 def test_sweep_resume_skips_finished_points(tmp_path):
@@ -72,13 +72,13 @@ def test_sweep_killed_half_way_resumes_without_loss(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     before = {float(l.split(",")[0]): l for l in out.read_text().splitlines()[1:]
-              if l.count(",") == 3 and not l.startswith("#")}
+              if l.count(",") == 4 and not l.startswith("#")}
     assert 5 <= len(before) < 40
     res = bm.sweep(bm.Scene.paper_example(3), "p_star", np.linspace(60, 400, 40), rtol=1e-7,
                    out=out, progress=False)
     assert res.meta["computed"] == 40 - len(before)
     after = {float(l.split(",")[0]): l for l in out.read_text().splitlines()[1:]
-             if l.count(",") == 3 and not l.startswith("#")}
+             if l.count(",") == 4 and not l.startswith("#")}
     for v, line in before.items():
         assert after[v] == line  # nothing finished was recomputed or lost
     assert np.all(np.isfinite(res.stop_times))
@@ -152,7 +152,7 @@ def test_resume_refuses_another_scene_method_options_or_param(tmp_path):
     first = _quick([100.0], out)
     text = out.read_text()
     lines = text.splitlines()
-    assert lines[0] == "p_star,stop_time,error,wall_time" and lines[1] == "# brake_mol sweep"
+    assert lines[0] == "p_star,stop_time,error,wall_time,stick_phases" and lines[1] == "# brake_mol sweep"
     assert f"# fingerprint: {first.meta['fingerprint']}" in lines
     assert first.meta["fingerprint"] == sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6})
     cases = [(dict(scene=SCENE.replace(n_elements=12, t_end=500.0)),
@@ -211,7 +211,7 @@ def _replace_row(path, value, new_line):
 def test_failed_points_retried_on_resume_unless_kept(tmp_path):
     out = tmp_path / "f.csv"
     good = _quick([100.0, 200.0, 300.0], out)
-    _replace_row(out, 200.0, "200.0,nan,SolverError: boom; at t = 1,0.5")
+    _replace_row(out, 200.0, "200.0,nan,SolverError: boom; at t = 1,0.5,nan")
     kept = _quick([100.0, 200.0, 300.0], out, retry_failed=False)
     assert kept.meta["computed"] == 0 and kept.errors == ["", "SolverError: boom; at t = 1", ""]
     assert math.isnan(kept.stop_times[1])
@@ -225,7 +225,7 @@ def test_failed_points_retried_on_resume_unless_kept(tmp_path):
     # a duplicate row of a value (a retried point appended before a kill): the last wins,
     # the file is rewritten with one row for it
     with open(out, "a") as fh:
-        fh.write("100.0,nan,SolverError: old,0.1\n" + rows[0] + "\n")
+        fh.write("100.0,nan,SolverError: old,0.1,nan\n" + rows[0] + "\n")
     assert read_sweep_file(out).superseded == 2
     again = _quick([100.0, 200.0, 300.0], out)
     assert again.meta["computed"] == 0 and again.stop_times[0] == good.stop_times[0]
@@ -241,11 +241,11 @@ def test_cut_rows_dropped_recomputed_and_never_swallow_later_rows(tmp_path):
     # cut short, and a last row without its end of line
     body = [l for l in lines if l is not r300]
     out.write_text("\n".join(body + ['150.0,nan,"SolverError: cut in the mid', r300,
-                                     "250.0,3.5", "260.0,3.0,,0.1"]))
+                                     "250.0,3.5", "260.0,3.0,,0.1,3.0"]))
     with pytest.warns(RuntimeWarning, match=r"dropped 3 cut or malformed line\(s\)") as rec:
         res = _quick([100.0, 150.0, 200.0, 250.0, 260.0, 300.0], out)
     msg = str(rec[0].message)
-    assert "unclosed quote" in msg and "2 fields, not 4" in msg and "cut (no end of line)" in msg
+    assert "unclosed quote" in msg and "2 fields, not 5" in msg and "cut (no end of line)" in msg
     assert res.meta["computed"] == 3 and res.meta["dropped_lines"] == 3
     assert res.stop_times[-1] == full.stop_times[-1] and np.all(np.isfinite(res.stop_times))
     rows = _data_lines(out)
@@ -286,27 +286,27 @@ def test_file_reads_with_common_loaders(tmp_path):
     assert res.meta["computed"] == 0 and res.errors[2].startswith("SolverError")
     tab = np.genfromtxt(out, names=True, delimiter=",", comments="#", dtype=None,
                         encoding=None)
-    assert tab.dtype.names == ("p_star", "stop_time", "error", "wall_time")
+    assert tab.dtype.names == ("p_star", "stop_time", "error", "wall_time", "stick_phases")
     np.testing.assert_array_equal(tab["p_star"], [100.0, 200.0, 300.0])
     np.testing.assert_array_equal(tab["stop_time"], res.stop_times)
     assert list(tab["error"]) == res.errors
     with open(out, newline="") as fh:
         rows = list(csv.reader(l for l in fh if not l.startswith("#")))
-    assert rows[0] == ["p_star", "stop_time", "error", "wall_time"] and len(rows) == 4
+    assert rows[0] == ["p_star", "stop_time", "error", "wall_time", "stick_phases"] and len(rows) == 4
     assert [float(r[1]) for r in rows[1:3]] == list(res.stop_times[:2])
     assert rows[3][2] == res.errors[2]
     header = read_sweep_file(out).header
     assert json.loads(header["scene"])["n_elements"] == 10 and header["method"] == "ida"
     pd = pytest.importorskip("pandas")
     frame = pd.read_csv(out, comment="#")
-    assert list(frame.columns) == ["p_star", "stop_time", "error", "wall_time"]
+    assert list(frame.columns) == ["p_star", "stop_time", "error", "wall_time", "stick_phases"]
     assert list(frame["p_star"]) == [100.0, 200.0, 300.0]
 
 
 def test_error_bars_file_round_trips(tmp_path):
     out = tmp_path / "b.csv"
     res = _quick([200.0], out, error_bars=True)
-    assert _data_lines(out)[0].count(",") == 5
+    assert _data_lines(out)[0].count(",") == 6
     again = _quick([200.0], out, error_bars=True)
     assert again.meta["computed"] == 0
     assert again.stop_time_errors[0] == res.stop_time_errors[0]
@@ -341,7 +341,8 @@ def test_progress_plain_lines_off_a_terminal_and_a_bar_on_one(tmp_path, capsys, 
 
 _num = st.floats(allow_nan=True, allow_infinity=True)
 _row = st.tuples(st.floats(allow_nan=False, allow_infinity=False), _num, st.text(max_size=30),
-                 st.floats(min_value=0.0, max_value=1e6))
+                 st.floats(min_value=0.0, max_value=1e6),
+                 st.one_of(st.just(math.nan), st.integers(0, 50).map(float)))
 
 
 @settings(max_examples=200, deadline=None)
@@ -350,7 +351,7 @@ def test_rows_round_trip_and_a_cut_file_keeps_every_complete_row(tmp_path_factor
     desc = sweep_description(SCENE, "p_star", "ida", {"rtol": 1e-6})
     header = sweep_file.header_lines(desc, sweep_file.digest(desc))
     cols = sweep_file.file_columns("p_star", False)
-    items = [(v + 0.0, (T, e, w)) for v, T, e, w in rows]  # -0.0 is the value 0.0
+    items = [(v + 0.0, (T, e, w, k)) for v, T, e, w, k in rows]  # -0.0 is the value 0.0
     text = sweep_file.file_text(cols, header, items)
     head = len(sweep_file.file_text(cols, header, []).encode())
     data = text.encode()
@@ -361,9 +362,10 @@ def test_rows_round_trip_and_a_cut_file_keeps_every_complete_row(tmp_path_factor
     complete = data[:cut].count(b"\n") - (len(header) + 1)
     assert f.fingerprint == sweep_file.digest(desc) and len(f.dropped) <= 1
     assert list(f.rows) == [v for v, _ in items[:complete]]
-    for (v, (T, e, w)), got in zip(items, f.rows.values()):
+    for (v, (T, e, w, k)), got in zip(items, f.rows.values()):
         assert got[0] == T or (math.isnan(T) and math.isnan(got[0]))
         assert got[1] == sweep_file.clean_error(e) and got[2] == w
+        assert got[3] == k or (math.isnan(k) and math.isnan(got[3]))
         assert sweep_file.clean_error(got[1]) == got[1]
         assert not set(got[1]) & set(',"#\n\r')
     assert len(f.dropped) == (cut < len(data) and data[cut - 1:cut] != b"\n"

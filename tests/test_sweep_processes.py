@@ -98,7 +98,7 @@ def test_sigkilled_sweep_leaves_no_workers_and_resumes_exactly(tmp_path, death_s
     if death_signal == "thread":
         return  # the resume is the same either way
     f = read_sweep_file(out)
-    before = {float(l.split(",")[0]): l for l in _rows(out) if l.count(",") == 3}
+    before = {float(l.split(",")[0]): l for l in _rows(out) if l.count(",") == 4}
     assert 3 <= len(f.rows) < len(VALUES) and set(f.rows) <= set(VALUES.tolist())
     res = bm.sweep(bm.Scene.paper_example(3), "p_star", VALUES, workers=2, out=out,
                    rtol=1e-6, progress=False)

@@ -2,6 +2,7 @@
 the report stitches them; the verdicts it prints are computed, not copied."""
 import math
 
+import numpy as np
 import pytest
 
 from conftest import load_validation as load
@@ -115,3 +116,23 @@ def test_identification_quick(tmp_path):
         assert (tmp_path / name).stat().st_size > 500, name
     text = (tmp_path / "identification.md").read_text()
     assert "Coverage" in text and "Identifiability" in text
+
+
+def test_regime_map_quick(tmp_path):
+    """validation/regime_map.py on its quick grid (8 x 4) on a LocalCluster: every point
+    computed, the Dask engine's numbers equal the local engine's, the files written and the
+    NetCDF file loads back."""
+    pytest.importorskip("distributed")
+    import brake_mol as bm
+
+    res = load("regime_map").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
+    assert res["fig9"]["same numbers"] == "yes" and res["fig9"]["failed"] == 0
+    m = res["map"]
+    assert m.stop_times.shape == (8, 4) and not m.failed.any()
+    assert np.all(m.stick_phases >= 1)
+    assert np.all(np.diff(m.stop_times, axis=1) > 0)  # T* grows with omega0 at every p*
+    assert res["overhead"]["overhead per point ms"] < 100  # loose: the machine is shared
+    back = bm.load_sweep(tmp_path / "regime_map.nc")
+    np.testing.assert_array_equal(back.stop_times, m.stop_times)
+    for name in ("regime_map.md", "regime_map.png", "regime_map.csv"):
+        assert (tmp_path / name).stat().st_size > 500, name

@@ -34,6 +34,8 @@ SECTIONS = [
     ("wheel_field", "Wheel temperature field", lambda d: ["--outdir", str(d)]),
     ("identification", "Parameter identification from measurements",
      lambda d: ["--outdir", str(d), "--workers", "2"]),
+    ("regime_map", "The regime map T*(p*, ω0) on a Dask cluster",
+     lambda d: ["--outdir", str(d), "--workers", "2"]),
 ]
 MD = {"work_precision": "work_precision.md", "bench_switching": "bench_switching.md",
       "bench_paper_step": "bench_paper_step.md", "bench_ida_cost": "bench_ida_cost.md"}

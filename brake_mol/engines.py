@@ -1,0 +1,179 @@
+"""Where the points of a sweep (and the forward runs of a fit) run.
+
+* ``engine="local"`` (default): this process, or a pool of this machine's processes
+  (:mod:`brake_mol.sweep_workers`; they die with the sweep).
+* ``engine="dask"``: a Dask cluster. ``scheduler`` is an address (``tcp://host:8786``), a
+  scheduler file (``dask scheduler --scheduler-file f.json``), a ``distributed.Client``, or
+  None: a LocalCluster of ``workers`` single-threaded processes started for the call and
+  closed after it. Each point is one task (:func:`brake_mol.sweep_workers.run_point`); the
+  scene is sent to every worker once (``scatter``, broadcast), so a task carries only its
+  values. Every worker loads the compiled kernels before the first point (a warm-up task
+  pinned to it). A worker lost mid-sweep loses nothing: the scheduler reruns its tasks on
+  the others, and a point that reports twice is stored once. Points go in chunks of up to
+:data:`MAX_CHUNK` per task (:func:`chunk_size`); a point whose task killed
+  ``distributed.scheduler.allowed-failures`` workers is recorded as failed (KilledWorker).
+
+Needs the optional extra: ``pip install 'brake-mol[dask]'`` (dask[distributed], xarray,
+h5netcdf). Without it ``engine="dask"`` fails at once with that line.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+from .errors import SceneError
+
+__all__ = ["ENGINES", "check_engine", "need_extra", "dask_client", "run_dask"]
+
+#: The engines a sweep runs on.
+ENGINES = ("local", "dask")
+#: Seconds to wait for a scheduler given by address or file.
+CONNECT_TIMEOUT = 20.0
+
+
+def need_extra(what: str, module: str = "distributed"):
+    """Import ``module`` of the optional extra, or raise one clear line naming it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ImportError(f"{what} needs the optional extra: pip install 'brake-mol[dask]' "
+                          f"(dask[distributed], xarray, h5netcdf; {module} is not "
+                          "installed)") from None
+
+
+def check_engine(engine: Any, scheduler: Any) -> None:
+    """Refuse an unknown engine, or a scheduler given to the local engine, in one line."""
+    if engine not in ENGINES:
+        from .scene_fields import suggest
+
+        raise SceneError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}"
+                         f"{suggest(str(engine), ENGINES)}")
+    if engine == "local" and scheduler is not None:
+        raise SceneError("scheduler: given with engine='local'; pass engine='dask' to run on "
+                         "that cluster")
+    if engine == "dask":
+        need_extra("engine='dask'")
+        if scheduler is not None and not isinstance(scheduler, (str, os.PathLike)):
+            import distributed
+
+            if not isinstance(scheduler, distributed.Client):
+                raise SceneError(f"scheduler = {type(scheduler).__name__}: must be an "
+                                 "address (tcp://host:8786), a scheduler file, a "
+                                 "distributed.Client or None")
+
+
+class dask_client:
+    """``with dask_client(scheduler, workers) as client``: a Client of the cluster given, or
+    of a LocalCluster started (and closed at the end) for None."""
+
+    def __init__(self, scheduler: Any, workers: int = 1) -> None:
+        self.scheduler, self.workers = scheduler, workers
+        self.client = self.cluster = None
+        self.owned = False
+
+    def __enter__(self):
+        distributed = need_extra("engine='dask'")
+        s = self.scheduler
+        if isinstance(s, distributed.Client):
+            self.client = s
+            return s
+        self.owned = True
+        if s is None:
+            self.cluster = distributed.LocalCluster(
+                n_workers=self.workers, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = distributed.Client(self.cluster)
+            return self.client
+        text = os.fspath(s)
+        try:
+            if "://" in text:
+                self.client = distributed.Client(text, timeout=CONNECT_TIMEOUT)
+            elif Path(text).is_file():
+                self.client = distributed.Client(scheduler_file=text, timeout=CONNECT_TIMEOUT)
+            else:
+                raise SceneError(f"scheduler = {text!r}: neither an address (tcp://host:8786) "
+                                 "nor an existing scheduler file")
+        except (OSError, TimeoutError) as exc:
+            raise SceneError(f"scheduler = {text!r}: cannot connect within "
+                             f"{CONNECT_TIMEOUT:g} s ({type(exc).__name__}: {exc})") from None
+        return self.client
+
+    def __exit__(self, *exc) -> None:
+        if self.owned:
+            if self.client is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+
+    def where(self) -> str:
+        if self.cluster is not None:
+            return f"LocalCluster of {self.workers} worker(s)"
+        return str(getattr(self.client, "scheduler", None) and self.client.scheduler.address)
+
+
+#: Points per Dask task at most (:func:`chunk_size`).
+MAX_CHUNK = 8
+
+
+def chunk_size(n_points: int, n_workers: int) -> int:
+    """Points per task: about 16 tasks per worker, at most :data:`MAX_CHUNK` points each, so
+    that the round trip through the scheduler (~8 ms) is shared by several points while the
+    last tasks still balance across the workers."""
+    return int(max(1, min(MAX_CHUNK, n_points // (16 * n_workers))))
+
+
+def _warm_all(client, scene, method: str, options: dict) -> None:
+    """The kernels loaded in every worker (one pinned task each), before the first point."""
+    from .sweep_workers import warm
+
+    addrs = list(client.scheduler_info().get("workers", {}))
+    futs = [client.submit(warm, scene, method, options, workers=[a], allow_other_workers=False,
+                          pure=False, key=f"brake_mol-warm-{i}-{os.getpid()}-{id(scene)}")
+            for i, a in enumerate(addrs)]
+    client.gather(futs, errors="skip")
+
+
+def run_dask(scheduler: Any, workers: int, scene, param: str, todo: list, method: str,
+             options: dict, error_bars: bool, record: Callable, bar=None) -> str:
+    """Run the points ``todo`` on a Dask cluster, calling ``record`` with each result as it
+    arrives; returns where they ran. A point whose task killed workers (KilledWorker) is
+    recorded as failed; an interrupt cancels the tasks left."""
+    distributed = need_extra("engine='dask'")
+    from .sweep_workers import run_points
+
+    ctx = dask_client(scheduler, workers)
+    with ctx as client:
+        where = ctx.where()
+        if bar is not None:
+            n = len(client.scheduler_info().get("workers", {}))
+            bar.line(f"sweep {param}: on Dask ({where}, {n} worker(s))")
+        _warm_all(client, scene, method, options)
+        shared = client.scatter(scene, broadcast=True, hash=False)
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        size = chunk_size(len(todo), n_workers)
+        chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
+        futures = {client.submit(run_points, shared, param, c, method, options, error_bars,
+                                 pure=False): c for c in chunks}
+        try:
+            for fut in distributed.as_completed(list(futures)):
+                try:
+                    results = fut.result()
+                except distributed.client.FutureCancelledError:
+                    continue
+                except Exception as exc:  # noqa: BLE001 - KilledWorker and the like
+                    from .sweep_file import clean_error
+
+                    why = clean_error(f"{type(exc).__name__}: {exc}")
+                    results = [(v, math.nan, why, math.nan, math.nan) +
+                               ((math.nan, False) if error_bars else ()) for v in futures[fut]]
+                for res in results:
+                    record(res)
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+    return where
