@@ -68,10 +68,10 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
         ("brake-mol sweep example3 p_star 20:500:20 --set n_elements=40 --error-bars",
          "T* ± its error per point"),
         ("brake-mol sweep example3 p_star 20:500:20 omega0 1:30:6 --set n_elements=10 "
-         "--workers 2 --csv map.csv --out map.nc --plot map.png",
+         "--workers 2 --csv map_grid.csv --out map_grid.nc --plot map_grid.png",
          "a grid: T*(p*, omega0), NetCDF for xarray"),
         ("brake-mol sweep example3 p_star 20:500:40 omega0 1:30:10 --set n_elements=10 "
-         "--engine dask --workers 2 --out map.nc",
+         "--engine dask --workers 2 --out map_local_cluster.nc",
          "on a Dask LocalCluster (pip install 'brake-mol[dask]'); a cluster: --scheduler "
          "tcp://HOST:8786 or a scheduler file"),
     ],
@@ -83,10 +83,6 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
         ("brake-mol identify example1 example1-pin --set t_end=1 --set omega_prescribed=5 "
          "--set n_elements=10 --fit lambda1,k_wear --bounds k_wear=1e-6:1e-2 --workers 2",
          "a pin-on-disc test: friction force and wear"),
-        ("brake-mol run example1 --set n_elements=40 --set t_end=2 --csv run.csv && "
-         "brake-mol identify example1 run.csv --series omega --set t_end=2 --set "
-         "n_elements=10 --fit lambda1", "a run's CSV as data (noise-free: its residuals are "
-         "the mesh error, flagged not noise-like)"),
     ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),
