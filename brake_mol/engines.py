@@ -112,7 +112,7 @@ class dask_client:
 
     def where(self) -> str:
         if self.cluster is not None:
-            return f"LocalCluster of {self.workers} worker(s)"
+            return "a LocalCluster"
         return str(getattr(self.client, "scheduler", None) and self.client.scheduler.address)
 
 
@@ -151,7 +151,8 @@ def run_dask(scheduler: Any, workers: int, scene, param: str, todo: list, method
         where = ctx.where()
         if bar is not None:
             n = len(client.scheduler_info().get("workers", {}))
-            bar.line(f"sweep {param}: on Dask ({where}, {n} worker(s))")
+            bar.line(f"sweep {param}: on Dask ({where}, {n} worker{'s' if n != 1 else ''}; "
+                     "the first points wait for the workers to load the kernels)")
         _warm_all(client, scene, method, options)
         shared = client.scatter(scene, broadcast=True, hash=False)
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))

@@ -77,6 +77,12 @@ def test_report_stitches_sections(tmp_path):
     assert all(s.startswith("ok") for s in status.values()), status
     text = (tmp_path / "REPORT.md").read_text()
     assert "What a scene needs" in text and "Paper scheme: cost per step" in text
+    # a section the report loads can send its functions to a process pool (pickled by
+    # module and name): brake-mol validate once failed on identification's fits
+    import pickle
+
+    mod = load("report").load("identification")
+    assert pickle.loads(pickle.dumps(mod._fit_task)) is mod._fit_task
 
 
 def test_stop_time_trust_quick(tmp_path):

@@ -153,7 +153,7 @@ def main(argv=None) -> dict:
             fin = np.isfinite(coarse.stop_times)
             c = np.polyfit(vals[fin], coarse.stop_times[fin], 1)
             r2 = 1 - np.var(coarse.stop_times[fin] - np.polyval(c, vals[fin])) / np.var(coarse.stop_times[fin])
-            lines += [f"Linear fit T* ≈ {c[0]:.4f} ω0 + {c[1]:.4f}: R² = {r2:.4f} — "
+            lines += [f"Linear fit T* ≈ {c[0]:.4f} ω0 {c[1]:+.4f}: R² = {r2:.4f} — "
                       f"{'almost linear, as the paper says' if r2 > 0.98 else 'not linear'}. "
                       f"Jumps: {len(J10)} on 10 elements, {len(Jfine)} on {fine}.", ""]
             result["fig10_r2"] = r2

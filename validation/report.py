@@ -42,9 +42,14 @@ MD = {"work_precision": "work_precision.md", "bench_switching": "bench_switching
 
 
 def load(name):
-    sys.path.insert(0, str(HERE))
+    """A section script as a module, registered in sys.modules under its name: its process
+    pools pickle its functions by module and name (identification's fits), and dataclasses
+    look their module up."""
+    if str(HERE) not in sys.path:
+        sys.path.insert(0, str(HERE))
     spec = importlib.util.spec_from_file_location(name, HERE / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
     spec.loader.exec_module(mod)
     return mod
 
@@ -74,6 +79,7 @@ def main(argv=None) -> dict:
             md = f"# {title}\n\n**This section failed:** `{type(exc).__name__}: {exc}`\n\n```\n" \
                  f"{traceback.format_exc()[-3000:]}\n```\n"
             status[name] = f"FAILED: {type(exc).__name__}: {exc}"
+        print(f"   {name}: {status[name]}", flush=True)
         parts.append(md)
     import brake_mol
 
