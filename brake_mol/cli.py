@@ -181,6 +181,17 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"absolute tolerance of --method {adaptive} (default rtol x each "
                             "unknown's typical size)")
 
+    def engine_options(p, what: str):
+        p.add_argument("--workers", type=int, default=1,
+                       help=f"processes for {what} (default 1); with --engine dask and no "
+                            "--scheduler, the LocalCluster's workers")
+        p.add_argument("--engine", choices=("local", "dask"), default="local",
+                       help=f"where {what} run: this machine's processes (local, default) "
+                            "or a Dask cluster (dask; pip install 'brake-mol[dask]')")
+        p.add_argument("--scheduler", metavar="ADDRESS|FILE",
+                       help="--engine dask: the scheduler's address (tcp://host:8786) or its "
+                            "scheduler file (default: a LocalCluster of --workers processes)")
+
     run = command("run", "simulate a scene and print a summary")
     common(run, "run")
     run.add_argument("--plot", metavar="FILE.png", help="write the paper's panels (Figs 3-5) here")
@@ -205,15 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a scene field to sweep (e.g. p_star or omega0) and its values: "
                          "start:stop:num (evenly spaced, num points) or a comma list; "
                          "several pairs make a grid (every combination)")
-    sw.add_argument("--workers", type=int, default=1,
-                    help="processes (default 1); with --engine dask and no --scheduler, the "
-                         "LocalCluster's workers")
-    sw.add_argument("--engine", choices=("local", "dask"), default="local",
-                    help="local: this machine's processes (default); dask: a Dask cluster "
-                         "(pip install 'brake-mol[dask]')")
-    sw.add_argument("--scheduler", metavar="ADDRESS|FILE",
-                    help="--engine dask: the scheduler's address (tcp://host:8786) or its "
-                         "scheduler file (default: a LocalCluster of --workers processes)")
+    engine_options(sw, "the points")
     sw.add_argument("--csv", metavar="FILE.csv",
                     help="append each finished point here; a rerun skips the points it holds")
     sw.add_argument("--out", metavar="FILE.nc",
@@ -259,14 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "(default 1e-8; difference step sqrt(rtol))")
     idf.add_argument("--atol", type=float, help=f"absolute tolerance of --method {adaptive}")
     idf.add_argument("--dt", type=float, help=f"time step of --method {fixed}")
-    idf.add_argument("--workers", type=int, default=1,
-                     help="processes for the forward runs (default 1); with --engine dask "
-                          "and no --scheduler, the LocalCluster's workers")
-    idf.add_argument("--engine", choices=("local", "dask"), default="local",
-                     help="where the forward runs go: local processes (default) or a Dask "
-                          "cluster (pip install 'brake-mol[dask]')")
-    idf.add_argument("--scheduler", metavar="ADDRESS|FILE",
-                     help="--engine dask: the scheduler's address or scheduler file")
+    engine_options(idf, "the forward runs")
     idf.add_argument("--multistart", type=int, default=0, metavar="K",
                      help="K extra starts from Latin-hypercube points within the bounds")
     idf.add_argument("--stages", type=int, default=1, metavar="S",

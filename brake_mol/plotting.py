@@ -26,6 +26,14 @@ PANELS = {
 }
 
 
+def _finish(fig, path, dpi: int) -> None:
+    """Lay out a figure made here; written to ``path`` (and closed) when given."""
+    fig.tight_layout()
+    if path is not None:
+        _save(fig, path, dpi)
+        plt.close(fig)
+
+
 def _save(fig, path, dpi: int) -> None:
     """Write the figure to ``path`` (checked first: writable, a figure suffix)."""
     from .paths import check_figure
@@ -122,10 +130,7 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if own:
-        fig.tight_layout()
-        if path is not None:
-            _save(fig, path, 110)
-            plt.close(fig)
+        _finish(fig, path, 110)
     return ax
 
 
@@ -170,10 +175,7 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
     ax.set_title("T*" + (" — white: where the number of stick phases changes (k|k+1)"
                           if n_lines else ""), fontsize=9)
     if own:
-        fig.tight_layout()
-        if path is not None:
-            _save(fig, path, 120)
-            plt.close(fig)
+        _finish(fig, path, 120)
     return ax
 
 
