@@ -68,3 +68,13 @@ def make_progress(progress, t_end: float, label: str = "") -> Progress | None:
 
     raise SceneError(f"progress = {progress!r}: must be True, False, None or a "
                      "brake_mol.progress.Progress")
+
+
+def note(progress, text: str, stream: TextIO | None = None) -> None:
+    """One line on stderr (or ``progress``'s stream) when progress is on: what a long,
+    silent stage is about to do (a dense eigenproblem, the wheel field)."""
+    if progress is None or progress is False:
+        return
+    out = progress.stream if isinstance(progress, Progress) else (stream or sys.stderr)
+    out.write(text + "\n")
+    out.flush()

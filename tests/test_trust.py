@@ -90,6 +90,25 @@ def test_progress_lines_when_not_a_terminal():
     assert "omega =" in text and sol.status == "t_end"
 
 
+def test_long_silent_stages_are_announced():
+    """CVODE's dense modal setup (O(n³), ~13 s at 1000 elements) and the staggered wheel
+    field (after the mechanics) say what they do before they start; small cases say
+    nothing."""
+    buf = io.StringIO()
+    bm.simulate(bm.Scene.paper_example(1).replace(n_elements=300, t_end=0.002), "cvode",
+                progress=Progress(0.002, stream=buf, interval=1e9))
+    assert "cvode: computing the beam's 600 modes" in buf.getvalue()
+    buf = io.StringIO()
+    bm.simulate(bm.Scene.paper_example(1).replace(n_elements=20, t_end=0.002), "cvode",
+                progress=Progress(0.002, stream=buf, interval=1e9))
+    assert "modes" not in buf.getvalue()
+    buf = io.StringIO()
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.2, wheel_model="field",
+                                              R=0.25)
+    bm.simulate(scene, "ida", progress=Progress(0.2, stream=buf, interval=1e9))
+    assert "wheel field: the wheel's temperature along the mechanics'" in buf.getvalue()
+
+
 def test_ctrl_c_returns_what_was_computed(tmp_path):
     # a real process: SIGINT mid-run; the CLI writes the partial result and says so
     csv = tmp_path / "partial.csv"

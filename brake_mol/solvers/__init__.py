@@ -93,6 +93,12 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
         if sol.t.size < 50:
             raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
                              "simulate without t_eval (or with a fine one)")
+        if scene.wheel_model == "field":
+            from ..progress import note
+
+            note(options.get("progress"), f"wheel field: the wheel's temperature along the "
+                 f"mechanics' {sol.t.size} saved times ({integrator or 'modal'}, after the "
+                 "mechanics; a minute or more on a fine wheel mesh)")
         sol = sol.with_wheel(
             lumped_wheel(sol) if scene.wheel_model == "lumped" else
             wheel_field(sol, mesh=mesh, dt=wheel_dt, snapshot_times=snapshots,

@@ -77,6 +77,11 @@ def simulate_adaptive(scene: Scene, method: str = "ida", *, rtol: float = 1e-6,
     rtol, atol, t_eval = v["rtol"], v["atol"], v["t_eval"]
     wall0 = time.perf_counter()
     System = load(method_info(method).system)
+    what = getattr(System, "setup_note", None)
+    if what is not None and system_factory is None and what(scene):
+        from ..progress import note
+
+        note(progress, what(scene))
     system = (System if system_factory is None else system_factory)(scene, energy=energy)
     stepper = system.make_solver(rtol=rtol, atol=atol, linsolver=linsolver, max_step=max_step,
                                  first_step=first_step, max_order=max_order,

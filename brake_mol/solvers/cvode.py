@@ -191,6 +191,16 @@ class CVODESystem(AttemptCounter):
                         y[OMEGA] if self.prescribed else 0.0])
         return out
 
+    @staticmethod
+    def setup_note(scene) -> str | None:
+        """A line for the progress report before a long setup: the dense generalised
+        eigenproblems of the modal form cost O(n³) (~13 s at 1000 elements)."""
+        n = scene.n_elements
+        if n < 300:
+            return None
+        return (f"cvode: computing the beam's {2 * n} modes and the rod's {n + 1} (dense "
+                f"eigenproblems, O(n^3)) before the first step")
+
     def fields(self, y):
         m = self.m
         u = np.zeros(self.scene.n_elements + 1)
