@@ -212,10 +212,12 @@ class IdentificationResult:
         lines.append("singular values (relative): " +
                      " ".join(f"{s:.3g}" for s in self.singular_values))
         if any(self.nonsmooth.values()):
+            n_values = sum(d.n_values for d in datas)
             lines.append("Jacobian entries left out of the error bars (the quotients at steps "
                          f"h and {CHECK_FACTOR:g}h disagree: a jump of the series crossed by the "
                          "step, or a zero of the derivative): " +
-                         ", ".join(f"{n} {k}" for n, k in self.nonsmooth.items() if k))
+                         ", ".join(f"{n}: {k} of {n_values} values"
+                                   for n, k in self.nonsmooth.items() if k))
         if self.n_stopped_early:
             lines.append(f"note: in {self.n_stopped_early} run(s) the wheel stopped before the "
                          "last measured time; ω was taken 0 after the stop")
