@@ -26,7 +26,8 @@ from typing import Any, Callable
 
 from .errors import SceneError
 
-__all__ = ["ENGINES", "check_engine", "need_extra", "dask_client", "run_dask"]
+__all__ = ["ENGINES", "check_engine", "need_extra", "dask_client", "run_dask",
+           "warm_workers"]
 
 #: The engines a sweep runs on.
 ENGINES = ("local", "dask")
@@ -111,9 +112,8 @@ class dask_client:
                 self.cluster.close()
 
     def where(self) -> str:
-        if self.cluster is not None:
-            return "a LocalCluster"
-        return str(getattr(self.client, "scheduler", None) and self.client.scheduler.address)
+        """A LocalCluster started here, or the scheduler's address."""
+        return "a LocalCluster" if self.cluster is not None else str(self.client.scheduler.address)
 
 
 #: Points per Dask task at most (:func:`chunk_size`).
@@ -127,14 +127,13 @@ def chunk_size(n_points: int, n_workers: int) -> int:
     return int(max(1, min(MAX_CHUNK, n_points // (16 * n_workers))))
 
 
-def _warm_all(client, scene, method: str, options: dict) -> None:
-    """The kernels loaded in every worker (one pinned task each), before the first point."""
-    from .sweep_workers import warm
-
+def warm_workers(client, warm: Callable, *args) -> None:
+    """``warm(*args)`` once on every worker of the cluster (a task pinned to each, failures
+    skipped: a real task will report them), so that the compiled kernels are loaded before
+    the first real task."""
     addrs = list(client.scheduler_info().get("workers", {}))
-    futs = [client.submit(warm, scene, method, options, workers=[a], allow_other_workers=False,
-                          pure=False, key=f"brake_mol-warm-{i}-{os.getpid()}-{id(scene)}")
-            for i, a in enumerate(addrs)]
+    futs = [client.submit(warm, *args, workers=[a], allow_other_workers=False, pure=False)
+            for a in addrs]
     client.gather(futs, errors="skip")
 
 
@@ -153,7 +152,9 @@ def run_dask(scheduler: Any, workers: int, scene, param: str, todo: list, method
             n = len(client.scheduler_info().get("workers", {}))
             bar.line(f"sweep {param}: on Dask ({where}, {n} worker{'s' if n != 1 else ''}; "
                      "the first points wait for the workers to load the kernels)")
-        _warm_all(client, scene, method, options)
+        from .sweep_workers import warm
+
+        warm_workers(client, warm, scene, method, options)
         shared = client.scatter(scene, broadcast=True, hash=False)
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         size = chunk_size(len(todo), n_workers)

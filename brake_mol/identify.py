@@ -498,15 +498,10 @@ def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *,
 
 def _warm_executor(executor: Any, warm: list) -> None:
     """The kernels loaded on every worker of a Dask executor (one pinned task each)."""
-    client = getattr(executor, "_client", None)
-    if client is None:
-        return
+    from .engines import warm_workers
     from .identify_runs import _warm
 
-    addrs = list(client.scheduler_info().get("workers", {}))
-    futs = [client.submit(_warm, warm, workers=[a], allow_other_workers=False, pure=False)
-            for a in addrs]
-    client.gather(futs, errors="skip")
+    warm_workers(executor._client, _warm, warm)
 
 
 def _experiment(sc: Scene, d: Measurements, where: str, method: str,

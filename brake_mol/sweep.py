@@ -40,6 +40,16 @@ _TTY_INTERVAL = 0.2   # s between redraws of the bar on a terminal
 _ON_MISMATCH = ("error", "overwrite")
 
 
+def grid_points(axes: Mapping[str, Any]) -> list[tuple[float, ...]]:
+    """Every combination of the axes' values, in C order (the first axis slowest), as tuples
+    of floats: the points of a grid sweep, its file's row order and its arrays' layout."""
+    import itertools
+
+    return [tuple(float(x) for x in pt)
+            for pt in itertools.product(*(np.asarray(a, float).tolist()
+                                          for a in axes.values()))]
+
+
 @dataclass
 class SweepResult:
     """Stopping times over a parameter, or over a grid of several.
@@ -111,11 +121,7 @@ class SweepResult:
         """(key, index) per point, in C order (a float key for 1-D, a tuple for a grid)."""
         if len(self.axes) == 1:
             return [(float(v), (i,)) for i, v in enumerate(self.values.tolist())]
-        import itertools
-
-        axes = [np.asarray(a, float).tolist() for a in self.axes.values()]
-        return [(tuple(float(a[j]) for a, j in zip(axes, idx)), idx)
-                for idx in itertools.product(*(range(len(a)) for a in axes))]
+        return list(zip(grid_points(self.axes), np.ndindex(*self.shape)))
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """The table as CSV text in the sweep file format (written to ``path`` when given).
@@ -329,10 +335,7 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
     check_options(method, query, {k: v for k, v in options.items() if k not in own})
     uses_eps = info.adaptive and query.friction == "regularised"
     if grid:
-        import itertools
-
-        distinct = [tuple(float(x) for x in pt)
-                    for pt in itertools.product(*(a.tolist() for a in axes.values()))]
+        distinct = grid_points(axes)
     else:
         distinct = [float(v) for v in dict.fromkeys(axes[pname].tolist())]
     names = list(axes)
@@ -471,42 +474,46 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
             except OSError:
                 if ok:
                     raise  # else the appended file stands; the first error is the one to see
-    if grid:
-        shape = tuple(len(a) for a in axes.values())
-        keys = distinct
-        pts = np.array(keys, dtype=float).reshape(shape + (len(axes),))
-
-        def col(j, dtype=float):
-            return np.array([done[k][j] for k in keys], dtype=dtype).reshape(shape)
-
-        errors: Any = col(1, object)
-    else:
-        keys = [float(v) for v in axes[pname]]
-        pts = axes[pname]
-
-        def col(j, dtype=float):
-            return np.array([done[k][j] for k in keys], dtype=dtype)
-
-        errors = [done[k][1] for k in keys]
     from . import __version__
 
     try:
         toml = scene.to_toml()
     except SceneError:
         toml = None
-    return SweepResult(param=pname, values=pts, stop_times=col(0), errors=errors,
+    return result_from_rows(
+        pname, axes, done, error_bars, grid,
+        meta={"method": method, "options": dict(options), "engine": engine,
+              "scheduler": where or None, "workers": workers,
+              "wall_time": time.perf_counter() - t_start, "computed": n_total,
+              "retried": n_retried, "from_file": n_from_file, "dropped_lines": len(dropped),
+              "fingerprint": fingerprint, "description": description,
+              "out": str(path) if path is not None else None, "scene_toml": toml,
+              "brake_mol": __version__, "error_bars": bool(error_bars)})
+
+
+def result_from_rows(param: str, axes: dict, rows: Mapping, error_bars: bool, grid: bool,
+                     meta: dict) -> SweepResult:
+    """A SweepResult from the file rows of its points (point -> (T*, error, wall time,
+    stick phases[, error bar, near_jump])): the 1-D values in the order of ``axes``, a
+    grid's points in C order (:func:`grid_points`)."""
+    if grid:
+        shape = tuple(len(a) for a in axes.values())
+        keys = grid_points(axes)
+        pts = np.array(keys, dtype=float).reshape(shape + (len(axes),))
+    else:
+        shape = (len(axes[param]),)
+        keys = [float(v) for v in axes[param]]
+        pts = np.asarray(axes[param], dtype=float)
+
+    def col(j, dtype=float):
+        return np.array([rows[k][j] for k in keys], dtype=dtype).reshape(shape)
+
+    errors: Any = col(1, object) if grid else [rows[k][1] for k in keys]
+    return SweepResult(param=param, values=pts, stop_times=col(0), errors=errors,
                        wall_times=col(2), stick_phases=col(3),
                        stop_time_errors=col(4) if error_bars else None,
-                       near_jump=col(5, bool) if error_bars else None, axes=axes,
-                       meta={"method": method, "options": dict(options), "engine": engine,
-                             "scheduler": where or None, "workers": workers,
-                             "wall_time": time.perf_counter() - t_start,
-                             "computed": n_total, "retried": n_retried,
-                             "from_file": n_from_file, "dropped_lines": len(dropped),
-                             "fingerprint": fingerprint, "description": description,
-                             "out": str(path) if path is not None else None,
-                             "scene_toml": toml, "brake_mol": __version__,
-                             "error_bars": bool(error_bars)})
+                       near_jump=col(5, bool) if error_bars else None, axes=dict(axes),
+                       meta=meta)
 
 
 def _show_point(names: list[str], pt: float | tuple) -> str:

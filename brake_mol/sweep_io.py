@@ -99,7 +99,7 @@ def sweep_to_netcdf(res, path: str | Path) -> Path:
 
 
 def _from_dataset(ds) -> Any:
-    from .sweep import SweepResult
+    from .sweep import SweepResult, grid_points
 
     if ds.attrs.get("title") != "brake_mol stopping-time sweep" or "stop_time" not in ds:
         raise SceneError("load_sweep: the dataset is not a brake_mol sweep (no stop_time, no "
@@ -109,10 +109,7 @@ def _from_dataset(ds) -> Any:
     grid = len(dims) > 1 or "," in str(ds.attrs.get("param", ""))
     st = np.asarray(ds["stop_time"].values, float)
     if grid:
-        import itertools
-
-        values = np.array(list(itertools.product(*(a.tolist() for a in axes.values()))),
-                          dtype=float).reshape(st.shape + (len(dims),))
+        values = np.array(grid_points(axes), dtype=float).reshape(st.shape + (len(dims),))
         errors: Any = np.asarray(ds["error"].values, dtype=object).astype(str).astype(object)
     else:
         values = axes[dims[0]]
@@ -137,7 +134,7 @@ def _from_dataset(ds) -> Any:
 def _from_csv(path: Path) -> Any:
     """A sweep CSV file (:mod:`brake_mol.sweep_file`) as a SweepResult, its rows in file
     order; a grid's file must hold every point of its grid."""
-    from .sweep import SweepResult
+    from .sweep import grid_points, result_from_rows
     from .sweep_file import read_sweep_file, swept
 
     f = read_sweep_file(path)
@@ -145,41 +142,21 @@ def _from_csv(path: Path) -> Any:
         raise SceneError(f"{path}: is not a sweep file (first line {','.join(f.columns)!r})")
     names = swept(f.param)
     keys = list(f.rows)
-    rows = [f.rows[k] for k in keys]
     desc = f.description() if f.header else None
     meta = {"method": f.header.get("method", ""), "fingerprint": f.fingerprint,
             "description": desc if f.fingerprint else None, "out": str(path), "loaded": True,
             "options": (desc or {}).get("options", {})}
-    if f.error_bars:
-        se = np.array([r[4] for r in rows], float)
-        nj = np.array([r[5] for r in rows], bool)
     if len(names) == 1:
-        return SweepResult(param=names[0], values=np.array(keys, float),
-                           stop_times=np.array([r[0] for r in rows], float),
-                           errors=[r[1] for r in rows],
-                           wall_times=np.array([r[2] for r in rows], float),
-                           stick_phases=np.array([r[3] for r in rows], float),
-                           stop_time_errors=se if f.error_bars else None,
-                           near_jump=nj if f.error_bars else None, meta=meta)
+        return result_from_rows(names[0], {names[0]: np.array(keys, float)}, f.rows,
+                                f.error_bars, False, meta)
     axes = {n: np.array(list(dict.fromkeys(k[j] for k in keys)), float)
             for j, n in enumerate(names)}
-    import itertools
-
-    grid = [tuple(p) for p in itertools.product(*(a.tolist() for a in axes.values()))]
-    missing = [p for p in grid if p not in f.rows]
+    missing = [p for p in grid_points(axes) if p not in f.rows]
     if missing:
         raise SceneError(f"{path}: a grid of {'x'.join(str(len(a)) for a in axes.values())} "
                          f"points with {len(missing)} missing (first {missing[0]}); resume it "
                          "with sweep(..., out=path)")
-    shape = tuple(len(a) for a in axes.values())
-
-    def col(j, dtype=float):
-        return np.array([f.rows[p][j] for p in grid], dtype=dtype).reshape(shape)
-
-    return SweepResult(param=f.param, values=np.array(grid, float).reshape(shape + (len(names),)),
-                       stop_times=col(0), errors=col(1, object), wall_times=col(2),
-                       stick_phases=col(3), stop_time_errors=col(4) if f.error_bars else None,
-                       near_jump=col(5, bool) if f.error_bars else None, axes=axes, meta=meta)
+    return result_from_rows(f.param, axes, f.rows, f.error_bars, True, meta)
 
 
 def load_sweep(path: str | Path) -> Any:

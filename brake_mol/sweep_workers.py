@@ -39,7 +39,7 @@ def run_point(scene: Scene, param: str, value: float | tuple, method: str, optio
             est = stopping_time_estimate(point, method=method, **options)
             return (value, est.value, "", time.perf_counter() - t0, math.nan, est.error,
                     bool(est.near_jump))
-        sol = stop_time_run(point, method=method, **dict(options))
+        sol = stop_time_run(point, method=method, **options)
         T = math.inf if sol.stop_time is None else float(sol.stop_time)
         stick = float(sol.stats.get("stick_phases", math.nan))
         return value, T, "", time.perf_counter() - t0, stick
