@@ -77,10 +77,15 @@ def test_energy_balance_example1():
 def test_tolerance_proportionality():
     scene = bm.Scene.paper_example(3).replace(friction="regularised", p_star=50.0)
     ref = bm.stopping_time(scene, method="ida", rtol=1e-11)
-    errs = [abs(bm.stopping_time(scene, method="ida", rtol=r) - ref) / ref
-            for r in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
-    assert all(a > b for a, b in zip(errs, errs[1:])), errs
-    assert errs[-1] < 1e-7
+    rtols = np.array([1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9])
+    errs = np.array([abs(bm.stopping_time(scene, method="ida", rtol=r) - ref) / ref
+                     for r in rtols])
+    # the error of T* is proportional to rtol on average; a single decade can gain little
+    # or much (the step sequence, not the tolerance, decides it), two decades always gain
+    slope = np.polyfit(np.log10(rtols), np.log10(errs), 1)[0]
+    assert 0.8 < slope < 1.6, (slope, errs)
+    assert np.all(errs[2:] < errs[:-2] / 5), errs
+    assert errs[-1] < 1e-8
 
 
 def test_mesh_convergence_example1():

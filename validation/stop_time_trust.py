@@ -85,7 +85,7 @@ def sweeps(meshes, rtols, figs, workers):
     return rows
 
 
-def fine_meshes(meshes, rtol=1e-8):
+def fine_meshes(meshes, rtol=1e-8, ref_rtol=1e-10):
     rows = []
     for n in meshes:
         sc = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0)
@@ -95,8 +95,11 @@ def fine_meshes(meshes, rtol=1e-8):
                 sol = bm.simulate(sc.replace(friction=fr), rtol=rtol, t_eval=[0.0, 20.0],
                                   fields=False, energy=False)
                 best = min(best, sol.stats["wall_time"])
+            ref = bm.stopping_time(sc.replace(friction=fr), rtol=ref_rtol)
             st = sol.stats
             rows.append({"elements": n, "friction": fr, "T*": sol.stop_time,
+                         f"T* at rtol {ref_rtol:g}": ref,
+                         "tolerance error": abs(sol.stop_time - ref),
                          "steps": st["steps"], "rejected": st["rejected_steps"],
                          "Jacobians": st["jacobian_evals"], "time (s)": round(best, 2)})
             print(rows[-1], flush=True)
@@ -105,6 +108,52 @@ def fine_meshes(meshes, rtol=1e-8):
         for r in rows:
             if r["friction"] == fr:
                 r["time / first mesh"] = round(r["time (s)"] / base["time (s)"], 1)
+    return rows
+
+
+# Example 1, 1000 elements, rtol 1e-8, to the stop, before the elastic force was summed from
+# differences (brake_mol a473cd3, this machine, 2026-12-16; velocity scales ×n/100 then)
+BEFORE_1000 = [
+    {"friction": "regularised", "T*": 4.4808301, "steps": 23308, "rejected": 2063,
+     "Jacobians": 6167, "time (s)": 12.62, "time / 50 elements": 28.7},
+    {"friction": "switching", "T*": 4.4811981, "steps": 25613, "rejected": 3046,
+     "Jacobians": 9531, "time (s)": 14.71, "time / 50 elements": 44.6},
+]
+
+
+def elastic_rounding(meshes) -> list[dict]:
+    """Rounding error of K_b w for a smooth cantilever shape, band product against the
+    difference form (:func:`brake_mol.fem.beam.add_bending_force`), relative to the largest
+    force; the reference is the product in exact rational arithmetic."""
+    from fractions import Fraction
+
+    from brake_mol.fem import BeamFEM
+    from brake_mol.fem.banded import sym_band_matvec
+    from brake_mol.fem.beam import add_bending_force
+
+    rows = []
+    for n in meshes:
+        x = BeamFEM(n).x
+        w = np.empty(2 * n)
+        w[0::2] = 0.15 * (1 - x) ** 2 * (1 + x)
+        w[1::2] = 0.15 * (-1 - 2 * x + 3 * x**2)
+        ke = [[12 * n**3, 6 * n**2, -12 * n**3, 6 * n**2],
+              [6 * n**2, 4 * n, -6 * n**2, 2 * n],
+              [-12 * n**3, -6 * n**2, 12 * n**3, -6 * n**2],
+              [6 * n**2, 2 * n, -6 * n**2, 4 * n]]
+        wf = [Fraction(v) for v in w] + [Fraction(0), Fraction(0)]
+        exact = [Fraction(0)] * (2 * n + 2)
+        for e in range(n):
+            for i in range(4):
+                exact[2 * e + i] += sum(ke[i][j] * wf[2 * e + j] for j in range(4))
+        exact = np.array([float(v) for v in exact[: 2 * n]])
+        band, diff = np.zeros(2 * n), np.zeros(2 * n)
+        sym_band_matvec(BeamFEM(n).stiffness_band, w, band)
+        add_bending_force(w, n, diff)
+        scale = np.abs(exact).max()
+        rows.append({"elements": n,
+                     "band product": float(np.abs(band - exact).max() / scale),
+                     "differences": float(np.abs(diff - exact).max() / scale)})
     return rows
 
 
@@ -326,25 +375,43 @@ def main(argv=None) -> dict:
         conv.append(f"{fr}: T* = " + " / ".join(f"{T:.7f}" for T in Ts) + " on " +
                     " / ".join(str(r["elements"]) for r in fr_rows) + " elements, the finest "
                     f"{fr_rows[-1]['time / first mesh']:g}× the time of the coarsest")
+    rrows = elastic_rounding(sorted(set(fine) | {50, 1000}) if not args.quick else fine)
+    write_csv(rrows, out / "stop_time_trust_rounding.csv")
+    fin = [r for r in frows if r["elements"] == max(r2["elements"] for r2 in frows)]
+    worst_tol = max(r["tolerance error"] for r in frows)
     lines += ["## The paper's mesh at tight tolerance", "",
               "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
-              "of two runs up to 400 elements.", "", *table(frows, ".8g"), "",
-              "Convergence and cost: " + "; ".join(conv) + ". From 200 elements on T* moves by "
-              "a few 1e-5 — at the level of the tolerance effects on these meshes (on 1000 "
-              "elements, a tenfold tighter tolerance on the slope dofs u_x alone moves the exact "
-              "T* by 2.6e-4, 6e-5 relative), far below its mesh error "
-              "on the 20–50 elements a stop-time query needs. Against the goal of ≤ 30× the "
-              "50-element time and under a minute: met by the regularised run; the exact one "
-              "takes under a minute but more than 30× (on 1000 elements its last stick phase "
-              "still costs many Newton failures and Jacobians).", "",
-              "Before the velocity tolerance scales grew with the mesh (measured on this "
-              "machine with brake_mol before that change): 1000 elements, rtol 1e-8 took 8.6 s for t ≤ 0.2 "
-              "(12k steps, 4.8k Jacobians, regularised) and 69 s for t ≤ 1 (64k steps, 57k "
-              "Jacobians, switching); the run to the stop did not finish in 10 min. The "
-              "extra modes of a fine mesh are overdamped creep modes kicked at every "
-              "stick/slip switch; their velocities now have tolerances that grow like "
-              "n/100 (rotation rates (n/100)²), so meshes up to 100 elements are unchanged.",
-              ""]
+              "of two runs up to 400 elements; the tolerance error against the same mesh at "
+              "rtol 1e-10.", "", *table(frows, ".8g"), "",
+              "Convergence and cost: " + "; ".join(conv) + ". The largest tolerance error at "
+              f"rtol 1e-8 is {worst_tol:.2g}; from 200 elements on T* moves by a few 1e-5 "
+              "with the mesh, far below its mesh error on the 20–50 elements a stop-time "
+              "query needs. Goal: ≤ 30× the 50-element time and under a minute, for both "
+              "friction treatments: " + ", ".join(
+                  f"{r['friction']} {r['time / first mesh']:g}× in {r['time (s)']:g} s"
+                  for r in fin) + ".", "",
+              "### Why fine meshes were slow: the rounding of K_b u", "",
+              "Before (1000 elements, rtol 1e-8, to the stop; brake_mol a473cd3 on this "
+              "machine):", "", *table(BEFORE_1000, ".8g"), "",
+              "The exact run spent 9004 of its 9531 Jacobians in the last long stick phase "
+              "(t = 3.50–4.19), where the steps collapsed from 3e-4 to 2e-7 s although the "
+              "solution is smooth there (in stick the DAE is linear). The Newton matrix was "
+              "not the cause: its band LU solve is accurate to 1e-9 in IDA's weighted norm "
+              "(checked against iterative refinement in extended precision), and GMRES with "
+              "the exact O(n) preconditioner was worse (69k steps). The residual was: the "
+              "elastic force c²K_b u summed as a band product adds terms of size "
+              "12|u|/Δx³ into forces of size Δx|∂⁴u|. On 1000 elements at t = 3.9 its row "
+              "sums reach 5e9 against forces below 0.3, and its rounding error, 1e-4, is "
+              "noise with low-mode content; the Newton iteration turns it into noise of up "
+              "to 2 tolerance units in the tip's rotation rates at a step of 2.5e-4, so the "
+              "error test failed until the step was small enough to hide it. Summed element "
+              "by element from the chord slope and the end slopes' deviations from it "
+              "(`fem.beam.add_bending_force`), the same force has the rounding error below. "
+              "The velocity tolerances that had grown like n/100 to hide the noise (they "
+              "cost 3e-4 of T* on 1000 elements) are back to the same scale on every mesh.",
+              "", "Rounding error of K_b w for a smooth cantilever shape, relative to the "
+              "largest force, against exact rational arithmetic:", "",
+              *table(rrows, ".2g"), ""]
     scenes = [(f"Ex3 p*={p:.4g}", EX3.replace(p_star=float(p)))
               for p in np.linspace(25, 490, (2 * cov_scenes) // 3)] + \
              [(f"Ex4 ω0={w:.4g}", EX4.replace(omega0=float(w)))

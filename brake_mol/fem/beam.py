@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba as nb
 import numpy as np
 import scipy.optimize as so
 import scipy.sparse as sp
@@ -46,6 +47,58 @@ def _assemble(n: int, ke: np.ndarray) -> sp.csr_matrix:
     vals = np.tile(ke.ravel(), n)
     A = sp.coo_matrix((vals, (rows, cols)), shape=(ndof, ndof)).tocsr()
     return A[: 2 * n, : 2 * n]  # remove the clamped node's (w, w_x)
+
+
+@nb.njit(cache=True, inline="always")
+def chord_deviations(w, e, n):
+    """(a₁, a₂): element e's end slopes minus its chord slope δ = (w_{e+1} − w_e)/Δx.
+
+    The Hermite element's bending stiffness times its dofs is (6(a₁ + a₂)/Δx²,
+    (4a₁ + 2a₂)/Δx, −6(a₁ + a₂)/Δx², (2a₁ + 4a₂)/Δx) and its energy (2/Δx)(a₁² + a₁a₂ + a₂²):
+    the numbers of ``K_b`` (3.28) without its cancellation. ``K_b @ w`` sums terms of size
+    12|w|/Δx³ into forces of size Δx|∂⁴w|; on 1000 elements its rounding error is 1e-4 of
+    Example 1's elastic forces (eleven digits lost), noise with low-mode content that the
+    Newton iteration turns into noise in the tip's rotation rates above IDA's tolerance at
+    rtol 1e-8 (steps collapsed to 1e-7, 9.5k Jacobians). From differences the rounding
+    errors are those of δ and of the a's, 1/Δx² smaller. ``n`` elements, ``w`` of length
+    2n, tip first (the clamped node's dofs are zero and not stored).
+    """
+    w1 = w[2 * e]
+    s1 = w[2 * e + 1]
+    w2 = w[2 * e + 2] if e + 1 < n else 0.0
+    s2 = w[2 * e + 3] if e + 1 < n else 0.0
+    chord = (w2 - w1) * n
+    return s1 - chord, s2 - chord
+
+
+@nb.njit(cache=True)
+def add_bending_force(w, n, out):
+    """out += K_b w, element by element from :func:`chord_deviations`."""
+    for e in range(n):
+        a1, a2 = chord_deviations(w, e, n)
+        shear = 6.0 * n * n * (a1 + a2)
+        out[2 * e] += shear
+        out[2 * e + 1] += n * (4.0 * a1 + 2.0 * a2)
+        if e + 1 < n:
+            out[2 * e + 2] -= shear
+            out[2 * e + 3] += n * (2.0 * a1 + 4.0 * a2)
+
+
+@nb.njit(cache=True)
+def tip_bending_force(w, n):
+    """(K_b w)_0, the tip dof's elastic force, from :func:`chord_deviations`."""
+    a1, a2 = chord_deviations(w, 0, n)
+    return 6.0 * n * n * (a1 + a2)
+
+
+@nb.njit(cache=True)
+def bending_energy(w, n):
+    """wᵀK_b w, element by element from :func:`chord_deviations`."""
+    acc = 0.0
+    for e in range(n):
+        a1, a2 = chord_deviations(w, e, n)
+        acc += a1 * a1 + a1 * a2 + a2 * a2
+    return 4.0 * n * acc
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import numpy as np
 from sksundae.ida import IDA
 
 from ..fem.banded import sym_band_matvec
+from ..fem.beam import bending_energy
 from ..contact import DRIVE_FREE, friction_state, wheel_speed
 from ..physics import kernel_for
 from ..solution import N_OBSERVATIONS
@@ -46,10 +47,7 @@ def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out
     kin = 0.0
     for i in range(nbd):
         kin += v[i] * work[i]
-    sym_band_matvec(Kb, u, work)
-    strain = 0.0
-    for i in range(nbd):
-        strain += u[i] * work[i]
+    strain = bending_energy(u, nbd // 2)
     out[0] = t
     out[1] = omega
     out[2] = y[iu[0]]

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..fem import BeamFEM, HeatFEM
+from ..fem.beam import add_bending_force, tip_bending_force
 from ..contact import (DRIVE_FREE, drive_points, drive_rate, friction_state, kernel_parameters,
                        wheel_row, wheel_speed)
 from ..physics import reference_scales
@@ -55,7 +56,9 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
     for i in range(nbd):
         res[iu[i]] = yp[iu[i]] - y[iv[i]]
     # beam: M v' + K (c² u + d c² v), on gathered contiguous vectors (the interleaved state
-    # would make every band access an indirect load)
+    # would make every band access an indirect load); K w element by element from
+    # differences (:func:`~brake_mol.fem.beam.add_bending_force`: the band product loses
+    # eleven digits on 1000 elements)
     bw = Mb.shape[0] - 1
     a = np.empty(nbd)
     w = np.empty(nbd)
@@ -64,11 +67,12 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
         w[i] = c2 * y[iu[i]] + dc2 * y[iv[i]]
     out = np.empty(nbd)
     for i in range(nbd):
-        out[i] = Mb[0, i] * a[i] + Kb[0, i] * w[i]
+        out[i] = Mb[0, i] * a[i]
     for k in range(1, bw + 1):
         for i in range(nbd - k):
-            out[i + k] += Mb[k, i] * a[i] + Kb[k, i] * w[i]
-            out[i] += Mb[k, i] * a[i + k] + Kb[k, i] * w[i + k]
+            out[i + k] += Mb[k, i] * a[i]
+            out[i] += Mb[k, i] * a[i + k]
+    add_bending_force(w, nbd // 2, out)
     for i in range(nbd):
         res[iv[i]] = out[i]
     if stick and prescribed:
@@ -351,9 +355,8 @@ class ResidualSystem:
         ask for — the stick force σ when the tip is held on a prescribed wheel."""
         s = self.scene
         bw = self.Mb.shape[0] - 1
-        iv, iu = self.iv[: bw + 1], self.iu[: bw + 1]
-        w = s.c2 * y[iu] + s.d * s.c2 * y[iv]
-        return float(self.Mb[:, 0] @ yp[iv] + self.Kb[:, 0] @ w)
+        w = s.c2 * y[self.iu] + s.d * s.c2 * y[self.iv]
+        return float(self.Mb[:, 0] @ yp[self.iv[: bw + 1]] + tip_bending_force(w, s.n_elements))
 
     def jacobian_matrix(self, t, y, cj) -> sp.csc_matrix:
         """The Jacobian as a scipy matrix (for tests and diagnostics)."""
@@ -372,18 +375,12 @@ class ResidualSystem:
         sc[XI] = r["xi"]
         sc[self.iu[0::2]] = r["u"]
         sc[self.iu[1::2]] = 1.5 * r["u"]
-        # Velocities on meshes finer than the resolved band (~100 elements: T* is converged
-        # to 1e-4 at 80). The extra modes of a fine mesh are overdamped Kelvin–Voigt creep
-        # modes: kicked at every stick/slip switch, they relax at the rate 1/d with large,
-        # short-scale velocities, the tip's included, that barely move ω or u. Error control
-        # at rtol·v_ref on them makes IDA re-factorise at almost every step (Example 1, 1000
-        # elements, rtol 1e-8, switching: t ≤ 1 took 64k steps, 57k Jacobians, 69 s; to the
-        # stop with these scales 26k steps, 9.5k Jacobians, 17 s, T* moved by 4e-7). So the
-        # velocity scale grows like n/100 and the rotation rates' (one more 1/Δx) like
-        # (n/100)²; meshes up to 100 elements are unchanged.
-        fine = max(1.0, self.scene.n_elements / 100.0)
-        sc[self.iv[0::2]] = fine * r["v"]
-        sc[self.iv[1::2]] = 1.5 * fine**2 * r["v"]
+        # The same velocity scales on every mesh. (Until the elastic force was summed from
+        # differences, fine meshes needed velocity scales growing like n/100 — the rounding
+        # noise of K_b u, not physics, failed the error test — and they cost T* 3e-4 of
+        # accuracy on 1000 elements at rtol 1e-8: see fem.beam.chord_deviations.)
+        sc[self.iv[0::2]] = r["v"]
+        sc[self.iv[1::2]] = 1.5 * r["v"]
         sc[self.ith] = r["theta"]
         sc[self.iq] = r["theta"]
         if L.energy:
