@@ -100,32 +100,11 @@ def test_bending_force_from_differences_is_K_b(n):
 
 def test_bending_force_keeps_its_digits_on_the_paper_mesh():
     """On 1000 elements the band product K_b w loses digits to cancellation (terms
-    12|w|/Δx³ ≈ 1e10|w| add up to forces ≈ Δx|∂⁴w|): 7e-7 of the largest force here; the
-    difference form's error is 2e-10. Reference: the same K_b w in exact rational
-    arithmetic (K_e has integer entries on a mesh of n elements, Δx = 1/n)."""
-    from fractions import Fraction
+    12|w|/Δx³ ≈ 1e10|w| add up to forces ≈ Δx|∂⁴w|): 7e-7 of the largest force for a smooth
+    cantilever shape; the difference form's error is 2e-10. Reference: the same K_b w in
+    exact rational arithmetic (the benchmark's, validation/stop_time_trust.py)."""
+    from conftest import load_validation
 
-    from brake_mol.fem.beam import add_bending_force
-
-    n = 1000
-    x = BeamFEM(n).x
-    w = np.empty(2 * n)  # a smooth cantilever shape 0.15 (1 − x)²(1 + x), clamped at x = 1
-    w[0::2] = 0.15 * (1 - x) ** 2 * (1 + x)
-    w[1::2] = 0.15 * (-1 - 2 * x + 3 * x**2)
-    ke = [[12 * n**3, 6 * n**2, -12 * n**3, 6 * n**2], [6 * n**2, 4 * n, -6 * n**2, 2 * n],
-          [-12 * n**3, -6 * n**2, 12 * n**3, -6 * n**2], [6 * n**2, 2 * n, -6 * n**2, 4 * n]]
-    wf = [Fraction(v) for v in w] + [Fraction(0), Fraction(0)]  # the clamped node
-    exact = [Fraction(0)] * (2 * n + 2)
-    for e in range(n):
-        for i in range(4):
-            exact[2 * e + i] += sum(ke[i][j] * wf[2 * e + j] for j in range(4))
-    exact = np.array([float(v) for v in exact[: 2 * n]])
-    band = np.zeros(2 * n)
-    sym_band_matvec(BeamFEM(n).stiffness_band, w, band)
-    diff = np.zeros(2 * n)
-    add_bending_force(w, n, diff)
-    scale = np.abs(exact).max()
-    err_band = np.abs(band - exact).max() / scale
-    err_diff = np.abs(diff - exact).max() / scale
-    assert err_band > 1e-8, err_band  # the cancellation is real
-    assert err_diff < 1e-9 and err_diff < err_band / 1e3, (err_diff, err_band)  # 2e-10, 7e-7
+    (row,) = load_validation("stop_time_trust").elastic_rounding([1000])
+    assert row["band product"] > 1e-8, row  # the cancellation is real
+    assert row["differences"] < 1e-9 and row["differences"] < row["band product"] / 1e3, row
