@@ -81,8 +81,10 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
          "built-in noisy data of a braking run; bounds: each field's range within "
          "[value/10, 10 value]"),
         ("brake-mol identify example1 example1-pin --set t_end=1 --set omega_prescribed=5 "
-         "--set n_elements=10 --fit lambda1,k_wear --bounds k_wear=1e-6:1e-2 --workers 2",
-         "a pin-on-disc test: friction force and wear"),
+         "--set n_elements=10 --set lambda1=0.3 --set k_wear=3e-4 --fit lambda1,k_wear "
+         "--bounds k_wear=1e-6:1e-2 --workers 2",
+         "a pin-on-disc test, from a wrong start (the data's are 0.4 and 1e-4): friction "
+         "force and wear"),
     ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),

@@ -166,7 +166,7 @@ class Solution:
             self.status = "t_end" if self.stop_time is None else "stopped"
         if not self.message:
             self.message = (f"the wheel stopped (omega = {self.scene.stop_omega:g}) at t = "
-                            f"{self.stop_time:.9g}" if self.stop_time is not None else
+                            f"{self.stop_time:.6g}" if self.stop_time is not None else
                             f"reached t_end = {self.scene.t_end:g}" +
                             (" (the wheel is driven at a prescribed speed)"
                              if self.scene.omega_prescribed is not None else
@@ -313,7 +313,8 @@ class Solution:
         s = self.scene
         T = ("not reached (run interrupted)" if self.status == "interrupted" else
              "not stopped by t_end = %g" % s.t_end) if self.stop_time is None else \
-            "%.9g" % self.stop_time
+            ("%.6g   (its error: bm.stopping_time_estimate, or stop-time --error-bar)"
+             % self.stop_time)
         if s.omega_prescribed is not None and self.status != "interrupted":
             T = "none: the wheel is driven at a prescribed speed (omega_prescribed)"
         lines = [

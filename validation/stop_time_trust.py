@@ -384,10 +384,10 @@ def main(argv=None) -> dict:
               "of two runs up to 400 elements; the tolerance error against the same mesh at "
               "rtol 1e-10.", "", *table(frows, ".8g"), "",
               "Convergence and cost: " + "; ".join(conv) + ". The largest tolerance error at "
-              f"rtol 1e-8 is {worst_tol:.2g}; from 200 elements on T* moves by a few 1e-5 "
+              f"rtol 1e-8 is {worst_tol:.2g}. On the finest meshes T* moves by a few 1e-5 "
               "with the mesh, far below its mesh error on the 20–50 elements a stop-time "
-              "query needs. Goal: ≤ 30× the 50-element time and under a minute, for both "
-              "friction treatments: " + ", ".join(
+              f"query needs. Goal: ≤ 30× the {fine[0]}-element time and under a minute on "
+              f"{fine[-1]} elements, for both friction treatments: " + ", ".join(
                   f"{r['friction']} {r['time / first mesh']:g}× in {r['time (s)']:g} s"
                   for r in fin) + ".", "",
               "### Why fine meshes were slow: the rounding of K_b u", "",
