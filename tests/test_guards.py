@@ -267,6 +267,12 @@ def test_property_any_option_value_runs_sanely_or_is_refused_in_one_line():
             text = str(exc)
             assert "\n" not in text and name in text, text
             return
+        except bm.EnergyBalanceWarning as w:
+            # a loose tolerance (say atol = 0.5) gives a run whose energy does not add up:
+            # said in one line, with the remedy, and only for the tolerances
+            text = str(w)
+            assert name in ("rtol", "atol") and "\n" not in text and "rtol/atol" in text, text
+            return
         assert np.all(np.isfinite(sol.omega)) and np.all(np.isfinite(sol.tip_temperature))
         if sol.energy:
             assert sol.relative_energy_mismatch() <= bm.solution.ENERGY_TOLERANCE
