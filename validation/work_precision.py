@@ -100,7 +100,6 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
     pattern = sp.csc_matrix((np.ones(sum(r.size for r in rows)),
                              (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
     t0 = time.perf_counter()
-    out = np.empty(N)
 
     def f(t, y):
         if time.perf_counter() - t0 > time_limit:
@@ -164,10 +163,9 @@ def main(argv=None) -> dict:
         # since the elastic force is summed from differences); CVODE's dense modal setup,
         # the paper scheme and scipy's integrators get fewer settings there
         big = scene.n_elements >= 500
-        rr = ref_rtol
         bm.simulate(scene.replace(t_end=0.01), method="ida")  # warm the caches
-        ref, _, ref_series = run_sundials(scene, "ida", rr, quantity)
-        print(f"{case}: reference {quantity} = {ref!r} (ida rtol {rr:g})", flush=True)
+        ref, _, ref_series = run_sundials(scene, "ida", ref_rtol, quantity)
+        print(f"{case}: reference {quantity} = {ref!r} (ida rtol {ref_rtol:g})", flush=True)
         jobs = []
         ida_tols = tols["ida"]
         for tol in ida_tols:

@@ -354,9 +354,10 @@ class ResidualSystem:
         """(M_b v' + c²K_b u + d c²K_b v)_0: the force on the tip dof the beam's own terms
         ask for — the stick force σ when the tip is held on a prescribed wheel."""
         s = self.scene
-        bw = self.Mb.shape[0] - 1
-        w = s.c2 * y[self.iu] + s.d * s.c2 * y[self.iv]
-        return float(self.Mb[:, 0] @ yp[self.iv[: bw + 1]] + tip_bending_force(w, s.n_elements))
+        bw = self.Mb.shape[0] - 1  # the tip element's dofs are the first bw + 1
+        iv, iu = self.iv[: bw + 1], self.iu[: bw + 1]
+        w = s.c2 * y[iu] + s.d * s.c2 * y[iv]
+        return float(self.Mb[:, 0] @ yp[iv] + tip_bending_force(w, s.n_elements))
 
     def jacobian_matrix(self, t, y, cj) -> sp.csc_matrix:
         """The Jacobian as a scipy matrix (for tests and diagnostics)."""
