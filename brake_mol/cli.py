@@ -272,7 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "span): long stick-slip runs from a rough first guess (default 1)")
     idf.add_argument("--no-rescue", action="store_true",
                      help="keep the first fit even if its residuals are not noise-like (by "
-                          "default it is fitted again with --stages 3, then 3 more starts)")
+                          "default it is fitted again with --stages 3, then on the whole record from a "
+                          "grid search of each parameter)")
     idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
     for p in (run, st, sw, idf):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

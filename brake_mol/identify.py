@@ -65,8 +65,7 @@ from .identify_runs import (ACF_TOL, CHECK_FACTOR, DEFAULT_RTOL, MESH_FACTOR, NO
 
 __all__ = ["identify", "IdentificationResult", "fit_bounds", "default_bounds", "parse_fit",
            "fittable_fields", "SINGULAR_TOL", "DEFAULT_RTOL", "CHECK_FACTOR", "NOISE_TOL",
-           "STOP_STEP", "STAGE_STOP_STEP", "ACF_TOL", "WHEEL_GRID", "MESH_FACTOR",
-           "RESCUE_STARTS"]
+           "STOP_STEP", "STAGE_STOP_STEP", "ACF_TOL", "WHEEL_GRID", "MESH_FACTOR"]
 #: Fields that are not model parameters (the time span of the run).
 _NOT_FITTABLE = {"t_end": "the time span of the run, set by the data"}
 
@@ -239,8 +238,9 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
     scheduler : str, path, distributed.Client or None
         With ``engine="dask"``.
     multistart : int
-        Extra starts from Latin-hypercube points within the bounds (``seed``); the best
-        optimum is kept.
+        Extra starts: the best ``multistart`` of ``8·multistart`` Latin-hypercube points
+        within the bounds (``seed``), ranked by their cost on the first stage's data (one
+        forward run each); the best optimum is kept.
     diff_step : float, optional
         Relative forward-difference step; default ``sqrt(rtol)`` (1e-4 at the default
         rtol 1e-8; 1e-6 for the fixed-step scheme). Given alone, rtol defaults to its
@@ -265,9 +265,14 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
         ``interval_total``): the move of the optimum it implies, ×4/3. Default True.
     rescue : bool
         When the optimum's residuals are not noise-like (lag-1 autocorrelation above
-        :data:`ACF_TOL`: a local minimum or a model error), fit again with ``stages=3`` and
-        then with :data:`RESCUE_STARTS` more starts, and keep the best (noise-like residuals
-        first, then the smaller cost in the first weights; ``attempts`` lists every try).
+        :data:`ACF_TOL`: a local minimum or a model error), fit again with ``stages=3``,
+        then on the whole record at once from a coordinate grid search of the first guess
+        (:data:`~brake_mol.identify_runs.PROFILE_POINTS` values of each parameter, ranked
+        by their cost on the whole record; a short horizon can leave a
+        parameter undetermined: the tip sticks through the first quarter of a pin-on-disc
+        test, and then its friction force does not depend on λ1), and keep the best
+        (noise-like residuals first, then the smaller cost in the first weights;
+        ``attempts`` lists every try).
         Default True. If no try gives noise-like residuals every parameter is reported not
         identifiable (``why`` says so) and an :class:`~brake_mol.errors.IdentificationWarning`
         is issued: such values and error bars are not to be trusted.
@@ -315,22 +320,19 @@ def _tries(scene_or_experiments, data, fit, multistart, stages, options, rescue,
                     options=dict(options), **kw)
     tries = [(res, stages, multistart)]
     if rescue and optimize and not res.noise_like:
-        plan = ([(3, multistart)] if stages < 3 else []) + \
-            [(max(stages, 3), max(multistart, RESCUE_STARTS))]
-        for st, ms in plan:
+        plan = ([(3, multistart, False)] if stages < 3 else []) + \
+            [(1, multistart, True)]
+        for st, ms, pr in plan:
             if verbose:
                 print(f"identify: residuals not noise-like; again with stages={st}, "
-                      f"multistart={ms}", file=sys.stderr, flush=True)
+                      f"multistart={ms}" + (", from a grid search" if pr else ""),
+                      file=sys.stderr, flush=True)
             r = _identify(scene_or_experiments, data, fit, multistart=ms, stages=st,
-                          options=dict(options), **kw)
+                          options=dict(options), profile=pr, **kw)
             tries.append((r, st, ms))
             if r.noise_like:
                 break
     return _settle(tries, time.perf_counter() - wall0, rescue and optimize)
-
-
-#: The extra starts of the last rescue try (``rescue=True``).
-RESCUE_STARTS = 3
 
 
 def _comparable_cost(res: IdentificationResult) -> float:
@@ -378,7 +380,7 @@ def _settle(tries: list, wall: float, rescued: bool) -> IdentificationResult:
         changes["why"] = {n: (why + ("; " + best.why[n] if best.why[n] else ""))
                           for n in best.names}
         warnings.warn(f"identify: {why}; the values and error bars are not to be trusted "
-                      "(try other bounds, more starts, or check the model and the data)",
+                      "(try other bounds or starts, or check the model and the data)",
                       IdentificationWarning, stacklevel=3)
     return dataclasses.replace(best, **changes)
 
@@ -387,7 +389,7 @@ def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *,
               workers: int, multistart: int, diff_step: float | None, seed: int,
               max_nfev: int | None, speculative: bool | None, verbose: bool, optimize: bool,
               stages: int, mesh_check: bool, options: dict, executor: Any = None,
-              check_only: bool = False) -> IdentificationResult | None:
+              check_only: bool = False, profile: bool = False) -> IdentificationResult | None:
     """One fit (:func:`identify` without the rescue). ``executor``: where the forward runs
     go (a Dask Client's executor); None: a process pool of ``workers`` (> 1) made here.
     ``check_only``: the inputs checked, nothing run (None returned)."""
@@ -472,7 +474,8 @@ def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *,
                 print(f"identify: stage {j + 1} of {len(fractions)}, the data up to t = "
                       f"{max(e.data.t[-1] for e in stage):.4g}", file=sys.stderr, flush=True)
             best = _fit_stage(prob, z, multistart if j == 0 else 0, seed, nfev, optimize,
-                              records, stage_label=j + 1 if len(fractions) > 1 else None)
+                              records, stage_label=j + 1 if len(fractions) > 1 else None,
+                              profile=profile and j == 0)
             z = np.asarray(best.x, float)
             if frac != 1.0:
                 for key in ("n_solves", "n_failed", "n_stopped"):

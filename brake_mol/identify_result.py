@@ -165,7 +165,7 @@ class IdentificationResult:
             head.append(f"WARNING: the residuals are not noise-like (lag-1 autocorrelation "
                         f"{worst:+.2f} > {ACF_TOL:g}): a local minimum or model error; the "
                         "values and error bars below are not to be trusted as they are" +
-                        (f" (after {len(self.attempts)} fits: stages and more starts did "
+                        (f" (after {len(self.attempts)} fits: stages and a grid search did "
                          "not help; check the model, the bounds and the data)"
                          if len(self.attempts) > 1 else
                          " — try multistart (--multistart 3) or stages (--stages 3)"))

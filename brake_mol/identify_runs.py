@@ -208,6 +208,24 @@ class _Problem:
                 self.n_stopped += 1
         return results
 
+    def prefetch(self, zs) -> None:
+        """The forward runs of every point of ``zs`` not in the cache, in one batch (in
+        parallel in the pool)."""
+        todo, seen = [], set()
+        for z in zs:
+            z = np.asarray(z, float)
+            key = z.tobytes()
+            if key not in self.cache and key not in seen:
+                seen.add(key)
+                todo.append(z)
+        if not todo:
+            return
+        items = [(k, self.params(z)) for z in todo for k in range(len(self.exps))]
+        res = self.run_many(items)
+        m = len(self.exps)
+        for j, z in enumerate(todo):
+            self.cache[z.tobytes()] = [(r[0], r[1]) for r in res[j * m:(j + 1) * m]]
+
     def _models(self, z: np.ndarray) -> list:
         key = z.tobytes()
         if key not in self.cache:
@@ -335,16 +353,17 @@ class _Problem:
 
 
 def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev: int,
-               optimize: bool, records: list, stage_label: int | None = None):
+               optimize: bool, records: list, stage_label: int | None = None,
+               profile: bool = False):
     """The fit on one problem: from z0 and ``multistart`` Latin-hypercube points (the best
     kept), then the weights of the series without σ re-estimated at the optimum and the
     fit re-run until they settle (with several series). Appends a record per start."""
     p = len(prob.names)
+    if profile and optimize:
+        z0 = _profiled(prob, np.asarray(z0, float))
     starts = [z0]
-    if multistart:
-        from scipy.stats import qmc
-
-        starts += list(qmc.LatinHypercube(d=p, seed=seed).random(multistart))
+    if multistart and optimize:
+        starts += _screened_starts(prob, multistart, seed)
     best = None
     if not optimize:  # the information at the first guess: no fit
         best = _AtStart(z0, 0.5 * float(np.sum(prob._weighted(z0)[0] ** 2)))
@@ -373,6 +392,71 @@ def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev:
             break
         best = _solve(prob, best.x, nfev)
     return best
+
+
+#: Latin-hypercube points screened per extra start (:func:`_screened_starts`).
+SCREEN_PER_START = 8
+
+
+def _screened_starts(prob: _Problem, k: int, seed: int) -> list[np.ndarray]:
+    """The ``k`` best of ``SCREEN_PER_START·k`` Latin-hypercube points by their weighted
+    cost on this stage's data (one forward run each, in the pool when there is one).
+
+    A fit's basin is decided by the whole record, so the starts are chosen by it: the cost
+    of a stick–slip record is piecewise smooth in the contact parameters (a stick phase that
+    ends sooner or later moves whole stretches of the friction force), and a local fit from
+    an unscreened point lands in whichever piece it starts in. Failed runs rank last."""
+    from scipy.stats import qmc
+
+    cand = qmc.LatinHypercube(d=len(prob.names), seed=seed).random(SCREEN_PER_START * k)
+    prob.prefetch(cand)
+    costs = []
+    for z in cand:
+        r, failed = prob._weighted(z)
+        costs.append(math.inf if failed else 0.5 * float(r @ r))
+    order = np.argsort(costs, kind="stable")
+    return [cand[i] for i in order[:k]]
+
+
+#: Points of each parameter's grid in :func:`_profiled`.
+PROFILE_POINTS = 48
+
+
+def _profiled(prob: _Problem, z0: np.ndarray, sweeps: int = 2) -> np.ndarray:
+    """A start found by coordinate grid search on this stage's data: each parameter in turn
+    over :data:`PROFILE_POINTS` values across its bounds (geometric where the bounds span
+    more than a decade of positive values), the others held, the best point kept; at most
+    ``sweeps`` passes. One batch of forward runs per parameter, in the pool when there is
+    one.
+
+    The basin of a stick–slip record can be narrow: in the pin-on-disc test a 5 % error in
+    λ1 moves the end of a stick phase and multiplies the cost by 200, so scattered starts
+    in two or more dimensions rarely land in it, while a grid along one axis does."""
+    def cost(z):
+        r, failed = prob._weighted(z)
+        return math.inf if failed else 0.5 * float(r @ r)
+
+    z = np.asarray(z0, float).copy()
+    best = cost(z)
+    u = np.linspace(0.0, 1.0, PROFILE_POINTS)
+    for _ in range(sweeps):
+        moved = False
+        for i in range(len(prob.names)):
+            lo, hi = prob.lo[i], prob.hi[i]
+            axis = (lo * (hi / lo) ** u - lo) / (hi - lo) if lo > 0 and hi > 10 * lo else u
+            cands = []
+            for a in axis:
+                zz = z.copy()
+                zz[i] = min(max(a, 0.0), 1.0)
+                cands.append(zz)
+            prob.prefetch(cands)
+            costs = [cost(c) for c in cands]
+            k = int(np.argmin(costs))
+            if costs[k] < best:
+                z, best, moved = cands[k], costs[k], True
+        if not moved:
+            break
+    return z
 
 
 def _solve(prob: _Problem, z0: np.ndarray, nfev: int):

@@ -8,6 +8,9 @@ import brake_mol as bm
 from brake_mol.solvers.ida import IDASystem
 from conftest import rigid_beam_scene, rigid_beam_stop_time
 
+#: closed forms, balances, convergence orders: run in every CI configuration
+pytestmark = pytest.mark.reference
+
 # Example 1 stopping time on 50 elements, eps = 1e-3 (IDA, rtol = 1e-11; rtol 1e-10 and 1e-11
 # with and without the energy quadratures agree to 3e-10 relative)
 T_EX1_50 = 4.4805321313

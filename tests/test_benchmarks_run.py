@@ -43,15 +43,33 @@ def test_bench_switching_quick(tmp_path):
     assert d[0] > d[1]
 
 
-def test_outputs_match_the_stored_reference(tmp_path):
-    """Examples 1 and 3 (20 elements) with every method and the lumped wheel give the
-    numbers stored in validation/output_regression_quick.json (a refactoring must not move
-    them; 1e-6 leaves room for rounding amplified by the adaptive step sequence)."""
-    import json
-
+@pytest.mark.reference
+@pytest.mark.parametrize("rtol_scale", [1.0, 0.7], ids=["as stored", "rtol x 0.7"])
+def test_outputs_match_the_stored_reference(rtol_scale):
+    """Examples 1 and 3 (20 elements) with every method and the lumped wheel give the numbers
+    stored in validation/output_regression_quick.json within 3 of each number's own stored
+    error (its tolerance error against rtol/100 on the same mesh; the paper scheme's rounding
+    sensitivity), also when every rtol is deliberately changed (x 0.7): a refactoring, a
+    library version or a CPU may move a stick-slip number within its error, not beyond."""
     reg = load("output_regression")
-    stored = json.loads((reg.HERE / "output_regression_quick.json").read_text())
-    now = reg.case_rows(quick=True)
+    stored = reg.load_reference(quick=True)["cases"]
+    now = reg.case_rows(quick=True, rtol_scale=rtol_scale, verbose=False)
     assert set(now) == set(stored)
-    for key, value in now.items():
-        assert value == pytest.approx(stored[key], rel=1e-6), key
+    bad = {k: (v, stored[k]) for k, v in now.items() if not reg.within(v, stored[k])}
+    assert not bad, bad
+
+
+@pytest.mark.reference
+def test_stored_reference_errors_are_real():
+    """Every stored error is a measured number (not 0 for an adaptive value, nor a stand-in
+    large enough to pass anything): at most 1 % of the value for the adaptive methods, and
+    a 30 % change of p* in Example 1 moves the IDA outputs by hundreds of their errors."""
+    reg = load("output_regression")
+    ref = reg.load_reference(quick=True)
+    assert ref["multiple"] == reg.REFERENCE_MULTIPLE >= 1.0
+    for key, c in ref["cases"].items():
+        if reg._adaptive(key) and math.isfinite(c["value"]):
+            assert 0 < c["error"] < 1e-2 * abs(c["value"]), key
+    moved = reg.case_rows(quick=True, pstar_scale=1.3, methods=["ida"], verbose=False)
+    assert not any(reg.within(v, ref["cases"][k]) for k, v in moved.items()
+                   if k.startswith("ex1/"))

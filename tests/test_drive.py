@@ -5,6 +5,9 @@ import pytest
 import brake_mol as bm
 from brake_mol.solution import OBSERVATIONS, STATS_KEYS
 
+#: closed forms, balances, convergence orders: run in every CI configuration
+pytestmark = pytest.mark.reference
+
 RUNS = {  # name: (method, friction, options)
     "paper": ("paper", "regularised", {"dt": 1e-3}),
     "ida": ("ida", "regularised", {"rtol": 1e-7}),

@@ -6,6 +6,9 @@ import scipy.sparse.linalg as spl
 from brake_mol.fem import BeamFEM, HeatFEM, cantilever_beta
 from brake_mol.fem.banded import ldl_factor, ldl_solve, sym_band_matvec
 
+#: closed forms, balances, convergence orders: run in every CI configuration
+pytestmark = pytest.mark.reference
+
 
 def test_cantilever_beta_roots():
     # cos β cosh β = −1; the SPEC quotes β to 5 digits

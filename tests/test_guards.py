@@ -145,11 +145,21 @@ def test_every_run_judges_its_energy_balance():
 
 
 def test_valid_extremes_still_run():
-    """Large but resolvable numbers run and keep the balance (measured at rtol 1e-8: 5e-10,
-    9e-7, 2e-7, 2e-7; a sharp ε = 1e-6 at rtol 1e-6 is off by 5e-3, under the threshold)."""
-    for changes in ({"c2": 1e8}, {"p_star": 1e4}, {"J": 1e-3}, {"eps": 1e-6}):
+    """Large but resolvable numbers run and keep the balance to about rtol.
+
+    Measured at rtol 1e-8 (numpy 2.4, numba 0.68): c² = 1e8 5e-10, p* = 1e4 3.9e-7,
+    J = 1e-3 4.1e-7: the bound 1e-5 is 25x the largest. A sharp ε = 1e-6 is not monotone in
+    rtol, and its mismatch moves with the install: 1.2e-2, 2.1e-6, 3.9e-5, 7.5e-9, 3.3e-10
+    at rtol 1e-6 … 1e-10 here, 2e-7 at 1e-8 on another install (where the steps land on the
+    1e-6-wide sign decides it). Its bound at rtol 1e-8 is 2.5x the worst measured, and at
+    rtol 1e-10 the balance must have converged."""
+    for changes in ({"c2": 1e8}, {"p_star": 1e4}, {"J": 1e-3}):
         sol = bm.simulate(SCENE.replace(**changes), "ida", rtol=1e-8)
         assert np.all(np.isfinite(sol.omega)) and sol.relative_energy_mismatch() < 1e-5
+    sharp = SCENE.replace(eps=1e-6)
+    sol = bm.simulate(sharp, "ida", rtol=1e-8)
+    assert np.all(np.isfinite(sol.omega)) and sol.relative_energy_mismatch() < 1e-4
+    assert bm.simulate(sharp, "ida", rtol=1e-10).relative_energy_mismatch() < 1e-6
 
 
 def test_outputs_and_queries_refuse_bad_targets(tmp_path):

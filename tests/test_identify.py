@@ -135,7 +135,6 @@ def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypa
     no residuals pass), every parameter is reported not identifiable, with a warning."""
     true, far, data = pin
     monkeypatch.setattr(importlib.import_module("brake_mol.identify_result"), "ACF_TOL", -2.0)
-    monkeypatch.setattr(idm, "RESCUE_STARTS", 1)
     near = far.replace(lambda1=0.41, k_wear=1e-4)
     with pytest.warns(bm.IdentificationWarning, match="not noise-like"):
         res = bm.identify(near, data, fit=PIN_BOUNDS, mesh_check=False, max_nfev=4)

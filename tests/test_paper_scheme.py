@@ -7,6 +7,9 @@ import pytest
 import brake_mol as bm
 from conftest import rigid_beam_stop_time
 
+#: closed forms, balances, convergence orders: run in every CI configuration
+pytestmark = pytest.mark.reference
+
 
 def test_rigid_beam_stop_time_first_order(rigid_scene):
     T = rigid_beam_stop_time(rigid_scene)

@@ -6,6 +6,9 @@ import brake_mol as bm
 from brake_mol.solvers.block_on_belt import BlockOnBelt
 from brake_mol.solvers.switching import STICK, run_phases
 
+#: closed forms, balances, convergence orders: run in every CI configuration
+pytestmark = pytest.mark.reference
+
 
 def test_block_on_belt_limit_cycle_closed_form():
     block = BlockOnBelt(m=1.0, k=4.0, N=2.0, mu_s=0.5, mu_k=0.3, v_belt=0.2)

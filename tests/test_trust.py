@@ -113,8 +113,11 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
     # a real process: SIGINT mid-run; the CLI writes the partial result and says so
     csv = tmp_path / "partial.csv"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "brake_mol.cli", "run", "example2", "--set", "n_elements=200",
-         "--set", "t_end=600", "--rtol", "1e-10", "--csv", str(csv)],  # ~427 s of slip
+        # a pin-on-disc test of 1e4 s never stops by itself (minutes of work on any machine;
+        # Example 2 to its stop at t = 427 finished within 6 s on a fast install)
+        [sys.executable, "-m", "brake_mol.cli", "run", "example1", "--set", "n_elements=50",
+         "--set", "omega_prescribed=5", "--set", "t_end=1e4", "--rtol", "1e-10",
+         "--csv", str(csv)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)  # past the imports and the compiled kernels' load
     proc.send_signal(signal.SIGINT)
@@ -122,5 +125,5 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
     assert proc.returncode == 130, (out, err)
     assert "interrupted" in out and "Traceback" not in err
     rows = np.genfromtxt(csv, delimiter=",", skip_header=2)
-    assert rows.shape[0] > 10 and rows[-1, 0] < 600.0  # partial, time series up to the cut
+    assert rows.shape[0] > 10 and rows[-1, 0] < 1e4  # partial, time series up to the cut
     assert np.all(np.diff(rows[:, 0]) > 0)

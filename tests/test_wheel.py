@@ -9,6 +9,9 @@ from scipy.special import erfc
 import brake_mol as bm
 from brake_mol.wheel import WheelField, WheelMesh, lumped_wheel, wheel_field
 
+#: closed forms, balances, convergence orders: run in every CI configuration
+pytestmark = pytest.mark.reference
+
 
 def _recorded(scene, power, t_end, u=0.0, omega=0.0, n=51):
     """A mechanics record with constant frictional power (what wheel_field reads)."""

@@ -67,3 +67,62 @@ def timed(fn, repeats: int, stop_after: float = math.inf):
         if best > stop_after:
             break
     return best, value
+
+
+def configuration() -> dict:
+    """What a stored number was made with: the package and library versions, the commit
+    (where this is a git checkout), the CPU numba compiles for, and the CI configuration's
+    name (``BRAKE_MOL_CONFIG``, set by .ci/run; else 'local')."""
+    import os
+    import platform
+    import subprocess
+    import sys
+
+    import llvmlite
+    import matplotlib as mpl
+    import numba
+    import numpy
+    import scipy
+    import sksundae
+
+    import brake_mol
+
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=HERE,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=HERE, capture_output=True, text=True,
+                               timeout=10).stdout.strip()
+        commit = (commit + (" (with uncommitted changes)" if dirty else "")) or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        commit = "unknown (not a git checkout)"
+    from numba.core import config as nbconfig
+
+    return {"config": os.environ.get("BRAKE_MOL_CONFIG", "local"),
+            "brake_mol": brake_mol.__version__, "commit": commit,
+            "python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "numba": numba.__version__,
+            "llvmlite": llvmlite.__version__, "scikit-sundae": sksundae.__version__,
+            "matplotlib": mpl.__version__, "machine": platform.machine(),
+            "numba_cpu": nbconfig.CPU_NAME or "host",
+            "numba_host_cpu": _host_cpu(), "date": time.strftime("%Y-%m-%d %H:%M")}
+
+
+def _host_cpu() -> str:
+    try:
+        import llvmlite.binding as llvm
+
+        return llvm.get_host_cpu_name()
+    except Exception:  # noqa: BLE001 - informative only
+        return "unknown"
+
+
+def configuration_line(c: dict | None = None) -> str:
+    """One Markdown line naming :func:`configuration`."""
+    c = c or configuration()
+    return (f"Made with brake_mol {c['brake_mol']} (commit {c['commit']}), configuration "
+            f"`{c['config']}`: Python {c['python']}, numpy {c['numpy']}, scipy {c['scipy']}, "
+            f"numba {c['numba']} / llvmlite {c['llvmlite']} (code for CPU "
+            f"`{c['numba_cpu']}`, host `{c['numba_host_cpu']}`), scikit-sundae "
+            f"{c['scikit-sundae']}, matplotlib {c['matplotlib']}; {c['machine']}, "
+            f"{c['date']}.")
