@@ -23,8 +23,8 @@ regularised sign (a stiff sgn_ε); with ``friction="auto"`` the fit runs the exa
 tolerance. ``multistart=k`` adds k starts from Latin-hypercube points within the bounds and
 keeps the best.
 
-The fit ends when the Gauss–Newton step left is below :data:`STOP_STEP` standard errors (a
-callback of least_squares; near the optimum the forward runs' noise would otherwise shrink
+The fit ends when the Gauss–Newton step left is below :data:`STOP_STEP` standard errors (tested
+at each accepted point, in the Jacobian's call; near the optimum the forward runs' noise would otherwise shrink
 the trust region to xtol in many more runs). ``stages=k`` fits the first 1/2^(k−1), …, 1/2
 of the data's time span first: on a long stick–slip run a first guess a few percent off puts
 the late cycles out of phase, and the objective has local minima a short horizon lacks.

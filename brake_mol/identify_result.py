@@ -254,8 +254,9 @@ class IdentificationResult:
             top.legend(fontsize=8)
             bot.plot(d.t, r, ".", ms=3, color="C3")
             sv = np.broadcast_to(s, d.t.shape)
-            bot.fill_between(d.t, -2 * sv, 2 * sv, color="C3", alpha=0.15, lw=0,
-                             label="±2σ")
+            # where given: matplotlib 3.6.0 with numpy 1.24 makes a 0-d default mask and fails
+            bot.fill_between(d.t, -2 * sv, 2 * sv, where=np.ones(d.t.shape, bool),
+                             color="C3", alpha=0.15, lw=0, label="±2σ")
             bot.axhline(0, color="k", lw=0.6)
             bot.set_xlabel("t")
             bot.set_ylabel("data − fit", fontsize=8)

@@ -172,6 +172,7 @@ class _Problem:
         self.big = 1e3
         self.stopped = False
         self.stop_step = STOP_STEP
+        self.residual_calls = self.jac_calls = 0
         self.n = sum(e.data.n_values for e in experiments)
 
     # --------------------------------------------------------------- parameters
@@ -302,6 +303,7 @@ class _Problem:
 
     def residual(self, z: np.ndarray) -> np.ndarray:
         """least_squares' residual function (counts consecutive failures, reports)."""
+        self.residual_calls += 1
         r, failed = self._weighted(z)
         if failed:
             self.consecutive += 1
@@ -322,8 +324,19 @@ class _Problem:
         W = np.concatenate([e.w() for e in self.exps])
         return self.model_jacobian(z) / W[:, None]
 
+    def jacobian_or_stop(self, z: np.ndarray) -> np.ndarray:
+        """least_squares' Jacobian: :meth:`jacobian`, and at every accepted point after the
+        first (trf evaluates the Jacobian once per accepted step) the convergence test
+        :meth:`converged`. In the Jacobian rather than a ``callback``: the same stop on
+        every scipy (least_squares has no ``callback`` before scipy 1.16)."""
+        J = self.jacobian(z)
+        self.jac_calls += 1
+        if self.jac_calls > 1:
+            self.converged(z)
+        return J
+
     def converged(self, z) -> None:
-        """least_squares' callback: stop once the Gauss–Newton step left (within the
+        """The stop of a fit: once the Gauss–Newton step left (within the
         bounds) would move the parameters by less than :data:`STOP_STEP` standard errors,
         i.e. its predicted cost reduction is below ½·STOP_STEP²·s² (s² = 1 with σ given,
         else the residual variance). Without it the fit goes on until the trust region,
@@ -343,7 +356,7 @@ class _Problem:
         s2 = 1.0 if given else float(r @ r) / max(self.n - len(self.names), 1)
         if pred < 0.5 * self.stop_step ** 2 * s2:
             self.stopped = True
-            raise StopIteration
+            raise _Converged(z)
 
     def _show(self, z) -> str:
         return ", ".join(f"{n}={v:.6g}" for n, v in self.params(np.asarray(z, float)).items())
@@ -464,14 +477,31 @@ def _solve(prob: _Problem, z0: np.ndarray, nfev: int):
     counts as success."""
     from scipy.optimize import least_squares
 
+    from scipy.optimize import OptimizeResult
+
     prob.stopped = False
-    res = least_squares(prob.residual, z0, jac=prob.jacobian, bounds=(0.0, 1.0), method="trf",
-                        x_scale=1.0, max_nfev=nfev, callback=prob.converged, **_LSQ)
-    if prob.stopped:
-        res.success = True
-        res.message = (f"the Gauss-Newton step left is below {prob.stop_step:g} "
-                       "standard errors")
+    prob.jac_calls = 0
+    n0 = prob.residual_calls
+    try:
+        res = least_squares(prob.residual, z0, jac=prob.jacobian_or_stop, bounds=(0.0, 1.0),
+                            method="trf", x_scale=1.0, max_nfev=nfev, **_LSQ)
+    except _Converged as stop:
+        z = np.asarray(stop.z, float)
+        r, _ = prob._weighted(z)
+        res = OptimizeResult(x=z, cost=0.5 * float(r @ r), fun=r, jac=prob.jacobian(z),
+                             nfev=prob.residual_calls - n0, njev=prob.jac_calls, status=1,
+                             success=True,
+                             message=f"the Gauss-Newton step left is below "
+                                     f"{prob.stop_step:g} standard errors")
     return res
+
+
+class _Converged(Exception):
+    """Raised by :meth:`_Problem.converged` to end a least_squares run at ``z``."""
+
+    def __init__(self, z):
+        super().__init__("converged")
+        self.z = np.array(z, float)
 
 
 @dataclass

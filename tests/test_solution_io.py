@@ -308,7 +308,9 @@ def test_csv_reads_with_pandas(runs, tmp_path):
     pd = pytest.importorskip("pandas")
     sol = runs["pin"]
     sol.to_csv(tmp_path / "p.csv")
-    frame = pd.read_csv(tmp_path / "p.csv", comment="#")
+    # round_trip: the parser that gives back the written digits on every pandas (the older
+    # default parser is fast but may be 1 ulp off)
+    frame = pd.read_csv(tmp_path / "p.csv", comment="#", float_precision="round_trip")
     assert frame.shape == (sol.t.size, 14) and "energy_drive_work" in frame
     assert frame["slip"].to_numpy().tobytes() == sol.slip.tobytes()
     assert frame["energy_drive_work"].to_numpy().tobytes() == sol.energy["drive_work"].tobytes()

@@ -107,16 +107,22 @@ def test_adversarial_quick_all_clear(tmp_path):
     assert (tmp_path / "adversarial.md").exists()
 
 
+@pytest.mark.reference
 def test_identification_quick(tmp_path):
     """validation/identification.py on its quick configuration (2 seeds): the synthetic fits
     recover the true values within the reported error (noise and mesh), the identifiability
     table names what no data here fix, and the report's files are written."""
     res = load("identification").main(["--quick", "--outdir", str(tmp_path), "--workers", "2",
                                        "--seeds", "2"])
-    for row in res["recovery"]:
-        z = abs(row["fitted"] - row["true"]) / math.hypot(row["± stderr"], row["± mesh"])
-        assert z < 4, row
+    mod = load("identification")
+    for row in res["recovery"]:  # within 3 (noise + mesh) standard errors, on every install
+        assert mod.recovery_z(row) <= 3.0, row
         assert row["identifiable"] == "yes", row
+    # the generated sentence judges the numbers it stands on: a miss is named as a miss
+    assert mod.recovery_verdict(res["recovery"]).startswith("All ")
+    bad = dict(res["recovery"][0], fitted=res["recovery"][0]["true"] * 1.5)
+    verdict = mod.recovery_verdict([bad])
+    assert "MISS" in verdict and "z = " in verdict
     for name in ("identification.md", "identification_fit.png", "identification_scan.png",
                  "identification_coverage.csv"):
         assert (tmp_path / name).stat().st_size > 500, name

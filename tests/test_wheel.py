@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # numpy's is 2.0+; scipy's on every supported install
 from scipy.special import erfc
 
 import brake_mol as bm
@@ -110,7 +111,7 @@ def test_heat_balance_with_rotation_and_robin_loss():
     np.testing.assert_allclose(lhs, rhs, rtol=1e-9, atol=1e-12 * qin[-1])
 
     # the heat that entered is (1 − γ) ∫ P_f dt of the mechanics
-    pin = np.trapezoid((1 - scene.gamma) * sol.frictional_power, sol.t)
+    pin = trapezoid((1 - scene.gamma) * sol.frictional_power, sol.t)
     assert W.heat_in[-1] == pytest.approx(pin, rel=1e-2)
     assert M.heat_in[-1] == pytest.approx(pin, rel=1e-3)
     # the two integrators describe the same field
@@ -297,7 +298,7 @@ def test_monolithic_heat_balance_and_preconditioner(couplings):
     # d/dt ∫θ_w = (1 − γ)P_f − ∫_Γe h*(θ_w − θ_amb), integrated along the steps
     np.testing.assert_allclose(W.heat, W.heat_in - W.heat_lost, rtol=0,
                                atol=1e-4 * W.heat_in[-1])
-    pin = np.trapezoid((1 - scene.gamma) * mono.frictional_power, mono.t)
+    pin = trapezoid((1 - scene.gamma) * mono.frictional_power, mono.t)
     assert W.heat_in[-1] == pytest.approx(pin, rel=1e-12)
     # the block-triangular preconditioner is J⁻¹ at the current iterate: IDA's left-
     # preconditioned GMRES needs its minimum of two preconditioner solves per Newton iteration

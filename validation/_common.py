@@ -69,6 +69,19 @@ def timed(fn, repeats: int, stop_after: float = math.inf):
     return best, value
 
 
+def tolerance_error(v: float, v10: float, v100: float) -> float:
+    """The tolerance error of a value computed at rtol, from the same case at rtol/10 (v10)
+    and rtol/100 (v100) on the same mesh: max(|v − v100|, 10·|v10 − v100|). The second term
+    keeps an accidental near-agreement of v with v100 from passing as a small error (the
+    error is about proportional to rtol). Equal infinities: 0; one infinite: inf."""
+    def d(a, b):
+        if a == b:
+            return 0.0
+        return abs(a - b) if math.isfinite(a) and math.isfinite(b) else math.inf
+
+    return max(d(v, v100), 10.0 * d(v10, v100))
+
+
 def configuration() -> dict:
     """What a stored number was made with: the package and library versions, the commit
     (where this is a git checkout), the CPU numba compiles for, and the CI configuration's

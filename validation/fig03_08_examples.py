@@ -16,9 +16,9 @@ import brake_mol as bm
 from brake_mol.plotting import plot_solution
 
 try:
-    from _common import parser, table, write_csv
+    from _common import parser, table, tolerance_error, write_csv
 except ImportError:  # imported as validation._common
-    from validation._common import parser, table, write_csv
+    from validation._common import parser, table, tolerance_error, write_csv
 
 
 def runs(example: int, n: int, rtol: float):
@@ -27,6 +27,15 @@ def runs(example: int, n: int, rtol: float):
     kept = bm.simulate(scene, method="paper", dt=1e-3, slip_sign="kept")
     paper = bm.simulate(scene, method="paper", dt=1e-3, slip_sign="paper")
     return scene, ida, kept, paper
+
+
+def summary_numbers(sol) -> dict:
+    """The numbers of the side-by-side table for one run."""
+    return {"omega(3)": float(sol.omega[-1]), "u_tip_max": float(sol.tip_displacement.max()),
+            "u_tip_min": float(sol.tip_displacement.min()),
+            "theta_tip_max": float(sol.tip_temperature.max()), "wear(3)": float(sol.wear[-1]),
+            "slip_negative_fraction": float(np.mean(sol.slip < 0)),
+            "energy_mismatch": sol.relative_energy_mismatch()}
 
 
 def _corr(a, b):
@@ -120,13 +129,14 @@ def main(argv=None) -> dict:
                             f"{n} elements")
         rows = claims(scene, ida)
         for sol, name in ((ida, "ida"), (kept, "paper-kept"), (paper, "paper-sign+1")):
-            numbers.append({"example": example, "method": name, "omega(3)": float(sol.omega[-1]),
-                            "u_tip_max": float(sol.tip_displacement.max()),
-                            "u_tip_min": float(sol.tip_displacement.min()),
-                            "theta_tip_max": float(sol.tip_temperature.max()),
-                            "wear(3)": float(sol.wear[-1]),
-                            "slip_negative_fraction": float(np.mean(sol.slip < 0)),
-                            "energy_mismatch": sol.relative_energy_mismatch()})
+            numbers.append({"example": example, "method": name, **summary_numbers(sol)})
+        # the IDA row's own error: the same run at rtol/10 and rtol/100 (the headline check
+        # reruns the row and compares within 3 of these, validation/headline.py)
+        n10, n100 = (summary_numbers(bm.simulate(scene, method="ida", rtol=rtol * f))
+                     for f in (0.1, 0.01))
+        numbers.append({"example": example, "method": "ida tolerance error",
+                        **{k: tolerance_error(v, n10[k], n100[k])
+                           for k, v in numbers[-3].items() if k not in ("example", "method")}})
         lines += [f"## Example {example} ({n} elements)", "", f"![Example {example}]({fig})", "",
                   *table(rows), ""]
         result[example] = rows
@@ -134,7 +144,9 @@ def main(argv=None) -> dict:
               "`energy_mismatch`: SPEC §8 balance, max |mismatch| / energy the wheel gave up. "
               "With the paper's sign (+1) the friction keeps pushing the tip forward while the "
               "tip outruns the wheel, which creates energy; with the kept sign the explicit "
-              "exact-sign friction chatters in stick phases.", "", *table(numbers, ".5g"), ""]
+              "exact-sign friction chatters in stick phases. `ida tolerance error`: each IDA "
+              "number's error, max(|v − v₁₀₀|, 10·|v₁₀ − v₁₀₀|) from the same run at rtol/10 "
+              "and rtol/100 on the same mesh.", "", *table(numbers, ".5g"), ""]
     write_csv(numbers, out / "fig03_08_examples.csv")
     (out / "fig03_08_examples.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -139,6 +139,34 @@ def recovery(quick: bool, workers: int) -> tuple[list, list]:
     return rows, fits
 
 
+#: A fit recovers the truth when it lies within this many (noise + mesh) standard errors.
+RECOVERY_Z = 3.0
+
+
+def recovery_z(row: dict) -> float:
+    """|fit − true| in (noise + mesh) standard errors, for a row of :func:`recovery`."""
+    total = math.hypot(row["± stderr"], row["± mesh"])
+    return abs(row["fitted"] - row["true"]) / total if total > 0 else math.inf
+
+
+def recovery_verdict(rows: list[dict]) -> str:
+    """A sentence that judges the recovery table: the misses named with their z-score and
+    whether the fit flagged them (a miss is never worded as a pass)."""
+    z = [recovery_z(r) for r in rows]
+    misses = [(r, zz) for r, zz in zip(rows, z) if not zz <= RECOVERY_Z]
+    if not misses:
+        return (f"All {len(rows)} fitted values recover the truth: the largest distance is "
+                f"{max(z):.2g} (noise + mesh) standard errors (bound {RECOVERY_Z:g}); the "
+                "error bars scale with the noise.")
+    named = "; ".join(f"{r['case']} {r['field']} at noise {r['noise σ']}: {r['fitted']:.4g} "
+                      f"against {r['true']:.4g}, z = {zz:.3g}, "
+                      + ("flagged not identifiable" if r["identifiable"] != "yes" else
+                         "NOT flagged")
+                      for r, zz in misses)
+    return (f"**{len(misses)} of {len(rows)} fitted values MISS the truth** (more than "
+            f"{RECOVERY_Z:g} (noise + mesh) standard errors): {named}.")
+
+
 def coverage(quick: bool, workers: int, seeds: int) -> tuple[list, list]:
     levels = (1,) if quick else (0, 1, 2)
     tasks = [(n, quick, lev, s) for n in ("braking", "pin") for lev in levels
@@ -409,6 +437,7 @@ def main(argv=None) -> dict:
         return r
 
     rec_rows, rec_fits = timed("recovery", recovery, quick, workers)
+    write_csv(rec_rows, out / "identification_recovery.csv")
     cov_rows, cov_fits = timed("coverage", coverage, quick, workers, seeds)
     keys = list(dict.fromkeys(k for f in cov_fits for k in f))
     write_csv([{k: f.get(k, "") for k in keys} for f in cov_fits],
@@ -436,9 +465,7 @@ def main(argv=None) -> dict:
          "k_wear = 3e-4 with `stages=3` (horizons 1/4, 1/2, 1 of the data: section 7 shows "
          "why). One noise draw per level.", ""]
     L += table(rec_rows, ".4g")
-    worst = max(abs(r["(fit − true)/stderr"]) for r in rec_rows)
-    L += ["", f"Every fitted value lies within {worst:.2g} standard errors of the truth; the "
-          "error bars scale with the noise.", "",
+    L += ["", recovery_verdict(rec_rows), "",
           f"## 2. Coverage over {seeds} noise seeds", "",
           "The fraction of true values inside the reported 95 % intervals (goal 0.90–0.99): "
           "the noise's (`interval`, from (JᵀJ)⁻¹) and with the mesh part added "

@@ -35,9 +35,10 @@ from pathlib import Path
 import brake_mol as bm
 
 try:
-    from _common import HERE, configuration, configuration_line, parser, table
+    from _common import HERE, configuration, configuration_line, parser, table, tolerance_error
 except ImportError:  # imported as validation._common
-    from validation._common import HERE, configuration, configuration_line, parser, table
+    from validation._common import (HERE, configuration, configuration_line, parser, table,
+                                    tolerance_error)
 
 #: example -> t_end long enough for the wheel to stop
 STOP_T_END = {1: 20.0, 2: 600.0, 3: 600.0, 4: 600.0}
@@ -68,11 +69,12 @@ FORMAT = 2
 
 
 def case_rows(quick: bool = False, rtol_scale: float = 1.0, pstar_scale: float = 1.0,
-              methods=None, verbose: bool = True) -> dict[str, float]:
+              methods=None, verbose: bool = True, examples=None) -> dict[str, float]:
     """name -> value for every case; ``rtol_scale`` multiplies every adaptive run's rtol,
-    ``pstar_scale`` every p*; ``methods``: only these (None: all, and the wheel cases)."""
+    ``pstar_scale`` every p*; ``methods``: only these (None: all, and the wheel cases);
+    ``examples``: default (1, 3) with ``quick``, else 1–4."""
     out: dict[str, float] = {}
-    examples = (1, 3) if quick else (1, 2, 3, 4)
+    examples = examples or ((1, 3) if quick else (1, 2, 3, 4))
     for ex in examples:
         for method, opts in METHODS:
             if methods is not None and method not in methods:
@@ -121,21 +123,20 @@ def _diff(a: float, b: float) -> float:
     return abs(a - b) if math.isfinite(a) and math.isfinite(b) else math.inf
 
 
-def reference_errors(values: dict, quick: bool) -> dict[str, float]:
+def reference_errors(values: dict, quick: bool, examples=None,
+                     wheel: bool = True) -> dict[str, float]:
     """The error of every value (see the module's docstring): runs at rtol/10 and rtol/100
     for the adaptive methods, p* perturbed by ±1e-13 for the fixed-step scheme."""
-    r10 = case_rows(quick, rtol_scale=0.1, verbose=False,
-                    methods=[m for m, _ in METHODS if m != "paper"] + ["wheel"])
-    r100 = case_rows(quick, rtol_scale=0.01, verbose=False,
-                     methods=[m for m, _ in METHODS if m != "paper"] + ["wheel"])
-    p_up = case_rows(quick, pstar_scale=1 + ROUNDING_PERTURBATION, methods=["paper"],
-                     verbose=False)
-    p_dn = case_rows(quick, pstar_scale=1 - ROUNDING_PERTURBATION, methods=["paper"],
-                     verbose=False)
+    adaptive = [m for m, _ in METHODS if m != "paper"] + (["wheel"] if wheel else [])
+    kw = dict(verbose=False, examples=examples)
+    r10 = case_rows(quick, rtol_scale=0.1, methods=adaptive, **kw)
+    r100 = case_rows(quick, rtol_scale=0.01, methods=adaptive, **kw)
+    p_up = case_rows(quick, pstar_scale=1 + ROUNDING_PERTURBATION, methods=["paper"], **kw)
+    p_dn = case_rows(quick, pstar_scale=1 - ROUNDING_PERTURBATION, methods=["paper"], **kw)
     err = {}
     for key, v in values.items():
         if _adaptive(key):
-            err[key] = max(_diff(v, r100[key]), 10.0 * _diff(r10[key], r100[key]))
+            err[key] = tolerance_error(v, r10[key], r100[key])
         else:
             err[key] = max(_diff(v, p_up[key]), _diff(v, p_dn[key]))
     return err

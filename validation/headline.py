@@ -1,0 +1,138 @@
+"""The report's headline rows, rerun and held against the committed numbers (issue 21: a
+report that cannot go stale).
+
+Three groups of rows, each read from the committed files of its section and rerun at the
+section's own settings (each row costs seconds):
+
+1. **Examples 1–2** (``fig03_08_examples.csv``, the ``ida`` rows on 1000 elements at rtol
+   1e-6): ω(3), the tip's extremes, ξ(3), the energy mismatch; each against the row's own
+   ``ida tolerance error`` (from the same run at rtol/10 and rtol/100).
+2. **The stop-time table** (``stop_time_trust_fine.csv``, Example 1 to the stop on 50
+   elements at rtol 1e-8, regularised and exact): T* against its tolerance error (the same
+   mesh at rtol 1e-10).
+3. **Identification recovery** (``identification_recovery.csv``, the braking and pin-on-disc
+   fits at noise level 1): the fitted value against its standard error, and the fit must
+   recover the truth within 3 (noise + mesh) standard errors or flag itself not identifiable.
+
+A row holds when |rerun − committed| <= 3 × its stated error (+1e-12 relative). ``check()``
+returns every row with its verdict; tests/test_portability.py fails on any that does not hold.
+
+    python validation/headline.py          # rerun and print the table
+"""
+from __future__ import annotations
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+#: A rerun number may differ from the committed one by this many of its stated errors.
+MULTIPLE = 3.0
+
+
+def _read(name: str) -> list[dict]:
+    with open(HERE / name, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _num(v: str) -> float:
+    return float(v) if v not in ("", None) else math.nan
+
+
+def _row(group, name, committed, error, now, kind="tolerance error") -> dict:
+    if committed == now:
+        ok = True
+    elif not (math.isfinite(committed) and math.isfinite(now)):
+        ok = False
+    else:
+        ok = abs(now - committed) <= MULTIPLE * error + 1e-12 * abs(committed)
+    return {"group": group, "row": name, "committed": committed, "rerun": now,
+            "stated error": error, "error kind": kind,
+            "Δ / error": abs(now - committed) / error if error and math.isfinite(now - committed)
+            else (0.0 if now == committed else math.inf),
+            "holds": "yes" if ok else "NO"}
+
+
+def examples_rows() -> list[dict]:
+    import brake_mol as bm
+    import fig03_08_examples as fig
+
+    rows = _read("fig03_08_examples.csv")
+    out = []
+    for ex in (1, 2):
+        done = [r for r in rows if r["example"] == str(ex) and r["method"] == "ida"][0]
+        err = [r for r in rows if r["example"] == str(ex) and
+               r["method"] == "ida tolerance error"][0]
+        scene = bm.Scene.paper_example(ex).replace(n_elements=1000)
+        now = fig.summary_numbers(bm.simulate(scene, method="ida", rtol=1e-6))
+        for k, v in now.items():
+            out.append(_row("Examples 1–2 (1000 elements, ida rtol 1e-6)",
+                            f"Example {ex}: {k}", _num(done[k]), _num(err[k]), v))
+    return out
+
+
+def stop_time_rows() -> list[dict]:
+    import brake_mol as bm
+
+    out = []
+    for r in _read("stop_time_trust_fine.csv"):
+        if r["elements"] != "50":
+            continue
+        scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0,
+                                                  friction=r["friction"])
+        now = bm.stopping_time(scene, rtol=1e-8)
+        out.append(_row("Stop time (Example 1, 50 elements, rtol 1e-8)",
+                        f"T* {r['friction']}", _num(r["T*"]), _num(r["tolerance error"]),
+                        now))
+    return out
+
+
+def identification_rows() -> list[dict]:
+    import identification as idn
+
+    out = []
+    committed = [r for r in _read("identification_recovery.csv")
+                 if r["noise σ"] in ("omega 0.01", "friction_force 0.5, wear 5e-05")]
+    fits = {}
+    for r in committed:
+        case, level = r["case"], 1
+        if case not in fits:
+            fits[case] = idn.one_fit(case, False, level, 0)
+        f = fits[case]
+        p = r["field"]
+        row = _row("Identification recovery (noise level 1)", f"{case}: {p}",
+                   _num(r["fitted"]), _num(r["± stderr"]), f[p], kind="standard error")
+        true = _num(r["true"])
+        z = abs(f[p] - true) / math.hypot(f[f"{p}_se"], f[f"{p}_mesh"])
+        recovered = z <= idn.RECOVERY_Z
+        flagged = not f[f"{p}_identifiable"]
+        if not (recovered or flagged):
+            row["holds"] = "NO"
+        row["row"] += f" (z = {z:.2f}: " + ("recovered" if recovered else
+                                            "missed, flagged" if flagged else
+                                            "MISSED, NOT flagged") + ")"
+        out.append(row)
+    return out
+
+
+def check() -> list[dict]:
+    if str(HERE) not in sys.path:
+        sys.path.insert(0, str(HERE))
+    return examples_rows() + stop_time_rows() + identification_rows()
+
+
+def main(argv=None) -> list[dict]:
+    try:
+        from _common import table
+    except ImportError:
+        from validation._common import table
+    rows = check()
+    print("\n".join(table(rows, ".6g")))
+    bad = [r for r in rows if r["holds"] != "yes"]
+    print(f"{len(rows) - len(bad)} of {len(rows)} headline rows hold")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
