@@ -50,12 +50,29 @@ def test_oldest_constraints_are_the_declared_lower_bounds():
             tuple(int(x) for x in (low + ".0" * (2 - low.count("."))).split(".")), name
 
 
-def test_ci_runs_the_three_configurations():
+def test_ci_runs_the_four_configurations():
     text = (ROOT / ".ci" / "run").read_text()
     assert 'pip install -e ".[test,dask]" && versions && python -m pytest -q' in text
     assert "-c .ci/oldest.txt" in text and "NUMBA_CPU_NAME=generic" in text
+    assert "BRAKE_MOL_RTOL_FACTOR=0.7" in text
     readme = (ROOT / "README.md").read_text()
     assert 'pip install -e ".[test,dask]" && python -m pytest -q' in readme
+
+
+def test_the_rtol_perturbation_changes_the_steps_not_the_options(monkeypatch):
+    """BRAKE_MOL_RTOL_FACTOR (the perturbed CI configuration) moves every adaptive run to
+    another step sequence, within its tolerance error; a bad factor is refused in one line."""
+    import brake_mol as bm
+
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.5)
+    a = bm.simulate(scene, "ida", rtol=1e-6)
+    monkeypatch.setenv("BRAKE_MOL_RTOL_FACTOR", "0.7")
+    b = bm.simulate(scene, "ida", rtol=1e-6)
+    assert b.options["rtol"] == 1e-6 and b.stats["steps"] != a.stats["steps"]
+    assert 0 < abs(b.omega[-1] - a.omega[-1]) < 1e-4 * a.omega[-1]
+    monkeypatch.setenv("BRAKE_MOL_RTOL_FACTOR", "0")
+    with pytest.raises(bm.SceneError, match="BRAKE_MOL_RTOL_FACTOR = '0': must be a number"):
+        bm.simulate(scene, "cvode")
 
 
 @pytest.mark.reference
@@ -69,8 +86,9 @@ def test_report_headline_rows_hold():
     assert len(rows) >= 14 + 2 + 4
     bad = [r for r in rows if r["holds"] != "yes"]
     assert not bad, bad
-    for r in rows:  # no stated error is 0 or infinite: each one was measured
-        assert 0 < r["stated error"] < math.inf, r
+    for r in rows:  # each stated error was measured: finite, and 0 only for a structural 0
+        assert 0 <= r["stated error"] < math.inf, r  # (Example 2 never slips backwards)
+        assert r["stated error"] > 0 or r["committed"] == 0, r
 
 
 def test_report_names_what_made_it():

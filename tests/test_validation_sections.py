@@ -71,12 +71,17 @@ def test_wheel_field_quick(tmp_path):
     assert res["default"]["modes"] > 0 and math.isfinite(res["default"]["total_error"])
 
 
-def test_report_stitches_sections(tmp_path):
+def test_report_stitches_sections(tmp_path, capsys):
     status = load("report").main(["--quick", "--outdir", str(tmp_path), "--only",
                                   "scene_needs,bench_paper_step"])
     assert all(s.startswith("ok") for s in status.values()), status
     text = (tmp_path / "REPORT.md").read_text()
     assert "What a scene needs" in text and "Paper scheme: cost per step" in text
+    # the head names what made it; the terminal gets a line per section, not the Markdown
+    assert "commit" in text.splitlines()[2] and "numba" in text.splitlines()[2]
+    out = capsys.readouterr().out
+    assert "2 of 2 sections ok" in out and "| " not in out, out[-2000:]
+    assert (tmp_path / "logs" / "scene_needs.log").stat().st_size > 100
     # a section the report loads can send its functions to a process pool (pickled by
     # module and name): brake-mol validate once failed on identification's fits
     import pickle

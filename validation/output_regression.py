@@ -2,7 +2,7 @@
 
 For each example and method (the paper's scheme, IDA, CVODE, IDA with the exact stick–slip
 inclusion) the stopping time T* (run to the stop; Example 2 on 50 elements) and ω, u(0),
-θ(0), ξ at t = 3 s on the example's mesh, and the
+θ(0), ξ at t = 3 s on the example's mesh (CVODE: at most 50 elements), and the
 wheel temperatures of the lumped and field models (staggered and monolithic couplings).
 ``--write`` stores them in ``output_regression.json``, each with its own error (below); the
 default compares a fresh run with the stored file and writes ``output_regression.md`` (before,
@@ -45,6 +45,9 @@ STOP_T_END = {1: 20.0, 2: 600.0, 3: 600.0, 4: 600.0}
 #: example -> mesh of the stop-time run where the example's own is too costly (Example 2
 #: slips for 427 s: IDA on 1000 elements takes over 15 minutes)
 STOP_MESH = {2: 50}
+#: method -> mesh cap of the full run: CVODE's modal form on 1000 elements at the rtol/100 of
+#: its error measurement (1e-9) does not finish in an hour (at rtol 1e-5 it took 45 s)
+MESH_CAP = {"cvode": 50}
 METHODS = (("paper", {"dt": 1e-3}), ("ida", {"rtol": 1e-7}), ("cvode", {"rtol": 1e-7}),
            ("ida-switching", {"rtol": 1e-7}))
 
@@ -53,6 +56,8 @@ def _scene(example: int, method: str, quick: bool) -> bm.Scene:
     s = bm.Scene.paper_example(example)
     if quick:
         s = s.replace(n_elements=min(s.n_elements, 20))
+    elif method in MESH_CAP:
+        s = s.replace(n_elements=min(s.n_elements, MESH_CAP[method]))
     friction = "switching" if method == "ida-switching" else "regularised"
     return s.replace(friction=friction)
 
@@ -85,7 +90,8 @@ def case_rows(quick: bool = False, rtol_scale: float = 1.0, pstar_scale: float =
             t0 = time.perf_counter()
             stop_scene = scene.replace(t_end=STOP_T_END[ex])
             if ex in STOP_MESH and not quick:
-                stop_scene = stop_scene.replace(n_elements=STOP_MESH[ex])
+                stop_scene = stop_scene.replace(n_elements=min(STOP_MESH[ex],
+                                                               stop_scene.n_elements))
             ts = bm.stopping_time(stop_scene, _solver(method), **opts)
             sol = bm.simulate(scene.replace(t_end=3.0), _solver(method), fields=False, **opts)
             key = f"ex{ex}/{method}"

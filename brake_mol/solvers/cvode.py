@@ -31,6 +31,7 @@ from ..fem import BeamFEM, HeatFEM
 from ..physics import friction_parameters, kernel_for, reference_scales
 from .base import AttemptCounter
 from .cvode_precond import EF, EV, OMEGA, XI, modal_friction, precond_setup, precond_solve
+from .options import solver_rtol
 from .residual import atol_vector
 
 
@@ -139,6 +140,7 @@ class CVODESystem(AttemptCounter):
 
     def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
                     max_order=5, max_steps=2_000_000):
+        rtol = solver_rtol(rtol)
         stop = self.scene.stop_omega
         prescribed = self.prescribed
 

@@ -18,6 +18,7 @@ from ..physics import kernel_for
 from ..solution import N_OBSERVATIONS
 from .base import AttemptCounter
 from .layout import EF, EV, OMEGA, XI
+from .options import solver_rtol
 from .residual import ResidualSystem
 
 
@@ -112,6 +113,7 @@ class IDASystem(ResidualSystem, AttemptCounter):
 
     def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
                     max_order=5, max_steps=2_000_000):
+        rtol = solver_rtol(rtol)
         events = self.event_function()
         opts = dict(rtol=rtol, atol=self.atol_vector(rtol, atol), eventsfn=events,
                     num_events=len(events.terminal),

@@ -48,6 +48,7 @@ from ..physics import calls_mu_law, kernel_for
 from ..wheel.block import ModalWheelBlock, NodalWheelBlock
 from .ida import IDASystem
 from .layout import OMEGA, XI
+from .options import solver_rtol
 from ..contact import friction_state
 
 
@@ -195,6 +196,7 @@ class MonolithicSystem:
                     max_order=5, max_steps=2_000_000):
         from sksundae.ida import IDA, IDAJacTimes, IDAPrecond
 
+        rtol = solver_rtol(rtol)
         if linsolver not in ("auto", "gmres"):
             raise SceneError(f"linsolver = {linsolver!r}: the monolithic wheel coupling runs "
                              "with 'gmres' (no band exists)")

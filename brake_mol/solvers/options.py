@@ -37,6 +37,32 @@ class OptionSpec:
     check: Callable[[Any, Any], Any]
 
 
+#: Environment variable: a factor on the rtol every adaptive run hands to SUNDIALS.
+RTOL_FACTOR_VARIABLE = "BRAKE_MOL_RTOL_FACTOR"
+
+
+def solver_rtol(rtol: float) -> float:
+    """The rtol handed to SUNDIALS: ``rtol`` × ``$BRAKE_MOL_RTOL_FACTOR`` (default 1).
+
+    A deliberate perturbation for reproducibility checks (.ci/run's ``perturbed``
+    configuration sets 0.7): every adaptive run then takes another step sequence, as another
+    install or CPU would, while the options a Solution reports stay as asked. A number that
+    only holds at one step sequence fails the numerical-reference tests under it."""
+    import os
+
+    raw = os.environ.get(RTOL_FACTOR_VARIABLE, "")
+    if not raw:
+        return rtol
+    try:
+        f = float(raw)
+    except ValueError:
+        f = math.nan
+    if not 0.1 <= f <= 10.0:
+        raise SceneError(f"{RTOL_FACTOR_VARIABLE} = {raw!r}: must be a number in [0.1, 10] "
+                         "(a factor on every rtol; unset it for the tolerances as asked)")
+    return rtol * f
+
+
 def _fail(name: str, value: Any, valid: str) -> None:
     raise SceneError(f"{name} = {value!r}: {valid}")
 
