@@ -69,17 +69,29 @@ def timed(fn, repeats: int, stop_after: float = math.inf):
     return best, value
 
 
-def tolerance_error(v: float, v10: float, v100: float) -> float:
-    """The tolerance error of a value computed at rtol, from the same case at rtol/10 (v10)
-    and rtol/100 (v100) on the same mesh: max(|v − v100|, 10·|v10 − v100|). The second term
-    keeps an accidental near-agreement of v with v100 from passing as a small error (the
-    error is about proportional to rtol). Equal infinities: 0; one infinite: inf."""
+#: The rtol factors of the spread runs of :func:`tolerance_error`, geometric over a factor
+#: of 4 (0.7, the perturbed CI configuration's factor, is left out on purpose: that run must
+#: be an independent sample).
+SPREAD_FACTORS = (0.5, 0.6, 0.8, 0.9, 1.1, 1.25, 1.4, 1.7, 2.0)
+
+
+def tolerance_error(v: float, v10: float, v100: float, spread=()) -> float:
+    """The tolerance error of a value computed at rtol, from the same case at rtol/10 (v10),
+    rtol/100 (v100) and at the rtols ``SPREAD_FACTORS``·rtol (``spread``) on the same mesh:
+    max(|v − v100|, 10·|v10 − v100|, max |s − v100|).
+
+    One run at rtol is one sample of its error: a stick–slip run's error is not smooth in
+    rtol (another step sequence can end a stick phase a step earlier). Measured on Example 1,
+    1000 elements, rtol 1e-6: |ω(3) − ω(3) at 1e-8| is 3.7e-5 at rtol, 6.9e-5, 2.0e-4,
+    2.7e-3, 3.1e-4 at 0.5, 0.7, 1.4, 2 × rtol. The spread runs take the error's size from
+    several samples; the second term keeps an accidental near-agreement with v100 from passing
+    as a small error. Equal infinities: 0; one infinite: inf."""
     def d(a, b):
         if a == b:
             return 0.0
         return abs(a - b) if math.isfinite(a) and math.isfinite(b) else math.inf
 
-    return max(d(v, v100), 10.0 * d(v10, v100))
+    return max([d(v, v100), 10.0 * d(v10, v100)] + [d(s, v100) for s in spread])
 
 
 def configuration() -> dict:

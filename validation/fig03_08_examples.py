@@ -16,9 +16,9 @@ import brake_mol as bm
 from brake_mol.plotting import plot_solution
 
 try:
-    from _common import parser, table, tolerance_error, write_csv
+    from _common import SPREAD_FACTORS, parser, table, tolerance_error, write_csv
 except ImportError:  # imported as validation._common
-    from validation._common import parser, table, tolerance_error, write_csv
+    from validation._common import SPREAD_FACTORS, parser, table, tolerance_error, write_csv
 
 
 def runs(example: int, n: int, rtol: float):
@@ -132,10 +132,10 @@ def main(argv=None) -> dict:
             numbers.append({"example": example, "method": name, **summary_numbers(sol)})
         # the IDA row's own error: the same run at rtol/10 and rtol/100 (the headline check
         # reruns the row and compares within 3 of these, validation/headline.py)
-        n10, n100 = (summary_numbers(bm.simulate(scene, method="ida", rtol=rtol * f))
-                     for f in (0.1, 0.01))
+        n10, n100, *spread = (summary_numbers(bm.simulate(scene, method="ida", rtol=rtol * f))
+                              for f in (0.1, 0.01) + SPREAD_FACTORS)
         numbers.append({"example": example, "method": "ida tolerance error",
-                        **{k: tolerance_error(v, n10[k], n100[k])
+                        **{k: tolerance_error(v, n10[k], n100[k], [s[k] for s in spread])
                            for k, v in numbers[-3].items() if k not in ("example", "method")}})
         lines += [f"## Example {example} ({n} elements)", "", f"![Example {example}]({fig})", "",
                   *table(rows), ""]
@@ -145,8 +145,10 @@ def main(argv=None) -> dict:
               "With the paper's sign (+1) the friction keeps pushing the tip forward while the "
               "tip outruns the wheel, which creates energy; with the kept sign the explicit "
               "exact-sign friction chatters in stick phases. `ida tolerance error`: each IDA "
-              "number's error, max(|v − v₁₀₀|, 10·|v₁₀ − v₁₀₀|) from the same run at rtol/10 "
-              "and rtol/100 on the same mesh.", "", *table(numbers, ".5g"), ""]
+              "number's error, max(|v − v₁₀₀|, 10·|v₁₀ − v₁₀₀|, |v(f·rtol) − v₁₀₀| for f = "
+              f"{', '.join(f'{f:g}' for f in SPREAD_FACTORS)}) from the same run at rtol/10, "
+              "rtol/100 and those rtols on the same mesh (one run is one sample of a "
+              "stick–slip run's error).", "", *table(numbers, ".5g"), ""]
     write_csv(numbers, out / "fig03_08_examples.csv")
     (out / "fig03_08_examples.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

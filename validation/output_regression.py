@@ -14,9 +14,11 @@ Every stored number carries the error it is known to (issue 21): stick–slip am
 rounding, so a number that moves with a library version, a CPU or a change in the order of a
 sum is compared within that error, not bit for bit.
 
-- adaptive methods (IDA, CVODE): the **tolerance error**, max(|v − v₁₀₀|, 10·|v₁₀ − v₁₀₀|),
-  v₁₀ and v₁₀₀ the same case at rtol/10 and rtol/100 on the same mesh (the second term keeps
-  an accidental near-agreement at rtol from passing as a small error);
+- adaptive methods (IDA, CVODE): the **tolerance error**, max(|v − v₁₀₀|, 10·|v₁₀ − v₁₀₀|,
+  |v(f·rtol) − v₁₀₀| for nine f from 0.5 to 2), v₁₀ and v₁₀₀ the same case at rtol/10 and
+  rtol/100 on the same mesh (``_common.tolerance_error``: one run is one sample of a
+  stick–slip run's error; the second term keeps an accidental near-agreement at rtol from
+  passing as a small error);
 - the paper's fixed-step scheme: its **rounding sensitivity**, the largest change under a
   relative perturbation of 1e-13 of p* either way (a change at the level of rounding; the
   explicit exact sign can amplify it in stick phases).
@@ -35,10 +37,11 @@ from pathlib import Path
 import brake_mol as bm
 
 try:
-    from _common import HERE, configuration, configuration_line, parser, table, tolerance_error
+    from _common import (HERE, SPREAD_FACTORS, configuration, configuration_line, parser,
+                         table, tolerance_error)
 except ImportError:  # imported as validation._common
-    from validation._common import (HERE, configuration, configuration_line, parser, table,
-                                    tolerance_error)
+    from validation._common import (HERE, SPREAD_FACTORS, configuration, configuration_line,
+                                    parser, table, tolerance_error)
 
 #: example -> t_end long enough for the wheel to stop
 STOP_T_END = {1: 20.0, 2: 600.0, 3: 600.0, 4: 600.0}
@@ -137,12 +140,13 @@ def reference_errors(values: dict, quick: bool, examples=None,
     kw = dict(verbose=False, examples=examples)
     r10 = case_rows(quick, rtol_scale=0.1, methods=adaptive, **kw)
     r100 = case_rows(quick, rtol_scale=0.01, methods=adaptive, **kw)
+    spread = [case_rows(quick, rtol_scale=f, methods=adaptive, **kw) for f in SPREAD_FACTORS]
     p_up = case_rows(quick, pstar_scale=1 + ROUNDING_PERTURBATION, methods=["paper"], **kw)
     p_dn = case_rows(quick, pstar_scale=1 - ROUNDING_PERTURBATION, methods=["paper"], **kw)
     err = {}
     for key, v in values.items():
         if _adaptive(key):
-            err[key] = tolerance_error(v, r10[key], r100[key])
+            err[key] = tolerance_error(v, r10[key], r100[key], [r[key] for r in spread])
         else:
             err[key] = max(_diff(v, p_up[key]), _diff(v, p_dn[key]))
     return err

@@ -1,5 +1,6 @@
-"""Cross-install reproducibility (issue 21): the same cases in several configurations, every
-difference judged against the case's own error bar.
+"""Cross-install reproducibility: the same cases in each configuration, judged by error bars.
+
+Issue 21: every difference between configurations is judged against the case's own error bar.
 
 Stick–slip amplifies rounding: which phase sequence a run takes, and which local minimum a
 fit lands in, can change with a library version or a CPU. This study runs the same cases in
