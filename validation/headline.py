@@ -8,8 +8,9 @@ section's own settings (each row costs seconds):
    1e-6): ω(3), the tip's extremes, ξ(3), the energy mismatch; each against the row's own
    ``ida tolerance error`` (from the same run at rtol/10 and rtol/100).
 2. **The stop-time table** (``stop_time_trust_fine.csv``, Example 1 to the stop on 50
-   elements at rtol 1e-8, regularised and exact): T* against its tolerance error (the same
-   mesh at rtol 1e-10).
+   elements at rtol 1e-8, regularised and exact): T* against its tolerance error, the larger
+   of the table's (the same mesh at rtol 1e-10) and the nine-rtol one in
+   ``headline_stop_time_errors.json`` (``--measure``).
 3. **Identification recovery** (``identification_recovery.csv``, the braking and pin-on-disc
    fits at noise level 1): the fitted value against its standard error, and the fit must
    recover the truth within 3 (noise + mesh) standard errors or flag itself not identifiable.
@@ -17,7 +18,7 @@ section's own settings (each row costs seconds):
 A row holds when |rerun − committed| <= 3 × its stated error (+1e-12 relative). ``check()``
 returns every row with its verdict; tests/test_portability.py fails on any that does not hold.
 
-    python validation/headline.py          # rerun and print the table
+    python validation/headline.py [--measure]   # rerun and print the table
 """
 from __future__ import annotations
 
@@ -72,19 +73,48 @@ def examples_rows() -> list[dict]:
     return out
 
 
-def stop_time_rows() -> list[dict]:
+#: The stop-time rows' tolerance errors from nine rtols (``--measure``): the trust section's
+#: CSV has one sample, |T* − T*(rtol 1e-10)|.
+STOP_ERRORS = HERE / "headline_stop_time_errors.json"
+
+
+def _stop_scene(friction: str):
     import brake_mol as bm
 
+    return bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0, friction=friction)
+
+
+def measure_stop_time_errors() -> dict:
+    """friction -> the tolerance error of T* (Example 1, 50 elements, rtol 1e-8) by
+    ``_common.tolerance_error`` (rtol/10, rtol/100 and nine rtols around 1e-8)."""
+    import json
+
+    import brake_mol as bm
+    from _common import SPREAD_FACTORS, tolerance_error
+
+    out = {}
+    for fr in ("regularised", "switching"):
+        T = lambda rtol: bm.stopping_time(_stop_scene(fr), rtol=rtol)
+        out[fr] = tolerance_error(T(1e-8), T(1e-9), T(1e-10),
+                                  [T(1e-8 * f) for f in SPREAD_FACTORS])
+    STOP_ERRORS.write_text(json.dumps(out, indent=1))
+    return out
+
+
+def stop_time_rows() -> list[dict]:
+    import json
+
+    import brake_mol as bm
+
+    spread = json.loads(STOP_ERRORS.read_text()) if STOP_ERRORS.exists() else {}
     out = []
     for r in _read("stop_time_trust_fine.csv"):
         if r["elements"] != "50":
             continue
-        scene = bm.Scene.paper_example(1).replace(n_elements=50, t_end=20.0,
-                                                  friction=r["friction"])
-        now = bm.stopping_time(scene, rtol=1e-8)
+        now = bm.stopping_time(_stop_scene(r["friction"]), rtol=1e-8)
+        err = max(_num(r["tolerance error"]), spread.get(r["friction"], 0.0))
         out.append(_row("Stop time (Example 1, 50 elements, rtol 1e-8)",
-                        f"T* {r['friction']}", _num(r["T*"]), _num(r["tolerance error"]),
-                        now))
+                        f"T* {r['friction']}", _num(r["T*"]), err, now))
     return out
 
 
@@ -123,10 +153,18 @@ def check() -> list[dict]:
 
 
 def main(argv=None) -> list[dict]:
-    try:
-        from _common import table
-    except ImportError:
-        from validation._common import table
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--measure", action="store_true",
+                    help=f"first measure the stop-time rows' errors into {STOP_ERRORS.name}")
+    args = ap.parse_args(argv)
+    if str(HERE) not in sys.path:
+        sys.path.insert(0, str(HERE))
+    from _common import table
+
+    if args.measure:
+        print(f"wrote {STOP_ERRORS}: {measure_stop_time_errors()}")
     rows = check()
     print("\n".join(table(rows, ".6g")))
     bad = [r for r in rows if r["holds"] != "yes"]
