@@ -39,3 +39,22 @@ def load_validation(name: str):
     sys.modules[name] = mod  # dataclasses with postponed annotations look their module up
     spec.loader.exec_module(mod)
     return mod
+
+
+@pytest.fixture(autouse=True)
+def _dask_config_restored():
+    """Each test starts from the dask configuration the one before it found: a test that
+    fails with a distributed Client open (older dask leaves its scheduler setting behind)
+    must not make every later NetCDF write ask for a Client."""
+    try:
+        import dask
+    except ImportError:
+        yield
+        return
+    missing = object()
+    saved = dask.config.config.get("scheduler", missing)
+    yield
+    if saved is missing:
+        dask.config.config.pop("scheduler", None)
+    else:
+        dask.config.config["scheduler"] = saved

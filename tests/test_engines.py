@@ -236,12 +236,18 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
                 scheduler=str(sched_file), out=out)))
             th.start()
             t0 = time.time()
+            def stored():  # the file is replaced as points come in: a read can miss it
+                try:
+                    return sum(1 for l in out.read_text().splitlines()[1:]
+                               if not l.startswith("#"))
+                except FileNotFoundError:
+                    return 0
+
             while time.time() - t0 < 120:
-                if out.exists() and sum(1 for l in out.read_text().splitlines()[1:]
-                                        if not l.startswith("#")) >= 3:
+                if stored() >= 3:
                     break
                 time.sleep(0.02)
-            at_kill = sum(1 for l in out.read_text().splitlines()[1:] if not l.startswith("#"))
+            at_kill = stored()
             _kill(workers[0])
             assert 3 <= at_kill < 16, at_kill  # killed mid-sweep
             th.join(timeout=300)
