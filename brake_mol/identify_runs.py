@@ -170,7 +170,6 @@ class _Problem:
         self.errors: list[str] = []
         self.run_time = 0.0
         self.big = 1e3
-        self.stopped = False
         self.stop_step = STOP_STEP
         self.residual_calls = self.jac_calls = 0
         self.n = sum(e.data.n_values for e in experiments)
@@ -226,6 +225,11 @@ class _Problem:
         m = len(self.exps)
         for j, z in enumerate(todo):
             self.cache[z.tobytes()] = [(r[0], r[1]) for r in res[j * m:(j + 1) * m]]
+
+    def cost(self, z: np.ndarray) -> float:
+        """½ Σ (weighted residual)² at z in the current weights; inf if a run failed."""
+        r, failed = self._weighted(z)
+        return math.inf if failed else 0.5 * float(r @ r)
 
     def _models(self, z: np.ndarray) -> list:
         key = z.tobytes()
@@ -355,7 +359,6 @@ class _Problem:
         given = all(n in e.given for e in self.exps for n in e.names)
         s2 = 1.0 if given else float(r @ r) / max(self.n - len(self.names), 1)
         if pred < 0.5 * self.stop_step ** 2 * s2:
-            self.stopped = True
             raise _Converged(z)
 
     def _show(self, z) -> str:
@@ -371,7 +374,6 @@ def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev:
     """The fit on one problem: from z0 and ``multistart`` Latin-hypercube points (the best
     kept), then the weights of the series without σ re-estimated at the optimum and the
     fit re-run until they settle (with several series). Appends a record per start."""
-    p = len(prob.names)
     if profile and optimize:
         z0 = _profiled(prob, np.asarray(z0, float))
     starts = [z0]
@@ -423,10 +425,7 @@ def _screened_starts(prob: _Problem, k: int, seed: int) -> list[np.ndarray]:
 
     cand = qmc.LatinHypercube(d=len(prob.names), seed=seed).random(SCREEN_PER_START * k)
     prob.prefetch(cand)
-    costs = []
-    for z in cand:
-        r, failed = prob._weighted(z)
-        costs.append(math.inf if failed else 0.5 * float(r @ r))
+    costs = [prob.cost(z) for z in cand]
     order = np.argsort(costs, kind="stable")
     return [cand[i] for i in order[:k]]
 
@@ -445,12 +444,8 @@ def _profiled(prob: _Problem, z0: np.ndarray, sweeps: int = 2) -> np.ndarray:
     The basin of a stick–slip record can be narrow: in the pin-on-disc test a 5 % error in
     λ1 moves the end of a stick phase and multiplies the cost by 200, so scattered starts
     in two or more dimensions rarely land in it, while a grid along one axis does."""
-    def cost(z):
-        r, failed = prob._weighted(z)
-        return math.inf if failed else 0.5 * float(r @ r)
-
     z = np.asarray(z0, float).copy()
-    best = cost(z)
+    best = prob.cost(z)
     u = np.linspace(0.0, 1.0, PROFILE_POINTS)
     for _ in range(sweeps):
         moved = False
@@ -463,7 +458,7 @@ def _profiled(prob: _Problem, z0: np.ndarray, sweeps: int = 2) -> np.ndarray:
                 zz[i] = min(max(a, 0.0), 1.0)
                 cands.append(zz)
             prob.prefetch(cands)
-            costs = [cost(c) for c in cands]
+            costs = [prob.cost(c) for c in cands]
             k = int(np.argmin(costs))
             if costs[k] < best:
                 z, best, moved = cands[k], costs[k], True
@@ -479,7 +474,6 @@ def _solve(prob: _Problem, z0: np.ndarray, nfev: int):
 
     from scipy.optimize import OptimizeResult
 
-    prob.stopped = False
     prob.jac_calls = 0
     n0 = prob.residual_calls
     try:
