@@ -7,19 +7,20 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 >>> scene = bm.Scene.paper_example(1)
 >>> sol = bm.simulate(scene, method="paper", dt=1e-3)
 """
-from .estimate import StopTimeEstimate, stopping_time_estimate
-from .errors import (BrakeMolError, EnergyBalanceWarning, IdentificationWarning, InstabilityError,
+from brake_mol.estimate import StopTimeEstimate, stopping_time_estimate
+from brake_mol.errors import (BrakeMolError, EnergyBalanceWarning, IdentificationWarning, InstabilityError,
                      SceneError, SolverError)
-from .identify import IdentificationResult, identify
-from .measurements import Measurements
-from .physics import FrictionLaw
-from .scene import PiecewiseLinear, PrescribedSpeed, Scene
-from .solution import Solution
-from .solution_io import load_solution
-from .solvers import METHODS, simulate, stopping_time
-from .sweep import SweepResult, load_sweep, sweep
+from brake_mol.identification.fit import IdentificationResult, identify
+from brake_mol.identification.measurements import Measurements
+from brake_mol.physics.friction import FrictionLaw
+from brake_mol.scene.scene import PiecewiseLinear, PrescribedSpeed, Scene
+from brake_mol.solution.result import Solution
+from brake_mol.solution.load import load_solution
+from brake_mol.solvers import METHODS, simulate, stopping_time
+from brake_mol.sweeps.result import SweepResult, load_sweep
+from brake_mol.sweeps.run import sweep
 
-__version__ = "0.1.0"
+from brake_mol._version import __version__  # noqa: F401 (the package version)
 
 __all__ = [
     "Scene", "PiecewiseLinear", "PrescribedSpeed", "FrictionLaw", "Solution", "load_solution", "simulate",

@@ -16,6 +16,19 @@ class SceneError(BrakeMolError, ValueError):
     """
 
 
+#: The result codes of failures that are not a SUNDIALS flag (``sol.code``, ``exc.code``;
+#: SUNDIALS' own flags are small negative numbers: −1 too many steps, −3 error-test
+#: failures, −4 convergence failures, …).
+FAILURE_CODES = {
+    "solver": -100,          # a failure without a more precise code
+    "unstable": -101,        # the paper's fixed-step scheme blew up (InstabilityError)
+    "zeno": -102,            # the exact inclusion's switches accumulate (Zeno)
+    "max_switches": -103,    # the exact inclusion switched more than max_switches times
+    "input": -110,           # a point or forward run refused its input (a SceneError)
+    "other": -111,           # any other exception
+}
+
+
 class SolverError(BrakeMolError, RuntimeError):
     """A time integration failed.
 
@@ -27,14 +40,22 @@ class SolverError(BrakeMolError, RuntimeError):
         Angular speed of the wheel at that time.
     step : float
         Step size in use (fixed step, or the integrator's last step).
+    code : int
+        Negative: the SUNDIALS flag, or one of :data:`FAILURE_CODES`.
+    partial : Solution or None
+        What was computed up to the failure (status ``"failed"``); ``simulate(...,
+        throw=False)`` returns it instead of raising.
     """
 
     def __init__(self, message: str, *, t: float = float("nan"), omega: float = float("nan"),
-                 step: float = float("nan")) -> None:
+                 step: float = float("nan"), code: int = FAILURE_CODES["solver"],
+                 partial=None) -> None:
         super().__init__(message)
         self.t = t
         self.omega = omega
         self.step = step
+        self.code = int(code)
+        self.partial = partial
 
 
 class InstabilityError(SolverError):
@@ -48,10 +69,34 @@ class NoWheelError(BrakeMolError, AttributeError):
 
 class EnergyBalanceWarning(UserWarning):
     """A run's energy balance (SPEC §8) is off by more than
-    :data:`brake_mol.solution.ENERGY_TOLERANCE`: its numbers are not to be trusted as they
+    :data:`brake_mol.solution.result.ENERGY_TOLERANCE`: its numbers are not to be trusted as they
     are (the Solution's ``warnings`` and ``message`` say so too)."""
 
 
 class IdentificationWarning(UserWarning):
     """A fit whose residuals are not noise-like even after the rescue tries of
-    :func:`brake_mol.identify` (a local minimum or a model error)."""
+    :func:`brake_mol.identification.fit` (a local minimum or a model error)."""
+
+
+def failure_code(exc: BaseException) -> int:
+    """The result code of an exception that ended a run (:data:`FAILURE_CODES`)."""
+    if isinstance(exc, SolverError):
+        return exc.code
+    if isinstance(exc, SceneError):
+        return FAILURE_CODES["input"]
+    return FAILURE_CODES["other"]
+
+
+def tagged_failure(exc: BaseException) -> str:
+    """A failure as a sweep or fit stores it: ``[code] Type: message`` (:func:`code_of`
+    reads the code back)."""
+    return f"[{failure_code(exc)}] {type(exc).__name__}: {exc}"
+
+
+def code_of(text: str) -> int | None:
+    """The code of a :func:`tagged_failure` text (None: an untagged text of an older
+    file)."""
+    import re
+
+    m = re.match(r"\s*\[(-?\d+)\] ", text or "")
+    return int(m.group(1)) if m else None

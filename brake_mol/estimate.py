@@ -30,8 +30,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import SceneError
-from .scene import Scene
+from brake_mol.errors import SceneError
+from brake_mol.scene.scene import Scene
 
 __all__ = ["StopTimeEstimate", "stopping_time_estimate"]
 
@@ -108,7 +108,7 @@ def format_with_error(value: float, error: float) -> str:
 
 
 def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> dict[str, Any]:
-    from .solvers import stop_time_run
+    from brake_mol.solvers import stop_time_run
 
     t0 = time.perf_counter()
     sol = stop_time_run(scene, method, **dict(options, rtol=rtol))
@@ -121,8 +121,14 @@ def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> d
             "wall_time": time.perf_counter() - t0}
 
 
+def _run_task(shared: tuple, k: int) -> dict[str, Any]:
+    """The executor's task (:mod:`brake_mol.parallel.executor`): the k-th companion run."""
+    runs, options = shared
+    return _run(*runs[k], options)
+
+
 def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1e-8,
-                           refine: int = 2, tighten: float = 10.0,
+                           refine: int = 2, tighten: float = 10.0, workers: int = 1,
                            **options: Any) -> StopTimeEstimate:
     """T* of ``scene`` with an error bar from companion runs.
 
@@ -138,6 +144,10 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
         The query's relative tolerance; the tolerance companion uses ``rtol / tighten``.
     refine : int
         The mesh companion has ``refine × n_elements`` elements.
+    workers : int
+        Processes for the query and its companions (3 or 4 runs; default 1: one after the
+        other in this process). With 2, the longest (the mesh companion) runs beside the
+        others (:mod:`brake_mol.parallel.executor`).
     **options
         Passed to every run (e.g. ``atol``, ``max_steps``).
 
@@ -157,19 +167,28 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
         raise SceneError(f"refine = {refine!r}: must be an integer >= 2")
     if not (isinstance(tighten, (int, float)) and tighten > 1 and rtol / tighten >= 1e-13):
         raise SceneError(f"tighten = {tighten!r}: must be > 1 with rtol/tighten >= 1e-13")
-    from .solvers import stop_time_scene
+    from brake_mol.solvers import stop_time_scene
 
     scene = stop_time_scene(scene, method)
+    from brake_mol.parallel.executor import Lost, check_workers, executor
+
+    workers = check_workers(workers)
     t0 = time.perf_counter()
-    query = _run("query", scene, method, rtol, options)
-    tol = _run("tolerance", scene, method, rtol / tighten, options)
-    fine = _run("mesh", scene.replace(n_elements=refine * scene.n_elements), method, rtol,
-                options)
-    runs = [query, tol, fine]
-    exact = None
+    plan = [("query", scene, method, rtol), ("tolerance", scene, method, rtol / tighten),
+            ("mesh", scene.replace(n_elements=refine * scene.n_elements), method, rtol)]
     if scene.friction != "switching":
-        exact = _run("friction", scene.replace(friction="switching"), "ida", rtol, options)
-        runs.append(exact)
+        plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
+    order = sorted(range(len(plan)), key=lambda k: plan[k][0] != "mesh")  # longest first
+    with executor("local", workers, shared=(plan, options), tasks=len(plan)) as ex:
+        done = dict(zip(order, ex.map(_run_task, order)))
+    for k, r in done.items():
+        if isinstance(r, Lost):
+            from brake_mol.errors import SolverError
+
+            raise SolverError(f"stopping_time_estimate: the {plan[k][0]} run was lost: {r.why}")
+    runs = [done[k] for k in range(len(plan))]
+    query, tol, fine = runs[:3]
+    exact = runs[3] if len(runs) > 3 else None
     T = query["stop_time"]
     order = 1.0  # the lower of T*'s observed orders in Δx (module docstring)
     richardson = refine**order / (refine**order - 1.0)

@@ -7,7 +7,7 @@ import shutil
 from pathlib import Path
 from typing import Callable
 
-from .errors import BrakeMolError
+from brake_mol.errors import BrakeMolError
 
 __all__ = ["check_writable", "check_figure"]
 

@@ -9,21 +9,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .solution import Solution  # noqa: E402
+from brake_mol.solution.result import Solution  # noqa: E402
+from brake_mol.solution.schema import PANELS as SCHEMA_PANELS  # noqa: E402
 
 __all__ = ["plot_solution", "plot_sweep", "plot_sweep_map", "plot_wheel_face",
            "plot_wheel_track", "PANELS"]
 
-PANELS = {
-    "tip_displacement": ("tip displacement u(0,t)", "Fig 3/6 left"),
-    "tip_temperature": ("tip temperature θ(0,t)", "Fig 3/6 right"),
-    "omega": ("angular speed ω(t)", "Fig 4/7 left"),
-    "wear": ("wear ξ(t)", "Fig 4/7 right"),
-    "frictional_power": ("frictional power P_f(t)", "Fig 5/8"),
-    "slip": ("slip rate s = hω − u_t(0)", ""),
-    "wheel_contact_temperature": ("wheel temperature under the patch", ""),
-    "wheel_max_temperature": ("peak wheel temperature", ""),
-}
+#: The panels, from the output schema (:data:`brake_mol.solution.schema.PANELS`).
+PANELS = SCHEMA_PANELS
 
 
 def _finish(fig, path, dpi: int) -> None:
@@ -36,7 +29,7 @@ def _finish(fig, path, dpi: int) -> None:
 
 def _save(fig, path, dpi: int) -> None:
     """Write the figure to ``path`` (checked first: writable, a figure suffix)."""
-    from .paths import check_figure
+    from brake_mol.paths import check_figure
 
     try:
         check_figure("path", path)
@@ -107,8 +100,7 @@ def _pstar(scene) -> str:
 
 
 def _label(sol: Solution) -> str:
-    opts = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
-                     for k, v in sol.options.items())
+    opts = sol.settings()
     return f"{sol.method} ({opts})" if opts else sol.method
 
 

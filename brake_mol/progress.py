@@ -64,7 +64,7 @@ def make_progress(progress, t_end: float, label: str = "") -> Progress | None:
         return Progress(t_end, label=label)
     if isinstance(progress, Progress):
         return progress
-    from .errors import SceneError
+    from brake_mol.errors import SceneError
 
     raise SceneError(f"progress = {progress!r}: must be True, False, None or a "
                      "brake_mol.progress.Progress")

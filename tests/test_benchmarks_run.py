@@ -22,10 +22,14 @@ def test_work_precision_quick(tmp_path):
     assert ida[-1]["rel_error"] < ida[0]["rel_error"] and ida[-1]["rel_error"] < 1e-6
     md = out.with_suffix(".md").read_text()
     assert "Omissions" in md
-    # the paper scheme's hang on the 10-element mesh is listed, not dropped
+    # the paper scheme's hang on the 10-element mesh is listed, not dropped: at dt = 1e-3 it
+    # never stops (under p* x (1 ± 1e-13) too); at 5e-4 whether it stops flips with a 1e-13
+    # change of p* (its stated error), so only "a hang is listed" is asserted there
     paper = [r for r in res["rows"] if r["method"] == "paper"]
-    assert all(not math.isfinite(r["value"]) for r in paper)
-    assert any(f["method"] == "paper" for f in res["failures"])
+    assert not math.isfinite(next(r["value"] for r in paper if r["setting"] == 1e-3))
+    listed = {f["setting"] for f in res["failures"] if f["method"] == "paper"}
+    assert {r["setting"] for r in paper if not math.isfinite(r["value"])} <= listed
+    assert 1e-3 in listed
 
 
 def test_bench_ida_cost_quick(tmp_path):

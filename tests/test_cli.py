@@ -11,8 +11,10 @@ from pathlib import Path
 import pytest
 
 import brake_mol as bm
-from brake_mol.cli import (DEFAULTS, EPILOG, EXAMPLES, _num, build_parser, check_writable,
-                           load_scene, main, parse_set)
+from brake_mol.cli.inputs import DEFAULTS, check_writable, load_scene, parse_set
+from brake_mol.cli.main import main
+from brake_mol.cli.parser import EPILOG, EXAMPLES, _num, build_parser
+
 from brake_mol.errors import BrakeMolError
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -26,7 +28,7 @@ class Ran(Exception):
 def runners(monkeypatch):
     """The runners replaced by stand-ins that record their call and raise :class:`Ran`."""
     solvers, sweep, estimate = (importlib.import_module(f"brake_mol.{m}")
-                                for m in ("solvers", "sweep", "estimate"))
+                                for m in ("solvers", "sweeps.run", "estimate"))
     calls = []
 
     def stand_in(name):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.solution import OBSERVATIONS, STATS_KEYS
+from brake_mol.solution.result import OBSERVATIONS, STATS_KEYS
 
 #: closed forms, balances, convergence orders: run in every CI configuration
 pytestmark = pytest.mark.reference

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.sweep import read_sweep_file
+from brake_mol.sweeps.run import read_sweep_file
 
 SCENE = bm.Scene.paper_example(3).replace(n_elements=10)
 GRID = {"p_star": [60.0, 200.0, 400.0], "omega0": [5.0, 10.0]}
@@ -76,7 +76,7 @@ def test_bad_grids_are_refused_in_one_line():
 
 def test_the_cli_sweeps_a_grid_and_writes_netcdf(tmp_path, capsys):
     pytest.importorskip("h5netcdf")
-    from brake_mol.cli import main
+    from brake_mol.cli.main import main
 
     nc, png = tmp_path / "map.nc", tmp_path / "map.png"
     assert main(["sweep", "example3", "p_star", "60,200,400", "omega0", "5,10", "--set",

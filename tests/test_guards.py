@@ -55,8 +55,8 @@ def test_bad_options_refused_up_front(method, options, names):
 def test_switching_takes_its_own_options_only():
     sw = SCENE.replace(friction="switching")
     with pytest.raises(bm.SceneError) as info:
-        bm.simulate(sw, "ida", linsolver="band")
-    _one_line(info, "linsolver", "exact inclusion")
+        bm.simulate(sw, "ida", dt=1e-3)
+    _one_line(info, "dt", "exact inclusion")
     with pytest.raises(bm.SceneError) as info:
         bm.simulate(sw, "ida", zeno_count=0)
     _one_line(info, "zeno_count = 0")

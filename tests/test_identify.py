@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.cli import main
+from brake_mol.cli.main import main
 
-idm = importlib.import_module("brake_mol.identify")  # bm.identify is the function
-runs = importlib.import_module("brake_mol.identify_runs")  # the forward runs
+idm = importlib.import_module("brake_mol.identification.fit")  # bm.identify is the function
+runs = importlib.import_module("brake_mol.identification.runs")  # the forward runs
 
 LAMBDA_BOUNDS = {"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)}
 
@@ -134,7 +134,7 @@ def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypa
     """If every try ends with patterned residuals (here: the acceptance bound set so low that
     no residuals pass), every parameter is reported not identifiable, with a warning."""
     true, far, data = pin
-    monkeypatch.setattr(importlib.import_module("brake_mol.identify_result"), "ACF_TOL", -2.0)
+    monkeypatch.setattr(importlib.import_module("brake_mol.identification.result"), "ACF_TOL", -2.0)
     near = far.replace(lambda1=0.41, k_wear=1e-4)
     with pytest.warns(bm.IdentificationWarning, match="not noise-like"):
         res = bm.identify(near, data, fit=PIN_BOUNDS, mesh_check=False, max_nfev=4)

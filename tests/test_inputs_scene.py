@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import brake_mol as bm
-from brake_mol.scene_fields import FIELDS, FIELDS_BY_NAME
+from brake_mol.scene.fields import FIELDS, FIELDS_BY_NAME
 
 
 def refused(fn, *names):

@@ -6,8 +6,8 @@ import sys
 import pytest
 
 import brake_mol as bm
-from brake_mol.cli import main
-from brake_mol.scene_fields import FIELDS
+from brake_mol.cli.main import main
+from brake_mol.scene.fields import FIELDS
 
 
 def test_paper_examples():
@@ -108,7 +108,12 @@ def test_cli_stop_time_and_run(tmp_path, capsys):
                  "--set", "t_end=100"]) == 0
     out = capsys.readouterr().out
     T = float(out.split("=")[1].split()[0])
-    assert 40 < T < 70  # 56.5 with the paper scheme at dt = 1e-3
+    # the command runs the query it was asked (the paper scheme's T* itself is no number to
+    # pin here: at dt = 1e-3 it moves from 55 to inf under p* x (1 ± 1e-13), its stick phases
+    # chatter; validation/fig09_10_sweeps.md)
+    scene = bm.Scene.paper_example(3).replace(p_star=400.0, t_end=100.0)
+    want = bm.stopping_time(scene, method="paper")
+    assert T == want if math.isinf(want) else T == pytest.approx(want, rel=1e-5)  # %.6g
     png, csv = tmp_path / "r.png", tmp_path / "r.csv"
     assert main(["run", "example1", "--method", "paper", "--set", "n_elements=10",
                  "--set", "t_end=0.2", "--plot", str(png), "--csv", str(csv)]) == 0

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.cli import EPILOG, load_scene
-from brake_mol.scene_fields import (FIELDS, FIELDS_BY_NAME, TABLE_END, TABLE_START,
+from brake_mol.cli.inputs import load_scene
+from brake_mol.cli.parser import EPILOG
+from brake_mol.scene.fields import (FIELDS, FIELDS_BY_NAME, TABLE_END, TABLE_START,
                                     docstring_attributes, field_names, markdown_table)
 
 README = Path(__file__).resolve().parents[1] / "README.md"

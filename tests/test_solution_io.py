@@ -1,4 +1,4 @@
-"""Solution as xarray / NetCDF / CSV (brake_mol.solution_io): bit-for-bit round trips of every
+"""Solution as xarray / NetCDF / CSV (brake_mol.solution): bit-for-bit round trips of every
 kind of run, the Dataset layout, the CSV readers, refusals and the missing optional extra."""
 import csv
 import dataclasses
@@ -14,7 +14,9 @@ import pytest
 import brake_mol as bm
 from brake_mol.errors import BrakeMolError, SceneError
 from brake_mol.progress import Progress
-from brake_mol.solution_io import VARIABLES, WHEEL_FIELDS, load_solution, solution_from_xarray
+from brake_mol.solution.encoding import FORMAT, WHEEL_FIELDS
+from brake_mol.solution.load import load_solution, solution_from_xarray
+from brake_mol.solution.schema import SERIES, VARIABLES
 from brake_mol.wheel import WheelMesh
 from brake_mol.wheel.result import WheelResult
 
@@ -41,10 +43,10 @@ def assert_same_solution(a: bm.Solution, b: bm.Solution, wheel: bool = True, fie
             assert y is None
         elif f.name == "wheel":
             _same_wheel(x, y)
-        elif f.name == "energy":
+        elif f.name in ("energy", "series"):
             assert list(x) == list(y)
             for k in x:
-                _same_array(x[k], y[k], f"energy[{k}]")
+                _same_array(x[k], y[k], f"{f.name}[{k}]")
         elif isinstance(x, np.ndarray) or x is None and f.type.startswith("np.ndarray"):
             _same_array(x, y, f.name)
         else:
@@ -211,7 +213,7 @@ def test_dataset_layout_units_and_attributes(runs):
         assert set(var.attrs) >= {"units", "long_name"} and name in VARIABLES, name
     assert ds["omega"].attrs["units"] == "rad/s" and ds["t"].attrs["units"] == "s"
     a = ds.attrs
-    assert a["brake_mol_format"] == 1 and a["brake_mol_version"] == bm.__version__
+    assert a["brake_mol_format"] == FORMAT == 2 and a["brake_mol_version"] == bm.__version__
     assert a["method"] == "ida" and a["status"] == "stopped" and a["stop_time"] == sol.stop_time
     assert bm.Scene.from_toml_text(a["scene_toml"]) == sol.scene
     assert solution_from_xarray(ds).stats == sol.stats
@@ -280,7 +282,7 @@ def test_csv_names_first_then_metadata(runs, tmp_path):
     assert path.read_text() == text
     lines = text.splitlines()
     cols = ["t", "omega", "tip_displacement", "tip_temperature", "wear", "pressure",
-            "frictional_power", "slip", "friction_force", "energy_kinetic", "energy_strain",
+            "frictional_power", "slip", "friction_force", "beam_heat_flux", "energy_kinetic", "energy_strain",
             "energy_viscous_work", "energy_friction_work"]
     assert lines[0] == ",".join(cols)
     meta = [l for l in lines if l.startswith("#")]
@@ -311,7 +313,7 @@ def test_csv_reads_with_pandas(runs, tmp_path):
     # round_trip: the parser that gives back the written digits on every pandas (the older
     # default parser is fast but may be 1 ulp off)
     frame = pd.read_csv(tmp_path / "p.csv", comment="#", float_precision="round_trip")
-    assert frame.shape == (sol.t.size, 14) and "energy_drive_work" in frame
+    assert frame.shape == (sol.t.size, len(SERIES) + len(sol.energy)) and "energy_drive_work" in frame
     assert frame["slip"].to_numpy().tobytes() == sol.slip.tobytes()
     assert frame["energy_drive_work"].to_numpy().tobytes() == sol.energy["drive_work"].tobytes()
 
@@ -370,7 +372,7 @@ def test_core_package_works_without_the_extra(tmp_path):
         "import sys\n"
         "for m in ('xarray', 'h5netcdf', 'h5py', 'dask', 'pandas'): sys.modules[m] = None\n"
         "import brake_mol as bm\n"
-        "from brake_mol.solution_io import load_solution\n"
+        "from brake_mol.solution.load import load_solution\n"
         "s = bm.simulate(bm.Scene.paper_example(1).replace(n_elements=5, t_end=0.02), 'paper')\n"
         f"s.to_csv({str(tmp_path / 'c.csv')!r})\n"
         f"b = load_solution({str(tmp_path / 'c.csv')!r})\n"

@@ -17,11 +17,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import brake_mol as bm
-from brake_mol.cli import main
-from brake_mol.sweep import read_sweep_file, sweep_description, sweep_fingerprint
+from brake_mol.cli.main import main
+from brake_mol.sweeps.run import read_sweep_file, sweep_description, sweep_fingerprint
 
-sweep_module = importlib.import_module("brake_mol.sweep")  # bm.sweep is the function
-sweep_file = importlib.import_module("brake_mol.sweep_file")
+sweep_module = importlib.import_module("brake_mol.sweeps.run")  # bm.sweep is the function
+sweep_file = importlib.import_module("brake_mol.sweeps.file")
 SCENE = bm.Scene.paper_example(3)  # 10 elements
 
 
@@ -125,7 +125,7 @@ def test_fingerprint_covers_what_sets_the_numbers_and_is_stable_across_processes
     assert "p_star" not in desc["scene"] and desc["scene"]["n_elements"] == 10
     assert desc["brake_mol"] == bm.__version__ and desc["options"] == {"rtol": "1e-06"}
     # another interpreter (another hash seed) gets the same digest
-    code = ("import brake_mol as bm; from brake_mol.sweep import sweep_fingerprint; "
+    code = ("import brake_mol as bm; from brake_mol.sweeps.run import sweep_fingerprint; "
             "print(sweep_fingerprint(bm.Scene.paper_example(3), 'p_star', 'ida', "
             "{'rtol': 1e-6}))")
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -283,7 +283,8 @@ def test_file_reads_with_common_loaders(tmp_path):
     with open(out, "a") as fh:  # the failure as a row of this file (retry_failed=False below)
         fh.write(fail_row + "\n")
     res = _quick([100.0, 200.0, 300.0], out, retry_failed=False)
-    assert res.meta["computed"] == 0 and res.errors[2].startswith("SolverError")
+    assert res.meta["computed"] == 0 and res.errors[2].startswith("[-1] SolverError")
+    assert list(res.codes) == [1, 1, -1]  # stopped, stopped, too many steps (SUNDIALS -1)
     tab = np.genfromtxt(out, names=True, delimiter=",", comments="#", dtype=None,
                         encoding=None)
     assert tab.dtype.names == ("p_star", "stop_time", "error", "wall_time", "stick_phases")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.sweep import read_sweep_file
+from brake_mol.sweeps.run import read_sweep_file
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
                                 reason="scans /proc for the worker processes")

@@ -4,7 +4,15 @@ import pytest
 
 import brake_mol as bm
 from brake_mol.solvers.block_on_belt import BlockOnBelt
-from brake_mol.solvers.switching import STICK, run_phases
+from brake_mol.solvers.driver import integrate
+from brake_mol.solvers.switching import STICK, StickSlip
+
+
+def run_phases(block, solver, t_end, **kw):
+    """The one driver with the exact inclusion's handler on a block: (record, phases)."""
+    handler = StickSlip(block)
+    rec = integrate(block, solver, t_end, handler=handler, **kw)
+    return rec, handler.close()
 
 #: closed forms, balances, convergence orders: run in every CI configuration
 pytestmark = pytest.mark.reference
@@ -13,9 +21,7 @@ pytestmark = pytest.mark.reference
 def test_block_on_belt_limit_cycle_closed_form():
     block = BlockOnBelt(m=1.0, k=4.0, N=2.0, mu_s=0.5, mu_k=0.3, v_belt=0.2)
     exact = block.closed_form()
-    r = run_phases(block, block.make_solver(1e-10), 40.0, np.array([0.0, block.vb]),
-                   fields=False)
-    modes = r["modes"]
+    r, modes = run_phases(block, block.make_solver(1e-10), 40.0, fields=False)
     assert [m[2] for m in modes[:4]] == [STICK, "slip+", STICK, "slip+"]
     # the first stick starts at x = 0, the cycle's at x = 2 x_k − x_s: compare from the second
     stick = [b - a for a, b, m in modes[:-1] if m == STICK][1:]
@@ -25,15 +31,15 @@ def test_block_on_belt_limit_cycle_closed_form():
     # amplitude of the cycle: x over one slip phase, on a fine output grid
     t0, t1 = modes[1][0], modes[1][1]
     block2 = BlockOnBelt(m=1.0, k=4.0, N=2.0, mu_s=0.5, mu_k=0.3, v_belt=0.2)
-    r2 = run_phases(block2, block2.make_solver(1e-10), t1, np.array([0.0, block.vb]),
-                    t_eval=np.linspace(t0, t1, 4001)[1:-1], fields=False)
-    o = r2["obs"]
+    r2, _ = run_phases(block2, block2.make_solver(1e-10), t1,
+                       t_eval=np.linspace(t0, t1, 4001)[1:-1], fields=False)
+    o = r2.obs
     x = o[(o[:, 0] > t0) & (o[:, 0] < t1), 1]
     assert x.size > 3000
     assert x.max() == pytest.approx(exact["x_max"], abs=1e-7)
     assert x.min() == pytest.approx(exact["x_min"], abs=1e-7)
     # the slip ends where the closed form says, at x = 2 x_k − x_s
-    x_end = [o[1] for o in r["obs"] if abs(o[0] - t1) < 1e-12][0]
+    x_end = [o[1] for o in r.obs if abs(o[0] - t1) < 1e-12][0]
     assert x_end == pytest.approx(exact["x_stick"], abs=1e-7)
 
 

@@ -151,7 +151,7 @@ def test_simulate_attaches_the_wheel_and_stop_time_skips_it():
 
 
 def test_wheel_plots_and_cli(tmp_path):
-    from brake_mol.cli import main
+    from brake_mol.cli.main import main
 
     png = tmp_path / "w.png"
     assert main(["run", "example1", "--set", "n_elements=10", "--set", "t_end=0.3",
@@ -356,8 +356,9 @@ def test_wheel_option_errors():
         bm.simulate(scene, method="paper", wheel_coupling="monolithic")
     with pytest.raises(bm.SceneError, match="wheel_dt"):
         bm.simulate(scene, wheel_coupling="monolithic", wheel_dt=1e-3)
-    with pytest.raises(bm.SceneError, match="switching"):
-        bm.simulate(scene.replace(friction="switching"), wheel_coupling="monolithic")
+    # the monolithic coupling runs with the exact inclusion (issue 22: test_architecture)
+    with pytest.raises(bm.SceneError, match="free wheel"):
+        bm.simulate(scene.replace(omega_prescribed=5.0), wheel_coupling="monolithic")
     with pytest.raises(bm.SceneError, match="wheel_basis"):
         bm.simulate(scene, wheel_coupling="monolithic", wheel_basis="fourier")
     with pytest.raises(bm.SceneError, match="integrator"):

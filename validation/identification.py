@@ -37,7 +37,7 @@ try:
 except ImportError:  # imported as validation._common
     from validation._common import parser, table, write_csv
 
-idm = importlib.import_module("brake_mol.identify")
+idm = importlib.import_module("brake_mol.identification.fit")
 
 DATA_MESH, DATA_RTOL = 40, 1e-10
 FIT_MESH = 10

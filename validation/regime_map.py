@@ -148,7 +148,7 @@ def main(argv=None) -> dict:
          *table([oh], ".4g"), "",
          f"Overhead per point: **{oh['overhead per point ms']:.2f} ms** (goal ≤ 10 ms): the "
          "tasks' round trips through the scheduler, shared by the points of a task (up to "
-         "8, about 16 tasks per worker: `brake_mol.engines.chunk_size`; one point per task "
+         "8, about 16 tasks per worker: `brake_mol.parallel.engines.chunk_size`; one point per task "
          "measured 7.8 – 8.7 ms); the scene travels once per worker (`scatter`, broadcast) "
          "and a task carries its values only.", "",
          "## 2. Fig 9 (200 points) on the local engine and on Dask", "",

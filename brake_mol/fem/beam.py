@@ -15,7 +15,7 @@ import numpy as np
 import scipy.optimize as so
 import scipy.sparse as sp
 
-from .banded import to_lower_band
+from brake_mol.fem.banded import to_lower_band
 
 HALF_BANDWIDTH = 3
 

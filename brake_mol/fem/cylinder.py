@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from .banded import ldl_factor_into, to_lower_band
+from brake_mol.fem.banded import ldl_factor_into, to_lower_band
 
 __all__ = ["p1_matrices", "lumped_mix", "circulant_eigenvalues", "tridiagonal", "kron3_apply", "FourierBandSolver", "flush_subnormal"]
 

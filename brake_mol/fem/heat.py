@@ -1,7 +1,15 @@
-"""P1 beam temperature on a uniform mesh of [0, 1] (SPEC §4, paper §4 E^h).
+"""P1 beam temperature on a uniform mesh of [0, 1] (SPEC §4, paper §4 E^h), and the one owner
+of the beam's heat boundary.
 
-Nodes x_j = j/n; θ(1) = θ_dev = 0 (2.12) removes node n, leaving n dofs with the tip first.
-The tip flux k_B θ_x(0) = −γ P_f (2.19) enters the weak form (3.16) as +γ P_f φ(0).
+Nodes x_j = j/n; the clamp x = 1 is held at the device temperature, θ(1, t) = θ_dev(t) (§2,
+(2.12)), which removes node n, leaving n dofs with the tip first. The tip flux k_B θ_x(0) =
+−γ P_f (2.19) enters the weak form (3.16) as +γ P_f φ(0). A θ_dev ≠ 0 is lifted: the
+removed node's column moves to the right-hand side of the last free node's row,
+−(M_t(n−1, n) θ_dev' + k_B K_t(n−1, n) θ_dev) (:func:`clamp_row`), and ∫θ dx gains its
+weight, w_n θ_dev (:func:`clamp_integral`). Every method takes these two terms from here
+(the kernels read θ_dev, θ_dev' and the three clamp coefficients from the parameter record,
+:func:`brake_mol.physics.contact.kernel_parameters`; :func:`set_device_temperature` keeps
+them at the current time when θ_dev varies). θ_dev = 0 adds exact zeros.
 """
 from __future__ import annotations
 
@@ -11,7 +19,34 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from .banded import to_lower_band
+import numba as nb
+
+from brake_mol.fem.banded import to_lower_band
+
+
+@nb.njit(cache=True)
+def clamp_row(params) -> float:
+    """The clamp's term in the residual of the last free node's heat row (θ(1) = θ_dev(t)
+    lifted): M_t(n−1, n) θ_dev' + k_B K_t(n−1, n) θ_dev."""
+    p = params[0]
+    return p.clamp_mass * p.theta_dev_rate + p.k_beam * p.clamp_stiffness * p.theta_dev
+
+
+@nb.njit(cache=True)
+def clamp_integral(params) -> float:
+    """The clamp node's share of ∫θ dx: w_n θ_dev (the trapezoid weight Δx/2)."""
+    return params[0].clamp_weight * params[0].theta_dev
+
+
+def set_device_temperature(params, points: tuple, t: float) -> None:
+    """θ_dev and θ_dev' at time ``t`` into the parameter record, from the points (t_i, θ_i)
+    of a varying device temperature (linear in between: the slope of the segment t is in,
+    the right one at a point; 0 outside)."""
+    tp, vp = points
+    params[0]["theta_dev"] = np.interp(t, tp, vp)
+    k = int(np.searchsorted(tp, t, side="right"))
+    params[0]["theta_dev_rate"] = 0.0 if k <= 0 or k >= tp.size else \
+        (vp[k] - vp[k - 1]) / (tp[k] - tp[k - 1])
 
 
 @dataclass(frozen=True)
@@ -71,11 +106,18 @@ class HeatFEM:
         return w
 
     @property
+    def clamp_coefficients(self) -> tuple[float, float, float]:
+        """(M_t(n−1, n), K_t(n−1, n), w_n): the removed clamp node's mass and stiffness
+        couplings to the last free node and its integral weight."""
+        h = self.dx
+        return h / 6.0, -1.0 / h, h / 2.0
+
+    @property
     def tip_load(self) -> np.ndarray:
         e = np.zeros(self.ndof)
         e[0] = 1.0
         return e
 
-    def temperature(self, dofs: np.ndarray) -> np.ndarray:
-        """Nodal temperatures including θ(1) = 0."""
-        return np.concatenate([dofs, np.zeros(dofs.shape[:-1] + (1,))], axis=-1)
+    def temperature(self, dofs: np.ndarray, theta_dev: float = 0.0) -> np.ndarray:
+        """Nodal temperatures including θ(1) = θ_dev."""
+        return np.concatenate([dofs, np.full(dofs.shape[:-1] + (1,), theta_dev)], axis=-1)

@@ -4,40 +4,41 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..errors import BrakeMolError, SceneError
-from ..scene import Scene
-from ..solution import Solution
-from .base import METHODS, check_capabilities, check_options, method_info, runner
-from .base import resolve_friction as stop_friction
+from brake_mol.errors import BrakeMolError, SceneError, SolverError
+from brake_mol.scene.scene import Scene
+from brake_mol.solution.result import Solution
+from brake_mol.solvers.registry import COUPLINGS, METHODS, load, method_info, runner
+from brake_mol.solvers.registry import resolve_friction as stop_friction  # noqa: F401 (old name)
 
 __all__ = ["METHODS", "simulate", "stopping_time", "stop_time_run", "stop_time_scene"]
 
 DEFAULT_METHOD = "ida"
 
 
-def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solution:
+def simulate(scene: Scene, method: str = DEFAULT_METHOD, *, throw: bool = True,
+             **options: Any) -> Solution:
     """Solve the brake problem ``scene`` with ``method``.
 
     Parameters
     ----------
     scene : Scene
         Problem description.
-    method : {"ida", "cvode", "paper"}
-        ``ida`` (default) / ``cvode``: SUNDIALS, variable step and order, regularised friction,
-        the stop found by root finding (options ``rtol``, ``atol``, ``t_eval``, ``fields``,
-        ``energy``, ``linsolver``, … see :func:`.adaptive.simulate_adaptive`).
-        ``paper``: the paper's fixed-step scheme (options ``dt``, ``slip_sign``, ``integral``,
-        ``save_every``, ``fields``; see :func:`.paper.simulate_paper`).
+    method : str
+        A key of :data:`~brake_mol.solvers.registry.METHODS`: ``ida`` (default) / ``cvode``:
+        SUNDIALS, variable step and order, regularised friction (``scene.friction =
+        "switching"``: the exact stick–slip inclusion, with ``ida``), the stop found by root
+        finding; ``paper``: the paper's fixed-step scheme.
+    throw : bool
+        True (default): a solver failure raises :class:`~brake_mol.errors.SolverError` (t,
+        ω, step, the result code, and the partial record as ``exc.partial``). False: the
+        partial record is returned, a Solution of ``status = "failed"``, ``success`` False,
+        ``code`` the result code and ``message`` where and why. Bad input always raises
+        :class:`~brake_mol.errors.SceneError`.
     **options
-        Also, for ``scene.wheel_model = "field"``: ``wheel_coupling`` (``"staggered"``,
-        default: the mechanics first, then the field from the recorded P_f, u(0), ω;
-        ``"monolithic"``: θ_w in IDA's state, :mod:`.monolithic`, in the wheel's eigenmodes
-        with ``wheel_basis="modal"`` (default) or as nodal values, ``"nodal"``), ``wheel_mesh``
-        (:class:`~brake_mol.wheel.WheelMesh`) or ``wheel_resolution`` (elements per patch
-        radius over the band the patch sweeps; default 2.5), ``wheel_integrator`` (staggered:
-        ``"modal"``, default, exact in time in the eigenmodes of the wheel's operator, or
-        ``"bdf2"``), ``wheel_dt`` (staggered output/time step), ``wheel_snapshots`` (times
-        of the face snapshots, ``"auto"``: four). ``wheel=False`` skips the wheel.
+        Checked once against the method's options (:mod:`.options`, :mod:`.spec`) and
+        recorded in full as ``sol.options``:
+
+{OPTIONS_DOC}
 
     Returns
     -------
@@ -45,76 +46,59 @@ def simulate(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solu
     """
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
-    method_info(method)
-    options = check_options(method, scene, options)
-    wheel = options.pop("wheel", True)
-    coupling = options.pop("wheel_coupling", "staggered")
-    mesh = options.pop("wheel_mesh", None)
-    resolution = options.pop("wheel_resolution", None)
-    if resolution is not None and mesh is not None:
-        raise SceneError("give wheel_mesh or wheel_resolution, not both")
-    wheel_dt = options.pop("wheel_dt", None)
-    integrator = options.pop("wheel_integrator", None)
-    basis = options.pop("wheel_basis", "modal")
-    snapshots = options.pop("wheel_snapshots", "auto")
-    field = wheel and scene.wheel_model == "field"
-    info = check_capabilities(method, scene, coupling if field else None)
-    from ..physics import extreme_scales
+    if not isinstance(throw, bool):
+        raise SceneError(f"throw = {throw!r}: must be True or False")
+    from brake_mol.solvers.spec import make_spec
 
-    extremes = extreme_scales(scene, uses_eps=info.adaptive and
-                              stop_friction(scene) == "regularised")
-    if extremes:
-        raise SceneError(f"the scene has scales no integrator resolves in double precision: "
-                         f"{'; '.join(extremes)}")
-    if field and coupling == "monolithic":
-        if wheel_dt is not None or integrator is not None:
-            raise SceneError("wheel_dt and wheel_integrator are the staggered coupling's; "
-                             "the monolithic one is IDA's (adaptive, rtol)")
-        from .adaptive import simulate_adaptive
-        from .monolithic import MonolithicSystem, ModalMonolithicSystem
+    spec = make_spec(method, scene, options)
+    try:
+        sol = _mechanics(scene, spec)
+    except SolverError as exc:
+        if throw or exc.partial is None:
+            raise
+        return exc.partial
+    if spec.wheel == "lumped":
+        from brake_mol.wheel import lumped_wheel
 
-        if resolution is not None:  # the path is unknown before the run: the outer face
-            from ..wheel import WheelMesh
-
-            mesh = WheelMesh.for_scene(scene, resolution, track=(scene.h, scene.R))
-
-        def factory(sc, energy):
-            cls = ModalMonolithicSystem if basis == "modal" else MonolithicSystem
-            return cls(sc, energy=energy, mesh=mesh, snapshot_times=snapshots)
-
-        options.setdefault("linsolver", "gmres")
-        return simulate_adaptive(scene, method="ida", system_factory=factory, **options)
-    sol = _mechanics(scene, method, options)
-    if wheel and scene.wheel_model != "none":
-        from ..wheel import WheelMesh, lumped_wheel, wheel_field
-
-        if resolution is not None:
-            mesh = WheelMesh.for_path(scene, sol, resolution)
-        if sol.t.size < 50:
-            raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
-                             "simulate without t_eval (or with a fine one)")
-        if scene.wheel_model == "field":
-            from ..progress import note
-
-            note(options.get("progress"), f"wheel field: the wheel's temperature along the "
-                 f"mechanics' {sol.t.size} saved times ({integrator or 'modal'}, after the "
-                 "mechanics; a minute or more on a fine wheel mesh)")
-        sol = sol.with_wheel(
-            lumped_wheel(sol) if scene.wheel_model == "lumped" else
-            wheel_field(sol, mesh=mesh, dt=wheel_dt, snapshot_times=snapshots,
-                        integrator="modal" if integrator is None else integrator))
+        sol = sol.with_wheel(lumped_wheel(sol))
+    elif spec.wheel == "field" and COUPLINGS[spec.coupling].after:
+        sol = sol.with_wheel(load(COUPLINGS[spec.coupling].after)(sol, spec))
     return sol
 
 
-def _mechanics(scene: Scene, method: str, options: dict) -> Solution:
-    """The registered runner of ``method`` (:mod:`.base`) on ``scene``; a user friction
-    law's bad μ becomes one line naming the law, the value and where."""
-    from ..physics import FrictionLawError
+def _options_doc() -> str:
+    from brake_mol.solvers.options import OPTIONS
+    from brake_mol.solvers.registry import FRICTIONS, options_of
+
+    lines = []
+    for m, info in METHODS.items():
+        own = options_of(m, "regularised")
+        lines.append(f"        {m}: " + ", ".join(own))
+        for f, fi in FRICTIONS.items():
+            if info.systems and f in dict(info.systems) and fi.groups:
+                extra = [n for n in options_of(m, f) if n not in own]
+                lines.append(f"        {m} with friction={f!r} also: " + ", ".join(extra))
+    lines.append("        every method, with a wheel model: " + ", ".join(
+        n for n, o in OPTIONS.items() if o.group == "wheel"))
+    lines.append("")
+    for n, o in OPTIONS.items():
+        d = "" if o.default is None else f" (default {o.default!r})"
+        lines.append(f"        ``{n}``: {o.meaning}{d}")
+    return "\n".join(lines)
+
+
+simulate.__doc__ = simulate.__doc__.replace("{OPTIONS_DOC}", _options_doc())
+
+
+def _mechanics(scene: Scene, spec) -> Solution:
+    """The registered runner of the spec's method on ``scene``; a user friction law's bad μ
+    becomes one line naming the law, the value and where."""
+    from brake_mol.physics.friction import FrictionLawError
 
     try:
-        return runner(method, scene)(scene, **options)
+        return runner(spec.method)(scene, spec)
     except FrictionLawError as exc:
-        from ..physics import MU_MAX
+        from brake_mol.physics.friction import MU_MAX
 
         mu, s_abs, theta = exc.args
         raise SceneError(f"friction_law {scene.friction_law.name!r} returned mu = {mu!r} at "
@@ -168,7 +152,8 @@ def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
                          "(omega_prescribed = None)")
     scene = stop_time_scene(scene, method)
     options.setdefault("fields", False)
-    options["wheel"] = False
+    if scene.wheel_model != "none":
+        options["wheel"] = False
     if not method_info(method).adaptive:
         options.setdefault("save_every", 1_000_000_000)
     else:

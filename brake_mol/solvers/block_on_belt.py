@@ -1,5 +1,6 @@
 """A one-degree-of-freedom stick–slip oscillator with a closed-form limit cycle, the check of
-the exact inclusion's generic phase driver :func:`.switching.run_phases`.
+the exact inclusion's event handler :class:`.switching.StickSlip` in the one driver
+(:func:`.driver.integrate`).
 
 It is also the smallest picture of the pin-on-disc drive (``omega_prescribed``): a block held
 on a belt of given speed, as the beam's tip on a wheel driven at a prescribed ω.
@@ -10,13 +11,14 @@ import math
 
 import numpy as np
 
-from .switching import STICK
+from brake_mol.solvers.switching import STICK
 
 __all__ = ["BlockOnBelt"]
 
 
 class BlockOnBelt:
-    """A one-degree-of-freedom stick–slip oscillator, to validate :func:`run_phases`.
+    """A one-degree-of-freedom stick–slip oscillator, to validate the exact inclusion's
+    handler (:class:`~brake_mol.solvers.switching.StickSlip`).
 
     A block of mass m on a spring k rides on a belt of speed v_b under normal force N with
     static and kinetic friction coefficients μ_s > μ_k:  m x'' + k x = μ_k N sgn(v_b − x')
@@ -30,6 +32,13 @@ class BlockOnBelt:
 
     def set_mode(self, mode, sign):
         self.mode, self.sign = mode, sign
+
+    def initial_state(self):
+        """x = 0 riding with the belt."""
+        return np.array([0.0, self.vb]), None
+
+    def restart(self, solver, t, y, yp):
+        solver.init_step(t, y, yp)
 
     def slip_rate(self, t, y):
         return self.vb - y[1]
@@ -62,7 +71,7 @@ class BlockOnBelt:
     def observe(self, t, y):
         return np.array([t, y[0], y[1]])
 
-    def fields(self, y):
+    def fields(self, t, y):
         return y, y
 
     def make_solver(self, rtol=1e-10):

@@ -8,7 +8,7 @@ K_b Φ = M_b Φ Λ (ΦᵀM_bΦ = I) and K_t Ψ = M_t Ψ K (ΨᵀM_tΨ = I), u = 
     J ω' = −h F,   ξ' = k_we p |s|_ε,   E_f' = P_f,   E_v' = d c² bᵀΛb
 
 (with a prescribed speed ω_p(t) the ω slot carries the drive's work instead, W' = h F ω_p,
-:mod:`brake_mol.contact`)
+:mod:`brake_mol.physics.contact`)
 
 with φ = Φᵀe_tip, ψ = Ψᵀe_0, v_0 = φ·b, θ_0 = ψ·c, ∫θ = (Ψᵀw)·c. The modes decouple except
 through the friction force, so the Jacobian is block diagonal (2×2 per beam mode, 1×1 per
@@ -25,14 +25,19 @@ import numpy as np
 import scipy.linalg as sl
 from sksundae.cvode import CVODE, CVODEPrecond
 
-from ..contact import (DRIVE_FREE, drive_points, friction_state, kernel_parameters, wheel_rate,
+from brake_mol.physics.heat import beam_heat
+from brake_mol.physics.contact import (DRIVE_FREE, drive_points, friction_state, kernel_parameters, wheel_rate,
                        wheel_speed)
-from ..fem import BeamFEM, HeatFEM
-from ..physics import friction_parameters, kernel_for, reference_scales
-from .base import AttemptCounter
-from .cvode_precond import EF, EV, OMEGA, XI, modal_friction, precond_setup, precond_solve
-from .options import solver_rtol
-from .residual import atol_vector
+from brake_mol.fem import BeamFEM, HeatFEM
+from brake_mol.physics.friction import friction_parameters, kernel_for, reference_scales
+from brake_mol.solvers.registry import AttemptCounter
+from brake_mol.solvers.cvode_precond import EF, EV, OMEGA, XI, modal_friction, precond_setup, precond_solve
+from brake_mol.solvers.observe import record_contact
+from brake_mol.solvers.options import solver_rtol
+from brake_mol.fem.heat import clamp_row, set_device_temperature
+from brake_mol.physics.contact import device_points, device_varies
+from brake_mol.solvers.residual import atol_vector
+from brake_mol.solution.schema import N_COLUMNS, Col
 
 
 
@@ -47,8 +52,9 @@ def modal_bases(n_elements: int):
 
 @nb.njit(cache=True)
 def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, drive_t,
-              drive_w):
-    """y' = f(y) in the modal coordinates."""
+              drive_w, psi_clamp):
+    """y' = f(y) in the modal coordinates (the clamp's lifted θ_dev through the last free
+    node's mode values ``psi_clamp``)."""
     c2 = params[0].c2
     dc2 = params[0].d * c2
     ia, ib, ic = 4, 4 + m, 4 + 2 * m
@@ -66,9 +72,10 @@ def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, d
         ev += lam_b[k] * b * b
     yp[EV] = dc2 * ev
     kB = params[0].k_beam
-    g = params[0].gamma * Pf
+    g = beam_heat(params[0].gamma, Pf)
+    clamp = clamp_row(params)
     for j in range(nt):
-        yp[ic + j] = -kB * kap[j] * y[ic + j] + g * psi[j]
+        yp[ic + j] = -kB * kap[j] * y[ic + j] + g * psi[j] - clamp * psi_clamp[j]
 
 
 class CVODESystem(AttemptCounter):
@@ -82,9 +89,11 @@ class CVODESystem(AttemptCounter):
         self.m, self.nt = self.lam_b.size, self.kap.size
         self.phi = np.ascontiguousarray(self.Phi[0, :])
         self.psi = np.ascontiguousarray(self.Psi[0, :])
+        self.psi_clamp = np.ascontiguousarray(self.Psi[-1, :])
         self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM(n).integral_weights)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
+        self.device, self.device_varies = device_points(scene), device_varies(scene)
         self.prescribed = bool(self.params[0]["drive"] != DRIVE_FREE)
         self.lam = friction_parameters(scene)
         self.size = 4 + 2 * self.m + self.nt
@@ -101,20 +110,27 @@ class CVODESystem(AttemptCounter):
         return self.scene.p_star_value(t)
 
     # ---------------------------------------------------------------- callbacks
+    def device_at(self, t: float) -> None:
+        """θ_dev and θ_dev' at ``t`` into the kernels' record (only when θ_dev varies)."""
+        if self.device_varies:
+            set_device_temperature(self.params, self.device, t)
+
     def _rhs(self, t, y, yp):
         self.n_rhs += 1
         self.count(t)
+        self.device_at(t)
         self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
                         self.kap, self.psi, self.what, self.m, self.nt, self.drive_t,
-                        self.drive_w)
+                        self.drive_w, self.psi_clamp)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """y' = f(t, y) of the modal explicit form (for explicit integrators outside
         SUNDIALS, e.g. scipy's ``solve_ivp``)."""
         yp = np.empty_like(y)
+        self.device_at(t)
         self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
                         self.kap, self.psi, self.what, self.m, self.nt, self.drive_t,
-                        self.drive_w)
+                        self.drive_w, self.psi_clamp)
         return yp
 
     def omega(self, t: float, y: np.ndarray) -> float:
@@ -183,14 +199,20 @@ class CVODESystem(AttemptCounter):
         m = self.m
         a, b, c = y[4:4 + m], y[4 + m:4 + 2 * m], y[4 + 2 * m:]
         s = self.scene
-        v0, th0, q0 = self.phi @ b, self.psi @ c, self.what @ c
+        self.device_at(t)
+        v0, th0 = self.phi @ b, self.psi @ c
+        q0 = self.what @ c + float(self.params[0]["clamp_weight"] * self.params[0]["theta_dev"])
         omega = self.omega(t, y)
         slip = s.h * omega - v0
         F, dF, Pf, dP, r, dr, p = self.friction(slip, th0, q0, y[XI], self.pstar(t),
                                                 self.params, self.lam)
-        out = np.array([t, omega, self.phi @ a, th0, y[XI], p, Pf, slip, 0.5 * b @ b,
-                        0.5 * s.c2 * (self.lam_b * a) @ a, y[EV], y[EF], F,
-                        y[OMEGA] if self.prescribed else 0.0])
+        out = np.zeros(N_COLUMNS)
+        out[Col.T], out[Col.OMEGA], out[Col.TIP_DISPLACEMENT] = t, omega, self.phi @ a
+        out[Col.TIP_TEMPERATURE], out[Col.WEAR] = th0, y[XI]
+        record_contact(out, s.gamma, p, Pf, slip, F)
+        out[Col.KINETIC], out[Col.STRAIN] = 0.5 * b @ b, 0.5 * s.c2 * (self.lam_b * a) @ a
+        out[Col.VISCOUS_WORK], out[Col.FRICTION_WORK] = y[EV], y[EF]
+        out[Col.DRIVE_WORK] = y[OMEGA] if self.prescribed else 0.0
         return out
 
     @staticmethod
@@ -203,12 +225,14 @@ class CVODESystem(AttemptCounter):
         return (f"cvode: computing the beam's {2 * n} modes and the rod's {n + 1} (dense "
                 f"eigenproblems, O(n^3)) before the first step")
 
-    def fields(self, y):
+    def fields(self, t, y):
+        """(u, θ) at the beam nodes, the clamp's θ(1) = θ_dev(t) included."""
         m = self.m
         u = np.zeros(self.scene.n_elements + 1)
         th = np.zeros(self.scene.n_elements + 1)
         u[:-1] = self.Phi[0::2, :] @ y[4:4 + m]
         th[:-1] = self.Psi @ y[4 + 2 * m:]
+        th[-1] = float(self.scene.theta_dev_at(t))
         return u, th
 
     def stats(self, solver):

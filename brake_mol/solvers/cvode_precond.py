@@ -15,8 +15,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..contact import DRIVE_FREE, friction_state
-from ..physics import calls_mu_law
+from brake_mol.fem.heat import clamp_integral
+from brake_mol.physics.contact import DRIVE_FREE, friction_state
+from brake_mol.physics.friction import calls_mu_law
 
 #: Head of the modal state (ω or the drive's work, ξ, E_f, E_v), then a, b, c (:mod:`.cvode`).
 OMEGA, XI, EF, EV = 0, 1, 2, 3
@@ -35,6 +36,7 @@ def modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt):
     for j in range(nt):
         th0 += psi[j] * y[ic + j]
         q0 += what[j] * y[ic + j]
+    q0 += clamp_integral(params)
     return friction_state(params[0].h * omega - v0, th0, q0, y[XI], pstar, params, lam)
 
 

@@ -11,15 +11,16 @@ import numba as nb
 import numpy as np
 from sksundae.ida import IDA
 
-from ..fem.banded import sym_band_matvec
-from ..fem.beam import bending_energy
-from ..contact import DRIVE_FREE, friction_state, wheel_speed
-from ..physics import kernel_for
-from ..solution import N_OBSERVATIONS
-from .base import AttemptCounter
-from .layout import EF, EV, OMEGA, XI
-from .options import solver_rtol
-from .residual import ResidualSystem
+from brake_mol.fem.banded import sym_band_matvec
+from brake_mol.fem.beam import bending_energy
+from brake_mol.physics.contact import DRIVE_FREE, friction_state, wheel_speed
+from brake_mol.physics.friction import kernel_for
+from brake_mol.solution.schema import N_COLUMNS, Col
+from brake_mol.solvers.registry import AttemptCounter
+from brake_mol.solvers.layout import EF, EV, OMEGA, XI
+from brake_mol.solvers.observe import record_contact
+from brake_mol.solvers.options import solver_rtol
+from brake_mol.solvers.residual import ResidualSystem
 
 
 @nb.njit(cache=True)
@@ -31,9 +32,8 @@ def _scatter_dense(data, rows, cols, JJ):
 @nb.njit(cache=True)
 def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work,
                   drive_t, drive_w):
-    """The observation columns (:data:`brake_mol.solution.OBSERVATIONS`) of one state into
-    out: t, ω, u(0), θ(0), ξ, p, P_f, s, ½vᵀM_b v, ½c²uᵀK_b u, viscous work, frictional
-    work, friction force F, the drive's work."""
+    """The observation row (:data:`brake_mol.solution.schema.COLUMNS`) of one state into
+    out (the energy quadratures only when the state carries them)."""
     h = params[0].h
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
     s = h * omega - y[iv[0]]
@@ -49,21 +49,18 @@ def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out
     for i in range(nbd):
         kin += v[i] * work[i]
     strain = bending_energy(u, nbd // 2)
-    out[0] = t
-    out[1] = omega
-    out[2] = y[iu[0]]
-    out[3] = y[ith[0]]
-    out[4] = y[XI]
-    out[5] = p
-    out[6] = Pf
-    out[7] = s
-    out[8] = 0.5 * kin
-    out[9] = 0.5 * params[0].c2 * strain
+    out[Col.T] = t
+    out[Col.OMEGA] = omega
+    out[Col.TIP_DISPLACEMENT] = y[iu[0]]
+    out[Col.TIP_TEMPERATURE] = y[ith[0]]
+    out[Col.WEAR] = y[XI]
+    record_contact(out, params[0].gamma, p, Pf, s, F)
+    out[Col.KINETIC] = 0.5 * kin
+    out[Col.STRAIN] = 0.5 * params[0].c2 * strain
     if energy:
-        out[10] = y[EV]
-        out[11] = y[EF]
-    out[12] = F
-    out[13] = y[OMEGA] if params[0].drive != DRIVE_FREE else 0.0
+        out[Col.VISCOUS_WORK] = y[EV]
+        out[Col.FRICTION_WORK] = y[EF]
+    out[Col.DRIVE_WORK] = y[OMEGA] if params[0].drive != DRIVE_FREE else 0.0
 
 
 class IDASystem(ResidualSystem, AttemptCounter):
@@ -92,12 +89,14 @@ class IDASystem(ResidualSystem, AttemptCounter):
                 self.drive_t, self.drive_w)
         const = isinstance(self.scene.p_star, float)
         pstar = self.pstar
-
         count = self.count
+        device_at = self.device_at if self.device_varies else None
 
         def resfn(t, y, yp, res):
             self.n_res += 1
             count(t)
+            if device_at is not None:
+                device_at(t)
             kernel(t, y, yp, res, self.scene.p_star if const else pstar(t), self.params, *args)
 
         return resfn
@@ -143,7 +142,7 @@ class IDASystem(ResidualSystem, AttemptCounter):
 
     # ---------------------------------------------------------------- Krylov path
     def _setup_krylov(self) -> None:
-        from .precond import csc_matvec, newton_setup, newton_solve
+        from brake_mol.solvers.precond import csc_matvec, newton_setup, newton_solve
 
         nbd, nt = self.iv.size, self.ith.size
         self._Ab = np.zeros_like(self.Mb)
@@ -203,12 +202,16 @@ class IDASystem(ResidualSystem, AttemptCounter):
 
     def start(self, solver):
         y0, yp0 = self.initial_state()
-        solver.init_step(0.0, y0, yp0)
+        self.restart(solver, 0.0, y0, yp0)
         return y0
+
+    def restart(self, solver, t: float, y: np.ndarray, yp: np.ndarray) -> None:
+        """(Re-)initialise ``solver`` at (t, y, y') (a friction mode switch restarts there)."""
+        solver.init_step(t, y, yp)
 
     # ---------------------------------------------------------------- outputs
     def observe(self, t, y):
-        out = np.zeros(N_OBSERVATIONS)
+        out = np.zeros(N_COLUMNS)
         self.observe_kernel(t, y, self.pstar(t), self.params, self.lam, self.Mb, self.Kb,
                             self.iu, self.iv, self.ith, self.iq, self.layout.energy, out,
                             self._work, self.drive_t, self.drive_w)
@@ -218,11 +221,14 @@ class IDASystem(ResidualSystem, AttemptCounter):
         """What the driver keeps of a state for the beam fields (all of it here)."""
         return y
 
-    def fields(self, y):
+    def fields(self, t, y):
+        """(u, θ) at the beam nodes, the clamp's θ(1) = θ_dev(t) included."""
         u = np.zeros(self.scene.n_elements + 1)
         th = np.zeros(self.scene.n_elements + 1)
         u[:-1] = y[self.iu[0::2]]
         th[:-1] = y[self.ith]
+        th[-1] = float(self.scene.theta_dev_at(t)) if self.device_varies else \
+            float(self.params[0]["theta_dev"])
         return u, th
 
     def stats(self, solver):

@@ -43,13 +43,14 @@ import time
 import numba as nb
 import numpy as np
 
-from ..errors import SceneError
-from ..physics import calls_mu_law, kernel_for
-from ..wheel.block import ModalWheelBlock, NodalWheelBlock
-from .ida import IDASystem
-from .layout import OMEGA, XI
-from .options import solver_rtol
-from ..contact import friction_state
+from brake_mol.physics.heat import wheel_heat
+from brake_mol.errors import SceneError
+from brake_mol.physics.friction import calls_mu_law, kernel_for
+from brake_mol.wheel.block import ModalWheelBlock, NodalWheelBlock
+from brake_mol.solvers.ida import IDASystem
+from brake_mol.solvers.layout import OMEGA, XI
+from brake_mol.solvers.options import solver_rtol
+from brake_mol.physics.contact import friction_state
 
 
 @nb.njit(cache=True)
@@ -58,10 +59,10 @@ def wheel_source(y, pstar, params, lam, iu, iv, ith, iq, dP):
     """(1 − γ) P_f, u(0) and ∂((1 − γ) P_f)/∂(s, θ_0, q_0, ξ) into dP."""
     s = params[0].h * y[OMEGA] - y[iv[0]]
     F, dF, Pf, dPf, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
-    g = 1.0 - params[0].gamma
+    gamma = params[0].gamma
     for k in range(4):
-        dP[k] = g * dPf[k]
-    return g * Pf, y[iu[0]]
+        dP[k] = wheel_heat(gamma, dPf[k])
+    return wheel_heat(gamma, Pf), y[iu[0]]
 
 
 @nb.njit(cache=True)
@@ -88,13 +89,10 @@ class MonolithicSystem:
 
     block = NodalWheelBlock
 
-    def __init__(self, scene, energy: bool = True, mesh=None,
-                 snapshot_times="auto") -> None:
-        if scene.friction == "switching":
-            raise SceneError("wheel_coupling = 'monolithic' runs with friction = 'regularised' "
-                             f"only, not {scene.friction!r} (use the staggered coupling)")
+    def __init__(self, scene, energy: bool = True, mesh=None, snapshot_times="auto",
+                 mechanics=IDASystem) -> None:
         self.scene = scene
-        self.mechanics = mech = IDASystem(scene, energy=energy)
+        self.mechanics = mech = mechanics(scene, energy=energy)
         self.wheel = wheel = self.block(scene, mesh=mesh, snapshot_times=snapshot_times)
         self.nm = mech.layout.size
         self.size = self.nm + wheel.size
@@ -239,9 +237,27 @@ class MonolithicSystem:
 
     def start(self, solver):
         y0, yp0 = self.initial_state()
-        solver.init_step(0.0, y0, yp0)
-        self.wheel.start(y0[self.nm:])
+        self.restart(solver, 0.0, y0, yp0)
         return y0
+
+    def restart(self, solver, t: float, y: np.ndarray, yp: np.ndarray) -> None:
+        """(Re-)initialise ``solver`` at (t, Y, Y'); at t = 0 the wheel's heat is counted from
+        Y_w."""
+        solver.init_step(t, y, yp)
+        if t == 0.0:
+            self.wheel.start(y[self.nm:])
+
+    def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Y' with F(t, Y, Y') = 0: the mechanics' consistent y' for its current friction
+        mode, Θ' = ω, and the wheel's rates from its rows at θ_w' = 0."""
+        nm = self.nm
+        yp = np.zeros(self.size)
+        yp[:nm] = self.mechanics.consistent_yp(t, y[:nm])
+        yp[nm] = self.omega(t, y)
+        res = np.zeros(self.size)
+        self._resfn(t, y, yp, res)
+        self.wheel.consistent_rates(res[nm:], yp[nm:])
+        return yp
 
     # ---------------------------------------------------------------- outputs
     def omega(self, t: float, y: np.ndarray) -> float:
@@ -261,8 +277,8 @@ class MonolithicSystem:
         """What the driver keeps of a state for the beam fields (not the wheel's 10⁵)."""
         return np.array(y[:self.nm])
 
-    def fields(self, y):
-        return self.mechanics.fields(y[:self.nm])
+    def fields(self, t, y):
+        return self.mechanics.fields(t, y[:self.nm])
 
     def wheel_result(self):
         return self.wheel.result(norm_factor=self.norm_factor,
@@ -282,3 +298,18 @@ class ModalMonolithicSystem(MonolithicSystem):
     transform)."""
 
     block = ModalWheelBlock
+
+
+def monolithic_system(scene, energy: bool = True, mechanics=IDASystem, mesh=None,
+                      resolution=None, basis: str = "modal", snapshots="auto"):
+    """The monolithic coupling's system (the registry's ``system``): the mechanics (IDA's
+    residual system, or the exact inclusion's mode-switching one) and the wheel field in one
+    IDA state, in the wheel's eigenmodes (``basis="modal"``) or as nodal values; the mesh
+    given, or of ``resolution`` elements per patch radius over the outer face (the path is
+    unknown before the run)."""
+    if resolution is not None:
+        from brake_mol.wheel import WheelMesh
+
+        mesh = WheelMesh.for_scene(scene, resolution, track=(scene.h, scene.R))
+    cls = ModalMonolithicSystem if basis == "modal" else MonolithicSystem
+    return cls(scene, energy=energy, mesh=mesh, snapshot_times=snapshots, mechanics=mechanics)

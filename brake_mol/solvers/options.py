@@ -1,40 +1,65 @@
-"""The options of the methods and of :func:`~brake_mol.simulate`, declared once with their
-valid values.
+"""The options of the methods and of :func:`~brake_mol.simulate`, declared once: meaning,
+check, default, group and command-line flag.
+
+The groups: ``adaptive`` (IDA and CVODE), ``switching`` (the exact inclusion adds them),
+``fixed`` (the paper's scheme), ``save`` / ``save-fixed`` (what is saved: the save-at part
+of a :class:`~.spec.RunSpec`), ``wheel`` (the wheel temperature, every method) and ``run``.
+Which method takes which group is the registry's (:func:`.registry.options_of`).
 
 :func:`validate` checks a call's options before any work: an unknown name is refused with a
-close-match suggestion and the list of the method's options (from the registry,
-:mod:`.base`), a bad value with one line naming the option, the value and the valid range
-or choices. The runners' keyword defaults are the defaults (:func:`defaults` reads them).
+close-match suggestion and the list of the method's options, a bad value with one line naming
+the option, the value and the valid range or choices. :func:`.spec.make_spec` fills the
+defaults; the CLI's flags (:func:`brake_mol.cli.parser.build_parser`) and the docstring of
+:func:`~brake_mol.simulate` are made from these declarations.
 """
 from __future__ import annotations
 
 import difflib
-import inspect
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import SceneError
+from brake_mol.errors import SceneError
 
-__all__ = ["OptionSpec", "OPTIONS", "validate", "check_value", "check_all", "defaults"]
+__all__ = ["Option", "OptionSpec", "OPTIONS", "WHEEL_OPTIONS", "validate", "check_value",
+           "options_doc"]
 
 
 @dataclass(frozen=True)
-class OptionSpec:
-    """One option: what it is and what values it takes.
+class Option:
+    """One option: what it is, what values it takes, its default and where it is given.
 
     Attributes
     ----------
     name, meaning : str
     check : callable
         ``check(value, scene) -> value`` (normalised) or raises :class:`SceneError`.
+    default : Any
+        Its value when not given (None: none, or chosen by the method: ``save_every``,
+        ``wheel_integrator``).
+    group : str
+        ``adaptive``, ``switching``, ``fixed``, ``save``, ``save-fixed``, ``wheel``, ``run``.
+    flag : str
+        Its command-line flag ("" if none), with ``flag_type`` (a parser of the text) and
+        ``choices``.
+    commands : tuple of str
+        The CLI commands that have the flag.
     """
 
     name: str
     meaning: str
     check: Callable[[Any, Any], Any]
+    default: Any = None
+    group: str = "run"
+    flag: str = ""
+    flag_type: Callable[[str], Any] | None = None
+    choices: tuple[str, ...] = ()
+    commands: tuple[str, ...] = ("run", "stop-time", "sweep", "identify")
+
+
+OptionSpec = Option  # the name of earlier versions
 
 
 #: Environment variable: a factor on the rtol every adaptive run hands to SUNDIALS.
@@ -194,79 +219,102 @@ def _snapshots(value, scene):
 def _wheel_mesh(value, scene):
     if value is None:
         return None
-    from ..wheel import WheelMesh
+    from brake_mol.wheel import WheelMesh
 
     if not isinstance(value, WheelMesh):
         _fail("wheel_mesh", value, "must be a brake_mol.wheel.WheelMesh")
     return value
 
 
+_FIELD = ("run",)
 _SPECS = [
-    OptionSpec("rtol", "relative tolerance of the adaptive methods (above 1e-4 the stick-slip is "
-               "under-resolved: measured energy balance off by 0.02-8 at rtol 3e-4-1e-3, "
-               "T* 17 % off at 1e-2)", _real("rtol", 1e-13, 1e-4)),
-    OptionSpec("atol", "absolute tolerance of every unknown (None: rtol x its typical size)",
-               _atol),
-    OptionSpec("t_eval", "output times (interpolated; default every step)", _t_eval),
-    OptionSpec("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields")),
-    OptionSpec("energy", "carry the work quadratures of the energy balance",
-               _flag("energy")),
-    OptionSpec("linsolver", "IDA's linear solver", _choice("linsolver",
-                                                           ("auto", "band", "sparse", "gmres"))),
-    OptionSpec("max_steps", "internal steps allowed", _integer("max_steps", 1)),
-    OptionSpec("max_step", "largest step (0: unbounded)", _max_step),
-    OptionSpec("first_step", "first step (0: automatic)", _real("first_step", 0.0)),
-    OptionSpec("max_order", "highest BDF order", _integer("max_order", 1, 5)),
-    OptionSpec("n_field_times", "field snapshots when saving every step",
-               _integer("n_field_times", 2)),
-    OptionSpec("progress", "report t, omega and steps on stderr", _progress),
-    OptionSpec("system_factory", "a replacement system (the monolithic coupling)",
-               _callable("system_factory")),
-    OptionSpec("max_switches", "stick/slip switches allowed", _integer("max_switches", 1)),
-    OptionSpec("zeno_window", "Zeno guard: a switch this soon after the last one counts",
-               _real("zeno_window", 0.0, lo_open=True)),
-    OptionSpec("zeno_count", "Zeno guard: this many counted switches raise",
-               _integer("zeno_count", 1)),
-    OptionSpec("dt", "time step of the paper's scheme", _dt),
-    OptionSpec("slip_sign", "the paper scheme's friction direction",
-               _choice("slip_sign", ("kept", "paper"))),
-    OptionSpec("integral", "the paper scheme's integral of theta",
-               _choice("integral", ("exact", "right"))),
-    OptionSpec("save_every", "the paper scheme saves every this many steps",
-               lambda v, s: None if v is None else _integer("save_every", 1)(v, s)),
-    OptionSpec("allow_unstable", "run the paper scheme at a step above its stability limit",
-               _flag("allow_unstable")),
-    OptionSpec("wheel", "compute the wheel temperature of scene.wheel_model", _flag("wheel")),
-    OptionSpec("wheel_coupling", "the wheel field's coupling",
-               _choice("wheel_coupling", ("staggered", "monolithic"))),
-    OptionSpec("wheel_mesh", "the wheel field's mesh", _wheel_mesh),
-    OptionSpec("wheel_resolution", "elements per patch radius over the swept band",
-               lambda v, s: None if v is None else _real("wheel_resolution", 0.0,
-                                                         lo_open=True)(v, s)),
-    OptionSpec("wheel_dt", "the staggered field's output/time step",
-               lambda v, s: None if v is None else _real("wheel_dt", 0.0, lo_open=True)(v, s)),
-    OptionSpec("wheel_integrator", "the staggered field's integrator",
-               lambda v, s: None if v is None else _choice("wheel_integrator",
-                                                           ("modal", "bdf2"))(v, s)),
-    OptionSpec("wheel_basis", "the monolithic field's basis",
-               _choice("wheel_basis", ("modal", "nodal"))),
-    OptionSpec("wheel_snapshots", "times of the face snapshots ('auto': four)", _snapshots),
+    Option("rtol", "relative tolerance of the adaptive methods (above 1e-4 the stick-slip is "
+           "under-resolved: measured energy balance off by 0.02-8 at rtol 3e-4-1e-3, T* 17 % "
+           "off at 1e-2)", _real("rtol", 1e-13, 1e-4), 1e-6, "adaptive", "--rtol", float),
+    Option("atol", "absolute tolerance of every unknown (None: rtol x its typical size)",
+           _atol, None, "adaptive", "--atol", float),
+    Option("linsolver", "IDA's linear solver (auto: band, or GMRES with the wheel in the "
+           "state)", _choice("linsolver", ("auto", "band", "sparse", "gmres")), "auto",
+           "adaptive"),
+    Option("max_steps", "internal steps allowed", _integer("max_steps", 1), 2_000_000,
+           "adaptive"),
+    Option("max_step", "largest step (0: unbounded)", _max_step, 0.0, "adaptive"),
+    Option("first_step", "first step (0: automatic)", _real("first_step", 0.0), 0.0,
+           "adaptive"),
+    Option("max_order", "highest BDF order", _integer("max_order", 1, 5), 5, "adaptive"),
+    Option("t_eval", "output times (interpolated; default every step)", _t_eval, None,
+           "save"),
+    Option("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True,
+           "save"),
+    Option("energy", "carry the work quadratures of the energy balance", _flag("energy"),
+           True, "save"),
+    Option("n_field_times", "field snapshots when saving every step",
+           _integer("n_field_times", 2), 501, "save"),
+    Option("max_switches", "stick/slip switches allowed", _integer("max_switches", 1),
+           1_000_000, "switching"),
+    Option("zeno_window", "Zeno guard: a switch this soon after the last one counts",
+           _real("zeno_window", 0.0, lo_open=True), 1e-9, "switching"),
+    Option("zeno_count", "Zeno guard: this many counted switches raise",
+           _integer("zeno_count", 1), 50, "switching"),
+    Option("dt", "time step of the paper's scheme", _dt, 1e-3, "fixed", "--dt", float),
+    Option("slip_sign", "the paper scheme's friction direction: sgn(s) kept, or +1 (the "
+           "paper's)", _choice("slip_sign", ("kept", "paper")), "kept", "fixed",
+           "--slip-sign", str, ("kept", "paper")),
+    Option("integral", "the paper scheme's integral of theta",
+           _choice("integral", ("exact", "right")), "exact", "fixed"),
+    Option("allow_unstable", "run the paper scheme at a step above its stability limit",
+           _flag("allow_unstable"), False, "fixed"),
+    Option("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True,
+           "save-fixed"),
+    Option("save_every", "the paper scheme saves every this many steps (None: about 1000 "
+           "rows)", lambda v, s: None if v is None else _integer("save_every", 1)(v, s),
+           None, "save-fixed"),
+    Option("progress", "report t, omega and steps on stderr", _progress, None, "run"),
+    Option("wheel", "compute the wheel temperature of scene.wheel_model", _flag("wheel"),
+           True, "wheel"),
+    Option("wheel_coupling", "wheel_model=field: the field after the mechanics (staggered) "
+           "or in IDA's state (monolithic)",
+           _choice("wheel_coupling", ("staggered", "monolithic")), "staggered", "wheel",
+           "--wheel-coupling", str, ("staggered", "monolithic"), _FIELD),
+    Option("wheel_mesh", "wheel_model=field: the field's mesh (a WheelMesh)", _wheel_mesh,
+           None, "wheel"),
+    Option("wheel_resolution", "wheel_model=field: elements per patch radius over the band "
+           "the patch sweeps (default 2.5)",
+           lambda v, s: None if v is None else _real("wheel_resolution", 0.0,
+                                                     lo_open=True)(v, s),
+           None, "wheel", "--wheel-resolution", float, (), _FIELD),
+    Option("wheel_dt", "wheel_model=field, staggered: output step (modal) or time step (BDF2)",
+           lambda v, s: None if v is None else _real("wheel_dt", 0.0, lo_open=True)(v, s),
+           None, "wheel", "--wheel-dt", float, (), _FIELD),
+    Option("wheel_integrator", "wheel_model=field, staggered: exact in the eigenmodes "
+           "(modal, default) or BDF2",
+           lambda v, s: None if v is None else _choice("wheel_integrator",
+                                                       ("modal", "bdf2"))(v, s),
+           None, "wheel", "--wheel-integrator", str, ("modal", "bdf2"), _FIELD),
+    Option("wheel_basis", "wheel_model=field, monolithic: the field in the wheel's "
+           "eigenmodes or as nodal values", _choice("wheel_basis", ("modal", "nodal")),
+           "modal", "wheel"),
+    Option("wheel_snapshots", "wheel_model=field: times of the contact-face snapshots "
+           "('auto': four, end included)", _snapshots, "auto", "wheel", "--wheel-times",
+           None, (), _FIELD),
 ]
-#: Every option, by name.
-OPTIONS: dict[str, OptionSpec] = {s.name: s for s in _SPECS}
+#: Every option, by name (an option of two groups, ``fields``, by the first declared).
+OPTIONS: dict[str, Option] = {}
+for _o in _SPECS:
+    OPTIONS.setdefault(_o.name, _o)
+del _o
+#: Per group, its options (``fields`` is in ``save`` and ``save-fixed``).
+GROUPS: dict[str, tuple[str, ...]] = {}
+for _o in _SPECS:
+    GROUPS[_o.group] = GROUPS.get(_o.group, ()) + (_o.name,)
+del _o
 #: The options of :func:`~brake_mol.simulate` itself, for every method (the wheel).
-WHEEL_OPTIONS = ("wheel", "wheel_coupling", "wheel_mesh", "wheel_resolution", "wheel_dt",
-                 "wheel_integrator", "wheel_basis", "wheel_snapshots")
+WHEEL_OPTIONS = GROUPS["wheel"]
 
 
 def check_value(name: str, value: Any, scene) -> Any:
     """One option's value, checked (and normalised)."""
     return OPTIONS[name].check(value, scene)
-
-
-def check_all(scene, **values: Any) -> dict:
-    """Every given option's value checked and normalised (a runner's own arguments)."""
-    return {k: check_value(k, v, scene) for k, v in values.items()}
 
 
 def validate(valid: tuple[str, ...], what: str, scene, options: dict) -> dict:
@@ -290,7 +338,11 @@ def validate(valid: tuple[str, ...], what: str, scene, options: dict) -> dict:
     return {k: check_value(k, v, scene) for k, v in options.items()}
 
 
-def defaults(fn: Callable) -> dict:
-    """The keyword defaults of a runner (the one place they are stated)."""
-    return {k: p.default for k, p in inspect.signature(fn).parameters.items()
-            if p.default is not inspect.Parameter.empty}
+def options_doc(names: tuple[str, ...]) -> str:
+    """Lines ``name : meaning (default ...)`` of the options ``names``, for a docstring."""
+    out = []
+    for n in names:
+        o = OPTIONS[n]
+        d = "" if o.default is None else f" (default {o.default!r})"
+        out.append(f"    ``{n}``: {o.meaning}{d}")
+    return "\n".join(out)

@@ -25,13 +25,17 @@ from functools import lru_cache
 import numba as nb
 import numpy as np
 
-from ..contact import wheel_step
-from ..errors import InstabilityError, SceneError
-from ..fem import BeamFEM, HeatFEM
-from ..fem.banded import ldl_factor, ldl_solve, sym_band_matvec
-from ..physics import contact_pressure, friction_parameters, hardness, kernel_for, mu_law
-from ..scene import Scene
-from ..solution import N_OBSERVATIONS, Solution
+from brake_mol.physics.contact import device_varies
+from brake_mol.physics.contact import wheel_step
+from brake_mol.errors import FAILURE_CODES, InstabilityError, SceneError
+from brake_mol.fem import BeamFEM, HeatFEM
+from brake_mol.fem.banded import ldl_factor, ldl_solve, sym_band_matvec
+from brake_mol.physics.friction import contact_pressure, friction_parameters, hardness, kernel_for, mu_law
+from brake_mol.scene.scene import Scene
+from brake_mol.physics.heat import beam_heat
+from brake_mol.solution.result import Solution
+from brake_mol.solution.schema import N_COLUMNS, Col
+from brake_mol.solvers.observe import record_contact
 
 SLIP_SIGNS = {"kept": 0, "paper": 1}
 
@@ -68,11 +72,11 @@ def stability_limit(scene: Scene) -> float:
 @nb.njit(cache=True)
 def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alpha,
            delta_w, delta_star, lam, omega0, xi0, stop_omega, sign_mode,
-           save_every, energy_floor, out_s, out_u, out_th, save_fields, prescribed, omega_p):
+           save_every, energy_floor, out_s, out_u, out_th, save_fields, prescribed, omega_p,
+           theta_dev, clamp):
     """Run the scheme; returns (status, n_saved, step reached, stop time).
 
-    out_s[i, :] = the observation columns (:data:`brake_mol.solution.OBSERVATIONS`): t, ω,
-    u(0), θ(0), ξ, p, P_f, s, E_kin, E_strain, W_visc, W_fric, F, W_drive. With
+    out_s[i, :] = the observation row (:data:`brake_mol.solution.schema.COLUMNS`). With
     ``prescribed``, ω_n = omega_p[n] replaces (4.2) and the drive's work
     W_drive += k h F_{n−1} ω_n is summed; there is no stop.
 
@@ -95,7 +99,11 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
     rt = np.zeros(nt)
     omega = omega_p[0] if prescribed else omega0
     xi = xi0
-    thint = 0.0
+    # the clamp at θ_dev (lifted, :mod:`brake_mol.fem.heat`): clamp = (M_t(n−1, n),
+    # k_B K_t(n−1, n), w_n), theta_dev[n] its value at step n (one value: constant)
+    cm, cs, cw = clamp[0], clamp[1], clamp[2]
+    vary = theta_dev.size > 1
+    thint = cw * theta_dev[0]
     p = contact_pressure(pstar[0], alpha, thint, delta_w, xi)
     w_drive = 0.0
     w_visc = 0.0
@@ -110,7 +118,8 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
     mu0 = mu_law(abs(s0), th[0], lam)
     _record(out_s, out_u, out_th, 0, 0.0, omega, u, th, xi, p, mu0 * hardness(p, delta_star) * abs(s0),
             s0, e_kin, e_strain, w_visc, w_fric, save_fields,
-            mu0 * hardness(p, delta_star) * _direction(s0, sign_mode), w_drive)
+            mu0 * hardness(p, delta_star) * _direction(s0, sign_mode), w_drive, gamma,
+            theta_dev[0])
     isave = 1
     n = 0
     for n in range(1, nsteps + 1):
@@ -142,9 +151,12 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
         xi += k * kwe * p * s_abs
         # (4.4)
         sym_band_matvec(Mt, th, rt)
-        rt[0] += k * gamma * muH * s_abs
+        rt[0] += k * beam_heat(gamma, muH * s_abs)
+        th_n = theta_dev[n] if vary else theta_dev[0]
+        th_o = theta_dev[n - 1] if vary else theta_dev[0]
+        rt[nt - 1] -= cm * (th_n - th_o) + k * cs * th_n  # the clamp, implicit Euler
         ldl_solve(Lt, Dt, rt)
-        thint = 0.0
+        thint = cw * th_n
         for i in range(nt):
             th[i] = rt[i]
             thint += wint[i] * rt[i]
@@ -183,7 +195,7 @@ def _march(Lb, Db, Kb, Lt, Dt, Mt, wint, pstar, k, c2, d, h, J, gamma, kwe, alph
             _record(out_s, out_u, out_th, isave, t, omega, u, th, xi, p,
                     mu_n * hardness(p, delta_star) * abs(s_n), s_n, e_kin, e_strain, w_visc,
                     w_fric, save_fields, mu_n * hardness(p, delta_star) *
-                    _direction(s_n, sign_mode), w_drive)
+                    _direction(s_n, sign_mode), w_drive, gamma, th_n)
             isave += 1
         if status != _OK:
             break
@@ -198,33 +210,36 @@ def _direction(s, sign_mode):
     return 1.0
 
 
+def _clamp(scene, heat) -> np.ndarray:
+    """(M_t(n−1, n), k_B K_t(n−1, n), w_n) of the clamp (:mod:`brake_mol.fem.heat`)."""
+    cm, cs, cw = heat.clamp_coefficients
+    return np.array([cm, scene.k_beam * cs, cw])
+
+
 @nb.njit(cache=True)
 def _record(out_s, out_u, out_th, i, t, omega, u, th, xi, p, pf, s, e_kin, e_strain, w_visc,
-            w_fric, save_fields, F, w_drive):
-    out_s[i, 0] = t
-    out_s[i, 1] = omega
-    out_s[i, 2] = u[0]
-    out_s[i, 3] = th[0]
-    out_s[i, 4] = xi
-    out_s[i, 5] = p
-    out_s[i, 6] = pf
-    out_s[i, 7] = s
-    out_s[i, 8] = e_kin
-    out_s[i, 9] = e_strain
-    out_s[i, 10] = w_visc
-    out_s[i, 11] = w_fric
-    out_s[i, 12] = F
-    out_s[i, 13] = w_drive
+            w_fric, save_fields, F, w_drive, gamma, th_clamp):
+    row = out_s[i]
+    row[Col.T] = t
+    row[Col.OMEGA] = omega
+    row[Col.TIP_DISPLACEMENT] = u[0]
+    row[Col.TIP_TEMPERATURE] = th[0]
+    row[Col.WEAR] = xi
+    record_contact(row, gamma, p, pf, s, F)
+    row[Col.KINETIC] = e_kin
+    row[Col.STRAIN] = e_strain
+    row[Col.VISCOUS_WORK] = w_visc
+    row[Col.FRICTION_WORK] = w_fric
+    row[Col.DRIVE_WORK] = w_drive
     if save_fields:
         for j in range(out_u.shape[1] - 1):
             out_u[i, j] = u[2 * j]
         for j in range(out_th.shape[1] - 1):
             out_th[i, j] = th[j]
+        out_th[i, out_th.shape[1] - 1] = th_clamp
 
 
-def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
-                   integral: str = "exact", save_every: int | None = None,
-                   fields: bool = True, progress=None, allow_unstable: bool = False) -> Solution:
+def simulate_paper(scene: Scene, spec) -> Solution:
     """Integrate ``scene`` with the paper's fixed-step scheme (4.1)–(4.7).
 
     Parameters
@@ -232,6 +247,8 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
     scene : Scene
         The problem. ``eps`` and ``regularization`` are not used: the scheme takes the exact
         sgn and |s| (SPEC §6).
+    spec : RunSpec
+        The checked options (:func:`brake_mol.solvers.spec.make_spec`):
     dt : float
         Time step k; adjusted to t_end/N with N = ⌈t_end/dt⌉ so the grid ends at t_end.
     slip_sign : {"kept", "paper"}
@@ -258,12 +275,10 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         When the beam energy or any state grows beyond a physical bound (the scheme is
         stable only for dt < 2d on fine meshes, SPEC §6).
     """
-    from .base import check_capabilities
-    from .options import check_all
-
-    check_capabilities("paper", scene)
-    dt = check_all(scene, dt=dt, slip_sign=slip_sign, integral=integral, save_every=save_every,
-                   fields=fields, allow_unstable=allow_unstable)["dt"]
+    o = spec.solver
+    dt, slip_sign, integral, allow_unstable = (o["dt"], o["slip_sign"], o["integral"],
+                                               o["allow_unstable"])
+    save_every, fields = spec.save.save_every, spec.save.fields
     wall0 = time.perf_counter()
     if scene.t_end / dt > 1e9:
         raise SceneError(f"t_end = {scene.t_end:g} with dt = {dt!r}: {scene.t_end / dt:.3g} "
@@ -290,7 +305,7 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
     march = kernel_for(_march, scene)
     nsave = nsteps // save_every + 3
     nx = scene.n_elements + 1
-    out_s = np.zeros((nsave, N_OBSERVATIONS))
+    out_s = np.zeros((nsave, N_COLUMNS))
     out_u = np.zeros((nsave if fields else 1, nx))
     out_th = np.zeros((nsave if fields else 1, nx))
     prescribed = scene.omega_prescribed is not None
@@ -306,27 +321,34 @@ def simulate_paper(scene: Scene, dt: float = 1e-3, *, slip_sign: str = "kept",
         scene.c2, scene.d, scene.h, scene.J, scene.gamma, scene.k_wear, scene.alpha_eff,
         scene.delta_w_eff, scene.delta_star, lam, scene.omega0, scene.xi0,
         scene.stop_omega, SLIP_SIGNS[slip_sign], int(save_every), energy_floor, out_s, out_u,
-        out_th, fields, prescribed, np.asarray(omega_p, dtype=float))
+        out_th, fields, prescribed, np.asarray(omega_p, dtype=float),
+        scene.theta_dev_at(np.arange(nsteps + 1) * k) if device_varies(scene) else
+        np.array([float(scene.theta_dev)]), _clamp(scene, heat))
     wall = time.perf_counter() - wall0
     S = out_s[:nsaved]
+    failure = None
     if status in (_NONFINITE, _ENERGY):
-        t_fail, om = S[-1, 0], S[-1, 1]
-        e_beam = S[-1, 8] + S[-1, 9]
+        t_fail, om = S[-1, Col.T], S[-1, Col.OMEGA]
+        e_beam = S[-1, Col.KINETIC] + S[-1, Col.STRAIN]
         what = ("a state became non-finite" if status == _NONFINITE else
                 f"beam energy grew to {e_beam:.3g}, more than {GROWTH:g}x the energy put in")
-        raise InstabilityError(
+        failure = (FAILURE_CODES["unstable"], (
             f"paper scheme unstable at t = {t_fail:.6g} (step {nreached}, dt = {k:.3g}, "
-            f"omega = {om:.6g}): {what}, tip u = {S[-1, 2]:.3g}. The scheme needs dt < dt* = "
-            f"{limit:.4g} on this mesh (dt < 2d on fine meshes)" +
+            f"omega = {om:.6g}): {what}, tip u = {S[-1, Col.TIP_DISPLACEMENT]:.3g}. The scheme "
+            f"needs dt < dt* = {limit:.4g} on this mesh (dt < 2d on fine meshes)" +
             ("" if k >= limit else "; it went unstable below dt*, through the friction terms: "
-             "reduce dt"), t=t_fail, omega=om, step=k)
-    return Solution.from_observations(
-        scene, "paper", S, energy=True,
-        fields=(S[:, 0].copy(), out_u[:nsaved].copy(), out_th[:nsaved].copy()) if fields
+             "reduce dt")))
+    sol = Solution.from_observations(
+        scene, "paper", S, energy=True, failure=failure,
+        fields=(S[:, Col.T].copy(), out_u[:nsaved].copy(), out_th[:nsaved].copy()) if fields
         else None,
         stop_time=float(t_stop) if status == _STOPPED else None,
         stats={"steps": int(nreached), "rejected_steps": 0, "function_evals": int(nreached),
                "jacobian_evals": 0, "linear_solves": 2 * int(nreached), "dt": k,
                "factorizations": 2, "setup_time": t_setup, "wall_time": wall,
                "solver_time": wall - t_setup},
-        options={"dt": k, "slip_sign": slip_sign, "integral": integral})
+        options=spec.options())
+    if failure is not None:
+        raise InstabilityError(failure[1], t=float(S[-1, Col.T]), omega=float(S[-1, Col.OMEGA]),
+                               step=k, code=failure[0], partial=sol)
+    return sol

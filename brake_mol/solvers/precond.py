@@ -28,10 +28,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..fem.banded import ldl_factor_into, ldl_solve, sym_band_matvec
-from ..contact import DRIVE_FREE, friction_state
-from ..physics import calls_mu_law
-from .layout import EF, EV, OMEGA, XI
+from brake_mol.fem.banded import ldl_factor_into, ldl_solve, sym_band_matvec
+from brake_mol.physics.contact import DRIVE_FREE, friction_state
+from brake_mol.physics.friction import calls_mu_law
+from brake_mol.solvers.layout import EF, EV, OMEGA, XI
 
 
 @nb.njit(cache=True)

@@ -19,19 +19,23 @@ import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from ..fem import BeamFEM, HeatFEM
-from ..fem.beam import add_bending_force, tip_bending_force
-from ..contact import (DRIVE_FREE, drive_points, drive_rate, friction_state, kernel_parameters,
+from brake_mol.physics.heat import beam_heat
+from brake_mol.fem import BeamFEM, HeatFEM
+from brake_mol.fem.beam import add_bending_force, tip_bending_force
+from brake_mol.fem.heat import clamp_integral, clamp_row, set_device_temperature
+from brake_mol.physics.contact import device_points, device_varies
+from brake_mol.physics.contact import (DRIVE_FREE, drive_points, drive_rate, friction_state, kernel_parameters,
                        wheel_row, wheel_speed)
-from ..physics import reference_scales
-from .layout import EF, EV, OMEGA, XI, StateLayout
+from brake_mol.physics.friction import reference_scales
+from brake_mol.solvers.layout import EF, EV, OMEGA, XI, StateLayout
+from brake_mol.solvers.jacobian import _kv_row, jacobian_data
 
 @nb.njit(cache=True)
 def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, ith, iq, iz,
              head, energy, drive_t, drive_w):
     """Fill ``res`` with F(t, y, y'); Mb, Kb, Mt, Kt in lower band storage (FEM dof order).
 
-    The wheel slot's row is :func:`~brake_mol.contact.wheel_row`; with a prescribed speed
+    The wheel slot's row is :func:`~brake_mol.physics.contact.wheel_row`; with a prescribed speed
     (drive points ``drive_t``, ``drive_w``) in a stick phase, the tip row becomes the
     constraint h ω_p(t) − v_0 = 0 and the tip force it needs, σ = (M_b v' + K_b w)_0, is
     the friction force that drives the wheel slot's work.
@@ -90,10 +94,11 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
     for j in range(nt - 1):
         res[ith[j + 1]] += Mt[1, j] * yp[ith[j]] + kB * Kt[1, j] * y[ith[j]]
         res[ith[j]] += Mt[1, j] * yp[ith[j + 1]] + kB * Kt[1, j] * y[ith[j + 1]]
-    res[ith[0]] -= params[0].gamma * Pf
-    # integral chain
+    res[ith[0]] -= beam_heat(params[0].gamma, Pf)
+    res[ith[nt - 1]] += clamp_row(params)  # the clamp at θ_dev(t)
+    # integral chain (the clamp node's share at its end)
     for j in range(nt):
-        nxt = y[iq[j + 1]] if j + 1 < nt else 0.0
+        nxt = y[iq[j + 1]] if j + 1 < nt else clamp_integral(params)
         res[iq[j]] = y[iq[j]] - nxt - wint[j] * y[ith[j]]
     if energy:
         res[EF] = yp[EF] - Pf
@@ -108,119 +113,11 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
             res[iz[j]] = y[iz[j]] - nxt - dc2 * acc
 
 
-@nb.njit(cache=True)
-def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv, ith, iq, iz,
-                  energy, drive_t, drive_w, pos_tip):
-    """Fill ``data`` (values on the fixed sparsity pattern) with dF/dy + c_j dF/dy'.
-
-    pos_f[r, c]: position of (friction row r, friction column c) with rows
-    (ω, ξ, v_0, θ_0, E_f) and columns (ω, ξ, v_0, θ_0, q_0); pos_z[j, m]: position of
-    (z_j, v dof m of nodes j−1..j+1), −1 where absent; pos_tip: the positions of the tip
-    velocity's row. With a prescribed speed the wheel slot is the drive's work W
-    (W' − h F ω_p): nothing depends on it, so its row keeps c_j and the friction terms,
-    and in stick the stick force's terms are left out (they would only speed up W's own
-    Newton convergence; W has no error control).
-    """
-    for k in range(data.size):
-        data[k] = A[k] + cj * B[k]
-    h = params[0].h
-    prescribed = params[0].drive != DRIVE_FREE
-    if params[0].stick:
-        if prescribed:
-            for k in pos_tip:                      # v_0 row: h ω_p(t) − v_0
-                data[k] = 0.0
-            data[pos_f[2, 2]] = -1.0
-            data[pos_f[0, 0]] = cj                 # W row
-        else:
-            data[pos_f[0, 0]] = h                  # ω row: hω − v_0
-            data[pos_f[0, 2]] = -1.0
-            data[pos_f[2, 2]] += cj * params[0].J / (h * h)
-        _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
-        return
-    omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
-    s = h * omega - y[iv[0]]
-    F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
-    if prescribed:
-        data[pos_f[0, 0]] = cj
-    # derivative of (s, θ0, q0, ξ) w.r.t. columns (ω, ξ, v0, θ0, q0)
-    # column order: 0 ω, 1 ξ, 2 v0, 3 θ0, 4 q0
-    for c in range(5):
-        if c == 0:
-            if prescribed:  # ω_p(t) is not an unknown
-                continue
-            gF, gP, gr = h * dF[0], h * dP[0], h * dr[0]
-        elif c == 1:
-            gF, gP, gr = dF[3], dP[3], dr[3]
-        elif c == 2:
-            gF, gP, gr = -dF[0], -dP[0], -dr[0]
-        elif c == 3:
-            gF, gP, gr = dF[1], dP[1], dr[1]
-        else:
-            gF, gP, gr = dF[2], dP[2], dr[2]
-        if prescribed:
-            data[pos_f[0, c]] -= h * omega * gF           # W row: −h F ω_p
-        else:
-            data[pos_f[0, c]] += h * gF                   # ω row: +h F
-        data[pos_f[1, c]] -= gr                           # ξ row: −r
-        data[pos_f[2, c]] -= gF                           # v_0 row: −F
-        data[pos_f[3, c]] -= params[0].gamma * gP         # θ_0 row: −γ P_f
-        if energy:
-            data[pos_f[4, c]] -= gP                       # E_f row: −P_f
-    _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
-
-
-@nb.njit(cache=True)
-def _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy):
-    """Entries of the z chain rows (viscous power d c² vᵀK_b v) in ``data``."""
-    if energy:
-        dc2 = params[0].d * params[0].c2
-        nbd = iv.size
-        nt = iz.size
-        # d/dv_m of  -dc2 sum_{i in node j} v_i (K v)_i  =  -dc2 [ (K v)_m [m in node j] + sum_i v_i K_im ]
-        for j in range(nt):
-            lo = max(0, 2 * j - 2)
-            hi = min(nbd, 2 * j + 4)
-            for m in range(lo, hi):
-                val = 0.0
-                for c in range(2):
-                    i = 2 * j + c
-                    kim = _band_entry(Kb, i, m)
-                    val += y[iv[i]] * kim
-                    if i == m:
-                        val += _kv_row(Kb, y, iv, i)
-                data[pos_z[j, m - lo]] -= dc2 * val
-
-
-@nb.njit(cache=True)
-def _kv_row(Kb, y, iv, i):
-    """(K_b v)_i with v = y[iv] and K_b in lower band storage."""
-    bw = Kb.shape[0] - 1
-    nbd = iv.size
-    kv = Kb[0, i] * y[iv[i]]
-    for k in range(1, bw + 1):
-        if i + k < nbd:
-            kv += Kb[k, i] * y[iv[i + k]]
-        if i - k >= 0:
-            kv += Kb[k, i - k] * y[iv[i - k]]
-    return kv
-
-
-@nb.njit(cache=True)
-def _band_entry(ab, i, m):
-    k = i - m
-    if k < 0:
-        k = -k
-        i, m = m, i
-    if k >= ab.shape[0]:
-        return 0.0
-    return ab[k, m]
-
-
 class ResidualSystem:
     """Everything IDA needs for a scene: sizes, pattern, constant Jacobian parts, kernels."""
 
     def __init__(self, scene, energy: bool = True) -> None:
-        from ..physics import friction_parameters, kernel_for
+        from brake_mol.physics.friction import friction_parameters, kernel_for
 
         self.scene = scene
         self.layout = L = StateLayout(scene.n_elements, energy)
@@ -229,6 +126,7 @@ class ResidualSystem:
         self.lam = friction_parameters(scene)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
+        self.device, self.device_varies = device_points(scene), device_varies(scene)
         self.prescribed = bool(self.params[0]["drive"] != DRIVE_FREE)
         self.residual_kernel = kernel_for(residual, scene)
         self.jacobian_kernel = kernel_for(jacobian_data, scene)
@@ -329,7 +227,13 @@ class ResidualSystem:
     def pstar(self, t: float) -> float:
         return self.scene.p_star_value(t)
 
+    def device_at(self, t: float) -> None:
+        """θ_dev and θ_dev' at ``t`` into the kernels' record (only when θ_dev varies)."""
+        if self.device_varies:
+            set_device_temperature(self.params, self.device, t)
+
     def residual(self, t, y, yp, res) -> None:
+        self.device_at(t)
         self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, self.lam, self.Mb,
                              self.Kb, self.Mt, self.Kt, self.wint, self.iu, self.iv, self.ith,
                              self.iq, self.iz, self.layout.head, self.layout.energy,
@@ -368,7 +272,7 @@ class ResidualSystem:
 
     # ------------------------------------------------------------------ tolerances
     def scales(self) -> np.ndarray:
-        """Typical magnitude of each unknown (:func:`~brake_mol.physics.reference_scales`);
+        """Typical magnitude of each unknown (:func:`~brake_mol.physics.friction.reference_scales`);
         the energy quadratures get no error control (nothing feeds back on them): inf."""
         L, r = self.layout, reference_scales(self.scene)
         sc = np.empty(L.size)
@@ -394,11 +298,14 @@ class ResidualSystem:
 
     # ------------------------------------------------------------------ initial state
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Consistent (y0, y0') at t = 0 for the paper's initial data u0 = v0 = θ0 = 0."""
+        """Consistent (y0, y0') at t = 0 for the paper's initial data u0 = v0 = θ0 = 0 (the
+        clamp node at θ_dev(0): its share of ∫θ in the integral chain)."""
         L, s = self.layout, self.scene
         y = np.zeros(L.size)
         y[OMEGA] = 0.0 if self.prescribed else s.omega0  # prescribed: the drive's work W(0)
         y[XI] = s.xi0
+        self.device_at(0.0)
+        y[self.iq] = self.params[0]["clamp_weight"] * self.params[0]["theta_dev"]  # ∫ with θ = 0
         return y, self.consistent_yp(0.0, y)
 
     def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -437,7 +344,8 @@ class ResidualSystem:
             yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
         yp[XI] = -res[XI]
         # algebraic chains, differentiated: q' from w θ', z' from d c² (v'ᵀK v + vᵀK v')
-        yp[self.iq] = np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]
+        yp[self.iq] = np.cumsum((self.wint * yp[self.ith])[::-1])[::-1] + \
+            self.params[0]["clamp_weight"] * self.params[0]["theta_dev_rate"]
         if L.energy:
             yp[EF] = -res[EF]
             v, vp = y[self.iv], yp[self.iv]

@@ -20,18 +20,15 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
 
 import numpy as np
 
-from ..contact import KIND_FIXED_SIGN
-from ..errors import SolverError
-from ..physics import contact_pressure, hardness, mu_law_value
-from ..solution import OBSERVATIONS, Solution
-
-OBS = {name: i for i, name in enumerate(OBSERVATIONS)}
-from .ida import IDASystem
-from .layout import OMEGA, XI
+from brake_mol.physics.contact import KIND_FIXED_SIGN
+from brake_mol.errors import FAILURE_CODES, SolverError
+from brake_mol.physics.friction import contact_pressure, hardness, mu_law_value
+from brake_mol.solution.schema import COLUMNS, Col
+from brake_mol.solvers.ida import IDASystem
+from brake_mol.solvers.layout import OMEGA, XI
 
 STICK = "stick"
 
@@ -167,174 +164,129 @@ class SwitchingSystem(IDASystem):
         return events
 
 
-def run_phases(system, solver, t_end: float, y: np.ndarray, *, t_eval=None,
-               fields: bool = True, n_field_times: int = 501, max_switches: int = 1_000_000,
-               zeno_window: float = 1e-9, zeno_count: int = 50, report=None) -> dict:
-    """Integrate a mode-switching system phase by phase with one IDA solver.
+class StickSlip:
+    """The event handler of the exact inclusion for the one driver
+    (:func:`brake_mol.solvers.driver.integrate`): the second root ends a friction phase, the
+    inclusion decides the next mode (:func:`_next_mode`), the solver is re-initialised with a
+    y' consistent for it and the run goes on; the first root (ω = stop_omega) ends it.
 
-    ``system`` provides ``set_mode(mode, sign)``, ``mode``, ``sign``, ``consistent_yp(t, y)``,
-    ``stick_force(t, y, yp)``, ``friction_bound(t, y)`` (the static bound), ``force(t, y, yp)``,
-    ``project_stick(t, y)``, ``slip_rate(t, y)``, ``stopped(y)``, ``observe(t, y)``, ``fields(y)``
-    and ``last_t``; ``solver`` is an IDA whose second root function ends the current phase.
-    The first phase is slip in the direction of the initial slip rate (or decided by the
-    inclusion when that is zero). ``report`` (a :class:`~brake_mol.progress.Progress`) is
-    updated after every step or output; a KeyboardInterrupt ends the run where it is
-    (``interrupted`` in the result).
+    ``modes`` is the system that knows the friction modes (``set_mode``, ``mode``, ``sign``,
+    ``stick_force``, ``friction_bound``, ``force``, ``project_stick``, ``slip_rate``,
+    ``stopped``: a :class:`SwitchingSystem`, or the mechanics of a monolithic wheel
+    coupling); ``system`` is what the solver integrates (``consistent_yp``, ``restart``;
+    the same object without a wheel in the state). The first phase is slip in the direction
+    of the initial slip rate (or decided by the inclusion when that is zero). Switches piling
+    up in a vanishing time raise :class:`SolverError` after the hysteresis bands were widened
+    (:meth:`SwitchingSystem.widen_bands`).
     """
-    t = 0.0
-    s0 = system.slip_rate(0.0, y)
-    if s0 != 0.0:
-        system.set_mode("slip", 1.0 if s0 > 0 else -1.0)
-    else:
-        mode, sign, y = _next_mode(system, 0.0, y, None)
-        system.set_mode(mode, sign)
-    yp = system.consistent_yp(0.0, y)
-    solver.init_step(0.0, y, yp)
-    outputs = None if t_eval is None else [float(x) for x in np.asarray(t_eval) if x > 0]
-    grid = np.linspace(0.0, t_end, n_field_times)
-    obs, sigma = [system.observe(0.0, y)], [system.force(0.0, y, yp)]
-    kept = [(0.0, np.array(y))] if fields else []
-    modes: list[tuple[float, float, str]] = []
-    phase_start, nxt = 0.0, 1
-    switches, zeno, t_last_switch, restart_time = 0, 0, -math.inf, 0.0
-    stop_time = None
-    k_out = 0
-    interrupted = False
-    try:
-        while True:
-            if outputs is not None:
-                if k_out >= len(outputs):
-                    break
-                res = solver.step(outputs[k_out], method="normal")
-            else:
-                res = solver.step(t_end, method="onestep", tstop=t_end)
-            if not res.success:
-                why = ("more than max_steps steps; raise max_steps or loosen rtol"
-                       if res.status == -1 else
-                       f"flag {res.status}: {res.message} Hint: loosen rtol")
-                raise SolverError(
-                    f"switching IDA failed at t = {system.last_t:.9g} in {_label(system)} "
-                    f"(omega = {obs[-1][1]:.6g}): {why}", t=system.last_t,
-                    omega=float(obs[-1][1]))
-            t = float(res.t)
-            y, yp = res.y, res.yp
-            event = res.status == 2
-            if event or outputs is None or t >= outputs[k_out]:
-                obs.append(system.observe(t, y))
-                sigma.append(system.force(t, y, yp))
-                if report is not None:
-                    report.update(t, float(obs[-1][1]), getattr(system, "attempts", len(obs)))
-                if fields and (event or t >= t_end or outputs is not None or
-                               (nxt < grid.size and t >= grid[nxt])):
-                    kept.append((t, np.array(y)))
-                    while nxt < grid.size and t >= grid[nxt]:
-                        nxt += 1
-            if outputs is not None and not event and t >= outputs[k_out]:
-                k_out += 1
-            if event and system.stopped(y):
-                stop_time = t
-                break
-            if event:
-                t0 = time.perf_counter()
-                modes.append((phase_start, t, _label(system)))
-                phase_start = t
-                mode, sign, y = _next_mode(system, t, y, yp)
-                system.set_mode(mode, sign)
-                yp = system.consistent_yp(t, y)
-                solver.init_step(t, y, yp)
-                switches += 1
-                zeno = zeno + 1 if t - t_last_switch < zeno_window * (1.0 + t) else 0
-                t_last_switch = t
-                restart_time += time.perf_counter() - t0
-                if zeno >= zeno_count and getattr(system, "widen_bands", lambda: False)():
-                    zeno = 0
-                if zeno >= zeno_count:
-                    raise SolverError(
-                        f"switching: {zeno} stick/slip switches within {zeno_window:g} s each by "
-                        f"t = {t:.9g} in {_label(system)} (omega = {obs[-1][1]:.6g}), and they went on "
-                        "after the hysteresis bands of the phase ends were widened 10^4 times: a "
-                        "real accumulation of switches (Zeno), not rounding; the regularised "
-                        "method (friction='regularised') passes it", t=t, omega=float(obs[-1][1]))
-                if switches > max_switches:
-                    raise SolverError(f"switching: more than max_switches = {max_switches} "
-                                      f"by t = {t:.6g}", t=t, omega=float(obs[-1][1]))
-                continue
-            if t >= t_end:
-                break
-    except KeyboardInterrupt:
-        interrupted, stop_time, t = True, None, float(obs[-1][0])
-    modes.append((phase_start, t, _label(system)))
-    return {"obs": np.array(obs), "sigma": np.array(sigma), "kept": kept, "modes": modes,
-            "stop_time": stop_time, "switches": switches, "restart_time": restart_time,
-            "interrupted": interrupted}
 
+    def __init__(self, modes, *, max_switches: int = 1_000_000, zeno_window: float = 1e-9,
+                 zeno_count: int = 50) -> None:
+        self.modes = modes
+        self.max_switches, self.zeno_window, self.zeno_count = max_switches, zeno_window, \
+            zeno_count
+        self.phases: list[tuple[float, float, str]] = []
+        self.phase_start = 0.0
+        self.switches = self.zeno = 0
+        self.t_last_switch, self.restart_time = -math.inf, 0.0
+        self.t = 0.0
+        self._closed = False
 
-def simulate_switching(scene, *, rtol: float = 1e-6, atol: float | None = None, t_eval=None,
-                       fields: bool = True, energy: bool = True, max_steps: int = 2_000_000,
-                       max_switches: int = 1_000_000, zeno_window: float = 1e-9,
-                       zeno_count: int = 50, max_step: float = 0.0, max_order: int = 5,
-                       n_field_times: int = 501, progress=None) -> Solution:
-    """Integrate ``scene`` with the exact stick–slip inclusion (``friction="switching"``).
+    @classmethod
+    def for_run(cls, system, spec) -> "StickSlip":
+        """The handler of a run: the modes are the system's (or its mechanics', with the
+        wheel in the state), the hysteresis bands from the run's tolerances."""
+        modes = getattr(system, "mechanics", system)
+        o = spec.solver
+        modes.set_bands(o["rtol"], modes.atol_vector(o["rtol"], o["atol"]))
+        return cls(modes, max_switches=o["max_switches"], zeno_window=o["zeno_window"],
+                   zeno_count=o["zeno_count"])
 
-    Parameters are those of :func:`.adaptive.simulate_adaptive`, plus ``max_switches`` and a
-    Zeno guard: ``zeno_count`` switches each within ``zeno_window`` (relative to 1 + t) of
-    the previous one raise :class:`SolverError`.
+    def start(self, system, solver):
+        m = self.modes
+        self.system, self.solver = system, solver
+        y, _ = system.initial_state()
+        s0 = m.slip_rate(0.0, y)
+        if s0 != 0.0:
+            m.set_mode("slip", 1.0 if s0 > 0 else -1.0)
+        else:
+            mode, sign, y = _next_mode(m, 0.0, y, None, system)
+            m.set_mode(mode, sign)
+        yp = system.consistent_yp(0.0, y)
+        system.restart(solver, 0.0, y, yp)
+        return y, yp
 
-    Returns
-    -------
-    Solution
-        With ``friction_modes`` (list of (start, end, mode), mode ``"slip+"``, ``"slip-"`` or
-        ``"stick"``), ``stick_force`` (the friction force on the beam, σ(t), on ``t``) and
-        ``stats["switches"]``, ``stats["restart_time"]``.
-    """
-    from .options import check_all
+    def row(self, t, y, yp):
+        self.t = t
+        return self.modes.force(t, y, yp)
 
-    v = check_all(scene, rtol=rtol, atol=atol, t_eval=t_eval, fields=fields, energy=energy,
-                  max_steps=max_steps, max_switches=max_switches, zeno_window=zeno_window,
-                  zeno_count=zeno_count, max_step=max_step, max_order=max_order,
-                  n_field_times=n_field_times, progress=progress)
-    rtol, atol, t_eval = v["rtol"], v["atol"], v["t_eval"]
-    wall0 = time.perf_counter()
-    system = SwitchingSystem(scene, energy=energy)
-    solver = system.make_solver(rtol=rtol, atol=atol, linsolver="band", max_step=max_step,
-                                max_order=max_order, max_steps=max_steps)
-    system.set_bands(rtol, system.atol_vector(rtol, atol))
-    setup = time.perf_counter() - wall0
-    y, _ = system.initial_state()
-    from ..progress import make_progress
+    def event(self, t, y, yp) -> bool:
+        m = self.modes
+        if m.stopped(y):
+            return False
+        t0 = time.perf_counter()
+        self.phases.append((self.phase_start, t, _label(m)))
+        self.phase_start = t
+        mode, sign, y = _next_mode(m, t, y, yp, self.system)
+        m.set_mode(mode, sign)
+        yp = self.system.consistent_yp(t, y)
+        self.system.restart(self.solver, t, y, yp)
+        self.switches += 1
+        self.zeno = self.zeno + 1 if t - self.t_last_switch < self.zeno_window * (1.0 + t) else 0
+        self.t_last_switch = t
+        self.restart_time += time.perf_counter() - t0
+        if self.zeno >= self.zeno_count and getattr(m, "widen_bands", lambda: False)():
+            self.zeno = 0
+        omega = m.omega(t, y) if hasattr(m, "omega") else math.nan
+        if self.zeno >= self.zeno_count:
+            raise SolverError(
+                f"switching: {self.zeno} stick/slip switches within {self.zeno_window:g} s each "
+                f"by t = {t:.9g} in {_label(m)} (omega = {omega:.6g}), and they went on after "
+                "the hysteresis bands of the phase ends were widened 10^4 times: a real "
+                "accumulation of switches (Zeno), not rounding; the regularised method "
+                "(friction='regularised') passes it", t=t, omega=omega,
+                code=FAILURE_CODES["zeno"])
+        if self.switches > self.max_switches:
+            raise SolverError(f"switching: more than max_switches = {self.max_switches} by "
+                              f"t = {t:.6g}", t=t, omega=omega,
+                              code=FAILURE_CODES["max_switches"])
+        return True
 
-    report = make_progress(progress, scene.t_end)
-    try:
-        r = run_phases(system, solver, scene.t_end, y, t_eval=t_eval, fields=fields,
-                       n_field_times=n_field_times, max_switches=max_switches,
-                       zeno_window=zeno_window, zeno_count=zeno_count, report=report)
-    finally:
-        if report is not None:
-            report.close()
-    integrate = time.perf_counter() - wall0 - setup
-    O, sig, kept = r["obs"], r["sigma"], r["kept"]
-    stats: dict[str, Any] = system.stats(solver)
-    stats.update(switches=r["switches"], restart_time=r["restart_time"], setup_time=setup,
-                 band_widenings=system.widenings,
-                 solver_time=integrate, wall_time=time.perf_counter() - wall0,
-                 stick_phases=sum(1 for m in r["modes"] if m[2] == STICK))
-    O = np.array(O)
-    O[:, OBS["frictional_power"]] = np.where(sig[:, 1] > 0, 0.0, O[:, OBS["frictional_power"]])
-    O[:, OBS["friction_force"]] = sig[:, 0]  # μH sgn s in slip, the stick force σ in stick
-    return Solution.from_observations(
-        scene, "ida", O, energy=energy,
-        fields=(np.array([tt for tt, _ in kept]),
-                np.array([system.fields(v)[0] for _, v in kept]),
-                np.array([system.fields(v)[1] for _, v in kept])) if fields else None,
-        stop_time=r["stop_time"], stats=stats, interrupted=r["interrupted"],
-        options={"rtol": float(rtol), "friction": "switching"}, friction_modes=r["modes"])
+    def close(self) -> list[tuple[float, float, str]]:
+        """End the last phase where the run ended; the phases (start, end, mode)."""
+        if not self._closed:
+            self.phases.append((self.phase_start, self.t, _label(self.modes)))
+            self._closed = True
+        return self.phases
+
+    def where(self) -> str:
+        return f" in {_label(self.modes)}"
+
+    def hint(self, scene) -> str:
+        return "loosen rtol."
+
+    def finish(self, O, extra):
+        """No frictional heating in stick (the :attr:`~.schema.Column.stick_zero` columns are
+        0 there), the friction force μH sgn s in slip and the stick force σ in stick; the
+        phases and their counters."""
+        self.close()
+        sig = np.array(extra, dtype=float).reshape(-1, 2)
+        O = np.array(O)
+        for i, c in enumerate(COLUMNS):
+            if c.stick_zero:
+                O[:, i] = np.where(sig[:, 1] > 0, 0.0, O[:, i])
+        O[:, Col.FRICTION_FORCE] = sig[:, 0]
+        stats = {"switches": self.switches, "restart_time": self.restart_time,
+                 "band_widenings": getattr(self.modes, "widenings", 0),
+                 "stick_phases": sum(1 for m in self.phases if m[2] == STICK)}
+        return O, {"friction_modes": list(self.phases)}, stats
 
 
 def _label(system) -> str:
     return STICK if system.mode == STICK else ("slip+" if system.sign > 0 else "slip-")
 
 
-def _next_mode(system, t, y, yp):
+def _next_mode(system, t, y, yp, whole=None):
     """Decide the mode after an event from the inclusion (2.20)–(2.22).
 
     From stick (|σ| reached μ(0, θ_0)H(p)): slip in the direction of σ. From slip (s reached
@@ -351,7 +303,7 @@ def _next_mode(system, t, y, yp):
     y = system.project_stick(t, y)
     old = (system.mode, system.sign)
     system.set_mode(STICK, 0.0)
-    sig = system.stick_force(t, y, system.consistent_yp(t, y))
+    sig = system.stick_force(t, y, (whole or system).consistent_yp(t, y))
     bound = system.friction_bound(t, y)
     if abs(sig) <= bound:
         return STICK, 0.0, y

@@ -34,13 +34,13 @@ integrators), :mod:`.block` (the monolithic coupling's nodal and modal wheel blo
 """
 from __future__ import annotations
 
-from .block import ModalWheelBlock, NodalWheelBlock, WheelBlock
-from .lumped import lumped_wheel
-from .mesh import MASS_LUMPING, WheelMesh
-from .operators import WheelField
-from .patch import accumulate_patch_load, patch_speed, patch_weights
-from .result import WheelGeometryWarning, WheelResult, warn_off_face
-from .staggered import wheel_field
+from brake_mol.wheel.block import ModalWheelBlock, NodalWheelBlock, WheelBlock
+from brake_mol.wheel.lumped import lumped_wheel
+from brake_mol.wheel.mesh import MASS_LUMPING, WheelMesh
+from brake_mol.wheel.operators import WheelField
+from brake_mol.wheel.patch import accumulate_patch_load, patch_speed, patch_weights
+from brake_mol.wheel.result import WheelGeometryWarning, WheelResult, warn_off_face
+from brake_mol.wheel.staggered import wheel_field
 
 __all__ = ["WheelMesh", "WheelField", "lumped_wheel", "wheel_field", "WheelResult",
            "WheelGeometryWarning", "patch_speed", "WheelBlock", "NodalWheelBlock",

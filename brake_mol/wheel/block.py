@@ -43,10 +43,11 @@ import time
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .mesh import WheelMesh
-from .operators import WheelField
-from .patch import add_patch_load, add_source_linearisation, source_linearisation_weights
-from .result import WheelResult, warn_off_face
+from brake_mol.physics.heat import wheel_heat
+from brake_mol.wheel.mesh import WheelMesh
+from brake_mol.wheel.operators import WheelField
+from brake_mol.wheel.patch import add_patch_load, add_source_linearisation, source_linearisation_weights
+from brake_mol.wheel.result import WheelResult, warn_off_face
 
 __all__ = ["WheelBlock", "NodalWheelBlock", "ModalWheelBlock"]
 
@@ -109,7 +110,7 @@ class WheelBlock:
         """Typical wheel temperature rise: (1 − γ) P_ref / (π r_p k_w), P_ref = λ1 p* h ω0."""
         s = self.scene
         p_ref = float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 65))))
-        power = (1 - s.gamma) * s.lambda1 * p_ref * s.h * s.omega0
+        power = wheel_heat(s.gamma, s.lambda1 * p_ref * s.h * s.omega0)
         return max(power / (math.pi * s.patch_radius * s.k_wheel), 1e-6)
 
     def scales(self) -> np.ndarray:

@@ -7,7 +7,8 @@ import numba as nb
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .result import WheelResult
+from brake_mol.physics.heat import wheel_heat
+from brake_mol.wheel.result import WheelResult
 
 __all__ = ["lumped_wheel"]
 
@@ -36,7 +37,7 @@ def lumped_wheel(sol) -> WheelResult:
     V = math.pi * s.R ** 2 * s.wheel_thickness
     A = 2 * math.pi * s.R ** 2 + 2 * math.pi * s.R * s.wheel_thickness
     lam = s.h_exchange * A / V
-    t, P = sol.t, (1 - s.gamma) * sol.frictional_power
+    t, P = sol.t, wheel_heat(s.gamma, np.asarray(sol.frictional_power, dtype=float))
     T = _lumped_recurrence(np.asarray(t, float), np.asarray(P, float), V, lam, s.theta_amb,
                            s.theta_w0)
     heat_in = cumulative_trapezoid(P, t, initial=0.0)

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SceneError
-from .patch import patch_speed
+from brake_mol.errors import SceneError
+from brake_mol.wheel.patch import patch_speed
 
 __all__ = ["WheelMesh", "MASS_LUMPING"]
 
@@ -74,6 +74,14 @@ class WheelMesh:
     def __post_init__(self) -> None:
         if self.mass not in MASS_LUMPING:
             raise SceneError(f"mass = {self.mass!r}: must be one of {sorted(MASS_LUMPING)}")
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is WheelMesh and self.mass == other.mass and all(
+            np.array_equal(getattr(self, k), getattr(other, k)) for k in ("r", "phi", "x"))
+
+    def __hash__(self) -> int:
+        return hash((self.mass,) + tuple(np.asarray(getattr(self, k)).tobytes()
+                                         for k in ("r", "phi", "x")))
 
     @classmethod
     def for_scene(cls, scene, per_radius: float = 2.5, r0: float | None = None,

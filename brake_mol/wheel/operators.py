@@ -15,10 +15,10 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
-from ..fem.cylinder import FourierBandSolver, circulant_eigenvalues, kron3_apply, lumped_mix, p1_matrices, tridiagonal
-from ..fem.modes import TensorModes
-from .mesh import MASS_LUMPING, WheelMesh
-from .patch import patch_weights
+from brake_mol.fem.cylinder import FourierBandSolver, circulant_eigenvalues, kron3_apply, lumped_mix, p1_matrices, tridiagonal
+from brake_mol.fem.modes import TensorModes
+from brake_mol.wheel.mesh import MASS_LUMPING, WheelMesh
+from brake_mol.wheel.patch import patch_weights
 
 __all__ = ["WheelField"]
 

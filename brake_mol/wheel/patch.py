@@ -17,7 +17,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..fem.modes import face_load_into
+from brake_mol.fem.modes import face_load_into
 
 __all__ = ["patch_weights", "accumulate_patch_load", "patch_modal_load", "add_patch_load",
            "add_source_linearisation", "source_linearisation_weights", "patch_speed"]

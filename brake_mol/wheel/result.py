@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .mesh import WheelMesh
+    from brake_mol.wheel.mesh import WheelMesh
 
 __all__ = ["WheelResult", "WheelGeometryWarning", "warn_off_face"]
 

@@ -15,12 +15,13 @@ import numba as nb
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from ..errors import SceneError
-from ..fem.modes import decay_weights, load_and_step
-from .mesh import WheelMesh
-from .operators import WheelField
-from .patch import accumulate_patch_load, patch_modal_load, patch_speed, patch_weights
-from .result import WheelResult, warn_off_face
+from brake_mol.physics.heat import wheel_heat
+from brake_mol.errors import SceneError
+from brake_mol.fem.modes import decay_weights, load_and_step
+from brake_mol.wheel.mesh import WheelMesh
+from brake_mol.wheel.operators import WheelField
+from brake_mol.wheel.patch import accumulate_patch_load, patch_modal_load, patch_speed, patch_weights
+from brake_mol.wheel.result import WheelResult, warn_off_face
 
 __all__ = ["wheel_field"]
 
@@ -83,7 +84,7 @@ def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
     N = max(2, int(math.ceil(t_end / dt)))
     dt = t_end / N
     tg = np.linspace(0.0, t_end, N + 1)
-    P = (1 - s.gamma) * sol.frictional_power
+    P = wheel_heat(s.gamma, np.asarray(sol.frictional_power, dtype=float))
     if isinstance(snapshot_times, str):
         snapshot_times = np.linspace(0.0, t_end, 5)[1:]
     snaps_t = [] if snapshot_times is None else sorted(float(x) for x in snapshot_times)
@@ -304,3 +305,26 @@ def _modal_march(k0, k1, eta, g, parity, E, a0, a1, c_amb, W, tw, nm, cR, lam0, 
         cur = nxt
     parity[0] = cur
     return lost
+
+
+def wheel_field_after(sol, spec):
+    """The staggered coupling's run (the registry's ``after``): the wheel field from the
+    mechanics' recorded P_f, u(0) and ω, on the spec's mesh (or one of ``wheel_resolution``
+    elements per patch radius over the band the recorded path sweeps), with its
+    integrator, step and snapshot times."""
+    w = spec.wheel_options()
+    mesh = w.get("mesh")
+    if w.get("resolution") is not None:
+        mesh = WheelMesh.for_path(sol.scene, sol, w["resolution"])
+    if sol.t.size < 50:
+        raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
+                         "simulate without t_eval (or with a fine one)")
+    integrator = w.get("integrator") or "modal"
+    from brake_mol.progress import note
+
+    note(spec.progress, f"wheel field: the wheel's temperature along the mechanics' "
+         f"{sol.t.size} saved times ({integrator}, after the mechanics; a minute or more on "
+         "a fine wheel mesh)")
+    return wheel_field(sol, mesh=mesh, dt=w.get("dt"), snapshot_times=w.get("snapshots",
+                                                                              "auto"),
+                       integrator=integrator)

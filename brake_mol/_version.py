@@ -1,0 +1,3 @@
+"""The package version (a leaf: every writer of a file stamps it)."""
+
+__version__ = "0.1.0"

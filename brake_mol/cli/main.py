@@ -1,0 +1,293 @@
+"""Command line: ``brake-mol run | stop-time | sweep | identify | validate`` (``brake-mol COMMAND --help``).
+
+Every input is checked before any work and a bad one is refused in one line naming it, its
+value and what is valid: the scene and its ``--set`` changes, the options of the chosen
+method (an option the method does not take is refused, not ignored), the wheel options,
+and every output path (writable, a file rather than a directory; nothing is created when
+the run is refused). Output paths are used as given.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from brake_mol.errors import BrakeMolError
+from brake_mol.scene.scene import Scene
+from brake_mol.cli.inputs import (adaptive, check_outputs, load_scene,
+                         method_options, needs_adaptive, parse_values,
+                         wheel_options, wheel_plot_paths)
+from brake_mol.scene.fields import field_names, suggest, unknown_field_message
+from brake_mol.cli.parser import build_parser
+
+__all__ = ["main"]
+
+
+def _validate(args) -> int:
+    import importlib.util
+
+    report = Path(__file__).resolve().parents[2] / "validation" / "report.py"
+    if not report.exists():
+        raise BrakeMolError(f"{report}: not found; 'validate' needs the source checkout "
+                            "(pip install -e .)")
+    spec = importlib.util.spec_from_file_location("brake_mol_report", report)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if args.only is not None:
+        names = [s[0] for s in mod.SECTIONS]
+        given = [x.strip() for x in args.only.split(",")]
+        for x in given:
+            if x not in names:
+                raise BrakeMolError(f"--only {args.only}: no section {x!r}"
+                                    f"{suggest(x, names) or '; sections: ' + ', '.join(names)}")
+    if args.outdir is not None and Path(args.outdir).exists() and not Path(args.outdir).is_dir():
+        raise BrakeMolError(f"--outdir {args.outdir}: is a file, not a folder")
+    argv = (["--quick"] if args.quick else []) + (["--outdir", args.outdir] if args.outdir else []) \
+        + (["--only", args.only] if args.only else [])
+    status = mod.main(argv)
+    return 0 if all(s.startswith("ok") for s in status.values()) else 1
+
+
+# ---------------------------------------------------------------------- commands
+def _prepare(args) -> tuple[Scene, dict]:
+    """Every input of a run, stop-time or sweep command checked (nothing run yet): the
+    scene, the method options, the command's own flags and the output paths."""
+    scene = load_scene(args.scene, args.set)
+    opts = method_options(args)
+    if args.command == "run":
+        opts.update(wheel_options(args, scene))
+    elif args.command == "sweep":
+        names = field_names()
+        if len(args.grid) % 2:
+            raise BrakeMolError(f"sweep {' '.join(args.grid)}: expected PARAM VALUES pairs "
+                                "(e.g. p_star 20:500:200 omega0 1:30:30)")
+        args.axes = {}
+        for param, text in zip(args.grid[::2], args.grid[1::2]):
+            if param not in names:
+                raise BrakeMolError("sweep PARAM: " + unknown_field_message(param, names))
+            if param in args.axes:
+                raise BrakeMolError(f"sweep: {param} given twice")
+            args.axes[param] = parse_values(text, f"{param} VALUES")
+        args.param = ",".join(args.axes)
+        if args.workers < 1:
+            raise BrakeMolError(f"--workers {args.workers}: must be an integer >= 1")
+        if args.scheduler and args.engine != "dask":
+            raise BrakeMolError("--scheduler: needs --engine dask")
+        if len(args.axes) > 2 and args.plot:
+            raise BrakeMolError(f"--plot: a grid of {len(args.axes)} fields has no plot; "
+                                "plot a grid of one or two")
+        if args.engine == "dask":
+            from brake_mol.extras import need_extra
+
+            need_extra("--engine dask")
+        if args.out:
+            from brake_mol.extras import need_extra
+            from brake_mol.paths import check_writable
+
+            if Path(args.out).suffix.lower() not in (".nc", ".nc4", ".netcdf"):
+                raise BrakeMolError(f"--out {args.out}: a NetCDF file (.nc); the resumable "
+                                    "CSV file is --csv")
+            need_extra("--out (NetCDF)", "h5netcdf")
+            check_writable("--out", args.out)
+        if args.error_bars:
+            needs_adaptive("--error-bars", args)
+    elif args.command == "stop-time" and args.error_bar:
+        needs_adaptive("--error-bar", args)
+    check_outputs(args, scene)
+    return scene, opts
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
+    from brake_mol.errors import EnergyBalanceWarning
+
+    # the summary's status line says it already; no Python warning text on stderr
+    warnings.simplefilter("ignore", EnergyBalanceWarning)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "validate":
+            return _validate(args)
+        if args.command == "identify":
+            return _identify(args)
+        scene, opts = _prepare(args)
+        if args.command == "run":
+            return _run(args, scene, opts)
+        if args.command == "sweep":
+            return _sweep(args, scene, opts)
+        return _stop_time(args, scene, opts)
+    except (BrakeMolError, ValueError, OSError) as exc:
+        print(f"brake-mol: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("brake-mol: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(args, scene: Scene, opts: dict) -> int:
+    """``run``: simulate, print the summary, write the CSV and the figures."""
+    from brake_mol.solvers import simulate
+
+    if adaptive(args) and not args.quiet:
+        opts["progress"] = True
+    sol = simulate(scene, method=args.method, **opts)
+    print(sol.summary())
+    if sol.status == "interrupted":
+        print(f"interrupted: {sol.message}; the outputs below hold the run up to there")
+    if args.csv:
+        sol.to_csv(args.csv)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        from brake_mol.plotting import plot_solution
+
+        plot_solution(sol, args.plot)
+        print(f"wrote {args.plot}")
+        if sol.wheel is not None and sol.wheel.model == "field":
+            from brake_mol.plotting import plot_wheel_face, plot_wheel_track
+
+            face, track = wheel_plot_paths(args.plot)
+            plot_wheel_face(sol, face)
+            plot_wheel_track(sol, track)
+            print(f"wrote {face}\nwrote {track}")
+    return 130 if sol.status == "interrupted" else 0
+
+
+def _sweep(args, scene: Scene, opts: dict) -> int:
+    """``sweep``: T* at each value, printed, appended to the CSV, plotted."""
+    from brake_mol.estimate import format_with_error
+    from brake_mol.sweeps.run import sweep
+
+    import numpy as np
+
+    grid = len(args.axes) > 1
+    target = args.axes if grid else args.param
+    values = None if grid else args.axes[args.param]
+    res = sweep(scene, target, values, method=args.method, workers=args.workers,
+                engine=args.engine, scheduler=args.scheduler, out=args.csv,
+                error_bars=args.error_bars, progress=not args.quiet, **opts)
+    names = list(res.axes)
+    flat = res.values.reshape(-1, len(names))
+    T_all = np.asarray(res.stop_times).ravel()
+    E_all = np.asarray(res.errors, dtype=object).ravel()
+    bars = None if res.stop_time_errors is None else np.asarray(res.stop_time_errors).ravel()
+    near = None if res.near_jump is None else np.asarray(res.near_jump).ravel()
+    shown_rows = len(T_all) if len(T_all) <= _PRINT_ROWS else 0
+    for i in range(shown_rows):
+        T, e = T_all[i], E_all[i]
+        shown = (format_with_error(float(T), float(bars[i])) +
+                 ("  (near a jump)" if near[i] else "")
+                 if args.error_bars and not e else f"{float(T):.6g}")
+        where = "  ".join(f"{n} = {v:.6g}" for n, v in zip(names, flat[i]))
+        print(f"{where}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
+    if not shown_rows:
+        ok = T_all[np.isfinite(T_all)]
+        print(f"T* from {ok.min():.6g} to {ok.max():.6g} (median {np.median(ok):.6g}) over "
+              f"the {len(T_all)} points" if ok.size else "no point stopped by t_end")
+    shape = "x".join(str(len(a)) for a in res.axes.values())
+    print(f"{len(T_all)} points{f' ({shape})' if grid else ''}, {int(res.failed.sum())} "
+          f"failed, {res.meta['computed']} computed in {res.meta['wall_time']:.2f} s"
+          + (f" on Dask ({res.meta['scheduler']})" if args.engine == "dask" else ""))
+    if args.csv:
+        print(f"{'wrote' if res.meta['computed'] else 'unchanged:'} {args.csv}")
+    if args.out:
+        res.to_netcdf(args.out)
+        print(f"wrote {args.out}")
+    if args.plot:
+        from brake_mol.plotting import plot_sweep, plot_sweep_map
+
+        (plot_sweep_map if grid else plot_sweep)(res, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+#: A sweep prints one line per point up to this many points, else a summary.
+_PRINT_ROWS = 400
+
+
+def _identify(args) -> int:
+    """``identify``: every input checked (scene, data file, fields and bounds, method
+    options, plot path), then the fit; its summary printed, the fit plotted."""
+    from brake_mol.identification.fit import identify
+    from brake_mol.identification.inputs import parse_fit
+    from brake_mol.identification.measurements import Measurements
+    from brake_mol.solvers.registry import method_info
+
+    scene = load_scene(args.scene, args.set)
+    from brake_mol.identification.measurements import EXAMPLES
+
+    if args.data in EXAMPLES and not Path(args.data).exists():
+        data = Measurements.example(args.data)
+        if args.series:
+            data = data.select(args.series)
+    else:
+        data = Measurements.from_csv(args.data, series=args.series)
+    data.check_scene(scene)
+    fit = parse_fit(scene, args.fit, args.bounds)
+    info = method_info(args.method)
+    opts = {k: getattr(args, k) for k in ("rtol", "atol", "dt") if getattr(args, k) is not None}
+    for key, value in opts.items():
+        if key not in info.options:
+            raise BrakeMolError(f"--{key} {value:g}: not taken by --method {args.method}")
+    if args.workers < 1 or args.multistart < 0 or args.stages < 1:
+        raise BrakeMolError(f"--workers {args.workers} / --multistart {args.multistart} / "
+                            f"--stages {args.stages}: need workers >= 1, multistart >= 0, "
+                            "stages >= 1")
+    if args.scheduler and args.engine != "dask":
+        raise BrakeMolError("--scheduler: needs --engine dask")
+    if args.plot:
+        check_outputs(args, scene)
+    res = identify(scene, data, fit=fit, method=args.method, workers=args.workers,
+                   multistart=args.multistart, stages=args.stages, verbose=not args.quiet,
+                   rescue=not args.no_rescue, engine=args.engine, scheduler=args.scheduler,
+                   **opts)
+    print(res.summary())
+    if args.plot:
+        res.plot_fit(args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _stop_time(args, scene: Scene, opts: dict) -> int:
+    """``stop-time``: T* with the settings used, or with its error bar."""
+    from brake_mol.solvers import stop_time_run, stop_time_scene
+
+    scene = stop_time_scene(scene, args.method)
+    if args.error_bar:
+        from brake_mol.estimate import stopping_time_estimate
+
+        est = stopping_time_estimate(scene, method=args.method, **opts)
+        print(est)
+        for r in est.runs:
+            print(f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
+                  f"friction={r['friction']:<11} T* = {r['stop_time']:.10g}  "
+                  f"({r['wall_time']:.2f} s)")
+        print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
+        return 0
+    sol = stop_time_run(scene, args.method, **opts,
+                        **({"progress": True} if adaptive(args) and not args.quiet else {}))
+    if adaptive(args) and scene.friction != "switching":
+        opts["eps"] = scene.eps  # the exact inclusion has no ε
+    detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
+    friction = scene.friction if adaptive(args) else "exact sign (the paper's scheme)"
+    where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
+             f"elements, friction {friction}]")
+    if sol.status == "interrupted":
+        print(f"T* not reached: {sol.message}{where}")
+        return 130
+    if sol.stop_time is None:
+        print(f"T* = inf (not stopped by t_end = {scene.t_end:g}){where}")
+    else:
+        note = ("the fixed-step scheme's error is O(dt) and it chatters in stick phases"
+                if not adaptive(args) else
+                "integration error ~ rtol; --error-bar adds the mesh and friction parts")
+        print(f"T* = {sol.stop_time:.6g}{where}\n   ({note})")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
