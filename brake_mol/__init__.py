@@ -13,6 +13,7 @@ from brake_mol.errors import (BrakeMolError, EnergyBalanceWarning, Identificatio
 from brake_mol.identification.fit import IdentificationResult, identify
 from brake_mol.identification.measurements import Measurements
 from brake_mol.physics.friction import FrictionLaw
+from brake_mol.scene.piecewise import DeviceTemperature
 from brake_mol.scene.scene import PiecewiseLinear, PrescribedSpeed, Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.load import load_solution
@@ -23,7 +24,7 @@ from brake_mol.sweeps.run import sweep
 from brake_mol._version import __version__  # noqa: F401 (the package version)
 
 __all__ = [
-    "Scene", "PiecewiseLinear", "PrescribedSpeed", "FrictionLaw", "Solution", "load_solution", "simulate",
+    "Scene", "PiecewiseLinear", "PrescribedSpeed", "DeviceTemperature", "FrictionLaw", "Solution", "load_solution", "simulate",
     "stopping_time",
     "stopping_time_estimate", "StopTimeEstimate",
     "METHODS", "sweep", "SweepResult", "load_sweep", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
