@@ -7,26 +7,51 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 >>> scene = bm.Scene.paper_example(1)
 >>> sol = bm.simulate(scene, method="paper", dt=1e-3)
 """
+
+from brake_mol._version import __version__  # noqa: F401 (the package version)
+from brake_mol.errors import (
+    BrakeMolError,
+    EnergyBalanceWarning,
+    IdentificationWarning,
+    InstabilityError,
+    SceneError,
+    SolverError,
+)
 from brake_mol.estimate import StopTimeEstimate, stopping_time_estimate
-from brake_mol.errors import (BrakeMolError, EnergyBalanceWarning, IdentificationWarning, InstabilityError,
-                     SceneError, SolverError)
 from brake_mol.identification.fit import IdentificationResult, identify
 from brake_mol.identification.measurements import Measurements
 from brake_mol.physics.friction import FrictionLaw
 from brake_mol.scene.piecewise import DeviceTemperature
 from brake_mol.scene.scene import PiecewiseLinear, PrescribedSpeed, Scene
-from brake_mol.solution.result import Solution
 from brake_mol.solution.load import load_solution
+from brake_mol.solution.result import Solution
 from brake_mol.solvers import METHODS, simulate, stopping_time
 from brake_mol.sweeps.result import SweepResult, load_sweep
 from brake_mol.sweeps.run import sweep
 
-from brake_mol._version import __version__  # noqa: F401 (the package version)
-
 __all__ = [
-    "Scene", "PiecewiseLinear", "PrescribedSpeed", "DeviceTemperature", "FrictionLaw", "Solution", "load_solution", "simulate",
+    "Scene",
+    "PiecewiseLinear",
+    "PrescribedSpeed",
+    "DeviceTemperature",
+    "FrictionLaw",
+    "Solution",
+    "load_solution",
+    "simulate",
     "stopping_time",
-    "stopping_time_estimate", "StopTimeEstimate",
-    "METHODS", "sweep", "SweepResult", "load_sweep", "BrakeMolError", "SceneError", "SolverError", "InstabilityError",
-    "EnergyBalanceWarning", "IdentificationWarning", "Measurements", "identify", "IdentificationResult",
+    "stopping_time_estimate",
+    "StopTimeEstimate",
+    "METHODS",
+    "sweep",
+    "SweepResult",
+    "load_sweep",
+    "BrakeMolError",
+    "SceneError",
+    "SolverError",
+    "InstabilityError",
+    "EnergyBalanceWarning",
+    "IdentificationWarning",
+    "Measurements",
+    "identify",
+    "IdentificationResult",
 ]

@@ -2,6 +2,7 @@
 
 Every error names what went wrong in one line, so the CLI can print it without a traceback.
 """
+
 from __future__ import annotations
 
 
@@ -20,12 +21,12 @@ class SceneError(BrakeMolError, ValueError):
 #: SUNDIALS' own flags are small negative numbers: −1 too many steps, −3 error-test
 #: failures, −4 convergence failures, …).
 FAILURE_CODES = {
-    "solver": -100,          # a failure without a more precise code
-    "unstable": -101,        # the paper's fixed-step scheme blew up (InstabilityError)
-    "zeno": -102,            # the exact inclusion's switches accumulate (Zeno)
-    "max_switches": -103,    # the exact inclusion switched more than max_switches times
-    "input": -110,           # a point or forward run refused its input (a SceneError)
-    "other": -111,           # any other exception
+    "solver": -100,  # a failure without a more precise code
+    "unstable": -101,  # the paper's fixed-step scheme blew up (InstabilityError)
+    "zeno": -102,  # the exact inclusion's switches accumulate (Zeno)
+    "max_switches": -103,  # the exact inclusion switched more than max_switches times
+    "input": -110,  # a point or forward run refused its input (a SceneError)
+    "other": -111,  # any other exception
 }
 
 
@@ -47,9 +48,16 @@ class SolverError(BrakeMolError, RuntimeError):
         throw=False)`` returns it instead of raising.
     """
 
-    def __init__(self, message: str, *, t: float = float("nan"), omega: float = float("nan"),
-                 step: float = float("nan"), code: int = FAILURE_CODES["solver"],
-                 partial=None) -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        t: float = float("nan"),
+        omega: float = float("nan"),
+        step: float = float("nan"),
+        code: int = FAILURE_CODES["solver"],
+        partial=None,
+    ) -> None:
         super().__init__(message)
         self.t = t
         self.omega = omega

@@ -23,6 +23,7 @@ stick phases, or the mode in which the wheel stops: T*(p*) jumps where a phase a
 disappears), one run stops and another does not, or a companion is more than 1 % of T* away
 (a jump-sized difference: resolved errors are ~1e-4 of T* at worst). The cost is about 4–6 queries (the finer mesh costs 2–3).
 """
+
 from __future__ import annotations
 
 import math
@@ -113,12 +114,16 @@ def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> d
     t0 = time.perf_counter()
     sol = stop_time_run(scene, method, **dict(options, rtol=rtol))
     modes = sol.friction_modes
-    return {"label": label, "n_elements": scene.n_elements, "rtol": rtol,
-            "friction": scene.friction,
-            "stop_time": math.inf if sol.stop_time is None else float(sol.stop_time),
-            "stick_phases": (sum(1 for m in modes if m[2] == "stick") if modes else None),
-            "final_mode": modes[-1][2] if modes else None,
-            "wall_time": time.perf_counter() - t0}
+    return {
+        "label": label,
+        "n_elements": scene.n_elements,
+        "rtol": rtol,
+        "friction": scene.friction,
+        "stop_time": math.inf if sol.stop_time is None else float(sol.stop_time),
+        "stick_phases": (sum(1 for m in modes if m[2] == "stick") if modes else None),
+        "final_mode": modes[-1][2] if modes else None,
+        "wall_time": time.perf_counter() - t0,
+    }
 
 
 def _run_task(shared: tuple, k: int) -> dict[str, Any]:
@@ -127,9 +132,16 @@ def _run_task(shared: tuple, k: int) -> dict[str, Any]:
     return _run(*runs[k], options)
 
 
-def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1e-8,
-                           refine: int = 2, tighten: float = 10.0, workers: int = 1,
-                           **options: Any) -> StopTimeEstimate:
+def stopping_time_estimate(
+    scene: Scene,
+    method: str = "ida",
+    *,
+    rtol: float = 1e-8,
+    refine: int = 2,
+    tighten: float = 10.0,
+    workers: int = 1,
+    **options: Any,
+) -> StopTimeEstimate:
     """T* of ``scene`` with an error bar from companion runs.
 
     Parameters
@@ -158,11 +170,14 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
     if method not in ("ida", "cvode"):
-        raise SceneError(f"stopping_time_estimate: method = {method!r}: must be 'ida' or "
-                         "'cvode' (the paper's fixed-step scheme has no tolerance)")
+        raise SceneError(
+            f"stopping_time_estimate: method = {method!r}: must be 'ida' or "
+            "'cvode' (the paper's fixed-step scheme has no tolerance)"
+        )
     if not (isinstance(rtol, (int, float)) and 1e-12 <= rtol <= 1e-4):
-        raise SceneError(f"rtol = {rtol!r}: valid range [1e-12, 1e-4] (the tolerance "
-                         "companion runs at rtol/10)")
+        raise SceneError(
+            f"rtol = {rtol!r}: valid range [1e-12, 1e-4] (the tolerance companion runs at rtol/10)"
+        )
     if not (isinstance(refine, int) and refine >= 2):
         raise SceneError(f"refine = {refine!r}: must be an integer >= 2")
     if not (isinstance(tighten, (int, float)) and tighten > 1 and rtol / tighten >= 1e-13):
@@ -174,8 +189,11 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
 
     workers = check_workers(workers)
     t0 = time.perf_counter()
-    plan = [("query", scene, method, rtol), ("tolerance", scene, method, rtol / tighten),
-            ("mesh", scene.replace(n_elements=refine * scene.n_elements), method, rtol)]
+    plan = [
+        ("query", scene, method, rtol),
+        ("tolerance", scene, method, rtol / tighten),
+        ("mesh", scene.replace(n_elements=refine * scene.n_elements), method, rtol),
+    ]
     if scene.friction != "switching":
         plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
     order = sorted(range(len(plan)), key=lambda k: plan[k][0] != "mesh")  # longest first
@@ -197,15 +215,20 @@ def stopping_time_estimate(scene: Scene, method: str = "ida", *, rtol: float = 1
         comp = {"tolerance": 0.0, "mesh": 0.0, "friction": 0.0}
         return StopTimeEstimate(T, 0.0, comp, False, runs, time.perf_counter() - t0)
     if len(stops) > 1:
-        comp = {"tolerance": math.inf if not math.isfinite(tol["stop_time"]) or not
-                math.isfinite(T) else abs(T - tol["stop_time"]),
-                "mesh": math.inf, "friction": math.inf}
+        comp = {
+            "tolerance": math.inf
+            if not math.isfinite(tol["stop_time"]) or not math.isfinite(T)
+            else abs(T - tol["stop_time"]),
+            "mesh": math.inf,
+            "friction": math.inf,
+        }
         return StopTimeEstimate(T, math.inf, comp, True, runs, time.perf_counter() - t0)
-    comp = {"tolerance": abs(T - tol["stop_time"]),
-            "mesh": richardson * abs(T - fine["stop_time"]),
-            "friction": abs(T - exact["stop_time"]) if exact is not None else 0.0}
+    comp = {
+        "tolerance": abs(T - tol["stop_time"]),
+        "mesh": richardson * abs(T - fine["stop_time"]),
+        "friction": abs(T - exact["stop_time"]) if exact is not None else 0.0,
+    }
     error = sum(comp.values())
-    sequences = {(r["stick_phases"], r["final_mode"]) for r in runs
-                 if r["friction"] == "switching"}
+    sequences = {(r["stick_phases"], r["final_mode"]) for r in runs if r["friction"] == "switching"}
     near = len(sequences) > 1 or max(comp.values()) > JUMP_FRACTION * T
     return StopTimeEstimate(T, error, comp, near, runs, time.perf_counter() - t0)

@@ -1,5 +1,6 @@
 """The gate of the optional extra ``[dask]`` (dask[distributed], xarray, h5netcdf): a leaf,
 so that any wing may ask for it."""
+
 from __future__ import annotations
 
 import importlib
@@ -13,6 +14,8 @@ def need_extra(what: str, module: str = "distributed") -> ModuleType:
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise ImportError(f"{what} needs the optional extra: pip install 'brake-mol[dask]' "
-                          f"(dask[distributed], xarray, h5netcdf; {module} is not "
-                          "installed)") from None
+        raise ImportError(
+            f"{what} needs the optional extra: pip install 'brake-mol[dask]' "
+            f"(dask[distributed], xarray, h5netcdf; {module} is not "
+            "installed)"
+        ) from None

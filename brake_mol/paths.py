@@ -1,19 +1,36 @@
 """Output paths, checked before any work: writable, a file (not a directory), creating
 nothing when refused."""
+
 from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from brake_mol.errors import BrakeMolError
 
 __all__ = ["check_writable", "check_figure"]
 
 #: Figure formats matplotlib writes (by suffix).
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif",
-                   ".tiff", ".webp", ".gif", ".pgf", ".raw", ".rgba", ".avif")
+FIGURE_SUFFIXES = (
+    ".png",
+    ".pdf",
+    ".svg",
+    ".svgz",
+    ".eps",
+    ".ps",
+    ".jpg",
+    ".jpeg",
+    ".tif",
+    ".tiff",
+    ".webp",
+    ".gif",
+    ".pgf",
+    ".raw",
+    ".rgba",
+    ".avif",
+)
 
 
 def check_writable(flag: str, path) -> None:
@@ -42,8 +59,9 @@ def check_writable(flag: str, path) -> None:
             os.close(fd)
             os.unlink(p)
     except OSError as exc:
-        raise BrakeMolError(f"{flag} {path}: cannot write this file ({exc.strerror or exc})") \
-            from None
+        raise BrakeMolError(
+            f"{flag} {path}: cannot write this file ({exc.strerror or exc})"
+        ) from None
 
 
 def check_figure(flag: str, path) -> None:
@@ -51,9 +69,11 @@ def check_figure(flag: str, path) -> None:
     check_writable(flag, path)
     suffix = Path(os.fspath(path)).suffix.lower()
     if suffix not in FIGURE_SUFFIXES:
-        raise BrakeMolError(f"{flag} {os.fspath(path)}: "
-                            + ("no file type" if not suffix else f"cannot write {suffix} figures")
-                            + f"; use one of {', '.join(FIGURE_SUFFIXES[:4])}, …")
+        raise BrakeMolError(
+            f"{flag} {os.fspath(path)}: "
+            + ("no file type" if not suffix else f"cannot write {suffix} figures")
+            + f"; use one of {', '.join(FIGURE_SUFFIXES[:4])}, …"
+        )
 
 
 def replace_atomically(path: str | os.PathLike, write: Callable[[Path], None]) -> None:
@@ -92,6 +112,7 @@ def replace_atomically(path: str | os.PathLike, write: Callable[[Path], None]) -
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """:func:`replace_atomically` with ``text`` (UTF-8, newlines as given)."""
+
     def write(tmp: Path) -> None:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             fh.write(text)

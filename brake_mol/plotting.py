@@ -1,8 +1,9 @@
 """Figures of the paper's kind (Figs 3–8) from any :class:`~brake_mol.Solution`."""
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import matplotlib
 
@@ -12,8 +13,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 from brake_mol.solution.result import Solution  # noqa: E402
 from brake_mol.solution.schema import PANELS as SCHEMA_PANELS  # noqa: E402
 
-__all__ = ["plot_solution", "plot_sweep", "plot_sweep_map", "plot_wheel_face",
-           "plot_wheel_track", "PANELS"]
+__all__ = [
+    "plot_solution",
+    "plot_sweep",
+    "plot_sweep_map",
+    "plot_wheel_face",
+    "plot_wheel_track",
+    "PANELS",
+]
 
 #: The panels, from the output schema (:data:`brake_mol.solution.schema.PANELS`).
 PANELS = SCHEMA_PANELS
@@ -39,10 +46,20 @@ def _save(fig, path, dpi: int) -> None:
     fig.savefig(path, dpi=dpi)
 
 
-def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | None = None,
-                  panels: Sequence[str] = ("tip_displacement", "tip_temperature", "omega",
-                                           "wear", "frictional_power", "slip"),
-                  labels: Sequence[str] | None = None, title: str | None = None):
+def plot_solution(
+    solutions: Solution | Sequence[Solution],
+    path: str | Path | None = None,
+    panels: Sequence[str] = (
+        "tip_displacement",
+        "tip_temperature",
+        "omega",
+        "wear",
+        "frictional_power",
+        "slip",
+    ),
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+):
     """Draw the paper's panels for one or several solutions (overlaid).
 
     Parameters
@@ -80,13 +97,17 @@ def plot_solution(solutions: Solution | Sequence[Solution], path: str | Path | N
         ax.set_title(name + (f"   [{ref}]" if ref else ""), fontsize=10)
         ax.set_xlabel("t")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(panels):]:
+    for ax in list(axes.flat)[len(panels) :]:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=8)
     s = solutions[0].scene
-    drive = (f"ω0 = {s.omega0:g}" if s.omega_prescribed is None else
-             f"ω prescribed ({s.omega_prescribed:g})" if isinstance(s.omega_prescribed, float)
-             else "ω prescribed (points)")
+    drive = (
+        f"ω0 = {s.omega0:g}"
+        if s.omega_prescribed is None
+        else f"ω prescribed ({s.omega_prescribed:g})"
+        if isinstance(s.omega_prescribed, float)
+        else "ω prescribed (points)"
+    )
     fig.suptitle(title or f"{drive}, p* = {_pstar(s)}, {s.n_elements} elements", fontsize=11)
     fig.tight_layout()
     if path is not None:
@@ -112,8 +133,14 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
     if own:
         fig, ax = plt.subplots(figsize=(7, 4))
     ok = np.isfinite(result.stop_times)
-    ax.plot(result.values[ok], result.stop_times[ok], ".-", ms=3, lw=0.7,
-            label=label or result.meta.get("method", ""))
+    ax.plot(
+        result.values[ok],
+        result.stop_times[ok],
+        ".-",
+        ms=3,
+        lw=0.7,
+        label=label or result.meta.get("method", ""),
+    )
     bad = result.failed
     if bad.any():
         ax.plot(result.values[bad], np.zeros(bad.sum()), "rx", label="failed")
@@ -134,8 +161,10 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
     import numpy as np
 
     if len(result.axes) != 2:
-        raise ValueError(f"plot_sweep_map: a 2-D grid sweep is needed, this one has "
-                         f"{len(result.axes)} axis/axes ({result.param})")
+        raise ValueError(
+            f"plot_sweep_map: a 2-D grid sweep is needed, this one has "
+            f"{len(result.axes)} axis/axes ({result.param})"
+        )
     (na, a), (nb, b) = result.axes.items()
     own = ax is None
     if own:
@@ -153,8 +182,9 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
         top = int(min(np.nanmax(K), max_lines))
         levels = [k + 0.5 for k in range(int(np.nanmin(K)), top)]
         if levels:
-            cs = ax.contour(a, b, np.ma.masked_invalid(K).T, levels=levels, colors="w",
-                            linewidths=0.7)
+            cs = ax.contour(
+                a, b, np.ma.masked_invalid(K).T, levels=levels, colors="w", linewidths=0.7
+            )
             ax.clabel(cs, fmt=lambda v: f"{v - 0.5:.0f}|{v + 0.5:.0f}", fontsize=6)
             n_lines = len(levels)
     bad = result.failed
@@ -164,8 +194,10 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
         ax.legend(fontsize=8)
     ax.set_xlabel(na)
     ax.set_ylabel(nb)
-    ax.set_title("T*" + (" — white: where the number of stick phases changes (k|k+1)"
-                          if n_lines else ""), fontsize=9)
+    ax.set_title(
+        "T*" + (" — white: where the number of stick phases changes (k|k+1)" if n_lines else ""),
+        fontsize=9,
+    )
     if own:
         _finish(fig, path, 120)
     return ax
@@ -180,11 +212,15 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
     if W is None or W.model != "field" or not W.snapshots:
         raise ValueError("plot_wheel_face needs wheel_model='field' with snapshots")
     mesh = W.mesh
-    idx = range(len(W.snapshots)) if times is None else [
-        int(np.argmin(np.abs(W.snapshot_t - t))) for t in times]
+    idx = (
+        range(len(W.snapshots))
+        if times is None
+        else [int(np.argmin(np.abs(W.snapshot_t - t))) for t in times]
+    )
     idx = list(idx)
-    fig, axes = plt.subplots(1, len(idx), figsize=(4.2 * len(idx), 4), squeeze=False,
-                             subplot_kw={"projection": "polar"})
+    fig, axes = plt.subplots(
+        1, len(idx), figsize=(4.2 * len(idx), 4), squeeze=False, subplot_kw={"projection": "polar"}
+    )
     for ax, i in zip(axes.flat, idx):
         t = W.snapshot_t[i]
         angle = float(np.interp(t, W.t, W.angles))

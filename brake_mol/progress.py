@@ -1,5 +1,6 @@
 """Progress of a long run on stderr: one rewritten line on a terminal, a quiet line per
 interval otherwise (a log file gets readable lines, not carriage returns)."""
+
 from __future__ import annotations
 
 import sys
@@ -22,8 +23,13 @@ class Progress:
         Put in front of each report.
     """
 
-    def __init__(self, t_end: float, stream: TextIO | None = None, interval: float | None = None,
-                 label: str = "") -> None:
+    def __init__(
+        self,
+        t_end: float,
+        stream: TextIO | None = None,
+        interval: float | None = None,
+        label: str = "",
+    ) -> None:
         self.t_end = float(t_end)
         self.stream = sys.stderr if stream is None else stream
         isatty = getattr(self.stream, "isatty", None)
@@ -40,8 +46,10 @@ class Progress:
         if now - self._last < self.interval:
             return
         self._last = now
-        text = (f"{self.label}t = {t:.6g} (t_end {self.t_end:g})  omega = {omega:.6g}  "
-                f"steps {steps}  {now - self.t0:.1f} s")
+        text = (
+            f"{self.label}t = {t:.6g} (t_end {self.t_end:g})  omega = {omega:.6g}  "
+            f"steps {steps}  {now - self.t0:.1f} s"
+        )
         if self.tty:
             self.stream.write("\r" + text + "\033[K")
         else:
@@ -66,8 +74,9 @@ def make_progress(progress, t_end: float, label: str = "") -> Progress | None:
         return progress
     from brake_mol.errors import SceneError
 
-    raise SceneError(f"progress = {progress!r}: must be True, False, None or a "
-                     "brake_mol.progress.Progress")
+    raise SceneError(
+        f"progress = {progress!r}: must be True, False, None or a brake_mol.progress.Progress"
+    )
 
 
 def note(progress, text: str, stream: TextIO | None = None) -> None:

@@ -18,8 +18,11 @@ def rigid_beam_scene(**changes) -> bm.Scene:
 def rigid_beam_stop_time(scene: bm.Scene) -> float:
     """T* = J (e^{λ2 h ω0} − e^{λ2 h ω_stop}) / (λ1 λ2 h² p*)."""
     s = scene
-    return s.J * (math.exp(s.lambda2 * s.h * s.omega0) - math.exp(s.lambda2 * s.h * s.stop_omega)) / (
-        s.lambda1 * s.lambda2 * s.h**2 * s.p_star)
+    return (
+        s.J
+        * (math.exp(s.lambda2 * s.h * s.omega0) - math.exp(s.lambda2 * s.h * s.stop_omega))
+        / (s.lambda1 * s.lambda2 * s.h**2 * s.p_star)
+    )
 
 
 @pytest.fixture

@@ -1,12 +1,13 @@
 """IDA and CVODE: closed forms, Jacobian, energy, tolerance/mesh/ε convergence, cross-checks."""
+
 import math
 
 import numpy as np
 import pytest
+from conftest import rigid_beam_scene, rigid_beam_stop_time
 
 import brake_mol as bm
 from brake_mol.solvers.ida import IDASystem
-from conftest import rigid_beam_scene, rigid_beam_stop_time
 
 #: closed forms, balances, convergence orders: run in every CI configuration
 pytestmark = pytest.mark.reference
@@ -26,7 +27,9 @@ def test_rigid_beam_closed_form(method):
 
 @pytest.mark.parametrize("energy", [True, False])
 def test_analytic_jacobian_matches_finite_differences(energy):
-    scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=5, delta_star=1e-3, eps=0.05)
+    scene = bm.Scene.paper_example(1).replace(
+        friction="regularised", n_elements=5, delta_star=1e-3, eps=0.05
+    )
     system = IDASystem(scene, energy=energy)
     N = system.layout.size
     rng = np.random.default_rng(7)
@@ -81,8 +84,7 @@ def test_tolerance_proportionality():
     scene = bm.Scene.paper_example(3).replace(friction="regularised", p_star=50.0)
     ref = bm.stopping_time(scene, method="ida", rtol=1e-11)
     rtols = np.array([1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9])
-    errs = np.array([abs(bm.stopping_time(scene, method="ida", rtol=r) - ref) / ref
-                     for r in rtols])
+    errs = np.array([abs(bm.stopping_time(scene, method="ida", rtol=r) - ref) / ref for r in rtols])
     # the error of T* is proportional to rtol on average; a single decade can gain little
     # or much (the step sequence, not the tolerance, decides it), two decades always gain
     slope = np.polyfit(np.log10(rtols), np.log10(errs), 1)[0]
@@ -93,15 +95,19 @@ def test_tolerance_proportionality():
 
 def test_mesh_convergence_example1():
     scene = bm.Scene.paper_example(1).replace(friction="regularised", t_end=20.0)
-    T = [bm.stopping_time(scene.replace(n_elements=n), method="ida", rtol=1e-9)
-         for n in (10, 20, 40, 80)]
+    T = [
+        bm.stopping_time(scene.replace(n_elements=n), method="ida", rtol=1e-9)
+        for n in (10, 20, 40, 80)
+    ]
     d = np.abs(np.diff(T))
     assert d[0] > d[1] > d[2] and d[2] / T[-1] < 1e-4, (T, d)
 
 
 def test_eps_study_example1():
     scene = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=50, t_end=20.0)
-    T = [bm.stopping_time(scene.replace(eps=e), method="ida", rtol=1e-9) for e in (1e-2, 1e-3, 1e-4)]
+    T = [
+        bm.stopping_time(scene.replace(eps=e), method="ida", rtol=1e-9) for e in (1e-2, 1e-3, 1e-4)
+    ]
     d = np.abs(np.diff(T))
     assert d[0] > d[1], (T, d)
     assert abs(T[1] - T_EX1_50) / T_EX1_50 < 1e-7
@@ -128,8 +134,12 @@ def test_paper_scheme_converges_to_ida_example2():
     for dt in (1e-3, 5e-4, 2.5e-4):
         sol = bm.simulate(scene, method="paper", dt=dt, save_every=int(round(0.1 / dt)))
         assert np.allclose(sol.t, ref.t)
-        errs.append([np.max(np.abs(sol.omega - ref.omega)),
-                     np.max(np.abs(sol.tip_temperature - ref.tip_temperature))])
+        errs.append(
+            [
+                np.max(np.abs(sol.omega - ref.omega)),
+                np.max(np.abs(sol.tip_temperature - ref.tip_temperature)),
+            ]
+        )
     errs = np.array(errs)
     orders = np.log2(errs[:-1] / errs[1:])
     assert np.all((orders > 0.8) & (orders < 1.3)), (errs, orders)
@@ -141,11 +151,15 @@ def test_paper_scheme_stop_time_example2_first_order():
     (Down to ω = 0.001 the tip outruns the wheel near the end, and at dt = 1e-3 the paper
     scheme's exact-sign friction chatters and the wheel hangs — see the validation report.)
     """
-    scene = bm.Scene.paper_example(2).replace(friction="regularised", n_elements=10, stop_omega=99.0, t_end=20.0)
+    scene = bm.Scene.paper_example(2).replace(
+        friction="regularised", n_elements=10, stop_omega=99.0, t_end=20.0
+    )
     ref_sol = bm.simulate(scene, method="ida", rtol=1e-10, fields=False)
     ref = ref_sol.stop_time
     assert ref is not None and np.all(ref_sol.slip > 0)
-    errs = np.array([bm.stopping_time(scene, method="paper", dt=dt) - ref for dt in (1e-3, 5e-4, 2.5e-4)])
+    errs = np.array(
+        [bm.stopping_time(scene, method="paper", dt=dt) - ref for dt in (1e-3, 5e-4, 2.5e-4)]
+    )
     orders = np.log2(np.abs(errs[:-1] / errs[1:]))
     assert np.all((orders > 0.7) & (orders < 1.4)), (errs, orders)
 
@@ -153,8 +167,9 @@ def test_paper_scheme_stop_time_example2_first_order():
 def test_outputs_do_not_force_steps():
     scene = bm.Scene.paper_example(3).replace(friction="regularised", p_star=50.0)
     few = bm.simulate(scene, method="ida", rtol=1e-7, t_eval=[0.0, scene.t_end], fields=False)
-    many = bm.simulate(scene, method="ida", rtol=1e-7, t_eval=np.linspace(0, scene.t_end, 20001),
-                       fields=False)
+    many = bm.simulate(
+        scene, method="ida", rtol=1e-7, t_eval=np.linspace(0, scene.t_end, 20001), fields=False
+    )
     assert few.stop_time == pytest.approx(many.stop_time, rel=1e-12)
     assert many.stats["steps"] == few.stats["steps"]
     assert many.t[-1] == many.stop_time and np.all(np.diff(many.t) > 0)
@@ -174,12 +189,22 @@ def test_solver_failure_is_reported():
     assert "t =" in msg and "omega" in msg and info.value.t > 0
 
 
-@pytest.mark.parametrize("opts,field", [({"rtol": 0.5}, "rtol"), ({"atol": -1.0}, "atol"),
-                                        ({"linsolver": "lu"}, "linsolver"),
-                                        ({"t_eval": [0.0, 99.0]}, "t_eval")])
+@pytest.mark.parametrize(
+    "opts,field",
+    [
+        ({"rtol": 0.5}, "rtol"),
+        ({"atol": -1.0}, "atol"),
+        ({"linsolver": "lu"}, "linsolver"),
+        ({"t_eval": [0.0, 99.0]}, "t_eval"),
+    ],
+)
 def test_bad_solver_options(opts, field):
     with pytest.raises(bm.SceneError, match=field):
-        bm.simulate(bm.Scene.paper_example(1).replace(friction="regularised", n_elements=5), method="ida", **opts)
+        bm.simulate(
+            bm.Scene.paper_example(1).replace(friction="regularised", n_elements=5),
+            method="ida",
+            **opts,
+        )
 
 
 def test_user_friction_law_in_adaptive_methods():
@@ -197,8 +222,9 @@ for method in ("ida", "cvode"):
     sol = bm.simulate(scene, method=method, rtol=1e-8)
     print(sol.omega[-1])
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
     for w in out:
         assert float(w) == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
 
@@ -215,8 +241,11 @@ if sys.argv[1] == "law":
 s = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05)
 print(bm.simulate(s, rtol=1e-7).frictional_power[3])
 """
-    run = lambda a: float(subprocess.run([sys.executable, "-c", code, a], capture_output=True,
-                                         text=True, check=True).stdout)
+    run = lambda a: float(
+        subprocess.run(
+            [sys.executable, "-c", code, a], capture_output=True, text=True, check=True
+        ).stdout
+    )
     assert run("law") == pytest.approx(run("none"), rel=1e-9)
 
 
@@ -236,10 +265,16 @@ for mu in (0.25, 0.5):
 s = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05)
 print(bm.simulate(s, rtol=1e-7).frictional_power[3])
 """
-    w1, w2, pf = (float(x) for x in subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split())
+    w1, w2, pf = (
+        float(x)
+        for x in subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.split()
+    )
     assert w1 == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
     assert w2 == pytest.approx(10.0 - 0.1 * 0.5 * 100, rel=1e-7)
-    ref = bm.simulate(s := bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05),
-                      rtol=1e-7).frictional_power[3]
+    ref = bm.simulate(
+        _s := bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05),
+        rtol=1e-7,
+    ).frictional_power[3]
     assert pf == pytest.approx(ref, rel=1e-9)

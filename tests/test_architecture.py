@@ -1,5 +1,6 @@
 """The house (issue 22): one driver, the registry, options checked once, one output schema,
 failures as results, one execution layer — each with a test that asserts numbers."""
+
 import ast
 import math
 import pathlib
@@ -39,8 +40,11 @@ def test_no_import_circle_and_no_module_over_450_lines():
         rel = p.relative_to(PACKAGE.parent).with_suffix("")
         name = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
         files[name] = p
-    long = {n: len(p.read_text().splitlines()) for n, p in files.items()
-            if len(p.read_text().splitlines()) > 450}
+    long = {
+        n: len(p.read_text().splitlines())
+        for n, p in files.items()
+        if len(p.read_text().splitlines()) > 450
+    }
     assert not long, long
     graph = {n: _imports(p, n, set(files)) - {n} for n, p in files.items()}
     # Tarjan's strongly connected components: a component of two or more is a circle
@@ -77,7 +81,7 @@ def test_no_import_circle_and_no_module_over_450_lines():
 def test_every_choice_comes_from_the_registry():
     from brake_mol.solvers.registry import COUPLINGS, FRICTIONS, METHODS, load, options_of
 
-    for name, info in METHODS.items():
+    for _name, info in METHODS.items():
         assert callable(load(info.run))
         for friction, system in info.systems:
             assert friction in FRICTIONS and isinstance(load(system), type)
@@ -98,8 +102,9 @@ def wheel_runs():
     """The exact inclusion with the wheel field in IDA's state (refused before issue 22)
     and with the staggered coupling: Example 1, 20 elements, 0.1 s (R = 0.25: the patch
     stays on the face)."""
-    scene = bm.Scene.paper_example(1).replace(n_elements=20, R=0.25, t_end=0.1,
-                                              wheel_model="field", friction="switching")
+    scene = bm.Scene.paper_example(1).replace(
+        n_elements=20, R=0.25, t_end=0.1, wheel_model="field", friction="switching"
+    )
     mesh = WheelMesh.for_scene(scene, per_radius=1.0)
     mono = bm.simulate(scene, rtol=1e-7, wheel_coupling="monolithic", wheel_mesh=mesh)
     stag = bm.simulate(scene, rtol=1e-7, wheel_mesh=mesh)
@@ -127,8 +132,9 @@ def test_monolithic_wheel_runs_with_the_exact_inclusion(wheel_runs):
     # the heat that entered the wheel is (1 − γ) ∫ P_f dt of the mechanics, in both
     heat_in = (1 - scene.gamma) * mono.energy["friction_work"][-1]
     assert W.heat_in[-1] == pytest.approx(heat_in, rel=2e-3)
-    assert S.heat_in[-1] == pytest.approx((1 - scene.gamma) * stag.energy["friction_work"][-1],
-                                          rel=2e-3)
+    assert S.heat_in[-1] == pytest.approx(
+        (1 - scene.gamma) * stag.energy["friction_work"][-1], rel=2e-3
+    )
 
 
 @pytest.mark.reference
@@ -136,8 +142,7 @@ def test_the_exact_inclusion_takes_any_linear_solver():
     """One driver: the exact inclusion runs with IDA's band, sparse or GMRES solver (the
     last with the exact Newton inverse as preconditioner, stick phases included)."""
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.5, friction="switching")
-    runs = {ls: bm.simulate(scene, rtol=1e-8, linsolver=ls) for ls in ("band", "sparse",
-                                                                       "gmres")}
+    runs = {ls: bm.simulate(scene, rtol=1e-8, linsolver=ls) for ls in ("band", "sparse", "gmres")}
     ref = runs["band"]
     for ls, sol in runs.items():
         assert [m[2] for m in sol.friction_modes] == [m[2] for m in ref.friction_modes], ls
@@ -149,14 +154,15 @@ def test_the_exact_inclusion_takes_any_linear_solver():
 def test_options_record_the_run_in_full_and_replay_it():
     scene = bm.Scene.paper_example(2).replace(n_elements=10, t_end=0.2)
     sol = bm.simulate(scene, "ida", rtol=1e-7, t_eval=np.linspace(0, 0.2, 11))
-    assert set(sol.options) >= {"rtol", "atol", "linsolver", "max_steps", "t_eval", "fields",
-                                "energy"} and sol.options["rtol"] == 1e-7
+    assert (
+        set(sol.options) >= {"rtol", "atol", "linsolver", "max_steps", "t_eval", "fields", "energy"}
+        and sol.options["rtol"] == 1e-7
+    )
     again = bm.simulate(sol.scene, sol.method, **sol.options)
     assert again.omega.tobytes() == sol.omega.tobytes()
     pap = bm.simulate(scene, "paper", dt=1e-3)
     assert pap.options["dt"] == 1e-3 and pap.options["slip_sign"] == "kept"
-    assert bm.simulate(pap.scene, "paper", **pap.options).omega.tobytes() == \
-        pap.omega.tobytes()
+    assert bm.simulate(pap.scene, "paper", **pap.options).omega.tobytes() == pap.omega.tobytes()
     # the options travel with the files
     assert bm.load_solution(_csv(sol)).options == sol.options
 
@@ -192,8 +198,9 @@ def test_the_heat_flux_column_is_gamma_pf_in_every_method_and_every_output(tmp_p
     runs = [bm.simulate(scene, m) for m in ("ida", "cvode", "paper")]
     runs.append(bm.simulate(scene.replace(friction="switching")))
     for sol in runs:
-        np.testing.assert_allclose(sol.beam_heat_flux, scene.gamma * sol.frictional_power,
-                                   rtol=1e-15, atol=0)
+        np.testing.assert_allclose(
+            sol.beam_heat_flux, scene.gamma * sol.frictional_power, rtol=1e-15, atol=0
+        )
     sw = runs[-1]
     assert np.any(sw.beam_heat_flux == 0.0) and np.all(sw.beam_heat_flux[sw.slip == 0] == 0)
     ida = runs[0]

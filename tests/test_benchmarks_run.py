@@ -1,8 +1,8 @@
 """The benchmark scripts in validation/ run on a tiny case and write their tables and figures."""
+
 import math
 
 import pytest
-
 from conftest import load_validation as load
 
 
@@ -75,5 +75,4 @@ def test_stored_reference_errors_are_real():
         if reg._adaptive(key) and math.isfinite(c["value"]):
             assert 0 < c["error"] < 1e-2 * abs(c["value"]), key
     moved = reg.case_rows(quick=True, pstar_scale=1.3, methods=["ida"], verbose=False)
-    assert not any(reg.within(v, ref["cases"][k]) for k, v in moved.items()
-                   if k.startswith("ex1/"))
+    assert not any(reg.within(v, ref["cases"][k]) for k, v in moved.items() if k.startswith("ex1/"))

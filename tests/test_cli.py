@@ -1,6 +1,7 @@
 """Issue 12, the command-line items: every bad input refused before any work, in one line
 naming it; --version; each command's own examples; the defaults the help states are the
 ones passed; the README's commands write distinct files."""
+
 import importlib
 import os
 import re
@@ -14,7 +15,6 @@ import brake_mol as bm
 from brake_mol.cli.inputs import DEFAULTS, check_writable, load_scene, parse_set
 from brake_mol.cli.main import main
 from brake_mol.cli.parser import EPILOG, EXAMPLES, _num, build_parser
-
 from brake_mol.errors import BrakeMolError
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -27,14 +27,16 @@ class Ran(Exception):
 @pytest.fixture
 def runners(monkeypatch):
     """The runners replaced by stand-ins that record their call and raise :class:`Ran`."""
-    solvers, sweep, estimate = (importlib.import_module(f"brake_mol.{m}")
-                                for m in ("solvers", "sweeps.run", "estimate"))
+    solvers, sweep, estimate = (
+        importlib.import_module(f"brake_mol.{m}") for m in ("solvers", "sweeps.run", "estimate")
+    )
     calls = []
 
     def stand_in(name):
         def fn(*args, **kwargs):
             calls.append((name, args, kwargs))
             raise Ran(name)
+
         return fn
 
     monkeypatch.setattr(solvers, "simulate", stand_in("simulate"))
@@ -55,41 +57,69 @@ def refused(argv, capsys, *names):
 
 
 # ---------------------------------------------------------------------- method options
-@pytest.mark.parametrize("command", [["run", "example1"], ["stop-time", "example1"],
-                                     ["sweep", "example3", "p_star", "50,60"]])
+@pytest.mark.parametrize(
+    "command",
+    [["run", "example1"], ["stop-time", "example1"], ["sweep", "example3", "p_star", "50,60"]],
+)
 @pytest.mark.parametrize("flag,value", [("--rtol", "1e-8"), ("--atol", "1e-9")])
 def test_tolerances_refused_with_the_fixed_step_scheme(command, flag, value, capsys, runners):
-    refused(command + ["--method", "paper", flag, value], capsys, flag, "--method paper",
-            "--dt")
+    refused(command + ["--method", "paper", flag, value], capsys, flag, "--method paper", "--dt")
     assert not runners
 
 
 @pytest.mark.parametrize("method", ["ida", "cvode"])
 @pytest.mark.parametrize("flag,value", [("--dt", "1e-3"), ("--slip-sign", "paper")])
 def test_step_options_refused_with_the_adaptive_methods(method, flag, value, capsys, runners):
-    for command in (["run", "example1"], ["stop-time", "example1"],
-                    ["sweep", "example3", "p_star", "50,60"]):
-        refused(command + ["--method", method, flag, value], capsys, flag,
-                f"--method {method}", "--rtol")
+    for command in (
+        ["run", "example1"],
+        ["stop-time", "example1"],
+        ["sweep", "example3", "p_star", "50,60"],
+    ):
+        refused(
+            command + ["--method", method, flag, value],
+            capsys,
+            flag,
+            f"--method {method}",
+            "--rtol",
+        )
     assert not runners
 
 
 def test_error_bars_refused_with_the_fixed_step_scheme(capsys, runners):
-    refused(["stop-time", "example1", "--method", "paper", "--error-bar"], capsys,
-            "--error-bar", "paper")
-    refused(["sweep", "example3", "p_star", "50,60", "--method", "paper", "--error-bars"],
-            capsys, "--error-bars", "paper")
+    refused(
+        ["stop-time", "example1", "--method", "paper", "--error-bar"],
+        capsys,
+        "--error-bar",
+        "paper",
+    )
+    refused(
+        ["sweep", "example3", "p_star", "50,60", "--method", "paper", "--error-bars"],
+        capsys,
+        "--error-bars",
+        "paper",
+    )
     assert not runners
 
 
-@pytest.mark.parametrize("flag,value", [("--wheel-coupling", "monolithic"),
-                                        ("--wheel-resolution", "2"),
-                                        ("--wheel-integrator", "bdf2"), ("--wheel-dt", "0.1"),
-                                        ("--wheel-times", "0.1,0.2")])
+@pytest.mark.parametrize(
+    "flag,value",
+    [
+        ("--wheel-coupling", "monolithic"),
+        ("--wheel-resolution", "2"),
+        ("--wheel-integrator", "bdf2"),
+        ("--wheel-dt", "0.1"),
+        ("--wheel-times", "0.1,0.2"),
+    ],
+)
 @pytest.mark.parametrize("model", ["none", "lumped"])
 def test_wheel_options_refused_without_the_wheel_field(flag, value, model, capsys, runners):
-    refused(["run", "example1", "--set", f"wheel_model={model}", flag, value], capsys, flag,
-            f"wheel_model = '{model}'", "wheel_model=field")
+    refused(
+        ["run", "example1", "--set", f"wheel_model={model}", flag, value],
+        capsys,
+        flag,
+        f"wheel_model = '{model}'",
+        "wheel_model=field",
+    )
     assert not runners
 
 
@@ -105,29 +135,51 @@ def test_bad_wheel_option_values_refused(capsys, runners):
 def test_plot_directory_refused_and_nothing_written(tmp_path, capsys, runners):
     out = tmp_path / "results"
     out.mkdir()
-    refused(["run", "example1", "--plot", str(out)], capsys, f"--plot {out}", "directory",
-            os.path.join(str(out), "run.png"))
-    refused(["sweep", "example3", "p_star", "50,60", "--plot", str(out)], capsys,
-            f"--plot {out}", "directory")
+    refused(
+        ["run", "example1", "--plot", str(out)],
+        capsys,
+        f"--plot {out}",
+        "directory",
+        os.path.join(str(out), "run.png"),
+    )
+    refused(
+        ["sweep", "example3", "p_star", "50,60", "--plot", str(out)],
+        capsys,
+        f"--plot {out}",
+        "directory",
+    )
     assert list(tmp_path.iterdir()) == [out] and not list(out.iterdir())
     assert not runners
 
 
 def test_plot_name_needs_a_figure_suffix(tmp_path, capsys, runners):
-    refused(["run", "example1", "--plot", str(tmp_path / "fig")], capsys, "fig", "no file type",
-            "fig.png")
-    refused(["run", "example1", "--plot", str(tmp_path / "fig.pgn")], capsys, "fig.pgn",
-            ".pgn", "did you mean 'png'?")
+    refused(
+        ["run", "example1", "--plot", str(tmp_path / "fig")],
+        capsys,
+        "fig",
+        "no file type",
+        "fig.png",
+    )
+    refused(
+        ["run", "example1", "--plot", str(tmp_path / "fig.pgn")],
+        capsys,
+        "fig.pgn",
+        ".pgn",
+        "did you mean 'png'?",
+    )
     assert not list(tmp_path.iterdir()) and not runners
 
 
 @pytest.mark.parametrize("flag", ["--csv", "--plot"])
 def test_unwritable_outputs_refused_before_the_run(flag, tmp_path, capsys, runners):
-    refused(["run", "example1", flag, "/proc/brake_mol_x.png"], capsys,
-            f"{flag} /proc/brake_mol_x.png", "cannot write")
+    refused(
+        ["run", "example1", flag, "/proc/brake_mol_x.png"],
+        capsys,
+        f"{flag} /proc/brake_mol_x.png",
+        "cannot write",
+    )
     missing = tmp_path / "missing" / "x.png"
-    refused(["run", "example1", flag, str(missing)], capsys, f"{flag} {missing}",
-            "does not exist")
+    refused(["run", "example1", flag, str(missing)], capsys, f"{flag} {missing}", "does not exist")
     refused(["sweep", "example3", "p_star", "50,60", flag, str(missing)], capsys, str(missing))
     afile = tmp_path / "afile"
     afile.write_text("x")
@@ -136,19 +188,37 @@ def test_unwritable_outputs_refused_before_the_run(flag, tmp_path, capsys, runne
 
 
 def test_csv_directory_and_empty_name_refused(tmp_path, capsys, runners):
-    refused(["run", "example1", "--csv", str(tmp_path)], capsys, f"--csv {tmp_path}",
-            "directory")
+    refused(["run", "example1", "--csv", str(tmp_path)], capsys, f"--csv {tmp_path}", "directory")
     refused(["run", "example1", "--csv", ""], capsys, "--csv ''", "empty")
     assert not runners
 
 
 def test_the_same_file_twice_refused(tmp_path, capsys, runners):
     same = str(tmp_path / "a.png")
-    refused(["run", "example1", "--csv", same, "--plot", same], capsys, "--csv", "--plot",
-            "the same file")
+    refused(
+        ["run", "example1", "--csv", same, "--plot", same],
+        capsys,
+        "--csv",
+        "--plot",
+        "the same file",
+    )
     wheel = str(tmp_path / "w_face.png")  # the face figure of --plot w.png
-    refused(["run", "example1", "--set", "wheel_model=field", "--set", "R=0.25",
-             "--csv", wheel, "--plot", str(tmp_path / "w.png")], capsys, "w_face.png")
+    refused(
+        [
+            "run",
+            "example1",
+            "--set",
+            "wheel_model=field",
+            "--set",
+            "R=0.25",
+            "--csv",
+            wheel,
+            "--plot",
+            str(tmp_path / "w.png"),
+        ],
+        capsys,
+        "w_face.png",
+    )
     assert not list(tmp_path.iterdir()) and not runners
 
 
@@ -166,26 +236,47 @@ def test_outputs_checked_leave_nothing_behind_and_existing_files_alone(tmp_path)
 @pytest.mark.filterwarnings("ignore:energy balance")  # the paper scheme chatters, as it does
 def test_a_run_reports_the_paths_it_wrote(tmp_path, capsys):
     png, csv = tmp_path / "r.png", tmp_path / "r.csv"
-    assert main(["run", "example1", "--method", "paper", "--set", "n_elements=10",
-                 "--set", "t_end=0.05", "--plot", str(png), "--csv", str(csv), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "example1",
+                "--method",
+                "paper",
+                "--set",
+                "n_elements=10",
+                "--set",
+                "t_end=0.05",
+                "--plot",
+                str(png),
+                "--csv",
+                str(csv),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert f"wrote {csv}" in out and f"wrote {png}" in out
     assert png.stat().st_size > 1000 and csv.stat().st_size > 100
 
 
 # ---------------------------------------------------------------------- --set, scene, sweep
-@pytest.mark.parametrize("item,names", [
-    ("n_elements", ["--set 'n_elements'", "NAME=VALUE", "n_elements=1000"]),
-    ("=3", ["--set '=3'", "no field name"]),
-    ("foo=1", ["--set foo=1", "unknown scene field 'foo'", "fields are: c2"]),
-    ("omgea0=5", ["--set omgea0=5", "did you mean 'omega0'?"]),
-    ("omgea0", ["--set 'omgea0'", "NAME=VALUE", "did you mean 'omega0'?"]),
-    ("n_elements=", ["--set 'n_elements='", "no value"]),
-    ("friction_law=x", ["--set friction_law=x", "Python only"]),
-    ("n_elements=2.5", ["n_elements = 2.5", "integer"]),
-    ("n_elements=true", ["n_elements = True", "integer"]),
-    ("friction=switchng", ["friction = 'switchng'", "did you mean 'switching'?"]),
-])
+@pytest.mark.parametrize(
+    "item,names",
+    [
+        ("n_elements", ["--set 'n_elements'", "NAME=VALUE", "n_elements=1000"]),
+        ("=3", ["--set '=3'", "no field name"]),
+        ("foo=1", ["--set foo=1", "unknown scene field 'foo'", "fields are: c2"]),
+        ("omgea0=5", ["--set omgea0=5", "did you mean 'omega0'?"]),
+        ("omgea0", ["--set 'omgea0'", "NAME=VALUE", "did you mean 'omega0'?"]),
+        ("n_elements=", ["--set 'n_elements='", "no value"]),
+        ("friction_law=x", ["--set friction_law=x", "Python only"]),
+        ("n_elements=2.5", ["n_elements = 2.5", "integer"]),
+        ("n_elements=true", ["n_elements = True", "integer"]),
+        ("friction=switchng", ["friction = 'switchng'", "did you mean 'switching'?"]),
+    ],
+)
 def test_set_refusals(item, names, capsys, runners):
     refused(["run", "example1", "--set", item], capsys, *names)
     assert not runners
@@ -201,11 +292,14 @@ def test_set_parses_values():
         load_scene("example1", ["omgea0=5"])
 
 
-@pytest.mark.parametrize("scene,names", [
-    ("exmple1", ["scene 'exmple1'", "did you mean 'example1'?"]),
-    ("example5", ["scene 'example5'", "no such paper example", "1, 2, 3 and 4"]),
-    ("missing.toml", ["missing.toml", "cannot read"]),
-])
+@pytest.mark.parametrize(
+    "scene,names",
+    [
+        ("exmple1", ["scene 'exmple1'", "did you mean 'example1'?"]),
+        ("example5", ["scene 'example5'", "no such paper example", "1, 2, 3 and 4"]),
+        ("missing.toml", ["missing.toml", "cannot read"]),
+    ],
+)
 def test_scene_name_refusals(scene, names, capsys, runners):
     refused(["stop-time", scene], capsys, *names)
     assert not runners
@@ -218,28 +312,34 @@ def test_binary_scene_file_refused(tmp_path, capsys, runners):
     assert not runners
 
 
-@pytest.mark.parametrize("argv,names", [
-    (["p_stra", "50,60"], ["sweep PARAM", "'p_stra'", "did you mean 'p_star'?"]),
-    (["p_star", "1:2:0"], ["VALUES '1:2:0'", "num = 0"]),
-    (["p_star", "1:2"], ["VALUES '1:2'", "start:stop:num"]),
-    (["p_star", "50,nan"], ["VALUES '50,nan'", "nan", "finite"]),
-    (["p_star", ","], ["VALUES ','", "no values"]),
-    (["p_star", "50,60", "--workers", "0"], ["--workers 0", ">= 1"]),
-])
+@pytest.mark.parametrize(
+    "argv,names",
+    [
+        (["p_stra", "50,60"], ["sweep PARAM", "'p_stra'", "did you mean 'p_star'?"]),
+        (["p_star", "1:2:0"], ["VALUES '1:2:0'", "num = 0"]),
+        (["p_star", "1:2"], ["VALUES '1:2'", "start:stop:num"]),
+        (["p_star", "50,nan"], ["VALUES '50,nan'", "nan", "finite"]),
+        (["p_star", ","], ["VALUES ','", "no values"]),
+        (["p_star", "50,60", "--workers", "0"], ["--workers 0", ">= 1"]),
+    ],
+)
 def test_sweep_refusals(argv, names, capsys, runners):
     refused(["sweep", "example3"] + argv, capsys, *names)
     assert not runners
 
 
-@pytest.mark.parametrize("argv,names", [
-    ([], ["COMMAND", "brake-mol --help"]),
-    (["foo"], ["'foo'", "invalid choice"]),
-    (["run"], ["SCENE", "brake-mol run --help"]),
-    (["run", "example1", "--rtol", "abc"], ["--rtol", "'abc'"]),
-    (["run", "example1", "--method", "IDA"], ["--method", "'IDA'", "did you mean 'ida'?"]),
-    (["stop-time", "example1", "--slip-sign", "kpt"], ["--slip-sign", "did you mean 'kept'?"]),
-    (["sweep", "example3", "p_star", "1,2", "--workers", "x"], ["--workers", "'x'"]),
-])
+@pytest.mark.parametrize(
+    "argv,names",
+    [
+        ([], ["COMMAND", "brake-mol --help"]),
+        (["foo"], ["'foo'", "invalid choice"]),
+        (["run"], ["SCENE", "brake-mol run --help"]),
+        (["run", "example1", "--rtol", "abc"], ["--rtol", "'abc'"]),
+        (["run", "example1", "--method", "IDA"], ["--method", "'IDA'", "did you mean 'ida'?"]),
+        (["stop-time", "example1", "--slip-sign", "kpt"], ["--slip-sign", "did you mean 'kept'?"]),
+        (["sweep", "example3", "p_star", "1,2", "--workers", "x"], ["--workers", "'x'"]),
+    ],
+)
 def test_argument_errors_are_one_line(argv, names, capsys, runners):
     with pytest.raises(SystemExit) as info:
         main(argv)
@@ -252,10 +352,18 @@ def test_argument_errors_are_one_line(argv, names, capsys, runners):
 
 
 def test_validate_refuses_an_unknown_section(tmp_path, capsys):
-    refused(["validate", "--only", "fig09_sweeps", "--outdir", str(tmp_path)], capsys,
-            "--only fig09_sweeps", "did you mean 'fig09_10_sweeps'?")
-    refused(["validate", "--only", "foo", "--outdir", str(tmp_path)], capsys, "'foo'",
-            "sections: fig03_08_examples")
+    refused(
+        ["validate", "--only", "fig09_sweeps", "--outdir", str(tmp_path)],
+        capsys,
+        "--only fig09_sweeps",
+        "did you mean 'fig09_10_sweeps'?",
+    )
+    refused(
+        ["validate", "--only", "foo", "--outdir", str(tmp_path)],
+        capsys,
+        "'foo'",
+        "sections: fig03_08_examples",
+    )
     assert not list(tmp_path.iterdir())
 
 
@@ -295,19 +403,30 @@ def test_help_states_the_defaults_the_command_passes(command, runners, capsys):
     assert f"(default {_num(d['dt'])})" in helps["dt"]
     assert float(_num(d["rtol"])) == d["rtol"] and float(_num(d["dt"])) == d["dt"]
     assert f"(default {d['slip_sign']})" in helps["slip_sign"]
-    head = {"run": ["run", "example1"], "stop-time": ["stop-time", "example1"],
-            "sweep": ["sweep", "example3", "p_star", "50,60"]}[command]
-    for method, expected in (("ida", {"rtol": d["rtol"]}),
-                             ("paper", {"dt": d["dt"], "slip_sign": d["slip_sign"]})):
+    head = {
+        "run": ["run", "example1"],
+        "stop-time": ["stop-time", "example1"],
+        "sweep": ["sweep", "example3", "p_star", "50,60"],
+    }[command]
+    for method, expected in (
+        ("ida", {"rtol": d["rtol"]}),
+        ("paper", {"dt": d["dt"], "slip_sign": d["slip_sign"]}),
+    ):
         with pytest.raises(Ran):
             main(head + ["--method", method, "--quiet"])
         name, args, kwargs = runners.pop()
         for key, value in expected.items():
             assert kwargs[key] == value, (command, method, key, kwargs)
-        assert not {"dt", "slip_sign"} & set(kwargs) if method == "ida" else \
-            not {"rtol", "atol"} & set(kwargs)
-    assert DEFAULTS["run"]["rtol"] == 1e-6 and DEFAULTS["stop-time"]["rtol"] == 1e-8 \
+        assert (
+            not {"dt", "slip_sign"} & set(kwargs)
+            if method == "ida"
+            else not {"rtol", "atol"} & set(kwargs)
+        )
+    assert (
+        DEFAULTS["run"]["rtol"] == 1e-6
+        and DEFAULTS["stop-time"]["rtol"] == 1e-8
         and DEFAULTS["sweep"]["rtol"] == 1e-7
+    )
 
 
 def test_error_bar_passes_the_stop_time_tolerance(runners):
@@ -318,8 +437,12 @@ def test_error_bar_passes_the_stop_time_tolerance(runners):
 
 
 def test_console_script_version():
-    out = subprocess.run([sys.executable, "-m", "brake_mol.cli", "--version"],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "brake_mol.cli", "--version"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert out.strip() == f"brake-mol {bm.__version__}"
 
 
@@ -335,11 +458,14 @@ def _written_by_readme():
                 files.append((name, line.strip()))
                 if flag == "--plot" and "wheel_model=field" in line:
                     stem = name.rsplit(".", 1)[0]
-                    files += [(stem + "_face.png", line.strip()), (stem + "_track.png",
-                                                                  line.strip())]
+                    files += [
+                        (stem + "_face.png", line.strip()),
+                        (stem + "_track.png", line.strip()),
+                    ]
     for block in re.findall(r"```python\n(.*?)```", text, flags=re.S):
-        for name in re.findall(r"""(?:out=|to_csv\(|plot_solution\(sol, )["']([^"']+)["']""",
-                               block):
+        for name in re.findall(
+            r"""(?:out=|to_csv\(|plot_solution\(sol, )["']([^"']+)["']""", block
+        ):
             files.append((name, "python"))
     return files
 

@@ -1,5 +1,6 @@
 """The device temperature at the clamp, θ(L, t) = θ_dev(t) (§2, (2.12)), in every method:
 closed forms of the beam's heat equation with the clamp held at θ_dev."""
+
 import numpy as np
 import pytest
 
@@ -16,8 +17,16 @@ def _steady_scene(theta_dev):
     """A pin-on-disc run whose frictional power settles: ω prescribed, μ = λ1 (λ2 = λ3 = 0),
     p = p* (no thermal expansion, no wear feedback), a well-damped beam (d = 0.05)."""
     return bm.Scene.paper_example(1).replace(
-        n_elements=20, t_end=1.5, omega_prescribed=5.0, lambda2=0.0, lambda3=0.0,
-        thermal_expansion=False, wear_feedback=False, d=0.05, theta_dev=theta_dev)
+        n_elements=20,
+        t_end=1.5,
+        omega_prescribed=5.0,
+        lambda2=0.0,
+        lambda3=0.0,
+        thermal_expansion=False,
+        wear_feedback=False,
+        d=0.05,
+        theta_dev=theta_dev,
+    )
 
 
 @pytest.mark.parametrize("method, opts", METHODS)
@@ -43,8 +52,12 @@ def test_a_ramped_device_temperature_drives_the_quasi_steady_profile(method, opt
     second order in Δx for the quadratic part. It checks the lifted θ_dev' term."""
     a = 2.0
     scene = bm.Scene.paper_example(1).replace(
-        n_elements=40, t_end=1.0, p_star=0.0, thermal_expansion=False,
-        theta_dev=DeviceTemperature([0.0, 10.0], [0.0, 10.0 * a]))
+        n_elements=40,
+        t_end=1.0,
+        p_star=0.0,
+        thermal_expansion=False,
+        theta_dev=DeviceTemperature([0.0, 10.0], [0.0, 10.0 * a]),
+    )
     sol = bm.simulate(scene, method, **opts)
     t = sol.field_t[-1]
     exact = a * t - a * (1 - sol.x**2) / (2 * scene.k_beam)

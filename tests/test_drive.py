@@ -1,4 +1,5 @@
 """The prescribed-speed (pin-on-disc) wheel, in every method, and the output contract."""
+
 import numpy as np
 import pytest
 
@@ -63,10 +64,12 @@ def test_steady_sliding_static_deflection_and_wear(name):
     with θ drives stick–slip, so steady sliding needs neither): the tip settles at the
     static cantilever deflection F/(3c²) under the steady friction force F = λ1 p*, and the
     wear grows at k_we p |s| (2.23)."""
-    scene = _pin_scene(t_end=8.0, alpha=0.0, delta_w=0.0, lambda2=0.0, lambda3=0.0, d=0.02,
-                       omega_prescribed=3.0)
-    sol = _run(name, scene, **({"dt": 2e-3} if name == "paper" else
-                               {"t_eval": np.linspace(0.0, 8.0, 801)}))
+    scene = _pin_scene(
+        t_end=8.0, alpha=0.0, delta_w=0.0, lambda2=0.0, lambda3=0.0, d=0.02, omega_prescribed=3.0
+    )
+    sol = _run(
+        name, scene, **({"dt": 2e-3} if name == "paper" else {"t_eval": np.linspace(0.0, 8.0, 801)})
+    )
     F = sol.friction_force[-1]
     assert F == pytest.approx(scene.lambda1 * scene.p_star, rel=1e-6)
     assert sol.tip_displacement[-1] == pytest.approx(F / (3 * scene.c2), rel=1e-3)
@@ -86,9 +89,12 @@ def test_stick_slip_on_a_driven_wheel_holds_the_inclusion():
     for a, b in stick:
         inside = (sol.t > a + 1e-6) & (sol.t < b - 1e-6)
         assert np.all(np.abs(sol.slip[inside]) < 1e-6 * 0.5)
-        bound = 0.5 * sol.scene.lambda1 * (1 + np.exp(-sol.scene.lambda3 *
-                                                      sol.tip_temperature[inside])) \
-            * sol.pressure[inside]  # μ(0, θ_0) H(p), δ* = 0
+        bound = (
+            0.5
+            * sol.scene.lambda1
+            * (1 + np.exp(-sol.scene.lambda3 * sol.tip_temperature[inside]))
+            * sol.pressure[inside]
+        )  # μ(0, θ_0) H(p), δ* = 0
         assert np.all(np.abs(sol.friction_force[inside]) <= bound * (1 + 1e-6))
         assert np.all(np.diff(sol.wear[inside]) == 0.0)  # no wear while stuck
 
@@ -106,8 +112,9 @@ def test_driven_wheel_agrees_across_methods():
         if eps == 1e-3:
             cv = bm.simulate(scene.replace(friction="regularised", eps=eps), "cvode", rtol=1e-8)
             assert cv.wear[-1] == pytest.approx(reg.wear[-1], rel=1e-4)
-            assert cv.energy["drive_work"][-1] == pytest.approx(reg.energy["drive_work"][-1],
-                                                                rel=1e-4)
+            assert cv.energy["drive_work"][-1] == pytest.approx(
+                reg.energy["drive_work"][-1], rel=1e-4
+            )
     assert err[1e-4] < 5e-4
     assert 5.0 < err[1e-3] / err[1e-4] < 20.0  # order 1 in ε
 
@@ -123,15 +130,20 @@ def test_free_wheel_has_no_drive_work_and_the_same_contract():
             assert sol.friction_modes is None
         # the friction force gives the frictional power P_f = F s in slip
         slipping = np.abs(sol.slip) > 1e-3
-        assert np.allclose(sol.friction_force[slipping] * sol.slip[slipping],
-                           sol.frictional_power[slipping], rtol=1e-9, atol=1e-12)
+        assert np.allclose(
+            sol.friction_force[slipping] * sol.slip[slipping],
+            sol.frictional_power[slipping],
+            rtol=1e-9,
+            atol=1e-12,
+        )
 
 
 def test_observation_columns_are_named_once():
     assert OBSERVATIONS[:2] == ("t", "omega") and len(set(OBSERVATIONS)) == len(OBSERVATIONS)
     with pytest.raises(ValueError, match="columns"):
-        bm.Solution.from_observations(bm.Scene(), "ida", np.zeros((3, 5)), energy=False,
-                                      stats=dict.fromkeys(STATS_KEYS, 0))
+        bm.Solution.from_observations(
+            bm.Scene(), "ida", np.zeros((3, 5)), energy=False, stats=dict.fromkeys(STATS_KEYS, 0)
+        )
 
 
 def test_registry_refuses_what_a_method_cannot_do():
@@ -145,8 +157,11 @@ def test_registry_refuses_what_a_method_cannot_do():
     with pytest.raises(bm.SceneError, match="runs with method 'ida', not 'cvode'"):
         bm.simulate(scene.replace(friction="switching"), "cvode")
     with pytest.raises(bm.SceneError, match="monolithic.*free wheel"):
-        bm.simulate(scene.replace(omega_prescribed=2.0, wheel_model="field"), "ida",
-                    wheel_coupling="monolithic")
+        bm.simulate(
+            scene.replace(omega_prescribed=2.0, wheel_model="field"),
+            "ida",
+            wheel_coupling="monolithic",
+        )
     assert set(bm.METHODS) == {"paper", "ida", "cvode"}
     assert all("prescribed" in info.drives for info in bm.METHODS.values())
 

@@ -2,6 +2,7 @@
 
 The Dask tests need the optional extra (``pip install -e ".[test,dask]"``, as .ci/run does);
 the grid and CSV tests do not."""
+
 import importlib
 import os
 import signal
@@ -41,8 +42,9 @@ def test_a_grid_point_equals_the_single_query(grid_result):
 
 def test_a_grid_file_resumes_and_refuses_another_grid(tmp_path, grid_result):
     out = tmp_path / "g.csv"
-    part = bm.sweep(SCENE, {"p_star": [60.0, 200.0], "omega0": [5.0, 10.0]}, rtol=1e-6,
-                    progress=False, out=out)
+    part = bm.sweep(
+        SCENE, {"p_star": [60.0, 200.0], "omega0": [5.0, 10.0]}, rtol=1e-6, progress=False, out=out
+    )
     assert part.meta["computed"] == 4
     full = bm.sweep(SCENE, GRID, rtol=1e-6, progress=False, out=out)
     assert full.meta["computed"] == 2 and full.meta["from_file"] == 4
@@ -58,11 +60,13 @@ def test_a_grid_file_resumes_and_refuses_another_grid(tmp_path, grid_result):
 
 
 def test_bad_grids_are_refused_in_one_line():
-    cases = [({"p_star": [1.0], "omgea0": [1.0]}, "unknown scene field 'omgea0'"),
-             ({"p_star": [1.0, 1.0], "omega0": [5.0]}, "each value once"),
-             ({"p_star": [], "omega0": [5.0]}, "non-empty"),
-             ({}, "empty grid"),
-             ({"p_star": "1,2"}, "not text")]
+    cases = [
+        ({"p_star": [1.0], "omgea0": [1.0]}, "unknown scene field 'omgea0'"),
+        ({"p_star": [1.0, 1.0], "omega0": [5.0]}, "each value once"),
+        ({"p_star": [], "omega0": [5.0]}, "non-empty"),
+        ({}, "empty grid"),
+        ({"p_star": "1,2"}, "not text"),
+    ]
     for grid, words in cases:
         with pytest.raises(bm.SceneError, match=words):
             bm.sweep(SCENE, grid, progress=False)
@@ -79,9 +83,28 @@ def test_the_cli_sweeps_a_grid_and_writes_netcdf(tmp_path, capsys):
     from brake_mol.cli.main import main
 
     nc, png = tmp_path / "map.nc", tmp_path / "map.png"
-    assert main(["sweep", "example3", "p_star", "60,200,400", "omega0", "5,10", "--set",
-                 "n_elements=10", "--rtol", "1e-6", "--out", str(nc), "--plot", str(png),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "example3",
+                "p_star",
+                "60,200,400",
+                "omega0",
+                "5,10",
+                "--set",
+                "n_elements=10",
+                "--rtol",
+                "1e-6",
+                "--out",
+                str(nc),
+                "--plot",
+                str(png),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "6 points (3x2), 0 failed" in out and f"wrote {nc}" in out
     assert png.stat().st_size > 5000
@@ -108,8 +131,10 @@ def test_sweep_result_round_trips_through_netcdf_and_csv(tmp_path, grid_result):
     back = bm.load_sweep(path)
     for name in ("stop_times", "wall_times", "stick_phases", "values"):
         np.testing.assert_array_equal(getattr(back, name), getattr(grid_result, name))
-    assert back.param == grid_result.param and back.meta["fingerprint"] == \
-        grid_result.meta["fingerprint"]
+    assert (
+        back.param == grid_result.param
+        and back.meta["fingerprint"] == grid_result.meta["fingerprint"]
+    )
     assert np.array_equal(back.errors, grid_result.errors)
     # a loaded result exported as CSV resumes its sweep: nothing recomputed
     csv = tmp_path / "g.csv"
@@ -122,8 +147,14 @@ def test_sweep_result_round_trips_through_netcdf_and_csv(tmp_path, grid_result):
 
 def test_a_1d_sweep_with_failures_and_error_bars_round_trips(tmp_path):
     pytest.importorskip("h5netcdf")
-    res = bm.sweep(SCENE.replace(n_elements=6), "p_star", [100.0, 300.0], rtol=1e-6,
-                   progress=False, error_bars=True)
+    res = bm.sweep(
+        SCENE.replace(n_elements=6),
+        "p_star",
+        [100.0, 300.0],
+        rtol=1e-6,
+        progress=False,
+        error_bars=True,
+    )
     bad = bm.sweep(SCENE, "p_star", [100.0], rtol=1e-6, max_steps=20, progress=False)
     for r in (res, bad):
         path = tmp_path / "r.nc"
@@ -151,8 +182,11 @@ def test_missing_extra_is_one_clear_line(monkeypatch):
         return real(name, *a, **k)
 
     monkeypatch.setattr(importlib, "import_module", fake)
-    with pytest.raises(ImportError, match=r"needs the optional extra: pip install "
-                                          r"'brake-mol\[dask\]'"):
+    with pytest.raises(
+        ImportError,
+        match=r"needs the optional extra: pip install "
+        r"'brake-mol\[dask\]'",
+    ):
         bm.sweep(SCENE, "p_star", [100.0], engine="dask", progress=False)
     res = bm.sweep(SCENE.replace(n_elements=4), "p_star", [100.0], rtol=1e-6, progress=False)
     with pytest.raises(ImportError, match="SweepResult.to_xarray needs the optional extra"):
@@ -165,35 +199,53 @@ def local_cluster():
     distributed = pytest.importorskip("distributed")
     import logging
 
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
-                                  silence_logs=logging.ERROR) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         yield client
 
 
 def test_a_local_cluster_sweep_equals_the_local_engine(local_cluster, grid_result, tmp_path):
     values = np.linspace(60, 400, 8)
     local = bm.sweep(SCENE, "p_star", values, rtol=1e-6, progress=False, workers=2)
-    dask = bm.sweep(SCENE, "p_star", values, rtol=1e-6, progress=False, engine="dask",
-                    scheduler=local_cluster, out=tmp_path / "d.csv")
+    dask = bm.sweep(
+        SCENE,
+        "p_star",
+        values,
+        rtol=1e-6,
+        progress=False,
+        engine="dask",
+        scheduler=local_cluster,
+        out=tmp_path / "d.csv",
+    )
     np.testing.assert_array_equal(dask.stop_times, local.stop_times)
     np.testing.assert_array_equal(dask.stick_phases, local.stick_phases)
     assert dask.meta["engine"] == "dask" and dask.meta["computed"] == 8
     assert len(read_sweep_file(tmp_path / "d.csv").rows) == 8
-    g = bm.sweep(SCENE, GRID, rtol=1e-6, progress=False, engine="dask",
-                 scheduler=local_cluster)
+    g = bm.sweep(SCENE, GRID, rtol=1e-6, progress=False, engine="dask", scheduler=local_cluster)
     np.testing.assert_array_equal(g.stop_times, grid_result.stop_times)
     # a lambda p_star travels to the workers by cloudpickle (no file: not fingerprinted)
     ramp = SCENE.replace(p_star=lambda t: 150.0 + 50.0 * t)
     a = bm.sweep(ramp, "omega0", [5.0, 10.0], rtol=1e-6, progress=False)
-    b = bm.sweep(ramp, "omega0", [5.0, 10.0], rtol=1e-6, progress=False, engine="dask",
-                 scheduler=local_cluster)
+    b = bm.sweep(
+        ramp,
+        "omega0",
+        [5.0, 10.0],
+        rtol=1e-6,
+        progress=False,
+        engine="dask",
+        scheduler=local_cluster,
+    )
     np.testing.assert_array_equal(a.stop_times, b.stop_times)
 
 
 def _start(cmd, **kw):
-    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True, **kw)
+    return subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, **kw
+    )
 
 
 def _kill(proc):
@@ -211,9 +263,21 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
     pytest.importorskip("distributed")
     sched_file = tmp_path / "scheduler.json"
     env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
-    sched = _start([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
-                    "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
-                    str(sched_file)], env=env)
+    sched = _start(
+        [
+            sys.executable,
+            "-m",
+            "distributed.cli.dask_scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+        ],
+        env=env,
+    )
     workers = []
     try:
         t0 = time.time()
@@ -221,9 +285,23 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
             time.sleep(0.1)
         assert sched_file.exists(), "the scheduler did not start"
         for _ in range(2):
-            workers.append(_start([sys.executable, "-m", "distributed.cli.dask_worker",
-                                   "--scheduler-file", str(sched_file), "--nthreads", "1",
-                                   "--nworkers", "1", "--no-dashboard"], env=env))
+            workers.append(
+                _start(
+                    [
+                        sys.executable,
+                        "-m",
+                        "distributed.cli.dask_worker",
+                        "--scheduler-file",
+                        str(sched_file),
+                        "--nthreads",
+                        "1",
+                        "--nworkers",
+                        "1",
+                        "--no-dashboard",
+                    ],
+                    env=env,
+                )
+            )
         import distributed
 
         with distributed.Client(scheduler_file=str(sched_file), timeout=60) as client:
@@ -231,15 +309,26 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
             out = tmp_path / "k.csv"
             values = np.linspace(60, 400, 16)
             box = {}
-            th = threading.Thread(target=lambda: box.update(res=bm.sweep(
-                SCENE, "p_star", values, rtol=1e-7, progress=False, engine="dask",
-                scheduler=str(sched_file), out=out)))
+            th = threading.Thread(
+                target=lambda: box.update(
+                    res=bm.sweep(
+                        SCENE,
+                        "p_star",
+                        values,
+                        rtol=1e-7,
+                        progress=False,
+                        engine="dask",
+                        scheduler=str(sched_file),
+                        out=out,
+                    )
+                )
+            )
             th.start()
             t0 = time.time()
+
             def stored():  # the file is replaced as points come in: a read can miss it
                 try:
-                    return sum(1 for l in out.read_text().splitlines()[1:]
-                               if not l.startswith("#"))
+                    return sum(1 for l in out.read_text().splitlines()[1:] if not l.startswith("#"))
                 except FileNotFoundError:
                     return 0
 
@@ -268,12 +357,12 @@ def test_identify_runs_its_forward_solves_on_dask(local_cluster):
     """The same fit on the Dask engine: the forward runs are deterministic, so the optimum
     and its error bars are the local engine's, bit for bit."""
     data = bm.Measurements.example("example1-pin")
-    guess = bm.Scene.paper_example(1).replace(n_elements=8, t_end=1.0, omega_prescribed=5.0,
-                                              lambda1=0.37)
+    guess = bm.Scene.paper_example(1).replace(
+        n_elements=8, t_end=1.0, omega_prescribed=5.0, lambda1=0.37
+    )
     fit = {"lambda1": (0.05, 1.0)}
     a = bm.identify(guess, data, fit=fit, workers=2, mesh_check=False)
-    b = bm.identify(guess, data, fit=fit, engine="dask", scheduler=local_cluster,
-                    mesh_check=False)
+    b = bm.identify(guess, data, fit=fit, engine="dask", scheduler=local_cluster, mesh_check=False)
     assert a.values == b.values and a.stderr == b.stderr and a.n_solves == b.n_solves
     assert abs(b.values["lambda1"] - 0.4) < 5 * b.stderr["lambda1"] + 1e-3
     with pytest.raises(bm.SceneError, match="lamda1"):

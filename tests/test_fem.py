@@ -1,4 +1,5 @@
 """Space discretisation against closed forms (SPEC §8)."""
+
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spl
@@ -42,7 +43,9 @@ def test_static_tip_deflection_is_exact(n):
     assert u[0] == pytest.approx(F / (3 * c2), rel=1e-12)
     # the whole deflection curve is the cubic F/(6c²)(1−x)²(2+x) at the nodes
     x = beam.x
-    np.testing.assert_allclose(u[0::2], F / (6 * c2) * (1 - x) ** 2 * (2 + x), rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(
+        u[0::2], F / (6 * c2) * (1 - x) ** 2 * (2 + x), rtol=1e-10, atol=1e-14
+    )
 
 
 def test_steady_tip_flux_temperature():
@@ -65,8 +68,8 @@ def test_matrices_integrate_exact_fields():
     w = np.zeros(beam.ndof)
     w[0::2] = (1 - beam.x) ** 2
     w[1::2] = -2 * (1 - beam.x)
-    assert w @ beam.mass @ w == pytest.approx(1.0 / 5.0, rel=1e-12)   # ∫(1−x)⁴ dx
-    assert w @ beam.stiffness @ w == pytest.approx(4.0, rel=1e-12)   # ∫ (w_xx)² = ∫ 4
+    assert w @ beam.mass @ w == pytest.approx(1.0 / 5.0, rel=1e-12)  # ∫(1−x)⁴ dx
+    assert w @ beam.stiffness @ w == pytest.approx(4.0, rel=1e-12)  # ∫ (w_xx)² = ∫ 4
 
 
 def test_band_ldl_solve_and_product_match_scipy():

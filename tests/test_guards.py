@@ -1,5 +1,6 @@
 """Bad options, user code and extreme scenes are refused in one line naming the input; a run
 judges its own energy balance."""
+
 import math
 import warnings
 
@@ -19,33 +20,36 @@ def _one_line(exc_info, *names):
     return text
 
 
-@pytest.mark.parametrize("method, options, names", [
-    ("ida", {"rtol": 0.0}, ["rtol = 0.0", "[1e-13, 0.0001]"]),
-    ("ida", {"rtol": 1e-2}, ["rtol = 0.01", "[1e-13, 0.0001]"]),
-    ("ida", {"atol": 1e-300}, ["atol = 1e-300", "[1e-20, 1)"]),
-    ("ida", {"max_step": 1e-300}, ["max_step = 1e-300", "1e-12 t_end"]),
-    ("ida", {"rtol": float("nan")}, ["rtol = nan"]),
-    ("ida", {"rtol": "1e-6"}, ["rtol = '1e-6'"]),
-    ("cvode", {"atol": 1e300}, ["atol = 1e+300", "[1e-20, 1)"]),
-    ("ida", {"atol": -1.0}, ["atol = -1.0"]),
-    ("ida", {"t_eval": [0.1, float("nan")]}, ["t_eval", "finite"]),
-    ("ida", {"t_eval": [0.2, 0.1]}, ["t_eval", "increasing"]),
-    ("ida", {"t_eval": [0.1, 5.0]}, ["t_eval", "t_end = 0.3"]),
-    ("ida", {"t_eval": []}, ["t_eval", "non-empty"]),
-    ("ida", {"max_steps": 0}, ["max_steps = 0", "integer >= 1"]),
-    ("ida", {"max_steps": 2.5}, ["max_steps = 2.5"]),
-    ("ida", {"max_order": 9}, ["max_order = 9", "[1, 5]"]),
-    ("ida", {"linsolver": "foo"}, ["linsolver = 'foo'", "'band'"]),
-    ("ida", {"max_step": -1.0}, ["max_step = -1.0"]),
-    ("paper", {"dt": 0.0}, ["dt = 0.0", "t_end = 0.3"]),
-    ("paper", {"save_every": 0}, ["save_every = 0"]),
-    ("paper", {"slip_sign": "always"}, ["slip_sign = 'always'", "'kept'"]),
-    ("ida", {"rtoll": 1e-6}, ["'rtoll'", "did you mean 'rtol'"]),
-    ("ida", {"dt": 1e-3}, ["'dt'", "method 'ida'"]),
-    ("paper", {"rtol": 1e-6}, ["'rtol'", "method 'paper'"]),
-    ("ida", {"wheel_coupling": "monolithic"}, ["wheel_coupling", "wheel_model is 'none'"]),
-    ("ida", {"wheel_dt": 0.01}, ["wheel_dt", "wheel_model is 'none'"]),
-])
+@pytest.mark.parametrize(
+    "method, options, names",
+    [
+        ("ida", {"rtol": 0.0}, ["rtol = 0.0", "[1e-13, 0.0001]"]),
+        ("ida", {"rtol": 1e-2}, ["rtol = 0.01", "[1e-13, 0.0001]"]),
+        ("ida", {"atol": 1e-300}, ["atol = 1e-300", "[1e-20, 1)"]),
+        ("ida", {"max_step": 1e-300}, ["max_step = 1e-300", "1e-12 t_end"]),
+        ("ida", {"rtol": float("nan")}, ["rtol = nan"]),
+        ("ida", {"rtol": "1e-6"}, ["rtol = '1e-6'"]),
+        ("cvode", {"atol": 1e300}, ["atol = 1e+300", "[1e-20, 1)"]),
+        ("ida", {"atol": -1.0}, ["atol = -1.0"]),
+        ("ida", {"t_eval": [0.1, float("nan")]}, ["t_eval", "finite"]),
+        ("ida", {"t_eval": [0.2, 0.1]}, ["t_eval", "increasing"]),
+        ("ida", {"t_eval": [0.1, 5.0]}, ["t_eval", "t_end = 0.3"]),
+        ("ida", {"t_eval": []}, ["t_eval", "non-empty"]),
+        ("ida", {"max_steps": 0}, ["max_steps = 0", "integer >= 1"]),
+        ("ida", {"max_steps": 2.5}, ["max_steps = 2.5"]),
+        ("ida", {"max_order": 9}, ["max_order = 9", "[1, 5]"]),
+        ("ida", {"linsolver": "foo"}, ["linsolver = 'foo'", "'band'"]),
+        ("ida", {"max_step": -1.0}, ["max_step = -1.0"]),
+        ("paper", {"dt": 0.0}, ["dt = 0.0", "t_end = 0.3"]),
+        ("paper", {"save_every": 0}, ["save_every = 0"]),
+        ("paper", {"slip_sign": "always"}, ["slip_sign = 'always'", "'kept'"]),
+        ("ida", {"rtoll": 1e-6}, ["'rtoll'", "did you mean 'rtol'"]),
+        ("ida", {"dt": 1e-3}, ["'dt'", "method 'ida'"]),
+        ("paper", {"rtol": 1e-6}, ["'rtol'", "method 'paper'"]),
+        ("ida", {"wheel_coupling": "monolithic"}, ["wheel_coupling", "wheel_model is 'none'"]),
+        ("ida", {"wheel_dt": 0.01}, ["wheel_dt", "wheel_model is 'none'"]),
+    ],
+)
 def test_bad_options_refused_up_front(method, options, names):
     with pytest.raises(bm.SceneError) as info:
         bm.simulate(SCENE, method, **options)
@@ -63,12 +67,15 @@ def test_switching_takes_its_own_options_only():
 
 
 @pytest.mark.parametrize("method", ["ida", "cvode", "paper"])
-@pytest.mark.parametrize("law, names", [
-    (lambda s, th: 0.3 - s, ["friction_law 'bad'", "mu = ", "|s| = ", "theta_tip = "]),
-    (lambda s, th: math.nan, ["friction_law 'bad'", "mu = nan"]),
-    (lambda s, th: 1.0 / 0.0, ["friction_law 'bad'", "ZeroDivisionError"]),
-    (lambda s, th: [s], ["friction_law 'bad'", "not a float"]),
-])
+@pytest.mark.parametrize(
+    "law, names",
+    [
+        (lambda s, th: 0.3 - s, ["friction_law 'bad'", "mu = ", "|s| = ", "theta_tip = "]),
+        (lambda s, th: math.nan, ["friction_law 'bad'", "mu = nan"]),
+        (lambda s, th: 1.0 / 0.0, ["friction_law 'bad'", "ZeroDivisionError"]),
+        (lambda s, th: [s], ["friction_law 'bad'", "not a float"]),
+    ],
+)
 def test_bad_friction_laws_named_with_where(method, law, names):
     scene = SCENE.replace(friction_law=bm.FrictionLaw(law, name="bad"))
     with pytest.raises(bm.SceneError) as info:
@@ -100,18 +107,21 @@ def test_p_star_callable_errors_name_p_star_and_t():
     _one_line(info, "p_star(0.0) = -1.0", ">= 0")
 
 
-@pytest.mark.parametrize("changes, names", [
-    ({"c2": 1e300}, ["c2 = 1e+300", "first period"]),
-    ({"p_star": 1e300}, ["p_star = 1e+300", "stopping time"]),
-    ({"J": 1e-300}, ["J = 1e-300"]),
-    ({"eps": 1e-300}, ["eps = 1e-300"]),
-    ({"d": 1e300}, ["d = 1e+300"]),
-    ({"k_beam": 1e300}, ["k_beam = 1e+300"]),
-    ({"h": 1e-300}, ["h = 1e-300"]),
-    ({"eps": 1e300}, ["eps = 1e+300", "nearly off"]),
-    ({"t_end": 1e-300}, ["t_end = 1e-300"]),
-    ({"alpha": 1e300}, ["alpha = 1e+300", "dwarfs p*"]),
-])
+@pytest.mark.parametrize(
+    "changes, names",
+    [
+        ({"c2": 1e300}, ["c2 = 1e+300", "first period"]),
+        ({"p_star": 1e300}, ["p_star = 1e+300", "stopping time"]),
+        ({"J": 1e-300}, ["J = 1e-300"]),
+        ({"eps": 1e-300}, ["eps = 1e-300"]),
+        ({"d": 1e300}, ["d = 1e+300"]),
+        ({"k_beam": 1e300}, ["k_beam = 1e+300"]),
+        ({"h": 1e-300}, ["h = 1e-300"]),
+        ({"eps": 1e300}, ["eps = 1e+300", "nearly off"]),
+        ({"t_end": 1e-300}, ["t_end = 1e-300"]),
+        ({"alpha": 1e300}, ["alpha = 1e+300", "dwarfs p*"]),
+    ],
+)
 def test_extreme_scenes_refused_naming_the_input(changes, names):
     with pytest.raises(bm.SceneError) as info:
         bm.simulate(SCENE.replace(**changes), "ida")
@@ -176,7 +186,7 @@ def test_outputs_and_queries_refuse_bad_targets(tmp_path):
         with pytest.raises(bm.BrakeMolError):
             plot_solution(sol, bad)
     with pytest.raises(bm.BrakeMolError) as info:
-        sol.wheel_heat
+        sol.wheel_heat  # noqa: B018 - the property raises
     _one_line(info, "wheel_model = 'none'")
     assert not hasattr(sol, "wheel_contact_temperature")
     with pytest.raises(bm.BrakeMolError) as info:
@@ -214,9 +224,13 @@ def test_friction_law_checks_in_one_line():
 
 def test_sweep_checks_every_point_and_its_file_up_front(tmp_path):
     S = bm.Scene.paper_example(3).replace(n_elements=10)
-    for values, names in (([10, 20.5], ["n_elements = 20.5"]), ([50.0, -1.0], ["p_star = -1.0"]),
-                          ([1e300], ["p_star = 1e+300"]), (["a"], ["values"]),
-                          ("50,60", ["values", "not text"])):
+    for values, names in (
+        ([10, 20.5], ["n_elements = 20.5"]),
+        ([50.0, -1.0], ["p_star = -1.0"]),
+        ([1e300], ["p_star = 1e+300"]),
+        (["a"], ["values"]),
+        ("50,60", ["values", "not text"]),
+    ):
         param = "n_elements" if values == [10, 20.5] else "p_star"
         with pytest.raises(bm.SceneError) as info:
             bm.sweep(S, param, values, progress=False)
@@ -241,8 +255,9 @@ def test_sweep_checks_every_point_and_its_file_up_front(tmp_path):
 def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     """The scene reaches the workers through fork, so a lambda law needs no pickling."""
     law = bm.FrictionLaw(lambda s, th: 0.4, name="constant")
-    S = bm.Scene.paper_example(3).replace(n_elements=10, friction_law=law, gamma=0.0,
-                                          alpha=0.0, delta_w=0.0, c2=1e6)
+    S = bm.Scene.paper_example(3).replace(
+        n_elements=10, friction_law=law, gamma=0.0, alpha=0.0, delta_w=0.0, c2=1e6
+    )
     res = bm.sweep(S, "p_star", [50.0, 100.0], workers=2, progress=False)
     # rigid beam, constant mu: T* = J (omega0 - stop) / (h mu p*)
     expect = [(10.0 - 0.001) / (0.1 * 0.4 * p) for p in (50.0, 100.0)]
@@ -258,12 +273,28 @@ def test_property_any_option_value_runs_sanely_or_is_refused_in_one_line():
     from brake_mol.solvers.options import OPTIONS
 
     scene = SCENE.replace(t_end=0.05)
-    names = ["rtol", "atol", "max_steps", "max_step", "first_step", "max_order",
-             "n_field_times", "linsolver", "fields", "energy", "t_eval"]
-    values = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 10**7),
-                       st.booleans(), st.text(max_size=5), st.none(),
-                       st.lists(st.floats(0, 0.06), max_size=3),
-                       st.sampled_from([1e-300, 1e-20, 1e-13, 1e-9, 1e-6, 1e-4, 1e-2, 0.5]))
+    names = [
+        "rtol",
+        "atol",
+        "max_steps",
+        "max_step",
+        "first_step",
+        "max_order",
+        "n_field_times",
+        "linsolver",
+        "fields",
+        "energy",
+        "t_eval",
+    ]
+    values = st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(-5, 10**7),
+        st.booleans(),
+        st.text(max_size=5),
+        st.none(),
+        st.lists(st.floats(0, 0.06), max_size=3),
+        st.sampled_from([1e-300, 1e-20, 1e-13, 1e-9, 1e-6, 1e-4, 1e-2, 0.5]),
+    )
 
     @settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
     @given(st.sampled_from(names), values)

@@ -2,6 +2,7 @@
 
 Synthetic data come from a finer mesh and a tighter tolerance than the fit uses (no inverse
 crime), plus Gaussian noise; the fits are small (10 elements, t_end <= 1.5)."""
+
 import importlib
 import math
 import re
@@ -20,8 +21,14 @@ LAMBDA_BOUNDS = {"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)}
 
 def synthetic(scene, names, t, noise, seed, sigma="noise"):
     """Measurements of ``scene`` on 20 elements at rtol 1e-10 with noise."""
-    sol = bm.simulate(scene.replace(n_elements=20, friction="switching"), "ida", rtol=1e-10,
-                      t_eval=t, fields=False, energy=False)
+    sol = bm.simulate(
+        scene.replace(n_elements=20, friction="switching"),
+        "ida",
+        rtol=1e-10,
+        t_eval=t,
+        fields=False,
+        energy=False,
+    )
     return bm.Measurements.from_solution(sol, names, t=t, noise=noise, seed=seed, sigma=sigma)
 
 
@@ -42,15 +49,14 @@ def braking_fit(braking):
 
 
 # ---------------------------------------------------------------------- recovery
-def test_braking_run_recovers_lambda1_and_lambda3_within_the_reported_error(braking,
-                                                                           braking_fit):
+def test_braking_run_recovers_lambda1_and_lambda3_within_the_reported_error(braking, braking_fit):
     true, guess, data = braking
     res = braking_fit
     assert res.success, res.message
     for name in ("lambda1", "lambda3"):
         v, s = res.values[name], res.stderr[name]
         assert res.identifiable[name]
-        assert 0 < s < 0.05 * abs(v), (name, v, s)          # a real measurement
+        assert 0 < s < 0.05 * abs(v), (name, v, s)  # a real measurement
         assert abs(v - getattr(true, name)) < 3 * s, (name, v, s)  # within 3 sigma
         lo, hi = res.interval[name]
         assert lo < v < hi
@@ -77,8 +83,14 @@ def pin():
     """ω prescribed (5) for 1 s: the friction force and the wear measured, σ not given."""
     true = bm.Scene.paper_example(1).replace(t_end=1.0, omega_prescribed=5.0)
     t = np.linspace(0.01, 1.0, 80)
-    data = synthetic(true, ["friction_force", "wear"], t,
-                     {"friction_force": 0.5, "wear": 5e-5}, seed=1, sigma=None)
+    data = synthetic(
+        true,
+        ["friction_force", "wear"],
+        t,
+        {"friction_force": 0.5, "wear": 5e-5},
+        seed=1,
+        sigma=None,
+    )
     far = true.replace(n_elements=10, lambda1=0.3, k_wear=3e-4)
     return true, far, data
 
@@ -148,8 +160,11 @@ def test_k_wear_from_omega_alone_is_not_identifiable(braking):
     The difference quotients of its column are the forward runs' noise (a naive Jacobian
     would report k_wear known to ~30 %)."""
     true, guess, data = braking
-    res = bm.identify(guess.replace(lambda3=1.0, lambda1=0.38), data,
-                      fit={"lambda1": (0.05, 1.0), "k_wear": (1e-6, 1e-2)})
+    res = bm.identify(
+        guess.replace(lambda3=1.0, lambda1=0.38),
+        data,
+        fit={"lambda1": (0.05, 1.0), "k_wear": (1e-6, 1e-2)},
+    )
     assert res.identifiable["lambda1"] and not res.identifiable["k_wear"]
     assert math.isinf(res.stderr["k_wear"]) or res.stderr["k_wear"] > res.values["k_wear"]
     assert res.jacobian_check["k_wear"] < 0.5 < 0.9 < res.jacobian_check["lambda1"]
@@ -169,16 +184,16 @@ def test_a_failed_forward_run_is_counted_not_fatal(braking, monkeypatch):
         return real(*args)
 
     monkeypatch.setattr(runs, "_forward", flaky)
-    res = bm.identify(guess.replace(lambda1=0.38, lambda3=1.0), data,
-                      fit={"lambda1": (0.05, 1.0)})
+    res = bm.identify(guess.replace(lambda1=0.38, lambda3=1.0), data, fit={"lambda1": (0.05, 1.0)})
     assert res.n_failed == 1 and "injected failure" in res.message
     assert abs(res.values["lambda1"] - 0.4) < 3 * res.stderr["lambda1"] + 2e-3
 
 
 def test_a_first_guess_that_does_not_run_is_refused(braking, monkeypatch):
     true, guess, data = braking
-    monkeypatch.setattr(runs, "_forward",
-                        lambda *a: (None, "SolverError: injected failure", False, 0.0))
+    monkeypatch.setattr(
+        runs, "_forward", lambda *a: (None, "SolverError: injected failure", False, 0.0)
+    )
     with pytest.raises(bm.BrakeMolError, match="first guess.*injected failure"):
         bm.identify(guess, data, fit={"lambda1": (0.05, 1.0)})
 
@@ -190,18 +205,21 @@ def write(tmp_path, text, name="data.csv"):
     return p
 
 
-@pytest.mark.parametrize("text,words", [
-    ("t,omgea\n0,10\n0.1,9.9\n", ["omgea", "did you mean 'omega'"]),
-    ("t,omega\n0,10\n0.2,9.9\n0.1,9.8\n", ["strictly increasing", "0.2", "row 2", "row 3"]),
-    ("t,omega\n0,10\n0.1,nan\n", ["line 3", "omega", "nan"]),
-    ("t,omega,sigma_omega\n0,10,0.01\n0.1,9.9,-1\n", ["sigma of omega", "> 0", "-1"]),
-    ("t,omega,sigma_wear\n0,10,0.01\n0.1,9.9,0.01\n", ["sigma_wear", "no wear column"]),
-    ("t,omega\n0,10\n0.1\n", ["line 3", "1 values", "header 2"]),
-    ("omega\n10\n9.9\n", ["no 't' column"]),
-    ("t,omega\n0,10\n0.1,abc\n", ["line 3", "column omega", "'abc'"]),
-    ("# only a comment\n", ["empty"]),
-    ("t,omega,omega\n0,1,1\n0.1,1,1\n", ["appears twice"]),
-])
+@pytest.mark.parametrize(
+    "text,words",
+    [
+        ("t,omgea\n0,10\n0.1,9.9\n", ["omgea", "did you mean 'omega'"]),
+        ("t,omega\n0,10\n0.2,9.9\n0.1,9.8\n", ["strictly increasing", "0.2", "row 2", "row 3"]),
+        ("t,omega\n0,10\n0.1,nan\n", ["line 3", "omega", "nan"]),
+        ("t,omega,sigma_omega\n0,10,0.01\n0.1,9.9,-1\n", ["sigma of omega", "> 0", "-1"]),
+        ("t,omega,sigma_wear\n0,10,0.01\n0.1,9.9,0.01\n", ["sigma_wear", "no wear column"]),
+        ("t,omega\n0,10\n0.1\n", ["line 3", "1 values", "header 2"]),
+        ("omega\n10\n9.9\n", ["no 't' column"]),
+        ("t,omega\n0,10\n0.1,abc\n", ["line 3", "column omega", "'abc'"]),
+        ("# only a comment\n", ["empty"]),
+        ("t,omega,omega\n0,1,1\n0.1,1,1\n", ["appears twice"]),
+    ],
+)
 def test_bad_measurement_files_are_refused_in_one_line(tmp_path, text, words):
     p = write(tmp_path, text)
     with pytest.raises(bm.SceneError) as info:
@@ -230,13 +248,18 @@ def test_bad_measurements_in_python_are_refused():
 
 
 def test_measurements_round_trip_through_csv(tmp_path):
-    d = bm.Measurements([0.0, 0.5, 1.0], sigma={"omega": [0.1, 0.2, 0.3]},
-                        omega=[10, 9.5, 9.0], wear=[0, 1e-3, 2e-3])
+    d = bm.Measurements(
+        [0.0, 0.5, 1.0],
+        sigma={"omega": [0.1, 0.2, 0.3]},
+        omega=[10, 9.5, 9.0],
+        wear=[0, 1e-3, 2e-3],
+    )
     d.to_csv(tmp_path / "d.csv")
     e = bm.Measurements.from_csv(tmp_path / "d.csv")
     assert e.names == ["omega", "wear"] and np.array_equal(e.t, d.t)
-    assert np.array_equal(e["wear"], d["wear"]) and np.array_equal(e.sigma["omega"],
-                                                                    d.sigma["omega"])
+    assert np.array_equal(e["wear"], d["wear"]) and np.array_equal(
+        e.sigma["omega"], d.sigma["omega"]
+    )
     assert "wear" not in e.sigma
 
 
@@ -246,12 +269,12 @@ def test_bad_fits_are_refused_before_any_run(monkeypatch):
     data = bm.Measurements([0.1, 0.5, 1.0], omega=[9.9, 9.5, 9.0])
     cases = [
         ({"lamda1": (0.1, 1)}, "did you mean 'lambda1'"),
-        ({"lambda1": (0.0, 1)}, "lambda1 = 0"),          # the field's own range: > 0
-        ({"gamma": (0.1, 2)}, "gamma"),                   # [0, 1]
+        ({"lambda1": (0.0, 1)}, "lambda1 = 0"),  # the field's own range: > 0
+        ({"gamma": (0.1, 2)}, "gamma"),  # [0, 1]
         ({"lambda1": (1, 0.1)}, "lo < hi"),
         ({"n_elements": (5, 20)}, "not a real number"),
         ({"t_end": (1, 2)}, "cannot be fitted"),
-        ({"delta_star": None}, "give its bounds"),       # value 0: no default bounds
+        ({"delta_star": None}, "give its bounds"),  # value 0: no default bounds
         (None, "give the fields to fit"),
     ]
     for fit, words in cases:
@@ -279,10 +302,30 @@ def test_cli_round_trip(braking, braking_fit, tmp_path, capsys):
     path = tmp_path / "run.csv"
     data.to_csv(path)
     plot = tmp_path / "fit.png"
-    argv = ["identify", "example1", str(path), "--set", "n_elements=10", "--set",
-            "t_end=1.5", "--set", "lambda1=0.35", "--set", "lambda3=1.3", "--fit",
-            "lambda1,lambda3", "--bounds", "lambda1=0.05:1", "--bounds", "lambda3=0.05:5",
-            "--workers", "2", "--plot", str(plot), "--quiet"]
+    argv = [
+        "identify",
+        "example1",
+        str(path),
+        "--set",
+        "n_elements=10",
+        "--set",
+        "t_end=1.5",
+        "--set",
+        "lambda1=0.35",
+        "--set",
+        "lambda3=1.3",
+        "--fit",
+        "lambda1,lambda3",
+        "--bounds",
+        "lambda1=0.05:1",
+        "--bounds",
+        "lambda3=0.05:5",
+        "--workers",
+        "2",
+        "--plot",
+        str(plot),
+        "--quiet",
+    ]
     assert main(argv) == 0
     out = capsys.readouterr().out
     for name in ("lambda1", "lambda3"):
@@ -300,16 +343,44 @@ def test_cli_refuses_bad_inputs_in_one_line(tmp_path, capsys, monkeypatch):
     cases = [
         (["identify", "example1", str(bad), "--fit", "lambda1"], "did you mean 'omega'"),
         (["identify", "example1", str(good), "--fit", "lamda1"], "did you mean 'lambda1'"),
-        (["identify", "example1", str(good), "--fit", "lambda1", "--bounds", "lambda1=1"],
-         "NAME=LO:HI"),
-        (["identify", "example1", str(good), "--fit", "lambda1", "--bounds",
-          "lambda3=0.1:2"], "not in --fit"),
-        (["identify", "example1", str(good), "--fit", "lambda1", "--method", "paper",
-          "--rtol", "1e-8"], "--rtol"),
-        (["identify", "example1", str(good), "--fit", "lambda1", "--plot",
-          str(tmp_path / "noext")], "no file type"),
-        (["identify", "example1", str(tmp_path / "missing.csv"), "--fit", "lambda1"],
-         "no such measurement file"),
+        (
+            ["identify", "example1", str(good), "--fit", "lambda1", "--bounds", "lambda1=1"],
+            "NAME=LO:HI",
+        ),
+        (
+            ["identify", "example1", str(good), "--fit", "lambda1", "--bounds", "lambda3=0.1:2"],
+            "not in --fit",
+        ),
+        (
+            [
+                "identify",
+                "example1",
+                str(good),
+                "--fit",
+                "lambda1",
+                "--method",
+                "paper",
+                "--rtol",
+                "1e-8",
+            ],
+            "--rtol",
+        ),
+        (
+            [
+                "identify",
+                "example1",
+                str(good),
+                "--fit",
+                "lambda1",
+                "--plot",
+                str(tmp_path / "noext"),
+            ],
+            "no file type",
+        ),
+        (
+            ["identify", "example1", str(tmp_path / "missing.csv"), "--fit", "lambda1"],
+            "no such measurement file",
+        ),
     ]
     for argv, words in cases:
         assert main(argv) == 2
@@ -321,8 +392,11 @@ def test_cli_refuses_bad_inputs_in_one_line(tmp_path, capsys, monkeypatch):
 def test_a_run_csv_is_read_as_data_with_series(tmp_path):
     """A ``Solution.to_csv`` file holds pressure, slip and energy columns as well: refused as
     a whole (with the hint), read with ``series=``; a column asked for must exist."""
-    sol = bm.simulate(bm.Scene.paper_example(1).replace(n_elements=6, t_end=0.2), "ida",
-                      t_eval=np.linspace(0.01, 0.2, 12))
+    sol = bm.simulate(
+        bm.Scene.paper_example(1).replace(n_elements=6, t_end=0.2),
+        "ida",
+        t_eval=np.linspace(0.01, 0.2, 12),
+    )
     path = tmp_path / "run.csv"
     sol.to_csv(path)
     with pytest.raises(bm.SceneError, match=r"not a measured series.*series="):
@@ -347,8 +421,20 @@ def test_built_in_example_data_are_fitted_from_the_command_line(capsys):
     np.testing.assert_array_equal(d["omega"], bm.Measurements.example("example1-omega")["omega"])
     with pytest.raises(bm.SceneError, match="no such example"):
         bm.Measurements.example("example9")
-    argv = ["identify", "example1", "example1-omega", "--set", "t_end=2", "--set",
-            "n_elements=10", "--set", "lambda1=0.35", "--fit", "lambda1,lambda3", "--quiet"]
+    argv = [
+        "identify",
+        "example1",
+        "example1-omega",
+        "--set",
+        "t_end=2",
+        "--set",
+        "n_elements=10",
+        "--set",
+        "lambda1=0.35",
+        "--fit",
+        "lambda1,lambda3",
+        "--quiet",
+    ]
     assert main(argv) == 0
     out = capsys.readouterr().out
     for name, true in (("lambda1", 0.4), ("lambda3", 1.0)):

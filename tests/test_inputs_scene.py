@@ -1,5 +1,6 @@
 """Issue 12, the Scene and TOML items: every bad input refused up front, in one line naming
 the input, the value and what is valid (with the close match for a misspelt name)."""
+
 import dataclasses
 import inspect
 import math
@@ -30,13 +31,17 @@ def refused(fn, *names):
 def test_constructor_refuses_an_unknown_name_with_the_close_match():
     msg = refused(lambda: bm.Scene(foo=1), "'foo'")
     assert msg.startswith("unknown scene field 'foo'; fields are: c2, d,")
-    assert refused(lambda: bm.Scene(omgea0=5)) == \
-        "unknown scene field 'omgea0' — did you mean 'omega0'?"
+    assert (
+        refused(lambda: bm.Scene(omgea0=5))
+        == "unknown scene field 'omgea0' — did you mean 'omega0'?"
+    )
 
 
 def test_replace_refuses_an_unknown_name_with_the_close_match():
-    assert refused(lambda: bm.Scene().replace(omgea0=5)) == \
-        "unknown scene field 'omgea0' — did you mean 'omega0'?"
+    assert (
+        refused(lambda: bm.Scene().replace(omgea0=5))
+        == "unknown scene field 'omgea0' — did you mean 'omega0'?"
+    )
     refused(lambda: bm.Scene().replace(n_element=50), "'n_element'", "'n_elements'")
 
 
@@ -72,28 +77,33 @@ def test_scene_stays_a_frozen_keyword_dataclass():
 def test_functions_must_take_their_arguments():
     refused(lambda: bm.Scene(p_star=lambda t, s: 1.0), "p_star = ", "one argument")
     refused(lambda: bm.Scene(friction_law=lambda s: 0.3), "friction_law = ", "two arguments")
-    refused(lambda: bm.Scene(friction_law=bm.PiecewiseLinear([0], [1])), "friction_law = ",
-            "two arguments")
+    refused(
+        lambda: bm.Scene(friction_law=bm.PiecewiseLinear([0], [1])),
+        "friction_law = ",
+        "two arguments",
+    )
     assert bm.Scene(p_star=lambda t: 5.0 + 0 * t).p_star_value(1.0) == 5.0
     assert bm.Scene(p_star=bm.PiecewiseLinear([0, 1], [0, 2])).p_star_value(0.5) == 1.0
-    assert isinstance(bm.Scene(friction_law=lambda s, th, *rest: 0.3).friction_law,
-                      bm.FrictionLaw)
+    assert isinstance(bm.Scene(friction_law=lambda s, th, *rest: 0.3).friction_law, bm.FrictionLaw)
 
 
 T = np.linspace(0.0, 1.0, 5)
 
 
-@pytest.mark.parametrize("fn,names", [
-    (lambda t: 1 / 0, ["p_star(0.0) raised ZeroDivisionError"]),
-    (lambda t: "abc", ["p_star(0.0) returned 'abc'", "number"]),
-    (lambda t: "100", ["p_star(0.0) returned '100'", "number"]),
-    (lambda t: None, ["p_star(0.0) returned None"]),
-    (lambda t: 1 + 1j, ["p_star(0.0) returned (1+1j)"]),
-    (lambda t: np.ones(3), ["p_star(0.0) returned array("]),
-    (lambda t: [1.0, 2.0], ["p_star(0.0) returned [1.0, 2.0]"]),
-    (lambda t: float("nan"), ["p_star(0.0) = nan", "finite and >= 0"]),
-    (lambda t: 100.0 if t < 0.3 else -5.0, ["p_star(0.5) = -5.0", ">= 0"]),
-])
+@pytest.mark.parametrize(
+    "fn,names",
+    [
+        (lambda t: 1 / 0, ["p_star(0.0) raised ZeroDivisionError"]),
+        (lambda t: "abc", ["p_star(0.0) returned 'abc'", "number"]),
+        (lambda t: "100", ["p_star(0.0) returned '100'", "number"]),
+        (lambda t: None, ["p_star(0.0) returned None"]),
+        (lambda t: 1 + 1j, ["p_star(0.0) returned (1+1j)"]),
+        (lambda t: np.ones(3), ["p_star(0.0) returned array("]),
+        (lambda t: [1.0, 2.0], ["p_star(0.0) returned [1.0, 2.0]"]),
+        (lambda t: float("nan"), ["p_star(0.0) = nan", "finite and >= 0"]),
+        (lambda t: 100.0 if t < 0.3 else -5.0, ["p_star(0.5) = -5.0", ">= 0"]),
+    ],
+)
 def test_a_p_star_function_is_checked_where_it_is_evaluated(fn, names):
     refused(lambda: bm.Scene(p_star=fn).p_star_at(T), *names)
 
@@ -126,16 +136,30 @@ def test_n_elements_lower_bound_is_the_smallest_mesh_every_method_runs():
     msg = refused(lambda: bm.Scene(n_elements=1), "n_elements = 1", "[2, 1000000]")
     assert "out of range" in msg
     scene = bm.Scene(n_elements=2, t_end=0.05)
-    for method, friction in (("ida", "regularised"), ("cvode", "regularised"),
-                             ("paper", "regularised"), ("ida", "switching")):
+    for method, friction in (
+        ("ida", "regularised"),
+        ("cvode", "regularised"),
+        ("paper", "regularised"),
+        ("ida", "switching"),
+    ):
         sol = bm.simulate(scene.replace(friction=friction), method)
         assert sol.status == "t_end" and np.all(np.isfinite(sol.omega)), (method, friction)
 
 
-@pytest.mark.parametrize("value,what", [(2.5, "2.5"), (True, "True"), ("10", "'10'"),
-                                        (np.bool_(True), "True"), (None, "None"),
-                                        ([10], "[10]"), (math.inf, "inf"), (math.nan, "nan"),
-                                        (10 ** 400, "1000")])
+@pytest.mark.parametrize(
+    "value,what",
+    [
+        (2.5, "2.5"),
+        (True, "True"),
+        ("10", "'10'"),
+        (np.bool_(True), "True"),
+        (None, "None"),
+        ([10], "[10]"),
+        (math.inf, "inf"),
+        (math.nan, "nan"),
+        (10**400, "1000"),
+    ],
+)
 def test_n_elements_refuses_what_is_not_an_integer(value, what):
     refused(lambda: bm.Scene(n_elements=value), f"n_elements = {what}", "integer in [2, ")
 
@@ -147,16 +171,19 @@ def test_n_elements_takes_whole_numbers():
 
 
 # ---------------------------------------------------------------------- from_toml
-@pytest.mark.parametrize("source,names", [
-    ("", ["''", "empty path", "from_toml_text"]),
-    (None, ["None", "NoneType", "from_toml_text"]),
-    ("[p_star]", ["'[p_star]'", "no such file", "table header", "from_toml_text"]),
-    ("a=b.toml", ["'a=b.toml'", "no such file", "as TOML text", "from_toml_text"]),
-    ("c2 = ", ["'c2 = '", "no such file", "malformed TOML", "from_toml_text"]),
-    ("nope.toml", ["nope.toml", "cannot read scene file", "No such file"]),
-    (b"x.toml", ["bytes", "str or Path"]),
-    (3, ["from_toml(3)", "int"]),
-])
+@pytest.mark.parametrize(
+    "source,names",
+    [
+        ("", ["''", "empty path", "from_toml_text"]),
+        (None, ["None", "NoneType", "from_toml_text"]),
+        ("[p_star]", ["'[p_star]'", "no such file", "table header", "from_toml_text"]),
+        ("a=b.toml", ["'a=b.toml'", "no such file", "as TOML text", "from_toml_text"]),
+        ("c2 = ", ["'c2 = '", "no such file", "malformed TOML", "from_toml_text"]),
+        ("nope.toml", ["nope.toml", "cannot read scene file", "No such file"]),
+        (b"x.toml", ["bytes", "str or Path"]),
+        (3, ["from_toml(3)", "int"]),
+    ],
+)
 def test_from_toml_refusals(source, names):
     refused(lambda: bm.Scene.from_toml(source), *names)
 
@@ -180,8 +207,11 @@ def test_from_toml_still_reads_text_that_names_no_file():
 
 
 def test_toml_omega_prescribed_none_says_leave_it_out():
-    refused(lambda: bm.Scene.from_toml_text('omega_prescribed = "none"\n'),
-            "omega_prescribed = 'none'", "leave it out")
+    refused(
+        lambda: bm.Scene.from_toml_text('omega_prescribed = "none"\n'),
+        "omega_prescribed = 'none'",
+        "leave it out",
+    )
 
 
 def test_from_toml_text_parses_text_only():
@@ -202,23 +232,28 @@ def test_a_directory_is_no_scene_file(tmp_path):
     refused(lambda: bm.Scene.from_toml(tmp_path), str(tmp_path), "directory")
 
 
-@pytest.mark.parametrize("text,names", [
-    ('[p_star]\nt = ["a"]\np = [1.0]\n', ["p_star", "t[0] = 'a'", "numbers"]),
-    ('[p_star]\nt = [0.0, 1.0]\np = [1.0, true]\n', ["p_star", "p[1] = True", "numbers"]),
-    ('[omega_prescribed]\nt = [0.0, "1"]\nomega = [1.0, 2.0]\n',
-     ["omega_prescribed", "t[1] = '1'"]),
-    ("[p_star]\nt = 0.0\np = 1.0\n", ["p_star", "t = 0.0", "list"]),
-    ("p_star = [1.0, 2.0]\n", ["p_star = [1.0, 2.0]", "[p_star] table"]),
-    ("example = 7\n", ["example = 7", "1, 2, 3 and 4"]),
-    ("example = true\n", ["example = True", "1, 2, 3 and 4"]),
-    ('example = "1"\n', ["example = '1'", "1, 2, 3 and 4"]),
-    ("omgea0 = 5.0\n", ["unknown field 'omgea0'", "did you mean 'omega0'?"]),
-    ("exmaple = 1\n", ["unknown field 'exmaple'", "did you mean 'example'?"]),
-    ("friction_law = 1\n", ["friction_law", "Python only"]),
-    ("n_elements = 1\n", ["n_elements = 1", "[2, 1000000]"]),
-    ("n_elements = 2.5\n", ["n_elements = 2.5", "integer"]),
-    ('n_elements = "10"\n', ["n_elements = '10'", "integer"]),
-])
+@pytest.mark.parametrize(
+    "text,names",
+    [
+        ('[p_star]\nt = ["a"]\np = [1.0]\n', ["p_star", "t[0] = 'a'", "numbers"]),
+        ("[p_star]\nt = [0.0, 1.0]\np = [1.0, true]\n", ["p_star", "p[1] = True", "numbers"]),
+        (
+            '[omega_prescribed]\nt = [0.0, "1"]\nomega = [1.0, 2.0]\n',
+            ["omega_prescribed", "t[1] = '1'"],
+        ),
+        ("[p_star]\nt = 0.0\np = 1.0\n", ["p_star", "t = 0.0", "list"]),
+        ("p_star = [1.0, 2.0]\n", ["p_star = [1.0, 2.0]", "[p_star] table"]),
+        ("example = 7\n", ["example = 7", "1, 2, 3 and 4"]),
+        ("example = true\n", ["example = True", "1, 2, 3 and 4"]),
+        ('example = "1"\n', ["example = '1'", "1, 2, 3 and 4"]),
+        ("omgea0 = 5.0\n", ["unknown field 'omgea0'", "did you mean 'omega0'?"]),
+        ("exmaple = 1\n", ["unknown field 'exmaple'", "did you mean 'example'?"]),
+        ("friction_law = 1\n", ["friction_law", "Python only"]),
+        ("n_elements = 1\n", ["n_elements = 1", "[2, 1000000]"]),
+        ("n_elements = 2.5\n", ["n_elements = 2.5", "integer"]),
+        ('n_elements = "10"\n', ["n_elements = '10'", "integer"]),
+    ],
+)
 def test_toml_refusals_name_the_entry(text, names):
     msg = refused(lambda: bm.Scene.from_toml_text(text), "scene TOML: ", *names)
     assert msg.startswith("scene TOML: ")
@@ -235,16 +270,57 @@ def test_from_dict_refuses_a_non_mapping():
 
 
 # ---------------------------------------------------------------------- property
-_LITERALS = [0, 1, 2, -1, 0.0, -0.0, 1.0, 0.5, 1e-3, 5e-324, 1e-300, 1e300, -1e300, 1e308,
-             10 ** 400, -10 ** 400, math.nan, math.inf, -math.inf, np.float64(3.0),
-             np.int64(7), np.bool_(True), np.float32(0.25), "", "10", "none", "nan", "tanh",
-             "sqrt", "none", "lumped", "field", "auto", "regularised", "switching", "x" * 200,
-             "line\nbreak", None, [], [1.0], [0.0, 1.0], {"t": [0.0], "p": [1.0]}, (1, 2),
-             bm.PiecewiseLinear([0.0, 1.0], [1.0, 2.0]), bm.PrescribedSpeed([0.0], [3.0])]
+_LITERALS = [
+    0,
+    1,
+    2,
+    -1,
+    0.0,
+    -0.0,
+    1.0,
+    0.5,
+    1e-3,
+    5e-324,
+    1e-300,
+    1e300,
+    -1e300,
+    1e308,
+    10**400,
+    -(10**400),
+    math.nan,
+    math.inf,
+    -math.inf,
+    np.float64(3.0),
+    np.int64(7),
+    np.bool_(True),
+    np.float32(0.25),
+    "",
+    "10",
+    "none",
+    "nan",
+    "tanh",
+    "sqrt",
+    "none",
+    "lumped",
+    "field",
+    "auto",
+    "regularised",
+    "switching",
+    "x" * 200,
+    "line\nbreak",
+    None,
+    [],
+    [1.0],
+    [0.0, 1.0],
+    {"t": [0.0], "p": [1.0]},
+    (1, 2),
+    bm.PiecewiseLinear([0.0, 1.0], [1.0, 2.0]),
+    bm.PrescribedSpeed([0.0], [3.0]),
+]
 VALUES = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
     st.floats(min_value=-10.0, max_value=10.0),
-    st.integers(min_value=-10 ** 30, max_value=10 ** 30),
+    st.integers(min_value=-(10**30), max_value=10**30),
     st.integers(min_value=-5, max_value=2_000_000),
     st.booleans(),
     st.text(max_size=12),

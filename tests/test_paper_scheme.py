@@ -1,11 +1,12 @@
 """The paper's fixed-step scheme (4.1)–(4.7): closed forms, orders, energy, stability."""
+
 import math
 
 import numpy as np
 import pytest
+from conftest import rigid_beam_stop_time
 
 import brake_mol as bm
-from conftest import rigid_beam_stop_time
 
 #: closed forms, balances, convergence orders: run in every CI configuration
 pytestmark = pytest.mark.reference
@@ -13,8 +14,9 @@ pytestmark = pytest.mark.reference
 
 def test_rigid_beam_stop_time_first_order(rigid_scene):
     T = rigid_beam_stop_time(rigid_scene)
-    errs = np.array([bm.stopping_time(rigid_scene, method="paper", dt=dt) - T
-                     for dt in (1e-3, 5e-4, 2.5e-4)])
+    errs = np.array(
+        [bm.stopping_time(rigid_scene, method="paper", dt=dt) - T for dt in (1e-3, 5e-4, 2.5e-4)]
+    )
     assert abs(errs[-1]) / T < 1e-5
     orders = np.log2(errs[:-1] / errs[1:])
     assert np.all((orders > 0.9) & (orders < 1.25)), orders
@@ -35,8 +37,12 @@ def test_not_stopped_gives_none_and_inf():
 
 def test_energy_balance_example2_first_order():
     scene = bm.Scene.paper_example(2).replace(n_elements=50)
-    mism = np.array([bm.simulate(scene, method="paper", dt=dt, fields=False)
-                     .relative_energy_mismatch() for dt in (1e-3, 5e-4, 2.5e-4)])
+    mism = np.array(
+        [
+            bm.simulate(scene, method="paper", dt=dt, fields=False).relative_energy_mismatch()
+            for dt in (1e-3, 5e-4, 2.5e-4)
+        ]
+    )
     assert mism[0] < 1e-5
     orders = np.log2(mism[:-1] / mism[1:])
     assert np.all((orders > 0.8) & (orders < 1.3)), (mism, orders)
@@ -81,9 +87,11 @@ def test_stability_limit_dt_two_d():
     assert limit == pytest.approx(2 * scene.d, rel=1e-6)
     coarse = scene.replace(n_elements=5)
     assert stability_limit(coarse) == pytest.approx(
-        scene.d + np.sqrt(scene.d**2 + 4 / (100.0 * 3585.338374 * 5**4)), rel=1e-4)
+        scene.d + np.sqrt(scene.d**2 + 4 / (100.0 * 3585.338374 * 5**4)), rel=1e-4
+    )
     assert stability_limit(scene.replace(d=0.0)) == pytest.approx(
-        2 / (10.0 * np.sqrt(3585.338374 * 200**4)), rel=1e-6)
+        2 / (10.0 * np.sqrt(3585.338374 * 200**4)), rel=1e-6
+    )
     sol = bm.simulate(scene, method="paper", dt=0.0015, fields=False)
     assert np.all(np.isfinite(sol.tip_displacement)) and np.max(np.abs(sol.tip_displacement)) < 1.0
     with pytest.raises(bm.SceneError, match=r"dt = 0.0021 is at or above .* dt\* = 0.002"):
@@ -117,8 +125,9 @@ def test_pstar_function_and_points_agree():
 def test_user_friction_law_constant_mu():
     """μ ≡ const, rigid beam, no feedback: ω falls linearly at h μ p*/J."""
     law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
-    scene = bm.Scene(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
-                     friction_law=law)
+    scene = bm.Scene(
+        c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0, friction_law=law
+    )
     sol = bm.simulate(scene, method="paper", dt=1e-3)
     np.testing.assert_allclose(sol.omega, scene.omega0 - 0.1 * 0.25 * 100 * sol.t, rtol=1e-6)
 

@@ -2,13 +2,13 @@
 declared lower bounds, the committed report's headline rows hold within their stated errors
 when rerun here, the report names what it was made with, and the reproducibility study's
 verdicts can fail."""
+
 import copy
 import math
 import re
 from pathlib import Path
 
 import pytest
-
 from conftest import load_validation as load
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,10 +44,11 @@ def test_oldest_constraints_are_the_declared_lower_bounds():
             name, _, version = line.partition("==")
             pins[name.strip().lower()] = version.strip()
     bounds = _lower_bounds()
-    assert set(pins) == set(bounds), (set(pins) ^ set(bounds))
+    assert set(pins) == set(bounds), set(pins) ^ set(bounds)
     for name, low in bounds.items():
-        assert tuple(int(x) for x in pins[name].split(".")) == \
-            tuple(int(x) for x in (low + ".0" * (2 - low.count("."))).split(".")), name
+        assert tuple(int(x) for x in pins[name].split(".")) == tuple(
+            int(x) for x in (low + ".0" * (2 - low.count("."))).split(".")
+        ), name
 
 
 def test_ci_runs_the_four_configurations():
@@ -94,8 +95,7 @@ def test_report_headline_rows_hold():
 def test_report_names_what_made_it():
     text = (ROOT / "validation" / "REPORT.md").read_text()
     head = "\n".join(text.splitlines()[:12])
-    for word in ("commit", "numpy", "scipy", "numba", "llvmlite", "scikit-sundae",
-                 "configuration"):
+    for word in ("commit", "numpy", "scipy", "numba", "llvmlite", "scikit-sundae", "configuration"):
         assert word in head, word
     # the committed headline numbers are the ones the report prints
     ex = load("headline")._read("fig03_08_examples.csv")
@@ -104,20 +104,38 @@ def test_report_names_what_made_it():
 
 
 def _fake(config, a=1.0, t=4.0, near=False, fitted=0.4, flagged=False):
-    return {"configuration": {"config": config, "brake_mol": "0", "commit": "x",
-                              "python": "3", "numpy": "2", "scipy": "1", "numba": "0",
-                              "llvmlite": "0", "scikit-sundae": "1", "matplotlib": "3",
-                              "machine": "x", "numba_cpu": "host", "numba_host_cpu": "x",
-                              "date": "today"},
-            "quick": True, "wall_s": 1.0,
-            "A": {"ex1/ida/omega(3)": {"value": a, "error": 1e-3}},
-            "B": {"fig9/p_star=300": {"T*": t, "error": 0.01, "tolerance": 1e-4,
-                                      "near_jump": near}},
-            "C": {"pin/level 1/seed 0/lambda1": {"fitted": fitted, "true": 0.4,
-                                                 "total_stderr": 1e-3,
-                                                 "z": abs(fitted - 0.4) / 1e-3,
-                                                 "recovered": abs(fitted - 0.4) <= 3e-3,
-                                                 "flagged": flagged}}}
+    return {
+        "configuration": {
+            "config": config,
+            "brake_mol": "0",
+            "commit": "x",
+            "python": "3",
+            "numpy": "2",
+            "scipy": "1",
+            "numba": "0",
+            "llvmlite": "0",
+            "scikit-sundae": "1",
+            "matplotlib": "3",
+            "machine": "x",
+            "numba_cpu": "host",
+            "numba_host_cpu": "x",
+            "date": "today",
+        },
+        "quick": True,
+        "wall_s": 1.0,
+        "A": {"ex1/ida/omega(3)": {"value": a, "error": 1e-3}},
+        "B": {"fig9/p_star=300": {"T*": t, "error": 0.01, "tolerance": 1e-4, "near_jump": near}},
+        "C": {
+            "pin/level 1/seed 0/lambda1": {
+                "fitted": fitted,
+                "true": 0.4,
+                "total_stderr": 1e-3,
+                "z": abs(fitted - 0.4) / 1e-3,
+                "recovered": abs(fitted - 0.4) <= 3e-3,
+                "flagged": flagged,
+            }
+        },
+    }
 
 
 def test_reproducibility_verdicts_can_fail(tmp_path):
@@ -131,8 +149,7 @@ def test_reproducibility_verdicts_can_fail(tmp_path):
     v = bad["verdict"]
     assert v["A outside"] == 1 and v["B moved unflagged"] == 1
     assert v["C recovered in one, missed unflagged in another"] == 1
-    flagged = rep.compare([_fake("a"), _fake("b", t=4.005, near=True, fitted=0.5,
-                                             flagged=True)])
+    flagged = rep.compare([_fake("a"), _fake("b", t=4.005, near=True, fitted=0.5, flagged=True)])
     assert flagged["verdict"]["B moved unflagged"] == 0
     assert flagged["verdict"]["C recovered in one, missed unflagged in another"] == 0
     text = rep.report([_fake("a"), copy.deepcopy(_fake("b", a=1.01))], bad, tmp_path)

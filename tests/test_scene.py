@@ -1,4 +1,5 @@
 """Scene validation, presets, TOML round trip, CLI errors."""
+
 import math
 import subprocess
 import sys
@@ -16,14 +17,28 @@ def test_paper_examples():
     assert (e2.omega0, e2.p_star) == (100.0, 10.0)
     assert e3.n_elements == e4.n_elements == 10 and e3.t_end >= 600
     assert (e1.c2, e1.d, e1.k_beam, e1.alpha, e1.h, e1.J, e1.gamma, e1.delta_w) == (
-        100.0, 0.001, 10.0, 10.0, 0.1, 1.0, 0.5, 0.01)
+        100.0,
+        0.001,
+        10.0,
+        10.0,
+        0.1,
+        1.0,
+        0.5,
+        0.01,
+    )
     with pytest.raises(bm.SceneError, match="examples 1, 2, 3 and 4"):
         bm.Scene.paper_example(5)
 
 
-BAD = {name: [(-1.0 if lo_in or lo > -math.inf else math.nan) if lo > -math.inf else math.nan,
-              math.nan, math.inf, "x"]
-       for name, lo, lo_in in ((f.name, f.lo, f.lo_inclusive) for f in FIELDS if f.kind == "real")}
+BAD = {
+    name: [
+        (-1.0 if lo_in or lo > -math.inf else math.nan) if lo > -math.inf else math.nan,
+        math.nan,
+        math.inf,
+        "x",
+    ]
+    for name, lo, lo_in in ((f.name, f.lo, f.lo_inclusive) for f in FIELDS if f.kind == "real")
+}
 
 
 @pytest.mark.parametrize("name", sorted(BAD))
@@ -35,12 +50,26 @@ def test_every_real_field_rejects_bad_values(name):
         assert name in msg and ("range" in msg or "number" in msg or "below" in msg), msg
 
 
-@pytest.mark.parametrize("name,value", [
-    ("n_elements", 0), ("n_elements", 2.5), ("n_elements", "ten"), ("J", 0.0), ("gamma", 1.5),
-    ("regularization", "atan"), ("wheel_model", "fem"), ("friction", "coulomb"),
-    ("thermal_expansion", "yes"), ("p_star", math.nan), ("p_star", -1.0), ("p_star", "big"),
-    ("stop_omega", 20.0), ("h", 0.2), ("d", -0.001),
-])
+@pytest.mark.parametrize(
+    "name,value",
+    [
+        ("n_elements", 0),
+        ("n_elements", 2.5),
+        ("n_elements", "ten"),
+        ("J", 0.0),
+        ("gamma", 1.5),
+        ("regularization", "atan"),
+        ("wheel_model", "fem"),
+        ("friction", "coulomb"),
+        ("thermal_expansion", "yes"),
+        ("p_star", math.nan),
+        ("p_star", -1.0),
+        ("p_star", "big"),
+        ("stop_omega", 20.0),
+        ("h", 0.2),
+        ("d", -0.001),
+    ],
+)
 def test_named_errors(name, value):
     with pytest.raises(bm.SceneError, match=name):
         bm.Scene().replace(**{name: value})
@@ -58,8 +87,9 @@ def test_pstar_function_checked_on_evaluation():
 
 
 def test_toml_round_trip_exact(tmp_path):
-    scene = bm.Scene.paper_example(2).replace(eps=1.0 / 3.0, n_elements=37, wear_feedback=False,
-                                             regularization="sqrt", d=1e-3 + 1e-17)
+    scene = bm.Scene.paper_example(2).replace(
+        eps=1.0 / 3.0, n_elements=37, wear_feedback=False, regularization="sqrt", d=1e-3 + 1e-17
+    )
     path = tmp_path / "s.toml"
     path.write_text(scene.to_toml())
     assert bm.Scene.from_toml(path) == scene
@@ -104,8 +134,21 @@ def test_cli_errors_are_one_line(capsys, tmp_path):
 
 
 def test_cli_stop_time_and_run(tmp_path, capsys):
-    assert main(["stop-time", "example3", "--method", "paper", "--set", "p_star=400",
-                 "--set", "t_end=100"]) == 0
+    assert (
+        main(
+            [
+                "stop-time",
+                "example3",
+                "--method",
+                "paper",
+                "--set",
+                "p_star=400",
+                "--set",
+                "t_end=100",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     T = float(out.split("=")[1].split()[0])
     # the command runs the query it was asked (the paper scheme's T* itself is no number to
@@ -115,12 +158,33 @@ def test_cli_stop_time_and_run(tmp_path, capsys):
     want = bm.stopping_time(scene, method="paper")
     assert T == want if math.isinf(want) else T == pytest.approx(want, rel=1e-5)  # %.6g
     png, csv = tmp_path / "r.png", tmp_path / "r.csv"
-    assert main(["run", "example1", "--method", "paper", "--set", "n_elements=10",
-                 "--set", "t_end=0.2", "--plot", str(png), "--csv", str(csv)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "example1",
+                "--method",
+                "paper",
+                "--set",
+                "n_elements=10",
+                "--set",
+                "t_end=0.2",
+                "--plot",
+                str(png),
+                "--csv",
+                str(csv),
+            ]
+        )
+        == 0
+    )
     assert png.stat().st_size > 10_000 and csv.read_text().count("\n") > 10
 
 
 def test_console_script_help():
-    out = subprocess.run([sys.executable, "-m", "brake_mol.cli", "--help"], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "brake_mol.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert "stop-time" in out and "example1" in out

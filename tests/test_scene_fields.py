@@ -1,4 +1,5 @@
 """The one declaration of the Scene fields, what is generated from it, and omega_prescribed."""
+
 import dataclasses
 import math
 import re
@@ -10,8 +11,8 @@ import pytest
 import brake_mol as bm
 from brake_mol.cli.inputs import load_scene
 from brake_mol.cli.parser import EPILOG
-from brake_mol.scene.fields import (FIELDS, FIELDS_BY_NAME, TABLE_END, TABLE_START,
-                                    docstring_attributes, field_names, markdown_table)
+from brake_mol.scene.field_docs import docstring_attributes, markdown_table
+from brake_mol.scene.fields import FIELDS, FIELDS_BY_NAME, TABLE_END, TABLE_START, field_names
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -32,10 +33,17 @@ def test_declaration_and_dataclass_agree():
 def test_kinds_cover_the_fields():
     kinds = {f.name: f.kind for f in FIELDS}
     assert sum(k == "real" for k in kinds.values()) == 25
-    assert (kinds["n_elements"], kinds["p_star"], kinds["omega_prescribed"],
-            kinds["friction_law"]) == ("int", "force", "speed", "law")
-    assert {n for n, k in kinds.items() if k == "choice"} == {"regularization", "wheel_model",
-                                                             "friction"}
+    assert (
+        kinds["n_elements"],
+        kinds["p_star"],
+        kinds["omega_prescribed"],
+        kinds["friction_law"],
+    ) == ("int", "force", "speed", "law")
+    assert {n for n, k in kinds.items() if k == "choice"} == {
+        "regularization",
+        "wheel_model",
+        "friction",
+    }
     assert {n for n, k in kinds.items() if k == "bool"} == {"thermal_expansion", "wear_feedback"}
     assert FIELDS_BY_NAME["gamma"].range_text() == "[0, 1]"
     assert FIELDS_BY_NAME["d"].range_text() == ">= 0"
@@ -53,8 +61,11 @@ def test_real_field_errors_state_the_declared_range(spec):
 
 
 def test_relations_between_fields():
-    with pytest.raises(bm.SceneError, match=r"^h = 0\.2: must be below R = 0\.15, valid range "
-                                            r"\(0, R = 0\.15\)$"):
+    with pytest.raises(
+        bm.SceneError,
+        match=r"^h = 0\.2: must be below R = 0\.15, valid range "
+        r"\(0, R = 0\.15\)$",
+    ):
         bm.Scene(h=0.2)
     with pytest.raises(bm.SceneError, match=r"^patch_radius = 0\.15: .*valid range \(0, R"):
         bm.Scene(patch_radius=0.15)
@@ -119,8 +130,9 @@ def test_points_prescribed_speed():
     pts = bm.PrescribedSpeed([0.0, 1.0, 2.0], [4.0, 2.0, 0.0])
     scene = bm.Scene(omega_prescribed=pts)
     assert scene.omega_prescribed == pts and hash(scene) == hash(bm.Scene(omega_prescribed=pts))
-    np.testing.assert_allclose(scene.omega_prescribed_at([-1.0, 0.5, 1.5, 9.0]),
-                               [4.0, 3.0, 1.0, 0.0])
+    np.testing.assert_allclose(
+        scene.omega_prescribed_at([-1.0, 0.5, 1.5, 9.0]), [4.0, 3.0, 1.0, 0.0]
+    )
     t, w = scene.drive_points()
     assert t.flags.writeable and w.flags.writeable  # copies: the scene's points stay read-only
     t[0] = 99.0
@@ -139,8 +151,9 @@ def test_prescribed_speed_leaves_omega0_and_stop_omega_alone():
         scene.replace(omega_prescribed=None)
 
 
-@pytest.mark.parametrize("value", [math.nan, -1.0, -1, math.inf, "fast", True, [1.0, 2.0],
-                                   {"t": [0.0], "omega": [1.0]}])
+@pytest.mark.parametrize(
+    "value", [math.nan, -1.0, -1, math.inf, "fast", True, [1.0, 2.0], {"t": [0.0], "omega": [1.0]}]
+)
 def test_omega_prescribed_bad_values(value):
     with pytest.raises(bm.SceneError) as info:
         bm.Scene(omega_prescribed=value)
@@ -150,14 +163,17 @@ def test_omega_prescribed_bad_values(value):
     assert ">= 0" in msg
 
 
-@pytest.mark.parametrize("t,omega,what", [
-    ([0.0, 2.0, 1.0], [1.0, 1.0, 1.0], r"t = \[0\.0, 2\.0, 1\.0\] must be strictly increasing"),
-    ([0.0, 1.0], [1.0, 1.0, 1.0], "equal-length"),
-    ([0.0, 1.0], [1.0, -2.0], r"omega = -2\.0 at t = 1\.0 is out of range: valid range >= 0"),
-    ([0.0, math.nan], [1.0, 1.0], "finite"),
-    ([0.0, 1.0], ["a", "b"], "must be numbers"),
-    ([], [], "equal-length"),
-])
+@pytest.mark.parametrize(
+    "t,omega,what",
+    [
+        ([0.0, 2.0, 1.0], [1.0, 1.0, 1.0], r"t = \[0\.0, 2\.0, 1\.0\] must be strictly increasing"),
+        ([0.0, 1.0], [1.0, 1.0, 1.0], "equal-length"),
+        ([0.0, 1.0], [1.0, -2.0], r"omega = -2\.0 at t = 1\.0 is out of range: valid range >= 0"),
+        ([0.0, math.nan], [1.0, 1.0], "finite"),
+        ([0.0, 1.0], ["a", "b"], "must be numbers"),
+        ([], [], "equal-length"),
+    ],
+)
 def test_prescribed_points_errors_name_the_field(t, omega, what):
     with pytest.raises(bm.SceneError, match="^omega_prescribed: .*" + what):
         bm.PrescribedSpeed(t, omega)
@@ -185,8 +201,10 @@ def test_toml_round_trip_of_omega_prescribed(tmp_path):
     assert "\nomega_prescribed = 2.5\n" in text
     assert text.index("omega0 =") < text.index("omega_prescribed =") < text.index("xi0 =")
     assert bm.Scene.from_toml_text(text) == number
-    table = number.replace(omega_prescribed=bm.PrescribedSpeed([0, 0.5, 3], [10, 1.0 / 3.0, 0]),
-                           p_star=bm.PiecewiseLinear([0, 1], [0, 100]))
+    table = number.replace(
+        omega_prescribed=bm.PrescribedSpeed([0, 0.5, 3], [10, 1.0 / 3.0, 0]),
+        p_star=bm.PiecewiseLinear([0, 1], [0, 100]),
+    )
     text = table.to_toml()
     assert "[omega_prescribed]\nt = [0.0, 0.5, 3.0]\nomega = [10.0, " in text and "[p_star]" in text
     path = tmp_path / "drive.toml"
@@ -197,15 +215,23 @@ def test_toml_round_trip_of_omega_prescribed(tmp_path):
 
 
 def test_toml_omega_prescribed_errors():
-    with pytest.raises(bm.SceneError, match=r"scene TOML: \[omega_prescribed\] table needs "
-                                            "exactly the arrays t and omega, got p, t"):
+    with pytest.raises(
+        bm.SceneError,
+        match=r"scene TOML: \[omega_prescribed\] table needs "
+        "exactly the arrays t and omega, got p, t",
+    ):
         bm.Scene.from_toml_text("[omega_prescribed]\nt = [0.0, 1.0]\np = [1.0, 2.0]\n")
-    with pytest.raises(bm.SceneError, match=r"scene TOML: omega_prescribed: wheel speed omega = "
-                                            r"-2\.0 at t = 1\.0 is out of range"):
+    with pytest.raises(
+        bm.SceneError,
+        match=r"scene TOML: omega_prescribed: wheel speed omega = "
+        r"-2\.0 at t = 1\.0 is out of range",
+    ):
         bm.Scene.from_toml_text("[omega_prescribed]\nt = [0.0, 1.0]\nomega = [1.0, -2.0]\n")
     with pytest.raises(bm.SceneError, match="scene TOML: omega_prescribed = 'fast'"):
         bm.Scene.from_toml_text('omega_prescribed = "fast"\n')
-    with pytest.raises(bm.SceneError, match=r"scene TOML: omega_prescribed = -1\.0 is out of range"):
+    with pytest.raises(
+        bm.SceneError, match=r"scene TOML: omega_prescribed = -1\.0 is out of range"
+    ):
         bm.Scene.from_toml_text("omega_prescribed = -1.0\n")
 
 

@@ -1,5 +1,6 @@
 """Solution as xarray / NetCDF / CSV (brake_mol.solution): bit-for-bit round trips of every
 kind of run, the Dataset layout, the CSV readers, refusals and the missing optional extra."""
+
 import csv
 import dataclasses
 import importlib.util
@@ -22,7 +23,9 @@ from brake_mol.wheel.result import WheelResult
 
 EX1 = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.2)
 NETCDF = all(importlib.util.find_spec(m) is not None for m in ("xarray", "h5netcdf", "h5py"))
-needs_netcdf = pytest.mark.skipif(not NETCDF, reason="needs the [dask] extra: xarray, h5netcdf, h5py")
+needs_netcdf = pytest.mark.skipif(
+    not NETCDF, reason="needs the [dask] extra: xarray, h5netcdf, h5py"
+)
 
 
 def _same_array(a, b, what):
@@ -97,17 +100,22 @@ def runs():
         warnings.simplefilter("ignore", bm.EnergyBalanceWarning)
         return {
             "ida": bm.simulate(EX1, method="ida"),
-            "paper": bm.simulate(EX1, method="paper"),       # warned: its energy balance
+            "paper": bm.simulate(EX1, method="paper"),  # warned: its energy balance
             # exact inclusion, several slip and stick phases, to t_end
             "switching": bm.simulate(EX1.replace(friction="switching", t_end=0.5), rtol=1e-7),
             # exact inclusion that sticks until the wheel stops
-            "stopped": bm.simulate(EX1.replace(friction="switching", omega0=1.0, t_end=20.0),
-                                   rtol=1e-6),
+            "stopped": bm.simulate(
+                EX1.replace(friction="switching", omega0=1.0, t_end=20.0), rtol=1e-6
+            ),
             "interrupted": bm.simulate(EX1, progress=_Cut(EX1.t_end, 0.05)),
             "lumped": bm.simulate(EX1.replace(wheel_model="lumped")),
             "field": bm.simulate(field, wheel_mesh=WheelMesh.for_scene(field, per_radius=1.0)),
-            "pin": bm.simulate(EX1.replace(omega_prescribed=bm.PrescribedSpeed([0, 1], [0, 5.0]),
-                                           p_star=bm.PiecewiseLinear([0, 0.1, 1], [0, 100, 100]))),
+            "pin": bm.simulate(
+                EX1.replace(
+                    omega_prescribed=bm.PrescribedSpeed([0, 1], [0, 5.0]),
+                    p_star=bm.PiecewiseLinear([0, 0.1, 1], [0, 100, 100]),
+                )
+            ),
             "t_eval": bm.simulate(EX1, t_eval=np.linspace(0.01, 0.2, 7), fields=False),
         }
 
@@ -130,13 +138,15 @@ def test_the_runs_are_what_the_tests_need(runs):
 
 # ---------------------------------------------------------------------------- NetCDF
 @needs_netcdf
-@pytest.mark.parametrize("kind", ["ida", "paper", "switching", "stopped", "interrupted",
-                                  "lumped", "field", "pin", "t_eval"])
+@pytest.mark.parametrize(
+    "kind",
+    ["ida", "paper", "switching", "stopped", "interrupted", "lumped", "field", "pin", "t_eval"],
+)
 def test_netcdf_round_trip_is_bit_for_bit(runs, kind, tmp_path):
     sol = runs[kind]
     path = tmp_path / f"{kind}.nc"
     with warnings.catch_warnings():
-        warnings.simplefilter("error")      # reading back judges nothing anew
+        warnings.simplefilter("error")  # reading back judges nothing anew
         sol.to_netcdf(path)
         back = load_solution(path)
     assert_same_solution(sol, back)
@@ -162,8 +172,9 @@ def test_switching_run_keeps_phases_and_stick_force(runs, tmp_path):
     sol.to_netcdf(tmp_path / "s.nc")
     back = load_solution(tmp_path / "s.nc")
     assert back.friction_modes == sol.friction_modes
-    assert all(type(a) is float and type(b) is float and type(m) is str
-               for a, b, m in back.friction_modes)
+    assert all(
+        type(a) is float and type(b) is float and type(m) is str for a, b, m in back.friction_modes
+    )
     a, b, _ = next(m for m in sol.friction_modes if m[2] == "stick")
     inside = (sol.t > a) & (sol.t < b)
     assert inside.sum() > 10 and np.all(back.slip[inside] == sol.slip[inside])
@@ -182,7 +193,7 @@ def test_wheel_field_round_trip_serves_its_plots(runs, tmp_path):
     for i in range(len(W.snapshots)):
         for p, q in zip(W.track(i), V.track(i)):
             _same_array(p, q, f"track({i})")
-    assert V.stats == W.stats and type(V.stats["mesh"]) is tuple      # tuples stay tuples
+    assert V.stats == W.stats and type(V.stats["mesh"]) is tuple  # tuples stay tuples
     assert "wheel theta" in back.summary() and back.summary() == sol.summary()
     plot_wheel_face(back, tmp_path / "face.png")
     plot_wheel_track(back, tmp_path / "track.png")
@@ -202,12 +213,25 @@ def test_dataset_layout_units_and_attributes(runs):
     sol = runs["stopped"]
     ds = sol.to_xarray()
     assert set(ds.dims) == {"t", "field_t", "x", "phase"}
-    for name in ("omega", "tip_displacement", "tip_temperature", "wear", "pressure",
-                 "frictional_power", "slip", "friction_force", "energy_kinetic",
-                 "energy_strain", "energy_viscous_work", "energy_friction_work"):
+    for name in (
+        "omega",
+        "tip_displacement",
+        "tip_temperature",
+        "wear",
+        "pressure",
+        "frictional_power",
+        "slip",
+        "friction_force",
+        "energy_kinetic",
+        "energy_strain",
+        "energy_viscous_work",
+        "energy_friction_work",
+    ):
         assert ds[name].dims == ("t",), name
-        np.testing.assert_array_equal(ds[name].values, getattr(sol, name) if not
-                                      name.startswith("energy_") else sol.energy[name[7:]])
+        np.testing.assert_array_equal(
+            ds[name].values,
+            getattr(sol, name) if not name.startswith("energy_") else sol.energy[name[7:]],
+        )
     assert ds["displacement"].dims == ("field_t", "x") == ds["temperature"].dims
     for name, var in ds.variables.items():
         assert set(var.attrs) >= {"units", "long_name"} and name in VARIABLES, name
@@ -217,16 +241,17 @@ def test_dataset_layout_units_and_attributes(runs):
     assert a["method"] == "ida" and a["status"] == "stopped" and a["stop_time"] == sol.stop_time
     assert bm.Scene.from_toml_text(a["scene_toml"]) == sol.scene
     assert solution_from_xarray(ds).stats == sol.stats
-    assert np.isnan(runs["ida"].to_xarray().attrs["stop_time"])      # did not stop
-    assert "phase" not in runs["ida"].to_xarray().dims                # regularised: no phases
+    assert np.isnan(runs["ida"].to_xarray().attrs["stop_time"])  # did not stop
+    assert "phase" not in runs["ida"].to_xarray().dims  # regularised: no phases
 
 
 @needs_netcdf
 def test_scene_with_python_code_is_refused_by_netcdf_and_kept_out_of_xarray(runs, tmp_path):
     sol = runs["ida"]
     fn = dataclasses.replace(sol, scene=sol.scene.replace(p_star=lambda t: 100.0 + 0 * t))
-    law = dataclasses.replace(sol, scene=sol.scene.replace(
-        friction_law=bm.FrictionLaw(lambda s, th: 0.3)))
+    law = dataclasses.replace(
+        sol, scene=sol.scene.replace(friction_law=bm.FrictionLaw(lambda s, th: 0.3))
+    )
     for bad, name in ((fn, "p_star"), (law, "friction_law")):
         path = tmp_path / f"{name}.nc"
         with pytest.raises(SceneError, match=name) as info:
@@ -281,24 +306,37 @@ def test_csv_names_first_then_metadata(runs, tmp_path):
     text = sol.to_csv(path)
     assert path.read_text() == text
     lines = text.splitlines()
-    cols = ["t", "omega", "tip_displacement", "tip_temperature", "wear", "pressure",
-            "frictional_power", "slip", "friction_force", "beam_heat_flux", "energy_kinetic", "energy_strain",
-            "energy_viscous_work", "energy_friction_work"]
+    cols = [
+        "t",
+        "omega",
+        "tip_displacement",
+        "tip_temperature",
+        "wear",
+        "pressure",
+        "frictional_power",
+        "slip",
+        "friction_force",
+        "beam_heat_flux",
+        "energy_kinetic",
+        "energy_strain",
+        "energy_viscous_work",
+        "energy_friction_work",
+    ]
     assert lines[0] == ",".join(cols)
     meta = [l for l in lines if l.startswith("#")]
-    assert lines[1:1 + len(meta)] == meta                    # all metadata before the rows
+    assert lines[1 : 1 + len(meta)] == meta  # all metadata before the rows
     units = next(l for l in meta if l.startswith("# units: "))
     assert "t=s" in units and "omega=rad/s" in units and units.count("=") == len(cols)
     assert "# method: ida" in meta and "# status: stopped" in meta
     assert f"# stop_time: {sol.stop_time!r}" in meta
-    toml = meta[meta.index("# scene:") + 1:]
+    toml = meta[meta.index("# scene:") + 1 :]
     assert bm.Scene.from_toml_text("\n".join(l[2:] for l in toml)) == sol.scene
 
     tab = np.genfromtxt(path, names=True, delimiter=",", comments="#")
     assert list(tab.dtype.names) == cols
     for c in cols:
         want = sol.energy[c[7:]] if c.startswith("energy_") else getattr(sol, c)
-        _same_array(np.ascontiguousarray(tab[c]), want, c)   # %.17g: bit for bit
+        _same_array(np.ascontiguousarray(tab[c]), want, c)  # %.17g: bit for bit
     rows = list(csv.reader(l for l in io.StringIO(text) if not l.startswith("#")))
     assert rows[0] == cols and len(rows) == sol.t.size + 1
     assert [float(r[1]) for r in rows[1:]] == sol.omega.tolist()
@@ -313,7 +351,9 @@ def test_csv_reads_with_pandas(runs, tmp_path):
     # round_trip: the parser that gives back the written digits on every pandas (the older
     # default parser is fast but may be 1 ulp off)
     frame = pd.read_csv(tmp_path / "p.csv", comment="#", float_precision="round_trip")
-    assert frame.shape == (sol.t.size, len(SERIES) + len(sol.energy)) and "energy_drive_work" in frame
+    assert (
+        frame.shape == (sol.t.size, len(SERIES) + len(sol.energy)) and "energy_drive_work" in frame
+    )
     assert frame["slip"].to_numpy().tobytes() == sol.slip.tobytes()
     assert frame["energy_drive_work"].to_numpy().tobytes() == sol.energy["drive_work"].tobytes()
 
@@ -349,16 +389,18 @@ def test_csv_of_a_scene_with_code(runs, tmp_path):
 # ---------------------------------------------------------------------------- the extra
 def test_missing_extra_is_one_clear_line(runs, monkeypatch, tmp_path):
     sol = runs["ida"]
-    monkeypatch.setitem(sys.modules, "xarray", None)       # import xarray -> ImportError
+    monkeypatch.setitem(sys.modules, "xarray", None)  # import xarray -> ImportError
     with pytest.raises(ImportError) as info:
         sol.to_xarray()
     msg = str(info.value)
-    assert msg.startswith("Solution.to_xarray needs the optional extra: "
-                          "pip install 'brake-mol[dask]'") and "\n" not in msg
+    assert (
+        msg.startswith("Solution.to_xarray needs the optional extra: pip install 'brake-mol[dask]'")
+        and "\n" not in msg
+    )
     with pytest.raises(ImportError, match=r"Solution.to_netcdf needs the optional extra"):
         sol.to_netcdf(tmp_path / "x.nc")
     assert not list(tmp_path.iterdir())
-    sol.to_csv(tmp_path / "x.csv")                          # CSV needs no extra
+    sol.to_csv(tmp_path / "x.csv")  # CSV needs no extra
     assert load_solution(tmp_path / "x.csv").status == sol.status
     if importlib.util.find_spec("xarray") is not None:
         monkeypatch.delitem(sys.modules, "xarray")
@@ -377,10 +419,13 @@ def test_core_package_works_without_the_extra(tmp_path):
         f"s.to_csv({str(tmp_path / 'c.csv')!r})\n"
         f"b = load_solution({str(tmp_path / 'c.csv')!r})\n"
         "assert (b.omega == s.omega).all()\n"
-        "try:\n    s.to_xarray()\nexcept ImportError as e:\n    print(e)\n")
-    out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True,
-                         text=True, timeout=300)
+        "try:\n    s.to_xarray()\nexcept ImportError as e:\n    print(e)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0, out.stderr
     line = out.stdout.strip()
-    assert line.startswith("Solution.to_xarray needs the optional extra: pip install "
-                           "'brake-mol[dask]'") and line.endswith("xarray is not installed)")
+    assert line.startswith(
+        "Solution.to_xarray needs the optional extra: pip install 'brake-mol[dask]'"
+    ) and line.endswith("xarray is not installed)")

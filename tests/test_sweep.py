@@ -1,4 +1,5 @@
 """Sweeps: results and failures kept, resume after a kill, the fingerprinted file, CLI."""
+
 import csv
 import importlib
 import io
@@ -46,12 +47,14 @@ def test_sweep_resume_skips_finished_points(tmp_path):
     with open(out, "a") as fh:
         fh.write("300.0,3.0")
     with pytest.warns(RuntimeWarning, match=r"dropped 1 cut .*line \d+: cut"):
-        full = bm.sweep(scene, "p_star", [100.0, 200.0, 300.0, 400.0], rtol=1e-6, out=out,
-                        progress=False)
+        full = bm.sweep(
+            scene, "p_star", [100.0, 200.0, 300.0, 400.0], rtol=1e-6, out=out, progress=False
+        )
     assert full.meta["computed"] == 2
     np.testing.assert_array_equal(full.stop_times[:2], first.stop_times)
-    again = bm.sweep(scene, "p_star", [100.0, 200.0, 300.0, 400.0], rtol=1e-6, out=out,
-                     progress=False)
+    again = bm.sweep(
+        scene, "p_star", [100.0, 200.0, 300.0, 400.0], rtol=1e-6, out=out, progress=False
+    )
     assert again.meta["computed"] == 0
     np.testing.assert_array_equal(again.stop_times, full.stop_times)
     with pytest.raises(bm.SceneError, match="holds a sweep of 'p_star'"):
@@ -60,25 +63,50 @@ def test_sweep_resume_skips_finished_points(tmp_path):
 
 def test_sweep_killed_half_way_resumes_without_loss(tmp_path):
     out = tmp_path / "k.csv"
-    cmd = [sys.executable, "-m", "brake_mol.cli", "sweep", "example3", "p_star", "60:400:40",
-           "--rtol", "1e-7", "--csv", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "brake_mol.cli",
+        "sweep",
+        "example3",
+        "p_star",
+        "60:400:40",
+        "--rtol",
+        "1e-7",
+        "--csv",
+        str(out),
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.time()
     while time.time() - t0 < 120:
-        if out.exists() and sum(not l.startswith("#") for l in
-                                out.read_text().splitlines()[1:]) >= 6:
+        if (
+            out.exists()
+            and sum(not l.startswith("#") for l in out.read_text().splitlines()[1:]) >= 6
+        ):
             break
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    before = {float(l.split(",")[0]): l for l in out.read_text().splitlines()[1:]
-              if l.count(",") == 4 and not l.startswith("#")}
+    before = {
+        float(l.split(",")[0]): l
+        for l in out.read_text().splitlines()[1:]
+        if l.count(",") == 4 and not l.startswith("#")
+    }
     assert 5 <= len(before) < 40
-    res = bm.sweep(bm.Scene.paper_example(3), "p_star", np.linspace(60, 400, 40), rtol=1e-7,
-                   out=out, progress=False)
+    res = bm.sweep(
+        bm.Scene.paper_example(3),
+        "p_star",
+        np.linspace(60, 400, 40),
+        rtol=1e-7,
+        out=out,
+        progress=False,
+    )
     assert res.meta["computed"] == 40 - len(before)
-    after = {float(l.split(",")[0]): l for l in out.read_text().splitlines()[1:]
-             if l.count(",") == 4 and not l.startswith("#")}
+    after = {
+        float(l.split(",")[0]): l
+        for l in out.read_text().splitlines()[1:]
+        if l.count(",") == 4 and not l.startswith("#")
+    }
     for v, line in before.items():
         assert after[v] == line  # nothing finished was recomputed or lost
     assert np.all(np.isfinite(res.stop_times))
@@ -112,24 +140,35 @@ def test_fingerprint_covers_what_sets_the_numbers_and_is_stable_across_processes
     fp = sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6})
     assert len(fp) == 64 and int(fp, 16) >= 0
     # the swept field's own value does not matter; numpy scalars are plain numbers
-    assert sweep_fingerprint(SCENE.replace(p_star=3.0), "p_star", "ida",
-                             {"rtol": np.float64(1e-6)}) == fp
-    others = [sweep_fingerprint(SCENE.replace(n_elements=11), "p_star", "ida", {"rtol": 1e-6}),
-              sweep_fingerprint(SCENE, "omega0", "ida", {"rtol": 1e-6}),
-              sweep_fingerprint(SCENE, "p_star", "cvode", {"rtol": 1e-6}),
-              sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-7}),
-              sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6, "max_steps": 9}),
-              sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6}, error_bars=True)]
+    assert (
+        sweep_fingerprint(SCENE.replace(p_star=3.0), "p_star", "ida", {"rtol": np.float64(1e-6)})
+        == fp
+    )
+    others = [
+        sweep_fingerprint(SCENE.replace(n_elements=11), "p_star", "ida", {"rtol": 1e-6}),
+        sweep_fingerprint(SCENE, "omega0", "ida", {"rtol": 1e-6}),
+        sweep_fingerprint(SCENE, "p_star", "cvode", {"rtol": 1e-6}),
+        sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-7}),
+        sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6, "max_steps": 9}),
+        sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6}, error_bars=True),
+    ]
     assert len({fp, *others}) == 1 + len(others)
     desc = sweep_description(SCENE, "p_star", "ida", {"rtol": 1e-6})
     assert "p_star" not in desc["scene"] and desc["scene"]["n_elements"] == 10
     assert desc["brake_mol"] == bm.__version__ and desc["options"] == {"rtol": "1e-06"}
     # another interpreter (another hash seed) gets the same digest
-    code = ("import brake_mol as bm; from brake_mol.sweeps.run import sweep_fingerprint; "
-            "print(sweep_fingerprint(bm.Scene.paper_example(3), 'p_star', 'ida', "
-            "{'rtol': 1e-6}))")
-    other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env={**os.environ, "PYTHONHASHSEED": "12345"}, check=True)
+    code = (
+        "import brake_mol as bm; from brake_mol.sweeps.run import sweep_fingerprint; "
+        "print(sweep_fingerprint(bm.Scene.paper_example(3), 'p_star', 'ida', "
+        "{'rtol': 1e-6}))"
+    )
+    other = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONHASHSEED": "12345"},
+        check=True,
+    )
     assert other.stdout.strip() == fp
 
 
@@ -152,14 +191,21 @@ def test_resume_refuses_another_scene_method_options_or_param(tmp_path):
     first = _quick([100.0], out)
     text = out.read_text()
     lines = text.splitlines()
-    assert lines[0] == "p_star,stop_time,error,wall_time,stick_phases" and lines[1] == "# brake_mol sweep"
+    assert (
+        lines[0] == "p_star,stop_time,error,wall_time,stick_phases"
+        and lines[1] == "# brake_mol sweep"
+    )
     assert f"# fingerprint: {first.meta['fingerprint']}" in lines
     assert first.meta["fingerprint"] == sweep_fingerprint(SCENE, "p_star", "ida", {"rtol": 1e-6})
-    cases = [(dict(scene=SCENE.replace(n_elements=12, t_end=500.0)),
-              r"scene n_elements = 10 \(now 12\), t_end = 600.0 \(now 500.0\)"),
-             (dict(method="cvode"), r"method 'ida' \(now 'cvode'\)"),
-             (dict(rtol=1e-7), r"options rtol = 1e-06 \(now 1e-07\)"),
-             (dict(error_bars=True), r"error_bars False \(now True\)")]
+    cases = [
+        (
+            dict(scene=SCENE.replace(n_elements=12, t_end=500.0)),
+            r"scene n_elements = 10 \(now 12\), t_end = 600.0 \(now 500.0\)",
+        ),
+        (dict(method="cvode"), r"method 'ida' \(now 'cvode'\)"),
+        (dict(rtol=1e-7), r"options rtol = 1e-06 \(now 1e-07\)"),
+        (dict(error_bars=True), r"error_bars False \(now True\)"),
+    ]
     for kw, what in cases:
         with pytest.raises(bm.SceneError, match=what) as err:
             _quick([100.0, 200.0], out, **kw)
@@ -181,8 +227,11 @@ def test_old_format_file_refused_and_overwrite_starts_afresh(tmp_path):
     out = tmp_path / "old.csv"
     out.write_text('p_star,stop_time,error,wall_time\n100.0,4.0,"",0.1\n200.0,3.0,"",0.1\n')
     old = out.read_text()
-    with pytest.raises(bm.SceneError, match=r"old.csv: has no fingerprint header .*"
-                       r"on_mismatch='overwrite'"):
+    with pytest.raises(
+        bm.SceneError,
+        match=r"old.csv: has no fingerprint header .*"
+        r"on_mismatch='overwrite'",
+    ):
         _quick([100.0, 200.0], out)
     assert out.read_text() == old
     res = _quick([100.0, 200.0], out, on_mismatch="overwrite")
@@ -240,8 +289,12 @@ def test_cut_rows_dropped_recomputed_and_never_swallow_later_rows(tmp_path):
     # a row cut inside a quoted error text (the old reader swallowed every later row), a row
     # cut short, and a last row without its end of line
     body = [l for l in lines if l is not r300]
-    out.write_text("\n".join(body + ['150.0,nan,"SolverError: cut in the mid', r300,
-                                     "250.0,3.5", "260.0,3.0,,0.1,3.0"]))
+    out.write_text(
+        "\n".join(
+            body
+            + ['150.0,nan,"SolverError: cut in the mid', r300, "250.0,3.5", "260.0,3.0,,0.1,3.0"]
+        )
+    )
     with pytest.warns(RuntimeWarning, match=r"dropped 3 cut or malformed line\(s\)") as rec:
         res = _quick([100.0, 150.0, 200.0, 250.0, 260.0, 300.0], out)
     msg = str(rec[0].message)
@@ -260,8 +313,9 @@ def test_cut_rows_dropped_recomputed_and_never_swallow_later_rows(tmp_path):
 def test_file_in_the_order_of_the_values_and_one_row_per_value(tmp_path):
     out = tmp_path / "o.csv"
     res = _quick([300.0, 100.0, 300.0, 200.0], out)  # a repeated value: one row
-    assert list(res.values) == [300.0, 100.0, 300.0, 200.0] and res.stop_times[0] == \
-        res.stop_times[2]
+    assert (
+        list(res.values) == [300.0, 100.0, 300.0, 200.0] and res.stop_times[0] == res.stop_times[2]
+    )
     assert [l.split(",")[0] for l in _data_lines(out)] == ["300.0", "100.0", "200.0"]
     assert res.to_csv() == out.read_text()  # the export is the file
     text = out.read_text()
@@ -285,15 +339,16 @@ def test_file_reads_with_common_loaders(tmp_path):
     res = _quick([100.0, 200.0, 300.0], out, retry_failed=False)
     assert res.meta["computed"] == 0 and res.errors[2].startswith("[-1] SolverError")
     assert list(res.codes) == [1, 1, -1]  # stopped, stopped, too many steps (SUNDIALS -1)
-    tab = np.genfromtxt(out, names=True, delimiter=",", comments="#", dtype=None,
-                        encoding=None)
+    tab = np.genfromtxt(out, names=True, delimiter=",", comments="#", dtype=None, encoding=None)
     assert tab.dtype.names == ("p_star", "stop_time", "error", "wall_time", "stick_phases")
     np.testing.assert_array_equal(tab["p_star"], [100.0, 200.0, 300.0])
     np.testing.assert_array_equal(tab["stop_time"], res.stop_times)
     assert list(tab["error"]) == res.errors
     with open(out, newline="") as fh:
         rows = list(csv.reader(l for l in fh if not l.startswith("#")))
-    assert rows[0] == ["p_star", "stop_time", "error", "wall_time", "stick_phases"] and len(rows) == 4
+    assert (
+        rows[0] == ["p_star", "stop_time", "error", "wall_time", "stick_phases"] and len(rows) == 4
+    )
     assert [float(r[1]) for r in rows[1:3]] == list(res.stop_times[:2])
     assert rows[3][2] == res.errors[2]
     header = read_sweep_file(out).header
@@ -341,9 +396,13 @@ def test_progress_plain_lines_off_a_terminal_and_a_bar_on_one(tmp_path, capsys, 
 
 
 _num = st.floats(allow_nan=True, allow_infinity=True)
-_row = st.tuples(st.floats(allow_nan=False, allow_infinity=False), _num, st.text(max_size=30),
-                 st.floats(min_value=0.0, max_value=1e6),
-                 st.one_of(st.just(math.nan), st.integers(0, 50).map(float)))
+_row = st.tuples(
+    st.floats(allow_nan=False, allow_infinity=False),
+    _num,
+    st.text(max_size=30),
+    st.floats(min_value=0.0, max_value=1e6),
+    st.one_of(st.just(math.nan), st.integers(0, 50).map(float)),
+)
 
 
 @settings(max_examples=200, deadline=None)
@@ -363,11 +422,10 @@ def test_rows_round_trip_and_a_cut_file_keeps_every_complete_row(tmp_path_factor
     complete = data[:cut].count(b"\n") - (len(header) + 1)
     assert f.fingerprint == sweep_file.digest(desc) and len(f.dropped) <= 1
     assert list(f.rows) == [v for v, _ in items[:complete]]
-    for (v, (T, e, w, k)), got in zip(items, f.rows.values()):
+    for (_v, (T, e, w, k)), got in zip(items, f.rows.values()):
         assert got[0] == T or (math.isnan(T) and math.isnan(got[0]))
         assert got[1] == sweep_file.clean_error(e) and got[2] == w
         assert got[3] == k or (math.isnan(k) and math.isnan(got[3]))
         assert sweep_file.clean_error(got[1]) == got[1]
         assert not set(got[1]) & set(',"#\n\r')
-    assert len(f.dropped) == (cut < len(data) and data[cut - 1:cut] != b"\n"
-                              and cut > head)
+    assert len(f.dropped) == (cut < len(data) and data[cut - 1 : cut] != b"\n" and cut > head)

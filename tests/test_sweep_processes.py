@@ -1,4 +1,5 @@
 """Sweeps with real worker processes: a killed sweep leaves no orphans and resumes exactly."""
+
 import os
 import signal
 import subprocess
@@ -12,8 +13,9 @@ import pytest
 import brake_mol as bm
 from brake_mol.sweeps.run import read_sweep_file
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
-                                reason="scans /proc for the worker processes")
+pytestmark = pytest.mark.skipif(
+    not Path("/proc/self/stat").exists(), reason="scans /proc for the worker processes"
+)
 
 VALUES = np.linspace(60.0, 400.0, 16)
 SCRIPT = """
@@ -59,8 +61,9 @@ def _rows(path):
 
 def _start(out, env=None, cmd=None):
     cmd = cmd or [sys.executable, "-c", SCRIPT, str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, **(env or {})})
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, **(env or {})}
+    )
     t0 = time.time()
     workers = []
     while time.time() - t0 < 120 and proc.poll() is None:
@@ -100,8 +103,9 @@ def test_sigkilled_sweep_leaves_no_workers_and_resumes_exactly(tmp_path, death_s
     f = read_sweep_file(out)
     before = {float(l.split(",")[0]): l for l in _rows(out) if l.count(",") == 4}
     assert 3 <= len(f.rows) < len(VALUES) and set(f.rows) <= set(VALUES.tolist())
-    res = bm.sweep(bm.Scene.paper_example(3), "p_star", VALUES, workers=2, out=out,
-                   rtol=1e-6, progress=False)
+    res = bm.sweep(
+        bm.Scene.paper_example(3), "p_star", VALUES, workers=2, out=out, rtol=1e-6, progress=False
+    )
     assert res.meta["computed"] == len(VALUES) - len(f.rows)  # only the missing ones
     rows = _rows(out)
     assert [float(l.split(",")[0]) for l in rows] == VALUES.tolist()  # once each, in order
@@ -114,8 +118,22 @@ def test_sigkilled_sweep_leaves_no_workers_and_resumes_exactly(tmp_path, death_s
 
 def test_ctrl_c_stops_the_workers_at_once_and_keeps_the_file(tmp_path):
     out = tmp_path / "i.csv"
-    cmd = [sys.executable, "-m", "brake_mol.cli", "sweep", "example3", "p_star", "60:400:40",
-           "--rtol", "1e-6", "--workers", "2", "--csv", str(out), "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "brake_mol.cli",
+        "sweep",
+        "example3",
+        "p_star",
+        "60:400:40",
+        "--rtol",
+        "1e-6",
+        "--workers",
+        "2",
+        "--csv",
+        str(out),
+        "--quiet",
+    ]
     proc, workers = _start(out, cmd=cmd)
     t0 = time.time()
     proc.send_signal(signal.SIGINT)

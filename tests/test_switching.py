@@ -1,4 +1,5 @@
 """Exact stick–slip (friction="switching"): closed form, ε → 0 limit, energy, Example 2."""
+
 import numpy as np
 import pytest
 
@@ -13,6 +14,7 @@ def run_phases(block, solver, t_end, **kw):
     handler = StickSlip(block)
     rec = integrate(block, solver, t_end, handler=handler, **kw)
     return rec, handler.close()
+
 
 #: closed forms, balances, convergence orders: run in every CI configuration
 pytestmark = pytest.mark.reference
@@ -31,8 +33,9 @@ def test_block_on_belt_limit_cycle_closed_form():
     # amplitude of the cycle: x over one slip phase, on a fine output grid
     t0, t1 = modes[1][0], modes[1][1]
     block2 = BlockOnBelt(m=1.0, k=4.0, N=2.0, mu_s=0.5, mu_k=0.3, v_belt=0.2)
-    r2, _ = run_phases(block2, block2.make_solver(1e-10), t1,
-                       t_eval=np.linspace(t0, t1, 4001)[1:-1], fields=False)
+    r2, _ = run_phases(
+        block2, block2.make_solver(1e-10), t1, t_eval=np.linspace(t0, t1, 4001)[1:-1], fields=False
+    )
     o = r2.obs
     x = o[(o[:, 0] > t0) & (o[:, 0] < t1), 1]
     assert x.size > 3000
@@ -76,16 +79,23 @@ def test_energy_balance_and_no_heating_while_stuck():
             work = sol.energy["friction_work"][inside]
             assert np.ptp(work) <= 1e-9 * max(work.max(), 1.0)
             bound = np.abs(sol.stick_force[inside])
-            mu_h = 0.5 * scene.lambda1 * (1 + np.exp(-scene.lambda3 * sol.tip_temperature[inside])) \
+            mu_h = (
+                0.5
+                * scene.lambda1
+                * (1 + np.exp(-scene.lambda3 * sol.tip_temperature[inside]))
                 * sol.pressure[inside]
+            )
             assert np.all(bound <= mu_h * (1 + 1e-6))  # |σ| ≤ μ(0, θ)H(p) while stuck
 
 
 def test_example2_switching_has_no_stick_and_agrees():
     scene = bm.Scene.paper_example(2).replace(n_elements=20)
-    sw = bm.simulate(scene.replace(friction="switching"), method="ida", rtol=1e-9,
-                     t_eval=np.linspace(0, 3, 31))
-    reg = bm.simulate(scene.replace(eps=1e-8), method="ida", rtol=1e-9, t_eval=np.linspace(0, 3, 31))
+    sw = bm.simulate(
+        scene.replace(friction="switching"), method="ida", rtol=1e-9, t_eval=np.linspace(0, 3, 31)
+    )
+    reg = bm.simulate(
+        scene.replace(eps=1e-8), method="ida", rtol=1e-9, t_eval=np.linspace(0, 3, 31)
+    )
     assert [m[2] for m in sw.friction_modes] == ["slip+"]
     np.testing.assert_allclose(sw.omega, reg.omega, rtol=1e-8)
     np.testing.assert_allclose(sw.tip_temperature, reg.tip_temperature, rtol=1e-6, atol=1e-9)
@@ -109,11 +119,9 @@ def test_zeno_guard_raises():
 # rtol 1e-8 (a slip phase started on s = 0 fell back across it through corrector noise, and
 # the same switch repeated). Now each runs through and lands on the ε → 0 limit of the
 # regularised model (measured: 4e-5 … 2e-4 relative at every rtol from 1e-6 to 1e-9).
-@pytest.mark.parametrize("p_star", [53.768844221105525, 299.79899497487435,
-                                    405.929648241206])
+@pytest.mark.parametrize("p_star", [53.768844221105525, 299.79899497487435, 405.929648241206])
 def test_switching_former_zeno_scenes_reach_regularised_limit(p_star):
-    scene = bm.Scene.paper_example(3).replace(n_elements=40, p_star=p_star,
-                                              friction="regularised")
+    scene = bm.Scene.paper_example(3).replace(n_elements=40, p_star=p_star, friction="regularised")
     limit = bm.stopping_time(scene.replace(eps=1e-5), rtol=1e-9)
     for rtol in (1e-6, 1e-8):
         T = bm.stopping_time(scene.replace(friction="switching"), rtol=rtol)

@@ -1,4 +1,5 @@
 """Stopping time with an error bar, progress reports and Ctrl-C (issue: trustworthy T*)."""
+
 import io
 import math
 import signal
@@ -30,8 +31,7 @@ def test_error_bar_covers_finer_tighter_exact_reference():
 
 
 def test_error_bar_of_regularised_model_counts_epsilon():
-    scene = bm.Scene.paper_example(3).replace(n_elements=10, p_star=300.0,
-                                              friction="regularised")
+    scene = bm.Scene.paper_example(3).replace(n_elements=10, p_star=300.0, friction="regularised")
     est = bm.stopping_time_estimate(scene, rtol=1e-7)
     exact = bm.stopping_time(scene.replace(friction="switching"), rtol=1e-7)
     assert est.components["friction"] == pytest.approx(abs(est.value - exact))
@@ -45,8 +45,9 @@ def test_auto_friction_is_exact_for_stop_time_queries_only():
     exact = bm.stopping_time(scene.replace(friction="switching"), rtol=1e-7)
     reg = bm.stopping_time(scene.replace(friction="regularised"), rtol=1e-7)
     assert bm.stopping_time(scene, rtol=1e-7) == exact != reg
-    assert bm.stopping_time(scene, method="cvode", rtol=1e-7) == \
-        bm.stopping_time(scene.replace(friction="regularised"), method="cvode", rtol=1e-7)
+    assert bm.stopping_time(scene, method="cvode", rtol=1e-7) == bm.stopping_time(
+        scene.replace(friction="regularised"), method="cvode", rtol=1e-7
+    )
     sol = bm.simulate(scene.replace(t_end=0.5), rtol=1e-7)  # simulate: the regularised sign
     assert not hasattr(sol, "friction_modes") or sol.friction_modes is None
 
@@ -69,10 +70,12 @@ def test_estimate_refuses_bad_options():
 def test_sweep_with_error_bars_resumes_from_its_file(tmp_path):
     scene = bm.Scene.paper_example(3).replace(n_elements=10, friction="switching")
     out = tmp_path / "bars.csv"
-    a = bm.sweep(scene, "p_star", [100.0, 300.0], out=out, error_bars=True, rtol=1e-7,
-                 progress=False)
-    b = bm.sweep(scene, "p_star", [100.0, 300.0, 400.0], out=out, error_bars=True,
-                 rtol=1e-7, progress=False)
+    a = bm.sweep(
+        scene, "p_star", [100.0, 300.0], out=out, error_bars=True, rtol=1e-7, progress=False
+    )
+    b = bm.sweep(
+        scene, "p_star", [100.0, 300.0, 400.0], out=out, error_bars=True, rtol=1e-7, progress=False
+    )
     assert b.meta["computed"] == 1
     np.testing.assert_array_equal(a.stop_time_errors, b.stop_time_errors[:2])
     assert np.all(b.stop_time_errors > 0) and not b.near_jump.any()
@@ -95,16 +98,21 @@ def test_long_silent_stages_are_announced():
     field (after the mechanics) say what they do before they start; small cases say
     nothing."""
     buf = io.StringIO()
-    bm.simulate(bm.Scene.paper_example(1).replace(n_elements=300, t_end=0.002), "cvode",
-                progress=Progress(0.002, stream=buf, interval=1e9))
+    bm.simulate(
+        bm.Scene.paper_example(1).replace(n_elements=300, t_end=0.002),
+        "cvode",
+        progress=Progress(0.002, stream=buf, interval=1e9),
+    )
     assert "cvode: computing the beam's 600 modes" in buf.getvalue()
     buf = io.StringIO()
-    bm.simulate(bm.Scene.paper_example(1).replace(n_elements=20, t_end=0.002), "cvode",
-                progress=Progress(0.002, stream=buf, interval=1e9))
+    bm.simulate(
+        bm.Scene.paper_example(1).replace(n_elements=20, t_end=0.002),
+        "cvode",
+        progress=Progress(0.002, stream=buf, interval=1e9),
+    )
     assert "modes" not in buf.getvalue()
     buf = io.StringIO()
-    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.2, wheel_model="field",
-                                              R=0.25)
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.2, wheel_model="field", R=0.25)
     bm.simulate(scene, "ida", progress=Progress(0.2, stream=buf, interval=1e9))
     assert "wheel field: the wheel's temperature along the mechanics'" in buf.getvalue()
 
@@ -115,10 +123,27 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
     proc = subprocess.Popen(
         # a pin-on-disc test of 1e4 s never stops by itself (minutes of work on any machine;
         # Example 2 to its stop at t = 427 finished within 6 s on a fast install)
-        [sys.executable, "-m", "brake_mol.cli", "run", "example1", "--set", "n_elements=50",
-         "--set", "omega_prescribed=5", "--set", "t_end=1e4", "--rtol", "1e-10",
-         "--csv", str(csv)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "brake_mol.cli",
+            "run",
+            "example1",
+            "--set",
+            "n_elements=50",
+            "--set",
+            "omega_prescribed=5",
+            "--set",
+            "t_end=1e4",
+            "--rtol",
+            "1e-10",
+            "--csv",
+            str(csv),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(6.0)  # past the imports and the compiled kernels' load
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)

@@ -1,17 +1,21 @@
 """Each validation section runs in its quick configuration and writes its figure and table;
 the report stitches them; the verdicts it prints are computed, not copied."""
+
 import math
 
 import numpy as np
 import pytest
-
 from conftest import load_validation as load
 
 
 def test_fig03_08_quick(tmp_path):
     res = load("fig03_08_examples").main(["--quick", "--outdir", str(tmp_path)])
-    for f in ("fig03_05_example1.png", "fig06_08_example2.png", "fig03_08_examples.csv",
-              "fig03_08_examples.md"):
+    for f in (
+        "fig03_05_example1.png",
+        "fig06_08_example2.png",
+        "fig03_08_examples.csv",
+        "fig03_08_examples.md",
+    ):
         assert (tmp_path / f).stat().st_size > 200
     verdicts = {r["claim"]: r["verdict"] for r in res["claims"][1]}
     assert verdicts["ω falls almost linearly"] == "reproduced"
@@ -23,8 +27,13 @@ def test_fig03_08_quick(tmp_path):
 
 def test_fig09_10_quick(tmp_path):
     res = load("fig09_10_sweeps").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
-    for f in ("fig09_stop_time_vs_pstar.png", "fig10_stop_time_vs_omega0.png",
-              "fig09_10_sweeps.md", "fig09_sweep.csv", "fig09_error_bars.csv"):
+    for f in (
+        "fig09_stop_time_vs_pstar.png",
+        "fig10_stop_time_vs_omega0.png",
+        "fig09_10_sweeps.md",
+        "fig09_sweep.csv",
+        "fig09_error_bars.csv",
+    ):
         assert (tmp_path / f).stat().st_size > 100
     assert res["fig10_r2"] > 0.98
     for r in res["fig09"]["bars"]:
@@ -54,8 +63,13 @@ def test_scene_needs_quick(tmp_path):
 
 def test_wheel_field_quick(tmp_path):
     res = load("wheel_field").main(["--quick", "--outdir", str(tmp_path)])
-    for f in ("wheel_field.md", "wheel_field.csv", "wheel_work_precision.png",
-              "wheel_face.png", "wheel_track.png"):
+    for f in (
+        "wheel_field.md",
+        "wheel_field.csv",
+        "wheel_work_precision.png",
+        "wheel_face.png",
+        "wheel_track.png",
+    ):
         assert (tmp_path / f).stat().st_size > 200
     # lumped and consistent mass bracket the peak, mixed lies inside the bracket
     m = [r for r in res["mesh"] if "peak_lumped" in r]
@@ -72,8 +86,9 @@ def test_wheel_field_quick(tmp_path):
 
 
 def test_report_stitches_sections(tmp_path, capsys):
-    status = load("report").main(["--quick", "--outdir", str(tmp_path), "--only",
-                                  "scene_needs,bench_paper_step"])
+    status = load("report").main(
+        ["--quick", "--outdir", str(tmp_path), "--only", "scene_needs,bench_paper_step"]
+    )
     assert all(s.startswith("ok") for s in status.values()), status
     text = (tmp_path / "REPORT.md").read_text()
     assert "What a scene needs" in text and "Paper scheme: cost per step" in text
@@ -92,9 +107,14 @@ def test_report_stitches_sections(tmp_path, capsys):
 
 def test_stop_time_trust_quick(tmp_path):
     res = load("stop_time_trust").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
-    for f in ("stop_time_trust.md", "fig09_exact.png", "fig10_exact.png",
-              "fig09_jump_omega.png", "stop_time_trust_sweeps.csv",
-              "stop_time_trust_coverage.csv"):
+    for f in (
+        "stop_time_trust.md",
+        "fig09_exact.png",
+        "fig10_exact.png",
+        "fig09_jump_omega.png",
+        "stop_time_trust_sweeps.csv",
+        "stop_time_trust_coverage.csv",
+    ):
         assert (tmp_path / f).stat().st_size > 100
     assert res["failures"] == 0
     assert res["coverage"] == 1.0
@@ -117,8 +137,9 @@ def test_identification_quick(tmp_path):
     """validation/identification.py on its quick configuration (2 seeds): the synthetic fits
     recover the true values within the reported error (noise and mesh), the identifiability
     table names what no data here fix, and the report's files are written."""
-    res = load("identification").main(["--quick", "--outdir", str(tmp_path), "--workers", "2",
-                                       "--seeds", "2"])
+    res = load("identification").main(
+        ["--quick", "--outdir", str(tmp_path), "--workers", "2", "--seeds", "2"]
+    )
     mod = load("identification")
     for row in res["recovery"]:  # within 3 (noise + mesh) standard errors, on every install
         assert mod.recovery_z(row) <= 3.0, row
@@ -128,8 +149,12 @@ def test_identification_quick(tmp_path):
     bad = dict(res["recovery"][0], fitted=res["recovery"][0]["true"] * 1.5)
     verdict = mod.recovery_verdict([bad])
     assert "MISS" in verdict and "z = " in verdict
-    for name in ("identification.md", "identification_fit.png", "identification_scan.png",
-                 "identification_coverage.csv"):
+    for name in (
+        "identification.md",
+        "identification_fit.png",
+        "identification_scan.png",
+        "identification_coverage.csv",
+    ):
         assert (tmp_path / name).stat().st_size > 500, name
     text = (tmp_path / "identification.md").read_text()
     assert "Coverage" in text and "Identifiability" in text

@@ -1,4 +1,5 @@
 """Shared helpers of the validation scripts: arguments, output paths, tables."""
+
 from __future__ import annotations
 
 import argparse
@@ -31,7 +32,9 @@ def table(rows: list[dict], fmt: str = ".6g") -> list[str]:
         for k in keys:
             v = r[k]
             if isinstance(v, float):
-                cells.append("inf" if math.isinf(v) else ("nan" if math.isnan(v) else format(v, fmt)))
+                cells.append(
+                    "inf" if math.isinf(v) else ("nan" if math.isnan(v) else format(v, fmt))
+                )
             else:
                 cells.append(str(v))
         out.append("| " + " | ".join(cells) + " |")
@@ -86,6 +89,7 @@ def tolerance_error(v: float, v10: float, v100: float, spread=()) -> float:
     2.7e-3, 3.1e-4 at 0.5, 0.7, 1.4, 2 × rtol. The spread runs take the error's size from
     several samples; the second term keeps an accidental near-agreement with v100 from passing
     as a small error. Equal infinities: 0; one infinite: inf."""
+
     def d(a, b):
         if a == b:
             return 0.0
@@ -101,7 +105,6 @@ def configuration() -> dict:
     import os
     import platform
     import subprocess
-    import sys
 
     import llvmlite
     import matplotlib as mpl
@@ -113,24 +116,41 @@ def configuration() -> dict:
     import brake_mol
 
     try:
-        commit = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=HERE,
-                                capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=HERE, capture_output=True, text=True,
-                               timeout=10).stdout.strip()
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=HERE,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=HERE,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
         commit = (commit + (" (with uncommitted changes)" if dirty else "")) or "unknown"
     except (OSError, subprocess.SubprocessError):
         commit = "unknown (not a git checkout)"
     from numba.core import config as nbconfig
 
-    return {"config": os.environ.get("BRAKE_MOL_CONFIG", "local"),
-            "brake_mol": brake_mol.__version__, "commit": commit,
-            "python": platform.python_version(), "numpy": numpy.__version__,
-            "scipy": scipy.__version__, "numba": numba.__version__,
-            "llvmlite": llvmlite.__version__, "scikit-sundae": sksundae.__version__,
-            "matplotlib": mpl.__version__, "machine": platform.machine(),
-            "numba_cpu": nbconfig.CPU_NAME or "host",
-            "numba_host_cpu": _host_cpu(), "date": time.strftime("%Y-%m-%d %H:%M")}
+    return {
+        "config": os.environ.get("BRAKE_MOL_CONFIG", "local"),
+        "brake_mol": brake_mol.__version__,
+        "commit": commit,
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+        "llvmlite": llvmlite.__version__,
+        "scikit-sundae": sksundae.__version__,
+        "matplotlib": mpl.__version__,
+        "machine": platform.machine(),
+        "numba_cpu": nbconfig.CPU_NAME or "host",
+        "numba_host_cpu": _host_cpu(),
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+    }
 
 
 def _host_cpu() -> str:
@@ -145,9 +165,11 @@ def _host_cpu() -> str:
 def configuration_line(c: dict | None = None) -> str:
     """One Markdown line naming :func:`configuration`."""
     c = c or configuration()
-    return (f"Made with brake_mol {c['brake_mol']} (commit {c['commit']}), configuration "
-            f"`{c['config']}`: Python {c['python']}, numpy {c['numpy']}, scipy {c['scipy']}, "
-            f"numba {c['numba']} / llvmlite {c['llvmlite']} (code for CPU "
-            f"`{c['numba_cpu']}`, host `{c['numba_host_cpu']}`), scikit-sundae "
-            f"{c['scikit-sundae']}, matplotlib {c['matplotlib']}; {c['machine']}, "
-            f"{c['date']}.")
+    return (
+        f"Made with brake_mol {c['brake_mol']} (commit {c['commit']}), configuration "
+        f"`{c['config']}`: Python {c['python']}, numpy {c['numpy']}, scipy {c['scipy']}, "
+        f"numba {c['numba']} / llvmlite {c['llvmlite']} (code for CPU "
+        f"`{c['numba_cpu']}`, host `{c['numba_host_cpu']}`), scikit-sundae "
+        f"{c['scikit-sundae']}, matplotlib {c['matplotlib']}; {c['machine']}, "
+        f"{c['date']}."
+    )

@@ -11,6 +11,7 @@
 Writes ``bench_house.md`` and ``bench_house.json``. Machines are noisy: the minimum and the
 median of the rounds are quoted, and compared only within one run of this script.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,7 +22,6 @@ import subprocess
 import sys
 import tarfile
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,29 +51,35 @@ print("RESULT", time.perf_counter() - t0, repr(est.value), repr(est.error))
 def checkout(commit: str, into: Path) -> Path:
     """The tree of ``commit`` in ``into`` (its brake_mol importable from there)."""
     into.mkdir(parents=True, exist_ok=True)
-    data = subprocess.run(["git", "-C", str(ROOT), "archive", commit], check=True,
-                          capture_output=True).stdout
+    data = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", commit], check=True, capture_output=True
+    ).stdout
     with tempfile.TemporaryFile() as fh:
         fh.write(data)
         fh.seek(0)
         with tarfile.open(fileobj=fh) as tar:
-            tar.extractall(into, filter="data") if sys.version_info >= (3, 12) else \
-                tar.extractall(into)
+            tar.extractall(into, filter="data") if sys.version_info >= (3, 12) else tar.extractall(
+                into
+            )
     return into
 
 
 def run(code: str, tree: Path, cache: Path) -> list[str]:
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache))
-    out = subprocess.run([sys.executable, "-c", code], cwd=tree, env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=tree, env=env, check=True, capture_output=True, text=True
+    ).stdout
     line = next(ln for ln in out.splitlines() if ln.startswith("RESULT"))
     return line.split()[1:]
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--commits", default="6ca7381,8b50b7d",
-                    help="older commits to compare with this checkout (comma list)")
+    ap.add_argument(
+        "--commits",
+        default="6ca7381,8b50b7d",
+        help="older commits to compare with this checkout (comma list)",
+    )
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--points", type=int, default=200)
     ap.add_argument("--estimate-elements", type=int, default=50)
@@ -101,37 +107,60 @@ def main(argv=None) -> dict:
     values = {}
     for r in range(args.rounds):
         for w in (1, 2):
-            wall, value, error = run(ESTIMATE.format(n=args.estimate_elements, w=w), ROOT,
-                                     caches["this checkout"])
+            wall, value, error = run(
+                ESTIMATE.format(n=args.estimate_elements, w=w), ROOT, caches["this checkout"]
+            )
             est[w].append(float(wall))
             values[w] = (value, error)
-            print(f"round {r + 1}: estimate workers={w} {float(wall):.2f} s  T* {value}",
-                  flush=True)
+            print(
+                f"round {r + 1}: estimate workers={w} {float(wall):.2f} s  T* {value}", flush=True
+            )
     assert values[1] == values[2], values
-    res = {"sweep": sweep, "sweep_check": check, "estimate": est, "estimate_values": values,
-           "points": args.points, "rounds": args.rounds,
-           "estimate_elements": args.estimate_elements, "cpus": os.cpu_count()}
+    res = {
+        "sweep": sweep,
+        "sweep_check": check,
+        "estimate": est,
+        "estimate_values": values,
+        "points": args.points,
+        "rounds": args.rounds,
+        "estimate_elements": args.estimate_elements,
+        "cpus": os.cpu_count(),
+    }
     (out / "bench_house.json").write_text(json.dumps(res, indent=1))
 
     def f(xs):
         return f"{min(xs):.2f} / {statistics.median(xs):.2f}"
 
-    L = ["# The house's cost (issue 22)", "",
-         f"`python validation/bench_house.py` on {os.cpu_count()} CPUs, {args.rounds} "
-         "interleaved rounds; wall time in s, min / median.", "",
-         f"## Fig 9 sweep: Example 3, 10 elements, {args.points} values of p* in [1, 500], "
-         "default rtol, 2 workers", "", "| code | wall (min / median) | failed points | Σ T* |",
-         "|---|---|---|---|"]
+    L = [
+        "# The house's cost (issue 22)",
+        "",
+        f"`python validation/bench_house.py` on {os.cpu_count()} CPUs, {args.rounds} "
+        "interleaved rounds; wall time in s, min / median.",
+        "",
+        f"## Fig 9 sweep: Example 3, 10 elements, {args.points} values of p* in [1, 500], "
+        "default rtol, 2 workers",
+        "",
+        "| code | wall (min / median) | failed points | Σ T* |",
+        "|---|---|---|---|",
+    ]
     for name in trees:
         L.append(f"| {name} | {f(sweep[name])} | {check[name][0]} | {check[name][1]:.10g} |")
-    L += ["", f"## T* with its error bar: Example 1, {args.estimate_elements} elements, "
-          "t_end 20, rtol 1e-8 (query, rtol/10, twice the elements, the exact inclusion)", "",
-          "| workers | wall (min / median) | T* | error |", "|---|---|---|---|"]
+    L += [
+        "",
+        f"## T* with its error bar: Example 1, {args.estimate_elements} elements, "
+        "t_end 20, rtol 1e-8 (query, rtol/10, twice the elements, the exact inclusion)",
+        "",
+        "| workers | wall (min / median) | T* | error |",
+        "|---|---|---|---|",
+    ]
     for w in (1, 2):
         L.append(f"| {w} | {f(est[w])} | {values[w][0]} | {values[w][1]} |")
     ratio = statistics.median(est[1]) / statistics.median(est[2])
-    L += ["", f"workers=2 is {ratio:.2f}x faster than workers=1 (median), to the same T* and "
-          "error (asserted)."]
+    L += [
+        "",
+        f"workers=2 is {ratio:.2f}x faster than workers=1 (median), to the same T* and "
+        "error (asserted).",
+    ]
     (out / "bench_house.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return res

@@ -8,6 +8,7 @@ this folder).
 
     python validation/bench_ida_cost.py [--quick] [--outdir DIR] [--rtol 1e-6]
 """
+
 from __future__ import annotations
 
 import time
@@ -42,7 +43,7 @@ def linalg_alone(n_elements: int, n_factor: int, n_solve: int, repeats: int = 3)
         t0 = time.perf_counter()
         for _ in range(n_factor):
             lu, piv, info = lapack.dgbtrf(ab, kl, ku)
-        t1 = time.perf_counter()
+        time.perf_counter()
         for _ in range(n_solve):
             lapack.dgbtrs(lu, kl, ku, b, piv)
         t2 = time.perf_counter()
@@ -64,28 +65,56 @@ def main(argv=None) -> dict:
         bm.simulate(scene.replace(t_end=0.01), method="ida")
         best, sol = np.inf, None
         for _ in range(repeats):
-            s = bm.simulate(scene, method="ida", rtol=args.rtol, t_eval=[0.0, scene.t_end],
-                            fields=False, energy=False)
+            s = bm.simulate(
+                scene,
+                method="ida",
+                rtol=args.rtol,
+                t_eval=[0.0, scene.t_end],
+                fields=False,
+                energy=False,
+            )
             if s.stats["solver_time"] < best:
                 best, sol = s.stats["solver_time"], s
         st = sol.stats
         lin = linalg_alone(n, st["jacobian_evals"], st["linear_solves"], repeats)
-        rows.append({"elements": n, "unknowns": st["unknowns"], "T*": sol.stop_time,
-                     "steps": st["steps"], "rejected": st["rejected_steps"],
-                     "jacobians": st["jacobian_evals"], "linear_solves": st["linear_solves"],
-                     "solver_s": best, "linalg_alone_s": lin, "us_per_step": best / st["steps"] * 1e6,
-                     "ratio_to_linalg": best / lin})
-    L = ["# IDA: cost per step and scaling", "",
-         f"Example 1, stopping time, rtol = {args.rtol:g}, band linear solver; minimum of "
-         f"{repeats} runs. `linalg_alone_s`: the same number of LAPACK band LU factorisations "
-         "and solves of IDA's matrix (same N, bandwidths), timed alone in the same run.", "",
-         "| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
+        rows.append(
+            {
+                "elements": n,
+                "unknowns": st["unknowns"],
+                "T*": sol.stop_time,
+                "steps": st["steps"],
+                "rejected": st["rejected_steps"],
+                "jacobians": st["jacobian_evals"],
+                "linear_solves": st["linear_solves"],
+                "solver_s": best,
+                "linalg_alone_s": lin,
+                "us_per_step": best / st["steps"] * 1e6,
+                "ratio_to_linalg": best / lin,
+            }
+        )
+    L = [
+        "# IDA: cost per step and scaling",
+        "",
+        f"Example 1, stopping time, rtol = {args.rtol:g}, band linear solver; minimum of "
+        f"{repeats} runs. `linalg_alone_s`: the same number of LAPACK band LU factorisations "
+        "and solves of IDA's matrix (same N, bandwidths), timed alone in the same run.",
+        "",
+        "| " + " | ".join(rows[0]) + " |",
+        "|" + "---|" * len(rows[0]),
+    ]
     for r in rows:
-        L.append("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values()) + " |")
+        L.append(
+            "| "
+            + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values())
+            + " |"
+        )
     ratio = rows[-1]["solver_s"] / rows[0]["solver_s"]
-    L += ["", f"Cost ratio {rows[-1]['elements']} / {rows[0]['elements']} elements: {ratio:.1f}× "
-          f"(unknowns {rows[-1]['unknowns'] / rows[0]['unknowns']:.0f}×, steps "
-          f"{rows[-1]['steps'] / rows[0]['steps']:.2f}×)."]
+    L += [
+        "",
+        f"Cost ratio {rows[-1]['elements']} / {rows[0]['elements']} elements: {ratio:.1f}× "
+        f"(unknowns {rows[-1]['unknowns'] / rows[0]['unknowns']:.0f}×, steps "
+        f"{rows[-1]['steps'] / rows[0]['steps']:.2f}×).",
+    ]
     (out / "bench_ida_cost.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return {"rows": rows, "ratio": ratio}

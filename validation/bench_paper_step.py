@@ -6,6 +6,7 @@ measured in the same run. Writes ``bench_paper_step.md`` in ``--outdir`` (defaul
 
     python validation/bench_paper_step.py [--quick] [--outdir DIR]
 """
+
 from __future__ import annotations
 
 import time
@@ -41,7 +42,7 @@ def main(argv=None) -> dict:
     scene = bm.Scene.paper_example(1).replace(n_elements=n)
     bm.simulate(scene, method="paper", fields=False)  # compile / load the cache
     sols = []
-    t_solver = best_of(lambda: sols.append(bm.simulate(scene, method="paper", fields=False)), repeats)
+    best_of(lambda: sols.append(bm.simulate(scene, method="paper", fields=False)), repeats)
     solver_times = [s.stats["solver_time"] for s in sols]
     steps = sols[-1].stats["steps"]
 
@@ -72,19 +73,33 @@ def main(argv=None) -> dict:
     t_lapack = best_of(lapack_steps, 3) / reps * steps
     per_step = min(solver_times) / steps
     res = {
-        "elements": n, "steps": steps, "solver_time_min_s": min(solver_times),
+        "elements": n,
+        "steps": steps,
+        "solver_time_min_s": min(solver_times),
         "solver_time_median_s": float(np.median(solver_times)),
-        "per_step_us": per_step * 1e6, "linalg_per_step_us": t_lin / steps * 1e6,
+        "per_step_us": per_step * 1e6,
+        "linalg_per_step_us": t_lin / steps * 1e6,
         "ratio_step_to_linalg": per_step / (t_lin / steps),
         "lapack_solve_per_step_us": t_lapack / steps * 1e6,
     }
-    lines = ["# Paper scheme: cost per step", "",
-             f"Example 1, {n} elements, dt = 1e-3, {steps} steps; minimum of {repeats} runs.", "",
-             "| quantity | value |", "|---|---|"]
-    lines += [f"| {k_} | {v:.4g} |" if isinstance(v, float) else f"| {k_} | {v} |" for k_, v in res.items()]
-    lines += ["", "`linalg_per_step_us`: one band LDLᵀ solve + one banded product of size 2n "
-              "(numba, the kernels the scheme uses). `lapack_solve_per_step_us`: scipy "
-              "`cho_solve_banded` alone, Python call overhead included."]
+    lines = [
+        "# Paper scheme: cost per step",
+        "",
+        f"Example 1, {n} elements, dt = 1e-3, {steps} steps; minimum of {repeats} runs.",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+    ]
+    lines += [
+        f"| {k_} | {v:.4g} |" if isinstance(v, float) else f"| {k_} | {v} |"
+        for k_, v in res.items()
+    ]
+    lines += [
+        "",
+        "`linalg_per_step_us`: one band LDLᵀ solve + one banded product of size 2n "
+        "(numba, the kernels the scheme uses). `lapack_solve_per_step_us`: scipy "
+        "`cho_solve_banded` alone, Python call overhead included.",
+    ]
     (out / "bench_paper_step.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return res

@@ -7,11 +7,10 @@ in ``--outdir`` (default: this folder).
 
     python validation/bench_switching.py [--quick] [--outdir DIR]
 """
+
 from __future__ import annotations
 
 from pathlib import Path
-
-import numpy as np
 
 import brake_mol as bm
 
@@ -24,8 +23,9 @@ except ImportError:  # imported as validation._common
 def best_run(scene, rtol, repeats):
     best = None
     for _ in range(repeats):
-        s = bm.simulate(scene, method="ida", rtol=rtol, t_eval=[0.0, scene.t_end], fields=False,
-                        energy=False)
+        s = bm.simulate(
+            scene, method="ida", rtol=rtol, t_eval=[0.0, scene.t_end], fields=False, energy=False
+        )
         if best is None or s.stats["solver_time"] < best.stats["solver_time"]:
             best = s
     return best
@@ -44,25 +44,47 @@ def main(argv=None) -> dict:
     for rtol in rtols:
         reg = best_run(scene, rtol, repeats)
         sw = best_run(scene.replace(friction="switching"), rtol, repeats)
-        rows.append({"rtol": rtol, "T_regularised": reg.stop_time, "T_switching": sw.stop_time,
-                     "time_regularised_s": reg.stats["solver_time"],
-                     "time_switching_s": sw.stats["solver_time"],
-                     "ratio": sw.stats["solver_time"] / reg.stats["solver_time"],
-                     "steps_reg": reg.stats["steps"], "steps_sw": sw.stats["steps"],
-                     "switches": sw.stats["switches"], "stick_phases": sw.stats["stick_phases"],
-                     "restart_s": sw.stats["restart_time"]})
-    T_sw = best_run(scene.replace(friction="switching"), 1e-10 if not args.quick else 1e-8, 1).stop_time
+        rows.append(
+            {
+                "rtol": rtol,
+                "T_regularised": reg.stop_time,
+                "T_switching": sw.stop_time,
+                "time_regularised_s": reg.stats["solver_time"],
+                "time_switching_s": sw.stats["solver_time"],
+                "ratio": sw.stats["solver_time"] / reg.stats["solver_time"],
+                "steps_reg": reg.stats["steps"],
+                "steps_sw": sw.stats["steps"],
+                "switches": sw.stats["switches"],
+                "stick_phases": sw.stats["stick_phases"],
+                "restart_s": sw.stats["restart_time"],
+            }
+        )
+    T_sw = best_run(
+        scene.replace(friction="switching"), 1e-10 if not args.quick else 1e-8, 1
+    ).stop_time
     eps_rows = []
     for e in epss:
         T = bm.stopping_time(scene.replace(eps=e), method="ida", rtol=1e-9)
         eps_rows.append({"eps": e, "T": T, "T - T_switching": T - T_sw})
-    L = ["# Exact stick–slip against the regularised friction", "",
-         f"Example 1, {n} elements; solver time is the minimum of {repeats} runs.", "",
-         "| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
-    L += ["| " + " | ".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in r.values()) + " |"
-          for r in rows]
-    L += ["", f"T*(switching, rtol 1e-10) = {T_sw!r}", "",
-          "| eps | T*(eps), rtol 1e-9 | T*(eps) − T*(switching) |", "|---|---|---|"]
+    L = [
+        "# Exact stick–slip against the regularised friction",
+        "",
+        f"Example 1, {n} elements; solver time is the minimum of {repeats} runs.",
+        "",
+        "| " + " | ".join(rows[0]) + " |",
+        "|" + "---|" * len(rows[0]),
+    ]
+    L += [
+        "| " + " | ".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in r.values()) + " |"
+        for r in rows
+    ]
+    L += [
+        "",
+        f"T*(switching, rtol 1e-10) = {T_sw!r}",
+        "",
+        "| eps | T*(eps), rtol 1e-9 | T*(eps) − T*(switching) |",
+        "|---|---|---|",
+    ]
     L += [f"| {r['eps']:g} | {r['T']:.10g} | {r['T - T_switching']:.3e} |" for r in eps_rows]
     (out / "bench_switching.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))

@@ -11,6 +11,7 @@ Writes ``fig09_stop_time_vs_pstar.png``, ``fig10_stop_time_vs_omega0.png``,
 
     python validation/fig09_10_sweeps.py [--quick] [--workers 2]
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,8 +30,14 @@ import matplotlib.pyplot as plt
 
 def stop_mode(scene) -> tuple[str, int]:
     """(friction mode when ω reaches stop_omega, number of stick phases) by switching."""
-    sol = bm.simulate(scene.replace(friction="switching"), method="ida", rtol=1e-9,
-                      t_eval=[0.0, scene.t_end], fields=False, energy=False)
+    sol = bm.simulate(
+        scene.replace(friction="switching"),
+        method="ida",
+        rtol=1e-9,
+        t_eval=[0.0, scene.t_end],
+        fields=False,
+        energy=False,
+    )
     return sol.friction_modes[-1][2], sol.stats["stick_phases"]
 
 
@@ -43,9 +50,17 @@ def error_bars(scene, param, values, rtol):
         T40 = bm.stopping_time(s.replace(n_elements=40), rtol=1e-9)
         T80 = bm.stopping_time(s.replace(n_elements=80), rtol=1e-9)
         T_sw = bm.stopping_time(s.replace(n_elements=40, friction="switching"), rtol=1e-9)
-        rows.append({param: float(v), "T*_10": T, "tolerance": abs(T - T_tol),
-                     "T*_40": T40, "mesh(40 vs 80)": abs(T40 - T80),
-                     "eps(1e-3 vs switching)": abs(T40 - T_sw), "T*_switching_40": T_sw})
+        rows.append(
+            {
+                param: float(v),
+                "T*_10": T,
+                "tolerance": abs(T - T_tol),
+                "T*_40": T40,
+                "mesh(40 vs 80)": abs(T40 - T80),
+                "eps(1e-3 vs switching)": abs(T40 - T_sw),
+                "T*_switching_40": T_sw,
+            }
+        )
     return rows
 
 
@@ -60,7 +75,7 @@ def jumps(values, T, factor=5.0):
     for i in range(d.size):
         if not np.isfinite(d[i]):
             continue
-        nb = np.abs(np.concatenate([d[max(0, i - 3):i], d[i + 1:i + 4]]))
+        nb = np.abs(np.concatenate([d[max(0, i - 3) : i], d[i + 1 : i + 4]]))
         nb = nb[np.isfinite(nb)]
         if nb.size and abs(d[i]) > factor * np.median(nb) and abs(d[i]) > 0.02 * abs(T[i]):
             out.append(i)
@@ -84,29 +99,58 @@ def main(argv=None) -> dict:
     lines = ["# Figures 9 and 10: stopping time against p* and ω0", ""]
     result = {}
     for name, scene, param, vals, fig in (
-            ("fig09", ex3, "p_star", pstars, "fig09_stop_time_vs_pstar.png"),
-            ("fig10", ex4, "omega0", omegas, "fig10_stop_time_vs_omega0.png")):
+        ("fig09", ex3, "p_star", pstars, "fig09_stop_time_vs_pstar.png"),
+        ("fig10", ex4, "omega0", omegas, "fig10_stop_time_vs_omega0.png"),
+    ):
         with Timer() as tm:
             coarse = bm.sweep(scene, param, vals, rtol=rtol, workers=args.workers, progress=False)
         t_coarse = tm.seconds
-        conv = bm.sweep(scene.replace(n_elements=fine), param, vals, rtol=rtol,
-                        workers=args.workers, progress=False)
+        conv = bm.sweep(
+            scene.replace(n_elements=fine),
+            param,
+            vals,
+            rtol=rtol,
+            workers=args.workers,
+            progress=False,
+        )
         paper = bm.sweep(scene, param, vals, method="paper", workers=args.workers, progress=False)
         bars = error_bars(scene, param, vals[::bars_every], rtol)
         fig_, ax = plt.subplots(figsize=(8, 4.5))
-        ax.plot(vals, coarse.stop_times, ".-", ms=3, lw=0.7, label=f"ida, 10 elements (rtol {rtol:g})")
+        ax.plot(
+            vals, coarse.stop_times, ".-", ms=3, lw=0.7, label=f"ida, 10 elements (rtol {rtol:g})"
+        )
         ax.plot(vals, conv.stop_times, ".-", ms=3, lw=0.7, label=f"ida, {fine} elements")
         pt = np.where(np.isfinite(paper.stop_times), paper.stop_times, np.nan)
         ax.plot(vals, pt, "x", ms=3, label="paper scheme Δt 1e-3, 10 elements")
         hung = ~np.isfinite(paper.stop_times)
         if hung.any():
             top = np.nanmax(np.concatenate([coarse.stop_times, conv.stop_times]))
-            ax.plot(vals[hung], np.full(hung.sum(), 1.05 * top), "rv", ms=4,
-                    label=f"paper scheme: no stop by t_end = {scene.t_end:g}")
-        b = np.array([[r[param], r["T*_10"], r["tolerance"] + r["mesh(40 vs 80)"] +
-                       r["eps(1e-3 vs switching)"]] for r in bars])
-        ax.errorbar(b[:, 0], b[:, 1], yerr=b[:, 2], fmt="none", ecolor="k", capsize=2,
-                    label="error bar: tolerance + mesh + ε")
+            ax.plot(
+                vals[hung],
+                np.full(hung.sum(), 1.05 * top),
+                "rv",
+                ms=4,
+                label=f"paper scheme: no stop by t_end = {scene.t_end:g}",
+            )
+        b = np.array(
+            [
+                [
+                    r[param],
+                    r["T*_10"],
+                    r["tolerance"] + r["mesh(40 vs 80)"] + r["eps(1e-3 vs switching)"],
+                ]
+                for r in bars
+            ]
+        )
+        ax.errorbar(
+            b[:, 0],
+            b[:, 1],
+            yerr=b[:, 2],
+            fmt="none",
+            ecolor="k",
+            capsize=2,
+            label="error bar: tolerance + mesh + ε",
+        )
         ax.set_xlabel(param)
         ax.set_ylabel("T*")
         ax.set_yscale("log")
@@ -115,9 +159,15 @@ def main(argv=None) -> dict:
         fig_.tight_layout()
         fig_.savefig(out / fig, dpi=110)
         plt.close(fig_)
-        rows = [{param: float(v), "T*_ida_10": float(a), f"T*_ida_{fine}": float(c),
-                 "T*_paper_10": float(p)} for v, a, c, p in
-                zip(vals, coarse.stop_times, conv.stop_times, paper.stop_times)]
+        rows = [
+            {
+                param: float(v),
+                "T*_ida_10": float(a),
+                f"T*_ida_{fine}": float(c),
+                "T*_paper_10": float(p),
+            }
+            for v, a, c, p in zip(vals, coarse.stop_times, conv.stop_times, paper.stop_times)
+        ]
         write_csv(rows, out / f"{name}_sweep.csv")
         J10, Jfine = jumps(vals, coarse.stop_times), jumps(vals, conv.stop_times)
         jump_rows = []
@@ -125,44 +175,75 @@ def main(argv=None) -> dict:
             m0, k0 = stop_mode(scene.replace(**{param: float(vals[i])}))
             m1, k1 = stop_mode(scene.replace(**{param: float(vals[i + 1])}))
             near = any(abs(j - i) <= 2 for j in Jfine)
-            jump_rows.append({f"{param} from": float(vals[i]), "to": float(vals[i + 1]),
-                              "T* from": float(coarse.stop_times[i]),
-                              "T* to": float(coarse.stop_times[i + 1]),
-                              "stops in (from / to)": f"{m0} / {m1}",
-                              "stick phases (from / to)": f"{k0} / {k1}",
-                              f"jump near it on {fine} elements": "yes" if near else "no"})
+            jump_rows.append(
+                {
+                    f"{param} from": float(vals[i]),
+                    "to": float(vals[i + 1]),
+                    "T* from": float(coarse.stop_times[i]),
+                    "T* to": float(coarse.stop_times[i + 1]),
+                    "stops in (from / to)": f"{m0} / {m1}",
+                    "stick phases (from / to)": f"{k0} / {k1}",
+                    f"jump near it on {fine} elements": "yes" if near else "no",
+                }
+            )
         rel = np.abs(paper.stop_times - coarse.stop_times) / coarse.stop_times
         wrong = int(np.sum(np.isfinite(paper.stop_times) & (rel > 0.1)))
-        lines += [f"## {'T* against p* (Fig 9)' if name == 'fig09' else 'T* against ω0 (Fig 10)'}",
-                  "", f"![{name}]({fig})", "",
-                  f"{len(vals)} points; the 10-element IDA sweep took {t_coarse:.1f} s with "
-                  f"{args.workers} workers. Paper scheme on the same mesh: {int(hung.sum())} of "
-                  f"{len(vals)} points did not stop by t_end = {scene.t_end:g} and {wrong} more "
-                  "stop more than 10 % away from IDA (its exact-sign friction chatters while the "
-                  "tip sticks, and the wheel hangs).", ""]
+        lines += [
+            f"## {'T* against p* (Fig 9)' if name == 'fig09' else 'T* against ω0 (Fig 10)'}",
+            "",
+            f"![{name}]({fig})",
+            "",
+            f"{len(vals)} points; the 10-element IDA sweep took {t_coarse:.1f} s with "
+            f"{args.workers} workers. Paper scheme on the same mesh: {int(hung.sum())} of "
+            f"{len(vals)} points did not stop by t_end = {scene.t_end:g} and {wrong} more "
+            "stop more than 10 % away from IDA (its exact-sign friction chatters while the "
+            "tip sticks, and the wheel hangs).",
+            "",
+        ]
         result[name + "_paper_wrong"] = wrong + int(hung.sum())
         if name == "fig09":
             fin = np.isfinite(coarse.stop_times)
             dec = np.sum(np.diff(coarse.stop_times[fin]) > 0)
-            lines += [f"T*(p*) is not monotone: it rises in {dec} of {fin.sum() - 1} steps of p* "
-                      "(\"larger p* does not always stop sooner\"). Jumps (a step more than 5× "
-                      "its neighbours' and more than 2 % of T*):", "", *table(jump_rows), "",
-                      "A jump happens where one more stick–slip cycle fits (or no longer fits) "
-                      "before ω reaches stop_omega: T* is then a discontinuous function of p*.", ""]
+            lines += [
+                f"T*(p*) is not monotone: it rises in {dec} of {fin.sum() - 1} steps of p* "
+                '("larger p* does not always stop sooner"). Jumps (a step more than 5× '
+                "its neighbours' and more than 2 % of T*):",
+                "",
+                *table(jump_rows),
+                "",
+                "A jump happens where one more stick–slip cycle fits (or no longer fits) "
+                "before ω reaches stop_omega: T* is then a discontinuous function of p*.",
+                "",
+            ]
         else:
             fin = np.isfinite(coarse.stop_times)
             c = np.polyfit(vals[fin], coarse.stop_times[fin], 1)
-            r2 = 1 - np.var(coarse.stop_times[fin] - np.polyval(c, vals[fin])) / np.var(coarse.stop_times[fin])
-            lines += [f"Linear fit T* ≈ {c[0]:.4f} ω0 {c[1]:+.4f}: R² = {r2:.4f} — "
-                      f"{'almost linear, as the paper says' if r2 > 0.98 else 'not linear'}. "
-                      f"Jumps: {len(J10)} on 10 elements, {len(Jfine)} on {fine}.", ""]
+            r2 = 1 - np.var(coarse.stop_times[fin] - np.polyval(c, vals[fin])) / np.var(
+                coarse.stop_times[fin]
+            )
+            lines += [
+                f"Linear fit T* ≈ {c[0]:.4f} ω0 {c[1]:+.4f}: R² = {r2:.4f} — "
+                f"{'almost linear, as the paper says' if r2 > 0.98 else 'not linear'}. "
+                f"Jumps: {len(J10)} on 10 elements, {len(Jfine)} on {fine}.",
+                "",
+            ]
             result["fig10_r2"] = r2
-        lines += ["Error bars (every few points): |T*(rtol 1e-7) − T*(1e-9)| on 10 elements, "
-                  "|T*(40) − T*(80)|, and |T*(ε = 1e-3) − T*(switching)| on 40 elements:", "",
-                  *table(bars, ".5g"), ""]
+        lines += [
+            "Error bars (every few points): |T*(rtol 1e-7) − T*(1e-9)| on 10 elements, "
+            "|T*(40) − T*(80)|, and |T*(ε = 1e-3) − T*(switching)| on 40 elements:",
+            "",
+            *table(bars, ".5g"),
+            "",
+        ]
         write_csv(bars, out / f"{name}_error_bars.csv")
-        result[name] = {"coarse": coarse, "fine": conv, "paper": paper, "bars": bars,
-                        "jumps": jump_rows, "time": t_coarse}
+        result[name] = {
+            "coarse": coarse,
+            "fine": conv,
+            "paper": paper,
+            "bars": bars,
+            "jumps": jump_rows,
+            "time": t_coarse,
+        }
     (out / "fig09_10_sweeps.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return result

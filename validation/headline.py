@@ -20,6 +20,7 @@ returns every row with its verdict; tests/test_portability.py fails on any that 
 
     python validation/headline.py [--measure]   # rerun and print the table
 """
+
 from __future__ import annotations
 
 import csv
@@ -48,28 +49,44 @@ def _row(group, name, committed, error, now, kind="tolerance error") -> dict:
         ok = False
     else:
         ok = abs(now - committed) <= MULTIPLE * error + 1e-12 * abs(committed)
-    return {"group": group, "row": name, "committed": committed, "rerun": now,
-            "stated error": error, "error kind": kind,
-            "Δ / error": abs(now - committed) / error if error and math.isfinite(now - committed)
-            else (0.0 if now == committed else math.inf),
-            "holds": "yes" if ok else "NO"}
+    return {
+        "group": group,
+        "row": name,
+        "committed": committed,
+        "rerun": now,
+        "stated error": error,
+        "error kind": kind,
+        "Δ / error": abs(now - committed) / error
+        if error and math.isfinite(now - committed)
+        else (0.0 if now == committed else math.inf),
+        "holds": "yes" if ok else "NO",
+    }
 
 
 def examples_rows() -> list[dict]:
-    import brake_mol as bm
     import fig03_08_examples as fig
+
+    import brake_mol as bm
 
     rows = _read("fig03_08_examples.csv")
     out = []
     for ex in (1, 2):
         done = [r for r in rows if r["example"] == str(ex) and r["method"] == "ida"][0]
-        err = [r for r in rows if r["example"] == str(ex) and
-               r["method"] == "ida tolerance error"][0]
+        err = [r for r in rows if r["example"] == str(ex) and r["method"] == "ida tolerance error"][
+            0
+        ]
         scene = bm.Scene.paper_example(ex).replace(n_elements=1000)
         now = fig.summary_numbers(bm.simulate(scene, method="ida", rtol=1e-6))
         for k, v in now.items():
-            out.append(_row("Examples 1–2 (1000 elements, ida rtol 1e-6)",
-                            f"Example {ex}: {k}", _num(done[k]), _num(err[k]), v))
+            out.append(
+                _row(
+                    "Examples 1–2 (1000 elements, ida rtol 1e-6)",
+                    f"Example {ex}: {k}",
+                    _num(done[k]),
+                    _num(err[k]),
+                    v,
+                )
+            )
     return out
 
 
@@ -89,14 +106,14 @@ def measure_stop_time_errors() -> dict:
     ``_common.tolerance_error`` (rtol/10, rtol/100 and nine rtols around 1e-8)."""
     import json
 
-    import brake_mol as bm
     from _common import SPREAD_FACTORS, tolerance_error
+
+    import brake_mol as bm
 
     out = {}
     for fr in ("regularised", "switching"):
         T = lambda rtol: bm.stopping_time(_stop_scene(fr), rtol=rtol)
-        out[fr] = tolerance_error(T(1e-8), T(1e-9), T(1e-10),
-                                  [T(1e-8 * f) for f in SPREAD_FACTORS])
+        out[fr] = tolerance_error(T(1e-8), T(1e-9), T(1e-10), [T(1e-8 * f) for f in SPREAD_FACTORS])
     STOP_ERRORS.write_text(json.dumps(out, indent=1))
     return out
 
@@ -113,8 +130,15 @@ def stop_time_rows() -> list[dict]:
             continue
         now = bm.stopping_time(_stop_scene(r["friction"]), rtol=1e-8)
         err = max(_num(r["tolerance error"]), spread.get(r["friction"], 0.0))
-        out.append(_row("Stop time (Example 1, 50 elements, rtol 1e-8)",
-                        f"T* {r['friction']}", _num(r["T*"]), err, now))
+        out.append(
+            _row(
+                "Stop time (Example 1, 50 elements, rtol 1e-8)",
+                f"T* {r['friction']}",
+                _num(r["T*"]),
+                err,
+                now,
+            )
+        )
     return out
 
 
@@ -122,8 +146,11 @@ def identification_rows() -> list[dict]:
     import identification as idn
 
     out = []
-    committed = [r for r in _read("identification_recovery.csv")
-                 if r["noise σ"] in ("omega 0.01", "friction_force 0.5, wear 5e-05")]
+    committed = [
+        r
+        for r in _read("identification_recovery.csv")
+        if r["noise σ"] in ("omega 0.01", "friction_force 0.5, wear 5e-05")
+    ]
     fits = {}
     for r in committed:
         case, level = r["case"], 1
@@ -131,17 +158,31 @@ def identification_rows() -> list[dict]:
             fits[case] = idn.one_fit(case, False, level, 0)
         f = fits[case]
         p = r["field"]
-        row = _row("Identification recovery (noise level 1)", f"{case}: {p}",
-                   _num(r["fitted"]), _num(r["± stderr"]), f[p], kind="standard error")
+        row = _row(
+            "Identification recovery (noise level 1)",
+            f"{case}: {p}",
+            _num(r["fitted"]),
+            _num(r["± stderr"]),
+            f[p],
+            kind="standard error",
+        )
         true = _num(r["true"])
         z = abs(f[p] - true) / math.hypot(f[f"{p}_se"], f[f"{p}_mesh"])
         recovered = z <= idn.RECOVERY_Z
         flagged = not f[f"{p}_identifiable"]
         if not (recovered or flagged):
             row["holds"] = "NO"
-        row["row"] += f" (z = {z:.2f}: " + ("recovered" if recovered else
-                                            "missed, flagged" if flagged else
-                                            "MISSED, NOT flagged") + ")"
+        row["row"] += (
+            f" (z = {z:.2f}: "
+            + (
+                "recovered"
+                if recovered
+                else "missed, flagged"
+                if flagged
+                else "MISSED, NOT flagged"
+            )
+            + ")"
+        )
         out.append(row)
     return out
 
@@ -156,8 +197,11 @@ def main(argv=None) -> list[dict]:
     import argparse
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--measure", action="store_true",
-                    help=f"first measure the stop-time rows' errors into {STOP_ERRORS.name}")
+    ap.add_argument(
+        "--measure",
+        action="store_true",
+        help=f"first measure the stop-time rows' errors into {STOP_ERRORS.name}",
+    )
     args = ap.parse_args(argv)
     if str(HERE) not in sys.path:
         sys.path.insert(0, str(HERE))

@@ -27,6 +27,7 @@ A comparison passes when |v − v_ref| <= REFERENCE_MULTIPLE·error + 1e-12·|v_
 
     python validation/output_regression.py [--write] [--quick] [--outdir DIR] [--rtol-scale F]
 """
+
 from __future__ import annotations
 
 import json
@@ -37,11 +38,25 @@ from pathlib import Path
 import brake_mol as bm
 
 try:
-    from _common import (HERE, SPREAD_FACTORS, configuration, configuration_line, parser,
-                         table, tolerance_error)
+    from _common import (
+        HERE,
+        SPREAD_FACTORS,
+        configuration,
+        configuration_line,
+        parser,
+        table,
+        tolerance_error,
+    )
 except ImportError:  # imported as validation._common
-    from validation._common import (HERE, SPREAD_FACTORS, configuration, configuration_line,
-                                    parser, table, tolerance_error)
+    from validation._common import (
+        HERE,
+        SPREAD_FACTORS,
+        configuration,
+        configuration_line,
+        parser,
+        table,
+        tolerance_error,
+    )
 
 #: example -> t_end long enough for the wheel to stop
 STOP_T_END = {1: 20.0, 2: 600.0, 3: 600.0, 4: 600.0}
@@ -51,8 +66,12 @@ STOP_MESH = {2: 50}
 #: method -> mesh cap of the full run: CVODE's modal form on 1000 elements at the rtol/100 of
 #: its error measurement (1e-9) does not finish in an hour (at rtol 1e-5 it took 45 s)
 MESH_CAP = {"cvode": 50}
-METHODS = (("paper", {"dt": 1e-3}), ("ida", {"rtol": 1e-7}), ("cvode", {"rtol": 1e-7}),
-           ("ida-switching", {"rtol": 1e-7}))
+METHODS = (
+    ("paper", {"dt": 1e-3}),
+    ("ida", {"rtol": 1e-7}),
+    ("cvode", {"rtol": 1e-7}),
+    ("ida-switching", {"rtol": 1e-7}),
+)
 
 
 def _scene(example: int, method: str, quick: bool) -> bm.Scene:
@@ -76,8 +95,14 @@ ROUNDING_PERTURBATION = 1e-13
 FORMAT = 2
 
 
-def case_rows(quick: bool = False, rtol_scale: float = 1.0, pstar_scale: float = 1.0,
-              methods=None, verbose: bool = True, examples=None) -> dict[str, float]:
+def case_rows(
+    quick: bool = False,
+    rtol_scale: float = 1.0,
+    pstar_scale: float = 1.0,
+    methods=None,
+    verbose: bool = True,
+    examples=None,
+) -> dict[str, float]:
     """name -> value for every case; ``rtol_scale`` multiplies every adaptive run's rtol,
     ``pstar_scale`` every p*; ``methods``: only these (None: all, and the wheel cases);
     ``examples``: default (1, 3) with ``quick``, else 1–4."""
@@ -93,8 +118,9 @@ def case_rows(quick: bool = False, rtol_scale: float = 1.0, pstar_scale: float =
             t0 = time.perf_counter()
             stop_scene = scene.replace(t_end=STOP_T_END[ex])
             if ex in STOP_MESH and not quick:
-                stop_scene = stop_scene.replace(n_elements=min(STOP_MESH[ex],
-                                                               stop_scene.n_elements))
+                stop_scene = stop_scene.replace(
+                    n_elements=min(STOP_MESH[ex], stop_scene.n_elements)
+                )
             ts = bm.stopping_time(stop_scene, _solver(method), **opts)
             sol = bm.simulate(scene.replace(t_end=3.0), _solver(method), fields=False, **opts)
             key = f"ex{ex}/{method}"
@@ -102,20 +128,25 @@ def case_rows(quick: bool = False, rtol_scale: float = 1.0, pstar_scale: float =
             for name in ("omega", "tip_displacement", "tip_temperature", "wear"):
                 out[f"{key}/{name}(3)"] = float(getattr(sol, name)[-1])
             if verbose:
-                print(f"{key}: T* = {ts:.10g}, omega(3) = {sol.omega[-1]:.10g} "
-                      f"({time.perf_counter() - t0:.1f} s)", flush=True)
+                print(
+                    f"{key}: T* = {ts:.10g}, omega(3) = {sol.omega[-1]:.10g} "
+                    f"({time.perf_counter() - t0:.1f} s)",
+                    flush=True,
+                )
     if methods is not None and "wheel" not in methods:
         return out
-    base = bm.Scene.paper_example(1).replace(n_elements=20 if quick else 50, t_end=3.0,
-                                             friction="regularised")
+    base = bm.Scene.paper_example(1).replace(
+        n_elements=20 if quick else 50, t_end=3.0, friction="regularised"
+    )
     base = base.replace(p_star=base.p_star * pstar_scale)
     lumped = bm.simulate(base.replace(wheel_model="lumped"), "ida", rtol=1e-7 * rtol_scale)
     out["ex1-50el/lumped/contact_temperature(3)"] = float(lumped.wheel.contact_temperature[-1])
     field = base.replace(wheel_model="field", t_end=1.0)  # monolithic: ~20 s at rtol 1e-4
     for coupling in () if quick else ("staggered", "monolithic"):
         sol = bm.simulate(field, "ida", rtol=1e-4 * rtol_scale, wheel_coupling=coupling)
-        out[f"ex1-50el-1s/field-{coupling}/contact_temperature(1)"] = \
-            float(sol.wheel.contact_temperature[-1])
+        out[f"ex1-50el-1s/field-{coupling}/contact_temperature(1)"] = float(
+            sol.wheel.contact_temperature[-1]
+        )
         out[f"ex1-50el-1s/field-{coupling}/omega(1)"] = float(sol.omega[-1])
         if verbose:
             print(f"field {coupling}: {sol.wheel.contact_temperature[-1]:.10g}", flush=True)
@@ -132,8 +163,9 @@ def _diff(a: float, b: float) -> float:
     return abs(a - b) if math.isfinite(a) and math.isfinite(b) else math.inf
 
 
-def reference_errors(values: dict, quick: bool, examples=None,
-                     wheel: bool = True) -> dict[str, float]:
+def reference_errors(
+    values: dict, quick: bool, examples=None, wheel: bool = True
+) -> dict[str, float]:
     """The error of every value (see the module's docstring): runs at rtol/10 and rtol/100
     for the adaptive methods, p* perturbed by ±1e-13 for the fixed-step scheme."""
     adaptive = [m for m, _ in METHODS if m != "paper"] + (["wheel"] if wheel else [])
@@ -157,8 +189,10 @@ def load_reference(quick: bool) -> dict[str, dict]:
     path = HERE / ("output_regression_quick.json" if quick else "output_regression.json")
     data = json.loads(path.read_text())
     if data.get("format") != FORMAT:
-        raise ValueError(f"{path.name}: format {data.get('format', 1)}, this script reads "
-                         f"{FORMAT}: rewrite it with --write")
+        raise ValueError(
+            f"{path.name}: format {data.get('format', 1)}, this script reads "
+            f"{FORMAT}: rewrite it with --write"
+        )
     return data
 
 
@@ -174,19 +208,28 @@ def within(value: float, ref: dict) -> bool:
 
 def main(argv=None) -> dict:
     ap = parser(__doc__)
-    ap.add_argument("--write", action="store_true",
-                    help="store the outputs and their errors as the reference")
-    ap.add_argument("--rtol-scale", type=float, default=1.0,
-                    help="multiply every adaptive run's rtol (a deliberately perturbed run)")
+    ap.add_argument(
+        "--write", action="store_true", help="store the outputs and their errors as the reference"
+    )
+    ap.add_argument(
+        "--rtol-scale",
+        type=float,
+        default=1.0,
+        help="multiply every adaptive run's rtol (a deliberately perturbed run)",
+    )
     args = ap.parse_args(argv)
     name = "output_regression_quick.json" if args.quick else "output_regression.json"
     path = HERE / name
     values = case_rows(args.quick, rtol_scale=args.rtol_scale)
     if args.write:
         errors = reference_errors(values, args.quick)
-        data = {"format": FORMAT, "made_with": configuration(), "quick": args.quick,
-                "multiple": REFERENCE_MULTIPLE,
-                "cases": {k: {"value": v, "error": errors[k]} for k, v in values.items()}}
+        data = {
+            "format": FORMAT,
+            "made_with": configuration(),
+            "quick": args.quick,
+            "multiple": REFERENCE_MULTIPLE,
+            "cases": {k: {"value": v, "error": errors[k]} for k, v in values.items()},
+        }
         path.write_text(json.dumps(data, indent=1))
         print(f"wrote {path}")
         return data
@@ -201,17 +244,30 @@ def main(argv=None) -> dict:
         if not ok:
             bad.append(key)
         worst = max(worst, units) if math.isfinite(units) else worst
-        rows.append({"output": key, "stored": old, "now": now, "change": d,
-                     "stored error": err, "change / error": units,
-                     "within": "yes" if ok else "NO"})
-    lines = ["# Outputs against the stored reference", "",
-             f"Stored reference: `{name}`, {configuration_line(before['made_with'])}",
-             "", f"This run: {configuration_line()}" +
-             (f" Every adaptive rtol × {args.rtol_scale:g}." if args.rtol_scale != 1 else ""),
-             "", f"A value passes within {REFERENCE_MULTIPLE:g} stored errors (+1e-12 "
-             f"relative). Largest change: {worst:.3g} errors; "
-             f"{len(bad)} of {len(rows)} outside" + (f": {', '.join(bad)}." if bad else "."),
-             ""]
+        rows.append(
+            {
+                "output": key,
+                "stored": old,
+                "now": now,
+                "change": d,
+                "stored error": err,
+                "change / error": units,
+                "within": "yes" if ok else "NO",
+            }
+        )
+    lines = [
+        "# Outputs against the stored reference",
+        "",
+        f"Stored reference: `{name}`, {configuration_line(before['made_with'])}",
+        "",
+        f"This run: {configuration_line()}"
+        + (f" Every adaptive rtol × {args.rtol_scale:g}." if args.rtol_scale != 1 else ""),
+        "",
+        f"A value passes within {REFERENCE_MULTIPLE:g} stored errors (+1e-12 "
+        f"relative). Largest change: {worst:.3g} errors; "
+        f"{len(bad)} of {len(rows)} outside" + (f": {', '.join(bad)}." if bad else "."),
+        "",
+    ]
     lines += table(rows, ".10g")
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@
 Each section is a script runnable on its own; this file only runs them and stitches their
 Markdown together, so every number in the report comes from a run the report itself makes.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,8 +25,11 @@ HERE = Path(__file__).resolve().parent
 SECTIONS = [
     ("fig03_08_examples", "Figures 3–8: Examples 1 and 2", lambda d: ["--outdir", str(d)]),
     ("fig09_10_sweeps", "Figures 9–10: stopping-time sweeps", lambda d: ["--outdir", str(d)]),
-    ("stop_time_trust", "Trust in the stopping time: the exact model, fine meshes, error bars",
-     lambda d: ["--outdir", str(d)]),
+    (
+        "stop_time_trust",
+        "Trust in the stopping time: the exact model, fine meshes, error bars",
+        lambda d: ["--outdir", str(d)],
+    ),
     ("work_precision", "Work-precision", lambda d: ["--outdir", str(d)]),
     ("stability_map", "Where methods fail", lambda d: ["--outdir", str(d)]),
     ("scene_needs", "What a scene needs", lambda d: ["--outdir", str(d)]),
@@ -33,13 +37,23 @@ SECTIONS = [
     ("bench_paper_step", "Paper scheme: cost per step", lambda d: ["--outdir", str(d)]),
     ("bench_ida_cost", "IDA: cost and scaling", lambda d: ["--outdir", str(d)]),
     ("wheel_field", "Wheel temperature field", lambda d: ["--outdir", str(d)]),
-    ("identification", "Parameter identification from measurements",
-     lambda d: ["--outdir", str(d), "--workers", "2"]),
-    ("regime_map", "The regime map T*(p*, ω0) on a Dask cluster",
-     lambda d: ["--outdir", str(d), "--workers", "2"]),
+    (
+        "identification",
+        "Parameter identification from measurements",
+        lambda d: ["--outdir", str(d), "--workers", "2"],
+    ),
+    (
+        "regime_map",
+        "The regime map T*(p*, ω0) on a Dask cluster",
+        lambda d: ["--outdir", str(d), "--workers", "2"],
+    ),
 ]
-MD = {"work_precision": "work_precision.md", "bench_switching": "bench_switching.md",
-      "bench_paper_step": "bench_paper_step.md", "bench_ida_cost": "bench_ida_cost.md"}
+MD = {
+    "work_precision": "work_precision.md",
+    "bench_switching": "bench_switching.md",
+    "bench_paper_step": "bench_paper_step.md",
+    "bench_ida_cost": "bench_ida_cost.md",
+}
 
 
 def load(name):
@@ -60,10 +74,16 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--outdir", default=None)
     ap.add_argument("--only", default=None, help="comma list of section modules")
-    ap.add_argument("--stitch", action="store_true",
-                    help="do not run anything: stitch the sections' existing Markdown")
-    ap.add_argument("--verbose", action="store_true",
-                    help="show each section's output (default: in OUTDIR/logs/SECTION.log)")
+    ap.add_argument(
+        "--stitch",
+        action="store_true",
+        help="do not run anything: stitch the sections' existing Markdown",
+    )
+    ap.add_argument(
+        "--verbose",
+        action="store_true",
+        help="show each section's output (default: in OUTDIR/logs/SECTION.log)",
+    )
     args = ap.parse_args(argv)
     out = Path(args.outdir) if args.outdir else (HERE / "quick" if args.quick else HERE)
     out.mkdir(parents=True, exist_ok=True)
@@ -80,16 +100,24 @@ def main(argv=None) -> dict:
                     run()
                 else:  # the section's tables go to its Markdown; its chatter to a log
                     logs.mkdir(exist_ok=True)
-                    with open(logs / f"{name}.log", "w") as fh, \
-                            contextlib.redirect_stdout(fh), warnings.catch_warnings():
+                    with (
+                        open(logs / f"{name}.log", "w") as fh,
+                        contextlib.redirect_stdout(fh),
+                        warnings.catch_warnings(),
+                    ):
                         warnings.simplefilter("ignore")
                         run()
             md = (out / MD.get(name, f"{name}.md")).read_text()
-            status[name] = "ok (stitched from its last run)" if args.stitch else \
-                f"ok ({time.perf_counter() - t0:.0f} s)"
+            status[name] = (
+                "ok (stitched from its last run)"
+                if args.stitch
+                else f"ok ({time.perf_counter() - t0:.0f} s)"
+            )
         except Exception as exc:  # noqa: BLE001 - a failed section is reported, not hidden
-            md = f"# {title}\n\n**This section failed:** `{type(exc).__name__}: {exc}`\n\n```\n" \
-                 f"{traceback.format_exc()[-3000:]}\n```\n"
+            md = (
+                f"# {title}\n\n**This section failed:** `{type(exc).__name__}: {exc}`\n\n```\n"
+                f"{traceback.format_exc()[-3000:]}\n```\n"
+            )
             status[name] = f"FAILED: {type(exc).__name__}: {exc}"
         print(f"   {name}: {status[name]}", flush=True)
         parts.append(md)
@@ -98,23 +126,33 @@ def main(argv=None) -> dict:
     from _common import configuration, configuration_line
 
     config = configuration()
-    head = ["# brake_mol validation report", "",
-            f"Generated by `validation/report.py{' --quick' if args.quick else ''}`. "
-            + configuration_line(config) + " Every number below comes from a run made by "
-            "this report; each section is a script in `validation/` that runs on its own. "
-            "A section stitched from its last run was made with the configuration its own "
-            "file names, where it does (the headline rows are rerun and checked by "
-            "tests/test_portability.py).", "",
-            "| section | status |", "|---|---|",
-            *[f"| {n} | {s} |" for n, s in status.items()], ""]
+    head = [
+        "# brake_mol validation report",
+        "",
+        f"Generated by `validation/report.py{' --quick' if args.quick else ''}`. "
+        + configuration_line(config)
+        + " Every number below comes from a run made by "
+        "this report; each section is a script in `validation/` that runs on its own. "
+        "A section stitched from its last run was made with the configuration its own "
+        "file names, where it does (the headline rows are rerun and checked by "
+        "tests/test_portability.py).",
+        "",
+        "| section | status |",
+        "|---|---|",
+        *[f"| {n} | {s} |" for n, s in status.items()],
+        "",
+    ]
     body = []
     for md in parts:  # each section's headings move one level down
         body += [("#" + l if l.startswith("#") else l) for l in md.splitlines()] + [""]
     (out / "REPORT.md").write_text("\n".join(head + body) + "\n")
     failed = [n for n, s in status.items() if s.startswith("FAILED")]
-    print(f"wrote {out / 'REPORT.md'}: {len(status) - len(failed)} of {len(status)} sections "
-          "ok" + (f"; FAILED: {', '.join(failed)}" if failed else "") +
-          ("" if args.verbose or args.stitch else f" (each section's output: {logs}/)"))
+    print(
+        f"wrote {out / 'REPORT.md'}: {len(status) - len(failed)} of {len(status)} sections "
+        "ok"
+        + (f"; FAILED: {', '.join(failed)}" if failed else "")
+        + ("" if args.verbose or args.stitch else f" (each section's output: {logs}/)")
+    )
     return status
 
 

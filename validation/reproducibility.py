@@ -32,6 +32,7 @@ C. Identification: the recovery cases (braking and pin-on-disc, three noise leve
 a numba cache of its own), then compares; it writes ``reproducibility.md`` and
 ``reproducibility.json`` in ``--outdir`` (default: this folder).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -71,23 +72,30 @@ def _points(quick: bool) -> list[tuple[str, int, str, float]]:
     if quick:
         p9, o10 = [100.0, 307.0, 309.0], [5.0, 20.0]
     else:
-        p9 = sorted(set(np.round(np.linspace(20, 500, 17), 6).tolist() + [305.0, 307.0, 308.0,
-                                                                          309.0, 311.0]))
+        p9 = sorted(
+            set(
+                np.round(np.linspace(20, 500, 17), 6).tolist() + [305.0, 307.0, 308.0, 309.0, 311.0]
+            )
+        )
         o10 = np.round(np.linspace(1, 30, 12), 6).tolist()
-    return [("fig9", 3, "p_star", float(v)) for v in p9] + \
-           [("fig10", 4, "omega0", float(v)) for v in o10]
+    return [("fig9", 3, "p_star", float(v)) for v in p9] + [
+        ("fig10", 4, "omega0", float(v)) for v in o10
+    ]
 
 
 def _estimate(args) -> dict:
     import brake_mol as bm
 
     fig, ex, field, v = args
-    scene = bm.Scene.paper_example(ex).replace(n_elements=40, friction="switching",
-                                               **{field: v})
+    scene = bm.Scene.paper_example(ex).replace(n_elements=40, friction="switching", **{field: v})
     est = bm.stopping_time_estimate(scene, rtol=1e-7)
-    return {"case": f"{fig}/{field}={v:g}", "T*": est.value, "error": est.error,
-            "tolerance": est.components.get("tolerance", math.nan),
-            "near_jump": bool(est.near_jump)}
+    return {
+        "case": f"{fig}/{field}={v:g}",
+        "T*": est.value,
+        "error": est.error,
+        "tolerance": est.components.get("tolerance", math.nan),
+        "near_jump": bool(est.near_jump),
+    }
 
 
 def _section_b(quick: bool, workers: int) -> dict:
@@ -114,16 +122,24 @@ def _section_c(quick: bool, workers: int, seeds: int) -> dict:
             total = math.hypot(f[f"{p}_se"], f[f"{p}_mesh"])
             z = abs(f[p] - true) / total if total > 0 else math.inf
             out[f"{f['case']}/level {f['level']}/seed {f['seed']}/{p}"] = {
-                "fitted": f[p], "true": true, "total_stderr": total, "z": z,
-                "recovered": bool(z <= RECOVERY_Z), "flagged": not f[f"{p}_identifiable"]}
+                "fitted": f[p],
+                "true": true,
+                "total_stderr": total,
+                "z": z,
+                "recovered": bool(z <= RECOVERY_Z),
+                "flagged": not f[f"{p}_identifiable"],
+            }
     return out
 
 
 def collect(quick: bool, workers: int, seeds: int) -> dict:
     t0 = time.perf_counter()
     res = {"configuration": configuration(), "quick": quick}
-    for name, fn in (("A", lambda: _section_a(quick)), ("B", lambda: _section_b(quick, workers)),
-                     ("C", lambda: _section_c(quick, workers, seeds))):
+    for name, fn in (
+        ("A", lambda: _section_a(quick)),
+        ("B", lambda: _section_b(quick, workers)),
+        ("C", lambda: _section_c(quick, workers, seeds)),
+    ):
         t = time.perf_counter()
         res[name] = fn()
         print(f"reproducibility: section {name} in {time.perf_counter() - t:.0f} s", flush=True)
@@ -143,21 +159,36 @@ def compare(results: list[dict]) -> dict:
     ref = results[0]
     name0 = ref["configuration"]["config"]
     a_rows, b_rows, c_rows = [], [], []
-    verdict = {"A outside": 0, "B outside": 0, "B moved unflagged": 0,
-               "C recovered in one, missed unflagged in another": 0, "C missed": 0,
-               "C missed unflagged": 0}
+    verdict = {
+        "A outside": 0,
+        "B outside": 0,
+        "B moved unflagged": 0,
+        "C recovered in one, missed unflagged in another": 0,
+        "C missed": 0,
+        "C missed unflagged": 0,
+    }
     for other in results[1:]:
         name = other["configuration"]["config"]
         for key, r in ref["A"].items():
             v = other["A"].get(key, {}).get("value", math.nan)
             d = _d(v, r["value"])
             units = d / r["error"] if r["error"] else (0.0 if d == 0 else math.inf)
-            inside = d <= MULTIPLE * r["error"] + 1e-12 * abs(r["value"]) if \
-                math.isfinite(d) else d == 0
+            inside = (
+                d <= MULTIPLE * r["error"] + 1e-12 * abs(r["value"]) if math.isfinite(d) else d == 0
+            )
             verdict["A outside"] += not inside
-            a_rows.append({"configuration": name, "output": key, name0: r["value"],
-                           "value": v, "Δ": d, "error": r["error"], "Δ / error": units,
-                           "inside": "yes" if inside else "NO"})
+            a_rows.append(
+                {
+                    "configuration": name,
+                    "output": key,
+                    name0: r["value"],
+                    "value": v,
+                    "Δ": d,
+                    "error": r["error"],
+                    "Δ / error": units,
+                    "inside": "yes" if inside else "NO",
+                }
+            )
         for key, r in ref["B"].items():
             o = other["B"][key]
             d = _d(o["T*"], r["T*"])
@@ -167,12 +198,20 @@ def compare(results: list[dict]) -> dict:
             flagged = r["near_jump"] or o["near_jump"]
             verdict["B outside"] += not inside
             verdict["B moved unflagged"] += bool(moved and not flagged)
-            b_rows.append({"configuration": name, "case": key, f"T* {name0}": r["T*"],
-                           "T*": o["T*"], "ΔT*": d, "error bar": bar,
-                           "tolerance part": max(r["tolerance"], o["tolerance"]),
-                           "inside": "yes" if inside else "NO",
-                           "near_jump": "yes" if flagged else "no",
-                           "moved > tolerance": "yes" if moved else "no"})
+            b_rows.append(
+                {
+                    "configuration": name,
+                    "case": key,
+                    f"T* {name0}": r["T*"],
+                    "T*": o["T*"],
+                    "ΔT*": d,
+                    "error bar": bar,
+                    "tolerance part": max(r["tolerance"], o["tolerance"]),
+                    "inside": "yes" if inside else "NO",
+                    "near_jump": "yes" if flagged else "no",
+                    "moved > tolerance": "yes" if moved else "no",
+                }
+            )
     for key in ref["C"]:
         per = {res["configuration"]["config"]: res["C"][key] for res in results}
         rec = [c for c, r in per.items() if r["recovered"]]
@@ -183,9 +222,11 @@ def compare(results: list[dict]) -> dict:
             verdict["C recovered in one, missed unflagged in another"] += 1
         row = {"fit": key, "true": per[name0]["true"]}
         for c, r in per.items():
-            row[f"{c}: fitted (z)"] = (f"{r['fitted']:.6g} ({r['z']:.2f})" +
-                                       ("" if r["recovered"] else " MISSED") +
-                                       (" flagged" if r["flagged"] else ""))
+            row[f"{c}: fitted (z)"] = (
+                f"{r['fitted']:.6g} ({r['z']:.2f})"
+                + ("" if r["recovered"] else " MISSED")
+                + (" flagged" if r["flagged"] else "")
+            )
         c_rows.append(row)
     return {"A": a_rows, "B": b_rows, "C": c_rows, "verdict": verdict}
 
@@ -194,62 +235,102 @@ def report(results: list[dict], comp: dict, outdir: Path) -> str:
     v = comp["verdict"]
     n_a, n_b, n_c = len(comp["A"]), len(comp["B"]), len(comp["C"])
     name0 = results[0]["configuration"]["config"]
-    lines = ["# Cross-install reproducibility", "",
-             "The same cases in each configuration; every difference against the case's own "
-             f"error bar, taken from the first configuration (`{name0}`). See the script's "
-             "docstring for the cases and the error of each.", "", "## Configurations", ""]
+    lines = [
+        "# Cross-install reproducibility",
+        "",
+        "The same cases in each configuration; every difference against the case's own "
+        f"error bar, taken from the first configuration (`{name0}`). See the script's "
+        "docstring for the cases and the error of each.",
+        "",
+        "## Configurations",
+        "",
+    ]
     for res in results:
         c = res["configuration"]
         lines.append(f"- **{c['config']}** ({res['wall_s']:.0f} s): {configuration_line(c)}")
     a_out, b_out = v["A outside"], v["B outside"]
-    lines += ["", "## Verdict", "",
-              f"- A (Examples 1–4, every method): {n_a - a_out} of {n_a} differences inside "
-              f"{MULTIPLE:g} errors" + ("." if not a_out else f"; **{a_out} outside**."),
-              f"- B (Figs 9–10, exact inclusion, 40 elements): {n_b - b_out} of {n_b} T* "
-              "differences inside the error bar" + ("" if not b_out else
-                                                     f" (**{b_out} outside**)") +
-              f"; {v['B moved unflagged']} T* moved by more than the tolerance error without "
-              "a near_jump flag.",
-              f"- C (identification, {n_c} fitted values): {v['C missed']} misses over all "
-              f"configurations, {v['C missed unflagged']} of them unflagged; "
-              f"{v['C recovered in one, missed unflagged in another']} recovered in one "
-              "configuration and missed without a flag in another.", "",
-              "Goal (issue 21): every difference inside its error bar, every T* that moves by "
-              "more than its tolerance error flagged near_jump, no identification recovered "
-              "in one configuration and missed in another without a flag.", ""]
-    worst_a = sorted(comp["A"], key=lambda r: -r["Δ / error"]
-                     if math.isfinite(r["Δ / error"]) else -1e300)
-    lines += ["## A. Examples 1–4 on every method (20 elements)", "",
-              "The 12 largest differences in units of the error (all rows: "
-              "`reproducibility.json`).", "", *table(worst_a[:12], ".4g"), ""]
-    lines += ["## B. Fig 9 and Fig 10 at 40 elements with error bars", "",
-              *table(comp["B"], ".6g"), ""]
-    lines += ["## C. Identification: recovery and coverage", "",
-              f"Recovered: |fit − true| ≤ {RECOVERY_Z:g} (noise + mesh) standard errors; "
-              "`flagged`: reported not identifiable.", "", *table(comp["C"]), ""]
+    lines += [
+        "",
+        "## Verdict",
+        "",
+        f"- A (Examples 1–4, every method): {n_a - a_out} of {n_a} differences inside "
+        f"{MULTIPLE:g} errors" + ("." if not a_out else f"; **{a_out} outside**."),
+        f"- B (Figs 9–10, exact inclusion, 40 elements): {n_b - b_out} of {n_b} T* "
+        "differences inside the error bar"
+        + ("" if not b_out else f" (**{b_out} outside**)")
+        + f"; {v['B moved unflagged']} T* moved by more than the tolerance error without "
+        "a near_jump flag.",
+        f"- C (identification, {n_c} fitted values): {v['C missed']} misses over all "
+        f"configurations, {v['C missed unflagged']} of them unflagged; "
+        f"{v['C recovered in one, missed unflagged in another']} recovered in one "
+        "configuration and missed without a flag in another.",
+        "",
+        "Goal (issue 21): every difference inside its error bar, every T* that moves by "
+        "more than its tolerance error flagged near_jump, no identification recovered "
+        "in one configuration and missed in another without a flag.",
+        "",
+    ]
+    worst_a = sorted(
+        comp["A"], key=lambda r: -r["Δ / error"] if math.isfinite(r["Δ / error"]) else -1e300
+    )
+    lines += [
+        "## A. Examples 1–4 on every method (20 elements)",
+        "",
+        "The 12 largest differences in units of the error (all rows: `reproducibility.json`).",
+        "",
+        *table(worst_a[:12], ".4g"),
+        "",
+    ]
+    lines += [
+        "## B. Fig 9 and Fig 10 at 40 elements with error bars",
+        "",
+        *table(comp["B"], ".6g"),
+        "",
+    ]
+    lines += [
+        "## C. Identification: recovery and coverage",
+        "",
+        f"Recovered: |fit − true| ≤ {RECOVERY_Z:g} (noise + mesh) standard errors; "
+        "`flagged`: reported not identifiable.",
+        "",
+        *table(comp["C"]),
+        "",
+    ]
     text = "\n".join(lines) + "\n"
     outdir.mkdir(parents=True, exist_ok=True)
     (outdir / "reproducibility.md").write_text(text)
-    (outdir / "reproducibility.json").write_text(json.dumps(
-        {"results": results, "comparison": comp}, indent=1, default=float))
+    (outdir / "reproducibility.json").write_text(
+        json.dumps({"results": results, "comparison": comp}, indent=1, default=float)
+    )
     return text
 
 
 # ---------------------------------------------------------------------- driver
-def _run_configs(configs: list[str], quick: bool, workers: int, seeds: int,
-                 outdir: Path) -> list[dict]:
+def _run_configs(
+    configs: list[str], quick: bool, workers: int, seeds: int, outdir: Path
+) -> list[dict]:
     results = []
     for spec in configs:
         name, _, rest = spec.partition("=")
         python, *envs = rest.split(":")
-        env = dict(os.environ, BRAKE_MOL_CONFIG=name,
-                   NUMBA_CACHE_DIR=str(outdir / f".numba-cache-{name}"))
+        env = dict(
+            os.environ, BRAKE_MOL_CONFIG=name, NUMBA_CACHE_DIR=str(outdir / f".numba-cache-{name}")
+        )
         for e in envs:
             k, _, val = e.partition("=")
             env[k] = val
         out = outdir / f"reproducibility_{name}.json"
-        cmd = [python, str(Path(__file__).resolve()), "collect", "--out", str(out),
-               "--workers", str(workers), "--seeds", str(seeds)] + (["--quick"] if quick else [])
+        cmd = [
+            python,
+            str(Path(__file__).resolve()),
+            "collect",
+            "--out",
+            str(out),
+            "--workers",
+            str(workers),
+            "--seeds",
+            str(seeds),
+        ] + (["--quick"] if quick else [])
         print(f"reproducibility: collecting in {name}: {' '.join(cmd)}", flush=True)
         subprocess.run(cmd, env=env, check=True, cwd=str(HERE.parent))
         results.append(json.loads(out.read_text()))
@@ -262,8 +343,12 @@ def main(argv=None) -> dict:
     c = sub.add_parser("collect", help="run the cases in this interpreter")
     c.add_argument("--out", required=True)
     r = sub.add_parser("run", help="collect in each --config, then compare")
-    r.add_argument("--config", action="append", required=True,
-                   help="NAME=PYTHON[:VAR=VALUE...] (the first is the reference)")
+    r.add_argument(
+        "--config",
+        action="append",
+        required=True,
+        help="NAME=PYTHON[:VAR=VALUE...] (the first is the reference)",
+    )
     for p in (c, r):
         p.add_argument("--quick", action="store_true")
         p.add_argument("--workers", type=int, default=2)
@@ -282,8 +367,11 @@ def main(argv=None) -> dict:
         print(f"wrote {args.out}")
         return res
     outdir = Path(args.outdir)
-    results = (_run_configs(args.config, args.quick, args.workers, args.seeds, outdir)
-               if args.cmd == "run" else [json.loads(Path(f).read_text()) for f in args.files])
+    results = (
+        _run_configs(args.config, args.quick, args.workers, args.seeds, outdir)
+        if args.cmd == "run"
+        else [json.loads(Path(f).read_text()) for f in args.files]
+    )
     comp = compare(results)
     text = report(results, comp, outdir)
     print(text)

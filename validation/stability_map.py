@@ -14,6 +14,7 @@ Writes ``stability_map.png``, ``stability_map.csv`` and ``stability_map.md``.
 
     python validation/stability_map.py [--quick]
 """
+
 from __future__ import annotations
 
 import math
@@ -59,31 +60,54 @@ def paper_grid(meshes, dts, t_end):
                 outcome, t_fail = "stable", math.nan
             except bm.InstabilityError as exc:
                 outcome, t_fail = "blew up", exc.t
-            rows.append({"elements": n, "dt": dt, "predicted": "unstable" if rho > 1 + 1e-12
-                         else "stable", "spectral_radius": rho, "observed": outcome,
-                         "t_blow_up": t_fail})
+            rows.append(
+                {
+                    "elements": n,
+                    "dt": dt,
+                    "predicted": "unstable" if rho > 1 + 1e-12 else "stable",
+                    "spectral_radius": rho,
+                    "observed": outcome,
+                    "t_blow_up": t_fail,
+                }
+            )
     return rows
 
 
 def stick_phases(n, quick):
     scene = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0)
-    ref = bm.simulate(scene.replace(friction="switching"), method="ida", rtol=1e-9,
-                      fields=False)
-    rows = [{"method": "ida switching (exact inclusion)", "T*": ref.stop_time or math.inf,
-             "energy_mismatch": ref.relative_energy_mismatch(), "sign_flips_per_s": math.nan}]
+    ref = bm.simulate(scene.replace(friction="switching"), method="ida", rtol=1e-9, fields=False)
+    rows = [
+        {
+            "method": "ida switching (exact inclusion)",
+            "T*": ref.stop_time or math.inf,
+            "energy_mismatch": ref.relative_energy_mismatch(),
+            "sign_flips_per_s": math.nan,
+        }
+    ]
     reg = bm.simulate(scene, method="ida", rtol=1e-9, fields=False)
-    rows.append({"method": "ida ε = 1e-3", "T*": reg.stop_time or math.inf,
-                 "energy_mismatch": reg.relative_energy_mismatch(), "sign_flips_per_s": math.nan})
-    for dt in ((1e-3,) if quick else (1e-3, 5e-4, 2.5e-4, 1.25e-4)):
+    rows.append(
+        {
+            "method": "ida ε = 1e-3",
+            "T*": reg.stop_time or math.inf,
+            "energy_mismatch": reg.relative_energy_mismatch(),
+            "sign_flips_per_s": math.nan,
+        }
+    )
+    for dt in (1e-3,) if quick else (1e-3, 5e-4, 2.5e-4, 1.25e-4):
         for conv in ("kept", "paper"):
-            sol = bm.simulate(scene, method="paper", dt=dt, slip_sign=conv, fields=False,
-                              save_every=1)
+            sol = bm.simulate(
+                scene, method="paper", dt=dt, slip_sign=conv, fields=False, save_every=1
+            )
             sg = np.sign(sol.slip)
             flips = np.sum(sg[1:] != sg[:-1]) / max(sol.t[-1], 1e-12)
-            rows.append({"method": f"paper Δt = {dt:g}, sgn {conv}",
-                         "T*": sol.stop_time if sol.stop_time is not None else math.inf,
-                         "energy_mismatch": sol.relative_energy_mismatch(),
-                         "sign_flips_per_s": float(flips)})
+            rows.append(
+                {
+                    "method": f"paper Δt = {dt:g}, sgn {conv}",
+                    "T*": sol.stop_time if sol.stop_time is not None else math.inf,
+                    "energy_mismatch": sol.relative_energy_mismatch(),
+                    "sign_flips_per_s": float(flips),
+                }
+            )
     return rows
 
 
@@ -114,10 +138,16 @@ def explicit_rk(meshes, time_limit):
         except TimeOut as exc:
             outcome = f"time-out after {time_limit:g} s at t = {float(exc.args[0]):.3g}"
         lam_max = float(S.lam_b.max())
-        rows.append({"elements": n, "stiffest eigenvalue d·c²·λ_max": scene.d * scene.c2 * lam_max,
-                     "RK45 stability step ≈ 3/(d c² λ_max)": 3.0 / (scene.d * scene.c2 * lam_max),
-                     "outcome (1 s of Example 1, rtol 1e-6)": outcome, "f calls": calls[0],
-                     "wall_s": time.perf_counter() - t0})
+        rows.append(
+            {
+                "elements": n,
+                "stiffest eigenvalue d·c²·λ_max": scene.d * scene.c2 * lam_max,
+                "RK45 stability step ≈ 3/(d c² λ_max)": 3.0 / (scene.d * scene.c2 * lam_max),
+                "outcome (1 s of Example 1, rtol 1e-6)": outcome,
+                "f calls": calls[0],
+                "wall_s": time.perf_counter() - t0,
+            }
+        )
     return rows
 
 
@@ -128,20 +158,54 @@ def eps_limit(n, epss):
         for e in epss:
             t0 = time.perf_counter()
             try:
-                sol = bm.simulate(scene.replace(eps=e), method=method, rtol=1e-7,
-                                  t_eval=[0.0, 20.0], fields=False, energy=False,
-                                  max_steps=400_000)
-                rows.append({"method": method, "eps": e, "T*": sol.stop_time or math.inf,
-                             "steps": sol.stats["steps"], "wall_s": time.perf_counter() - t0,
-                             "outcome": "converged"})
+                sol = bm.simulate(
+                    scene.replace(eps=e),
+                    method=method,
+                    rtol=1e-7,
+                    t_eval=[0.0, 20.0],
+                    fields=False,
+                    energy=False,
+                    max_steps=400_000,
+                )
+                rows.append(
+                    {
+                        "method": method,
+                        "eps": e,
+                        "T*": sol.stop_time or math.inf,
+                        "steps": sol.stats["steps"],
+                        "wall_s": time.perf_counter() - t0,
+                        "outcome": "converged",
+                    }
+                )
             except bm.SolverError as exc:
-                rows.append({"method": method, "eps": e, "T*": math.nan, "steps": -1,
-                             "wall_s": time.perf_counter() - t0,
-                             "outcome": f"failed: {str(exc)[:90]}"})
-    sw = bm.simulate(scene.replace(friction="switching"), method="ida", rtol=1e-7,
-                     t_eval=[0.0, 20.0], fields=False, energy=False)
-    rows.append({"method": "ida switching", "eps": 0.0, "T*": sw.stop_time, "steps":
-                 sw.stats["steps"], "wall_s": sw.stats["wall_time"], "outcome": "exact inclusion"})
+                rows.append(
+                    {
+                        "method": method,
+                        "eps": e,
+                        "T*": math.nan,
+                        "steps": -1,
+                        "wall_s": time.perf_counter() - t0,
+                        "outcome": f"failed: {str(exc)[:90]}",
+                    }
+                )
+    sw = bm.simulate(
+        scene.replace(friction="switching"),
+        method="ida",
+        rtol=1e-7,
+        t_eval=[0.0, 20.0],
+        fields=False,
+        energy=False,
+    )
+    rows.append(
+        {
+            "method": "ida switching",
+            "eps": 0.0,
+            "T*": sw.stop_time,
+            "steps": sw.stats["steps"],
+            "wall_s": sw.stats["wall_time"],
+            "outcome": "exact inclusion",
+        }
+    )
     # ε → 0 should approach the inclusion; where it does not, the answer is wrong
     for r in rows[:-1]:
         if r["outcome"] == "converged" and math.isfinite(r["T*"]):
@@ -162,8 +226,9 @@ def main(argv=None) -> dict:
     fig, ax = plt.subplots(figsize=(7, 4))
     for r in grid:
         ok = r["observed"] == "stable"
-        ax.plot(r["dt"], r["elements"], "o" if ok else "x", color="tab:green" if ok else "tab:red",
-                ms=8)
+        ax.plot(
+            r["dt"], r["elements"], "o" if ok else "x", color="tab:green" if ok else "tab:red", ms=8
+        )
         if r["predicted"] != ("stable" if ok else "unstable"):
             ax.plot(r["dt"], r["elements"], "s", mfc="none", mec="k", ms=12)
     ax.axvline(2 * bm.Scene().d, ls="--", color="k", lw=0.8, label="Δt = 2d")
@@ -181,16 +246,33 @@ def main(argv=None) -> dict:
     rk = explicit_rk((5,) if q else (10, 50), 5.0 if q else 30.0)
     eps_rows = eps_limit(10 if q else 20, (1e-3, 1e-5) if q else (1e-3, 1e-4, 1e-5, 1e-6, 1e-7))
     write_csv(grid, out / "stability_map.csv")
-    lines = ["# Where methods fail", "", "## The paper scheme's step-size limit", "",
-             "![stability map](stability_map.png)", "",
-             f"Modal prediction and observation agree in {agree} of {len(grid)} runs.", "",
-             *table(grid, ".4g"), "",
-             "## Stick phases (Example 1, stopping time)", "",
-             "`sign_flips_per_s`: how often the sign of the slip changes per simulated second; "
-             "the paper scheme's explicit exact-sign friction chatters in stick phases.", "",
-             *table(sticks, ".6g"), "",
-             "## Explicit Runge–Kutta on the stiff system", "", *table(rk, ".3g"), "",
-             "## IDA and CVODE as ε → 0 (Example 1)", "", *table(eps_rows, ".6g"), ""]
+    lines = [
+        "# Where methods fail",
+        "",
+        "## The paper scheme's step-size limit",
+        "",
+        "![stability map](stability_map.png)",
+        "",
+        f"Modal prediction and observation agree in {agree} of {len(grid)} runs.",
+        "",
+        *table(grid, ".4g"),
+        "",
+        "## Stick phases (Example 1, stopping time)",
+        "",
+        "`sign_flips_per_s`: how often the sign of the slip changes per simulated second; "
+        "the paper scheme's explicit exact-sign friction chatters in stick phases.",
+        "",
+        *table(sticks, ".6g"),
+        "",
+        "## Explicit Runge–Kutta on the stiff system",
+        "",
+        *table(rk, ".3g"),
+        "",
+        "## IDA and CVODE as ε → 0 (Example 1)",
+        "",
+        *table(eps_rows, ".6g"),
+        "",
+    ]
     (out / "stability_map.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return {"grid": grid, "agree": agree, "sticks": sticks, "rk": rk, "eps": eps_rows}

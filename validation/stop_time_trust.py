@@ -15,6 +15,7 @@ Writes ``stop_time_trust.md`` and its CSV/PNG files.
 
     python validation/stop_time_trust.py [--quick] [--workers 2]
 """
+
 from __future__ import annotations
 
 import math
@@ -42,11 +43,15 @@ def jump_mask(T: np.ndarray, factor: float = 5.0, frac: float = 0.02) -> np.ndar
     d = np.diff(T)
     mask = np.zeros(T.size, bool)
     for i in range(d.size):
-        nb = np.abs(np.concatenate([d[max(0, i - 3):i], d[i + 1:i + 4]]))
+        nb = np.abs(np.concatenate([d[max(0, i - 3) : i], d[i + 1 : i + 4]]))
         nb = nb[np.isfinite(nb)]
-        if np.isfinite(d[i]) and nb.size and abs(d[i]) > factor * np.median(nb) and \
-                abs(d[i]) > frac * abs(T[i]):
-            mask[max(0, i - 1):i + 3] = True
+        if (
+            np.isfinite(d[i])
+            and nb.size
+            and abs(d[i]) > factor * np.median(nb)
+            and abs(d[i]) > frac * abs(T[i])
+        ):
+            mask[max(0, i - 1) : i + 3] = True
     return mask
 
 
@@ -56,14 +61,21 @@ def sweeps(meshes, rtols, figs, workers):
         for n in meshes:
             sc = scene.replace(n_elements=n)
             with Timer() as tm:
-                ref = bm.sweep(sc.replace(eps=1e-5), param, vals, rtol=1e-9, workers=workers,
-                               progress=False)
+                ref = bm.sweep(
+                    sc.replace(eps=1e-5), param, vals, rtol=1e-9, workers=workers, progress=False
+                )
             t_ref = tm.seconds
             near = jump_mask(ref.stop_times)
             for rtol in rtols:
                 with Timer() as tm:
-                    sw = bm.sweep(sc.replace(friction="switching"), param, vals, rtol=rtol,
-                                  workers=workers, progress=False)
+                    sw = bm.sweep(
+                        sc.replace(friction="switching"),
+                        param,
+                        vals,
+                        rtol=rtol,
+                        workers=workers,
+                        progress=False,
+                    )
                 t_sw = tm.seconds
                 with Timer() as tm:
                     reg = bm.sweep(sc, param, vals, rtol=rtol, workers=workers, progress=False)
@@ -71,16 +83,25 @@ def sweeps(meshes, rtols, figs, workers):
                 ok = np.isfinite(sw.stop_times) & np.isfinite(ref.stop_times) & ~near
                 dev = np.abs(sw.stop_times - ref.stop_times)[ok] / ref.stop_times[ok]
                 dev_reg = np.abs(reg.stop_times - ref.stop_times)[ok] / ref.stop_times[ok]
-                rows.append({"figure": name, "elements": n, "rtol": rtol, "points": len(vals),
-                             "exact: failures": int(sw.failed.sum()),
-                             "exact: time (s)": round(t_sw, 2),
-                             "regularised ε 1e-3: failures": int(reg.failed.sum()),
-                             "regularised: time (s)": round(t_reg, 2),
-                             "exact / regularised time": round(t_sw / t_reg, 2),
-                             "away from jumps": int(ok.sum()),
-                             "exact: max |T − limit|/limit": float(dev.max()) if dev.size else math.nan,
-                             "ε 1e-3: max |T − limit|/limit": float(dev_reg.max()) if dev_reg.size else math.nan,
-                             "limit sweep (s)": round(t_ref, 1)})
+                rows.append(
+                    {
+                        "figure": name,
+                        "elements": n,
+                        "rtol": rtol,
+                        "points": len(vals),
+                        "exact: failures": int(sw.failed.sum()),
+                        "exact: time (s)": round(t_sw, 2),
+                        "regularised ε 1e-3: failures": int(reg.failed.sum()),
+                        "regularised: time (s)": round(t_reg, 2),
+                        "exact / regularised time": round(t_sw / t_reg, 2),
+                        "away from jumps": int(ok.sum()),
+                        "exact: max |T − limit|/limit": float(dev.max()) if dev.size else math.nan,
+                        "ε 1e-3: max |T − limit|/limit": float(dev_reg.max())
+                        if dev_reg.size
+                        else math.nan,
+                        "limit sweep (s)": round(t_ref, 1),
+                    }
+                )
                 print(rows[-1], flush=True)
     return rows
 
@@ -92,16 +113,29 @@ def fine_meshes(meshes, rtol=1e-8, ref_rtol=1e-10):
         for fr in ("regularised", "switching"):
             best, sol = math.inf, None
             for _ in range(2 if n <= 400 else 1):
-                sol = bm.simulate(sc.replace(friction=fr), rtol=rtol, t_eval=[0.0, 20.0],
-                                  fields=False, energy=False)
+                sol = bm.simulate(
+                    sc.replace(friction=fr),
+                    rtol=rtol,
+                    t_eval=[0.0, 20.0],
+                    fields=False,
+                    energy=False,
+                )
                 best = min(best, sol.stats["wall_time"])
             ref = bm.stopping_time(sc.replace(friction=fr), rtol=ref_rtol)
             st = sol.stats
-            rows.append({"elements": n, "friction": fr, "T*": sol.stop_time,
-                         f"T* at rtol {ref_rtol:g}": ref,
-                         "tolerance error": abs(sol.stop_time - ref),
-                         "steps": st["steps"], "rejected": st["rejected_steps"],
-                         "Jacobians": st["jacobian_evals"], "time (s)": round(best, 2)})
+            rows.append(
+                {
+                    "elements": n,
+                    "friction": fr,
+                    "T*": sol.stop_time,
+                    f"T* at rtol {ref_rtol:g}": ref,
+                    "tolerance error": abs(sol.stop_time - ref),
+                    "steps": st["steps"],
+                    "rejected": st["rejected_steps"],
+                    "Jacobians": st["jacobian_evals"],
+                    "time (s)": round(best, 2),
+                }
+            )
             print(rows[-1], flush=True)
     for fr in ("regularised", "switching"):
         base = [r for r in rows if r["friction"] == fr and r["elements"] == meshes[0]][0]
@@ -114,10 +148,24 @@ def fine_meshes(meshes, rtol=1e-8, ref_rtol=1e-10):
 # Example 1, 1000 elements, rtol 1e-8, to the stop, before the elastic force was summed from
 # differences (brake_mol a473cd3, this machine, 2026-12-16; velocity scales ×n/100 then)
 BEFORE_1000 = [
-    {"friction": "regularised", "T*": 4.4808301, "steps": 23308, "rejected": 2063,
-     "Jacobians": 6167, "time (s)": 12.62, "time / 50 elements": 28.7},
-    {"friction": "switching", "T*": 4.4811981, "steps": 25613, "rejected": 3046,
-     "Jacobians": 9531, "time (s)": 14.71, "time / 50 elements": 44.6},
+    {
+        "friction": "regularised",
+        "T*": 4.4808301,
+        "steps": 23308,
+        "rejected": 2063,
+        "Jacobians": 6167,
+        "time (s)": 12.62,
+        "time / 50 elements": 28.7,
+    },
+    {
+        "friction": "switching",
+        "T*": 4.4811981,
+        "steps": 25613,
+        "rejected": 3046,
+        "Jacobians": 9531,
+        "time (s)": 14.71,
+        "time / 50 elements": 44.6,
+    },
 ]
 
 
@@ -137,10 +185,12 @@ def elastic_rounding(meshes) -> list[dict]:
         w = np.empty(2 * n)
         w[0::2] = 0.15 * (1 - x) ** 2 * (1 + x)
         w[1::2] = 0.15 * (-1 - 2 * x + 3 * x**2)
-        ke = [[12 * n**3, 6 * n**2, -12 * n**3, 6 * n**2],
-              [6 * n**2, 4 * n, -6 * n**2, 2 * n],
-              [-12 * n**3, -6 * n**2, 12 * n**3, -6 * n**2],
-              [6 * n**2, 2 * n, -6 * n**2, 4 * n]]
+        ke = [
+            [12 * n**3, 6 * n**2, -12 * n**3, 6 * n**2],
+            [6 * n**2, 4 * n, -6 * n**2, 2 * n],
+            [-12 * n**3, -6 * n**2, 12 * n**3, -6 * n**2],
+            [6 * n**2, 2 * n, -6 * n**2, 4 * n],
+        ]
         wf = [Fraction(v) for v in w] + [Fraction(0), Fraction(0)]
         exact = [Fraction(0)] * (2 * n + 2)
         for e in range(n):
@@ -151,9 +201,13 @@ def elastic_rounding(meshes) -> list[dict]:
         sym_band_matvec(BeamFEM(n).stiffness_band, w, band)
         add_bending_force(w, n, diff)
         scale = np.abs(exact).max()
-        rows.append({"elements": n,
-                     "band product": float(np.abs(band - exact).max() / scale),
-                     "differences": float(np.abs(diff - exact).max() / scale)})
+        rows.append(
+            {
+                "elements": n,
+                "band product": float(np.abs(band - exact).max() / scale),
+                "differences": float(np.abs(diff - exact).max() / scale),
+            }
+        )
     return rows
 
 
@@ -165,12 +219,20 @@ def coverage(scenes, base_n, ref_n, rtol, ref_rtol):
         query_t = est.runs[0]["wall_time"]
         ref = bm.stopping_time(sc.replace(n_elements=ref_n), rtol=ref_rtol)
         dist = abs(est.value - ref)
-        rows.append({"scene": label, "T*": est.value, "error bar": est.error,
-                     "tolerance": est.components["tolerance"], "mesh": est.components["mesh"],
-                     f"|T* − T*({ref_n} el, {ref_rtol:g})|": dist,
-                     "covered": bool(dist <= est.error), "near_jump": est.near_jump,
-                     "bar / T*": est.error / est.value if math.isfinite(est.value) else math.nan,
-                     "cost / query": round(est.wall_time / query_t, 2)})
+        rows.append(
+            {
+                "scene": label,
+                "T*": est.value,
+                "error bar": est.error,
+                "tolerance": est.components["tolerance"],
+                "mesh": est.components["mesh"],
+                f"|T* − T*({ref_n} el, {ref_rtol:g})|": dist,
+                "covered": bool(dist <= est.error),
+                "near_jump": est.near_jump,
+                "bar / T*": est.error / est.value if math.isfinite(est.value) else math.nan,
+                "cost / query": round(est.wall_time / query_t, 2),
+            }
+        )
         print(rows[-1], flush=True)
     return rows
 
@@ -179,24 +241,53 @@ def headline(out: Path, n, rtol, pstars, omegas, workers):
     """Figs 9 and 10 with the exact method and error bars; returns the two sweeps."""
     res = {}
     for name, scene, param, vals, fig in (
-            ("fig09", EX3, "p_star", pstars, "fig09_exact.png"),
-            ("fig10", EX4, "omega0", omegas, "fig10_exact.png")):
+        ("fig09", EX3, "p_star", pstars, "fig09_exact.png"),
+        ("fig10", EX4, "omega0", omegas, "fig10_exact.png"),
+    ):
         sc = scene.replace(n_elements=n)
         with Timer() as tm:
-            ex = bm.sweep(sc.replace(friction="switching"), param, vals, rtol=rtol,
-                          workers=workers, progress=False, error_bars=True)
+            ex = bm.sweep(
+                sc.replace(friction="switching"),
+                param,
+                vals,
+                rtol=rtol,
+                workers=workers,
+                progress=False,
+                error_bars=True,
+            )
         t_ex = tm.seconds
         reg = bm.sweep(sc, param, vals, rtol=rtol, workers=workers, progress=False)
         f, ax = plt.subplots(figsize=(8, 4.5))
-        ax.errorbar(vals, ex.stop_times, yerr=ex.stop_time_errors, fmt=".-", ms=3, lw=0.8,
-                    elinewidth=0.8, capsize=1.5, label=f"exact inclusion, {n} elements, rtol "
-                    f"{rtol:g}, error bar (tolerance + mesh)")
-        ax.plot(vals, reg.stop_times, "-", lw=0.8, alpha=0.8,
-                label="regularised ε = 1e-3 (the approximation)")
+        ax.errorbar(
+            vals,
+            ex.stop_times,
+            yerr=ex.stop_time_errors,
+            fmt=".-",
+            ms=3,
+            lw=0.8,
+            elinewidth=0.8,
+            capsize=1.5,
+            label=f"exact inclusion, {n} elements, rtol {rtol:g}, error bar (tolerance + mesh)",
+        )
+        ax.plot(
+            vals,
+            reg.stop_times,
+            "-",
+            lw=0.8,
+            alpha=0.8,
+            label="regularised ε = 1e-3 (the approximation)",
+        )
         nj = ex.near_jump
         if nj.any():
-            ax.plot(vals[nj], ex.stop_times[nj], "o", mfc="none", mec="r", ms=6,
-                    label="near a jump (companions differ in phase sequence)")
+            ax.plot(
+                vals[nj],
+                ex.stop_times[nj],
+                "o",
+                mfc="none",
+                mec="r",
+                ms=6,
+                label="near a jump (companions differ in phase sequence)",
+            )
         ax.set_xlabel(param)
         ax.set_ylabel("T*")
         ax.grid(alpha=0.3)
@@ -204,16 +295,23 @@ def headline(out: Path, n, rtol, pstars, omegas, workers):
         f.tight_layout()
         f.savefig(out / fig, dpi=110)
         plt.close(f)
-        rows = [{param: float(v), "T*_exact": float(T), "error_bar": float(e),
-                 "near_jump": bool(j), "T*_regularised": float(r)}
-                for v, T, e, j, r in zip(vals, ex.stop_times, ex.stop_time_errors, nj,
-                                         reg.stop_times)]
+        rows = [
+            {
+                param: float(v),
+                "T*_exact": float(T),
+                "error_bar": float(e),
+                "near_jump": bool(j),
+                "T*_regularised": float(r),
+            }
+            for v, T, e, j, r in zip(vals, ex.stop_times, ex.stop_time_errors, nj, reg.stop_times)
+        ]
         write_csv(rows, out / f"{name}_exact.csv")
         res[name] = (ex, reg, t_ex)
     import json
 
     (out / "stop_time_trust_headline.json").write_text(
-        json.dumps({k: v[2] for k, v in res.items()}))
+        json.dumps({k: v[2] for k, v in res.items()})
+    )
     return res
 
 
@@ -222,15 +320,22 @@ def headline_from_csv(out: Path, n):
     import json
     from types import SimpleNamespace
 
-    times = json.loads((out / "stop_time_trust_headline.json").read_text()) \
-        if (out / "stop_time_trust_headline.json").exists() else {}
+    times = (
+        json.loads((out / "stop_time_trust_headline.json").read_text())
+        if (out / "stop_time_trust_headline.json").exists()
+        else {}
+    )
     res = {}
     for name, param in (("fig09", "p_star"), ("fig10", "omega0")):
         rows = _load(out / f"{name}_exact.csv")
         arr = lambda k: np.array([r[k] for r in rows])  # noqa: E731
-        ex = SimpleNamespace(values=arr(param), stop_times=arr("T*_exact"),
-                             stop_time_errors=arr("error_bar"), near_jump=arr("near_jump"),
-                             failed=~np.isfinite(arr("T*_exact")))
+        ex = SimpleNamespace(
+            values=arr(param),
+            stop_times=arr("T*_exact"),
+            stop_time_errors=arr("error_bar"),
+            near_jump=arr("near_jump"),
+            failed=~np.isfinite(arr("T*_exact")),
+        )
         reg = SimpleNamespace(stop_times=arr("T*_regularised"))
         res[name] = (ex, reg, times.get(name, math.nan))
     return res
@@ -256,13 +361,24 @@ def explain_jump(out: Path, sweep_res, n, rtol):
             if m == "stick":
                 ax.axvspan(a, b, color="C0" if style == "-" else "C1", alpha=0.12)
         modes = [m for _, _, m in sol.friction_modes]
-        rows.append({"sequence": [(a, b, m) for a, b, m in sol.friction_modes],
-                     "p*": float(v), "T*": sol.stop_time,
-                     "stick phases": modes.count("stick"), "phases": len(modes),
-                     "last phases": " → ".join(modes[-4:]),
-                     "last stick phase": next(((round(a, 4), round(b, 4)) for a, b, m in
-                                               reversed(sol.friction_modes) if m == "stick"),
-                                              None)})
+        rows.append(
+            {
+                "sequence": [(a, b, m) for a, b, m in sol.friction_modes],
+                "p*": float(v),
+                "T*": sol.stop_time,
+                "stick phases": modes.count("stick"),
+                "phases": len(modes),
+                "last phases": " → ".join(modes[-4:]),
+                "last stick phase": next(
+                    (
+                        (round(a, 4), round(b, 4))
+                        for a, b, m in reversed(sol.friction_modes)
+                        if m == "stick"
+                    ),
+                    None,
+                ),
+            }
+        )
     ax.set_xlabel("t")
     ax.set_ylabel("ω")
     ax.set_yscale("log")
@@ -286,23 +402,31 @@ def jump_text(rows) -> str:
     ra = " → ".join(m for _, _, m in sa[k:])
     rb = " → ".join(m for _, _, m in sb[k:])
     pa, pb = sa[k], sb[k]
-    text = (f"From p* = {a['p*']:.5g} to {b['p*']:.5g}, T* moves from {a['T*']:.5g} to "
-            f"{b['T*']:.5g}. Both runs begin with the same phases ({common}); phase {k + 1} "
-            f"is {pa[2]} on both sides, from t = {pa[0]:.4g}.")
+    text = (
+        f"From p* = {a['p*']:.5g} to {b['p*']:.5g}, T* moves from {a['T*']:.5g} to "
+        f"{b['T*']:.5g}. Both runs begin with the same phases ({common}); phase {k + 1} "
+        f"is {pa[2]} on both sides, from t = {pa[0]:.4g}."
+    )
     if pa[2] == "stick" and pa[1] < pb[1]:
-        text += (f" At p* = {a['p*']:.5g} it breaks at t = {pa[1]:.4g} — the force needed to "
-                 "hold the tip reaches μ(0, θ)H(p) — and the run goes on with "
-                 f"{ra.split(' → ', 1)[1] if ' → ' in ra else ra} until the stop; at p* = "
-                 f"{b['p*']:.5g} the larger pressure holds it until ω reaches stop_omega "
-                 f"(t = {pb[1]:.4g}).")
+        text += (
+            f" At p* = {a['p*']:.5g} it breaks at t = {pa[1]:.4g} — the force needed to "
+            "hold the tip reaches μ(0, θ)H(p) — and the run goes on with "
+            f"{ra.split(' → ', 1)[1] if ' → ' in ra else ra} until the stop; at p* = "
+            f"{b['p*']:.5g} the larger pressure holds it until ω reaches stop_omega "
+            f"(t = {pb[1]:.4g})."
+        )
     elif pb[2] == "stick" and pb[1] < pa[1]:
-        text += (f" At p* = {b['p*']:.5g} it breaks at t = {pb[1]:.4g} and the run goes on "
-                 f"with {rb}; at p* = {a['p*']:.5g} it holds until the stop.")
+        text += (
+            f" At p* = {b['p*']:.5g} it breaks at t = {pb[1]:.4g} and the run goes on "
+            f"with {rb}; at p* = {a['p*']:.5g} it holds until the stop."
+        )
     else:
         text += f" Then the sequences part: {ra} against {rb}."
-    return text + (" Whether the stick phase that decelerates the wheel lasts to the stop or "
-                   "breaks just before it is decided by a small change of p*, and T* jumps "
-                   "by the length of the phases that follow the break.")
+    return text + (
+        " Whether the stick phase that decelerates the wheel lasts to the stop or "
+        "breaks just before it is decided by a small change of p*, and T* jumps "
+        "by the length of the phases that follow the break."
+    )
 
 
 def _load(path: Path) -> list[dict]:
@@ -328,9 +452,12 @@ def main(argv=None) -> dict:
     ap = parser(__doc__)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--skip-sweeps", action="store_true", help="sections 2–4 only")
-    ap.add_argument("--reuse", action="store_true",
-                    help="rebuild the report from the CSVs of a previous run (sweeps, fine "
-                         "meshes, coverage, headline); only the jump runs are redone")
+    ap.add_argument(
+        "--reuse",
+        action="store_true",
+        help="rebuild the report from the CSVs of a previous run (sweeps, fine "
+        "meshes, coverage, headline); only the jump runs are redone",
+    )
     args = ap.parse_args(argv)
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -354,15 +481,21 @@ def main(argv=None) -> dict:
         write_csv(rows, out / "stop_time_trust_sweeps.csv")
     if args.reuse or not args.skip_sweeps:
         result["failures"] = sum(r["exact: failures"] for r in rows)
-        lines += ["## The exact inclusion on every scene of Figs 9–10", "",
-                  "Each row: one sweep with the exact inclusion and one with the regularised "
-                  "sign (ε = 1e-3) at the same mesh and rtol, both against the regularised "
-                  "limit (ε = 1e-5, rtol 1e-9, same mesh), away from the jumps of T* (points "
-                  "next to a step of T* more than 5× its neighbours' and 2 % of T*).", "",
-                  *table(rows, ".3g"), "",
-                  f"Failures of the exact method over all sweeps: **{result['failures']}** "
-                  "(before the hysteresis of the phase-end roots: 7 of 200 on Fig 9, 40 "
-                  "elements, rtol 1e-8, each a burst of 50 switches within 1e-9 s).", ""]
+        lines += [
+            "## The exact inclusion on every scene of Figs 9–10",
+            "",
+            "Each row: one sweep with the exact inclusion and one with the regularised "
+            "sign (ε = 1e-3) at the same mesh and rtol, both against the regularised "
+            "limit (ε = 1e-5, rtol 1e-9, same mesh), away from the jumps of T* (points "
+            "next to a step of T* more than 5× its neighbours' and 2 % of T*).",
+            "",
+            *table(rows, ".3g"),
+            "",
+            f"Failures of the exact method over all sweeps: **{result['failures']}** "
+            "(before the hysteresis of the phase-end roots: 7 of 200 on Fig 9, 40 "
+            "elements, rtol 1e-8, each a burst of 50 switches within 1e-9 s).",
+            "",
+        ]
     if args.reuse:
         frows = _load(out / "stop_time_trust_fine.csv")
     else:
@@ -372,50 +505,73 @@ def main(argv=None) -> dict:
     for fr in ("regularised", "switching"):
         fr_rows = [r for r in frows if r["friction"] == fr]
         Ts = [r["T*"] for r in fr_rows]
-        conv.append(f"{fr}: T* = " + " / ".join(f"{T:.7f}" for T in Ts) + " on " +
-                    " / ".join(str(r["elements"]) for r in fr_rows) + " elements, the finest "
-                    f"{fr_rows[-1]['time / first mesh']:g}× the time of the coarsest")
+        conv.append(
+            f"{fr}: T* = "
+            + " / ".join(f"{T:.7f}" for T in Ts)
+            + " on "
+            + " / ".join(str(r["elements"]) for r in fr_rows)
+            + " elements, the finest "
+            f"{fr_rows[-1]['time / first mesh']:g}× the time of the coarsest"
+        )
     rrows = elastic_rounding(sorted(set(fine) | {50, 1000}) if not args.quick else fine)
     write_csv(rrows, out / "stop_time_trust_rounding.csv")
     fin = [r for r in frows if r["elements"] == max(r2["elements"] for r2 in frows)]
     worst_tol = max(r["tolerance error"] for r in frows)
-    lines += ["## The paper's mesh at tight tolerance", "",
-              "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
-              "of two runs up to 400 elements; the tolerance error against the same mesh at "
-              "rtol 1e-10.", "", *table(frows, ".8g"), "",
-              "Convergence and cost: " + "; ".join(conv) + ". The largest tolerance error at "
-              f"rtol 1e-8 is {worst_tol:.2g}. On the finest meshes T* moves by a few 1e-5 "
-              "with the mesh, far below its mesh error on the 20–50 elements a stop-time "
-              f"query needs. Goal: ≤ 30× the {fine[0]}-element time and under a minute on "
-              f"{fine[-1]} elements, for both friction treatments: " + ", ".join(
-                  f"{r['friction']} {r['time / first mesh']:g}× in {r['time (s)']:g} s"
-                  for r in fin) + ".", "",
-              "### Why fine meshes were slow: the rounding of K_b u", "",
-              "Before (1000 elements, rtol 1e-8, to the stop; brake_mol a473cd3 on this "
-              "machine):", "", *table(BEFORE_1000, ".8g"), "",
-              "The exact run spent 9004 of its 9531 Jacobians in the last long stick phase "
-              "(t = 3.50–4.19), where the steps collapsed from 3e-4 to 2e-7 s although the "
-              "solution is smooth there (in stick the DAE is linear). The Newton matrix was "
-              "not the cause: its band LU solve is accurate to 1e-9 in IDA's weighted norm "
-              "(checked against iterative refinement in extended precision), and GMRES with "
-              "the exact O(n) preconditioner was worse (69k steps). The residual was: the "
-              "elastic force c²K_b u summed as a band product adds terms of size "
-              "12|u|/Δx³ into forces of size Δx|∂⁴u|. On 1000 elements at t = 3.9 its row "
-              "sums reach 5e9 against forces below 0.3, and its rounding error, 1e-4, is "
-              "noise with low-mode content; the Newton iteration turns it into noise of up "
-              "to 2 tolerance units in the tip's rotation rates at a step of 2.5e-4, so the "
-              "error test failed until the step was small enough to hide it. Summed element "
-              "by element from the chord slope and the end slopes' deviations from it "
-              "(`fem.beam.add_bending_force`), the same force has the rounding error below. "
-              "The velocity tolerances that had grown like n/100 to hide the noise (they "
-              "cost 3e-4 of T* on 1000 elements) are back to the same scale on every mesh.",
-              "", "Rounding error of K_b w for a smooth cantilever shape, relative to the "
-              "largest force, against exact rational arithmetic:", "",
-              *table(rrows, ".2g"), ""]
-    scenes = [(f"Ex3 p*={p:.4g}", EX3.replace(p_star=float(p)))
-              for p in np.linspace(25, 490, (2 * cov_scenes) // 3)] + \
-             [(f"Ex4 ω0={w:.4g}", EX4.replace(omega0=float(w)))
-              for w in np.linspace(2, 29, cov_scenes - (2 * cov_scenes) // 3)]
+    lines += [
+        "## The paper's mesh at tight tolerance",
+        "",
+        "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
+        "of two runs up to 400 elements; the tolerance error against the same mesh at "
+        "rtol 1e-10.",
+        "",
+        *table(frows, ".8g"),
+        "",
+        "Convergence and cost: " + "; ".join(conv) + ". The largest tolerance error at "
+        f"rtol 1e-8 is {worst_tol:.2g}. On the finest meshes T* moves by a few 1e-5 "
+        "with the mesh, far below its mesh error on the 20–50 elements a stop-time "
+        f"query needs. Goal: ≤ 30× the {fine[0]}-element time and under a minute on "
+        f"{fine[-1]} elements, for both friction treatments: "
+        + ", ".join(
+            f"{r['friction']} {r['time / first mesh']:g}× in {r['time (s)']:g} s" for r in fin
+        )
+        + ".",
+        "",
+        "### Why fine meshes were slow: the rounding of K_b u",
+        "",
+        "Before (1000 elements, rtol 1e-8, to the stop; brake_mol a473cd3 on this machine):",
+        "",
+        *table(BEFORE_1000, ".8g"),
+        "",
+        "The exact run spent 9004 of its 9531 Jacobians in the last long stick phase "
+        "(t = 3.50–4.19), where the steps collapsed from 3e-4 to 2e-7 s although the "
+        "solution is smooth there (in stick the DAE is linear). The Newton matrix was "
+        "not the cause: its band LU solve is accurate to 1e-9 in IDA's weighted norm "
+        "(checked against iterative refinement in extended precision), and GMRES with "
+        "the exact O(n) preconditioner was worse (69k steps). The residual was: the "
+        "elastic force c²K_b u summed as a band product adds terms of size "
+        "12|u|/Δx³ into forces of size Δx|∂⁴u|. On 1000 elements at t = 3.9 its row "
+        "sums reach 5e9 against forces below 0.3, and its rounding error, 1e-4, is "
+        "noise with low-mode content; the Newton iteration turns it into noise of up "
+        "to 2 tolerance units in the tip's rotation rates at a step of 2.5e-4, so the "
+        "error test failed until the step was small enough to hide it. Summed element "
+        "by element from the chord slope and the end slopes' deviations from it "
+        "(`fem.beam.add_bending_force`), the same force has the rounding error below. "
+        "The velocity tolerances that had grown like n/100 to hide the noise (they "
+        "cost 3e-4 of T* on 1000 elements) are back to the same scale on every mesh.",
+        "",
+        "Rounding error of K_b w for a smooth cantilever shape, relative to the "
+        "largest force, against exact rational arithmetic:",
+        "",
+        *table(rrows, ".2g"),
+        "",
+    ]
+    scenes = [
+        (f"Ex3 p*={p:.4g}", EX3.replace(p_star=float(p)))
+        for p in np.linspace(25, 490, (2 * cov_scenes) // 3)
+    ] + [
+        (f"Ex4 ω0={w:.4g}", EX4.replace(omega0=float(w)))
+        for w in np.linspace(2, 29, cov_scenes - (2 * cov_scenes) // 3)
+    ]
     if args.reuse:
         crows = _load(out / "stop_time_trust_coverage.csv")
     else:
@@ -424,32 +580,54 @@ def main(argv=None) -> dict:
     cov = float(np.mean([r["covered"] for r in crows]))
     cost = float(np.median([r["cost / query"] for r in crows]))
     result.update(coverage=cov, cost_ratio=cost)
-    lines += ["## Error bars: do they cover?", "",
-              f"`stopping_time_estimate` (exact inclusion, {cov_n[0]} elements, rtol 1e-7) "
-              f"against the exact T* on {cov_n[1]} elements at rtol 1e-10:", "",
-              *table(crows, ".3g"), "",
-              f"Covered: **{100 * cov:.0f} %** of {len(crows)} scenes; median cost of an "
-              f"estimate: **{cost:.1f}×** one query.", ""]
-    head = (headline_from_csv(out, head_n) if args.reuse else
-            headline(out, head_n, 1e-7, head_p, head_o, args.workers))
+    lines += [
+        "## Error bars: do they cover?",
+        "",
+        f"`stopping_time_estimate` (exact inclusion, {cov_n[0]} elements, rtol 1e-7) "
+        f"against the exact T* on {cov_n[1]} elements at rtol 1e-10:",
+        "",
+        *table(crows, ".3g"),
+        "",
+        f"Covered: **{100 * cov:.0f} %** of {len(crows)} scenes; median cost of an "
+        f"estimate: **{cost:.1f}×** one query.",
+        "",
+    ]
+    head = (
+        headline_from_csv(out, head_n)
+        if args.reuse
+        else headline(out, head_n, 1e-7, head_p, head_o, args.workers)
+    )
     jrows = explain_jump(out, head["fig09"], head_n, 1e-8)
     for name in ("fig09", "fig10"):
         ex, reg, t_ex = head[name]
         ok = np.isfinite(ex.stop_times) & np.isfinite(reg.stop_times)
         dev = np.abs(reg.stop_times - ex.stop_times)[ok] / ex.stop_times[ok]
-        lines += [f"## {'Figure 9: T* against p*' if name == 'fig09' else 'Figure 10: T* against ω0'}"
-                  " — the exact model", "", f"![{name}]({name}_exact.png)", "",
-                  f"{len(ex.values)} points, exact inclusion on {head_n} elements at rtol 1e-7 "
-                  f"with error bars ({t_ex:.0f} s with {args.workers} workers); failures "
-                  f"{int(ex.failed.sum())}; near a jump: {int(ex.near_jump.sum())}. Median error "
-                  f"bar {np.nanmedian(ex.stop_time_errors):.2g}. The regularised curve "
-                  f"(ε = 1e-3) is {100 * np.median(dev):.2f} % off the exact one in the median "
-                  f"and {100 * np.percentile(dev, 90):.2f} % at the 90th percentile; its largest "
-                  f"difference, {100 * dev.max():.3g} %, is at a jump: the approximation jumps "
-                  "at a slightly different parameter value than the model.", ""]
-    lines += ["## What a jump of T*(p*) is", "", "![jump](fig09_jump_omega.png)", "",
-              *table([{k: v for k, v in r.items() if k != "sequence"} for r in jrows],
-                     ".6g"), "", jump_text(jrows), ""]
+        lines += [
+            f"## {'Figure 9: T* against p*' if name == 'fig09' else 'Figure 10: T* against ω0'}"
+            " — the exact model",
+            "",
+            f"![{name}]({name}_exact.png)",
+            "",
+            f"{len(ex.values)} points, exact inclusion on {head_n} elements at rtol 1e-7 "
+            f"with error bars ({t_ex:.0f} s with {args.workers} workers); failures "
+            f"{int(ex.failed.sum())}; near a jump: {int(ex.near_jump.sum())}. Median error "
+            f"bar {np.nanmedian(ex.stop_time_errors):.2g}. The regularised curve "
+            f"(ε = 1e-3) is {100 * np.median(dev):.2f} % off the exact one in the median "
+            f"and {100 * np.percentile(dev, 90):.2f} % at the 90th percentile; its largest "
+            f"difference, {100 * dev.max():.3g} %, is at a jump: the approximation jumps "
+            "at a slightly different parameter value than the model.",
+            "",
+        ]
+    lines += [
+        "## What a jump of T*(p*) is",
+        "",
+        "![jump](fig09_jump_omega.png)",
+        "",
+        *table([{k: v for k, v in r.items() if k != "sequence"} for r in jrows], ".6g"),
+        "",
+        jump_text(jrows),
+        "",
+    ]
     (out / "stop_time_trust.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return result

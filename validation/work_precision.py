@@ -20,6 +20,7 @@ Writes ``work_precision.csv``, ``work_precision.png`` and ``work_precision.md`` 
 
     python validation/work_precision.py [--quick] [--outdir DIR] [--cases ex1-50,ex2-50,...]
 """
+
 from __future__ import annotations
 
 import csv
@@ -44,10 +45,12 @@ class TimeOut(Exception):
 def case_scene(name: str) -> tuple[bm.Scene, str]:
     ex, n = name.split("-")
     if ex == "ex1":
-        return bm.Scene.paper_example(1).replace(n_elements=int(n), t_end=20.0,
-                                                 friction="regularised"), "T*"
-    return bm.Scene.paper_example(2).replace(n_elements=int(n), t_end=3.0,
-                                             friction="regularised"), "dOmega(3)"
+        return bm.Scene.paper_example(1).replace(
+            n_elements=int(n), t_end=20.0, friction="regularised"
+        ), "T*"
+    return bm.Scene.paper_example(2).replace(
+        n_elements=int(n), t_end=3.0, friction="regularised"
+    ), "dOmega(3)"
 
 
 def answer(sol: bm.Solution, quantity: str) -> float:
@@ -67,14 +70,18 @@ def series(sol):
 
 def run_sundials(scene, method, rtol, quantity):
     t_eval = np.unique(np.concatenate([GRID, [scene.t_end]]))
-    sol = bm.simulate(scene, method=method, rtol=rtol, t_eval=t_eval, fields=False,
-                      energy=False)
+    sol = bm.simulate(scene, method=method, rtol=rtol, t_eval=t_eval, fields=False, energy=False)
     return answer(sol, quantity), sol.stats.get("steps"), series(sol)
 
 
 def run_paper(scene, dt, quantity):
-    sol = bm.simulate(scene, method="paper", dt=dt, fields=False,
-                      save_every=max(1, int(round((GRID[1] - GRID[0]) / dt))))
+    sol = bm.simulate(
+        scene,
+        method="paper",
+        dt=dt,
+        fields=False,
+        save_every=max(1, int(round((GRID[1] - GRID[0]) / dt))),
+    )
     return answer(sol, quantity), sol.stats["steps"], series(sol)
 
 
@@ -97,8 +104,10 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
     R, C = np.meshgrid(frow, fcol, indexing="ij")
     rows += [R.ravel(), np.full(m, 3)]
     cols += [C.ravel(), ib]
-    pattern = sp.csc_matrix((np.ones(sum(r.size for r in rows)),
-                             (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+    pattern = sp.csc_matrix(
+        (np.ones(sum(r.size for r in rows)), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(N, N),
+    )
     t0 = time.perf_counter()
 
     def f(t, y):
@@ -113,13 +122,21 @@ def run_scipy(scene, method, rtol, quantity, time_limit):
     atol = S.atol_vector(rtol, None)
     atol = np.where(np.isfinite(atol) & (atol < 1e29), atol, 1.0)
     extra = {} if method == "LSODA" else {"jac_sparsity": pattern}
-    sol = solve_ivp(f, (0.0, scene.t_end), S.initial_state(), method=method, rtol=rtol,
-                    atol=atol, events=stop if quantity == "T*" else None, dense_output=True,
-                    **extra)
+    sol = solve_ivp(
+        f,
+        (0.0, scene.t_end),
+        S.initial_state(),
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        events=stop if quantity == "T*" else None,
+        dense_output=True,
+        **extra,
+    )
     if sol.status < 0:
         raise RuntimeError(sol.message)
     Y = sol.sol(GRID)
-    ser = (Y[0], S.phi @ Y[4:4 + S.m])
+    ser = (Y[0], S.phi @ Y[4 : 4 + S.m])
     steps = sol.t.size - 1
     if quantity == "T*":
         return (float(sol.t_events[0][0]) if sol.t_events[0].size else math.inf), steps, ser
@@ -136,23 +153,27 @@ def main(argv=None) -> dict:
     out = Path(args.outdir) / "work_precision"  # work_precision.csv / .png / .md
     if args.replot:
         with open(out.with_suffix(".csv")) as fh:
-            rows = [{k: (v if k in ("case", "quantity", "method") else float(v))
-                     for k, v in r.items()} for r in csv.DictReader(fh)]
+            rows = [
+                {k: (v if k in ("case", "quantity", "method") else float(v)) for k, v in r.items()}
+                for r in csv.DictReader(fh)
+            ]
         cases = list(dict.fromkeys(r["case"] for r in rows))
         plot(rows, cases, out.with_suffix(".png"))
         return {"rows": rows}
     if args.quick:
         cases = ["ex1-10"]
-        tols = {"ida": [1e-4, 1e-8], "cvode": [1e-6, 1e-8], "BDF": [1e-4], "Radau": [],
-                "LSODA": []}
+        tols = {"ida": [1e-4, 1e-8], "cvode": [1e-6, 1e-8], "BDF": [1e-4], "Radau": [], "LSODA": []}
         dts = [1e-3, 5e-4]
         ref_rtol, repeats = 1e-9, 1
     else:
         cases = (args.cases or "ex1-10,ex1-50,ex2-50,ex1-1000,ex2-1000").split(",")
-        tols = {"ida": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
-                "cvode": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
-                "BDF": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8], "Radau": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
-                "LSODA": [1e-4, 1e-6, 1e-8]}
+        tols = {
+            "ida": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
+            "cvode": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
+            "BDF": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
+            "Radau": [1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
+            "LSODA": [1e-4, 1e-6, 1e-8],
+        }
         dts = [1e-3, 5e-4, 2.5e-4, 1.25e-4]
         ref_rtol, repeats = 1e-11, 3
     rows, failures = [], []
@@ -170,40 +191,75 @@ def main(argv=None) -> dict:
         ida_tols = tols["ida"]
         for tol in ida_tols:
             jobs.append(("ida", tol, lambda s=scene, t=tol: run_sundials(s, "ida", t, quantity)))
-        for tol in (tols["cvode"][:3] if big else tols["cvode"]):
-            jobs.append(("cvode", tol, lambda s=scene, t=tol: run_sundials(s, "cvode", t, quantity)))
-        for dt in (dts[:2] if big else dts):
+        for tol in tols["cvode"][:3] if big else tols["cvode"]:
+            jobs.append(
+                ("cvode", tol, lambda s=scene, t=tol: run_sundials(s, "cvode", t, quantity))
+            )
+        for dt in dts[:2] if big else dts:
             jobs.append(("paper", dt, lambda s=scene, d=dt: run_paper(s, d, quantity)))
         for meth in ("BDF", "Radau", "LSODA"):
-            for tol in (tols[meth][:1] if big else tols[meth]):
-                jobs.append((f"scipy-{meth}", tol, lambda s=scene, m=meth, t=tol:
-                             run_scipy(s, m, t, quantity,
-                                       args.time_limit / 2 if big else args.time_limit)))
+            for tol in tols[meth][:1] if big else tols[meth]:
+                jobs.append(
+                    (
+                        f"scipy-{meth}",
+                        tol,
+                        lambda s=scene, m=meth, t=tol: run_scipy(
+                            s, m, t, quantity, args.time_limit / 2 if big else args.time_limit
+                        ),
+                    )
+                )
         for method, setting, fn in jobs:
             try:
                 n_rep = 1 if method.startswith("scipy") or big else repeats
                 # slow runs are not repeated
                 wall, (value, steps, ser) = timed(fn, n_rep, stop_after=2.0)
             except Exception as exc:  # noqa: BLE001 - every failure is listed with its cause
-                failures.append({"case": case, "method": method, "setting": setting,
-                                 "cause": f"{type(exc).__name__}: {exc}"})
+                failures.append(
+                    {
+                        "case": case,
+                        "method": method,
+                        "setting": setting,
+                        "cause": f"{type(exc).__name__}: {exc}",
+                    }
+                )
                 print(f"  {method:12s} {setting:8.1e}  FAILED {exc}", flush=True)
                 continue
             err = abs(value - ref) / abs(ref) if math.isfinite(value) else math.inf
             if not math.isfinite(value):
-                failures.append({"case": case, "method": method, "setting": setting,
-                                 "cause": f"wrong answer: {quantity} = inf (wheel did not stop)"})
+                failures.append(
+                    {
+                        "case": case,
+                        "method": method,
+                        "setting": setting,
+                        "cause": f"wrong answer: {quantity} = inf (wheel did not stop)",
+                    }
+                )
             e_om = float(np.max(np.abs(ser[0] - ref_series[0])) / scene.omega0)
             e_u = float(np.max(np.abs(ser[1] - ref_series[1])) / np.max(np.abs(ref_series[1])))
-            rows.append({"case": case, "quantity": quantity, "method": method,
-                         "setting": setting, "value": value, "rel_error": err,
-                         "omega_series_error": e_om, "u_tip_series_error": e_u, "wall_s": wall,
-                         "steps": steps})
-            print(f"  {method:12s} {setting:8.1e}  {quantity} = {value:.10g}  err {err:.2e}  "
-                  f"{wall:.3f} s  steps {steps}", flush=True)
+            rows.append(
+                {
+                    "case": case,
+                    "quantity": quantity,
+                    "method": method,
+                    "setting": setting,
+                    "value": value,
+                    "rel_error": err,
+                    "omega_series_error": e_om,
+                    "u_tip_series_error": e_u,
+                    "wall_s": wall,
+                    "steps": steps,
+                }
+            )
+            print(
+                f"  {method:12s} {setting:8.1e}  {quantity} = {value:.10g}  err {err:.2e}  "
+                f"{wall:.3f} s  steps {steps}",
+                flush=True,
+            )
             with open(out.with_suffix(".partial.csv"), "a") as fh:  # nothing is lost
-                fh.write(f"{case},{method},{setting},{value!r},{err!r},{e_om!r},{e_u!r},"
-                         f"{wall!r},{steps}\n")
+                fh.write(
+                    f"{case},{method},{setting},{value!r},{err!r},{e_om!r},{e_u!r},"
+                    f"{wall!r},{steps}\n"
+                )
     with open(out.with_suffix(".csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -216,8 +272,11 @@ def main(argv=None) -> dict:
 
 
 def time_to_reach(rows, case, method, target):
-    ok = [r["wall_s"] for r in rows if r["case"] == case and r["method"] == method
-          and r["rel_error"] <= target]
+    ok = [
+        r["wall_s"]
+        for r in rows
+        if r["case"] == case and r["method"] == method and r["rel_error"] <= target
+    ]
     return min(ok) if ok else math.inf
 
 
@@ -225,8 +284,10 @@ def summarise(rows, failures, cases):
     s = {}
     for case in cases:
         for target in (1e-4, 1e-6):
-            t = {m: time_to_reach(rows, case, m, target)
-                 for m in ("ida", "cvode", "paper", "scipy-BDF", "scipy-Radau")}
+            t = {
+                m: time_to_reach(rows, case, m, target)
+                for m in ("ida", "cvode", "paper", "scipy-BDF", "scipy-Radau")
+            }
             s[(case, target)] = t
     return s
 
@@ -238,17 +299,30 @@ def plot(rows, cases, path):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, len(cases), figsize=(5 * len(cases), 8), squeeze=False)
-    marks = {"ida": "o-", "cvode": "s-", "paper": "^-", "scipy-BDF": "v-", "scipy-Radau": "d-",
-             "scipy-LSODA": "p-"}
+    marks = {
+        "ida": "o-",
+        "cvode": "s-",
+        "paper": "^-",
+        "scipy-BDF": "v-",
+        "scipy-Radau": "d-",
+        "scipy-LSODA": "p-",
+    }
     for col, case in enumerate(cases):
         q = next(r["quantity"] for r in rows if r["case"] == case)
-        for row, (key, label) in enumerate((("rel_error", f"relative error of {q}"),
-                                            ("u_tip_series_error", "max error of u(0,t), t ≤ 3 (rel.)"))):
+        for row, (key, label) in enumerate(
+            (
+                ("rel_error", f"relative error of {q}"),
+                ("u_tip_series_error", "max error of u(0,t), t ≤ 3 (rel.)"),
+            )
+        ):
             ax = axes[row, col]
             for m, mk in marks.items():
                 # joined in the order of the tolerance (or Δt) sequence, loosest first
-                pts = sorted((-r["setting"], r["wall_s"], max(r[key], 1e-16)) for r in rows
-                             if r["case"] == case and r["method"] == m and math.isfinite(r[key]))
+                pts = sorted(
+                    (-r["setting"], r["wall_s"], max(r[key], 1e-16))
+                    for r in rows
+                    if r["case"] == case and r["method"] == m and math.isfinite(r[key])
+                )
                 if pts:
                     ax.loglog([p[2] for p in pts], [p[1] for p in pts], mk, label=m, ms=4)
             ax.set_xlabel(label)
@@ -263,35 +337,56 @@ def plot(rows, cases, path):
 
 
 def write_md(rows, failures, summary, path, quick):
-    L = ["# Work-precision", "",
-         "Relative error of the answer against an IDA reference at rtol 1e-11, same mesh "
-         "(the paper's 1000 elements included) and ε = 1e-3; wall time is the minimum of up "
-         "to 3 runs (one run on 1000 elements and for scipy's integrators). "
-         "Generated by `validation/work_precision.py`" + (" --quick" if quick else "") + ".", "",
-         "The `paper` scheme uses the exact sign (no ε), so its error also holds the model "
-         "difference of the regularisation; in Example 1 it also meets stick phases, where its "
-         "explicit exact-sign friction chatters.", "",
-         "![work-precision](work_precision.png)", "",
-         "## Time to reach a relative error", "", "| case | target | ida | cvode | paper | "
-         "scipy BDF | scipy Radau | BDF / ida | paper / ida |", "|---|---|---|---|---|---|---|---|---|"]
+    L = [
+        "# Work-precision",
+        "",
+        "Relative error of the answer against an IDA reference at rtol 1e-11, same mesh "
+        "(the paper's 1000 elements included) and ε = 1e-3; wall time is the minimum of up "
+        "to 3 runs (one run on 1000 elements and for scipy's integrators). "
+        "Generated by `validation/work_precision.py`" + (" --quick" if quick else "") + ".",
+        "",
+        "The `paper` scheme uses the exact sign (no ε), so its error also holds the model "
+        "difference of the regularisation; in Example 1 it also meets stick phases, where its "
+        "explicit exact-sign friction chatters.",
+        "",
+        "![work-precision](work_precision.png)",
+        "",
+        "## Time to reach a relative error",
+        "",
+        "| case | target | ida | cvode | paper | "
+        "scipy BDF | scipy Radau | BDF / ida | paper / ida |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for (case, target), t in summary.items():
         f = lambda x: "—" if not math.isfinite(x) else f"{x:.3g} s"
         ratio = lambda a, b: "—" if not (math.isfinite(a) and math.isfinite(b)) else f"{a / b:.1f}×"
-        L.append(f"| {case} | {target:g} | {f(t['ida'])} | {f(t['cvode'])} | {f(t['paper'])} | "
-                 f"{f(t['scipy-BDF'])} | {f(t['scipy-Radau'])} | {ratio(t['scipy-BDF'], t['ida'])} | "
-                 f"{ratio(t['paper'], t['ida'])} |")
-    L += ["", "## All runs", "", "Series errors: max over t ∈ [0, 3] of |ω − ω_ref| / ω0 and of "
-          "|u(0,t) − u_ref| / max|u_ref|.", "",
-          "| case | method | rtol / dt | value | rel. error | ω(t) error | u(0,t) error | wall [s] | steps |",
-          "|---|---|---|---|---|---|---|---|---|"]
+        L.append(
+            f"| {case} | {target:g} | {f(t['ida'])} | {f(t['cvode'])} | {f(t['paper'])} | "
+            f"{f(t['scipy-BDF'])} | {f(t['scipy-Radau'])} | {ratio(t['scipy-BDF'], t['ida'])} | "
+            f"{ratio(t['paper'], t['ida'])} |"
+        )
+    L += [
+        "",
+        "## All runs",
+        "",
+        "Series errors: max over t ∈ [0, 3] of |ω − ω_ref| / ω0 and of "
+        "|u(0,t) − u_ref| / max|u_ref|.",
+        "",
+        "| case | method | rtol / dt | value | rel. error | ω(t) error | u(0,t) error | wall [s] | steps |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        L.append(f"| {r['case']} | {r['method']} | {r['setting']:.1e} | {r['value']:.10g} | "
-                 f"{r['rel_error']:.2e} | {r['omega_series_error']:.2e} | "
-                 f"{r['u_tip_series_error']:.2e} | {r['wall_s']:.4g} | {r['steps']} |")
+        L.append(
+            f"| {r['case']} | {r['method']} | {r['setting']:.1e} | {r['value']:.10g} | "
+            f"{r['rel_error']:.2e} | {r['omega_series_error']:.2e} | "
+            f"{r['u_tip_series_error']:.2e} | {r['wall_s']:.4g} | {r['steps']} |"
+        )
     L += ["", "## Omissions (failed runs and their cause)", ""]
     if failures:
         L += ["| case | method | rtol / dt | cause |", "|---|---|---|---|"]
-        L += [f"| {f['case']} | {f['method']} | {f['setting']:.1e} | {f['cause']} |" for f in failures]
+        L += [
+            f"| {f['case']} | {f['method']} | {f['setting']:.1e} | {f['cause']} |" for f in failures
+        ]
     else:
         L.append("None.")
     path.write_text("\n".join(L) + "\n")

@@ -1,4 +1,5 @@
 """``python -m brake_mol.cli``: the ``brake-mol`` command."""
+
 import sys
 
 from brake_mol.cli.main import main

@@ -3,18 +3,20 @@ the values of ``sweep``, the method options (an option the method does not take 
 not ignored), the wheel options and every output path (writable, a file, not created when
 the run is refused; used as given).
 """
+
 from __future__ import annotations
 
 import math
 import os
 import re
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from brake_mol.errors import BrakeMolError
 from brake_mol.paths import check_writable
-from brake_mol.scene.scene import Scene
 from brake_mol.scene.fields import FIELDS_BY_NAME, field_names, suggest, unknown_field_message
+from brake_mol.scene.scene import Scene
 
 #: The CLI's defaults of the method options, per command: the help text states these and the
 #: commands pass them to the method (each default is stated here only).
@@ -24,12 +26,14 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "sweep": {"rtol": 1e-7, "dt": 1e-3, "slip_sign": "kept"},
 }
 
+
 def _flags():
     from brake_mol.solvers.options import OPTIONS
 
     method = {n: o.flag for n, o in OPTIONS.items() if o.flag and o.group != "wheel"}
-    wheel = {o.flag[2:].replace("-", "_"): n for n, o in OPTIONS.items()
-             if o.flag and o.group == "wheel"}
+    wheel = {
+        o.flag[2:].replace("-", "_"): n for n, o in OPTIONS.items() if o.flag and o.group == "wheel"
+    }
     return method, wheel
 
 
@@ -63,20 +67,27 @@ def parse_set(item: str) -> tuple[str, Any]:
         key = item.strip()
         example = key if key in names else "n_elements"
         hint = "" if key in names else suggest(key, names)
-        raise BrakeMolError(f"--set {item!r}: expected NAME=VALUE, e.g. --set "
-                            f"{example}={example_value(example)}{hint}")
+        raise BrakeMolError(
+            f"--set {item!r}: expected NAME=VALUE, e.g. --set "
+            f"{example}={example_value(example)}{hint}"
+        )
     key, text = (x.strip() for x in item.split("=", 1))
     if not key:
-        raise BrakeMolError(f"--set {item!r}: no field name before '='; expected NAME=VALUE, "
-                            "e.g. --set n_elements=50")
+        raise BrakeMolError(
+            f"--set {item!r}: no field name before '='; expected NAME=VALUE, "
+            "e.g. --set n_elements=50"
+        )
     if key not in names:
         if key in FIELDS_BY_NAME:
-            raise BrakeMolError(f"--set {item}: {key} is Python only (a FrictionLaw), not "
-                                "settable from the command line")
+            raise BrakeMolError(
+                f"--set {item}: {key} is Python only (a FrictionLaw), not "
+                "settable from the command line"
+            )
         raise BrakeMolError(f"--set {item}: " + unknown_field_message(key, names))
     if not text:
-        raise BrakeMolError(f"--set {item!r}: no value after '='; e.g. --set "
-                            f"{key}={example_value(key)}")
+        raise BrakeMolError(
+            f"--set {item!r}: no value after '='; e.g. --set {key}={example_value(key)}"
+        )
     value = parse_value(text)
     if FIELDS_BY_NAME[key].kind == "speed" and value in ("none", "None"):
         value = None  # omega_prescribed=none: a free wheel
@@ -87,14 +98,18 @@ def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
     """A scene from ``exampleN`` or a TOML path, with ``name=value`` overrides."""
     if re.fullmatch(r"example\d+", name):
         if name not in EXAMPLE_SCENES:
-            raise BrakeMolError(f"scene {name!r}: no such paper example; the paper has examples "
-                                "1, 2, 3 and 4 (example1 .. example4)")
+            raise BrakeMolError(
+                f"scene {name!r}: no such paper example; the paper has examples "
+                "1, 2, 3 and 4 (example1 .. example4)"
+            )
         scene = Scene.paper_example(int(name[7:]))
     elif Path(name).suffix == ".toml" or Path(name).exists():
         scene = Scene.from_toml(Path(name))
     else:
-        raise BrakeMolError(f"scene {name!r}: expected example1 .. example4 or a TOML file"
-                            f"{suggest(name, EXAMPLE_SCENES)}")
+        raise BrakeMolError(
+            f"scene {name!r}: expected example1 .. example4 or a TOML file"
+            f"{suggest(name, EXAMPLE_SCENES)}"
+        )
     changes = dict(parse_set(item) for item in sets)
     return scene.replace(**changes) if changes else scene
 
@@ -157,14 +172,19 @@ def method_options(args) -> dict:
     given = {k: getattr(args, k) for k in METHOD_FLAGS if getattr(args, k, None) is not None}
     for key, value in given.items():
         if key not in info.options:
-            kind = ("adaptive: its steps follow the tolerances" if info.adaptive else
-                    "a fixed-step scheme: no error control")
+            kind = (
+                "adaptive: its steps follow the tolerances"
+                if info.adaptive
+                else "a fixed-step scheme: no error control"
+            )
             takes = [flag for k, flag in METHOD_FLAGS.items() if k in info.options]
             able = [m for m, i in METHODS.items() if key in i.options]
-            raise BrakeMolError(f"{METHOD_FLAGS[key]} {show_option(value)}: not taken by "
-                                f"--method {args.method} ({kind}; it takes "
-                                f"{', '.join(takes) or 'none of these'}); "
-                                f"{METHOD_FLAGS[key]} is for --method {' or '.join(able)}")
+            raise BrakeMolError(
+                f"{METHOD_FLAGS[key]} {show_option(value)}: not taken by "
+                f"--method {args.method} ({kind}; it takes "
+                f"{', '.join(takes) or 'none of these'}); "
+                f"{METHOD_FLAGS[key]} is for --method {' or '.join(able)}"
+            )
     opts = {k: v for k, v in DEFAULTS[args.command].items() if k in info.options}
     opts.update(given)
     return opts
@@ -175,8 +195,10 @@ def needs_adaptive(flag: str, args) -> None:
 
     if not adaptive(args):
         able = " or ".join(m for m, i in METHODS.items() if i.adaptive)
-        raise BrakeMolError(f"{flag}: needs an adaptive method ({able}), not --method "
-                            f"{args.method} (it has no tolerance)")
+        raise BrakeMolError(
+            f"{flag}: needs an adaptive method ({able}), not --method "
+            f"{args.method} (it has no tolerance)"
+        )
 
 
 def wheel_options(args, scene) -> dict:
@@ -185,14 +207,17 @@ def wheel_options(args, scene) -> dict:
     given = {f: getattr(args, f) for f in WHEEL_FLAGS if getattr(args, f, None) is not None}
     if given and scene.wheel_model != "field":
         flag, value = next(iter(given.items()))
-        raise BrakeMolError(f"--{flag.replace('_', '-')} {show_option(value)}: an option of "
-                            f"the wheel temperature field, and the scene has wheel_model = "
-                            f"{scene.wheel_model!r}; add --set wheel_model=field or drop it")
+        raise BrakeMolError(
+            f"--{flag.replace('_', '-')} {show_option(value)}: an option of "
+            f"the wheel temperature field, and the scene has wheel_model = "
+            f"{scene.wheel_model!r}; add --set wheel_model=field or drop it"
+        )
     out: dict = {}
     for flag, value in given.items():
         if flag in ("wheel_resolution", "wheel_dt") and not (math.isfinite(value) and value > 0):
-            raise BrakeMolError(f"--{flag.replace('_', '-')} {value!r}: must be a finite "
-                                "number > 0")
+            raise BrakeMolError(
+                f"--{flag.replace('_', '-')} {value!r}: must be a finite number > 0"
+            )
         if flag == "wheel_times":
             value = parse_values(value, "--wheel-times")
         out[WHEEL_FLAGS[flag]] = value
@@ -212,14 +237,20 @@ def check_plot_name(flag: str, path: str) -> None:
     formats = sorted(FigureCanvasBase.get_supported_filetypes())
     suffix = Path(path).suffix.lower().lstrip(".")
     if Path(path).is_dir():
-        raise BrakeMolError(f"{flag} {path}: is a directory; give a file name, e.g. {flag} "
-                            f"{os.path.join(path, 'run.png')}")
+        raise BrakeMolError(
+            f"{flag} {path}: is a directory; give a file name, e.g. {flag} "
+            f"{os.path.join(path, 'run.png')}"
+        )
     if not suffix:
-        raise BrakeMolError(f"{flag} {path}: no file type; give a file name that ends in one "
-                            f"(.png, .pdf, .svg, ...), e.g. {flag} {path}.png")
+        raise BrakeMolError(
+            f"{flag} {path}: no file type; give a file name that ends in one "
+            f"(.png, .pdf, .svg, ...), e.g. {flag} {path}.png"
+        )
     if suffix not in formats:
-        raise BrakeMolError(f"{flag} {path}: cannot write .{suffix} figures; use one of "
-                            f"{', '.join('.' + f for f in formats)}{suggest(suffix, formats)}")
+        raise BrakeMolError(
+            f"{flag} {path}: cannot write .{suffix} figures; use one of "
+            f"{', '.join('.' + f for f in formats)}{suggest(suffix, formats)}"
+        )
 
 
 def check_outputs(args, scene) -> None:
@@ -237,8 +268,10 @@ def check_outputs(args, scene) -> None:
         check_writable(flag, path)
         key = os.path.realpath(path)
         if key in seen:
-            raise BrakeMolError(f"{seen[key][0]} {seen[key][1]} and {flag} {path}: the same "
-                                "file; give each output its own name")
+            raise BrakeMolError(
+                f"{seen[key][0]} {seen[key][1]} and {flag} {path}: the same "
+                "file; give each output its own name"
+            )
         seen[key] = (flag, path)
 
 

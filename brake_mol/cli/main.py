@@ -6,19 +6,27 @@ method (an option the method does not take is refused, not ignored), the wheel o
 and every output path (writable, a file rather than a directory; nothing is created when
 the run is refused). Output paths are used as given.
 """
+
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
-from brake_mol.errors import BrakeMolError
-from brake_mol.scene.scene import Scene
-from brake_mol.cli.inputs import (adaptive, check_outputs, load_scene,
-                         method_options, needs_adaptive, parse_values,
-                         wheel_options, wheel_plot_paths)
-from brake_mol.scene.fields import field_names, suggest, unknown_field_message
+from brake_mol.cli.inputs import (
+    adaptive,
+    check_outputs,
+    load_scene,
+    method_options,
+    needs_adaptive,
+    parse_values,
+    wheel_options,
+    wheel_plot_paths,
+)
 from brake_mol.cli.parser import build_parser
+from brake_mol.errors import BrakeMolError
+from brake_mol.scene.fields import field_names, suggest, unknown_field_message
+from brake_mol.scene.scene import Scene
 
 __all__ = ["main"]
 
@@ -28,8 +36,9 @@ def _validate(args) -> int:
 
     report = Path(__file__).resolve().parents[2] / "validation" / "report.py"
     if not report.exists():
-        raise BrakeMolError(f"{report}: not found; 'validate' needs the source checkout "
-                            "(pip install -e .)")
+        raise BrakeMolError(
+            f"{report}: not found; 'validate' needs the source checkout (pip install -e .)"
+        )
     spec = importlib.util.spec_from_file_location("brake_mol_report", report)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -38,12 +47,17 @@ def _validate(args) -> int:
         given = [x.strip() for x in args.only.split(",")]
         for x in given:
             if x not in names:
-                raise BrakeMolError(f"--only {args.only}: no section {x!r}"
-                                    f"{suggest(x, names) or '; sections: ' + ', '.join(names)}")
+                raise BrakeMolError(
+                    f"--only {args.only}: no section {x!r}"
+                    f"{suggest(x, names) or '; sections: ' + ', '.join(names)}"
+                )
     if args.outdir is not None and Path(args.outdir).exists() and not Path(args.outdir).is_dir():
         raise BrakeMolError(f"--outdir {args.outdir}: is a file, not a folder")
-    argv = (["--quick"] if args.quick else []) + (["--outdir", args.outdir] if args.outdir else []) \
+    argv = (
+        (["--quick"] if args.quick else [])
+        + (["--outdir", args.outdir] if args.outdir else [])
         + (["--only", args.only] if args.only else [])
+    )
     status = mod.main(argv)
     return 0 if all(s.startswith("ok") for s in status.values()) else 1
 
@@ -59,8 +73,10 @@ def _prepare(args) -> tuple[Scene, dict]:
     elif args.command == "sweep":
         names = field_names()
         if len(args.grid) % 2:
-            raise BrakeMolError(f"sweep {' '.join(args.grid)}: expected PARAM VALUES pairs "
-                                "(e.g. p_star 20:500:200 omega0 1:30:30)")
+            raise BrakeMolError(
+                f"sweep {' '.join(args.grid)}: expected PARAM VALUES pairs "
+                "(e.g. p_star 20:500:200 omega0 1:30:30)"
+            )
         args.axes = {}
         for param, text in zip(args.grid[::2], args.grid[1::2]):
             if param not in names:
@@ -74,8 +90,9 @@ def _prepare(args) -> tuple[Scene, dict]:
         if args.scheduler and args.engine != "dask":
             raise BrakeMolError("--scheduler: needs --engine dask")
         if len(args.axes) > 2 and args.plot:
-            raise BrakeMolError(f"--plot: a grid of {len(args.axes)} fields has no plot; "
-                                "plot a grid of one or two")
+            raise BrakeMolError(
+                f"--plot: a grid of {len(args.axes)} fields has no plot; plot a grid of one or two"
+            )
         if args.engine == "dask":
             from brake_mol.extras import need_extra
 
@@ -85,8 +102,9 @@ def _prepare(args) -> tuple[Scene, dict]:
             from brake_mol.paths import check_writable
 
             if Path(args.out).suffix.lower() not in (".nc", ".nc4", ".netcdf"):
-                raise BrakeMolError(f"--out {args.out}: a NetCDF file (.nc); the resumable "
-                                    "CSV file is --csv")
+                raise BrakeMolError(
+                    f"--out {args.out}: a NetCDF file (.nc); the resumable CSV file is --csv"
+                )
             need_extra("--out (NetCDF)", "h5netcdf")
             check_writable("--out", args.out)
         if args.error_bars:
@@ -159,17 +177,27 @@ def _run(args, scene: Scene, opts: dict) -> int:
 
 def _sweep(args, scene: Scene, opts: dict) -> int:
     """``sweep``: T* at each value, printed, appended to the CSV, plotted."""
+    import numpy as np
+
     from brake_mol.estimate import format_with_error
     from brake_mol.sweeps.run import sweep
-
-    import numpy as np
 
     grid = len(args.axes) > 1
     target = args.axes if grid else args.param
     values = None if grid else args.axes[args.param]
-    res = sweep(scene, target, values, method=args.method, workers=args.workers,
-                engine=args.engine, scheduler=args.scheduler, out=args.csv,
-                error_bars=args.error_bars, progress=not args.quiet, **opts)
+    res = sweep(
+        scene,
+        target,
+        values,
+        method=args.method,
+        workers=args.workers,
+        engine=args.engine,
+        scheduler=args.scheduler,
+        out=args.csv,
+        error_bars=args.error_bars,
+        progress=not args.quiet,
+        **opts,
+    )
     names = list(res.axes)
     flat = res.values.reshape(-1, len(names))
     T_all = np.asarray(res.stop_times).ravel()
@@ -179,19 +207,27 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
     shown_rows = len(T_all) if len(T_all) <= _PRINT_ROWS else 0
     for i in range(shown_rows):
         T, e = T_all[i], E_all[i]
-        shown = (format_with_error(float(T), float(bars[i])) +
-                 ("  (near a jump)" if near[i] else "")
-                 if args.error_bars and not e else f"{float(T):.6g}")
+        shown = (
+            format_with_error(float(T), float(bars[i])) + ("  (near a jump)" if near[i] else "")
+            if args.error_bars and not e
+            else f"{float(T):.6g}"
+        )
         where = "  ".join(f"{n} = {v:.6g}" for n, v in zip(names, flat[i]))
         print(f"{where}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
     if not shown_rows:
         ok = T_all[np.isfinite(T_all)]
-        print(f"T* from {ok.min():.6g} to {ok.max():.6g} (median {np.median(ok):.6g}) over "
-              f"the {len(T_all)} points" if ok.size else "no point stopped by t_end")
+        print(
+            f"T* from {ok.min():.6g} to {ok.max():.6g} (median {np.median(ok):.6g}) over "
+            f"the {len(T_all)} points"
+            if ok.size
+            else "no point stopped by t_end"
+        )
     shape = "x".join(str(len(a)) for a in res.axes.values())
-    print(f"{len(T_all)} points{f' ({shape})' if grid else ''}, {int(res.failed.sum())} "
-          f"failed, {res.meta['computed']} computed in {res.meta['wall_time']:.2f} s"
-          + (f" on Dask ({res.meta['scheduler']})" if args.engine == "dask" else ""))
+    print(
+        f"{len(T_all)} points{f' ({shape})' if grid else ''}, {int(res.failed.sum())} "
+        f"failed, {res.meta['computed']} computed in {res.meta['wall_time']:.2f} s"
+        + (f" on Dask ({res.meta['scheduler']})" if args.engine == "dask" else "")
+    )
     if args.csv:
         print(f"{'wrote' if res.meta['computed'] else 'unchanged:'} {args.csv}")
     if args.out:
@@ -234,17 +270,29 @@ def _identify(args) -> int:
         if key not in info.options:
             raise BrakeMolError(f"--{key} {value:g}: not taken by --method {args.method}")
     if args.workers < 1 or args.multistart < 0 or args.stages < 1:
-        raise BrakeMolError(f"--workers {args.workers} / --multistart {args.multistart} / "
-                            f"--stages {args.stages}: need workers >= 1, multistart >= 0, "
-                            "stages >= 1")
+        raise BrakeMolError(
+            f"--workers {args.workers} / --multistart {args.multistart} / "
+            f"--stages {args.stages}: need workers >= 1, multistart >= 0, "
+            "stages >= 1"
+        )
     if args.scheduler and args.engine != "dask":
         raise BrakeMolError("--scheduler: needs --engine dask")
     if args.plot:
         check_outputs(args, scene)
-    res = identify(scene, data, fit=fit, method=args.method, workers=args.workers,
-                   multistart=args.multistart, stages=args.stages, verbose=not args.quiet,
-                   rescue=not args.no_rescue, engine=args.engine, scheduler=args.scheduler,
-                   **opts)
+    res = identify(
+        scene,
+        data,
+        fit=fit,
+        method=args.method,
+        workers=args.workers,
+        multistart=args.multistart,
+        stages=args.stages,
+        verbose=not args.quiet,
+        rescue=not args.no_rescue,
+        engine=args.engine,
+        scheduler=args.scheduler,
+        **opts,
+    )
     print(res.summary())
     if args.plot:
         res.plot_fit(args.plot)
@@ -263,28 +311,38 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         est = stopping_time_estimate(scene, method=args.method, **opts)
         print(est)
         for r in est.runs:
-            print(f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
-                  f"friction={r['friction']:<11} T* = {r['stop_time']:.10g}  "
-                  f"({r['wall_time']:.2f} s)")
+            print(
+                f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
+                f"friction={r['friction']:<11} T* = {r['stop_time']:.10g}  "
+                f"({r['wall_time']:.2f} s)"
+            )
         print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
         return 0
-    sol = stop_time_run(scene, args.method, **opts,
-                        **({"progress": True} if adaptive(args) and not args.quiet else {}))
+    sol = stop_time_run(
+        scene,
+        args.method,
+        **opts,
+        **({"progress": True} if adaptive(args) and not args.quiet else {}),
+    )
     if adaptive(args) and scene.friction != "switching":
         opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
     friction = scene.friction if adaptive(args) else "exact sign (the paper's scheme)"
-    where = (f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
-             f"elements, friction {friction}]")
+    where = (
+        f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
+        f"elements, friction {friction}]"
+    )
     if sol.status == "interrupted":
         print(f"T* not reached: {sol.message}{where}")
         return 130
     if sol.stop_time is None:
         print(f"T* = inf (not stopped by t_end = {scene.t_end:g}){where}")
     else:
-        note = ("the fixed-step scheme's error is O(dt) and it chatters in stick phases"
-                if not adaptive(args) else
-                "integration error ~ rtol; --error-bar adds the mesh and friction parts")
+        note = (
+            "the fixed-step scheme's error is O(dt) and it chatters in stick phases"
+            if not adaptive(args)
+            else "integration error ~ rtol; --error-bar adds the mesh and friction parts"
+        )
         print(f"T* = {sol.stop_time:.6g}{where}\n   ({note})")
     return 0
 

@@ -1,15 +1,15 @@
 """The ``brake-mol`` argument parser: the commands, their options and their examples
 (each command's ``--help`` epilog), with argparse's errors in one line."""
+
 from __future__ import annotations
 
 import argparse
 import re
 import textwrap
-from typing import Sequence
+from collections.abc import Sequence
 
-from brake_mol.cli.inputs import (DEFAULTS)
+from brake_mol.cli.inputs import DEFAULTS
 from brake_mol.scene.fields import field_names, suggest
-
 
 _SCENE_TEXT = "SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields."
 
@@ -18,8 +18,9 @@ _FIELDS_TEXT = textwrap.fill("Scene fields (see README): " + " ".join(field_name
 
 
 def _examples(lines: Sequence[tuple[str, str]]) -> str:
-    return "examples:\n" + "\n".join(f"  {cmd}   # {note}" if note else f"  {cmd}"
-                                     for cmd, note in lines)
+    return "examples:\n" + "\n".join(
+        f"  {cmd}   # {note}" if note else f"  {cmd}" for cmd, note in lines
+    )
 
 
 def _num(x: float) -> str:
@@ -34,47 +35,70 @@ _RT = {c: _num(d["rtol"]) for c, d in DEFAULTS.items()}
 EXAMPLES: dict[str, list[tuple[str, str]]] = {
     "run": [
         ("brake-mol run example1 --plot example1.png", f"IDA, rtol {_RT['run']}"),
-        ("brake-mol run example1 --method paper --plot paper.png",
-         f"the paper's scheme, dt {_num(DEFAULTS['run']['dt'])}"),
+        (
+            "brake-mol run example1 --method paper --plot paper.png",
+            f"the paper's scheme, dt {_num(DEFAULTS['run']['dt'])}",
+        ),
         ("brake-mol run example2 --method cvode --rtol 1e-8 --csv ex2.csv", ""),
         ("brake-mol run my_brake.toml --set n_elements=50 --set omega0=20", "a scene file"),
         ("brake-mol run example1 --set n_elements=50 --set omega_prescribed=5", "pin-on-disc"),
-        ("brake-mol run example1 --set wheel_model=field --set R=0.25 --plot ex1_wheel.png",
-         "+ ex1_wheel_face.png, ex1_wheel_track.png"),
+        (
+            "brake-mol run example1 --set wheel_model=field --set R=0.25 --plot ex1_wheel.png",
+            "+ ex1_wheel_face.png, ex1_wheel_track.png",
+        ),
     ],
     "stop-time": [
-        ("brake-mol stop-time example1 --set t_end=20",
-         f"exact stick-slip with IDA, rtol {_RT['stop-time']}"),
-        ("brake-mol stop-time example1 --set t_end=20 --set n_elements=50 --error-bar",
-         "T* ± its error"),
+        (
+            "brake-mol stop-time example1 --set t_end=20",
+            f"exact stick-slip with IDA, rtol {_RT['stop-time']}",
+        ),
+        (
+            "brake-mol stop-time example1 --set t_end=20 --set n_elements=50 --error-bar",
+            "T* ± its error",
+        ),
         ("brake-mol stop-time example3 --set p_star=50", "Fig 9, one point"),
-        ("brake-mol stop-time example1 --set t_end=20 --method paper --dt 2.5e-4",
-         "the paper's scheme"),
+        (
+            "brake-mol stop-time example1 --set t_end=20 --method paper --dt 2.5e-4",
+            "the paper's scheme",
+        ),
     ],
     "sweep": [
-        ("brake-mol sweep example3 p_star 20:500:200 --workers 2 --csv fig9_cli.csv "
-         "--plot fig9.png", f"Fig 9, rtol {_RT['sweep']}; resumable"),
+        (
+            "brake-mol sweep example3 p_star 20:500:200 --workers 2 --csv fig9_cli.csv "
+            "--plot fig9.png",
+            f"Fig 9, rtol {_RT['sweep']}; resumable",
+        ),
         ("brake-mol sweep example4 omega0 1,5,10,20,50 --csv fig10_cli.csv", "Fig 10"),
-        ("brake-mol sweep example3 p_star 20:500:20 --set n_elements=40 --error-bars",
-         "T* ± its error per point"),
-        ("brake-mol sweep example3 p_star 20:500:20 omega0 1:30:6 --set n_elements=10 "
-         "--workers 2 --csv map_grid.csv --out map_grid.nc --plot map_grid.png",
-         "a grid: T*(p*, omega0), NetCDF for xarray"),
-        ("brake-mol sweep example3 p_star 20:500:40 omega0 1:30:10 --set n_elements=10 "
-         "--engine dask --workers 2 --out map_local_cluster.nc",
-         "on a Dask LocalCluster (pip install 'brake-mol[dask]'); a cluster: --scheduler "
-         "tcp://HOST:8786 or a scheduler file"),
+        (
+            "brake-mol sweep example3 p_star 20:500:20 --set n_elements=40 --error-bars",
+            "T* ± its error per point",
+        ),
+        (
+            "brake-mol sweep example3 p_star 20:500:20 omega0 1:30:6 --set n_elements=10 "
+            "--workers 2 --csv map_grid.csv --out map_grid.nc --plot map_grid.png",
+            "a grid: T*(p*, omega0), NetCDF for xarray",
+        ),
+        (
+            "brake-mol sweep example3 p_star 20:500:40 omega0 1:30:10 --set n_elements=10 "
+            "--engine dask --workers 2 --out map_local_cluster.nc",
+            "on a Dask LocalCluster (pip install 'brake-mol[dask]'); a cluster: --scheduler "
+            "tcp://HOST:8786 or a scheduler file",
+        ),
     ],
     "identify": [
-        ("brake-mol identify example1 example1-omega --set t_end=2 --set n_elements=10 "
-         "--set lambda1=0.35 --fit lambda1,lambda3 --plot fit.png",
-         "built-in noisy data of a braking run; bounds: each field's range within "
-         "[value/10, 10 value]"),
-        ("brake-mol identify example1 example1-pin --set t_end=1 --set omega_prescribed=5 "
-         "--set n_elements=10 --set lambda1=0.3 --set k_wear=3e-4 --fit lambda1,k_wear "
-         "--bounds k_wear=1e-6:1e-2 --workers 2",
-         "a pin-on-disc test, from a wrong start (the data's are 0.4 and 1e-4): friction "
-         "force and wear"),
+        (
+            "brake-mol identify example1 example1-omega --set t_end=2 --set n_elements=10 "
+            "--set lambda1=0.35 --fit lambda1,lambda3 --plot fit.png",
+            "built-in noisy data of a braking run; bounds: each field's range within "
+            "[value/10, 10 value]",
+        ),
+        (
+            "brake-mol identify example1 example1-pin --set t_end=1 --set omega_prescribed=5 "
+            "--set n_elements=10 --set lambda1=0.3 --set k_wear=3e-4 --fit lambda1,k_wear "
+            "--bounds k_wear=1e-6:1e-2 --workers 2",
+            "a pin-on-disc test, from a wrong start (the data's are 0.4 and 1e-4): friction "
+            "force and wear",
+        ),
     ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),
@@ -112,8 +136,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"brake-mol: error: {message} (see {self.prog} --help)\n")
 
 
-def option_flags(p, command: str, defaults: dict, adaptive: str, fixed: str,
-                 groups: tuple[str, ...] = ("adaptive", "fixed")) -> None:
+def option_flags(
+    p,
+    command: str,
+    defaults: dict,
+    adaptive: str,
+    fixed: str,
+    groups: tuple[str, ...] = ("adaptive", "fixed"),
+) -> None:
     """The flags of the options declared with one (:data:`brake_mol.solvers.options.OPTIONS`)
     for ``command``: their meaning, the methods that take them and the command's default."""
     from brake_mol.solvers.options import OPTIONS
@@ -122,12 +152,18 @@ def option_flags(p, command: str, defaults: dict, adaptive: str, fixed: str,
         if not o.flag or o.group not in groups or command not in o.commands:
             continue
         who = {"adaptive": f" (--method {adaptive})", "fixed": f" (--method {fixed})"}.get(
-            o.group, "")
+            o.group, ""
+        )
         default = defaults.get(name, o.default if o.group != "wheel" else None)
-        shown = "" if default is None else \
-            f" (default {_num(default) if isinstance(default, float) else default})"
-        kw: dict = {"dest": o.flag[2:].replace("-", "_"),
-                    "help": (o.meaning + who + shown).replace("%", "%%")}
+        shown = (
+            ""
+            if default is None
+            else f" (default {_num(default) if isinstance(default, float) else default})"
+        )
+        kw: dict = {
+            "dest": o.flag[2:].replace("-", "_"),
+            "help": (o.meaning + who + shown).replace("%", "%%"),
+        }
         if o.choices:
             kw["choices"] = o.choices
         elif o.flag_type is not None:
@@ -146,34 +182,60 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="brake-mol",
         description="Simulate a wheel braked by a thermoviscoelastic beam "
-                    "(Bajkowski, Fernández, Kuttler & Shillor 2003).",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "(Bajkowski, Fernández, Kuttler & Shillor 2003).",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"brake-mol {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def command(name: str, help: str):
-        return sub.add_parser(name, help=help, epilog=_epilog(name),
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+        return sub.add_parser(
+            name,
+            help=help,
+            epilog=_epilog(name),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
 
     def common(p, name: str):
         d = DEFAULTS[name]
         p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
-        p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                       help="change a scene field (repeatable; the fields are listed below)")
-        p.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
-                       help=f"time integrator (default {DEFAULT_METHOD})")
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="NAME=VALUE",
+            help="change a scene field (repeatable; the fields are listed below)",
+        )
+        p.add_argument(
+            "--method",
+            default=DEFAULT_METHOD,
+            choices=METHODS,
+            help=f"time integrator (default {DEFAULT_METHOD})",
+        )
         option_flags(p, name, d, adaptive, fixed)
 
     def engine_options(p, what: str):
-        p.add_argument("--workers", type=int, default=1,
-                       help=f"processes for {what} (default 1); with --engine dask and no "
-                            "--scheduler, the LocalCluster's workers")
-        p.add_argument("--engine", choices=("local", "dask"), default="local",
-                       help=f"where {what} run: this machine's processes (local, default) "
-                            "or a Dask cluster (dask; pip install 'brake-mol[dask]')")
-        p.add_argument("--scheduler", metavar="ADDRESS|FILE",
-                       help="--engine dask: the scheduler's address (tcp://host:8786) or its "
-                            "scheduler file (default: a LocalCluster of --workers processes)")
+        p.add_argument(
+            "--workers",
+            type=int,
+            default=1,
+            help=f"processes for {what} (default 1); with --engine dask and no "
+            "--scheduler, the LocalCluster's workers",
+        )
+        p.add_argument(
+            "--engine",
+            choices=("local", "dask"),
+            default="local",
+            help=f"where {what} run: this machine's processes (local, default) "
+            "or a Dask cluster (dask; pip install 'brake-mol[dask]')",
+        )
+        p.add_argument(
+            "--scheduler",
+            metavar="ADDRESS|FILE",
+            help="--engine dask: the scheduler's address (tcp://host:8786) or its "
+            "scheduler file (default: a LocalCluster of --workers processes)",
+        )
 
     run = command("run", "simulate a scene and print a summary")
     common(run, "run")
@@ -182,63 +244,117 @@ def build_parser() -> argparse.ArgumentParser:
     option_flags(run, "run", {}, adaptive, fixed, groups=("wheel",))
     sw = command("sweep", "T* over a parameter or a grid (Figs 9-10); resumable with --csv")
     common(sw, "sweep")
-    sw.add_argument("grid", nargs="+", metavar="PARAM VALUES",
-                    help="a scene field to sweep (e.g. p_star or omega0) and its values: "
-                         "start:stop:num (evenly spaced, num points) or a comma list; "
-                         "several pairs make a grid (every combination)")
+    sw.add_argument(
+        "grid",
+        nargs="+",
+        metavar="PARAM VALUES",
+        help="a scene field to sweep (e.g. p_star or omega0) and its values: "
+        "start:stop:num (evenly spaced, num points) or a comma list; "
+        "several pairs make a grid (every combination)",
+    )
     engine_options(sw, "the points")
-    sw.add_argument("--csv", metavar="FILE.csv",
-                    help="append each finished point here; a rerun skips the points it holds")
-    sw.add_argument("--out", metavar="FILE.nc",
-                    help="write the result as NetCDF (xarray; bm.load_sweep reads it back; "
-                         "needs the [dask] extra)")
-    sw.add_argument("--plot", metavar="FILE.png",
-                    help="plot T* against PARAM (a grid of two: the map of T*)")
-    sw.add_argument("--error-bars", action="store_true",
-                    help="each point with its error bar (stop-time --error-bar per point)")
+    sw.add_argument(
+        "--csv",
+        metavar="FILE.csv",
+        help="append each finished point here; a rerun skips the points it holds",
+    )
+    sw.add_argument(
+        "--out",
+        metavar="FILE.nc",
+        help="write the result as NetCDF (xarray; bm.load_sweep reads it back; "
+        "needs the [dask] extra)",
+    )
+    sw.add_argument(
+        "--plot", metavar="FILE.png", help="plot T* against PARAM (a grid of two: the map of T*)"
+    )
+    sw.add_argument(
+        "--error-bars",
+        action="store_true",
+        help="each point with its error bar (stop-time --error-bar per point)",
+    )
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")
     va.add_argument("--only", help="comma list of section scripts")
     st = command("stop-time", "print the stopping time T* (inf: not stopped by t_end)")
     common(st, "stop-time")
-    st.add_argument("--error-bar", action="store_true",
-                    help="also run the companions (rtol/10, twice the elements, and the exact "
-                         "inclusion for regularised friction) and print T* ± its error")
+    st.add_argument(
+        "--error-bar",
+        action="store_true",
+        help="also run the companions (rtol/10, twice the elements, and the exact "
+        "inclusion for regularised friction) and print T* ± its error",
+    )
     idf = command("identify", "fit scene fields to measured series (a CSV file)")
     idf.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
-    idf.add_argument("data", metavar="DATA.csv",
-                     help="a t column, series columns (omega, wheel_contact_temperature, "
-                          "tip_temperature, tip_displacement, wear, friction_force, "
-                          "frictional_power) and optional sigma_<series> columns; '#' lines "
-                          "are comments; or built-in synthetic data: example1-omega "
-                          "(example1, t_end=2), example1-pin (example1, t_end=1, "
-                          "omega_prescribed=5)")
-    idf.add_argument("--series", metavar="NAME,NAME,...",
-                     help="the columns of DATA.csv to fit (with their sigma_ columns); "
-                          "default every column, which must then all be measured series "
-                          "(a 'brake-mol run --csv' file holds more: name the ones to fit)")
-    idf.add_argument("--fit", required=True, metavar="NAME,NAME,...",
-                     help="the scene fields to fit, e.g. lambda1,lambda3")
-    idf.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
-                     help="bounds of a fitted field (repeatable; default: the field's range "
-                          "clipped to [value/10, 10 value])")
-    idf.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="change a scene field (repeatable)")
-    idf.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
-                     help=f"time integrator of the forward runs (default {DEFAULT_METHOD}; "
-                          "friction auto: the exact stick-slip inclusion)")
+    idf.add_argument(
+        "data",
+        metavar="DATA.csv",
+        help="a t column, series columns (omega, wheel_contact_temperature, "
+        "tip_temperature, tip_displacement, wear, friction_force, "
+        "frictional_power) and optional sigma_<series> columns; '#' lines "
+        "are comments; or built-in synthetic data: example1-omega "
+        "(example1, t_end=2), example1-pin (example1, t_end=1, "
+        "omega_prescribed=5)",
+    )
+    idf.add_argument(
+        "--series",
+        metavar="NAME,NAME,...",
+        help="the columns of DATA.csv to fit (with their sigma_ columns); "
+        "default every column, which must then all be measured series "
+        "(a 'brake-mol run --csv' file holds more: name the ones to fit)",
+    )
+    idf.add_argument(
+        "--fit",
+        required=True,
+        metavar="NAME,NAME,...",
+        help="the scene fields to fit, e.g. lambda1,lambda3",
+    )
+    idf.add_argument(
+        "--bounds",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI",
+        help="bounds of a fitted field (repeatable; default: the field's range "
+        "clipped to [value/10, 10 value])",
+    )
+    idf.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a scene field (repeatable)",
+    )
+    idf.add_argument(
+        "--method",
+        default=DEFAULT_METHOD,
+        choices=METHODS,
+        help=f"time integrator of the forward runs (default {DEFAULT_METHOD}; "
+        "friction auto: the exact stick-slip inclusion)",
+    )
     option_flags(idf, "identify", {"rtol": 1e-8}, adaptive, fixed)
     engine_options(idf, "the forward runs")
-    idf.add_argument("--multistart", type=int, default=0, metavar="K",
-                     help="K extra starts from Latin-hypercube points within the bounds")
-    idf.add_argument("--stages", type=int, default=1, metavar="S",
-                     help="fit on growing horizons first (1/2^(S-1), ..., 1/2 of the data's "
-                          "span): long stick-slip runs from a rough first guess (default 1)")
-    idf.add_argument("--no-rescue", action="store_true",
-                     help="keep the first fit even if its residuals are not noise-like (by "
-                          "default it is fitted again with --stages 3, then on the whole record from a "
-                          "grid search of each parameter)")
+    idf.add_argument(
+        "--multistart",
+        type=int,
+        default=0,
+        metavar="K",
+        help="K extra starts from Latin-hypercube points within the bounds",
+    )
+    idf.add_argument(
+        "--stages",
+        type=int,
+        default=1,
+        metavar="S",
+        help="fit on growing horizons first (1/2^(S-1), ..., 1/2 of the data's "
+        "span): long stick-slip runs from a rough first guess (default 1)",
+    )
+    idf.add_argument(
+        "--no-rescue",
+        action="store_true",
+        help="keep the first fit even if its residuals are not noise-like (by "
+        "default it is fitted again with --stages 3, then on the whole record from a "
+        "grid search of each parameter)",
+    )
     idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
     for p in (run, st, sw, idf):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

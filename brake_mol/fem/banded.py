@@ -3,6 +3,7 @@
 Storage is LAPACK's lower form: ``ab[k, i] = A[i + k, i]`` for k = 0..b, with b the
 half-bandwidth. The kernels do O(n b) work and allocate nothing when called in a loop.
 """
+
 from __future__ import annotations
 
 import numba as nb

@@ -5,6 +5,7 @@ Each node carries (w, w_x); the clamped node's two dofs are removed (2.12), leav
 ordered node by node from the tip, so the matrices have half-bandwidth 3 and the tip
 displacement is dof 0. The moment-free tip (2.18) is natural.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,21 +22,33 @@ HALF_BANDWIDTH = 3
 
 
 def _element_mass(dx: float) -> np.ndarray:
-    return dx / 420.0 * np.array([
-        [156.0, 22 * dx, 54.0, -13 * dx],
-        [22 * dx, 4 * dx * dx, 13 * dx, -3 * dx * dx],
-        [54.0, 13 * dx, 156.0, -22 * dx],
-        [-13 * dx, -3 * dx * dx, -22 * dx, 4 * dx * dx],
-    ])
+    return (
+        dx
+        / 420.0
+        * np.array(
+            [
+                [156.0, 22 * dx, 54.0, -13 * dx],
+                [22 * dx, 4 * dx * dx, 13 * dx, -3 * dx * dx],
+                [54.0, 13 * dx, 156.0, -22 * dx],
+                [-13 * dx, -3 * dx * dx, -22 * dx, 4 * dx * dx],
+            ]
+        )
+    )
 
 
 def _element_stiffness(dx: float) -> np.ndarray:
-    return 1.0 / dx**3 * np.array([
-        [12.0, 6 * dx, -12.0, 6 * dx],
-        [6 * dx, 4 * dx * dx, -6 * dx, 2 * dx * dx],
-        [-12.0, -6 * dx, 12.0, -6 * dx],
-        [6 * dx, 2 * dx * dx, -6 * dx, 4 * dx * dx],
-    ])
+    return (
+        1.0
+        / dx**3
+        * np.array(
+            [
+                [12.0, 6 * dx, -12.0, 6 * dx],
+                [6 * dx, 4 * dx * dx, -6 * dx, 2 * dx * dx],
+                [-12.0, -6 * dx, 12.0, -6 * dx],
+                [6 * dx, 2 * dx * dx, -6 * dx, 4 * dx * dx],
+            ]
+        )
+    )
 
 
 def _assemble(n: int, ke: np.ndarray) -> sp.csr_matrix:
@@ -158,8 +171,12 @@ class BeamFEM:
         """The k lowest angular frequencies √(c² λ) of K_b φ = λ M_b φ."""
         import scipy.linalg as sl
 
-        lam = sl.eigh(self.stiffness.toarray(), self.mass.toarray(), eigvals_only=True,
-                      subset_by_index=[0, k - 1])
+        lam = sl.eigh(
+            self.stiffness.toarray(),
+            self.mass.toarray(),
+            eigvals_only=True,
+            subset_by_index=[0, k - 1],
+        )
         return np.sqrt(c2 * lam)
 
 

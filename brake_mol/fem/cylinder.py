@@ -11,6 +11,7 @@ x fastest. Two consequences are used here:
   (a M + b A) z = f into one SPD band system in (r, x) per Fourier mode (half-bandwidth
   n_x + 1), factorised by LDLᵀ once per (a, b) — an exact solve in O(N log n_φ).
 """
+
 from __future__ import annotations
 
 import math
@@ -21,7 +22,15 @@ import scipy.sparse as sp
 
 from brake_mol.fem.banded import ldl_factor_into, to_lower_band
 
-__all__ = ["p1_matrices", "lumped_mix", "circulant_eigenvalues", "tridiagonal", "kron3_apply", "FourierBandSolver", "flush_subnormal"]
+__all__ = [
+    "p1_matrices",
+    "lumped_mix",
+    "circulant_eigenvalues",
+    "tridiagonal",
+    "kron3_apply",
+    "FourierBandSolver",
+    "flush_subnormal",
+]
 
 
 def p1_matrices(nodes: np.ndarray, weight=None, periodic: bool = False):
@@ -78,8 +87,11 @@ def tridiagonal(A, periodic: bool = False) -> np.ndarray:
     if not periodic:
         T[0, 0] = 0.0
         T[2, n - 1] = 0.0
-    B = sp.diags(T[1]) + sp.csr_matrix((T[0], (i, lo)), shape=(n, n)) \
+    B = (
+        sp.diags(T[1])
+        + sp.csr_matrix((T[0], (i, lo)), shape=(n, n))
         + sp.csr_matrix((T[2], (i, hi)), shape=(n, n))
+    )
     if abs(A - B).max() > 1e-14 * max(abs(A).max(), 1e-300):
         raise ValueError("matrix is not (periodic) tridiagonal")
     return T
@@ -143,13 +155,15 @@ def kron3_apply(a, v, b, w, Mr, Ar, Kr_phi, Mp, Kp, Mx, Ax, shape, out, t1, t2, 
         if i > 0:
             om = o - plane
             for m in range(plane):
-                t1[o + m] += Mr[0, i] * t3[om + m] + b * (Ar[0, i] * t2[om + m]
-                                                          + Kr_phi[0, i] * out[om + m])
+                t1[o + m] += Mr[0, i] * t3[om + m] + b * (
+                    Ar[0, i] * t2[om + m] + Kr_phi[0, i] * out[om + m]
+                )
         if i < nr - 1:
             op = o + plane
             for m in range(plane):
-                t1[o + m] += Mr[2, i] * t3[op + m] + b * (Ar[2, i] * t2[op + m]
-                                                          + Kr_phi[2, i] * out[op + m])
+                t1[o + m] += Mr[2, i] * t3[op + m] + b * (
+                    Ar[2, i] * t2[op + m] + Kr_phi[2, i] * out[op + m]
+                )
     for m in range(nr * plane):
         out[m] = t1[m]
 
@@ -161,8 +175,9 @@ def _factor_modes(lam_mass, lam_m, lam_k, a, b, Bm, Ba, Bk, work, L, D, LT):
     for m in range(lam_m.size):
         for r in range(Bm.shape[0]):
             for i in range(Bm.shape[1]):
-                work[r, i] = a * lam_mass[m] * Bm[r, i] + b * (lam_m[m] * Ba[r, i]
-                                                               + lam_k[m] * Bk[r, i])
+                work[r, i] = a * lam_mass[m] * Bm[r, i] + b * (
+                    lam_m[m] * Ba[r, i] + lam_k[m] * Bk[r, i]
+                )
         ldl_factor_into(work, L[m], D[m])
         for r in range(Bm.shape[0]):
             for i in range(r, Bm.shape[1]):
@@ -188,7 +203,7 @@ def _solve_modes(Z, LT, D, x):
                 x[i * nx + k, 0] = Z[i, m, k, 0]
                 x[i * nx + k, 1] = Z[i, m, k, 1]
         L = LT[m]
-        for i in range(n):           # forward: L y = f
+        for i in range(n):  # forward: L y = f
             s0 = x[i, 0]
             s1 = x[i, 1]
             for k in range(1, min(bw, i) + 1):
@@ -201,7 +216,7 @@ def _solve_modes(Z, LT, D, x):
             d = 1.0 / D[m, i]
             x[i, 0] *= d
             x[i, 1] *= d
-        for i in range(n - 1, -1, -1):   # backward: Lᵀ z = y (column i of Lᵀ is row i of L)
+        for i in range(n - 1, -1, -1):  # backward: Lᵀ z = y (column i of Lᵀ is row i of L)
             s0 = x[i, 0]
             s1 = x[i, 1]
             for k in range(1, min(bw, i) + 1):
@@ -272,8 +287,20 @@ class FourierBandSolver:
         """Factorise every Fourier mode of a M + b A (skipped if (a, b) is unchanged)."""
         if self.coefficients == (a, b):
             return
-        _factor_modes(self.lam_mass, self.lam_m, self.lam_k, float(a), float(b), self._Bm,
-                      self._Ba, self._Bk, self._work, self._L, self._D, self._LT)
+        _factor_modes(
+            self.lam_mass,
+            self.lam_m,
+            self.lam_k,
+            float(a),
+            float(b),
+            self._Bm,
+            self._Ba,
+            self._Bk,
+            self._work,
+            self._L,
+            self._D,
+            self._LT,
+        )
         self.coefficients = (a, b)
 
     def solve(self, f: np.ndarray) -> np.ndarray:

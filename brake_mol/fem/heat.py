@@ -11,15 +11,15 @@ weight, w_n θ_dev (:func:`clamp_integral`). Every method takes these two terms 
 :func:`brake_mol.physics.contact.kernel_parameters`; :func:`set_device_temperature` keeps
 them at the current time when θ_dev varies). θ_dev = 0 adds exact zeros.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba as nb
 import numpy as np
 import scipy.sparse as sp
-
-import numba as nb
 
 from brake_mol.fem.banded import to_lower_band
 
@@ -45,8 +45,9 @@ def set_device_temperature(params, points: tuple, t: float) -> None:
     tp, vp = points
     params[0]["theta_dev"] = np.interp(t, tp, vp)
     k = int(np.searchsorted(tp, t, side="right"))
-    params[0]["theta_dev_rate"] = 0.0 if k <= 0 or k >= tp.size else \
-        (vp[k] - vp[k - 1]) / (tp[k] - tp[k - 1])
+    params[0]["theta_dev_rate"] = (
+        0.0 if k <= 0 or k >= tp.size else (vp[k] - vp[k - 1]) / (tp[k] - tp[k - 1])
+    )
 
 
 @dataclass(frozen=True)

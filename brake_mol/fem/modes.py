@@ -20,6 +20,7 @@ patch lives on a few face nodes and the outputs (peak, contact temperature) are 
 so a step touches only the face rows of V — no 3-D solve at all. The only time discretisation
 error left is the sampling of the moving patch.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -69,8 +70,9 @@ class TensorModes:
     (:func:`face_load_into`, :func:`load_and_step`).
     """
 
-    def __init__(self, Mr, Ar, Kr_phi, Mr_mass, n_phi: int, lam_p, lam_p_mass, lam_k,
-                 Mx_mass, Ax) -> None:
+    def __init__(
+        self, Mr, Ar, Kr_phi, Mr_mass, n_phi: int, lam_p, lam_p_mass, lam_k, Mx_mass, Ax
+    ) -> None:
         Mr, Ar, Kr, Br = (_dense(T) for T in (Mr, Ar, Kr_phi, Mr_mass))
         nu, vx = sl.eigh(_dense(Ax), _dense(Mx_mass))
         self.nu, self.vx = nu, vx
@@ -81,17 +83,20 @@ class TensorModes:
         Li = sl.solve_triangular(L, np.eye(L.shape[0]), lower=True)
         hat = lambda T: Li @ T @ Li.T
         Ah, Mh, Kh = hat(Ar), hat(Mr), hat(Kr)
-        C = (lam_p[:, None, None, None] * (Ah[None, None] + nu[None, :, None, None] * Mh)
-             + lam_k[:, None, None, None] * Kh[None, None]) / lam_pm[:, None, None, None]
+        C = (
+            lam_p[:, None, None, None] * (Ah[None, None] + nu[None, :, None, None] * Mh)
+            + lam_k[:, None, None, None] * Kh[None, None]
+        ) / lam_pm[:, None, None, None]
         C = 0.5 * (C + np.swapaxes(C, -1, -2))
         lam, Q = np.linalg.eigh(C)
-        self.lam = lam                                        # (n_m, n_l, n_r)
+        self.lam = lam  # (n_m, n_l, n_r)
         self.Vr = np.einsum("ij,mljq->mliq", Li.T, Q) / np.sqrt(lam_pm)[:, None, None, None]
         nm, nl, nr = lam.shape
         # face rows (x = 0 is the last x node) with the x-mode value folded in:
         # Wface[m, i, (l, q)] = vx[face, l] Vr[m, l, i, q]
         self.face_weights = np.ascontiguousarray(
-            np.einsum("l,mliq->milq", vx[-1], self.Vr).reshape(nm, nr, nl * nr))
+            np.einsum("l,mliq->milq", vx[-1], self.Vr).reshape(nm, nr, nl * nr)
+        )
         self.n_modes = nm
         tw = np.exp(-2j * np.pi * np.arange(n_phi) / n_phi)
         self.twiddle = np.ascontiguousarray(np.stack([tw.real, tw.imag], axis=1))
@@ -100,7 +105,7 @@ class TensorModes:
     def project(self, f: np.ndarray) -> np.ndarray:
         """Vᵀ f for a load vector f (node numbering (i_r, j_φ, k_x), x fastest): the modal
         forcing, complex (n_m, n_l, n_r) in the rfft convention."""
-        F = fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1)     # (r, m, x)
+        F = fft.rfft(f.reshape(self.nr, self.nphi, self.nx), axis=1)  # (r, m, x)
         G = np.einsum("rmx,xl->mlr", F, self.vx)
         return np.einsum("mlrq,mlr->mlq", self.Vr, G)
 
@@ -110,7 +115,7 @@ class TensorModes:
 
     def field(self, eta: np.ndarray) -> np.ndarray:
         """θ = V η on every node (a full 3-D field: snapshots, tests)."""
-        G = np.einsum("mliq,mlq->iml", self.Vr, eta)                      # (r, m, l)
+        G = np.einsum("mliq,mlq->iml", self.Vr, eta)  # (r, m, l)
         T = np.einsum("iml,xl->imx", G, self.vx)
         return fft.irfft(T, n=self.nphi, axis=1).reshape(-1)
 
@@ -119,15 +124,22 @@ class TensorModes:
         """θ on the contact face x = 0, (n_r, n_φ), from the modal coordinates."""
         nm, nl, nr = eta.shape
         e = eta.reshape(nm, nl * nr)
-        er = np.ascontiguousarray(np.stack([e.real, e.imag], axis=-1))   # (m, lq, 2)
-        H = np.matmul(self.face_weights, er)                              # (m, r, 2)
+        er = np.ascontiguousarray(np.stack([e.real, e.imag], axis=-1))  # (m, lq, 2)
+        H = np.matmul(self.face_weights, er)  # (m, r, 2)
         return fft.irfft(H[..., 0] + 1j * H[..., 1], n=self.nphi, axis=0).T
 
     def face_load(self, nodes: np.ndarray, w: np.ndarray, out: np.ndarray) -> np.ndarray:
         """out = Vᵀ f for a load f = Σ w_c e_{nodes_c} on face nodes (the patch): a DFT over
         the few sectors it covers, then the face rows of V for the rings it covers."""
-        face_load_into(nodes, w, self.nphi, self.nx, self.face_weights, self.twiddle,
-                       out.reshape(self.n_modes, -1, 2))
+        face_load_into(
+            nodes,
+            w,
+            self.nphi,
+            self.nx,
+            self.face_weights,
+            self.twiddle,
+            out.reshape(self.n_modes, -1, 2),
+        )
         return out
 
 

@@ -41,47 +41,74 @@ below :data:`SINGULAR_TOL`; its error bar is then inf) or when its error bar exc
 |value|. The residuals' lag-1 autocorrelation says whether they look like the noise the
 error bars assume (``noise_like``): a local minimum or model error shows there.
 """
+
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import Any
 
 import numpy as np
 
-from brake_mol.errors import BrakeMolError, SceneError
+from brake_mol.errors import SceneError
+from brake_mol.identification.inputs import default_bounds, fit_bounds, fittable_fields, parse_fit
 from brake_mol.identification.measurements import Measurements
-from brake_mol.scene.scene import Scene
+from brake_mol.identification.result import IdentificationResult
+from brake_mol.identification.runs import (
+    ACF_TOL,
+    CHECK_FACTOR,
+    DEFAULT_RTOL,
+    MESH_FACTOR,
+    NOISE_TOL,
+    SINGULAR_TOL,
+    STAGE_STOP_STEP,
+    STOP_STEP,
+    WHEEL_GRID,
+    _warm,
+)
+from brake_mol.identification.stage import _identify, _provisional
 from brake_mol.scene.fields import show
 
-from brake_mol.identification.result import IdentificationResult, _result
-from brake_mol.identification.runs import (ACF_TOL, CHECK_FACTOR, DEFAULT_RTOL, MESH_FACTOR, NOISE_TOL,
-                            SINGULAR_TOL, STAGE_STOP_STEP, STOP_STEP, WHEEL_GRID, _Experiment,
-                            _fit_scene, _method_takes, _Problem, _warm)
-from brake_mol.identification.search import _fit_stage
-from brake_mol.identification.inputs import _experiments, default_bounds, fit_bounds, fittable_fields, parse_fit
+__all__ = [
+    "identify",
+    "IdentificationResult",
+    "fit_bounds",
+    "default_bounds",
+    "parse_fit",
+    "fittable_fields",
+    "SINGULAR_TOL",
+    "DEFAULT_RTOL",
+    "CHECK_FACTOR",
+    "NOISE_TOL",
+    "STOP_STEP",
+    "STAGE_STOP_STEP",
+    "ACF_TOL",
+    "WHEEL_GRID",
+    "MESH_FACTOR",
+]
 
-__all__ = ["identify", "IdentificationResult", "fit_bounds", "default_bounds", "parse_fit",
-           "fittable_fields", "SINGULAR_TOL", "DEFAULT_RTOL", "CHECK_FACTOR", "NOISE_TOL",
-           "STOP_STEP", "STAGE_STOP_STEP", "ACF_TOL", "WHEEL_GRID", "MESH_FACTOR"]
 
-
-def _provisional(values: np.ndarray) -> float:
-    """A first weight for a series without σ (its spread; re-estimated at the optimum)."""
-    s = float(np.std(values))
-    if s > 0:
-        return s
-    return max(float(np.max(np.abs(values))), 1e-300) or 1.0
-
-
-def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: Any = None,
-             method: str = "ida", workers: int = 1, multistart: int = 0, *,
-             diff_step: float | None = None, seed: int = 0, max_nfev: int | None = None,
-             speculative: bool | None = None, verbose: bool = False, optimize: bool = True,
-             stages: int = 1, mesh_check: bool = True, rescue: bool = True,
-             engine: str = "local", scheduler: Any = None,
-             **options: Any) -> IdentificationResult:
+def identify(
+    scene_or_experiments: Any,
+    data: Measurements | None = None,
+    fit: Any = None,
+    method: str = "ida",
+    workers: int = 1,
+    multistart: int = 0,
+    *,
+    diff_step: float | None = None,
+    seed: int = 0,
+    max_nfev: int | None = None,
+    speculative: bool | None = None,
+    verbose: bool = False,
+    optimize: bool = True,
+    stages: int = 1,
+    mesh_check: bool = True,
+    rescue: bool = True,
+    engine: str = "local",
+    scheduler: Any = None,
+    **options: Any,
+) -> IdentificationResult:
     """Fit Scene fields to measurements by weighted least squares.
 
     Parameters
@@ -164,38 +191,93 @@ def identify(scene_or_experiments: Any, data: Measurements | None = None, fit: A
     from brake_mol.parallel.engines import check_engine
 
     check_engine(engine, scheduler)
-    kw = dict(method=method, workers=workers, diff_step=diff_step, seed=seed,
-              max_nfev=max_nfev, speculative=speculative, verbose=verbose, optimize=optimize,
-              mesh_check=mesh_check)
+    kw = dict(
+        method=method,
+        workers=workers,
+        diff_step=diff_step,
+        seed=seed,
+        max_nfev=max_nfev,
+        speculative=speculative,
+        verbose=verbose,
+        optimize=optimize,
+        mesh_check=mesh_check,
+    )
     wall0 = time.perf_counter()
     # inputs checked first (a bad fit fails before a pool or cluster starts): no run
-    warm = _identify(scene_or_experiments, data, fit, multistart=0, stages=1,
-                     options=dict(options), check_only=True, **kw)
+    warm = _identify(
+        scene_or_experiments,
+        data,
+        fit,
+        multistart=0,
+        stages=1,
+        options=dict(options),
+        check_only=True,
+        **kw,
+    )
     from brake_mol.parallel.executor import executor
 
     with executor(engine, workers, scheduler, shared=warm, warm=_warm) as ex:
         kw["workers"] = ex.workers
         kw["executor"] = ex
-        return _tries(scene_or_experiments, data, fit, multistart, stages, options,
-                      rescue, verbose, optimize, kw, wall0)
+        return _tries(
+            scene_or_experiments,
+            data,
+            fit,
+            multistart,
+            stages,
+            options,
+            rescue,
+            verbose,
+            optimize,
+            kw,
+            wall0,
+        )
 
 
-def _tries(scene_or_experiments, data, fit, multistart, stages, options, rescue, verbose,
-           optimize, kw, wall0) -> IdentificationResult:
+def _tries(
+    scene_or_experiments,
+    data,
+    fit,
+    multistart,
+    stages,
+    options,
+    rescue,
+    verbose,
+    optimize,
+    kw,
+    wall0,
+) -> IdentificationResult:
     """The first fit, and the rescue's tries when its residuals are not noise-like."""
-    res = _identify(scene_or_experiments, data, fit, multistart=multistart, stages=stages,
-                    options=dict(options), **kw)
+    res = _identify(
+        scene_or_experiments,
+        data,
+        fit,
+        multistart=multistart,
+        stages=stages,
+        options=dict(options),
+        **kw,
+    )
     tries = [(res, stages, multistart)]
     if rescue and optimize and not res.noise_like:
-        plan = ([(3, multistart, False)] if stages < 3 else []) + \
-            [(1, multistart, True)]
+        plan = ([(3, multistart, False)] if stages < 3 else []) + [(1, multistart, True)]
         for st, ms, pr in plan:
             if verbose:
-                print(f"identify: residuals not noise-like; again with stages={st}, "
-                      f"multistart={ms}" + (", from a grid search" if pr else ""),
-                      file=sys.stderr, flush=True)
-            r = _identify(scene_or_experiments, data, fit, multistart=ms, stages=st,
-                          options=dict(options), profile=pr, **kw)
+                print(
+                    f"identify: residuals not noise-like; again with stages={st}, "
+                    f"multistart={ms}" + (", from a grid search" if pr else ""),
+                    file=sys.stderr,
+                    flush=True,
+                )
+            r = _identify(
+                scene_or_experiments,
+                data,
+                fit,
+                multistart=ms,
+                stages=st,
+                options=dict(options),
+                profile=pr,
+                **kw,
+            )
             tries.append((r, st, ms))
             if r.noise_like:
                 break
@@ -223,190 +305,50 @@ def _settle(tries: list, wall: float, rescued: bool) -> IdentificationResult:
 
     from brake_mol.errors import IdentificationWarning
 
-    ranked = sorted(range(len(tries)), key=lambda k: (not tries[k][0].noise_like,
-                                                       _comparable_cost(tries[k][0])))
+    ranked = sorted(
+        range(len(tries)), key=lambda k: (not tries[k][0].noise_like, _comparable_cost(tries[k][0]))
+    )
     best = tries[ranked[0]][0]
-    attempts = [{"stages": st, "multistart": ms, "values": dict(r.values),
-                 "noise_like": r.noise_like, "cost": _comparable_cost(r),
-                 "n_solves": r.n_solves, "wall_time": r.wall_time, "kept": k == ranked[0]}
-                for k, (r, st, ms) in enumerate(tries)]
-    changes: dict[str, Any] = {"attempts": attempts, "wall_time": wall,
-                               "n_solves": sum(r.n_solves for r, _, _ in tries),
-                               "n_failed": sum(r.n_failed for r, _, _ in tries)}
+    attempts = [
+        {
+            "stages": st,
+            "multistart": ms,
+            "values": dict(r.values),
+            "noise_like": r.noise_like,
+            "cost": _comparable_cost(r),
+            "n_solves": r.n_solves,
+            "wall_time": r.wall_time,
+            "kept": k == ranked[0],
+        }
+        for k, (r, st, ms) in enumerate(tries)
+    ]
+    changes: dict[str, Any] = {
+        "attempts": attempts,
+        "wall_time": wall,
+        "n_solves": sum(r.n_solves for r, _, _ in tries),
+        "n_failed": sum(r.n_failed for r, _, _ in tries),
+    }
     if len(tries) > 1:
         k = ranked[0]
-        changes["message"] = (best.message + f"; residuals of the first fit not noise-like, "
-                              f"{len(tries) - 1} more fit(s) (rescue): kept stages="
-                              f"{tries[k][1]}, multistart={tries[k][2]}")
+        changes["message"] = (
+            best.message + f"; residuals of the first fit not noise-like, "
+            f"{len(tries) - 1} more fit(s) (rescue): kept stages="
+            f"{tries[k][1]}, multistart={tries[k][2]}"
+        )
     if not best.noise_like and rescued:
-        worst = max(v for row in best._per(best.residual_autocorrelation)
-                    for v in row.values())
-        why = (f"residuals not noise-like (lag-1 autocorrelation {worst:+.2f} > {ACF_TOL:g}) "
-               f"after {len(tries)} fit(s): a local minimum or a model error")
+        worst = max(v for row in best._per(best.residual_autocorrelation) for v in row.values())
+        why = (
+            f"residuals not noise-like (lag-1 autocorrelation {worst:+.2f} > {ACF_TOL:g}) "
+            f"after {len(tries)} fit(s): a local minimum or a model error"
+        )
         changes["identifiable"] = {n: False for n in best.names}
-        changes["why"] = {n: (why + ("; " + best.why[n] if best.why[n] else ""))
-                          for n in best.names}
-        warnings.warn(f"identify: {why}; the values and error bars are not to be trusted "
-                      "(try other bounds or starts, or check the model and the data)",
-                      IdentificationWarning, stacklevel=3)
+        changes["why"] = {
+            n: (why + ("; " + best.why[n] if best.why[n] else "")) for n in best.names
+        }
+        warnings.warn(
+            f"identify: {why}; the values and error bars are not to be trusted "
+            "(try other bounds or starts, or check the model and the data)",
+            IdentificationWarning,
+            stacklevel=3,
+        )
     return dataclasses.replace(best, **changes)
-
-
-def _identify(scene_or_experiments: Any, data: Measurements | None, fit: Any, *, method: str,
-              workers: int, multistart: int, diff_step: float | None, seed: int,
-              max_nfev: int | None, speculative: bool | None, verbose: bool, optimize: bool,
-              stages: int, mesh_check: bool, options: dict, executor: Any = None,
-              check_only: bool = False, profile: bool = False) -> IdentificationResult | list:
-    """One fit (:func:`identify` without the rescue). ``executor``: where the forward runs
-    go (:mod:`brake_mol.parallel.executor`; None: this process). ``check_only``: the inputs
-    checked, nothing run; returns the experiments' forward-run setups (what a worker warms
-    up with)."""
-    wall0 = time.perf_counter()
-    from brake_mol.solvers.registry import method_info
-
-    info = method_info(method)
-    pairs = _experiments(scene_or_experiments, data)
-    bounds = fit_bounds(pairs[0][0], fit)
-    for k, (sc, _) in enumerate(pairs[1:], start=2):
-        for name, (lo, hi) in bounds.items():
-            for end in (lo, hi):
-                try:
-                    sc.replace(**{name: end})
-                except SceneError as exc:
-                    raise SceneError(f"fit: experiment {k}: {name} bounds ({lo:g}, {hi:g}): "
-                                     f"{exc}") from None
-    from brake_mol.parallel.executor import check_workers
-
-    workers = check_workers(workers)
-    if isinstance(multistart, bool) or not isinstance(multistart, (int, np.integer)) \
-            or multistart < 0:
-        raise SceneError(f"multistart = {show(multistart)}: must be an integer >= 0")
-    if "t_eval" in options:
-        raise SceneError("t_eval: identify compares the runs at the data's times; drop it")
-    if diff_step is not None and not (isinstance(diff_step, (int, float)) and
-                                      0 < diff_step < 0.1):
-        raise SceneError(f"diff_step = {show(diff_step)}: must be a number in (0, 0.1)")
-    if info.adaptive:
-        if "rtol" in options:
-            from brake_mol.solvers.options import check_value
-
-            options["rtol"] = check_value("rtol", options["rtol"], pairs[0][0])
-        else:
-            options["rtol"] = DEFAULT_RTOL if diff_step is None else \
-                float(min(max(diff_step ** 2, 1e-13), 1e-2))
-        step = math.sqrt(options["rtol"]) if diff_step is None else float(diff_step)
-    else:
-        step = 1e-6 if diff_step is None else float(diff_step)
-
-    exps = [_experiment(sc, d, f"experiment {k + 1} ({d.source})" if len(pairs) > 1 else
-                        d.source, method, options)
-            for k, (sc, d) in enumerate(pairs)]
-    x0 = np.array([float(getattr(pairs[0][0], n)) for n in bounds])
-    p = len(bounds)
-    nfev = max_nfev or 30 * (p + 1)
-    if sum(e.data.n_values for e in exps) <= p:
-        raise SceneError(f"identify: {sum(e.data.n_values for e in exps)} measured values for "
-                         f"{p} parameters; need more values than parameters")
-    if isinstance(stages, bool) or not isinstance(stages, (int, np.integer)) or stages < 1:
-        raise SceneError(f"stages = {show(stages)}: must be an integer >= 1")
-    fractions = [2.0 ** -(stages - 1 - j) for j in range(stages)] if optimize else [1.0]
-    spec = True if speculative is None else bool(speculative)
-    if check_only:
-        return [(e.scene, method, e.options, e.data.t, e.names, None) for e in exps]
-    from brake_mol.parallel.executor import SerialExecutor
-
-    pool = executor if executor is not None else SerialExecutor()
-    counts = {"n_solves": 0, "n_failed": 0, "n_stopped": 0, "errors": []}
-    records: list = []
-    z = None
-    for j, frac in enumerate(fractions):
-        stage = exps if frac == 1.0 else [_truncated(e, frac, p) for e in exps]
-        prob = _Problem(stage, bounds, method, step, pool.workers, spec, verbose, pool)
-        if frac != 1.0:  # an earlier stage only has to reach the basin
-            prob.stop_step = STAGE_STOP_STEP
-        if z is None:
-            z = prob.z(x0)
-            first = prob._models(z)
-            if any(m is None for m, _ in first):
-                err = next(e for m, e in first if m is None)
-                raise BrakeMolError(f"identify: the first guess ({prob._show(z)}) does "
-                                    f"not run: {err}")
-        if verbose and len(fractions) > 1:
-            print(f"identify: stage {j + 1} of {len(fractions)}, the data up to t = "
-                  f"{max(e.data.t[-1] for e in stage):.4g}", file=sys.stderr, flush=True)
-        best = _fit_stage(prob, z, multistart if j == 0 else 0, seed, nfev, optimize,
-                          records, stage_label=j + 1 if len(fractions) > 1 else None,
-                          profile=profile and j == 0)
-        z = np.asarray(best.x, float)
-        if frac != 1.0:
-            for key in ("n_solves", "n_failed", "n_stopped"):
-                counts[key] += getattr(prob, key)
-            counts["errors"] += prob.errors
-    prob.n_solves += counts["n_solves"]
-    prob.n_failed += counts["n_failed"]
-    prob.n_stopped += counts["n_stopped"]
-    prob.errors = counts["errors"] + prob.errors
-    out = _result(prob, best, records, prob.x(prob.z(x0)), options, method, wall0,
-                  mesh_check)
-    return out
-
-
-def _experiment(sc: Scene, d: Measurements, where: str, method: str,
-                options: dict) -> _Experiment:
-    """One experiment's forward-run setup, checked before any run: the scene (friction
-    resolved), the options (no fields, no energy quadratures, no wheel unless its
-    temperature is measured), the output times, the first weights."""
-    from brake_mol.solvers.registry import check_options, method_info
-
-    d.check_scene(sc, where)
-    sc = _fit_scene(sc, method)
-    takes = _method_takes(method, sc)
-    opts = {"fields": False}
-    if "energy" in takes:
-        opts["energy"] = False
-    wheel = "wheel_contact_temperature" in d.names
-    if sc.wheel_model != "none" and not wheel:
-        opts["wheel"] = False  # no wheel temperature measured: not computed
-    if not method_info(method).adaptive and "save_every" in takes:
-        opts.setdefault("save_every", 1)
-    opts.update(options)
-    t_eval = _output_times(sc, d.t, wheel) if "t_eval" in takes else None
-    check_options(method, sc, dict(opts, **({} if t_eval is None else {"t_eval": t_eval})))
-    e = _Experiment(sc, d, d.names, opts, t_eval, where)
-    for n in d.names:
-        if n in d.sigma:
-            e.sigma[n] = d.sigma[n]
-            e.given.add(n)
-        else:
-            e.sigma[n] = np.full(len(d), _provisional(d[n]))
-    return e
-
-
-def _output_times(scene: Scene, t: np.ndarray, wheel: bool) -> np.ndarray:
-    """The data's times; with the wheel temperature measured also :data:`WHEEL_GRID` even
-    times (the lumped wheel integrates P_f piecewise linearly between the outputs)."""
-    if not wheel:
-        return t
-    grid = np.linspace(0.0, scene.t_end, WHEEL_GRID + 1)[1:]
-    return np.union1d(t, grid)
-
-
-def _truncated(e: _Experiment, frac: float, p: int) -> _Experiment:
-    """The experiment on the first ``frac`` of its data's time span (at least p + 2 times),
-    its scene ending at the last kept time (the first stages of ``stages``)."""
-    d = e.data
-    keep = d.t <= d.t[0] + frac * (d.t[-1] - d.t[0]) * (1 + 1e-12)
-    keep[:min(len(d), p + 2)] = True
-    t = d.t[keep]
-    sub = Measurements(t, sigma={n: d.sigma[n][keep] for n in d.sigma} or None,
-                       source=d.source, **{n: d[n][keep] for n in d.names})
-    sc = e.scene.replace(t_end=float(t[-1]))
-    wheel = "wheel_contact_temperature" in d.names
-    t_eval = None if e.t_eval is None else _output_times(sc, t, wheel)
-    out = _Experiment(sc, sub, e.names, e.options, t_eval, e.where)
-    out.given = set(e.given)
-    out.sigma = {n: (d.sigma[n][keep] if n in e.given else np.full(t.size, e.sigma[n][0]))
-                 for n in e.names}
-    return out
-
-

@@ -1,18 +1,18 @@
 """What a fit is asked: the fittable fields, the bounds of each (given or by default), the
 ``--fit`` text of the CLI, and the experiments (scene, measurements) with their checks."""
+
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from brake_mol.errors import SceneError
 from brake_mol.identification.measurements import Measurements
-from brake_mol.scene.scene import Scene
 from brake_mol.scene.fields import FIELDS_BY_NAME, show, suggest, unknown_field_message
-
-
+from brake_mol.scene.scene import Scene
 
 #: Fields that are not model parameters (the time span of the run).
 _NOT_FITTABLE = {"t_end": "the time span of the run, set by the data"}
@@ -26,8 +26,11 @@ def fittable_fields(scene: Scene | None = None) -> list[str]:
     for f in FIELDS_BY_NAME.values():
         if f.name in _NOT_FITTABLE:
             continue
-        if f.kind == "real" or (f.kind in ("force", "speed") and scene is not None and
-                                _is_number(getattr(scene, f.name))):
+        if f.kind == "real" or (
+            f.kind in ("force", "speed")
+            and scene is not None
+            and _is_number(getattr(scene, f.name))
+        ):
             out.append(f.name)
     return out
 
@@ -44,11 +47,15 @@ def _check_name(scene: Scene, name: Any) -> None:
     f = FIELDS_BY_NAME[name]
     if f.kind in ("force", "speed"):
         if not _is_number(getattr(scene, name)):
-            raise SceneError(f"fit: {name} = {show(getattr(scene, name))} is not a number in "
-                             "the scene; only a constant can be fitted")
+            raise SceneError(
+                f"fit: {name} = {show(getattr(scene, name))} is not a number in "
+                "the scene; only a constant can be fitted"
+            )
     elif f.kind != "real":
-        raise SceneError(f"fit: {name} is a {f.kind} field, not a real number; fittable: "
-                         f"{', '.join(fittable_fields(scene))}")
+        raise SceneError(
+            f"fit: {name} is a {f.kind} field, not a real number; fittable: "
+            f"{', '.join(fittable_fields(scene))}"
+        )
 
 
 def default_bounds(scene: Scene, name: str) -> tuple[float, float]:
@@ -59,8 +66,10 @@ def default_bounds(scene: Scene, name: str) -> tuple[float, float]:
     f = FIELDS_BY_NAME[name]
     v = float(getattr(scene, name))
     if v == 0.0:
-        raise SceneError(f"fit: {name} = 0 in the scene, so [value/10, 10·value] is empty; "
-                         f"give its bounds, e.g. {name}=(0, 1) (--bounds {name}=0:1)")
+        raise SceneError(
+            f"fit: {name} = 0 in the scene, so [value/10, 10·value] is empty; "
+            f"give its bounds, e.g. {name}=(0, 1) (--bounds {name}=0:1)"
+        )
     lo, hi = sorted((v / 10.0, v * 10.0))
     flo, fhi = (f.lo, f.hi) if f.kind == "real" else (0.0, math.inf)
     if f.below:
@@ -68,10 +77,17 @@ def default_bounds(scene: Scene, name: str) -> tuple[float, float]:
         hi_open = True
     else:
         hi_open = not f.hi_inclusive
-    lo = max(lo, flo if f.lo_inclusive or not math.isfinite(flo) else
-             flo + 1e-6 * max(abs(flo), abs(v)))
-    hi = min(hi, fhi if not hi_open or not math.isfinite(fhi) else fhi * (1 - 1e-6)
-             if fhi > 0 else fhi - 1e-6 * abs(v))
+    lo = max(
+        lo, flo if f.lo_inclusive or not math.isfinite(flo) else flo + 1e-6 * max(abs(flo), abs(v))
+    )
+    hi = min(
+        hi,
+        fhi
+        if not hi_open or not math.isfinite(fhi)
+        else fhi * (1 - 1e-6)
+        if fhi > 0
+        else fhi - 1e-6 * abs(v),
+    )
     return lo, hi
 
 
@@ -87,8 +103,9 @@ def fit_bounds(scene: Scene, fit: Any) -> dict[str, tuple[float, float]]:
         try:
             fit = {name: None for name in fit}
         except TypeError:
-            raise SceneError(f"fit = {show(fit)}: must be a dict {{name: (lo, hi)}} or a "
-                             "list of names") from None
+            raise SceneError(
+                f"fit = {show(fit)}: must be a dict {{name: (lo, hi)}} or a list of names"
+            ) from None
     if not fit:
         raise SceneError("fit: no fields given; e.g. fit={'lambda1': (0.05, 1.0)}")
     out: dict[str, tuple[float, float]] = {}
@@ -100,8 +117,9 @@ def fit_bounds(scene: Scene, fit: Any) -> dict[str, tuple[float, float]]:
         try:
             lo, hi = (float(x) for x in b)
         except (TypeError, ValueError):
-            raise SceneError(f"fit: {name} bounds = {show(b)}: must be (lo, hi), two "
-                             "numbers") from None
+            raise SceneError(
+                f"fit: {name} bounds = {show(b)}: must be (lo, hi), two numbers"
+            ) from None
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise SceneError(f"fit: {name} bounds ({lo:g}, {hi:g}): must be finite")
         if not lo < hi:
@@ -123,24 +141,32 @@ def _experiments(scene_or_experiments: Any, data: Any) -> list[tuple[Scene, Meas
         pairs = [(scene_or_experiments, data)]
     else:
         if data is not None:
-            raise SceneError("identify: give identify(scene, data, ...) or identify([(scene, "
-                             "data), ...], ...), not a list and data")
+            raise SceneError(
+                "identify: give identify(scene, data, ...) or identify([(scene, "
+                "data), ...], ...), not a list and data"
+            )
         try:
             pairs = [tuple(p) for p in scene_or_experiments]
         except TypeError:
-            raise SceneError(f"identify: expected a Scene or a list of (scene, data) pairs, "
-                             f"got {type(scene_or_experiments).__name__}") from None
+            raise SceneError(
+                f"identify: expected a Scene or a list of (scene, data) pairs, "
+                f"got {type(scene_or_experiments).__name__}"
+            ) from None
         if not pairs:
             raise SceneError("identify: an empty list of experiments")
     for k, p in enumerate(pairs):
         if len(p) != 2:
             raise SceneError(f"identify: experiment {k + 1} must be a (scene, data) pair")
         if not isinstance(p[0], Scene):
-            raise SceneError(f"identify: experiment {k + 1}: the scene must be a "
-                             f"brake_mol.Scene, got {type(p[0]).__name__}")
+            raise SceneError(
+                f"identify: experiment {k + 1}: the scene must be a "
+                f"brake_mol.Scene, got {type(p[0]).__name__}"
+            )
         if not isinstance(p[1], Measurements):
-            raise SceneError(f"identify: experiment {k + 1}: data must be brake_mol."
-                             f"Measurements, got {type(p[1]).__name__}")
+            raise SceneError(
+                f"identify: experiment {k + 1}: data must be brake_mol."
+                f"Measurements, got {type(p[1]).__name__}"
+            )
     return pairs
 
 
@@ -160,16 +186,17 @@ def parse_fit(scene: Scene, names: str, bounds: Sequence[str] = ()) -> dict:
     fit: dict[str, Any] = {n: None for n in given}
     for item in bounds:
         if "=" not in item or ":" not in item.split("=", 1)[1]:
-            raise SceneError(f"--bounds {item!r}: expected NAME=LO:HI, e.g. --bounds "
-                             "lambda1=0.05:1")
+            raise SceneError(
+                f"--bounds {item!r}: expected NAME=LO:HI, e.g. --bounds lambda1=0.05:1"
+            )
         name, rng = (x.strip() for x in item.split("=", 1))
         if name not in fit:
-            raise SceneError(f"--bounds {item}: {name} is not in --fit {names}"
-                             f"{suggest(name, given)}")
+            raise SceneError(
+                f"--bounds {item}: {name} is not in --fit {names}{suggest(name, given)}"
+            )
         try:
             lo, hi = (float(x) for x in rng.split(":"))
         except ValueError:
-            raise SceneError(f"--bounds {item!r}: expected NAME=LO:HI with two numbers") \
-                from None
+            raise SceneError(f"--bounds {item!r}: expected NAME=LO:HI with two numbers") from None
         fit[name] = (lo, hi)
     return fit_bounds(scene, fit)

@@ -12,18 +12,27 @@ equal lengths, finite values, σ > 0. Whether the times lie inside a scene's [0,
 whether the scene computes a series (the wheel temperature needs ``wheel_model``) is checked
 by :meth:`Measurements.check_scene`, which :func:`~brake_mol.identification.fit` calls before any run.
 """
+
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
+from brake_mol.errors import SceneError
+from brake_mol.identification.measurement_checks import (
+    EXAMPLES,
+    _array,
+    _first_bad,
+    _is_float,
+    _unknown,
+)
+from brake_mol.scene.fields import show, suggest
 from brake_mol.solution.schema import MEASURABLE
 from brake_mol.solution.schema import SERIES as SCHEMA_SERIES
-from brake_mol.errors import SceneError
-from brake_mol.scene.fields import show, suggest
 
 __all__ = ["Measurements", "SERIES"]
 
@@ -34,27 +43,6 @@ SERIES: dict[str, str] = dict(MEASURABLE)
 
 #: Columns of a Solution CSV that are not measured series (read with ``series=``).
 _RUN_ONLY = tuple(n for n in SCHEMA_SERIES if n != "t" and n not in MEASURABLE)
-
-
-def _unknown(name: str, where: str) -> SceneError:
-    hint = suggest(name, list(SERIES))
-    return SceneError(f"{where}: unknown series {show(name)}" +
-                      (hint or f"; measured series are: {', '.join(SERIES)}"))
-
-
-def _array(values: Any, what: str) -> np.ndarray:
-    try:
-        a = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise SceneError(f"{what}: must be a sequence of numbers, got {show(values)}") from None
-    if a.ndim != 1:
-        raise SceneError(f"{what}: must be one-dimensional, got shape {a.shape}")
-    return a
-
-
-def _first_bad(a: np.ndarray) -> str:
-    k = int(np.flatnonzero(~np.isfinite(a))[0])
-    return f"{a[k]!r} at row {k + 1}"
 
 
 class Measurements:
@@ -84,8 +72,9 @@ class Measurements:
         σ per point of each series that has one given (the others are absent).
     """
 
-    def __init__(self, t: Any, sigma: Any = None, *, source: str | None = None,
-                 **series: Any) -> None:
+    def __init__(
+        self, t: Any, sigma: Any = None, *, source: str | None = None, **series: Any
+    ) -> None:
         where = source or "Measurements"
         self.source = where
         t = _array(t, f"{where}: t")
@@ -98,19 +87,24 @@ class Measurements:
         d = np.diff(t)
         if np.any(d <= 0):
             k = int(np.flatnonzero(d <= 0)[0])
-            raise SceneError(f"{where}: t must be strictly increasing, got {t[k]!r} at row "
-                             f"{k + 1} then {t[k + 1]!r} at row {k + 2}")
+            raise SceneError(
+                f"{where}: t must be strictly increasing, got {t[k]!r} at row "
+                f"{k + 1} then {t[k + 1]!r} at row {k + 2}"
+            )
         if not series:
-            raise SceneError(f"{where}: no measured series; give at least one of "
-                             f"{', '.join(SERIES)}")
+            raise SceneError(
+                f"{where}: no measured series; give at least one of {', '.join(SERIES)}"
+            )
         values: dict[str, np.ndarray] = {}
         for name, v in series.items():
             if name not in SERIES:
                 raise _unknown(name, where)
             a = _array(v, f"{where}: {name}")
             if a.size != t.size:
-                raise SceneError(f"{where}: {name} has {a.size} values and t has {t.size}; "
-                                 "every series needs one value per time")
+                raise SceneError(
+                    f"{where}: {name} has {a.size} values and t has {t.size}; "
+                    "every series needs one value per time"
+                )
             if not np.all(np.isfinite(a)):
                 raise SceneError(f"{where}: {name} must be finite, got {_first_bad(a)}")
             values[name] = a
@@ -123,33 +117,45 @@ class Measurements:
             return {}
         if isinstance(sigma, Mapping):
             given = dict(sigma)
-        elif isinstance(sigma, (int, float, np.integer, np.floating)) and \
-                not isinstance(sigma, bool):
+        elif isinstance(sigma, (int, float, np.integer, np.floating)) and not isinstance(
+            sigma, bool
+        ):
             given = {name: sigma for name in self.series}
         else:
-            raise SceneError(f"{where}: sigma = {show(sigma)}: must be a number > 0, a dict "
-                             "{series: number or array} or None (estimated from the residuals)")
+            raise SceneError(
+                f"{where}: sigma = {show(sigma)}: must be a number > 0, a dict "
+                "{series: number or array} or None (estimated from the residuals)"
+            )
         out: dict[str, np.ndarray] = {}
         for name, s in given.items():
             if name not in self.series:
                 if name in SERIES:
-                    raise SceneError(f"{where}: sigma for {name}, but {name} is not measured; "
-                                     f"measured: {', '.join(self.series)}")
+                    raise SceneError(
+                        f"{where}: sigma for {name}, but {name} is not measured; "
+                        f"measured: {', '.join(self.series)}"
+                    )
                 raise _unknown(name, f"{where}: sigma")
             if s is None:
                 continue
             if isinstance(s, bool):
                 raise SceneError(f"{where}: sigma of {name} = {show(s)}: must be a number > 0")
-            a = _array(s, f"{where}: sigma of {name}") if np.ndim(s) else \
-                np.full(self.t.size, float(s))
+            a = (
+                _array(s, f"{where}: sigma of {name}")
+                if np.ndim(s)
+                else np.full(self.t.size, float(s))
+            )
             if a.size != self.t.size:
-                raise SceneError(f"{where}: sigma of {name} has {a.size} values and t has "
-                                 f"{self.t.size}; give one number or one per time")
+                raise SceneError(
+                    f"{where}: sigma of {name} has {a.size} values and t has "
+                    f"{self.t.size}; give one number or one per time"
+                )
             bad = ~(np.isfinite(a) & (a > 0))
             if np.any(bad):
                 k = int(np.flatnonzero(bad)[0])
-                raise SceneError(f"{where}: sigma of {name} must be finite and > 0, got "
-                                 f"{a[k]!r}" + (f" at row {k + 1}" if np.ndim(s) else ""))
+                raise SceneError(
+                    f"{where}: sigma of {name} must be finite and > 0, got "
+                    f"{a[k]!r}" + (f" at row {k + 1}" if np.ndim(s) else "")
+                )
             out[name] = a
         return out
 
@@ -171,28 +177,34 @@ class Measurements:
         return len(self) * len(self.series)
 
     def __repr__(self) -> str:
-        sig = ", ".join(f"{n}: σ {'given' if n in self.sigma else 'estimated'}"
-                        for n in self.series)
-        return (f"Measurements({len(self)} times in [{self.t[0]:g}, {self.t[-1]:g}]; {sig}; "
-                f"from {self.source})")
+        sig = ", ".join(
+            f"{n}: σ {'given' if n in self.sigma else 'estimated'}" for n in self.series
+        )
+        return (
+            f"Measurements({len(self)} times in [{self.t[0]:g}, {self.t[-1]:g}]; {sig}; "
+            f"from {self.source})"
+        )
 
     def check_scene(self, scene: Any, where: str | None = None) -> None:
         """Refuse data a run of ``scene`` cannot be compared with, in one line: times beyond
         ``[0, scene.t_end]``, a wheel temperature when the scene computes none."""
         where = where or self.source
         if self.t[-1] > scene.t_end * (1 + 1e-12):
-            raise SceneError(f"{where}: the last time t = {self.t[-1]:g} is beyond the scene's "
-                             f"t_end = {scene.t_end:g}; set t_end >= {self.t[-1]:g} or drop "
-                             "the later rows")
+            raise SceneError(
+                f"{where}: the last time t = {self.t[-1]:g} is beyond the scene's "
+                f"t_end = {scene.t_end:g}; set t_end >= {self.t[-1]:g} or drop "
+                "the later rows"
+            )
         if "wheel_contact_temperature" in self.series and scene.wheel_model == "none":
-            raise SceneError(f"{where}: wheel_contact_temperature is measured but the scene "
-                             "computes no wheel temperature (wheel_model = 'none'); set "
-                             "wheel_model = 'lumped' or 'field'")
+            raise SceneError(
+                f"{where}: wheel_contact_temperature is measured but the scene "
+                "computes no wheel temperature (wheel_model = 'none'); set "
+                "wheel_model = 'lumped' or 'field'"
+            )
 
     # ------------------------------------------------------------------ files
     @classmethod
-    def from_csv(cls, path: str | Path, series: Sequence[str] | str | None = None
-                 ) -> "Measurements":
+    def from_csv(cls, path: str | Path, series: Sequence[str] | str | None = None) -> Measurements:
         """Read a CSV file: a header line naming the columns (``t``, the series of
         :data:`SERIES`, optional ``sigma_<series>``), then one row per time; lines that
         start with ``#`` are comments. Refused in one line naming the file, the column or
@@ -238,12 +250,15 @@ class Measurements:
         if "t" not in cols:
             try:
                 float(cols[0])
-                raise SceneError(f"{where}: no header line; the first line must name the "
-                                 "columns, e.g. t,omega,sigma_omega")
+                raise SceneError(
+                    f"{where}: no header line; the first line must name the "
+                    "columns, e.g. t,omega,sigma_omega"
+                )
             except ValueError:
                 pass
-            raise SceneError(f"{where}: no 't' column; columns are {', '.join(cols)}"
-                             f"{suggest('t', cols)}")
+            raise SceneError(
+                f"{where}: no 't' column; columns are {', '.join(cols)}{suggest('t', cols)}"
+            )
         seen: set[str] = set()
         for c in cols:
             if c in seen:
@@ -252,8 +267,10 @@ class Measurements:
         if series is not None:
             missing = [n for n in series if n not in cols]
             if missing:
-                raise SceneError(f"{where}: no column {', '.join(missing)} (series asked "
-                                 f"for); columns are {', '.join(cols)}")
+                raise SceneError(
+                    f"{where}: no column {', '.join(missing)} (series asked "
+                    f"for); columns are {', '.join(cols)}"
+                )
         for c in cols:
             if c == "t":
                 continue
@@ -265,26 +282,32 @@ class Measurements:
                     raise SceneError(
                         f"{where}: column {c!r} is a run's output that is not a measured "
                         f"series (a Solution CSV?); read the measured ones with series=, e.g. "
-                        f"from_csv(path, series='omega') (brake-mol identify --series omega)")
+                        f"from_csv(path, series='omega') (brake-mol identify --series omega)"
+                    )
                 raise _unknown(c, f"{where}: column")
             if c.startswith("sigma_") and base not in cols:
                 raise SceneError(f"{where}: column {c} but no {base} column")
-        keep = [j for j, c in enumerate(cols) if series is None or c == "t" or
-                (c[6:] if c.startswith("sigma_") else c) in series]
+        keep = [
+            j
+            for j, c in enumerate(cols)
+            if series is None or c == "t" or (c[6:] if c.startswith("sigma_") else c) in series
+        ]
         rows = []
         for no, line in lines[1:]:
             cells = [x.strip() for x in line.split(",")]
             if len(cells) != len(cols):
-                raise SceneError(f"{where}: line {no} has {len(cells)} values, the header "
-                                 f"{len(cols)}")
+                raise SceneError(
+                    f"{where}: line {no} has {len(cells)} values, the header {len(cols)}"
+                )
             cells = [cells[j] for j in keep]
             try:
                 rows.append([float(x) for x in cells])
             except ValueError:
                 bad = next(x for x in cells if not _is_float(x))
                 col = cols[keep[cells.index(bad)]]
-                raise SceneError(f"{where}: line {no}, column {col}: {bad!r} is not a "
-                                 "number") from None
+                raise SceneError(
+                    f"{where}: line {no}, column {col}: {bad!r} is not a number"
+                ) from None
         if not rows:
             raise SceneError(f"{where}: a header and no rows")
         A = np.array(rows)
@@ -292,8 +315,9 @@ class Measurements:
         for c, v in byname.items():
             if not np.all(np.isfinite(v)):
                 k = int(np.flatnonzero(~np.isfinite(v))[0])
-                raise SceneError(f"{where}: line {lines[1 + k][0]}, column {c}: {v[k]!r} is "
-                                 "not a finite number")
+                raise SceneError(
+                    f"{where}: line {lines[1 + k][0]}, column {c}: {v[k]!r} is not a finite number"
+                )
         series = {c: v for c, v in byname.items() if c != "t" and not c.startswith("sigma_")}
         sigma = {c[6:]: v for c, v in byname.items() if c.startswith("sigma_")}
         return cls(byname["t"], sigma=sigma or None, source=where, **series)
@@ -309,10 +333,15 @@ class Measurements:
                 cols.append(f"sigma_{name}")
                 data.append(self.sigma[name])
         buf = io.StringIO()
-        buf.write(f"# brake_mol measurements: {len(self)} times, series "
-                  f"{', '.join(self.series)}\n")
-        np.savetxt(buf, np.column_stack(data), delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.17g")
+        buf.write(f"# brake_mol measurements: {len(self)} times, series {', '.join(self.series)}\n")
+        np.savetxt(
+            buf,
+            np.column_stack(data),
+            delimiter=",",
+            header=",".join(cols),
+            comments="",
+            fmt="%.17g",
+        )
         text = buf.getvalue()
         if path is not None:
             from brake_mol.paths import check_writable
@@ -321,44 +350,60 @@ class Measurements:
             Path(path).write_text(text)
         return text
 
-    def select(self, series: Sequence[str] | str) -> "Measurements":
+    def select(self, series: Sequence[str] | str) -> Measurements:
         """These measurements with only ``series`` (names, or one comma list) and their σ."""
-        names = [x.strip() for x in series.split(",") if x.strip()] \
-            if isinstance(series, str) else list(series)
+        names = (
+            [x.strip() for x in series.split(",") if x.strip()]
+            if isinstance(series, str)
+            else list(series)
+        )
         for name in names:
             if name not in self.series:
-                raise SceneError(f"{self.source}: no series {show(name)} (it holds "
-                                 f"{', '.join(self.series)})")
+                raise SceneError(
+                    f"{self.source}: no series {show(name)} (it holds {', '.join(self.series)})"
+                )
         if not names:
             raise SceneError(f"{self.source}: select: name at least one series")
-        return Measurements(self.t, sigma={n: self.sigma[n] for n in names if n in self.sigma}
-                            or None, source=self.source, **{n: self.series[n] for n in names})
+        return Measurements(
+            self.t,
+            sigma={n: self.sigma[n] for n in names if n in self.sigma} or None,
+            source=self.source,
+            **{n: self.series[n] for n in names},
+        )
 
     # ------------------------------------------------------------------ synthetic data
     @classmethod
-    def example(cls, name: str) -> "Measurements":
+    def example(cls, name: str) -> Measurements:
         """Built-in synthetic measurements to try :func:`~brake_mol.identification.fit` on
         (:data:`EXAMPLES`; the same numbers on every call): ``"example1-omega"`` (fit with
         ``Scene.paper_example(1).replace(t_end=2)``) or ``"example1-pin"`` (with
         ``.replace(t_end=1, omega_prescribed=5)``). The data come from a finer mesh and a
         tighter tolerance than a fit would use."""
         if name not in EXAMPLES:
-            raise SceneError(f"measurements {show(name)}: no such example; examples are "
-                             f"{', '.join(EXAMPLES)}{suggest(name, list(EXAMPLES))}")
+            raise SceneError(
+                f"measurements {show(name)}: no such example; examples are "
+                f"{', '.join(EXAMPLES)}{suggest(name, list(EXAMPLES))}"
+            )
         from brake_mol.scene.scene import Scene
         from brake_mol.solvers import simulate
 
         ex = EXAMPLES[name]
-        scene = Scene.paper_example(1).replace(n_elements=40, friction="switching",
-                                               **ex["changes"])
+        scene = Scene.paper_example(1).replace(n_elements=40, friction="switching", **ex["changes"])
         t = np.linspace(*ex["times"])
         sol = simulate(scene, "ida", rtol=1e-10, t_eval=t, fields=False, energy=False)
         out = cls.from_solution(sol, list(ex["series"]), t=t, noise=ex["series"], seed=0)
         return cls(out.t, sigma=out.sigma, source=f"example {name}", **out.series)
 
     @classmethod
-    def from_solution(cls, sol: Any, series: Any, t: Any = None, noise: Any = None,
-                      seed: Any = None, sigma: Any = "noise") -> "Measurements":
+    def from_solution(
+        cls,
+        sol: Any,
+        series: Any,
+        t: Any = None,
+        noise: Any = None,
+        seed: Any = None,
+        sigma: Any = "noise",
+    ) -> Measurements:
         """Synthetic measurements: ``series`` (names) of the Solution ``sol`` on the times
         ``t`` (default: the solution's own times; interpolated linearly), with Gaussian noise
         of standard deviation ``noise`` (a number or a dict per series; None: no noise) from
@@ -380,27 +425,3 @@ class Measurements:
         if sigma == "noise":
             sigma = {n: levels[n] for n in names if levels.get(n)} or None
         return cls(t, sigma=sigma, source="synthetic data", **out)
-
-
-#: Built-in synthetic measurements (:meth:`Measurements.example`): the paper's Example 1
-#: with these changes, run on 40 elements with the exact stick–slip inclusion at rtol 1e-10,
-#: sampled on ``times`` with Gaussian noise (σ recorded), ``numpy.random.default_rng(0)``.
-EXAMPLES: dict[str, dict] = {
-    "example1-omega": {
-        "changes": {"t_end": 2.0}, "series": {"omega": 0.01},
-        "times": (0.025, 2.0, 80),
-        "meaning": "a braking run: ω every 0.025 s over 2 s, σ 0.01"},
-    "example1-pin": {
-        "changes": {"t_end": 1.0, "omega_prescribed": 5.0},
-        "series": {"friction_force": 0.5, "wear": 5e-5}, "times": (0.0125, 1.0, 80),
-        "meaning": "a pin-on-disc test (ω held at 5): friction force σ 0.5 and wear σ 5e-5 "
-                   "every 0.0125 s over 1 s"},
-}
-
-
-def _is_float(x: str) -> bool:
-    try:
-        float(x)
-        return True
-    except ValueError:
-        return False

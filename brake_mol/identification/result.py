@@ -1,21 +1,18 @@
 """The result of :func:`brake_mol.identification.fit`: :class:`IdentificationResult` (values, error
 bars, identifiability, the fit, summary and plot) and how it is made at the optimum
 (covariance, the Jacobian check, the mesh part of the error)."""
+
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from brake_mol.errors import code_of
 from brake_mol.identification.measurements import SERIES
-
-from brake_mol.identification.runs import ACF_TOL, CHECK_FACTOR, MESH_FACTOR, SINGULAR_TOL, _Problem
-from brake_mol.identification.search import _check_jacobian
+from brake_mol.identification.runs import ACF_TOL, CHECK_FACTOR
 
 __all__ = ["IdentificationResult"]
 
@@ -157,75 +154,124 @@ class IdentificationResult:
         datas = self._per(self.data)
         series = sorted({n for d in datas for n in d.names}, key=list(SERIES).index)
         friction = self._per(self.scene)[0].friction
-        head = [f"identify: {len(self.names)} parameter(s) from {len(datas)} experiment(s), "
-                f"{sum(d.n_values for d in datas)} values ({', '.join(series)}); method "
-                f"{self.method}, friction {friction}" +
-                (f", rtol {self.options['rtol']:g}" if "rtol" in self.options else ""),
-                f"{'converged' if self.success else 'NOT converged'}: {self.message}",
-                f"cost {self.cost:.6g}, {self.n_solves} forward solves ({self.n_failed} "
-                f"failed) in {self.wall_time:.2f} s"]
+        head = [
+            f"identify: {len(self.names)} parameter(s) from {len(datas)} experiment(s), "
+            f"{sum(d.n_values for d in datas)} values ({', '.join(series)}); method "
+            f"{self.method}, friction {friction}"
+            + (f", rtol {self.options['rtol']:g}" if "rtol" in self.options else ""),
+            f"{'converged' if self.success else 'NOT converged'}: {self.message}",
+            f"cost {self.cost:.6g}, {self.n_solves} forward solves ({self.n_failed} "
+            f"failed) in {self.wall_time:.2f} s",
+        ]
         if not self.noise_like:
-            worst = max(v for row in self._per(self.residual_autocorrelation)
-                        for v in row.values())
-            head.append(f"WARNING: the residuals are not noise-like (lag-1 autocorrelation "
-                        f"{worst:+.2f} > {ACF_TOL:g}): a local minimum or model error; the "
-                        "values and error bars below are not to be trusted as they are" +
-                        (f" (after {len(self.attempts)} fits: stages and a grid search did "
-                         "not help; check the model, the bounds and the data)"
-                         if len(self.attempts) > 1 else
-                         " — try multistart (--multistart 3) or stages (--stages 3)"))
+            worst = max(v for row in self._per(self.residual_autocorrelation) for v in row.values())
+            head.append(
+                f"WARNING: the residuals are not noise-like (lag-1 autocorrelation "
+                f"{worst:+.2f} > {ACF_TOL:g}): a local minimum or model error; the "
+                "values and error bars below are not to be trusted as they are"
+                + (
+                    f" (after {len(self.attempts)} fits: stages and a grid search did "
+                    "not help; check the model, the bounds and the data)"
+                    if len(self.attempts) > 1
+                    else " — try multistart (--multistart 3) or stages (--stages 3)"
+                )
+            )
         if len(self.attempts) > 1:
-            head.append("rescue: the first fit's residuals were not noise-like; fits tried: " +
-                        "; ".join(f"stages {a['stages']}, multistart {a['multistart']}: "
-                                  f"cost {a['cost']:.4g}, "
-                                  f"{'noise-like' if a['noise_like'] else 'NOT noise-like'}"
-                                  f"{' (kept)' if a['kept'] else ''}" for a in self.attempts))
+            head.append(
+                "rescue: the first fit's residuals were not noise-like; fits tried: "
+                + "; ".join(
+                    f"stages {a['stages']}, multistart {a['multistart']}: "
+                    f"cost {a['cost']:.4g}, "
+                    f"{'noise-like' if a['noise_like'] else 'NOT noise-like'}"
+                    f"{' (kept)' if a['kept'] else ''}"
+                    for a in self.attempts
+                )
+            )
         mesh = any(math.isfinite(v) for v in self.mesh_error.values())
-        rows = [("name", "value", "± stderr", "± mesh" if mesh else "",
-                 "95 % interval" + (" (noise + mesh)" if mesh else ""), "identifiable")]
+        rows = [
+            (
+                "name",
+                "value",
+                "± stderr",
+                "± mesh" if mesh else "",
+                "95 % interval" + (" (noise + mesh)" if mesh else ""),
+                "identifiable",
+            )
+        ]
         for n in self.names:
             v, s, m = self.values[n], self.stderr[n], self.mesh_error[n]
             lo, hi = self.interval_total[n]
             ok = "yes" if self.identifiable[n] else f"NO ({self.why[n]})"
             if self.at_bound[n]:
                 ok += " [at a bound]"
-            rows.append((n, f"{v:.6g}", f"± {s:.3g}", f"± {m:.2g}" if mesh else "",
-                         f"[{lo:.6g}, {hi:.6g}]" if math.isfinite(s) else "—", ok))
+            rows.append(
+                (
+                    n,
+                    f"{v:.6g}",
+                    f"± {s:.3g}",
+                    f"± {m:.2g}" if mesh else "",
+                    f"[{lo:.6g}, {hi:.6g}]" if math.isfinite(s) else "—",
+                    ok,
+                )
+            )
         widths = [max(len(r[i]) for r in rows) for i in range(5)]
-        lines = head + [""] + ["  ".join(c.ljust(w) for c, w in zip(r[:5], widths) if w) +
-                               "  " + r[5] for r in rows]
+        lines = (
+            head
+            + [""]
+            + [
+                "  ".join(c.ljust(w) for c, w in zip(r[:5], widths) if w) + "  " + r[5]
+                for r in rows
+            ]
+        )
         sig = []
-        for k, (d, s, est) in enumerate(zip(datas, self._per(self.sigma),
-                                            self._per(self.sigma_estimated))):
+        for k, (d, s, est) in enumerate(
+            zip(datas, self._per(self.sigma), self._per(self.sigma_estimated))
+        ):
             for n in d.names:
                 v = s[n]
                 val = f"{v:.4g}" if np.ndim(v) == 0 else f"{np.min(v):.3g}..{np.max(v):.3g}"
-                sig.append(f"{n}{f' (exp {k + 1})' if len(datas) > 1 else ''} "
-                           f"{val}{' (estimated)' if est[n] else ''}")
+                sig.append(
+                    f"{n}{f' (exp {k + 1})' if len(datas) > 1 else ''} "
+                    f"{val}{' (estimated)' if est[n] else ''}"
+                )
         lines += ["", "sigma: " + "; ".join(sig)]
-        acf = [f"{n}{f' (exp {k + 1})' if len(datas) > 1 else ''} {v:+.2f}"
-               for k, row in enumerate(self._per(self.residual_autocorrelation))
-               for n, v in row.items()]
-        lines.append("residuals, lag-1 autocorrelation: " + "; ".join(acf) +
-                     ("" if self.noise_like else f"  — NOT noise-like (> {ACF_TOL:g})"))
+        acf = [
+            f"{n}{f' (exp {k + 1})' if len(datas) > 1 else ''} {v:+.2f}"
+            for k, row in enumerate(self._per(self.residual_autocorrelation))
+            for n, v in row.items()
+        ]
+        lines.append(
+            "residuals, lag-1 autocorrelation: "
+            + "; ".join(acf)
+            + ("" if self.noise_like else f"  — NOT noise-like (> {ACF_TOL:g})")
+        )
         if len(self.names) > 1:
             C = self.correlation
-            pairs = [f"{self.names[i]}/{self.names[j]} " +
-                     (f"{C[i, j]:+.3f}" if math.isfinite(C[i, j]) else "—")
-                     for i in range(len(self.names)) for j in range(i + 1, len(self.names))]
+            pairs = [
+                f"{self.names[i]}/{self.names[j]} "
+                + (f"{C[i, j]:+.3f}" if math.isfinite(C[i, j]) else "—")
+                for i in range(len(self.names))
+                for j in range(i + 1, len(self.names))
+            ]
             lines.append("correlation: " + ", ".join(pairs))
-        lines.append("singular values (relative): " +
-                     " ".join(f"{s:.3g}" for s in self.singular_values))
+        lines.append(
+            "singular values (relative): " + " ".join(f"{s:.3g}" for s in self.singular_values)
+        )
         if any(self.nonsmooth.values()):
             n_values = sum(d.n_values for d in datas)
-            lines.append("Jacobian entries left out of the error bars (the quotients at steps "
-                         f"h and {CHECK_FACTOR:g}h disagree: a jump of the series crossed by the "
-                         "step, or a zero of the derivative): " +
-                         ", ".join(f"{n}: {k} of {n_values} values"
-                                   for n, k in self.nonsmooth.items() if k))
+            lines.append(
+                "Jacobian entries left out of the error bars (the quotients at steps "
+                f"h and {CHECK_FACTOR:g}h disagree: a jump of the series crossed by the "
+                "step, or a zero of the derivative): "
+                + ", ".join(
+                    f"{n}: {k} of {n_values} values" for n, k in self.nonsmooth.items() if k
+                )
+            )
         if self.n_stopped_early:
-            lines.append(f"note: in {self.n_stopped_early} run(s) the wheel stopped before the "
-                         "last measured time; ω was taken 0 after the stop")
+            lines.append(
+                f"note: in {self.n_stopped_early} run(s) the wheel stopped before the "
+                "last measured time; ω was taken 0 after the stop"
+            )
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -242,14 +288,24 @@ class IdentificationResult:
         import matplotlib.pyplot as plt
 
         panels = []
-        for k, (d, fit, res, sig) in enumerate(zip(
-                self._per(self.data), self._per(self.fitted), self._per(self.residuals),
-                self._per(self.sigma))):
+        for k, (d, fit, res, sig) in enumerate(
+            zip(
+                self._per(self.data),
+                self._per(self.fitted),
+                self._per(self.residuals),
+                self._per(self.sigma),
+            )
+        ):
             for n in d.names:
                 panels.append((k, d, n, fit[n], res[n], sig[n]))
-        fig, axes = plt.subplots(2, len(panels), figsize=(4.2 * len(panels), 6),
-                                 squeeze=False, sharex="col",
-                                 gridspec_kw={"height_ratios": [2, 1]})
+        fig, axes = plt.subplots(
+            2,
+            len(panels),
+            figsize=(4.2 * len(panels), 6),
+            squeeze=False,
+            sharex="col",
+            gridspec_kw={"height_ratios": [2, 1]},
+        )
         many = self.experiments > 1
         for j, (k, d, n, m, r, s) in enumerate(panels):
             top, bot = axes[0, j], axes[1, j]
@@ -260,145 +316,22 @@ class IdentificationResult:
             bot.plot(d.t, r, ".", ms=3, color="C3")
             sv = np.broadcast_to(s, d.t.shape)
             # where given: matplotlib 3.6.0 with numpy 1.24 makes a 0-d default mask and fails
-            bot.fill_between(d.t, -2 * sv, 2 * sv, where=np.ones(d.t.shape, bool),
-                             color="C3", alpha=0.15, lw=0, label="±2σ")
+            bot.fill_between(
+                d.t,
+                -2 * sv,
+                2 * sv,
+                where=np.ones(d.t.shape, bool),
+                color="C3",
+                alpha=0.15,
+                lw=0,
+                label="±2σ",
+            )
             bot.axhline(0, color="k", lw=0.6)
             bot.set_xlabel("t")
             bot.set_ylabel("data − fit", fontsize=8)
             bot.legend(fontsize=8)
-        text = ", ".join(f"{n} = {self.values[n]:.4g} ± {self.stderr[n]:.2g}"
-                         for n in self.names)
+        text = ", ".join(f"{n} = {self.values[n]:.4g} ± {self.stderr[n]:.2g}" for n in self.names)
         fig.suptitle(text, fontsize=9)
         fig.tight_layout()
         fig.savefig(path, dpi=110)
         plt.close(fig)
-
-
-def _mesh_shift(prob: _Problem, z: np.ndarray, U, S, V, keep, typ) -> np.ndarray:
-    """The discretisation part of the error: the model on twice the elements at the
-    optimum; the first-order move of the optimum it implies, δ = −J⁺ (m_2n − m_n)/σ (the
-    same pseudo-inverse as the covariance), times :data:`MESH_FACTOR` (the move to the
-    converged mesh for second-order convergence in the element size). NaN where the runs
-    on the finer mesh fail or the mesh cannot be doubled."""
-    p = len(prob.names)
-    params = prob.params(z)
-    items = []
-    for k, e in enumerate(prob.exps):
-        if "n_elements" in params or 2 * e.scene.n_elements > 1_000_000:
-            return np.full(p, np.nan)
-        items.append((k, dict(params, n_elements=2 * e.scene.n_elements)))
-    fine = prob.run_many(items)
-    if any(r[0] is None for r in fine):
-        return np.full(p, np.nan)
-    coarse = prob.models_at(z)
-    dm = np.concatenate([(fine[k][0][n] - coarse[k][n]) / e.sigma[n]
-                         for k, e in enumerate(prob.exps) for n in e.names])
-    if not np.any(keep):
-        return np.full(p, np.nan)
-    shift_rel = -(V[:, keep] / S[keep]) @ (U[:, keep].T @ dm)
-    return MESH_FACTOR * np.abs(shift_rel * typ)
-
-
-def _result(prob: _Problem, best, records: list, x0: np.ndarray, options: dict, method: str,
-            wall0: float, mesh_check: bool = True) -> IdentificationResult:
-    from scipy import stats
-
-    z = np.asarray(best.x, float)
-    x = prob.x(z)
-    names, p, N = prob.names, len(prob.names), prob.n
-    r, _ = prob._weighted(z)
-    Jz = prob.jacobian(z)
-    # the difference quotients checked against a 10x larger step (see _check_jacobian)
-    W = np.concatenate([e.w() for e in prob.exps])
-    Jz10 = prob.model_jacobian(z, CHECK_FACTOR) / W[:, None]
-    Jz, agree, dropped = _check_jacobian(prob, Jz, Jz10)
-    noisy = ~np.any(Jz != 0.0, axis=0) & np.any(prob.model_jacobian(z) != 0.0, axis=0)
-    Jx = Jz / prob.width[None, :]
-    typ = np.maximum(np.abs(x), 1e-300)
-    U, S, Vt = np.linalg.svd(Jx * typ[None, :], full_matrices=False)
-    smax = float(S[0]) if S.size and S[0] > 0 else 0.0
-    rel = S / smax if smax > 0 else np.zeros_like(S)
-    null = rel < SINGULAR_TOL
-    keep = ~null
-    # cov of the relative parameters x/typ through the kept directions (pseudo-inverse)
-    V = Vt.T
-    cov_rel = (V[:, keep] / S[keep] ** 2) @ V[:, keep].T if np.any(keep) else np.zeros((p, p))
-    cov = cov_rel * np.outer(typ, typ)
-    weight_null = (V[:, null] ** 2).sum(axis=1) if np.any(null) else np.zeros(p)
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    se[(weight_null > 1e-2) | noisy] = math.inf
-    dof = max(N - p, 1)
-    q = float(stats.t.ppf(0.975, dof))
-    mesh = _mesh_shift(prob, z, U, S, V, keep, typ) if mesh_check else np.full(p, np.nan)
-    total = np.sqrt(se ** 2 + np.where(np.isfinite(mesh), mesh, 0.0) ** 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    corr[~np.isfinite(corr)] = np.nan
-    inf = ~np.isfinite(se)
-    corr[inf, :] = np.nan
-    corr[:, inf] = np.nan
-    np.fill_diagonal(corr, [1.0 if math.isfinite(s) else np.nan for s in se])
-    values = {n: float(v) for n, v in zip(names, x)}
-    stderr = {n: float(s) for n, s in zip(names, se)}
-    why = {}
-    for i, n in enumerate(names):
-        if noisy[i]:
-            why[n] = (f"its effect on the data is below the forward runs' accuracy: the "
-                      f"difference quotients at steps h and {CHECK_FACTOR:g}h agree on "
-                      f"{100 * agree[i]:.0f} % of the values; tighten rtol to resolve it")
-        elif not math.isfinite(se[i]):
-            why[n] = "the data do not determine it (near-singular information)"
-        elif se[i] > abs(x[i]):
-            why[n] = "error bar larger than |value|"
-        elif total[i] > abs(x[i]):
-            why[n] = "error bar (noise and mesh) larger than |value|"
-        else:
-            why[n] = ""
-    at_bound = {n: bool(z[i] <= 1e-6 or z[i] >= 1 - 1e-6) for i, n in enumerate(names)}
-    fitted, resid, sig, est, scenes = [], [], [], [], []
-    models = prob.models_at(z)
-    for e, m in zip(prob.exps, models):
-        fitted.append({n: m[n] for n in e.names})
-        resid.append({n: e.data[n] - m[n] for n in e.names})
-        sig.append({n: (float(e.sigma[n][0]) if np.all(e.sigma[n] == e.sigma[n][0])
-                        else e.sigma[n].copy()) for n in e.names})
-        est.append({n: n not in e.given for n in e.names})
-        scenes.append(e.scene.replace(**values))
-    acf = []
-    for e, res_e in zip(prob.exps, resid):
-        row = {}
-        for n in e.names:
-            u = res_e[n] / e.sigma[n]
-            u = u - u.mean()
-            den = float(u @ u)
-            row[n] = float(u[1:] @ u[:-1]) / den if den > 0 else 0.0
-        acf.append(row)
-    noise_like = all(v <= ACF_TOL for row in acf for v in row.values())
-    one = len(prob.exps) == 1
-    pick = (lambda v: v[0]) if one else (lambda v: v)
-    msg = str(best.message)
-    if prob.n_failed:
-        msg += f"; {prob.n_failed} forward run(s) failed (first: {prob.errors[0][:120]})"
-    opts = dict(options)
-    return IdentificationResult(
-        names=names, values=values, stderr=stderr,
-        interval={n: (values[n] - q * stderr[n], values[n] + q * stderr[n]) for n in names},
-        mesh_error={n: float(m) for n, m in zip(names, mesh)},
-        total_error={n: float(t) for n, t in zip(names, total)},
-        interval_total={n: (values[n] - q * float(t), values[n] + q * float(t))
-                        for n, t in zip(names, total)},
-        correlation=corr, covariance=cov,
-        identifiable={n: not why[n] for n in names}, why=why, at_bound=at_bound,
-        singular_values=rel, bounds={n: (float(a), float(b)) for n, a, b in
-                                     zip(names, prob.lo, prob.hi)},
-        scene=pick(scenes), cost=0.5 * float(r @ r), residuals=pick(resid),
-        fitted=pick(fitted), sigma=pick(sig), sigma_estimated=pick(est),
-        data=pick([e.data for e in prob.exps]), n_solves=prob.n_solves,
-        n_failed=prob.n_failed, n_stopped_early=prob.n_stopped,
-        failures=[(code_of(e), e) for e in prob.errors],
-        wall_time=time.perf_counter() - wall0, success=bool(best.success), message=msg,
-        starts=records, first_guess={n: float(v) for n, v in zip(names, x0)}, method=method,
-        options=opts, dof=dof, jacobian=Jx, residual_autocorrelation=pick(acf),
-        noise_like=noise_like,
-        jacobian_check={n: float(a) for n, a in zip(names, agree)},
-        nonsmooth={n: int(d) for n, d in zip(names, dropped)})

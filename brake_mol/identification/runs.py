@@ -2,21 +2,21 @@
 problem in scaled parameters with its caches, the finite-difference Jacobian and its check,
 the least-squares runs, the stopping rule, the σ estimates, and the numerical constants.
 """
+
 from __future__ import annotations
 
 import math
 import sys
 import time
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
 from brake_mol.errors import BrakeMolError
 from brake_mol.identification.measurements import Measurements
 from brake_mol.scene.scene import Scene
-
 
 #: A relative singular value of the scaled Jacobian below this marks a direction of the
 #: parameters that the data do not determine.
@@ -63,8 +63,15 @@ def _fit_scene(scene: Scene, method: str) -> Scene:
     return scene.replace(friction="switching" if method == "ida" else "regularised")
 
 
-def _forward(scene: Scene, method: str, options: dict, params: dict, t: np.ndarray,
-             names: Sequence[str], t_eval: np.ndarray | None):
+def _forward(
+    scene: Scene,
+    method: str,
+    options: dict,
+    params: dict,
+    t: np.ndarray,
+    names: Sequence[str],
+    t_eval: np.ndarray | None,
+):
     """One forward run with outputs at ``t_eval`` (None: the method's own steps), the
     series picked at the data's times ``t``: (model values {series: array on t} or None,
     error text, stopped early before t[-1], wall time)."""
@@ -142,9 +149,17 @@ class _Experiment:
 class _Problem:
     """Parameters, experiments, the forward-run cache, the pool and the counters."""
 
-    def __init__(self, experiments: list[_Experiment], bounds: dict, method: str,
-                 diff_step: float, workers: int, speculative: bool, verbose: bool,
-                 pool: ProcessPoolExecutor | None = None) -> None:
+    def __init__(
+        self,
+        experiments: list[_Experiment],
+        bounds: dict,
+        method: str,
+        diff_step: float,
+        workers: int,
+        speculative: bool,
+        verbose: bool,
+        pool: ProcessPoolExecutor | None = None,
+    ) -> None:
         self.exps = experiments
         self.names = list(bounds)
         self.lo = np.array([bounds[n][0] for n in self.names])
@@ -156,7 +171,7 @@ class _Problem:
         self.speculative = speculative and workers > 1
         self.verbose = verbose
         self.pool = pool
-        self.cache: dict[bytes, list] = {}      # z → per experiment (models or None, error)
+        self.cache: dict[bytes, list] = {}  # z → per experiment (models or None, error)
         self.jcache: dict[bytes, np.ndarray] = {}  # z → d(model)/dz, concatenated
         self.n_solves = self.n_failed = self.n_stopped = 0
         self.consecutive = 0
@@ -179,8 +194,18 @@ class _Problem:
 
     # --------------------------------------------------------------- runs
     def _tasks(self, items: list[tuple[int, dict]]) -> list:
-        return [(self.exps[k].scene, self.method, self.exps[k].options, p, self.exps[k].data.t,
-                 self.exps[k].names, self.exps[k].t_eval) for k, p in items]
+        return [
+            (
+                self.exps[k].scene,
+                self.method,
+                self.exps[k].options,
+                p,
+                self.exps[k].data.t,
+                self.exps[k].names,
+                self.exps[k].t_eval,
+            )
+            for k, p in items
+        ]
 
     def run_many(self, items: list[tuple[int, dict]]) -> list:
         """Forward runs of (experiment, params), in the pool when there is one."""
@@ -188,8 +213,10 @@ class _Problem:
 
         tasks = self._tasks(items)
         if self.pool is not None and len(tasks) > 1:
-            results = [(None, f"lost: {r.why}", False, math.nan) if isinstance(r, Lost) else r
-                       for r in self.pool.map(_forward_task, tasks)]
+            results = [
+                (None, f"lost: {r.why}", False, math.nan) if isinstance(r, Lost) else r
+                for r in self.pool.map(_forward_task, tasks)
+            ]
         else:
             results = [_forward(*a) for a in tasks]
         for r in results:
@@ -219,7 +246,7 @@ class _Problem:
         res = self.run_many(items)
         m = len(self.exps)
         for j, z in enumerate(todo):
-            self.cache[z.tobytes()] = [(r[0], r[1]) for r in res[j * m:(j + 1) * m]]
+            self.cache[z.tobytes()] = [(r[0], r[1]) for r in res[j * m : (j + 1) * m]]
 
     def cost(self, z: np.ndarray) -> float:
         """½ Σ (weighted residual)² at z in the current weights; inf if a run failed."""
@@ -233,10 +260,11 @@ class _Problem:
             items = [(k, p) for k in range(len(self.exps))]
             extra = self._steps(z) if self.speculative else []
             res = self.run_many(items + [(k, q) for k, q, _, _ in extra])
-            self.cache[key] = [(r[0], r[1]) for r in res[:len(items)]]
-            if extra and all(r[0] is not None for r in res[:len(items)]):
+            self.cache[key] = [(r[0], r[1]) for r in res[: len(items)]]
+            if extra and all(r[0] is not None for r in res[: len(items)]):
                 self.jcache[key + repr(1.0).encode()] = self._assemble(
-                    z, res[:len(items)], extra, res[len(items):])
+                    z, res[: len(items)], extra, res[len(items) :]
+                )
         return self.cache[key]
 
     def _steps(self, z: np.ndarray, factor: float = 1.0) -> list:
@@ -262,7 +290,7 @@ class _Problem:
         sizes = [e.data.n_values for e in self.exps]
         offs = np.concatenate([[0], np.cumsum(sizes)])
         J = np.zeros((offs[-1], len(self.names)))
-        for (k, p, i, dz), r in zip(steps, results):
+        for (k, _p, i, dz), r in zip(steps, results):
             m0 = np.concatenate([base[k][0][n] for n in self.exps[k].names])
             if r[0] is None:
                 zz = z.copy()
@@ -272,7 +300,7 @@ class _Problem:
                 if r[0] is None or dz == 0:
                     continue
             m1 = np.concatenate([r[0][n] for n in self.exps[k].names])
-            J[offs[k]:offs[k + 1], i] = (m1 - m0) / dz
+            J[offs[k] : offs[k + 1], i] = (m1 - m0) / dz
         return J
 
     def model_jacobian(self, z: np.ndarray, factor: float = 1.0) -> np.ndarray:
@@ -280,11 +308,13 @@ class _Problem:
         if key not in self.jcache:
             base = self._models(z)
             if any(m is None for m, _ in base):
-                raise BrakeMolError(f"the Jacobian's base run failed: "
-                                    f"{next(e for m, e in base if m is None)}")
+                raise BrakeMolError(
+                    f"the Jacobian's base run failed: {next(e for m, e in base if m is None)}"
+                )
             steps = self._steps(z, factor)
-            self.jcache[key] = self._assemble(z, [(m, e) for m, e in base], steps,
-                                              self.run_many([(k, p) for k, p, _, _ in steps]))
+            self.jcache[key] = self._assemble(
+                z, [(m, e) for m, e in base], steps, self.run_many([(k, p) for k, p, _, _ in steps])
+            )
         return self.jcache[key]
 
     # --------------------------------------------------------------- least squares
@@ -307,15 +337,20 @@ class _Problem:
         if failed:
             self.consecutive += 1
             if self.consecutive >= _MAX_CONSECUTIVE_FAILURES:
-                raise BrakeMolError(f"identify: {self.consecutive} forward runs failed in a "
-                                    f"row (at {self._show(z)}); last: {failed}")
+                raise BrakeMolError(
+                    f"identify: {self.consecutive} forward runs failed in a "
+                    f"row (at {self._show(z)}); last: {failed}"
+                )
         else:
             self.consecutive = 0
             self.big = max(self.big, 10.0 * float(np.max(np.abs(r))))
         if self.verbose:
-            print(f"identify: {self.n_solves} solves, cost {0.5 * float(r @ r):.6g} at "
-                  f"{self._show(z)}" + (f" (FAILED: {failed[:80]})" if failed else ""),
-                  file=sys.stderr, flush=True)
+            print(
+                f"identify: {self.n_solves} solves, cost {0.5 * float(r @ r):.6g} at "
+                f"{self._show(z)}" + (f" (FAILED: {failed[:80]})" if failed else ""),
+                file=sys.stderr,
+                flush=True,
+            )
         return r
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
@@ -353,7 +388,7 @@ class _Problem:
         pred = 0.5 * float(r @ r) - 0.5 * float(np.sum((r + J @ step) ** 2))
         given = all(n in e.given for e in self.exps for n in e.names)
         s2 = 1.0 if given else float(r @ r) / max(self.n - len(self.names), 1)
-        if pred < 0.5 * self.stop_step ** 2 * s2:
+        if pred < 0.5 * self.stop_step**2 * s2:
             raise _Converged(z)
 
     def _show(self, z) -> str:
@@ -369,5 +404,3 @@ class _Converged(Exception):
     def __init__(self, z):
         super().__init__("converged")
         self.z = np.array(z, float)
-
-

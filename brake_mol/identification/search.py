@@ -2,6 +2,7 @@
 with multistart from screened Latin-hypercube points, the coordinate grid search of the rescue,
 the solve itself (stopped by the problem's convergence test), and the checks after it (σ from
 the residuals, the Jacobian against a coarser step)."""
+
 from __future__ import annotations
 
 import math
@@ -13,9 +14,17 @@ from brake_mol.errors import BrakeMolError
 from brake_mol.identification.runs import _LSQ, NOISE_TOL, _Converged, _Problem
 
 
-def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev: int,
-               optimize: bool, records: list, stage_label: int | None = None,
-               profile: bool = False):
+def _fit_stage(
+    prob: _Problem,
+    z0: np.ndarray,
+    multistart: int,
+    seed: int,
+    nfev: int,
+    optimize: bool,
+    records: list,
+    stage_label: int | None = None,
+    profile: bool = False,
+):
     """The fit on one problem: from z0 and ``multistart`` Latin-hypercube points (the best
     kept), then the weights of the series without σ re-estimated at the optimum and the
     fit re-run until they settle (with several series). Appends a record per start."""
@@ -33,12 +42,28 @@ def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev:
         except BrakeMolError as exc:
             if j == 0:
                 raise
-            records.append({"start": prob.params(z), "end": None, "cost": math.inf,
-                            "nfev": 0, "status": -1, "error": str(exc), "stage": stage_label})
+            records.append(
+                {
+                    "start": prob.params(z),
+                    "end": None,
+                    "cost": math.inf,
+                    "nfev": 0,
+                    "status": -1,
+                    "error": str(exc),
+                    "stage": stage_label,
+                }
+            )
             continue
-        records.append({"start": prob.params(z), "end": prob.params(res.x),
-                        "cost": float(res.cost), "nfev": int(res.nfev),
-                        "status": int(res.status), "stage": stage_label})
+        records.append(
+            {
+                "start": prob.params(z),
+                "end": prob.params(res.x),
+                "cost": float(res.cost),
+                "nfev": int(res.nfev),
+                "status": int(res.status),
+                "stage": stage_label,
+            }
+        )
         if best is None or res.cost < best.cost:
             best = res
     # σ not given: estimated from the residuals; with several series the weights are
@@ -47,8 +72,7 @@ def _fit_stage(prob: _Problem, z0: np.ndarray, multistart: int, seed: int, nfev:
     estimated = [n for e in exps for n in e.names if n not in e.given]
     for _ in range(4 if estimated else 0):
         change = _estimate_sigma(prob, best.x)
-        if len(estimated) + sum(len(e.given) for e in exps) <= 1 or change < 0.05 \
-                or not optimize:
+        if len(estimated) + sum(len(e.given) for e in exps) <= 1 or change < 0.05 or not optimize:
             break
         best = _solve(prob, best.x, nfev)
     return best
@@ -115,23 +139,35 @@ def _profiled(prob: _Problem, z0: np.ndarray, sweeps: int = 2) -> np.ndarray:
 def _solve(prob: _Problem, z0: np.ndarray, nfev: int):
     """One least_squares run from z0 (trf, bounds [0, 1]); a stop by :meth:`_Problem.converged`
     counts as success."""
-    from scipy.optimize import least_squares
-
-    from scipy.optimize import OptimizeResult
+    from scipy.optimize import OptimizeResult, least_squares
 
     prob.jac_calls = 0
     n0 = prob.residual_calls
     try:
-        res = least_squares(prob.residual, z0, jac=prob.jacobian_or_stop, bounds=(0.0, 1.0),
-                            method="trf", x_scale=1.0, max_nfev=nfev, **_LSQ)
+        res = least_squares(
+            prob.residual,
+            z0,
+            jac=prob.jacobian_or_stop,
+            bounds=(0.0, 1.0),
+            method="trf",
+            x_scale=1.0,
+            max_nfev=nfev,
+            **_LSQ,
+        )
     except _Converged as stop:
         z = np.asarray(stop.z, float)
         r, _ = prob._weighted(z)
-        res = OptimizeResult(x=z, cost=0.5 * float(r @ r), fun=r, jac=prob.jacobian(z),
-                             nfev=prob.residual_calls - n0, njev=prob.jac_calls, status=1,
-                             success=True,
-                             message=f"the Gauss-Newton step left is below "
-                                     f"{prob.stop_step:g} standard errors")
+        res = OptimizeResult(
+            x=z,
+            cost=0.5 * float(r @ r),
+            fun=r,
+            jac=prob.jacobian(z),
+            nfev=prob.residual_calls - n0,
+            njev=prob.jac_calls,
+            status=1,
+            success=True,
+            message=f"the Gauss-Newton step left is below {prob.stop_step:g} standard errors",
+        )
     return res
 
 
@@ -185,7 +221,7 @@ def _check_jacobian(prob: _Problem, J1: np.ndarray, J10: np.ndarray):
     agree_n, total_n, dropped = np.zeros(p), np.zeros(p), np.zeros(p, dtype=int)
     start = 0
     for e in prob.exps:
-        for n in e.names:
+        for _n in e.names:
             rows = slice(start, start + len(e.data))
             start += len(e.data)
             for i in range(p):

@@ -17,18 +17,19 @@
 Needs the optional extra: ``pip install 'brake-mol[dask]'`` (dask[distributed], xarray,
 h5netcdf). Without it ``engine="dask"`` fails at once with that line.
 """
+
 from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from brake_mol.errors import SceneError
 from brake_mol.extras import need_extra
 
-__all__ = ["ENGINES", "check_engine", "need_extra", "dask_client", "warm_workers",
-           "chunk_size"]
+__all__ = ["ENGINES", "check_engine", "need_extra", "dask_client", "warm_workers", "chunk_size"]
 
 #: The engines a sweep runs on.
 ENGINES = ("local", "dask")
@@ -41,20 +42,25 @@ def check_engine(engine: Any, scheduler: Any) -> None:
     if engine not in ENGINES:
         from brake_mol.scene.fields import suggest
 
-        raise SceneError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}"
-                         f"{suggest(str(engine), ENGINES)}")
+        raise SceneError(
+            f"engine = {engine!r}: must be one of {', '.join(ENGINES)}"
+            f"{suggest(str(engine), ENGINES)}"
+        )
     if engine == "local" and scheduler is not None:
-        raise SceneError("scheduler: given with engine='local'; pass engine='dask' to run on "
-                         "that cluster")
+        raise SceneError(
+            "scheduler: given with engine='local'; pass engine='dask' to run on that cluster"
+        )
     if engine == "dask":
         need_extra("engine='dask'")
         if scheduler is not None and not isinstance(scheduler, (str, os.PathLike)):
             import distributed
 
             if not isinstance(scheduler, distributed.Client):
-                raise SceneError(f"scheduler = {type(scheduler).__name__}: must be an "
-                                 "address (tcp://host:8786), a scheduler file, a "
-                                 "distributed.Client or None")
+                raise SceneError(
+                    f"scheduler = {type(scheduler).__name__}: must be an "
+                    "address (tcp://host:8786), a scheduler file, a "
+                    "distributed.Client or None"
+                )
 
 
 class dask_client:
@@ -75,8 +81,12 @@ class dask_client:
         self.owned = True
         if s is None:
             self.cluster = distributed.LocalCluster(
-                n_workers=self.workers, threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=logging.ERROR)
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
             self.client = distributed.Client(self.cluster)
             return self.client
         text = os.fspath(s)
@@ -86,11 +96,15 @@ class dask_client:
             elif Path(text).is_file():
                 self.client = distributed.Client(scheduler_file=text, timeout=CONNECT_TIMEOUT)
             else:
-                raise SceneError(f"scheduler = {text!r}: neither an address (tcp://host:8786) "
-                                 "nor an existing scheduler file")
+                raise SceneError(
+                    f"scheduler = {text!r}: neither an address (tcp://host:8786) "
+                    "nor an existing scheduler file"
+                )
         except (OSError, TimeoutError) as exc:
-            raise SceneError(f"scheduler = {text!r}: cannot connect within "
-                             f"{CONNECT_TIMEOUT:g} s ({type(exc).__name__}: {exc})") from None
+            raise SceneError(
+                f"scheduler = {text!r}: cannot connect within "
+                f"{CONNECT_TIMEOUT:g} s ({type(exc).__name__}: {exc})"
+            ) from None
         return self.client
 
     def __exit__(self, *exc) -> None:
@@ -121,6 +135,8 @@ def warm_workers(client, warm: Callable, *args) -> None:
     skipped: a real task will report them), so that the compiled kernels are loaded before
     the first real task."""
     addrs = list(client.scheduler_info().get("workers", {}))
-    futs = [client.submit(warm, *args, workers=[a], allow_other_workers=False, pure=False)
-            for a in addrs]
+    futs = [
+        client.submit(warm, *args, workers=[a], allow_other_workers=False, pure=False)
+        for a in addrs
+    ]
     client.gather(futs, errors="skip")

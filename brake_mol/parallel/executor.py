@@ -20,16 +20,26 @@ by it). A task that could not finish (its worker was lost) yields a :class:`Lost
 reason, never an exception: the caller stores it as that item's failure, and keeps what it
 computed.
 """
+
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from brake_mol.errors import SceneError
 
-__all__ = ["Lost", "Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor",
-           "executor", "check_workers", "ENGINES"]
+__all__ = [
+    "Lost",
+    "Executor",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "executor",
+    "check_workers",
+    "ENGINES",
+]
 
 #: The engines runs execute on.
 ENGINES = ("local", "dask")
@@ -70,7 +80,7 @@ class Executor:
             out[i] = r
         return out
 
-    def __enter__(self) -> "Executor":
+    def __enter__(self) -> Executor:
         return self
 
     def __exit__(self, exc_type, *exc) -> None:
@@ -115,11 +125,17 @@ class ProcessExecutor(Executor):
 
         self.workers = workers
         self.where = f"{workers} local processes"
-        ctx = multiprocessing.get_context("fork") \
-            if "fork" in multiprocessing.get_all_start_methods() else None
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                        initializer=init_worker,
-                                        initargs=(os.getpid(), shared, warm))
+        ctx = (
+            multiprocessing.get_context("fork")
+            if "fork" in multiprocessing.get_all_start_methods()
+            else None
+        )
+        self.pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=init_worker,
+            initargs=(os.getpid(), shared, warm),
+        )
 
     def run(self, fn, items):
         from concurrent.futures import as_completed
@@ -159,8 +175,9 @@ class DaskExecutor(Executor):
     ``distributed.Client``), or a LocalCluster of ``workers`` processes started here and
     closed at the end."""
 
-    def __init__(self, workers: int, scheduler: Any = None, shared: Any = None,
-                 warm: Callable | None = None) -> None:
+    def __init__(
+        self, workers: int, scheduler: Any = None, shared: Any = None, warm: Callable | None = None
+    ) -> None:
         from brake_mol.parallel.engines import dask_client, warm_workers
 
         self._ctx = dask_client(scheduler, workers)
@@ -170,8 +187,11 @@ class DaskExecutor(Executor):
             self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
             if warm is not None:
                 warm_workers(self.client, warm, shared)
-            self.shared = self.client.scatter([shared], broadcast=True, hash=False)[0] \
-                if shared is not None else None
+            self.shared = (
+                self.client.scatter([shared], broadcast=True, hash=False)[0]
+                if shared is not None
+                else None
+            )
         except BaseException:
             self._ctx.__exit__(None, None, None)
             raise
@@ -183,8 +203,10 @@ class DaskExecutor(Executor):
         distributed = need_extra("engine='dask'")
         size = chunk_size(len(items), self.workers)
         chunks = [list(range(i, min(i + size, len(items)))) for i in range(0, len(items), size)]
-        futures = {self.client.submit(_call_chunk, fn, self.shared, [items[j] for j in c],
-                                      pure=False): c for c in chunks}
+        futures = {
+            self.client.submit(_call_chunk, fn, self.shared, [items[j] for j in c], pure=False): c
+            for c in chunks
+        }
         self._futures = list(futures)
         try:
             for fut in distributed.as_completed(list(futures)):
@@ -195,8 +217,7 @@ class DaskExecutor(Executor):
                 except Exception as exc:  # noqa: BLE001 - KilledWorker and the like
                     why = " ".join(f"{type(exc).__name__}: {exc}".split())
                     results = [Lost(why)] * len(futures[fut])
-                for j, r in zip(futures[fut], results):
-                    yield j, r
+                yield from zip(futures[fut], results)
         except BaseException:
             self.client.cancel(list(futures))
             raise
@@ -210,9 +231,15 @@ class DaskExecutor(Executor):
         self._ctx.__exit__(None, None, None)
 
 
-def executor(engine: str = "local", workers: int = 1, scheduler: Any = None, *,
-             shared: Any = None, warm: Callable | None = None, tasks: int | None = None
-             ) -> Executor:
+def executor(
+    engine: str = "local",
+    workers: int = 1,
+    scheduler: Any = None,
+    *,
+    shared: Any = None,
+    warm: Callable | None = None,
+    tasks: int | None = None,
+) -> Executor:
     """Where a batch of ``tasks`` runs: in this process (one worker, or one task), local
     processes (``engine="local"``) or a Dask cluster (``engine="dask"``).
 

@@ -2,6 +2,7 @@
 batch's shared data, ignores Ctrl-C (the batch stops its workers itself, with no traceback per
 worker), and dies with the process that started it — even after a SIGKILL of that process, so
 no orphan keeps computing."""
+
 from __future__ import annotations
 
 import multiprocessing
@@ -10,9 +11,10 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 __all__ = ["init_worker", "shared", "stop_workers"]
 
@@ -112,5 +114,6 @@ def _die_with_parent(owner: int) -> None:
     if _owner_gone(owner, ppid0):  # died before the death signal was armed: re-parented
         os._exit(1)
     if not armed:
-        threading.Thread(target=_watch_owner, args=(owner, ppid0), daemon=True,
-                         name="brake_mol-owner-watch").start()
+        threading.Thread(
+            target=_watch_owner, args=(owner, ppid0), daemon=True, name="brake_mol-owner-watch"
+        ).start()

@@ -14,16 +14,38 @@
 With a prescribed speed ω is not an unknown; the state's ω slot then carries the drive's
 work W = ∫ h F ω_p dt, a quadrature with no error control that joins the energy balance.
 """
+
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
-from brake_mol.physics.friction import REGULARIZATIONS, calls_mu_law, contact_pressure, hardness, hardness_dp
-from brake_mol.physics.friction import mu_law, mu_law_grad, sgn_eps, sgn_eps_ds
+from brake_mol.physics.friction import (
+    REGULARIZATIONS,
+    calls_mu_law,
+    contact_pressure,
+    hardness,
+    hardness_dp,
+    mu_law,
+    mu_law_grad,
+    sgn_eps,
+    sgn_eps_ds,
+)
 
-__all__ = ["KERNEL_PARAMS", "kernel_parameters", "drive_points", "friction_state", "pressure_state",
-           "wheel_speed", "drive_rate", "wheel_rate", "wheel_step", "wheel_row", "DRIVE_FREE", "DRIVE_PRESCRIBED"]
+__all__ = [
+    "KERNEL_PARAMS",
+    "kernel_parameters",
+    "drive_points",
+    "friction_state",
+    "pressure_state",
+    "wheel_speed",
+    "drive_rate",
+    "wheel_rate",
+    "wheel_step",
+    "wheel_row",
+    "DRIVE_FREE",
+    "DRIVE_PRESCRIBED",
+]
 
 #: KernelParams.kind of a slip phase of the exact inclusion: sgn ≡ KernelParams.sign (±1)
 KIND_FIXED_SIGN = 3
@@ -32,12 +54,31 @@ DRIVE_FREE, DRIVE_PRESCRIBED = 0, 1
 
 
 #: The fields of the kernels' parameter record (:func:`kernel_parameters`).
-KERNEL_PARAMS = np.dtype([
-    ("c2", "f8"), ("d", "f8"), ("k_beam", "f8"), ("h", "f8"), ("J", "f8"), ("gamma", "f8"),
-    ("k_wear", "f8"), ("alpha", "f8"), ("delta_w", "f8"), ("delta_star", "f8"), ("eps", "f8"),
-    ("kind", "i8"), ("sign", "f8"), ("stick", "?"), ("drive", "i8"),
-    ("theta_dev", "f8"), ("theta_dev_rate", "f8"), ("clamp_mass", "f8"),
-    ("clamp_stiffness", "f8"), ("clamp_weight", "f8")], align=True)
+KERNEL_PARAMS = np.dtype(
+    [
+        ("c2", "f8"),
+        ("d", "f8"),
+        ("k_beam", "f8"),
+        ("h", "f8"),
+        ("J", "f8"),
+        ("gamma", "f8"),
+        ("k_wear", "f8"),
+        ("alpha", "f8"),
+        ("delta_w", "f8"),
+        ("delta_star", "f8"),
+        ("eps", "f8"),
+        ("kind", "i8"),
+        ("sign", "f8"),
+        ("stick", "?"),
+        ("drive", "i8"),
+        ("theta_dev", "f8"),
+        ("theta_dev_rate", "f8"),
+        ("clamp_mass", "f8"),
+        ("clamp_stiffness", "f8"),
+        ("clamp_weight", "f8"),
+    ],
+    align=True,
+)
 
 
 def kernel_parameters(scene) -> np.ndarray:
@@ -58,17 +99,27 @@ def kernel_parameters(scene) -> np.ndarray:
     from brake_mol.fem.heat import HeatFEM, set_device_temperature
 
     rec = np.zeros(1, dtype=KERNEL_PARAMS)
-    for name, value in (("c2", scene.c2), ("d", scene.d), ("k_beam", scene.k_beam),
-                        ("h", scene.h), ("J", scene.J), ("gamma", scene.gamma),
-                        ("k_wear", scene.k_wear), ("alpha", scene.alpha_eff),
-                        ("delta_w", scene.delta_w_eff), ("delta_star", scene.delta_star),
-                        ("eps", scene.eps), ("kind", REGULARIZATIONS[scene.regularization]),
-                        ("sign", 1.0), ("stick", False),
-                        ("drive", DRIVE_FREE if scene.omega_prescribed is None
-                         else DRIVE_PRESCRIBED)):
+    for name, value in (
+        ("c2", scene.c2),
+        ("d", scene.d),
+        ("k_beam", scene.k_beam),
+        ("h", scene.h),
+        ("J", scene.J),
+        ("gamma", scene.gamma),
+        ("k_wear", scene.k_wear),
+        ("alpha", scene.alpha_eff),
+        ("delta_w", scene.delta_w_eff),
+        ("delta_star", scene.delta_star),
+        ("eps", scene.eps),
+        ("kind", REGULARIZATIONS[scene.regularization]),
+        ("sign", 1.0),
+        ("stick", False),
+        ("drive", DRIVE_FREE if scene.omega_prescribed is None else DRIVE_PRESCRIBED),
+    ):
         rec[name] = value
-    rec["clamp_mass"], rec["clamp_stiffness"], rec["clamp_weight"] = \
-        HeatFEM(scene.n_elements).clamp_coefficients
+    rec["clamp_mass"], rec["clamp_stiffness"], rec["clamp_weight"] = HeatFEM(
+        scene.n_elements
+    ).clamp_coefficients
     set_device_temperature(rec, device_points(scene), 0.0)
     return rec
 

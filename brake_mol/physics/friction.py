@@ -9,11 +9,12 @@
 The scalar kernels are numba functions so that the time-stepping and residual kernels can
 call them without Python overhead; a user law is compiled the same way on first use.
 """
+
 from __future__ import annotations
 
 import itertools
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numba as nb
 
@@ -42,14 +43,17 @@ def paper_friction(s_abs: float, theta_tip: float, lam1: float, lam2: float, lam
 
 
 @nb.njit(cache=True)
-def paper_friction_ds(s_abs: float, theta_tip: float, lam1: float, lam2: float, lam3: float) -> float:
+def paper_friction_ds(
+    s_abs: float, theta_tip: float, lam1: float, lam2: float, lam3: float
+) -> float:
     """∂μ/∂|s| of (4.8)."""
     return -lam2 * paper_friction(s_abs, theta_tip, lam1, lam2, lam3)
 
 
 @nb.njit(cache=True)
-def paper_friction_dtheta(s_abs: float, theta_tip: float, lam1: float, lam2: float,
-                          lam3: float) -> float:
+def paper_friction_dtheta(
+    s_abs: float, theta_tip: float, lam1: float, lam2: float, lam3: float
+) -> float:
     """∂μ/∂θ(0) of (4.8)."""
     return -0.5 * lam1 * math.exp(-lam2 * s_abs) * lam3 * math.exp(-lam3 * theta_tip)
 
@@ -73,8 +77,9 @@ def hardness_dp(p: float, delta_star: float) -> float:
 
 
 @nb.njit(cache=True)
-def contact_pressure(p_star: float, alpha: float, theta_integral: float, delta_w: float,
-                     xi: float) -> float:
+def contact_pressure(
+    p_star: float, alpha: float, theta_integral: float, delta_w: float, xi: float
+) -> float:
     """Contact pressure (2.6): p = (p* + α ∫₀¹θ dx − δ_w ξ)₊.
 
     The switches ``thermal_expansion`` and ``wear_feedback`` are applied by passing α = 0 or
@@ -139,18 +144,22 @@ class FrictionLaw:
     The paper's law (4.8) is built in and used when ``Scene.friction_law`` is ``None``.
     """
 
-    def __init__(self, mu: Callable[[float, float], float],
-                 dmu_ds: Callable[[float, float], float] | None = None,
-                 dmu_dtheta: Callable[[float, float], float] | None = None,
-                 name: str = "user") -> None:
+    def __init__(
+        self,
+        mu: Callable[[float, float], float],
+        dmu_ds: Callable[[float, float], float] | None = None,
+        dmu_dtheta: Callable[[float, float], float] | None = None,
+        name: str = "user",
+    ) -> None:
         from brake_mol.errors import SceneError
 
         for what, fn in (("mu", mu), ("dmu_ds", dmu_ds), ("dmu_dtheta", dmu_dtheta)):
             if (fn is not None or what == "mu") and not callable(fn):
-                raise SceneError(f"FrictionLaw: {what} = {fn!r}: must be a function "
-                                 f"{what}(s_abs, theta_tip)" +
-                                 (" (or None: central differences of mu)" if what != "mu"
-                                  else ""))
+                raise SceneError(
+                    f"FrictionLaw: {what} = {fn!r}: must be a function "
+                    f"{what}(s_abs, theta_tip)"
+                    + (" (or None: central differences of mu)" if what != "mu" else "")
+                )
         self.mu = mu
         self.dmu_ds = dmu_ds
         self.dmu_dtheta = dmu_dtheta
@@ -168,40 +177,61 @@ class FrictionLaw:
         if not hasattr(self, "_compiled"):
             from brake_mol.errors import SceneError
 
-            jitted = {what: _jit(fn) for fn, what in ((self.mu, "mu"), (self.dmu_ds, "dmu_ds"),
-                                                      (self.dmu_dtheta, "dmu_dtheta"))
-                      if fn is not None}
+            jitted = {
+                what: _jit(fn)
+                for fn, what in (
+                    (self.mu, "mu"),
+                    (self.dmu_ds, "dmu_ds"),
+                    (self.dmu_dtheta, "dmu_dtheta"),
+                )
+                if fn is not None
+            }
             for what, fn in jitted.items():
                 try:
                     value = fn(0.1, 0.0)
                 except nb.core.errors.NumbaError as exc:
-                    first = next((ln.strip() for ln in str(exc).splitlines()
-                                  if ln.strip() and not ln.startswith("-")), "")
-                    raise SceneError(f"friction_law {self.name!r}: numba cannot compile {what}"
-                                     f"(s_abs, theta_tip) — write it with math/numpy scalar "
-                                     f"functions of two floats returning a float ({first})"
-                                     ) from None
+                    first = next(
+                        (
+                            ln.strip()
+                            for ln in str(exc).splitlines()
+                            if ln.strip() and not ln.startswith("-")
+                        ),
+                        "",
+                    )
+                    raise SceneError(
+                        f"friction_law {self.name!r}: numba cannot compile {what}"
+                        f"(s_abs, theta_tip) — write it with math/numpy scalar "
+                        f"functions of two floats returning a float ({first})"
+                    ) from None
                 except Exception as exc:  # noqa: BLE001 - the user's code, reported in one line
-                    raise SceneError(f"friction_law {self.name!r}: {what}(0.1, 0.0) raised "
-                                     f"{type(exc).__name__}: {exc}") from None
+                    raise SceneError(
+                        f"friction_law {self.name!r}: {what}(0.1, 0.0) raised "
+                        f"{type(exc).__name__}: {exc}"
+                    ) from None
                 if not isinstance(value, (float, int)):
-                    raise SceneError(f"friction_law {self.name!r}: {what}(0.1, 0.0) returned "
-                                     f"{type(value).__name__}, not a float")
+                    raise SceneError(
+                        f"friction_law {self.name!r}: {what}(0.1, 0.0) returned "
+                        f"{type(value).__name__}, not a float"
+                    )
             mu = jitted["mu"]
             if self.dmu_ds is not None:
                 ds = jitted["dmu_ds"]
             else:
+
                 @nb.njit
                 def ds(s, th):
                     e = 1e-7 * (1.0 + abs(s))
                     return (mu(s + e, th) - mu(s - e, th)) / (2.0 * e)
+
             if self.dmu_dtheta is not None:
                 dth = jitted["dmu_dtheta"]
             else:
+
                 @nb.njit
                 def dth(s, th):
                     e = 1e-7 * (1.0 + abs(th))
                     return (mu(s, th + e) - mu(s, th - e)) / (2.0 * e)
+
             self._compiled = (mu, ds, dth)
         return self._compiled
 
@@ -225,8 +255,10 @@ def mu_law(s_abs, theta_tip, lam):
 @nb.njit(cache=True)
 def mu_law_grad(s_abs, theta_tip, lam):
     """(∂μ/∂|s|, ∂μ/∂θ) of :func:`mu_law`."""
-    return (paper_friction_ds(s_abs, theta_tip, lam[0], lam[1], lam[2]),
-            paper_friction_dtheta(s_abs, theta_tip, lam[0], lam[1], lam[2]))
+    return (
+        paper_friction_ds(s_abs, theta_tip, lam[0], lam[1], lam[2]),
+        paper_friction_dtheta(s_abs, theta_tip, lam[0], lam[1], lam[2]),
+    )
 
 
 _SPECIALISED: dict = {}
@@ -294,28 +326,6 @@ def calls_mu_law(fn):
     return fn
 
 
-def reference_scales(scene) -> dict:
-    """Typical magnitudes of the unknowns, for absolute tolerances atol = rtol · scale.
-
-    u: the static tip deflection λ1 p*/(3c²); v: max(hω0, that deflection times the first
-    cantilever frequency 3.516 c); θ: the steady tip temperature γ λ1 p* hω0 / k_B; ω: ω0;
-    ξ: the wear over the rigid-beam stopping time Jω0/(hλ1p*).
-    """
-    import numpy as np
-
-    s = scene
-    p_ref = max(float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 65)))), 1e-12)
-    delta = max(s.lambda1 * p_ref / (3.0 * s.c2), 1e-12)
-    t_ref = s.J * s.omega0 / (s.h * s.lambda1 * p_ref)
-    return {
-        "u": delta,
-        "v": max(s.h * s.omega0, delta * 3.516 * math.sqrt(s.c2)),
-        "theta": max(s.gamma * s.lambda1 * p_ref * s.h * s.omega0 / s.k_beam, 1e-6),
-        "omega": s.omega0,
-        "xi": max(s.xi0, s.k_wear * p_ref * s.h * s.omega0 * min(t_ref, s.t_end), 1e-12),
-    }
-
-
 def friction_parameters(scene):
     """The λ array handed to kernels."""
     import numpy as np
@@ -326,79 +336,7 @@ def friction_parameters(scene):
 def mu_law_value(scene, s_abs: float, theta_tip: float) -> float:
     """μ(|s|, θ_tip) of a scene's law, one scalar."""
     if scene.friction_law is None:
-        return paper_friction(float(s_abs), float(theta_tip), scene.lambda1, scene.lambda2,
-                              scene.lambda3)
+        return paper_friction(
+            float(s_abs), float(theta_tip), scene.lambda1, scene.lambda2, scene.lambda3
+        )
     return float(scene.friction_law.compiled()[0](float(s_abs), float(theta_tip)))
-
-
-def extreme_scales(scene, uses_eps: bool = True) -> list[str]:
-    """The scene's characteristic numbers that lie beyond what double precision and the
-    integrators resolve (each a sentence naming the input fields), for failure messages.
-
-    In the scaled units (beam length 1): the beam's first period 2π/(3.516 c) and its
-    Kelvin–Voigt damping rate d c² β₁⁴ against t_end, the rigid-beam stopping time
-    J ω0/(h λ1 p*), the static tip deflection λ1 p*/(3c²), the tip temperature scale
-    γ λ1 p* h ω0 / k_B, the heat time 1/k_B, ε against the slip speed h ω0, and the wheel's
-    inertia at the tip J/h² against the beam's mass 1 (ε only when ``uses_eps``: the paper's
-    scheme and the exact inclusion have none). Each must lie within about 1e±10 of its
-    reference.
-    """
-    import numpy as np
-
-    s = scene
-    T = s.t_end
-    p = max(float(np.max(s.p_star_at(np.linspace(0.0, T, 17)))), 0.0)
-    free = s.omega_prescribed is None  # a driven wheel has no inertia or stop in play
-    w = s.omega0 if free else float(np.max(s.drive_points()[1]))
-    speed = "omega0" if free else "omega_prescribed"
-    if free and p > 0:  # a free wheel stops within ~ a few rigid-beam stopping times
-        with np.errstate(all="ignore"):
-            T = min(T, float(1e3 * np.float64(s.J) * s.omega0 / (s.h * s.lambda1 * p)))
-    out = []
-    with np.errstate(all="ignore"):
-        t_beam = 2 * math.pi / (3.516 * math.sqrt(s.c2))
-        if T / t_beam > 1e10:
-            out.append(f"c2 = {s.c2:g}: the beam's first period {t_beam:.3g} is {T / t_beam:.1e}"
-                       " times shorter than t_end (valid: within 1e10)")
-        rate = s.d * s.c2 * 1.8751**4
-        if rate * T > 1e12:
-            out.append(f"d = {s.d:g} with c2 = {s.c2:g}: the viscous damping rate d c^2 beta1^4"
-                       f" = {rate:.3g} is {rate * T:.1e} per t_end (valid: below 1e12)")
-        if free and p > 0 and s.h > 0:
-            t_stop = float(np.float64(s.J) * s.omega0 / (np.float64(s.h) * s.lambda1 * p))
-            if t_stop < 1e-12 * t_beam:
-                out.append(f"J = {s.J:g}, p_star = {p:g}, h = {s.h:g}: the rigid-beam stopping "
-                           f"time J omega0/(h lambda1 p*) = {t_stop:.3g} is "
-                           f"{t_stop / t_beam:.1e} of the beam's first period (valid: above "
-                           "1e-12)")
-        u = s.lambda1 * p / (3 * s.c2)
-        if u > 1e6:
-            out.append(f"p_star = {p:g} with c2 = {s.c2:g}: the static tip deflection "
-                       f"lambda1 p*/(3 c^2) = {u:.3g} (the beam has length 1; valid: below 1e6)")
-        theta = float(np.float64(s.gamma) * s.lambda1 * p * s.h * w / s.k_beam)
-        if theta > 1e12:
-            out.append(f"p_star = {p:g}, {speed} = {w:g}, k_beam = {s.k_beam:g}: the tip temperature scale "
-                       f"gamma lambda1 p* h omega0 / k_B = {theta:.3g} (valid: below 1e12)")
-        if s.k_beam * T > 1e12:
-            out.append(f"k_beam = {s.k_beam:g}: the heat time 1/k_B is {s.k_beam * T:.1e} times "
-                       "shorter than t_end (valid: within 1e12)")
-        if uses_eps and w > 0 and s.eps < 1e-10 * s.h * w:
-            out.append(f"eps = {s.eps:g}: the regularisation is "
-                       f"{float(np.float64(s.eps) / (s.h * w)):.1e} "
-                       "of the slip speed h omega0 (valid: above 1e-10; friction='switching' has no "
-                       "eps)")
-        if uses_eps and w > 0 and s.eps > s.h * w:
-            out.append(f"eps = {s.eps:g}: larger than the slip speed h {speed} = {s.h * w:g}, so "
-                       "sgn_eps(s) ~ s/eps switches the friction nearly off (valid: eps well "
-                       "below h omega)")
-        if s.t_end < 1e-10 * t_beam:
-            out.append(f"t_end = {s.t_end:g}: below 1e-10 of the beam's first period "
-                       f"{t_beam:.3g}")
-        if theta > 0 and s.alpha * theta > 1e12 * max(p, 1e-300):
-            out.append(f"alpha = {s.alpha:g}: the thermal expansion alpha theta = "
-                       f"{s.alpha * theta:.3g} dwarfs p* = {p:g} (valid: within 1e12 of p*)")
-        inertia = float(np.float64(s.J) / np.float64(s.h) ** 2)  # inf if h² underflows
-        if free and not 1e-12 < inertia < 1e14:
-            out.append(f"J = {s.J:g}, h = {s.h:g}: the wheel's inertia at the tip J/h^2 = "
-                       f"{inertia:.3g} against the beam's mass 1 (valid: 1e-12 to 1e14)")
-    return out

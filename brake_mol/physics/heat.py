@@ -1,6 +1,7 @@
 """The one owner of the split of the frictional heat (2.15), (2.19): the fraction γ of
 P_f = μ H(p)|s| enters the beam at its tip, the rest (1 − γ) the wheel over the contact
 patch. Every method, wheel model and output takes its share from here."""
+
 from __future__ import annotations
 
 import numba as nb

@@ -5,6 +5,7 @@
 ``Scene.omega_prescribed`` (the paper's pin-on-disc drive, §1). Both check their points on
 creation and name their scene field in every error.
 """
+
 from __future__ import annotations
 
 from typing import Any, ClassVar
@@ -32,12 +33,14 @@ def _numbers(field: str, label: str, values: Any) -> np.ndarray:
         if values.dtype.kind in "iuf":
             return np.array(values, dtype=float)  # the shape check names a 2-D array
         if values.ndim != 1:
-            raise SceneError(f"{field}: {label} = {_short(values)}: points must be a 1-D list "
-                             "of numbers")
+            raise SceneError(
+                f"{field}: {label} = {_short(values)}: points must be a 1-D list of numbers"
+            )
         values = values.tolist()
     elif isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__"):
-        raise SceneError(f"{field}: {label} = {_short(values)}: points must be numbers, given "
-                         "as a list")
+        raise SceneError(
+            f"{field}: {label} = {_short(values)}: points must be numbers, given as a list"
+        )
     out = []
     for i, x in enumerate(values):
         if isinstance(x, (bool, np.bool_)) or not isinstance(x, _REAL):
@@ -74,19 +77,23 @@ class PiecewiseLinear:
         t = _numbers(name, "t", t)
         p = _numbers(name, vn, p)
         if t.ndim != 1 or t.size < 1 or t.shape != p.shape:
-            raise SceneError(f"{name}: points need equal-length 1-D t and {vn}, got {t.shape} "
-                             f"and {p.shape}")
+            raise SceneError(
+                f"{name}: points need equal-length 1-D t and {vn}, got {t.shape} and {p.shape}"
+            )
         for label, x in (("t", t), (vn, p)):
             if not np.all(np.isfinite(x)):
                 i = int(np.flatnonzero(~np.isfinite(x))[0])
-                raise SceneError(f"{name}: {label}[{i}] = {float(x[i])!r}: points must be finite "
-                                 "numbers")
+                raise SceneError(
+                    f"{name}: {label}[{i}] = {float(x[i])!r}: points must be finite numbers"
+                )
         if np.any(np.diff(t) <= 0):
             raise SceneError(f"{name}: point times t = {t.tolist()} must be strictly increasing")
         if self.nonnegative and np.any(p < 0):
             i = int(np.argmin(p))
-            raise SceneError(f"{name}: {self.quantity} {vn} = {float(p[i])!r} at t = "
-                             f"{float(t[i])!r} is out of range: valid range >= 0")
+            raise SceneError(
+                f"{name}: {self.quantity} {vn} = {float(p[i])!r} at t = "
+                f"{float(t[i])!r} is out of range: valid range >= 0"
+            )
         t.setflags(write=False)
         p.setflags(write=False)
         self.t = t
@@ -101,15 +108,19 @@ class PiecewiseLinear:
         return np.interp(t, self.t, self.values)
 
     def __eq__(self, other: object) -> bool:
-        return (type(other) is type(self) and np.array_equal(self.t, other.t)
-                and np.array_equal(self.values, other.values))
+        return (
+            type(other) is type(self)
+            and np.array_equal(self.t, other.t)
+            and np.array_equal(self.values, other.values)
+        )
 
     def __hash__(self) -> int:
         return hash((type(self).__name__, self.t.tobytes(), self.values.tobytes()))
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(t={self.t.tolist()}, "
-                f"{self.value_name}={self.values.tolist()})")
+        return (
+            f"{type(self).__name__}(t={self.t.tolist()}, {self.value_name}={self.values.tolist()})"
+        )
 
 
 class PrescribedSpeed(PiecewiseLinear):

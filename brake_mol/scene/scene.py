@@ -9,26 +9,29 @@ Each field's kind, valid range, paper symbol, equation and meaning are declared 
 :data:`brake_mol.scene.fields.FIELDS`; the validation here and the Attributes section of the
 Scene docstring are generated from it. TOML input and output live in :mod:`brake_mol.scene.toml_io`.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Union
+from typing import Any
 
 import numpy as np
 
-from brake_mol.scene import toml_io as scene_toml
 from brake_mol.errors import SceneError
+from brake_mol.scene import toml_io as scene_toml
+from brake_mol.scene.field_docs import docstring_attributes
+from brake_mol.scene.fields import FIELDS, show, suggest, unknown_field_message
 from brake_mol.scene.piecewise import DeviceTemperature, PiecewiseLinear, PrescribedSpeed
-from brake_mol.scene.fields import FIELDS, docstring_attributes, show, suggest, unknown_field_message
 
 __all__ = ["Scene", "PiecewiseLinear", "PrescribedSpeed", "FrozenSceneError"]
 
 
-PStar = Union[float, PiecewiseLinear, Callable[[float], float]]
-OmegaPrescribed = Union[None, float, PrescribedSpeed]
+PStar = float | PiecewiseLinear | Callable[[float], float]
+OmegaPrescribed = None | float | PrescribedSpeed
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,7 +64,7 @@ class Scene:
     omega0: float = 10.0
     omega_prescribed: OmegaPrescribed = None
     xi0: float = 0.0
-    theta_dev: Union[float, DeviceTemperature] = 0.0
+    theta_dev: float | DeviceTemperature = 0.0
     n_elements: int = 1000
     t_end: float = 3.0
     stop_omega: float = 0.001
@@ -88,21 +91,26 @@ class Scene:
             if f.below and f.below not in unused:
                 value, bound = getattr(self, f.name), getattr(self, f.below)
                 if value >= bound:
-                    raise SceneError(f"{f.name} = {value!r}: must be below {f.below} = {bound!r}, "
-                                     f"valid range {'[' if f.lo_inclusive else '('}{f.lo:g}, "
-                                     f"{f.below} = {bound!r})")
+                    raise SceneError(
+                        f"{f.name} = {value!r}: must be below {f.below} = {bound!r}, "
+                        f"valid range {'[' if f.lo_inclusive else '('}{f.lo:g}, "
+                        f"{f.below} = {bound!r})"
+                    )
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def paper_example(cls, n: int) -> "Scene":
+    def paper_example(cls, n: int) -> Scene:
         """The paper's Examples 1–4 (§5, data 5.0, SPEC §3).
 
         1: ω0 = 10, p* = 100, 1000 elements, 3 s.  2: ω0 = 100, p* = 10, 1000 elements, 3 s.
         3 and 4: the data of Example 1 on the paper's coarse 10-element mesh, with t_end = 600 so
         that every case of the paper's sweeps (T* against p* and against ω0) stops.
         """
-        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) \
-                or n not in (1, 2, 3, 4):
+        if (
+            isinstance(n, (bool, np.bool_))
+            or not isinstance(n, (int, np.integer))
+            or n not in (1, 2, 3, 4)
+        ):
             raise SceneError(f"paper example {show(n)}: the paper has examples 1, 2, 3 and 4")
         if n == 1:
             return cls()
@@ -112,7 +120,7 @@ class Scene:
             return cls(n_elements=10, t_end=600.0)
         raise AssertionError(n)  # pragma: no cover
 
-    def preset(self, name: str) -> "Scene":
+    def preset(self, name: str) -> Scene:
         """This scene with the model choices of a named preset (see :data:`PRESETS`).
 
         The presets encode what ``validation/scene_needs.py`` measures: the stopping time needs
@@ -120,11 +128,13 @@ class Scene:
         O(ε) model error of the regularisation.
         """
         if not isinstance(name, str) or name not in PRESETS:
-            raise SceneError(f"preset {show(name)}: must be one of "
-                             f"{', '.join(map(repr, PRESETS))}{suggest(name, PRESETS)}")
+            raise SceneError(
+                f"preset {show(name)}: must be one of "
+                f"{', '.join(map(repr, PRESETS))}{suggest(name, PRESETS)}"
+            )
         return self.replace(**PRESETS[name])
 
-    def replace(self, **changes: Any) -> "Scene":
+    def replace(self, **changes: Any) -> Scene:
         """A copy with some fields changed (validated like a new Scene)."""
         _check_names(changes)
         return dataclasses.replace(self, **changes)
@@ -154,19 +164,24 @@ class Scene:
                         with np.errstate(all="ignore"):
                             got = ps(float(ti))
                     except Exception as exc:  # noqa: BLE001 - the user's function failed
-                        raise SceneError(f"p_star({float(ti)!r}) raised {type(exc).__name__}: "
-                                         f"{' '.join(str(exc).split())}") from None
+                        raise SceneError(
+                            f"p_star({float(ti)!r}) raised {type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())}"
+                        ) from None
                     try:
                         flat[i] = _force_values(got, ())
                     except (TypeError, ValueError):
-                        raise SceneError(f"p_star({float(ti)!r}) returned {show(got)}: the "
-                                         "applied force must be a number (finite, >= 0)") \
-                            from None
+                        raise SceneError(
+                            f"p_star({float(ti)!r}) returned {show(got)}: the "
+                            "applied force must be a number (finite, >= 0)"
+                        ) from None
         bad = ~np.isfinite(out) | (out < 0)
         if np.any(bad):
             i = int(np.flatnonzero(bad.ravel())[0])
-            raise SceneError(f"p_star({float(t.ravel()[i])!r}) = {float(out.ravel()[i])!r}: the "
-                             "applied force must be finite and >= 0")
+            raise SceneError(
+                f"p_star({float(t.ravel()[i])!r}) = {float(out.ravel()[i])!r}: the "
+                "applied force must be finite and >= 0"
+            )
         return out
 
     def theta_dev_at(self, t: Any) -> np.ndarray:
@@ -220,8 +235,10 @@ class Scene:
         """
         points = self.drive_points()
         if points is None:
-            raise SceneError("omega_prescribed_at: the scene has a free wheel (omega_prescribed "
-                             "= None); omega is an unknown, not a given function of t")
+            raise SceneError(
+                "omega_prescribed_at: the scene has a free wheel (omega_prescribed "
+                "= None); omega is an unknown, not a given function of t"
+            )
         return np.interp(np.asarray(t, dtype=float), *points)
 
     @property
@@ -244,7 +261,7 @@ class Scene:
         return scene_toml.scene_to_toml(self)
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "Scene":
+    def from_toml(cls, path: str | Path) -> Scene:
         """Read a scene from the TOML file at ``path`` (a str or :class:`~pathlib.Path`).
 
         Missing fields take the defaults; an optional ``example = N`` key starts from
@@ -258,7 +275,7 @@ class Scene:
         return scene_toml.scene_from_toml(cls, path)
 
     @classmethod
-    def from_toml_text(cls, text: str) -> "Scene":
+    def from_toml_text(cls, text: str) -> Scene:
         """A scene from TOML text (the inverse of :meth:`to_toml`); as :meth:`from_toml`.
 
         See :func:`brake_mol.scene.toml_io.scene_from_toml_text`.
@@ -266,7 +283,7 @@ class Scene:
         return scene_toml.scene_from_toml_text(cls, text)
 
     @classmethod
-    def from_dict(cls, data: dict, where: str = "scene") -> "Scene":
+    def from_dict(cls, data: dict, where: str = "scene") -> Scene:
         """A scene from a mapping of field names (as read from TOML).
 
         See :func:`brake_mol.scene.toml_io.scene_from_dict`.
@@ -310,9 +327,11 @@ def _scene_init(self, *args: Any, **changes: Any) -> None:
     # SceneErrors (dataclasses.replace and pickling go through it or around it unchanged)
     if args:
         named = ", ".join(f"{n}={show(v, 20)}" for n, v in zip(_FIELD_NAMES, args[:2]))
-        raise SceneError(f"Scene takes its fields by name: got {len(args)} positional "
-                         f"argument(s) {show(args, 40)}; write e.g. Scene({named}"
-                         f"{', ...' if len(args) > 2 else ''})")
+        raise SceneError(
+            f"Scene takes its fields by name: got {len(args)} positional "
+            f"argument(s) {show(args, 40)}; write e.g. Scene({named}"
+            f"{', ...' if len(args) > 2 else ''})"
+        )
     _check_names(changes)
     _dataclass_init(self, **changes)
 
@@ -325,8 +344,10 @@ class FrozenSceneError(SceneError, dataclasses.FrozenInstanceError):
 
 
 def _frozen(self, name: str, value: Any = None) -> None:
-    raise FrozenSceneError(f"cannot assign to field {name!r}: a Scene is frozen; use "
-                           f"scene.replace({name}=...) for a changed copy")
+    raise FrozenSceneError(
+        f"cannot assign to field {name!r}: a Scene is frozen; use "
+        f"scene.replace({name}=...) for a changed copy"
+    )
 
 
 def _frozen_del(self, name: str) -> None:

@@ -1,5 +1,6 @@
 """A :class:`~brake_mol.solution.result.Solution`'s time series as a CSV file (layout:
 :func:`solution_to_csv`); :func:`csv_parts` reads one back."""
+
 from __future__ import annotations
 
 import io
@@ -10,8 +11,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from brake_mol.errors import BrakeMolError
-from brake_mol.solution.encoding import (CSV_MAGIC, FORMAT, dumps, loads, scene_from, scene_toml,
-                                         version)
+from brake_mol.solution.encoding import (
+    CSV_MAGIC,
+    FORMAT,
+    dumps,
+    loads,
+    scene_from,
+    scene_toml,
+    version,
+)
 from brake_mol.solution.schema import SERIES, VARIABLES, column
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -21,7 +29,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["solution_to_csv", "csv_parts"]
 
 
-def solution_to_csv(sol: "Solution", path: str | os.PathLike | None = None) -> str:
+def solution_to_csv(sol: Solution, path: str | os.PathLike | None = None) -> str:
     """The time series as CSV text, written to ``path`` when given (atomically).
 
     Layout (format 1)::
@@ -61,16 +69,27 @@ def solution_to_csv(sol: "Solution", path: str | os.PathLike | None = None) -> s
     data = [sol.series[c] for c in series] + list(sol.energy.values())
     units = ", ".join(f"{c}={VARIABLES.get(c, ('', ''))[0]}" for c in cols)
     toml, why = scene_toml(sol)
-    meta = [CSV_MAGIC[2:], f"format: {FORMAT}", f"brake_mol: {version()}", f"units: {units}",
-            f"method: {sol.method}", f"options: {dumps(sol.options, 'to_csv: options')}",
-            f"status: {sol.status}",
-            f"stop_time: {'none' if sol.stop_time is None else repr(float(sol.stop_time))}",
-            f"message: {_one_line(sol.message)}",
-            f"warnings: {dumps([_one_line(w) for w in sol.warnings], 'to_csv: warnings')}",
-            f"stats: {dumps(sol.stats, 'to_csv: stats')}"]
+    meta = [
+        CSV_MAGIC[2:],
+        f"format: {FORMAT}",
+        f"brake_mol: {version()}",
+        f"units: {units}",
+        f"method: {sol.method}",
+        f"options: {dumps(sol.options, 'to_csv: options')}",
+        f"status: {sol.status}",
+        f"stop_time: {'none' if sol.stop_time is None else repr(float(sol.stop_time))}",
+        f"message: {_one_line(sol.message)}",
+        f"warnings: {dumps([_one_line(w) for w in sol.warnings], 'to_csv: warnings')}",
+        f"stats: {dumps(sol.stats, 'to_csv: stats')}",
+    ]
     if sol.friction_modes is not None:
-        meta.append("friction_modes: " + dumps([[float(a), float(b), str(m)] for a, b, m in
-                                                 sol.friction_modes], "to_csv: friction_modes"))
+        meta.append(
+            "friction_modes: "
+            + dumps(
+                [[float(a), float(b), str(m)] for a, b, m in sol.friction_modes],
+                "to_csv: friction_modes",
+            )
+        )
     if toml is None:
         meta.append(f"scene: not written: {_one_line(why)}")
     else:
@@ -93,18 +112,21 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).splitlines())
 
 
-def csv_parts(p: Path, where: str, scene: "Scene | None") -> dict[str, Any]:
+def csv_parts(p: Path, where: str, scene: Scene | None) -> dict[str, Any]:
     """The Solution a file of :func:`solution_to_csv` holds, as the keyword arguments of its
     constructor (:func:`brake_mol.solution.load.load_solution` makes it)."""
     try:
         lines = p.read_text(encoding="utf-8").splitlines()
     except UnicodeDecodeError:
-        raise BrakeMolError(f"load_solution: {where}: neither a NetCDF file nor UTF-8 text "
-                            "(a brake_mol CSV)") from None
+        raise BrakeMolError(
+            f"load_solution: {where}: neither a NetCDF file nor UTF-8 text (a brake_mol CSV)"
+        ) from None
     if len(lines) < 2 or lines[1] != CSV_MAGIC:
-        raise BrakeMolError(f"load_solution: {where}: not a brake_mol solution file (a NetCDF "
-                            "file of Solution.to_netcdf, or a CSV of Solution.to_csv whose "
-                            f"second line is {CSV_MAGIC!r})")
+        raise BrakeMolError(
+            f"load_solution: {where}: not a brake_mol solution file (a NetCDF "
+            "file of Solution.to_netcdf, or a CSV of Solution.to_csv whose "
+            f"second line is {CSV_MAGIC!r})"
+        )
     cols = [c.strip() for c in lines[0].split(",")]
     meta: dict[str, str] = {}
     toml: list[str] | None = None
@@ -125,21 +147,25 @@ def csv_parts(p: Path, where: str, scene: "Scene | None") -> dict[str, Any]:
             continue
         cells = line.split(",")
         if len(cells) != len(cols):
-            raise BrakeMolError(f"load_solution: {where}: line {no} has {len(cells)} values, "
-                                f"the header {len(cols)}")
+            raise BrakeMolError(
+                f"load_solution: {where}: line {no} has {len(cells)} values, the header {len(cols)}"
+            )
         try:
             rows.append([float(c) for c in cells])
         except ValueError:
             raise BrakeMolError(f"load_solution: {where}: line {no}: not numbers") from None
     fmt = int(meta.get("format", "0") or 0)
     if fmt > FORMAT:
-        raise BrakeMolError(f"load_solution: {where}: written by brake_mol "
-                            f"{meta.get('brake_mol', '?')} in format {fmt}; this brake_mol "
-                            f"({version()}) reads format {FORMAT} and older: upgrade brake_mol")
+        raise BrakeMolError(
+            f"load_solution: {where}: written by brake_mol "
+            f"{meta.get('brake_mol', '?')} in format {fmt}; this brake_mol "
+            f"({version()}) reads format {FORMAT} and older: upgrade brake_mol"
+        )
     if not rows:
         raise BrakeMolError(f"load_solution: {where}: no rows")
-    missing = [c for c in SERIES if c not in cols and column(c).since == 1
-               and c != "friction_force"]
+    missing = [
+        c for c in SERIES if c not in cols and column(c).since == 1 and c != "friction_force"
+    ]
     if missing:
         raise BrakeMolError(f"load_solution: {where}: lacks the columns {', '.join(missing)}")
     A = np.array(rows, dtype=float)
@@ -150,14 +176,18 @@ def csv_parts(p: Path, where: str, scene: "Scene | None") -> dict[str, Any]:
     stop = meta.get("stop_time", "none")
     modes = meta.get("friction_modes")
     return dict(
-        scene=sc, method=meta.get("method", ""),
+        scene=sc,
+        method=meta.get("method", ""),
         series={c: col.get(c) for c in SERIES},
         x=np.arange(sc.n_elements + 1) / sc.n_elements,
-        energy={c[len("energy_"):]: v for c, v in col.items() if c.startswith("energy_")},
+        energy={c[len("energy_") :]: v for c, v in col.items() if c.startswith("energy_")},
         stop_time=None if stop == "none" else float(stop),
         stats=loads(meta.get("stats", "{}"), f"{src}: stats"),
         options=loads(meta.get("options", "{}"), f"{src}: options"),
-        status=meta.get("status", ""), message=meta.get("message", ""),
-        friction_modes=None if modes is None else
-        [(float(a), float(b), str(m)) for a, b, m in loads(modes, f"{src}: friction_modes")],
-        warnings=list(loads(meta.get("warnings", "[]"), f"{src}: warnings")))
+        status=meta.get("status", ""),
+        message=meta.get("message", ""),
+        friction_modes=None
+        if modes is None
+        else [(float(a), float(b), str(m)) for a, b, m in loads(modes, f"{src}: friction_modes")],
+        warnings=list(loads(meta.get("warnings", "[]"), f"{src}: warnings")),
+    )

@@ -1,6 +1,7 @@
 """What the Solution files share: the format number, the file signatures, the JSON of the
 attributes (tuples and arrays tagged so they come back as they were), the scene as TOML, and
 the optional extra the NetCDF files need. Layouts: :mod:`.netcdf_io`, :mod:`.csv_io`."""
+
 from __future__ import annotations
 
 import json
@@ -21,8 +22,15 @@ HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 CSV_MAGIC = "# brake_mol solution"
 
 #: WheelResult arrays on its own times ``t`` (dimension ``wheel_t``).
-WHEEL_RESULT_SERIES = ("contact_temperature", "max_temperature", "min_temperature", "heat",
-                 "heat_in", "heat_lost", "angles")
+WHEEL_RESULT_SERIES = (
+    "contact_temperature",
+    "max_temperature",
+    "min_temperature",
+    "heat",
+    "heat_in",
+    "heat_lost",
+    "angles",
+)
 #: Every WheelResult field and where it goes (a test keeps this equal to the dataclass).
 WHEEL_FIELDS = ("t",) + WHEEL_RESULT_SERIES + ("snapshot_t", "snapshots", "model", "stats", "mesh")
 
@@ -62,11 +70,18 @@ def plain(v: Any, where: str) -> Any:
     from brake_mol.wheel.mesh import WheelMesh
 
     if isinstance(v, WheelMesh):  # an option's mesh: its rings, sectors, layers and mass
-        return {"__wheel_mesh__": {"r": np.asarray(v.r).tolist(),
-                                   "phi": np.asarray(v.phi).tolist(),
-                                   "x": np.asarray(v.x).tolist(), "mass": v.mass}}
-    raise BrakeMolError(f"{where}: cannot store {type(v).__name__} value {v!r} (numbers, "
-                        "strings, booleans, tuples, lists, dicts and arrays are stored)")
+        return {
+            "__wheel_mesh__": {
+                "r": np.asarray(v.r).tolist(),
+                "phi": np.asarray(v.phi).tolist(),
+                "x": np.asarray(v.x).tolist(),
+                "mass": v.mass,
+            }
+        }
+    raise BrakeMolError(
+        f"{where}: cannot store {type(v).__name__} value {v!r} (numbers, "
+        "strings, booleans, tuples, lists, dicts and arrays are stored)"
+    )
 
 
 def tagged(obj: dict) -> Any:
@@ -74,8 +89,12 @@ def tagged(obj: dict) -> Any:
         from brake_mol.wheel.mesh import WheelMesh
 
         m = obj["__wheel_mesh__"]
-        return WheelMesh(r=np.array(m["r"], dtype=float), phi=np.array(m["phi"], dtype=float),
-                         x=np.array(m["x"], dtype=float), mass=str(m["mass"]))
+        return WheelMesh(
+            r=np.array(m["r"], dtype=float),
+            phi=np.array(m["phi"], dtype=float),
+            x=np.array(m["x"], dtype=float),
+            mass=str(m["mass"]),
+        )
     if set(obj) == {"__tuple__"}:
         return tuple(obj["__tuple__"])
     if set(obj) == {"__ndarray__", "dtype"}:
@@ -100,7 +119,7 @@ def version() -> str:
     return __version__
 
 
-def scene_toml(sol: "Solution") -> tuple[str | None, str | None]:
+def scene_toml(sol: Solution) -> tuple[str | None, str | None]:
     """(TOML text, None), or (None, why not) for a scene holding Python code."""
     try:
         return sol.scene.to_toml(), None
@@ -108,14 +127,13 @@ def scene_toml(sol: "Solution") -> tuple[str | None, str | None]:
         return None, str(exc)
 
 
-def scene_from(text: str | None, why: str | None, scene: "Scene | None", where: str) -> "Scene":
+def scene_from(text: str | None, why: str | None, scene: Scene | None, where: str) -> Scene:
     """The stored scene (checked against ``scene`` when both are given)."""
     from brake_mol.scene.scene import Scene
 
     if text is None:
         if scene is None:
-            raise SceneError(f"{where}: holds no scene ({why or 'not stored'}); pass it: "
-                             "scene=...")
+            raise SceneError(f"{where}: holds no scene ({why or 'not stored'}); pass it: scene=...")
         if not isinstance(scene, Scene):
             raise SceneError(f"{where}: scene = {type(scene).__name__}: must be a Scene")
         return scene
@@ -124,6 +142,8 @@ def scene_from(text: str | None, why: str | None, scene: "Scene | None", where: 
     except SceneError as exc:
         raise SceneError(f"{where}: its scene: {exc}") from None
     if scene is not None and scene != stored:
-        raise SceneError(f"{where}: the scene given differs from the one stored in it; leave "
-                         "scene out to use the stored one")
+        raise SceneError(
+            f"{where}: the scene given differs from the one stored in it; leave "
+            "scene out to use the stored one"
+        )
     return stored if scene is None else scene

@@ -1,5 +1,6 @@
 """Reading a Solution back: :func:`load_solution` (a NetCDF or CSV file, told apart by their
 first bytes) and :func:`solution_from_xarray`."""
+
 from __future__ import annotations
 
 import os
@@ -20,7 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["load_solution", "solution_from_xarray"]
 
 
-def load_solution(path: str | os.PathLike, scene: "Scene | None" = None) -> "Solution":
+def load_solution(path: str | os.PathLike, scene: Scene | None = None) -> Solution:
     """Read a Solution from a file of :meth:`Solution.to_netcdf` or :meth:`Solution.to_csv`
     (told apart by their first bytes, whatever the suffix).
 
@@ -56,24 +57,32 @@ def load_solution(path: str | os.PathLike, scene: "Scene | None" = None) -> "Sol
     except FileNotFoundError:
         raise BrakeMolError(f"load_solution: {where}: no such file") from None
     except OSError as exc:
-        raise BrakeMolError(f"load_solution: {where}: cannot read ({exc.strerror or exc})") \
-            from None
+        raise BrakeMolError(
+            f"load_solution: {where}: cannot read ({exc.strerror or exc})"
+        ) from None
     if head == HDF5_MAGIC:
         xr = xarray_module("load_solution (NetCDF)")
         netcdf_engine("load_solution (NetCDF)")
         try:
-            with xr.open_dataset(p, engine="h5netcdf", decode_times=False,
-                                 decode_timedelta=False, mask_and_scale=False) as ds:
+            with xr.open_dataset(
+                p,
+                engine="h5netcdf",
+                decode_times=False,
+                decode_timedelta=False,
+                mask_and_scale=False,
+            ) as ds:
                 ds = ds.load()
         except (OSError, ValueError) as exc:
-            raise BrakeMolError(f"load_solution: {where}: not a readable NetCDF file "
-                                f"({' '.join(str(exc).split())})") from None
+            raise BrakeMolError(
+                f"load_solution: {where}: not a readable NetCDF file ({' '.join(str(exc).split())})"
+            ) from None
         return solution_from_xarray(ds, scene, where=f"load_solution: {where}")
     return Solution(**csv_parts(p, where, scene))
 
 
-def solution_from_xarray(ds: "xarray.Dataset", scene: "Scene | None" = None, *,
-                         where: str = "solution_from_xarray(ds)") -> Solution:
+def solution_from_xarray(
+    ds: xarray.Dataset, scene: Scene | None = None, *, where: str = "solution_from_xarray(ds)"
+) -> Solution:
     """The Solution a Dataset of :func:`~brake_mol.solution.netcdf_io.solution_to_xarray`
     holds (its layout and errors: :func:`~brake_mol.solution.netcdf_io.dataset_parts`).
 

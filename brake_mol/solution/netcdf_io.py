@@ -56,6 +56,7 @@ A scene holding Python code (a function ``p_star`` or a ``friction_law``) has no
 :func:`solution_to_xarray` keeps the arrays and says in the attribute ``scene_not_stored``
 why the scene is missing; :func:`solution_from_xarray` then needs the scene as an argument.
 """
+
 from __future__ import annotations
 
 import math
@@ -65,8 +66,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from brake_mol.errors import BrakeMolError, SceneError
-from brake_mol.solution.encoding import (FORMAT, WHEEL_RESULT_SERIES, dumps, loads, netcdf_engine,
-                                         scene_from, scene_toml, version, xarray_module)
+from brake_mol.solution.encoding import (
+    FORMAT,
+    WHEEL_RESULT_SERIES,
+    dumps,
+    loads,
+    netcdf_engine,
+    scene_from,
+    scene_toml,
+    version,
+    xarray_module,
+)
 from brake_mol.solution.schema import SERIES, VARIABLES, column
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -78,7 +88,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["solution_to_xarray", "dataset_parts", "solution_to_netcdf"]
 
 
-def solution_to_xarray(sol: "Solution", *, what: str = "Solution.to_xarray") -> "xarray.Dataset":
+def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xarray.Dataset:
     """The Solution as an :class:`xarray.Dataset` (layout: the module docstring).
 
     Parameters
@@ -166,26 +176,33 @@ def _wheel_to(W: Any, data: dict, coords: dict, attrs: dict, what: str) -> None:
         if value is None or (name == "angles" and np.size(value) == 0):
             continue  # absent: None, or the lumped model's empty angles (the defaults)
         if np.shape(value) != (n,):
-            raise BrakeMolError(f"{what}: wheel.{name} has shape {np.shape(value)}, not the "
-                                f"{n} times of wheel.t")
+            raise BrakeMolError(
+                f"{what}: wheel.{name} has shape {np.shape(value)}, not the {n} times of wheel.t"
+            )
         data[f"wheel_{name}"] = ("wheel_t", _f(value))
     coords["wheel_snapshot_t"] = ("wheel_snapshot_t", _f(W.snapshot_t))
     if W.mesh is not None:
-        coords.update(wheel_r=("wheel_r", _f(W.mesh.r)), wheel_phi=("wheel_phi", _f(W.mesh.phi)),
-                      wheel_x=("wheel_x", _f(W.mesh.x)))
+        coords.update(
+            wheel_r=("wheel_r", _f(W.mesh.r)),
+            wheel_phi=("wheel_phi", _f(W.mesh.phi)),
+            wheel_x=("wheel_x", _f(W.mesh.x)),
+        )
         attrs["wheel_mesh_mass"] = str(W.mesh.mass)
     if len(W.snapshots):
         snaps = np.stack([_f(s) for s in W.snapshots])
         if snaps.ndim != 3 or snaps.shape[0] != np.size(W.snapshot_t):
-            raise BrakeMolError(f"{what}: wheel.snapshots: {snaps.shape[0]} snapshots of shape "
-                                f"{snaps.shape[1:]} for {np.size(W.snapshot_t)} snapshot times")
+            raise BrakeMolError(
+                f"{what}: wheel.snapshots: {snaps.shape[0]} snapshots of shape "
+                f"{snaps.shape[1:]} for {np.size(W.snapshot_t)} snapshot times"
+            )
         data["wheel_snapshots"] = (("wheel_snapshot_t", "wheel_r", "wheel_phi"), snaps)
     attrs["wheel_model"] = str(W.model)
     attrs["wheel_stats"] = dumps(W.stats, f"{what}: wheel.stats")
 
 
-def dataset_parts(ds: "xarray.Dataset", scene: "Scene | None" = None, *,
-                         where: str = "solution_from_xarray(ds)") -> dict[str, Any]:
+def dataset_parts(
+    ds: xarray.Dataset, scene: Scene | None = None, *, where: str = "solution_from_xarray(ds)"
+) -> dict[str, Any]:
     """The Solution a Dataset of :func:`solution_to_xarray` holds, as the keyword arguments of
     its constructor (:func:`brake_mol.solution.load.solution_from_xarray` makes it).
 
@@ -214,60 +231,91 @@ def dataset_parts(ds: "xarray.Dataset", scene: "Scene | None" = None, *,
     attrs = ds.attrs
     fmt = attrs.get("brake_mol_format")
     if fmt is None or "t" not in ds.variables:
-        raise BrakeMolError(f"{where}: not a brake_mol Solution (no brake_mol_format attribute "
-                            "or no t); write one with Solution.to_netcdf / to_xarray")
+        raise BrakeMolError(
+            f"{where}: not a brake_mol Solution (no brake_mol_format attribute "
+            "or no t); write one with Solution.to_netcdf / to_xarray"
+        )
     if int(fmt) > FORMAT:
-        raise BrakeMolError(f"{where}: written by brake_mol {attrs.get('brake_mol_version', '?')}"
-                            f" in format {int(fmt)}; this brake_mol ({version()}) reads format "
-                            f"{FORMAT} and older: upgrade brake_mol")
+        raise BrakeMolError(
+            f"{where}: written by brake_mol {attrs.get('brake_mol_version', '?')}"
+            f" in format {int(fmt)}; this brake_mol ({version()}) reads format "
+            f"{FORMAT} and older: upgrade brake_mol"
+        )
     sc = scene_from(attrs.get("scene_toml"), attrs.get("scene_not_stored"), scene, where)
 
     def arr(name: str) -> np.ndarray | None:
         return np.array(ds[name].values, dtype=float) if name in ds.variables else None
 
     series = {name: arr(name) for name in SERIES}
-    missing = [n for n in SERIES if series[n] is None and column(n).since == 1
-               and n != "friction_force"]
+    missing = [
+        n for n in SERIES if series[n] is None and column(n).since == 1 and n != "friction_force"
+    ]
     if missing:
         raise BrakeMolError(f"{where}: lacks the series {', '.join(missing)}")
-    energy = {str(name)[len("energy_"):]: arr(str(name)) for name in ds.data_vars
-              if str(name).startswith("energy_")}
+    energy = {
+        str(name)[len("energy_") :]: arr(str(name))
+        for name in ds.data_vars
+        if str(name).startswith("energy_")
+    }
     modes = None
     if "phase_mode" in ds.variables:
-        modes = [(float(a), float(b), str(m)) for a, b, m in
-                 zip(ds["phase_start"].values, ds["phase_end"].values, ds["phase_mode"].values)]
+        modes = [
+            (float(a), float(b), str(m))
+            for a, b, m in zip(
+                ds["phase_start"].values, ds["phase_end"].values, ds["phase_mode"].values
+            )
+        ]
     stop = float(attrs["stop_time"])
     return dict(
-        scene=sc, method=str(attrs["method"]), series=series, x=arr("x"),
-        displacement=arr("displacement"), temperature=arr("temperature"),
-        field_t=arr("field_t"), energy=energy, stop_time=None if math.isnan(stop) else stop,
+        scene=sc,
+        method=str(attrs["method"]),
+        series=series,
+        x=arr("x"),
+        displacement=arr("displacement"),
+        temperature=arr("temperature"),
+        field_t=arr("field_t"),
+        energy=energy,
+        stop_time=None if math.isnan(stop) else stop,
         stats=loads(attrs["stats"], f"{where}: stats"),
         options=loads(attrs["options"], f"{where}: options"),
-        status=str(attrs["status"]), message=str(attrs["message"]),
+        status=str(attrs["status"]),
+        message=str(attrs["message"]),
         wheel=_wheel_from(ds, where) if "wheel_model" in attrs else None,
-        friction_modes=modes, warnings=list(loads(attrs["warnings"], f"{where}: warnings")))
+        friction_modes=modes,
+        warnings=list(loads(attrs["warnings"], f"{where}: warnings")),
+    )
 
 
-def _wheel_from(ds: "xarray.Dataset", where: str) -> Any:
+def _wheel_from(ds: xarray.Dataset, where: str) -> Any:
     from brake_mol.wheel.mesh import WheelMesh
     from brake_mol.wheel.result import WheelResult
 
     def arr(name: str) -> np.ndarray:
         return np.array(ds[name].values, dtype=float)
 
-    kw: dict[str, Any] = {name: arr(f"wheel_{name}") for name in WHEEL_RESULT_SERIES
-                          if f"wheel_{name}" in ds.variables}
+    kw: dict[str, Any] = {
+        name: arr(f"wheel_{name}")
+        for name in WHEEL_RESULT_SERIES
+        if f"wheel_{name}" in ds.variables
+    }
     kw["snapshot_t"] = arr("wheel_snapshot_t")
-    kw["snapshots"] = (list(arr("wheel_snapshots")) if "wheel_snapshots" in ds.variables
-                       else [])
+    kw["snapshots"] = list(arr("wheel_snapshots")) if "wheel_snapshots" in ds.variables else []
     if "wheel_mesh_mass" in ds.attrs:
-        kw["mesh"] = WheelMesh(r=arr("wheel_r"), phi=arr("wheel_phi"), x=arr("wheel_x"),
-                               mass=str(ds.attrs["wheel_mesh_mass"]))
-    return WheelResult(t=arr("wheel_t"), model=str(ds.attrs["wheel_model"]),
-                       stats=loads(ds.attrs["wheel_stats"], f"{where}: wheel_stats"), **kw)
+        kw["mesh"] = WheelMesh(
+            r=arr("wheel_r"),
+            phi=arr("wheel_phi"),
+            x=arr("wheel_x"),
+            mass=str(ds.attrs["wheel_mesh_mass"]),
+        )
+    return WheelResult(
+        t=arr("wheel_t"),
+        model=str(ds.attrs["wheel_model"]),
+        stats=loads(ds.attrs["wheel_stats"], f"{where}: wheel_stats"),
+        **kw,
+    )
 
 
-def solution_to_netcdf(sol: "Solution", path: str | os.PathLike) -> None:
+def solution_to_netcdf(sol: Solution, path: str | os.PathLike) -> None:
     """Write the Solution to a NetCDF-4 file (h5netcdf) that :func:`load_solution` reads back
     to an equal Solution (every array bit for bit).
 
@@ -292,9 +340,11 @@ def solution_to_netcdf(sol: "Solution", path: str | os.PathLike) -> None:
 
     toml, why = scene_toml(sol)
     if toml is None:
-        raise SceneError(f"{what}: the scene cannot be stored: {why} (the file must hold the "
-                         "scene to be read back; to_csv and to_xarray keep the series "
-                         "without it)")
+        raise SceneError(
+            f"{what}: the scene cannot be stored: {why} (the file must hold the "
+            "scene to be read back; to_csv and to_xarray keep the series "
+            "without it)"
+        )
     check_writable(f"{what}:", path)
     ds = solution_to_xarray(sol, what=what)
     encoding = {}
@@ -307,5 +357,4 @@ def solution_to_netcdf(sol: "Solution", path: str | os.PathLike) -> None:
         encoding[name] = enc
     from brake_mol.paths import replace_atomically
 
-    replace_atomically(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf",
-                                                      encoding=encoding))
+    replace_atomically(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding))

@@ -5,6 +5,7 @@ Data flows one way: a solver records its observations in the columns of
 plotting, CSV export and the checks read it. Every method reports the same statistics keys
 (:data:`STATS_KEYS`) and a ``status`` saying why the run ended.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -23,8 +24,16 @@ __all__ = ["Solution", "OBSERVATIONS", "STATS_KEYS", "STATUSES", "CODES"]
 OBSERVATIONS = tuple(c.name for c in COLUMNS)
 N_OBSERVATIONS = N_COLUMNS
 #: Statistics every method reports (more may follow, method by method).
-STATS_KEYS = ("steps", "rejected_steps", "function_evals", "jacobian_evals", "linear_solves",
-              "setup_time", "solver_time", "wall_time")
+STATS_KEYS = (
+    "steps",
+    "rejected_steps",
+    "function_evals",
+    "jacobian_evals",
+    "linear_solves",
+    "setup_time",
+    "solver_time",
+    "wall_time",
+)
 #: Why a run ended.
 STATUSES = ("stopped", "t_end", "interrupted", "failed")
 #: ``sol.code`` by status; a failed run's code is negative: the SUNDIALS flag where SUNDIALS
@@ -115,11 +124,21 @@ friction_force, beam_heat_flux : ndarray
     code: int | None = None
 
     @classmethod
-    def from_observations(cls, scene: Scene, method: str, O: np.ndarray, *, energy: bool,
-                          fields: tuple | None = None, stop_time: float | None = None,
-                          stats: dict | None = None, options: dict | None = None,
-                          interrupted: bool = False, failure: Any = None,
-                          **extra: Any) -> "Solution":
+    def from_observations(
+        cls,
+        scene: Scene,
+        method: str,
+        O: np.ndarray,
+        *,
+        energy: bool,
+        fields: tuple | None = None,
+        stop_time: float | None = None,
+        stats: dict | None = None,
+        options: dict | None = None,
+        interrupted: bool = False,
+        failure: Any = None,
+        **extra: Any,
+    ) -> Solution:
         """The one constructor solvers use: a Solution from observation rows ``O`` (columns
         :data:`OBSERVATIONS`).
 
@@ -145,28 +164,47 @@ friction_force, beam_heat_flux : ndarray
         col = {c.name: np.ascontiguousarray(O[:, i]) for i, c in enumerate(COLUMNS)}
         en = {}
         if energy:
-            en = {c.name: col[c.name] for c in COLUMNS if c.energy and
-                  (not c.driven_only or scene.omega_prescribed is not None)}
+            en = {
+                c.name: col[c.name]
+                for c in COLUMNS
+                if c.energy and (not c.driven_only or scene.omega_prescribed is not None)
+            }
         field_t, U, T = fields if fields is not None else (None, None, None)
         status, message, code = "", "", None
         if failure is not None:
             status, (code, message) = "failed", failure
         elif interrupted:
             status = "interrupted"
-            message = (f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = "
-                       f"{O[-1, 1]:.6g}")
-        return cls(scene=scene, method=method, series={n: col[n] for n in SERIES},
-                   x=np.arange(scene.n_elements + 1) / scene.n_elements,
-                   displacement=U, temperature=T, field_t=field_t, energy=en,
-                   stop_time=stop_time, stats=stats, options=dict(options or {}),
-                   status=status, message=message, code=code, **extra)
+            message = (
+                f"interrupted (KeyboardInterrupt) at t = {O[-1, 0]:.6g}, omega = {O[-1, 1]:.6g}"
+            )
+        return cls(
+            scene=scene,
+            method=method,
+            series={n: col[n] for n in SERIES},
+            x=np.arange(scene.n_elements + 1) / scene.n_elements,
+            displacement=U,
+            temperature=T,
+            field_t=field_t,
+            energy=en,
+            stop_time=stop_time,
+            stats=stats,
+            options=dict(options or {}),
+            status=status,
+            message=message,
+            code=code,
+            **extra,
+        )
 
     def settings(self) -> str:
         """The options that set the accuracy, in a few words (``rtol=1e-06``, ``dt=0.001,
         slip_sign=kept``) and the friction treatment: for summaries and plot legends."""
         keys = ("rtol", "atol", "dt", "slip_sign")
-        parts = [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
-                 for k, v in self.options.items() if k in keys and v is not None]
+        parts = [
+            f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+            for k, v in self.options.items()
+            if k in keys and v is not None
+        ]
         if self.friction_modes is not None:
             parts.append("friction=switching")
         return ", ".join(parts)
@@ -177,7 +215,7 @@ friction_force, beam_heat_flux : ndarray
         failed)."""
         return self.status in ("stopped", "t_end")
 
-    def with_wheel(self, wheel: Any) -> "Solution":
+    def with_wheel(self, wheel: Any) -> Solution:
         """This solution with the wheel temperatures ``wheel`` (a new object)."""
         import dataclasses
 
@@ -191,28 +229,41 @@ friction_force, beam_heat_flux : ndarray
         if self.code is None:
             self.code = CODES.get(self.status, -1)
         if not self.message:
-            self.message = (f"the wheel stopped (omega = {self.scene.stop_omega:g}) at t = "
-                            f"{self.stop_time:.6g}" if self.stop_time is not None else
-                            f"reached t_end = {self.scene.t_end:g}" +
-                            (" (the wheel is driven at a prescribed speed)"
-                             if self.scene.omega_prescribed is not None else
-                             " without stopping"))
+            self.message = (
+                f"the wheel stopped (omega = {self.scene.stop_omega:g}) at t = {self.stop_time:.6g}"
+                if self.stop_time is not None
+                else f"reached t_end = {self.scene.t_end:g}"
+                + (
+                    " (the wheel is driven at a prescribed speed)"
+                    if self.scene.omega_prescribed is not None
+                    else " without stopping"
+                )
+            )
         if self.field_t is None and self.displacement is not None:
             self.field_t = self.t
         self._judge_energy()
 
     def _judge_energy(self) -> None:
         """The balance check of every run with energy rows (:data:`ENERGY_TOLERANCE`)."""
-        if not self.energy or self.t.size < 2 or self.status == "failed" or \
-                any("energy balance" in w for w in self.warnings):
+        if (
+            not self.energy
+            or self.t.size < 2
+            or self.status == "failed"
+            or any("energy balance" in w for w in self.warnings)
+        ):
             return
         mismatch = self.relative_energy_mismatch()
         if not (mismatch <= ENERGY_TOLERANCE):  # NaN too
-            why = ("the paper scheme's explicit friction update is first order and chatters "
-                   "in stick phases: reduce dt, or use ida" if self.method == "paper" else
-                   "tighten rtol/atol (the balance holds to about rtol)")
-            text = (f"energy balance off by {mismatch:.3g} of the energy put in (threshold "
-                    f"{ENERGY_TOLERANCE:g}): {why}")
+            why = (
+                "the paper scheme's explicit friction update is first order and chatters "
+                "in stick phases: reduce dt, or use ida"
+                if self.method == "paper"
+                else "tighten rtol/atol (the balance holds to about rtol)"
+            )
+            text = (
+                f"energy balance off by {mismatch:.3g} of the energy put in (threshold "
+                f"{ENERGY_TOLERANCE:g}): {why}"
+            )
             self.warnings.append(text)
             self.message += f"; WARNING: {text}"
             import warnings
@@ -225,8 +276,10 @@ friction_force, beam_heat_flux : ndarray
         if self.wheel is None:
             from brake_mol.errors import NoWheelError
 
-            raise NoWheelError(f"wheel_{name}: no wheel temperature was computed "
-                               "(scene.wheel_model = 'none'; set 'lumped' or 'field')")
+            raise NoWheelError(
+                f"wheel_{name}: no wheel temperature was computed "
+                "(scene.wheel_model = 'none'; set 'lumped' or 'field')"
+            )
         return np.interp(self.t, self.wheel.t, getattr(self.wheel, name))
 
     @property
@@ -285,10 +338,13 @@ friction_force, beam_heat_flux : ndarray
         if not e:
             from brake_mol.errors import BrakeMolError
 
-            raise BrakeMolError("energy balance: this run has no energy rows (it ran with "
-                                "energy=False, as stop-time queries do)")
-        return self.energy_input - (e["friction_work"] + e["kinetic"] + e["strain"]
-                                    + e["viscous_work"])
+            raise BrakeMolError(
+                "energy balance: this run has no energy rows (it ran with "
+                "energy=False, as stop-time queries do)"
+            )
+        return self.energy_input - (
+            e["friction_work"] + e["kinetic"] + e["strain"] + e["viscous_work"]
+        )
 
     def relative_energy_mismatch(self) -> float:
         """max |energy mismatch| divided by the largest energy put in."""
@@ -335,42 +391,10 @@ friction_force, beam_heat_flux : ndarray
         solution_to_netcdf(self, path)
 
     def summary(self) -> str:
-        """A few lines a person reads after a run."""
-        s = self.scene
-        T = (f"not reached (run {self.status})" if self.status in ("interrupted", "failed") else
-             "not stopped by t_end = %g" % s.t_end) if self.stop_time is None else \
-            ("%.6g   (its error: bm.stopping_time_estimate, or stop-time --error-bar)"
-             % self.stop_time)
-        if s.omega_prescribed is not None and self.status not in ("interrupted", "failed"):
-            T = "none: the wheel is driven at a prescribed speed (omega_prescribed)"
-        lines = [
-            f"status        {self.status}: {self.message}",
-            f"method        {self.method} ({self.settings()})",
-            f"elements      {s.n_elements}",
-            f"stop time T*  {T}",
-            f"t reached     {self.t[-1]:.6g}   omega = {self.omega[-1]:.6g}",
-            f"tip u(0,t)    min {self.tip_displacement.min():.6g}  max {self.tip_displacement.max():.6g}",
-            f"tip theta     max {self.tip_temperature.max():.6g}",
-            f"wear xi       {self.wear[-1]:.6g}",
-            f"drive         torque h*F max {np.max(np.abs(self.drive_torque)):.6g}, work "
-            f"{self.energy['drive_work'][-1]:.6g}" if "drive_work" in self.energy else "",
-            f"energy check  relative mismatch {self.relative_energy_mismatch():.3g}"
-            + ("" if not self.warnings else "  (ABOVE the threshold: see the status line)")
-            if self.energy else "",
-            "stats         " + ", ".join(f"{k}={_fmt(v)}" for k, v in self.stats.items()),
-        ]
-        W = self.wheel
-        if W is not None:
-            lines += [
-                f"wheel         {W.model}" + (f" ({W.stats['coupling']} coupling, mesh "
-                                              f"{W.stats['mesh']}, {W.stats['unknowns']} unknowns)"
-                                              if W.model == "field" else ""),
-                f"wheel theta   under the patch at the end {W.contact_temperature[-1]:.6g}, "
-                f"peak {W.max_temperature.max():.6g} at t = {W.t[np.argmax(W.max_temperature)]:.4g}",
-                f"wheel heat    stored {W.heat[-1]:.6g}, entered {W.heat_in[-1]:.6g}, "
-                f"lost {W.heat_lost[-1]:.6g}",
-            ]
-        return "\n".join(l for l in lines if l)
+        """A few lines a person reads after a run (:func:`.summary.summary_text`)."""
+        from brake_mol.solution.summary import summary_text
+
+        return summary_text(self)
 
 
 def _series_property(c) -> property:
@@ -385,9 +409,3 @@ for _c in COLUMNS:
     if not _c.energy:
         setattr(Solution, _c.name, _series_property(_c))
 del _c
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)

@@ -15,13 +15,26 @@ Adding an output is one row here plus its line in :func:`brake_mol.solvers.obser
 :class:`~brake_mol.Measurements` series. **Rows are only ever appended**: the positions of the
 existing ones are compiled into numba's cached kernels, which do not see this file change.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
 
-__all__ = ["Column", "COLUMNS", "Col", "N_COLUMNS", "SERIES", "ENERGY", "WHEEL_SERIES",
-           "MEASURABLE", "PANELS", "VARIABLES", "column", "TEMPERATURE_UNIT"]
+__all__ = [
+    "Column",
+    "COLUMNS",
+    "Col",
+    "N_COLUMNS",
+    "SERIES",
+    "ENERGY",
+    "WHEEL_SERIES",
+    "MEASURABLE",
+    "PANELS",
+    "VARIABLES",
+    "column",
+    "TEMPERATURE_UNIT",
+]
 
 #: The unit of every temperature (the paper's scaled temperature).
 TEMPERATURE_UNIT = "scaled temperature"
@@ -71,30 +84,81 @@ _T = TEMPERATURE_UNIT
 #: The observation columns, in the order of a row (append only: see the module docstring).
 COLUMNS: tuple[Column, ...] = (
     Column("t", "s", "time"),
-    Column("omega", "rad/s", "wheel angular speed ω (the prescribed ω_p(t) when driven)",
-           "angular speed ω(t)", "Fig 4/7 left", measurable=True),
-    Column("tip_displacement", "L", "beam tip displacement u(0, t)",
-           "tip displacement u(0,t)", "Fig 3/6 left", measurable=True),
-    Column("tip_temperature", _T, "beam tip temperature θ(0, t)", "tip temperature θ(0,t)",
-           "Fig 3/6 right", measurable=True),
-    Column("wear", "L", "tip wear ξ(t), ξ' = k_we p|s| (2.23)", "wear ξ(t)", "Fig 4/7 right",
-           measurable=True),
-    Column("pressure", "scaled force", "contact pressure p = (p* + α∫θ dx − δ_w ξ)₊ (2.6)",
-           "contact pressure p(t)"),
-    Column("frictional_power", "scaled power", "frictional power P_f = μ H(p)|s|",
-           "frictional power P_f(t)", "Fig 5/8", measurable=True, stick_zero=True),
+    Column(
+        "omega",
+        "rad/s",
+        "wheel angular speed ω (the prescribed ω_p(t) when driven)",
+        "angular speed ω(t)",
+        "Fig 4/7 left",
+        measurable=True,
+    ),
+    Column(
+        "tip_displacement",
+        "L",
+        "beam tip displacement u(0, t)",
+        "tip displacement u(0,t)",
+        "Fig 3/6 left",
+        measurable=True,
+    ),
+    Column(
+        "tip_temperature",
+        _T,
+        "beam tip temperature θ(0, t)",
+        "tip temperature θ(0,t)",
+        "Fig 3/6 right",
+        measurable=True,
+    ),
+    Column(
+        "wear",
+        "L",
+        "tip wear ξ(t), ξ' = k_we p|s| (2.23)",
+        "wear ξ(t)",
+        "Fig 4/7 right",
+        measurable=True,
+    ),
+    Column(
+        "pressure",
+        "scaled force",
+        "contact pressure p = (p* + α∫θ dx − δ_w ξ)₊ (2.6)",
+        "contact pressure p(t)",
+    ),
+    Column(
+        "frictional_power",
+        "scaled power",
+        "frictional power P_f = μ H(p)|s|",
+        "frictional power P_f(t)",
+        "Fig 5/8",
+        measurable=True,
+        stick_zero=True,
+    ),
     Column("slip", "L/s", "slip rate s = hω − u_t(0, t)", "slip rate s = hω − u_t(0)"),
     Column("kinetic", "scaled energy", "beam kinetic energy ½vᵀM_b v", energy=True),
     Column("strain", "scaled energy", "beam strain energy ½c²uᵀK_b u", energy=True),
     Column("viscous_work", "scaled energy", "viscous work ∫ d c² vᵀK_b v dt", energy=True),
     Column("friction_work", "scaled energy", "frictional work ∫ P_f dt", energy=True),
-    Column("friction_force", "scaled force", "friction force on the beam F: μ H(p) sgn s in "
-           "slip, the stick force σ in stick (2.21)", "friction force F(t)", measurable=True),
-    Column("drive_work", "scaled energy", "work of the prescribed drive ∫ h F ω dt",
-           energy=True, driven_only=True),
-    Column("beam_heat_flux", "scaled power", "heat flux into the beam at the tip, γ P_f "
-           "(2.19): k_B θ_x(0, t) = −γ P_f", "heat flux into the beam γP_f(t)",
-           measurable=True, stick_zero=True, since=2),
+    Column(
+        "friction_force",
+        "scaled force",
+        "friction force on the beam F: μ H(p) sgn s in slip, the stick force σ in stick (2.21)",
+        "friction force F(t)",
+        measurable=True,
+    ),
+    Column(
+        "drive_work",
+        "scaled energy",
+        "work of the prescribed drive ∫ h F ω dt",
+        energy=True,
+        driven_only=True,
+    ),
+    Column(
+        "beam_heat_flux",
+        "scaled power",
+        "heat flux into the beam at the tip, γ P_f (2.19): k_B θ_x(0, t) = −γ P_f",
+        "heat flux into the beam γP_f(t)",
+        measurable=True,
+        stick_zero=True,
+        since=2,
+    ),
 )
 
 #: Positions of the columns in a row, by upper-case name (``Col.OMEGA == 1``).
@@ -108,18 +172,27 @@ ENERGY: tuple[str, ...] = tuple(c.name for c in COLUMNS if c.energy)
 
 #: The wheel outputs on ``sol.t`` (Solution properties interpolated from ``sol.wheel``).
 WHEEL_SERIES: tuple[Column, ...] = (
-    Column("wheel_contact_temperature", _T, "wheel temperature under the contact patch "
-           "(patch average, lab frame)", "wheel temperature under the patch", measurable=True),
-    Column("wheel_max_temperature", _T, "peak wheel temperature (the bulk temperature for the "
-           "lumped model)", "peak wheel temperature"),
+    Column(
+        "wheel_contact_temperature",
+        _T,
+        "wheel temperature under the contact patch (patch average, lab frame)",
+        "wheel temperature under the patch",
+        measurable=True,
+    ),
+    Column(
+        "wheel_max_temperature",
+        _T,
+        "peak wheel temperature (the bulk temperature for the lumped model)",
+        "peak wheel temperature",
+    ),
 )
 
 #: The series a measurement can hold, with their meanings.
-MEASURABLE: dict[str, str] = {c.name: c.long_name for c in COLUMNS + WHEEL_SERIES
-                              if c.measurable}
+MEASURABLE: dict[str, str] = {c.name: c.long_name for c in COLUMNS + WHEEL_SERIES if c.measurable}
 #: The panels :func:`~brake_mol.plotting.plot_solution` draws: name -> (label, figure).
-PANELS: dict[str, tuple[str, str]] = {c.name: (c.label, c.figure)
-                                      for c in COLUMNS + WHEEL_SERIES if c.label}
+PANELS: dict[str, tuple[str, str]] = {
+    c.name: (c.label, c.figure) for c in COLUMNS + WHEEL_SERIES if c.label
+}
 
 #: ``units`` and ``long_name`` of every variable a Solution file can hold: the columns
 #: (energy rows as ``energy_<name>``), then the fields, phases and wheel outputs.

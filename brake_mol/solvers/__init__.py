@@ -1,4 +1,5 @@
 """Time integration methods: the paper's fixed-step scheme and the adaptive SUNDIALS ones."""
+
 from __future__ import annotations
 
 import math
@@ -15,34 +16,35 @@ __all__ = ["METHODS", "simulate", "stopping_time", "stop_time_run", "stop_time_s
 DEFAULT_METHOD = "ida"
 
 
-def simulate(scene: Scene, method: str = DEFAULT_METHOD, *, throw: bool = True,
-             **options: Any) -> Solution:
+def simulate(
+    scene: Scene, method: str = DEFAULT_METHOD, *, throw: bool = True, **options: Any
+) -> Solution:
     """Solve the brake problem ``scene`` with ``method``.
 
-    Parameters
-    ----------
-    scene : Scene
-        Problem description.
-    method : str
-        A key of :data:`~brake_mol.solvers.registry.METHODS`: ``ida`` (default) / ``cvode``:
-        SUNDIALS, variable step and order, regularised friction (``scene.friction =
-        "switching"``: the exact stick–slip inclusion, with ``ida``), the stop found by root
-        finding; ``paper``: the paper's fixed-step scheme.
-    throw : bool
-        True (default): a solver failure raises :class:`~brake_mol.errors.SolverError` (t,
-        ω, step, the result code, and the partial record as ``exc.partial``). False: the
-        partial record is returned, a Solution of ``status = "failed"``, ``success`` False,
-        ``code`` the result code and ``message`` where and why. Bad input always raises
-        :class:`~brake_mol.errors.SceneError`.
-    **options
-        Checked once against the method's options (:mod:`.options`, :mod:`.spec`) and
-        recorded in full as ``sol.options``:
+        Parameters
+        ----------
+        scene : Scene
+            Problem description.
+        method : str
+            A key of :data:`~brake_mol.solvers.registry.METHODS`: ``ida`` (default) / ``cvode``:
+            SUNDIALS, variable step and order, regularised friction (``scene.friction =
+            "switching"``: the exact stick–slip inclusion, with ``ida``), the stop found by root
+            finding; ``paper``: the paper's fixed-step scheme.
+        throw : bool
+            True (default): a solver failure raises :class:`~brake_mol.errors.SolverError` (t,
+            ω, step, the result code, and the partial record as ``exc.partial``). False: the
+            partial record is returned, a Solution of ``status = "failed"``, ``success`` False,
+            ``code`` the result code and ``message`` where and why. Bad input always raises
+            :class:`~brake_mol.errors.SceneError`.
+        **options
+            Checked once against the method's options (:mod:`.options`, :mod:`.spec`) and
+            recorded in full as ``sol.options``:
 
-{OPTIONS_DOC}
+    {OPTIONS_DOC}
 
-    Returns
-    -------
-    Solution
+        Returns
+        -------
+        Solution
     """
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
@@ -78,8 +80,10 @@ def _options_doc() -> str:
             if info.systems and f in dict(info.systems) and fi.groups:
                 extra = [n for n in options_of(m, f) if n not in own]
                 lines.append(f"        {m} with friction={f!r} also: " + ", ".join(extra))
-    lines.append("        every method, with a wheel model: " + ", ".join(
-        n for n, o in OPTIONS.items() if o.group == "wheel"))
+    lines.append(
+        "        every method, with a wheel model: "
+        + ", ".join(n for n, o in OPTIONS.items() if o.group == "wheel")
+    )
     lines.append("")
     for n, o in OPTIONS.items():
         d = "" if o.default is None else f" (default {o.default!r})"
@@ -101,17 +105,21 @@ def _mechanics(scene: Scene, spec) -> Solution:
         from brake_mol.physics.friction import MU_MAX
 
         mu, s_abs, theta = exc.args
-        raise SceneError(f"friction_law {scene.friction_law.name!r} returned mu = {mu!r} at "
-                         f"|s| = {s_abs:.6g}, theta_tip = {theta:.6g}: a friction coefficient "
-                         f"must be finite, >= 0 and <= {MU_MAX:g}") from None
+        raise SceneError(
+            f"friction_law {scene.friction_law.name!r} returned mu = {mu!r} at "
+            f"|s| = {s_abs:.6g}, theta_tip = {theta:.6g}: a friction coefficient "
+            f"must be finite, >= 0 and <= {MU_MAX:g}"
+        ) from None
     except BrakeMolError:
         raise
     except Exception as exc:  # noqa: BLE001 - from the user's friction law, named in one line
         if scene.friction_law is None or not _raised_in_user_code(exc, scene.friction_law):
             raise
         first = (str(exc).splitlines() or [""])[0]
-        raise SceneError(f"friction_law {scene.friction_law.name!r} raised "
-                         f"{type(exc).__name__} during the run: {first}") from None
+        raise SceneError(
+            f"friction_law {scene.friction_law.name!r} raised "
+            f"{type(exc).__name__} during the run: {first}"
+        ) from None
 
 
 def _raised_in_user_code(exc: BaseException, law) -> bool:
@@ -119,11 +127,15 @@ def _raised_in_user_code(exc: BaseException, law) -> bool:
     the user's frames: an exception type the solvers never raise is taken as the law's)."""
     import traceback
 
-    files = {getattr(getattr(fn, "__code__", None), "co_filename", None)
-             for fn in (law.mu, law.dmu_ds, law.dmu_dtheta) if fn is not None}
+    files = {
+        getattr(getattr(fn, "__code__", None), "co_filename", None)
+        for fn in (law.mu, law.dmu_ds, law.dmu_dtheta)
+        if fn is not None
+    }
     frames = {f.filename for f in traceback.extract_tb(exc.__traceback__)}
-    return bool(files & frames) or not isinstance(exc, (ArithmeticError, IndexError,
-                                                         AttributeError, KeyError))
+    return bool(files & frames) or not isinstance(
+        exc, (ArithmeticError, IndexError, AttributeError, KeyError)
+    )
 
 
 def stop_time_scene(scene: Scene, method: str) -> Scene:
@@ -141,15 +153,21 @@ def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
     the root ends it) without the energy quadratures. ``options`` override these defaults.
     """
     if not isinstance(scene, Scene):
-        raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__} "
-                         "(e.g. bm.Scene.paper_example(1))")
+        raise SceneError(
+            f"scene must be a brake_mol.Scene, got {type(scene).__name__} "
+            "(e.g. bm.Scene.paper_example(1))"
+        )
     if "t_eval" in options:
-        raise SceneError("t_eval: a stop-time query runs to the stop or t_end and takes no "
-                         "output times (use simulate for a time series)")
+        raise SceneError(
+            "t_eval: a stop-time query runs to the stop or t_end and takes no "
+            "output times (use simulate for a time series)"
+        )
     if scene.omega_prescribed is not None:
-        raise SceneError("omega_prescribed: the wheel is driven at a prescribed speed and "
-                         "does not stop; a stop-time query needs a free wheel "
-                         "(omega_prescribed = None)")
+        raise SceneError(
+            "omega_prescribed: the wheel is driven at a prescribed speed and "
+            "does not stop; a stop-time query needs a free wheel "
+            "(omega_prescribed = None)"
+        )
     scene = stop_time_scene(scene, method)
     options.setdefault("fields", False)
     if scene.wheel_model != "none":

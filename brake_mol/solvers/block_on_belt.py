@@ -5,6 +5,7 @@ the exact inclusion's event handler :class:`.switching.StickSlip` in the one dri
 It is also the smallest picture of the pin-on-disc drive (``omega_prescribed``): a block held
 on a belt of given speed, as the beam's tip on a wheel driven at a prescribed ω.
 """
+
 from __future__ import annotations
 
 import math
@@ -96,8 +97,9 @@ class BlockOnBelt:
 
         events.terminal = [True, True]
         events.direction = [-1, -1]
-        return IDA(resfn, rtol=rtol, atol=rtol * 1e-2, eventsfn=events, num_events=2,
-                   max_num_steps=100000)
+        return IDA(
+            resfn, rtol=rtol, atol=rtol * 1e-2, eventsfn=events, num_events=2, max_num_steps=100000
+        )
 
     def closed_form(self) -> dict:
         """Stick and slip durations, slip-start and slip-end positions, x range of the cycle."""
@@ -106,5 +108,11 @@ class BlockOnBelt:
         D = xs - xk
         R = math.hypot(D, self.vb / Om)
         phi = math.atan2(self.vb, Om * D)
-        return {"stick": 2 * D / self.vb, "slip": (math.pi + 2 * phi) / Om, "x_break": xs,
-                "x_stick": 2 * xk - xs, "x_max": xk + R, "x_min": xk - R}
+        return {
+            "stick": 2 * D / self.vb,
+            "slip": (math.pi + 2 * phi) / Om,
+            "x_break": xs,
+            "x_stick": 2 * xk - xs,
+            "x_max": xk + R,
+            "x_min": xk - R,
+        }

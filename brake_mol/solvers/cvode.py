@@ -16,6 +16,7 @@ heat mode) plus a rank-3 term (F, P_f, wear rate against (s, θ_0, ∫θ, ξ)). 
 are solved by GMRES with that matrix inverted exactly (block solve + Woodbury) as
 preconditioner, so GMRES converges in one or two iterations at O(n) cost.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -25,20 +26,35 @@ import numpy as np
 import scipy.linalg as sl
 from sksundae.cvode import CVODE, CVODEPrecond
 
-from brake_mol.physics.heat import beam_heat
-from brake_mol.physics.contact import (DRIVE_FREE, drive_points, friction_state, kernel_parameters, wheel_rate,
-                       wheel_speed)
 from brake_mol.fem import BeamFEM, HeatFEM
-from brake_mol.physics.friction import friction_parameters, kernel_for, reference_scales
-from brake_mol.solvers.registry import AttemptCounter
-from brake_mol.solvers.cvode_precond import EF, EV, OMEGA, XI, modal_friction, precond_setup, precond_solve
+from brake_mol.fem.heat import clamp_row, set_device_temperature
+from brake_mol.physics.contact import (
+    DRIVE_FREE,
+    device_points,
+    device_varies,
+    drive_points,
+    friction_state,
+    kernel_parameters,
+    wheel_rate,
+    wheel_speed,
+)
+from brake_mol.physics.friction import friction_parameters, kernel_for
+from brake_mol.physics.heat import beam_heat
+from brake_mol.physics.scales import reference_scales
+from brake_mol.solution.schema import N_COLUMNS, Col
+from brake_mol.solvers.cvode_precond import (
+    EF,
+    EV,
+    OMEGA,
+    XI,
+    modal_friction,
+    precond_setup,
+    precond_solve,
+)
 from brake_mol.solvers.observe import record_contact
 from brake_mol.solvers.options import solver_rtol
-from brake_mol.fem.heat import clamp_row, set_device_temperature
-from brake_mol.physics.contact import device_points, device_varies
+from brake_mol.solvers.registry import AttemptCounter
 from brake_mol.solvers.residual import atol_vector
-from brake_mol.solution.schema import N_COLUMNS, Col
-
 
 
 @lru_cache(maxsize=8)
@@ -51,16 +67,16 @@ def modal_bases(n_elements: int):
 
 
 @nb.njit(cache=True)
-def modal_rhs(t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, drive_t,
-              drive_w, psi_clamp):
+def modal_rhs(
+    t, y, yp, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, drive_t, drive_w, psi_clamp
+):
     """y' = f(y) in the modal coordinates (the clamp's lifted θ_dev through the last free
     node's mode values ``psi_clamp``)."""
     c2 = params[0].c2
     dc2 = params[0].d * c2
     ia, ib, ic = 4, 4 + m, 4 + 2 * m
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
-    F, dF, Pf, dP, r, dr, p = modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
-                                              nt)
+    F, dF, Pf, dP, r, dr, p = modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt)
     yp[OMEGA] = wheel_rate(F, omega, params)
     yp[XI] = r
     yp[EF] = Pf
@@ -119,18 +135,48 @@ class CVODESystem(AttemptCounter):
         self.n_rhs += 1
         self.count(t)
         self.device_at(t)
-        self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
-                        self.kap, self.psi, self.what, self.m, self.nt, self.drive_t,
-                        self.drive_w, self.psi_clamp)
+        self.rhs_kernel(
+            t,
+            y,
+            yp,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.lam_b,
+            self.phi,
+            self.kap,
+            self.psi,
+            self.what,
+            self.m,
+            self.nt,
+            self.drive_t,
+            self.drive_w,
+            self.psi_clamp,
+        )
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """y' = f(t, y) of the modal explicit form (for explicit integrators outside
         SUNDIALS, e.g. scipy's ``solve_ivp``)."""
         yp = np.empty_like(y)
         self.device_at(t)
-        self.rhs_kernel(t, y, yp, self.pstar(t), self.params, self.lam, self.lam_b, self.phi,
-                        self.kap, self.psi, self.what, self.m, self.nt, self.drive_t,
-                        self.drive_w, self.psi_clamp)
+        self.rhs_kernel(
+            t,
+            y,
+            yp,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.lam_b,
+            self.phi,
+            self.kap,
+            self.psi,
+            self.what,
+            self.m,
+            self.nt,
+            self.drive_t,
+            self.drive_w,
+            self.psi_clamp,
+        )
         return yp
 
     def omega(self, t: float, y: np.ndarray) -> float:
@@ -140,9 +186,23 @@ class CVODESystem(AttemptCounter):
     def _psetup(self, t, y, yp, jok, jnew, gamma):
         self.n_psetup += 1
         self._y_setup = np.array(y)
-        self.Vt = self.setup_kernel(y, self.omega(t, y), gamma, self.pstar(t), self.params,
-                                    self.lam, self.lam_b, self.phi, self.kap, self.psi,
-                                    self.what, self.m, self.nt, self.AU, self.S)
+        self.Vt = self.setup_kernel(
+            y,
+            self.omega(t, y),
+            gamma,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.lam_b,
+            self.phi,
+            self.kap,
+            self.psi,
+            self.what,
+            self.m,
+            self.nt,
+            self.AU,
+            self.S,
+        )
         self.Sinv = np.linalg.inv(self.S)
         self._gamma = gamma
         jnew[0] = 1
@@ -151,11 +211,32 @@ class CVODESystem(AttemptCounter):
         self.n_psolve += 1
         if gamma != self._gamma:  # γ changed since setup: refresh the small factors
             self._psetup(t, y, yp, 1, [0], gamma)
-        precond_solve(rvec, zvec, gamma, self.params, self.lam_b, self.kap, self.m, self.nt,
-                      self.AU, self.Sinv, self.Vt, self._y_setup)
+        precond_solve(
+            rvec,
+            zvec,
+            gamma,
+            self.params,
+            self.lam_b,
+            self.kap,
+            self.m,
+            self.nt,
+            self.AU,
+            self.Sinv,
+            self.Vt,
+            self._y_setup,
+        )
 
-    def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
-                    max_order=5, max_steps=2_000_000):
+    def make_solver(
+        self,
+        *,
+        rtol,
+        atol,
+        linsolver="auto",
+        max_step=0.0,
+        first_step=0.0,
+        max_order=5,
+        max_steps=2_000_000,
+    ):
         rtol = solver_rtol(rtol)
         stop = self.scene.stop_omega
         prescribed = self.prescribed
@@ -166,11 +247,21 @@ class CVODESystem(AttemptCounter):
         events.terminal = [True]
         events.direction = [-1]
         self._gamma = 0.0
-        return CVODE(self._rhs, method="BDF", rtol=rtol, atol=self.atol_vector(rtol, atol),
-                     linsolver="gmres", krylov_dim=5,
-                     precond=CVODEPrecond(self._psetup, self._psolve, side="left"),
-                     eventsfn=events, num_events=1, max_num_steps=int(max_steps),
-                     max_step=max_step, first_step=first_step, max_order=max_order)
+        return CVODE(
+            self._rhs,
+            method="BDF",
+            rtol=rtol,
+            atol=self.atol_vector(rtol, atol),
+            linsolver="gmres",
+            krylov_dim=5,
+            precond=CVODEPrecond(self._psetup, self._psolve, side="left"),
+            eventsfn=events,
+            num_events=1,
+            max_num_steps=int(max_steps),
+            max_step=max_step,
+            first_step=first_step,
+            max_order=max_order,
+        )
 
     def atol_vector(self, rtol, atol):
         """Tolerances as for IDA (modal amplitudes are M-norm weighted, same scales)."""
@@ -178,9 +269,9 @@ class CVODESystem(AttemptCounter):
         sc = np.empty(self.size)
         sc[OMEGA], sc[XI] = (np.inf if self.prescribed else r["omega"]), r["xi"]
         sc[[EF, EV]] = np.inf
-        sc[4:4 + self.m] = r["u"]
-        sc[4 + self.m:4 + 2 * self.m] = r["v"]
-        sc[4 + 2 * self.m:] = r["theta"]
+        sc[4 : 4 + self.m] = r["u"]
+        sc[4 + self.m : 4 + 2 * self.m] = r["v"]
+        sc[4 + 2 * self.m :] = r["theta"]
         return atol_vector(sc, rtol, atol)
 
     def start(self, solver):
@@ -197,15 +288,16 @@ class CVODESystem(AttemptCounter):
     # ---------------------------------------------------------------- outputs
     def observe(self, t, y):
         m = self.m
-        a, b, c = y[4:4 + m], y[4 + m:4 + 2 * m], y[4 + 2 * m:]
+        a, b, c = y[4 : 4 + m], y[4 + m : 4 + 2 * m], y[4 + 2 * m :]
         s = self.scene
         self.device_at(t)
         v0, th0 = self.phi @ b, self.psi @ c
         q0 = self.what @ c + float(self.params[0]["clamp_weight"] * self.params[0]["theta_dev"])
         omega = self.omega(t, y)
         slip = s.h * omega - v0
-        F, dF, Pf, dP, r, dr, p = self.friction(slip, th0, q0, y[XI], self.pstar(t),
-                                                self.params, self.lam)
+        F, dF, Pf, dP, r, dr, p = self.friction(
+            slip, th0, q0, y[XI], self.pstar(t), self.params, self.lam
+        )
         out = np.zeros(N_COLUMNS)
         out[Col.T], out[Col.OMEGA], out[Col.TIP_DISPLACEMENT] = t, omega, self.phi @ a
         out[Col.TIP_TEMPERATURE], out[Col.WEAR] = th0, y[XI]
@@ -222,22 +314,30 @@ class CVODESystem(AttemptCounter):
         n = scene.n_elements
         if n < 300:
             return None
-        return (f"cvode: computing the beam's {2 * n} modes and the rod's {n + 1} (dense "
-                f"eigenproblems, O(n^3)) before the first step")
+        return (
+            f"cvode: computing the beam's {2 * n} modes and the rod's {n + 1} (dense "
+            f"eigenproblems, O(n^3)) before the first step"
+        )
 
     def fields(self, t, y):
         """(u, θ) at the beam nodes, the clamp's θ(1) = θ_dev(t) included."""
         m = self.m
         u = np.zeros(self.scene.n_elements + 1)
         th = np.zeros(self.scene.n_elements + 1)
-        u[:-1] = self.Phi[0::2, :] @ y[4:4 + m]
-        th[:-1] = self.Psi @ y[4 + 2 * m:]
+        u[:-1] = self.Phi[0::2, :] @ y[4 : 4 + m]
+        th[:-1] = self.Psi @ y[4 + 2 * m :]
         th[-1] = float(self.scene.theta_dev_at(t))
         return u, th
 
     def stats(self, solver):
-        return {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
-                "function_evals": self.n_rhs, "jacobian_evals": self.n_psetup,
-                "rhs_evals": self.n_rhs, "preconditioner_setups": self.n_psetup,
-                "linear_solves": self.n_psolve, "linear_solver": "gmres+exact-modal-precond",
-                "unknowns": self.size}
+        return {
+            "steps": self.attempts - self.rejected,
+            "rejected_steps": self.rejected,
+            "function_evals": self.n_rhs,
+            "jacobian_evals": self.n_psetup,
+            "rhs_evals": self.n_rhs,
+            "preconditioner_setups": self.n_psetup,
+            "linear_solves": self.n_psolve,
+            "linear_solver": "gmres+exact-modal-precond",
+            "unknowns": self.size,
+        }

@@ -10,6 +10,7 @@ block and the rank-3 part by the Woodbury identity, (I − γJ)⁻¹ = A⁻¹ + 
 A = I − γD and S = I − γVᵀA⁻¹U (3×3), so GMRES converges in one or two iterations at O(n)
 cost. The E_v row (E_v' = d c² bᵀΛb) is solved last by substitution.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -41,8 +42,7 @@ def modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt):
 
 
 @nb.njit(cache=True)
-def precond_setup(y, omega, gamma, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, AU,
-                  S):
+def precond_setup(y, omega, gamma, pstar, params, lam, lam_b, phi, kap, psi, what, m, nt, AU, S):
     """Build A⁻¹U (3 columns) and the 3×3 capacitance S = I − γ Vᵀ A⁻¹ U, with A = I − γD.
 
     Returns the 3×N matrix Vᵀ as well (rows: dF, dr, dP_f as functionals of δy).
@@ -52,8 +52,7 @@ def precond_setup(y, omega, gamma, pstar, params, lam, lam_b, phi, kap, psi, wha
     h = params[0].h
     N = y.size
     ib, ic = 4 + m, 4 + 2 * m
-    F, dF, Pf, dP, r, dr, p = modal_friction(y, omega, pstar, params, lam, phi, psi, what, m,
-                                              nt)
+    F, dF, Pf, dP, r, dr, p = modal_friction(y, omega, pstar, params, lam, phi, psi, what, m, nt)
     free = params[0].drive == DRIVE_FREE
     # Vt rows: gradient of (F, r, Pf) w.r.t. y via s = hω − φ·b, θ0 = ψ·c, q0 = ŵ·c, ξ
     Vt = np.zeros((3, N))

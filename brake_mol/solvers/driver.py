@@ -19,6 +19,7 @@ A handler provides ``start(system, solver) -> (y, yp)`` (initialise the solver a
 ``where() -> str`` and ``hint(scene) -> str`` (for a failure's message) and ``finish(O,
 extra) -> (O, fields, stats)`` (its columns and Solution fields).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -68,7 +69,7 @@ class TerminalStop:
     ω = stop_omega (a constant, never found, with a prescribed speed)."""
 
     @classmethod
-    def for_run(cls, system, spec) -> "TerminalStop":
+    def for_run(cls, system, spec) -> TerminalStop:
         """The handler of a run (the registry's constructor of every handler)."""
         return cls()
 
@@ -85,8 +86,9 @@ class TerminalStop:
         return ""
 
     def hint(self, scene) -> str:
-        return (f"loosen rtol, or raise eps (now {scene.eps:g}) if the friction switches too "
-                "sharply.")
+        return (
+            f"loosen rtol, or raise eps (now {scene.eps:g}) if the friction switches too sharply."
+        )
 
     def finish(self, O, extra):
         return O, {}, {}
@@ -101,9 +103,18 @@ def _output_times(t_eval: np.ndarray) -> np.ndarray:
     return tspan
 
 
-def integrate(system, solver, t_end: float, *, handler=None, t_eval=None,
-              fields: bool = True, n_field_times: int = 501, max_steps: int = 2_000_000,
-              report=None) -> Record:
+def integrate(
+    system,
+    solver,
+    t_end: float,
+    *,
+    handler=None,
+    t_eval=None,
+    fields: bool = True,
+    n_field_times: int = 501,
+    max_steps: int = 2_000_000,
+    report=None,
+) -> Record:
     """Integrate ``system`` with ``solver`` from t = 0 to the stop or ``t_end``.
 
     Parameters
@@ -153,11 +164,13 @@ def integrate(system, solver, t_end: float, *, handler=None, t_eval=None,
             obs.append(system.observe(t, y))
             extra.append(handler.row(t, y, yp))
             if report is not None:
-                report.update(t, float(obs[-1][Col.OMEGA]), getattr(system, "attempts",
-                                                                    len(obs) - 1))
+                report.update(
+                    t, float(obs[-1][Col.OMEGA]), getattr(system, "attempts", len(obs) - 1)
+                )
             last = t >= t_end or (outputs is not None and at_output and k == outputs.size - 1)
-            if fields and (outputs is not None or event or last or
-                           (nxt < grid.size and t >= grid[nxt])):
+            if fields and (
+                outputs is not None or event or last or (nxt < grid.size and t >= grid[nxt])
+            ):
                 kept.append((t, compact(y)))
                 while nxt < grid.size and t >= grid[nxt]:
                     nxt += 1
@@ -190,8 +203,14 @@ def integrate(system, solver, t_end: float, *, handler=None, t_eval=None,
         extra = [e for e, w in zip(extra, want) if w]
         if fields:
             kept = [(t, s) for t, s in kept if t in set(O[:, Col.T].tolist())]
-    rec = Record(obs=O, extra=extra, kept=kept, status=status,
-                 nfev=int(getattr(res, "nfev", 0) or 0), njev=int(getattr(res, "njev", 0) or 0))
+    rec = Record(
+        obs=O,
+        extra=extra,
+        kept=kept,
+        status=status,
+        nfev=int(getattr(res, "nfev", 0) or 0),
+        njev=int(getattr(res, "njev", 0) or 0),
+    )
     if status == "stopped":
         rec.stop_time = float(O[-1, Col.T])
     if failure is not None:

@@ -5,6 +5,7 @@ given analytically (:mod:`.residual`) on the narrow band of the state ordering o
 :mod:`.layout`. Linear solver: SUNDIALS band LU (default) or SuperLU_MT on the exact
 sparsity pattern.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -16,10 +17,10 @@ from brake_mol.fem.beam import bending_energy
 from brake_mol.physics.contact import DRIVE_FREE, friction_state, wheel_speed
 from brake_mol.physics.friction import kernel_for
 from brake_mol.solution.schema import N_COLUMNS, Col
-from brake_mol.solvers.registry import AttemptCounter
 from brake_mol.solvers.layout import EF, EV, OMEGA, XI
 from brake_mol.solvers.observe import record_contact
 from brake_mol.solvers.options import solver_rtol
+from brake_mol.solvers.registry import AttemptCounter
 from brake_mol.solvers.residual import ResidualSystem
 
 
@@ -30,8 +31,9 @@ def _scatter_dense(data, rows, cols, JJ):
 
 
 @nb.njit(cache=True)
-def observe_state(t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work,
-                  drive_t, drive_w):
+def observe_state(
+    t, y, pstar, params, lam, Mb, Kb, iu, iv, ith, iq, energy, out, work, drive_t, drive_w
+):
     """The observation row (:data:`brake_mol.solution.schema.COLUMNS`) of one state into
     out (the energy quadratures only when the state carries them)."""
     h = params[0].h
@@ -84,9 +86,23 @@ class IDASystem(ResidualSystem, AttemptCounter):
         report.
         """
         kernel = self.residual_kernel
-        args = (self.lam, self.Mb, self.Kb, self.Mt, self.Kt, self.wint, self.iu,
-                self.iv, self.ith, self.iq, self.iz, self.layout.head, self.layout.energy,
-                self.drive_t, self.drive_w)
+        args = (
+            self.lam,
+            self.Mb,
+            self.Kb,
+            self.Mt,
+            self.Kt,
+            self.wint,
+            self.iu,
+            self.iv,
+            self.ith,
+            self.iq,
+            self.iz,
+            self.layout.head,
+            self.layout.energy,
+            self.drive_t,
+            self.drive_w,
+        )
         const = isinstance(self.scene.p_star, float)
         pstar = self.pstar
         count = self.count
@@ -110,21 +126,40 @@ class IDASystem(ResidualSystem, AttemptCounter):
         self.jacobian(t, y, cj, self._data)
         _scatter_dense(self._data, self.data_rows, self.data_cols, JJ)
 
-    def make_solver(self, *, rtol, atol, linsolver="auto", max_step=0.0, first_step=0.0,
-                    max_order=5, max_steps=2_000_000):
+    def make_solver(
+        self,
+        *,
+        rtol,
+        atol,
+        linsolver="auto",
+        max_step=0.0,
+        first_step=0.0,
+        max_order=5,
+        max_steps=2_000_000,
+    ):
         rtol = solver_rtol(rtol)
         events = self.event_function()
-        opts = dict(rtol=rtol, atol=self.atol_vector(rtol, atol), eventsfn=events,
-                    num_events=len(events.terminal),
-                    max_num_steps=int(max_steps), max_step=max_step, first_step=first_step,
-                    max_order=max_order, algebraic_idx=list(map(int, self.layout.algebraic)))
+        opts = dict(
+            rtol=rtol,
+            atol=self.atol_vector(rtol, atol),
+            eventsfn=events,
+            num_events=len(events.terminal),
+            max_num_steps=int(max_steps),
+            max_step=max_step,
+            first_step=first_step,
+            max_order=max_order,
+            algebraic_idx=list(map(int, self.layout.algebraic)),
+        )
         if linsolver == "gmres":
             from sksundae.ida import IDAJacTimes, IDAPrecond
 
             self._setup_krylov()
-            opts.update(linsolver="gmres", krylov_dim=5,
-                        precond=IDAPrecond(self._psetup, self._psolve),
-                        jactimes=IDAJacTimes(self._jtsetup, self._jtsolve))
+            opts.update(
+                linsolver="gmres",
+                krylov_dim=5,
+                precond=IDAPrecond(self._psetup, self._psolve),
+                jactimes=IDAJacTimes(self._jtsetup, self._jtsolve),
+            )
             self.linsolver = "gmres+exact-newton-precond"
         elif linsolver in ("auto", "band"):
             lb, ub = self.layout.bandwidths
@@ -166,18 +201,58 @@ class IDASystem(ResidualSystem, AttemptCounter):
         self.n_psetup += 1
         self._ysetup[:] = y
         self._cj_setup = cj
-        self._newton_setup(y, cj, self.pstar(t), self.params, self.lam, self.Mb, self.Kb,
-                           self.Mt, self.Kt, self.iv, self.ith, self.iq, self._Ab, self._Lb,
-                           self._Db, self._At, self._Lt, self._Dt, self._gu, self._gth,
-                           self._grads, self.omega(t, y))
+        self._newton_setup(
+            y,
+            cj,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.Mb,
+            self.Kb,
+            self.Mt,
+            self.Kt,
+            self.iv,
+            self.ith,
+            self.iq,
+            self._Ab,
+            self._Lb,
+            self._Db,
+            self._At,
+            self._Lt,
+            self._Dt,
+            self._gu,
+            self._gth,
+            self._grads,
+            self.omega(t, y),
+        )
         self._omega_setup = self.omega(t, y)
 
     def _psolve(self, t, y, yp, res, rvec, zvec, cj, delta):
         self.n_psolve += 1
-        self._newton_solve(rvec, zvec, self._ysetup, self._cj_setup, self.params, self.Mb,
-                           self.Kb, self.wint, self.iu, self.iv, self.ith, self.iq, self.iz,
-                           self._Lb, self._Db, self._Lt, self._Dt, self._gu, self._gth,
-                           self._grads, self.layout.energy, self._omega_setup)
+        self._newton_solve(
+            rvec,
+            zvec,
+            self._ysetup,
+            self._cj_setup,
+            self.params,
+            self.Mb,
+            self.Kb,
+            self.wint,
+            self.iu,
+            self.iv,
+            self.ith,
+            self.iq,
+            self.iz,
+            self._Lb,
+            self._Db,
+            self._Lt,
+            self._Dt,
+            self._gu,
+            self._gth,
+            self._grads,
+            self.layout.energy,
+            self._omega_setup,
+        )
 
     def _jtsetup(self, t, y, yp, res, cj):
         self.n_jac += 1
@@ -212,9 +287,24 @@ class IDASystem(ResidualSystem, AttemptCounter):
     # ---------------------------------------------------------------- outputs
     def observe(self, t, y):
         out = np.zeros(N_COLUMNS)
-        self.observe_kernel(t, y, self.pstar(t), self.params, self.lam, self.Mb, self.Kb,
-                            self.iu, self.iv, self.ith, self.iq, self.layout.energy, out,
-                            self._work, self.drive_t, self.drive_w)
+        self.observe_kernel(
+            t,
+            y,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.Mb,
+            self.Kb,
+            self.iu,
+            self.iv,
+            self.ith,
+            self.iq,
+            self.layout.energy,
+            out,
+            self._work,
+            self.drive_t,
+            self.drive_w,
+        )
         return out
 
     def compact(self, y):
@@ -227,15 +317,24 @@ class IDASystem(ResidualSystem, AttemptCounter):
         th = np.zeros(self.scene.n_elements + 1)
         u[:-1] = y[self.iu[0::2]]
         th[:-1] = y[self.ith]
-        th[-1] = float(self.scene.theta_dev_at(t)) if self.device_varies else \
-            float(self.params[0]["theta_dev"])
+        th[-1] = (
+            float(self.scene.theta_dev_at(t))
+            if self.device_varies
+            else float(self.params[0]["theta_dev"])
+        )
         return u, th
 
     def stats(self, solver):
-        out = {"steps": self.attempts - self.rejected, "rejected_steps": self.rejected,
-               "function_evals": self.n_res, "jacobian_evals": self.n_jac,
-               "linear_solves": self.n_res, "linear_solver": self.linsolver,
-               "unknowns": self.layout.size, "residual_evals": self.n_res}
+        out = {
+            "steps": self.attempts - self.rejected,
+            "rejected_steps": self.rejected,
+            "function_evals": self.n_res,
+            "jacobian_evals": self.n_jac,
+            "linear_solves": self.n_res,
+            "linear_solver": self.linsolver,
+            "unknowns": self.layout.size,
+            "residual_evals": self.n_res,
+        }
         if self.linsolver.startswith("gmres"):
             out.update(preconditioner_setups=self.n_psetup, linear_solves=self.n_psolve)
         return out

@@ -2,18 +2,39 @@
 and constant part A + c_j B (:func:`jacobian_pattern`, fixed at setup), and the friction and
 viscous-power entries written straight into SUNDIALS' compressed-column data
 (:func:`jacobian_data`)."""
+
 from __future__ import annotations
 
 import numba as nb
 
+from brake_mol.physics.contact import DRIVE_FREE, friction_state, wheel_speed
 from brake_mol.physics.heat import beam_heat
-from brake_mol.physics.contact import (DRIVE_FREE, friction_state, wheel_speed)
 from brake_mol.solvers.layout import OMEGA, XI
 
 
 @nb.njit(cache=True)
-def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv, ith, iq, iz,
-                  energy, drive_t, drive_w, pos_tip):
+def jacobian_data(
+    t,
+    y,
+    cj,
+    data,
+    A,
+    B,
+    pos_f,
+    pos_z,
+    pstar,
+    params,
+    lam,
+    Kb,
+    iv,
+    ith,
+    iq,
+    iz,
+    energy,
+    drive_t,
+    drive_w,
+    pos_tip,
+):
     """Fill ``data`` (values on the fixed sparsity pattern) with dF/dy + c_j dF/dy'.
 
     pos_f[r, c]: position of (friction row r, friction column c) with rows
@@ -30,12 +51,12 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
     prescribed = params[0].drive != DRIVE_FREE
     if params[0].stick:
         if prescribed:
-            for k in pos_tip:                      # v_0 row: h ω_p(t) − v_0
+            for k in pos_tip:  # v_0 row: h ω_p(t) − v_0
                 data[k] = 0.0
             data[pos_f[2, 2]] = -1.0
-            data[pos_f[0, 0]] = cj                 # W row
+            data[pos_f[0, 0]] = cj  # W row
         else:
-            data[pos_f[0, 0]] = h                  # ω row: hω − v_0
+            data[pos_f[0, 0]] = h  # ω row: hω − v_0
             data[pos_f[0, 2]] = -1.0
             data[pos_f[2, 2]] += cj * params[0].J / (h * h)
         _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
@@ -61,14 +82,14 @@ def jacobian_data(t, y, cj, data, A, B, pos_f, pos_z, pstar, params, lam, Kb, iv
         else:
             gF, gP, gr = dF[2], dP[2], dr[2]
         if prescribed:
-            data[pos_f[0, c]] -= h * omega * gF           # W row: −h F ω_p
+            data[pos_f[0, c]] -= h * omega * gF  # W row: −h F ω_p
         else:
-            data[pos_f[0, c]] += h * gF                   # ω row: +h F
-        data[pos_f[1, c]] -= gr                           # ξ row: −r
-        data[pos_f[2, c]] -= gF                           # v_0 row: −F
-        data[pos_f[3, c]] -= beam_heat(params[0].gamma, gP)        # θ_0 row: −γ P_f
+            data[pos_f[0, c]] += h * gF  # ω row: +h F
+        data[pos_f[1, c]] -= gr  # ξ row: −r
+        data[pos_f[2, c]] -= gF  # v_0 row: −F
+        data[pos_f[3, c]] -= beam_heat(params[0].gamma, gP)  # θ_0 row: −γ P_f
         if energy:
-            data[pos_f[4, c]] -= gP                       # E_f row: −P_f
+            data[pos_f[4, c]] -= gP  # E_f row: −P_f
     _viscous_power_jacobian(y, data, pos_z, params, Kb, iv, iz, energy)
 
 

@@ -14,6 +14,7 @@ neighbour away from the friction rows. The viscous power d c² vᵀK_b v (for th
 balance) is carried the same way by z_j; E_f' = P_f and E_v' = z_0 integrate the frictional
 and viscous work.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

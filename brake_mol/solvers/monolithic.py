@@ -35,6 +35,7 @@ few hundred: left as it is, that norm would dilute every error (the mechanics' i
 √(N/n_mech). The tolerances are therefore rescaled by √(n_mech/N), so the error test means
 what it means for the mechanics alone.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,14 +44,14 @@ import time
 import numba as nb
 import numpy as np
 
-from brake_mol.physics.heat import wheel_heat
 from brake_mol.errors import SceneError
+from brake_mol.physics.contact import friction_state
 from brake_mol.physics.friction import calls_mu_law, kernel_for
-from brake_mol.wheel.block import ModalWheelBlock, NodalWheelBlock
+from brake_mol.physics.heat import wheel_heat
 from brake_mol.solvers.ida import IDASystem
 from brake_mol.solvers.layout import OMEGA, XI
 from brake_mol.solvers.options import solver_rtol
-from brake_mol.physics.contact import friction_state
+from brake_mol.wheel.block import ModalWheelBlock, NodalWheelBlock
 
 
 @nb.njit(cache=True)
@@ -89,8 +90,9 @@ class MonolithicSystem:
 
     block = NodalWheelBlock
 
-    def __init__(self, scene, energy: bool = True, mesh=None, snapshot_times="auto",
-                 mechanics=IDASystem) -> None:
+    def __init__(
+        self, scene, energy: bool = True, mesh=None, snapshot_times="auto", mechanics=IDASystem
+    ) -> None:
         self.scene = scene
         self.mechanics = mech = mechanics(scene, energy=energy)
         self.wheel = wheel = self.block(scene, mesh=mesh, snapshot_times=snapshot_times)
@@ -98,13 +100,24 @@ class MonolithicSystem:
         self.size = self.nm + wheel.size
         self._src = kernel_for(wheel_source, scene)
         self._src_args = (mech.params, mech.lam, mech.iu, mech.iv, mech.ith, mech.iq)
-        self._dir_args = (float(mech.params[0]["h"]), int(mech.iu[0]), int(mech.iv[0]),
-                          int(mech.ith[0]), int(mech.iq[0]))
+        self._dir_args = (
+            float(mech.params[0]["h"]),
+            int(mech.iu[0]),
+            int(mech.iv[0]),
+            int(mech.ith[0]),
+            int(mech.iq[0]),
+        )
         self._dP = np.zeros(4)
         self._dP_setup = np.zeros(4)
         self._dP_jt = np.zeros(4)
-        self.timers = {"mechanics": 0.0, "wheel_residual": 0.0, "wheel_precond": 0.0,
-                       "wheel_factor": wheel.setup_time, "wheel_jv": 0.0, "outputs": 0.0}
+        self.timers = {
+            "mechanics": 0.0,
+            "wheel_residual": 0.0,
+            "wheel_precond": 0.0,
+            "wheel_factor": wheel.setup_time,
+            "wheel_jv": 0.0,
+            "outputs": 0.0,
+        }
         self._resfn = self._make_resfn()
 
     # ---------------------------------------------------------------- the driver's counters
@@ -190,26 +203,45 @@ class MonolithicSystem:
         self.timers["wheel_jv"] += time.perf_counter() - c1
 
     # ---------------------------------------------------------------- set-up
-    def make_solver(self, *, rtol, atol, linsolver="gmres", max_step=0.0, first_step=0.0,
-                    max_order=5, max_steps=2_000_000):
+    def make_solver(
+        self,
+        *,
+        rtol,
+        atol,
+        linsolver="gmres",
+        max_step=0.0,
+        first_step=0.0,
+        max_order=5,
+        max_steps=2_000_000,
+    ):
         from sksundae.ida import IDA, IDAJacTimes, IDAPrecond
 
         rtol = solver_rtol(rtol)
         if linsolver not in ("auto", "gmres"):
-            raise SceneError(f"linsolver = {linsolver!r}: the monolithic wheel coupling runs "
-                             "with 'gmres' (no band exists)")
+            raise SceneError(
+                f"linsolver = {linsolver!r}: the monolithic wheel coupling runs "
+                "with 'gmres' (no band exists)"
+            )
         mech = self.mechanics
         mech._setup_krylov()
         mech.linsolver = "gmres+block-triangular-precond"
         events = mech.event_function()
-        return IDA(self._resfn, rtol=rtol * self.norm_factor,
-                   atol=self.atol_vector(rtol, atol) * self.norm_factor,
-                   eventsfn=events, num_events=len(events.terminal),
-                   max_num_steps=int(max_steps), max_step=max_step, first_step=first_step,
-                   max_order=max_order, algebraic_idx=list(map(int, mech.layout.algebraic)),
-                   linsolver="gmres", krylov_dim=5,
-                   precond=IDAPrecond(self._psetup, self._psolve),
-                   jactimes=IDAJacTimes(self._jtsetup, self._jtsolve))
+        return IDA(
+            self._resfn,
+            rtol=rtol * self.norm_factor,
+            atol=self.atol_vector(rtol, atol) * self.norm_factor,
+            eventsfn=events,
+            num_events=len(events.terminal),
+            max_num_steps=int(max_steps),
+            max_step=max_step,
+            first_step=first_step,
+            max_order=max_order,
+            algebraic_idx=list(map(int, mech.layout.algebraic)),
+            linsolver="gmres",
+            krylov_dim=5,
+            precond=IDAPrecond(self._psetup, self._psolve),
+            jactimes=IDAJacTimes(self._jtsetup, self._jtsolve),
+        )
 
     @property
     def norm_factor(self) -> float:
@@ -220,8 +252,9 @@ class MonolithicSystem:
         return np.concatenate([self.mechanics.scales(), self.wheel.scales()])
 
     def atol_vector(self, rtol: float, atol: float | None) -> np.ndarray:
-        return np.concatenate([self.mechanics.atol_vector(rtol, atol),
-                               self.wheel.atol_vector(rtol, atol)])
+        return np.concatenate(
+            [self.mechanics.atol_vector(rtol, atol), self.wheel.atol_vector(rtol, atol)]
+        )
 
     def initial_state(self):
         """The mechanics' consistent (y0, y0'), Θ = 0, θ_w = θ_w0, and the wheel's rates
@@ -245,7 +278,7 @@ class MonolithicSystem:
         Y_w."""
         solver.init_step(t, y, yp)
         if t == 0.0:
-            self.wheel.start(y[self.nm:])
+            self.wheel.start(y[self.nm :])
 
     def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
         """Y' with F(t, Y, Y') = 0: the mechanics' consistent y' for its current friction
@@ -262,7 +295,7 @@ class MonolithicSystem:
     # ---------------------------------------------------------------- outputs
     def omega(self, t: float, y: np.ndarray) -> float:
         """The wheel speed at (t, Y) (the mechanics')."""
-        return self.mechanics.omega(t, y[:self.nm])
+        return self.mechanics.omega(t, y[: self.nm])
 
     def observe(self, t, y):
         c0 = time.perf_counter()
@@ -275,14 +308,15 @@ class MonolithicSystem:
 
     def compact(self, y):
         """What the driver keeps of a state for the beam fields (not the wheel's 10⁵)."""
-        return np.array(y[:self.nm])
+        return np.array(y[: self.nm])
 
     def fields(self, t, y):
-        return self.mechanics.fields(t, y[:self.nm])
+        return self.mechanics.fields(t, y[: self.nm])
 
     def wheel_result(self):
-        return self.wheel.result(norm_factor=self.norm_factor,
-                                 **{k + "_time": v for k, v in self.timers.items()})
+        return self.wheel.result(
+            norm_factor=self.norm_factor, **{k + "_time": v for k, v in self.timers.items()}
+        )
 
     def stats(self, solver):
         out = self.mechanics.stats(solver)
@@ -300,8 +334,15 @@ class ModalMonolithicSystem(MonolithicSystem):
     block = ModalWheelBlock
 
 
-def monolithic_system(scene, energy: bool = True, mechanics=IDASystem, mesh=None,
-                      resolution=None, basis: str = "modal", snapshots="auto"):
+def monolithic_system(
+    scene,
+    energy: bool = True,
+    mechanics=IDASystem,
+    mesh=None,
+    resolution=None,
+    basis: str = "modal",
+    snapshots="auto",
+):
     """The monolithic coupling's system (the registry's ``system``): the mechanics (IDA's
     residual system, or the exact inclusion's mode-switching one) and the wheel field in one
     IDA state, in the wheel's eigenmodes (``basis="modal"``) or as nodal values; the mesh

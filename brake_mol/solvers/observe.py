@@ -3,6 +3,7 @@
 F and the beam's share of the heat). Each method's observer computes the state its own way
 (IDA and CVODE from the regularised law, the paper's scheme from the exact sign) and writes
 the row through here, so a new contact output is one line."""
+
 from __future__ import annotations
 
 import numba as nb

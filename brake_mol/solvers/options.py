@@ -12,19 +12,39 @@ the option, the value and the valid range or choices. :func:`.spec.make_spec` fi
 defaults; the CLI's flags (:func:`brake_mol.cli.parser.build_parser`) and the docstring of
 :func:`~brake_mol.simulate` are made from these declarations.
 """
+
 from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
-
-import numpy as np
+from typing import Any
 
 from brake_mol.errors import SceneError
+from brake_mol.solvers.option_checks import (
+    _atol,
+    _choice,
+    _dt,
+    _flag,
+    _integer,
+    _max_step,
+    _progress,
+    _real,
+    _snapshots,
+    _t_eval,
+    _wheel_mesh,
+)
 
-__all__ = ["Option", "OptionSpec", "OPTIONS", "WHEEL_OPTIONS", "validate", "check_value",
-           "options_doc"]
+__all__ = [
+    "Option",
+    "OptionSpec",
+    "OPTIONS",
+    "WHEEL_OPTIONS",
+    "validate",
+    "check_value",
+    "options_doc",
+]
 
 
 @dataclass(frozen=True)
@@ -83,220 +103,188 @@ def solver_rtol(rtol: float) -> float:
     except ValueError:
         f = math.nan
     if not 0.1 <= f <= 10.0:
-        raise SceneError(f"{RTOL_FACTOR_VARIABLE} = {raw!r}: must be a number in [0.1, 10] "
-                         "(a factor on every rtol; unset it for the tolerances as asked)")
+        raise SceneError(
+            f"{RTOL_FACTOR_VARIABLE} = {raw!r}: must be a number in [0.1, 10] "
+            "(a factor on every rtol; unset it for the tolerances as asked)"
+        )
     return rtol * f
-
-
-def _fail(name: str, value: Any, valid: str) -> None:
-    raise SceneError(f"{name} = {value!r}: {valid}")
-
-
-def _real(name, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, none=False,
-          text=None):
-    def check(value, scene):
-        if value is None and none:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
-                                                             np.floating)):
-            _fail(name, value, text or _range(lo, hi, lo_open, hi_open, none))
-        v = float(value)
-        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and \
-            (v < hi if hi_open else v <= hi)
-        if not ok:
-            _fail(name, value, text or _range(lo, hi, lo_open, hi_open, none))
-        return v
-    return check
-
-
-def _range(lo, hi, lo_open, hi_open, none) -> str:
-    if hi == math.inf:
-        r = f"must be a finite number {'>' if lo_open else '>='} {lo:g}"
-    else:
-        r = f"valid range {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    return r + (" (or None)" if none else "")
-
-
-def _integer(name, lo, hi=None):
-    def check(value, scene):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo \
-                or (hi is not None and value > hi):
-            _fail(name, value, f"must be an integer {'in [%d, %d]' % (lo, hi) if hi else '>= %d' % lo}")
-        return int(value)
-    return check
-
-
-def _choice(name, choices):
-    def check(value, scene):
-        if not isinstance(value, str) or value not in choices:
-            _fail(name, value, f"must be one of {', '.join(map(repr, choices))}")
-        return value
-    return check
-
-
-def _flag(name):
-    def check(value, scene):
-        if not isinstance(value, (bool, np.bool_)):
-            _fail(name, value, "must be True or False")
-        return bool(value)
-    return check
-
-
-def _t_eval(value, scene):
-    if value is None:
-        return None
-    try:
-        t = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        _fail("t_eval", value, "must be a sequence of times")
-    if t.ndim != 1 or t.size < 1:
-        raise SceneError(f"t_eval: must be a non-empty 1-D sequence of times, got shape {t.shape}")
-    if not np.all(np.isfinite(t)):
-        raise SceneError(f"t_eval: every time must be finite, got {t[~np.isfinite(t)][0]!r}")
-    if np.any(np.diff(t) <= 0):
-        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
-        raise SceneError(f"t_eval: times must be strictly increasing, got {t[k]!r} then "
-                         f"{t[k + 1]!r}")
-    if t[0] < 0 or t[-1] > scene.t_end:
-        raise SceneError(f"t_eval: times must lie in [0, t_end = {scene.t_end:g}], got "
-                         f"[{t[0]:g}, {t[-1]:g}]")
-    if t[-1] <= 0:
-        raise SceneError("t_eval: must hold a time > 0 (0 alone is the initial state)")
-    first = float(t[t > 0][0])
-    if first < 1e-12 * scene.t_end:
-        raise SceneError(f"t_eval: the first time > 0, {first!r}, is below 1e-12 t_end = "
-                         f"{1e-12 * scene.t_end:g} (no step resolves it)")
-    return t
-
-
-def _atol(value, scene):
-    v = _real("atol", 1e-20, 1.0, hi_open=True, none=True,
-              text="must be a number in [1e-20, 1) (or None: rtol x each unknown's typical "
-                   "size); above 1 it controls nothing, the unknowns are O(0.01-10); below "
-                   "1e-20 SUNDIALS' error weights overflow")(value, scene)
-    return v
-
-
-def _max_step(value, scene):
-    v = _real("max_step", 0.0)(value, scene)
-    if 0.0 < v < 1e-12 * scene.t_end:
-        _fail("max_step", value, f"must be 0 (unbounded) or at least 1e-12 t_end = "
-              f"{1e-12 * scene.t_end:g} (smaller would need more than 1e12 steps)")
-    return v
-
-
-def _dt(value, scene):
-    return _real("dt", 0.0, scene.t_end, lo_open=True,
-                 text=f"valid range (0, t_end = {scene.t_end:g}]")(value, scene)
-
-
-def _progress(value, scene):
-    if value is None or isinstance(value, bool) or hasattr(value, "update"):
-        return value
-    _fail("progress", value, "must be True, False, None or a brake_mol.progress.Progress")
-
-
-def _callable(name):
-    def check(value, scene):
-        if value is not None and not callable(value):
-            _fail(name, value, "must be callable")
-        return value
-    return check
-
-
-def _snapshots(value, scene):
-    if value is None or (isinstance(value, str) and value == "auto"):
-        return value
-    try:
-        t = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        _fail("wheel_snapshots", value, "must be 'auto', None or a sequence of times")
-    if not (np.all(np.isfinite(t)) and np.all((t >= 0) & (t <= scene.t_end))):
-        raise SceneError(f"wheel_snapshots: times must lie in [0, t_end = {scene.t_end:g}]")
-    return value
-
-
-def _wheel_mesh(value, scene):
-    if value is None:
-        return None
-    from brake_mol.wheel import WheelMesh
-
-    if not isinstance(value, WheelMesh):
-        _fail("wheel_mesh", value, "must be a brake_mol.wheel.WheelMesh")
-    return value
 
 
 _FIELD = ("run",)
 _SPECS = [
-    Option("rtol", "relative tolerance of the adaptive methods (above 1e-4 the stick-slip is "
-           "under-resolved: measured energy balance off by 0.02-8 at rtol 3e-4-1e-3, T* 17 % "
-           "off at 1e-2)", _real("rtol", 1e-13, 1e-4), 1e-6, "adaptive", "--rtol", float),
-    Option("atol", "absolute tolerance of every unknown (None: rtol x its typical size)",
-           _atol, None, "adaptive", "--atol", float),
-    Option("linsolver", "IDA's linear solver (auto: band, or GMRES with the wheel in the "
-           "state)", _choice("linsolver", ("auto", "band", "sparse", "gmres")), "auto",
-           "adaptive"),
-    Option("max_steps", "internal steps allowed", _integer("max_steps", 1), 2_000_000,
-           "adaptive"),
+    Option(
+        "rtol",
+        "relative tolerance of the adaptive methods (above 1e-4 the stick-slip is "
+        "under-resolved: measured energy balance off by 0.02-8 at rtol 3e-4-1e-3, T* 17 % "
+        "off at 1e-2)",
+        _real("rtol", 1e-13, 1e-4),
+        1e-6,
+        "adaptive",
+        "--rtol",
+        float,
+    ),
+    Option(
+        "atol",
+        "absolute tolerance of every unknown (None: rtol x its typical size)",
+        _atol,
+        None,
+        "adaptive",
+        "--atol",
+        float,
+    ),
+    Option(
+        "linsolver",
+        "IDA's linear solver (auto: band, or GMRES with the wheel in the state)",
+        _choice("linsolver", ("auto", "band", "sparse", "gmres")),
+        "auto",
+        "adaptive",
+    ),
+    Option("max_steps", "internal steps allowed", _integer("max_steps", 1), 2_000_000, "adaptive"),
     Option("max_step", "largest step (0: unbounded)", _max_step, 0.0, "adaptive"),
-    Option("first_step", "first step (0: automatic)", _real("first_step", 0.0), 0.0,
-           "adaptive"),
+    Option("first_step", "first step (0: automatic)", _real("first_step", 0.0), 0.0, "adaptive"),
     Option("max_order", "highest BDF order", _integer("max_order", 1, 5), 5, "adaptive"),
-    Option("t_eval", "output times (interpolated; default every step)", _t_eval, None,
-           "save"),
-    Option("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True,
-           "save"),
-    Option("energy", "carry the work quadratures of the energy balance", _flag("energy"),
-           True, "save"),
-    Option("n_field_times", "field snapshots when saving every step",
-           _integer("n_field_times", 2), 501, "save"),
-    Option("max_switches", "stick/slip switches allowed", _integer("max_switches", 1),
-           1_000_000, "switching"),
-    Option("zeno_window", "Zeno guard: a switch this soon after the last one counts",
-           _real("zeno_window", 0.0, lo_open=True), 1e-9, "switching"),
-    Option("zeno_count", "Zeno guard: this many counted switches raise",
-           _integer("zeno_count", 1), 50, "switching"),
+    Option("t_eval", "output times (interpolated; default every step)", _t_eval, None, "save"),
+    Option("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True, "save"),
+    Option(
+        "energy", "carry the work quadratures of the energy balance", _flag("energy"), True, "save"
+    ),
+    Option(
+        "n_field_times",
+        "field snapshots when saving every step",
+        _integer("n_field_times", 2),
+        501,
+        "save",
+    ),
+    Option(
+        "max_switches",
+        "stick/slip switches allowed",
+        _integer("max_switches", 1),
+        1_000_000,
+        "switching",
+    ),
+    Option(
+        "zeno_window",
+        "Zeno guard: a switch this soon after the last one counts",
+        _real("zeno_window", 0.0, lo_open=True),
+        1e-9,
+        "switching",
+    ),
+    Option(
+        "zeno_count",
+        "Zeno guard: this many counted switches raise",
+        _integer("zeno_count", 1),
+        50,
+        "switching",
+    ),
     Option("dt", "time step of the paper's scheme", _dt, 1e-3, "fixed", "--dt", float),
-    Option("slip_sign", "the paper scheme's friction direction: sgn(s) kept, or +1 (the "
-           "paper's)", _choice("slip_sign", ("kept", "paper")), "kept", "fixed",
-           "--slip-sign", str, ("kept", "paper")),
-    Option("integral", "the paper scheme's integral of theta",
-           _choice("integral", ("exact", "right")), "exact", "fixed"),
-    Option("allow_unstable", "run the paper scheme at a step above its stability limit",
-           _flag("allow_unstable"), False, "fixed"),
-    Option("fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True,
-           "save-fixed"),
-    Option("save_every", "the paper scheme saves every this many steps (None: about 1000 "
-           "rows)", lambda v, s: None if v is None else _integer("save_every", 1)(v, s),
-           None, "save-fixed"),
+    Option(
+        "slip_sign",
+        "the paper scheme's friction direction: sgn(s) kept, or +1 (the paper's)",
+        _choice("slip_sign", ("kept", "paper")),
+        "kept",
+        "fixed",
+        "--slip-sign",
+        str,
+        ("kept", "paper"),
+    ),
+    Option(
+        "integral",
+        "the paper scheme's integral of theta",
+        _choice("integral", ("exact", "right")),
+        "exact",
+        "fixed",
+    ),
+    Option(
+        "allow_unstable",
+        "run the paper scheme at a step above its stability limit",
+        _flag("allow_unstable"),
+        False,
+        "fixed",
+    ),
+    Option(
+        "fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True, "save-fixed"
+    ),
+    Option(
+        "save_every",
+        "the paper scheme saves every this many steps (None: about 1000 rows)",
+        lambda v, s: None if v is None else _integer("save_every", 1)(v, s),
+        None,
+        "save-fixed",
+    ),
     Option("progress", "report t, omega and steps on stderr", _progress, None, "run"),
-    Option("wheel", "compute the wheel temperature of scene.wheel_model", _flag("wheel"),
-           True, "wheel"),
-    Option("wheel_coupling", "wheel_model=field: the field after the mechanics (staggered) "
-           "or in IDA's state (monolithic)",
-           _choice("wheel_coupling", ("staggered", "monolithic")), "staggered", "wheel",
-           "--wheel-coupling", str, ("staggered", "monolithic"), _FIELD),
-    Option("wheel_mesh", "wheel_model=field: the field's mesh (a WheelMesh)", _wheel_mesh,
-           None, "wheel"),
-    Option("wheel_resolution", "wheel_model=field: elements per patch radius over the band "
-           "the patch sweeps (default 2.5)",
-           lambda v, s: None if v is None else _real("wheel_resolution", 0.0,
-                                                     lo_open=True)(v, s),
-           None, "wheel", "--wheel-resolution", float, (), _FIELD),
-    Option("wheel_dt", "wheel_model=field, staggered: output step (modal) or time step (BDF2)",
-           lambda v, s: None if v is None else _real("wheel_dt", 0.0, lo_open=True)(v, s),
-           None, "wheel", "--wheel-dt", float, (), _FIELD),
-    Option("wheel_integrator", "wheel_model=field, staggered: exact in the eigenmodes "
-           "(modal, default) or BDF2",
-           lambda v, s: None if v is None else _choice("wheel_integrator",
-                                                       ("modal", "bdf2"))(v, s),
-           None, "wheel", "--wheel-integrator", str, ("modal", "bdf2"), _FIELD),
-    Option("wheel_basis", "wheel_model=field, monolithic: the field in the wheel's "
-           "eigenmodes or as nodal values", _choice("wheel_basis", ("modal", "nodal")),
-           "modal", "wheel"),
-    Option("wheel_snapshots", "wheel_model=field: times of the contact-face snapshots "
-           "('auto': four, end included)", _snapshots, "auto", "wheel", "--wheel-times",
-           None, (), _FIELD),
+    Option(
+        "wheel", "compute the wheel temperature of scene.wheel_model", _flag("wheel"), True, "wheel"
+    ),
+    Option(
+        "wheel_coupling",
+        "wheel_model=field: the field after the mechanics (staggered) "
+        "or in IDA's state (monolithic)",
+        _choice("wheel_coupling", ("staggered", "monolithic")),
+        "staggered",
+        "wheel",
+        "--wheel-coupling",
+        str,
+        ("staggered", "monolithic"),
+        _FIELD,
+    ),
+    Option(
+        "wheel_mesh",
+        "wheel_model=field: the field's mesh (a WheelMesh)",
+        _wheel_mesh,
+        None,
+        "wheel",
+    ),
+    Option(
+        "wheel_resolution",
+        "wheel_model=field: elements per patch radius over the band the patch sweeps (default 2.5)",
+        lambda v, s: None if v is None else _real("wheel_resolution", 0.0, lo_open=True)(v, s),
+        None,
+        "wheel",
+        "--wheel-resolution",
+        float,
+        (),
+        _FIELD,
+    ),
+    Option(
+        "wheel_dt",
+        "wheel_model=field, staggered: output step (modal) or time step (BDF2)",
+        lambda v, s: None if v is None else _real("wheel_dt", 0.0, lo_open=True)(v, s),
+        None,
+        "wheel",
+        "--wheel-dt",
+        float,
+        (),
+        _FIELD,
+    ),
+    Option(
+        "wheel_integrator",
+        "wheel_model=field, staggered: exact in the eigenmodes (modal, default) or BDF2",
+        lambda v, s: None if v is None else _choice("wheel_integrator", ("modal", "bdf2"))(v, s),
+        None,
+        "wheel",
+        "--wheel-integrator",
+        str,
+        ("modal", "bdf2"),
+        _FIELD,
+    ),
+    Option(
+        "wheel_basis",
+        "wheel_model=field, monolithic: the field in the wheel's eigenmodes or as nodal values",
+        _choice("wheel_basis", ("modal", "nodal")),
+        "modal",
+        "wheel",
+    ),
+    Option(
+        "wheel_snapshots",
+        "wheel_model=field: times of the contact-face snapshots ('auto': four, end included)",
+        _snapshots,
+        "auto",
+        "wheel",
+        "--wheel-times",
+        None,
+        (),
+        _FIELD,
+    ),
 ]
 #: Every option, by name (an option of two groups, ``fields``, by the first declared).
 OPTIONS: dict[str, Option] = {}
@@ -328,13 +316,17 @@ def validate(valid: tuple[str, ...], what: str, scene, options: dict) -> dict:
         if key not in names:
             near = difflib.get_close_matches(key, names, n=1)
             hint = f" — did you mean {near[0]!r}?" if near else ""
-            raise SceneError(f"option {key!r} is not taken by {what}{hint}; its options: "
-                             f"{', '.join(valid)} (and {', '.join(WHEEL_OPTIONS)})")
+            raise SceneError(
+                f"option {key!r} is not taken by {what}{hint}; its options: "
+                f"{', '.join(valid)} (and {', '.join(WHEEL_OPTIONS)})"
+            )
     if scene.wheel_model == "none":
         given = [k for k in options if k in WHEEL_OPTIONS and k != "wheel"]
         if given:
-            raise SceneError(f"{given[0]}: scene.wheel_model is 'none' (no wheel temperature "
-                             "to compute); set wheel_model = 'lumped' or 'field', or drop it")
+            raise SceneError(
+                f"{given[0]}: scene.wheel_model is 'none' (no wheel temperature "
+                "to compute); set wheel_model = 'lumped' or 'field', or drop it"
+            )
     return {k: check_value(k, v, scene) for k, v in options.items()}
 
 

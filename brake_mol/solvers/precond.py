@@ -23,6 +23,7 @@ The energy rows (E_f, the z chain, E_v) are solved after, by substitution.
 Used as the preconditioner of IDA's GMRES (converging in one iteration at the setup state),
 with the Jacobian–vector product from the analytic Jacobian.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -36,8 +37,30 @@ from brake_mol.solvers.layout import EF, EV, OMEGA, XI
 
 @nb.njit(cache=True)
 @calls_mu_law
-def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb, Db, At, Lt,
-                 Dt, gu, gth, grads, omega):
+def newton_setup(
+    y,
+    cj,
+    pstar,
+    params,
+    lam,
+    Mb,
+    Kb,
+    Mt,
+    Kt,
+    iv,
+    ith,
+    iq,
+    Ab,
+    Lb,
+    Db,
+    At,
+    Lt,
+    Dt,
+    gu,
+    gth,
+    grads,
+    omega,
+):
     """Factorise the two band blocks at c_j and store the friction gradients.
 
     grads[0:3, 0:4]: ∂(F, P_f, r)/∂(s, θ_0, q_0, ξ).
@@ -72,8 +95,7 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
                 grads[a, b] = 0.0
     else:
         s = h * omega - y[iv[0]]
-        F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params,
-                                                 lam)
+        F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
         for b in range(4):
             grads[0, b] = dF[b]
             grads[1, b] = dP[b]
@@ -81,8 +103,30 @@ def newton_setup(y, cj, pstar, params, lam, Mb, Kb, Mt, Kt, iv, ith, iq, Ab, Lb,
 
 
 @nb.njit(cache=True)
-def newton_solve(r, z, y, cj, params, Mb, Kb, wint, iu, iv, ith, iq, iz, Lb, Db, Lt, Dt, gu,
-                 gth, grads, energy, omega):
+def newton_solve(
+    r,
+    z,
+    y,
+    cj,
+    params,
+    Mb,
+    Kb,
+    wint,
+    iu,
+    iv,
+    ith,
+    iq,
+    iz,
+    Lb,
+    Db,
+    Lt,
+    Dt,
+    gu,
+    gth,
+    grads,
+    energy,
+    omega,
+):
     """z = J⁻¹ r for the Newton matrix at the setup state ``y`` (see the module docstring)."""
     c2 = params[0].c2
     dc2 = params[0].d * c2

@@ -17,19 +17,35 @@ Every method returns its :class:`~brake_mol.solution.result.Solution` through
 :data:`~brake_mol.solution.schema.COLUMNS`, the statistics keys of
 :data:`~brake_mol.solution.result.STATS_KEYS`, a status).
 """
+
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from brake_mol.errors import SceneError
 
-__all__ = ["AttemptCounter", "MethodInfo", "FrictionInfo", "CouplingInfo", "METHODS", "FRICTIONS",
-           "COUPLINGS", "System", "load", "method_info", "options_of", "resolve_friction",
-           "check_capabilities", "check_options", "runner"]
+__all__ = [
+    "AttemptCounter",
+    "MethodInfo",
+    "FrictionInfo",
+    "CouplingInfo",
+    "METHODS",
+    "FRICTIONS",
+    "COUPLINGS",
+    "System",
+    "load",
+    "method_info",
+    "options_of",
+    "resolve_friction",
+    "check_capabilities",
+    "check_options",
+    "runner",
+]
 
 
 class System(Protocol):
@@ -46,8 +62,17 @@ class System(Protocol):
 
     scene: Any
 
-    def make_solver(self, *, rtol: float, atol: float | None, linsolver: str, max_step: float,
-                    first_step: float, max_order: int, max_steps: int) -> Any:
+    def make_solver(
+        self,
+        *,
+        rtol: float,
+        atol: float | None,
+        linsolver: str,
+        max_step: float,
+        first_step: float,
+        max_order: int,
+        max_steps: int,
+    ) -> Any:
         """A scikit-sundae solver whose first root function is the terminal stop."""
 
     def start(self, solver: Any) -> np.ndarray:
@@ -166,45 +191,77 @@ _SUNDIALS = "brake_mol.solvers.sundials:run_sundials"
 #: The methods, by name (the ``method`` argument of :func:`~brake_mol.simulate`).
 METHODS: dict[str, MethodInfo] = {
     "ida": MethodInfo(
-        "ida", "SUNDIALS IDA on the residual form (variable-step BDF), regularised friction "
-        "or the exact stick-slip inclusion", _SUNDIALS,
-        frictions=("regularised", "switching"), drives=("free", "prescribed"),
-        couplings=("staggered", "monolithic"), groups=("adaptive", "save", "run"),
-        systems=(("regularised", "brake_mol.solvers.ida:IDASystem"),
-                 ("switching", "brake_mol.solvers.switching:SwitchingSystem"))),
+        "ida",
+        "SUNDIALS IDA on the residual form (variable-step BDF), regularised friction "
+        "or the exact stick-slip inclusion",
+        _SUNDIALS,
+        frictions=("regularised", "switching"),
+        drives=("free", "prescribed"),
+        couplings=("staggered", "monolithic"),
+        groups=("adaptive", "save", "run"),
+        systems=(
+            ("regularised", "brake_mol.solvers.ida:IDASystem"),
+            ("switching", "brake_mol.solvers.switching:SwitchingSystem"),
+        ),
+    ),
     "cvode": MethodInfo(
-        "cvode", "SUNDIALS CVODE (BDF) on the modal explicit form, regularised friction",
-        _SUNDIALS, frictions=("regularised",), drives=("free", "prescribed"),
-        couplings=("staggered",), groups=("adaptive", "save", "run"),
-        systems=(("regularised", "brake_mol.solvers.cvode:CVODESystem"),)),
+        "cvode",
+        "SUNDIALS CVODE (BDF) on the modal explicit form, regularised friction",
+        _SUNDIALS,
+        frictions=("regularised",),
+        drives=("free", "prescribed"),
+        couplings=("staggered",),
+        groups=("adaptive", "save", "run"),
+        systems=(("regularised", "brake_mol.solvers.cvode:CVODESystem"),),
+    ),
     "paper": MethodInfo(
-        "paper", "the paper's fixed-step scheme (4.1)-(4.7), exact sign of the slip",
-        "brake_mol.solvers.paper:simulate_paper", frictions=("regularised",),
-        drives=("free", "prescribed"), couplings=("staggered",),
-        groups=("fixed", "save-fixed", "run"), adaptive=False),
+        "paper",
+        "the paper's fixed-step scheme (4.1)-(4.7), exact sign of the slip",
+        "brake_mol.solvers.paper:simulate_paper",
+        frictions=("regularised",),
+        drives=("free", "prescribed"),
+        couplings=("staggered",),
+        groups=("fixed", "save-fixed", "run"),
+        adaptive=False,
+    ),
 }
 
 #: The friction treatments of the SUNDIALS methods, by ``scene.friction``.
 FRICTIONS: dict[str, FrictionInfo] = {
     "regularised": FrictionInfo(
-        "regularised", "the smoothed sign sgn_ε (scene.eps, scene.regularization); the one "
-        "root is the stop", "brake_mol.solvers.driver:TerminalStop.for_run"),
+        "regularised",
+        "the smoothed sign sgn_ε (scene.eps, scene.regularization); the one root is the stop",
+        "brake_mol.solvers.driver:TerminalStop.for_run",
+    ),
     "switching": FrictionInfo(
-        "switching", "the exact inclusion by event-driven stick/slip mode switching",
-        "brake_mol.solvers.switching:StickSlip.for_run", groups=("switching",)),
+        "switching",
+        "the exact inclusion by event-driven stick/slip mode switching",
+        "brake_mol.solvers.switching:StickSlip.for_run",
+        groups=("switching",),
+    ),
 }
 
 #: The wheel-field couplings, by the ``wheel_coupling`` option.
 COUPLINGS: dict[str, CouplingInfo] = {
     "staggered": CouplingInfo(
-        "staggered", "the field after the mechanics, from the recorded P_f, u(0), ω",
-        after="brake_mol.wheel.staggered:wheel_field_after",
-        options=("wheel_mesh", "wheel_resolution", "wheel_dt", "wheel_integrator",
-                 "wheel_snapshots")),
+        "staggered",
+        "the field after the mechanics, from the recorded P_f, u(0), ω",
+        after="brake_mol.wheel.coupling:wheel_field_after",
+        options=(
+            "wheel_mesh",
+            "wheel_resolution",
+            "wheel_dt",
+            "wheel_integrator",
+            "wheel_snapshots",
+        ),
+    ),
     "monolithic": CouplingInfo(
-        "monolithic", "θ_w in IDA's state (in the wheel's eigenmodes or as nodal values)",
-        system="brake_mol.solvers.monolithic:monolithic_system", drives=("free",),
-        options=("wheel_mesh", "wheel_resolution", "wheel_basis", "wheel_snapshots")),
+        "monolithic",
+        "θ_w in IDA's state (in the wheel's eigenmodes or as nodal values)",
+        system="brake_mol.solvers.monolithic:monolithic_system",
+        drives=("free",),
+        options=("wheel_mesh", "wheel_resolution", "wheel_basis", "wheel_snapshots"),
+    ),
 }
 
 
@@ -214,8 +271,9 @@ def options_of(method: str, friction: str = "regularised") -> tuple[str, ...]:
     from brake_mol.solvers.options import GROUPS
 
     info = method_info(method)
-    groups = info.groups + (FRICTIONS[friction].groups if info.systems and friction in
-                            FRICTIONS else ())
+    groups = info.groups + (
+        FRICTIONS[friction].groups if info.systems and friction in FRICTIONS else ()
+    )
     return tuple(dict.fromkeys(n for g in groups for n in GROUPS.get(g, ())))
 
 
@@ -238,20 +296,25 @@ def check_capabilities(method: str, scene, coupling: str | None = None) -> Metho
     friction = resolve_friction(scene)
     if friction not in info.frictions:
         able = [m for m, i in METHODS.items() if friction in i.frictions]
-        extra = (" (the scheme takes the exact sign of the slip itself)"
-                 if method == "paper" else "")
-        raise SceneError(f"friction = {friction!r} (the exact stick-slip inclusion) runs with "
-                         f"method {' or '.join(map(repr, able))}, not {method!r}{extra}")
+        extra = " (the scheme takes the exact sign of the slip itself)" if method == "paper" else ""
+        raise SceneError(
+            f"friction = {friction!r} (the exact stick-slip inclusion) runs with "
+            f"method {' or '.join(map(repr, able))}, not {method!r}{extra}"
+        )
     drive = "free" if scene.omega_prescribed is None else "prescribed"
     if drive not in info.drives:
         raise SceneError(f"omega_prescribed: method {method!r} has no prescribed-speed drive")
     if coupling is not None and coupling not in info.couplings:
-        raise SceneError(f"wheel_coupling = {coupling!r} runs with method(s) "
-                         f"{', '.join(repr(m) for m, i in METHODS.items() if coupling in i.couplings)}"
-                         f", not {method!r}")
+        raise SceneError(
+            f"wheel_coupling = {coupling!r} runs with method(s) "
+            f"{', '.join(repr(m) for m, i in METHODS.items() if coupling in i.couplings)}"
+            f", not {method!r}"
+        )
     if coupling is not None and drive not in COUPLINGS[coupling].drives:
-        raise SceneError(f"wheel_coupling = {coupling!r} needs a free wheel (omega_prescribed "
-                         "= None); the staggered coupling takes a prescribed speed")
+        raise SceneError(
+            f"wheel_coupling = {coupling!r} needs a free wheel (omega_prescribed "
+            "= None); the staggered coupling takes a prescribed speed"
+        )
     return info
 
 

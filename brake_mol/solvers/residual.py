@@ -13,26 +13,57 @@ balance of SPEC §8 holds exactly. The Jacobian dF/dy + c_j dF/dy' is assembled 
 constant part (A + c_j B, fixed at setup) plus the friction and viscous-power entries,
 written straight into SUNDIALS' compressed-column data.
 """
+
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
-from brake_mol.physics.heat import beam_heat
 from brake_mol.fem import BeamFEM, HeatFEM
 from brake_mol.fem.beam import add_bending_force, tip_bending_force
 from brake_mol.fem.heat import clamp_integral, clamp_row, set_device_temperature
-from brake_mol.physics.contact import device_points, device_varies
-from brake_mol.physics.contact import (DRIVE_FREE, drive_points, drive_rate, friction_state, kernel_parameters,
-                       wheel_row, wheel_speed)
-from brake_mol.physics.friction import reference_scales
-from brake_mol.solvers.layout import EF, EV, OMEGA, XI, StateLayout
+from brake_mol.physics.contact import (
+    DRIVE_FREE,
+    device_points,
+    device_varies,
+    drive_points,
+    drive_rate,
+    friction_state,
+    kernel_parameters,
+    wheel_row,
+    wheel_speed,
+)
+from brake_mol.physics.heat import beam_heat
+from brake_mol.physics.scales import reference_scales
 from brake_mol.solvers.jacobian import _kv_row, jacobian_data
+from brake_mol.solvers.layout import EF, EV, OMEGA, XI, StateLayout
+
 
 @nb.njit(cache=True)
-def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, ith, iq, iz,
-             head, energy, drive_t, drive_w):
+def residual(
+    t,
+    y,
+    yp,
+    res,
+    pstar,
+    params,
+    lam,
+    Mb,
+    Kb,
+    Mt,
+    Kt,
+    wint,
+    iu,
+    iv,
+    ith,
+    iq,
+    iz,
+    head,
+    energy,
+    drive_t,
+    drive_w,
+):
     """Fill ``res`` with F(t, y, y'); Mb, Kb, Mt, Kt in lower band storage (FEM dof order).
 
     The wheel slot's row is :func:`~brake_mol.physics.contact.wheel_row`; with a prescribed speed
@@ -53,8 +84,7 @@ def residual(t, y, yp, res, pstar, params, lam, Mb, Kb, Mt, Kt, wint, iu, iv, it
     if stick:  # s ≡ 0: free wheel: ω = v_0/h is algebraic, its inertia J/h² joins the tip dof
         F, Pf, r = 0.0, 0.0, 0.0
     else:
-        F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params,
-                                                 lam)
+        F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], y[iq[0]], y[XI], pstar, params, lam)
     res[XI] = yp[XI] - r
     # u' - v
     for i in range(nbd):
@@ -190,8 +220,9 @@ class ResidualSystem:
         P.sum_duplicates()
         P.sort_indices()
         self.pattern = P
-        posmat = sp.csc_matrix((np.arange(1, P.nnz + 1, dtype=float), P.indices, P.indptr),
-                               shape=(N, N))
+        posmat = sp.csc_matrix(
+            (np.arange(1, P.nnz + 1, dtype=float), P.indices, P.indptr), shape=(N, N)
+        )
 
         def positions(r, c):
             return (np.asarray(posmat[np.asarray(r), np.asarray(c)]).ravel() - 1).astype(np.int64)
@@ -215,7 +246,7 @@ class ResidualSystem:
             pz = positions(np.array(zr), np.array(zc))
             for j in range(n):
                 lo, hi = max(0, 2 * j - 2), min(2 * n, 2 * j + 4)
-                pos_z[j, : hi - lo] = pz[k:k + hi - lo]
+                pos_z[j, : hi - lo] = pz[k : k + hi - lo]
                 k += hi - lo
         self.pos_z = pos_z
         # row/col of each data position (for dense/band layouts)
@@ -234,16 +265,53 @@ class ResidualSystem:
 
     def residual(self, t, y, yp, res) -> None:
         self.device_at(t)
-        self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, self.lam, self.Mb,
-                             self.Kb, self.Mt, self.Kt, self.wint, self.iu, self.iv, self.ith,
-                             self.iq, self.iz, self.layout.head, self.layout.energy,
-                             self.drive_t, self.drive_w)
+        self.residual_kernel(
+            t,
+            y,
+            yp,
+            res,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.Mb,
+            self.Kb,
+            self.Mt,
+            self.Kt,
+            self.wint,
+            self.iu,
+            self.iv,
+            self.ith,
+            self.iq,
+            self.iz,
+            self.layout.head,
+            self.layout.energy,
+            self.drive_t,
+            self.drive_w,
+        )
 
     def jacobian(self, t, y, cj, data) -> None:
-        self.jacobian_kernel(t, y, cj, data, self.A_data, self.B_data, self.pos_f,
-                             self.pos_z, self.pstar(t), self.params, self.lam, self.Kb,
-                             self.iv, self.ith, self.iq, self.iz, self.layout.energy,
-                             self.drive_t, self.drive_w, self.pos_tip)
+        self.jacobian_kernel(
+            t,
+            y,
+            cj,
+            data,
+            self.A_data,
+            self.B_data,
+            self.pos_f,
+            self.pos_z,
+            self.pstar(t),
+            self.params,
+            self.lam,
+            self.Kb,
+            self.iv,
+            self.ith,
+            self.iq,
+            self.iz,
+            self.layout.energy,
+            self.drive_t,
+            self.drive_w,
+            self.pos_tip,
+        )
 
     # ------------------------------------------------------------------ the wheel
     def omega(self, t: float, y: np.ndarray) -> float:
@@ -267,8 +335,9 @@ class ResidualSystem:
         """The Jacobian as a scipy matrix (for tests and diagnostics)."""
         data = np.zeros(self.pattern.nnz)
         self.jacobian(t, y, cj, data)
-        return sp.csc_matrix((data, self.pattern.indices, self.pattern.indptr),
-                             shape=self.pattern.shape)
+        return sp.csc_matrix(
+            (data, self.pattern.indices, self.pattern.indptr), shape=self.pattern.shape
+        )
 
     # ------------------------------------------------------------------ tolerances
     def scales(self) -> np.ndarray:
@@ -320,8 +389,10 @@ class ResidualSystem:
         stick = bool(self.params[0]["stick"])
         if not hasattr(self, "_mass_lu"):
             tip = sp.csc_matrix(([s.J / s.h**2], ([0], [0])), shape=self.beam.mass.shape)
-            self._mass_lu = {False: spl.splu(self.beam.mass.tocsc()),
-                             True: spl.splu((self.beam.mass + tip).tocsc())}
+            self._mass_lu = {
+                False: spl.splu(self.beam.mass.tocsc()),
+                True: spl.splu((self.beam.mass + tip).tocsc()),
+            }
             self._heat_lu = spl.splu(self.heat.mass.tocsc())
             # the free beam's response to a unit tip load (the stick force of a driven wheel)
             self._unit_tip = self._mass_lu[False].solve(np.eye(1, self.iv.size)[0])
@@ -344,8 +415,10 @@ class ResidualSystem:
             yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
         yp[XI] = -res[XI]
         # algebraic chains, differentiated: q' from w θ', z' from d c² (v'ᵀK v + vᵀK v')
-        yp[self.iq] = np.cumsum((self.wint * yp[self.ith])[::-1])[::-1] + \
-            self.params[0]["clamp_weight"] * self.params[0]["theta_dev_rate"]
+        yp[self.iq] = (
+            np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]
+            + self.params[0]["clamp_weight"] * self.params[0]["theta_dev_rate"]
+        )
         if L.energy:
             yp[EF] = -res[EF]
             v, vp = y[self.iv], yp[self.iv]

@@ -6,18 +6,25 @@ that the runners receive and the Solution records in full (``sol.options``:
 
 Nothing downstream checks an option again.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from brake_mol.errors import SceneError
 from brake_mol.solvers.options import GROUPS, OPTIONS, WHEEL_OPTIONS, validate
-from brake_mol.solvers.registry import (COUPLINGS, check_capabilities, method_info, options_of,
-                                        resolve_friction)
+from brake_mol.solvers.registry import (
+    COUPLINGS,
+    check_capabilities,
+    method_info,
+    options_of,
+    resolve_friction,
+)
 
 __all__ = ["SaveAt", "RunSpec", "make_spec"]
 
@@ -103,8 +110,11 @@ class RunSpec:
     def wheel_options(self) -> dict[str, Any]:
         """The coupling's wheel options without their ``wheel_`` prefix (the keyword
         arguments of a coupling's system or after-run)."""
-        return {k[len("wheel_"):]: v for k, v in self.wheel_settings.items()
-                if k not in ("wheel", "wheel_coupling")}
+        return {
+            k[len("wheel_") :]: v
+            for k, v in self.wheel_settings.items()
+            if k not in ("wheel", "wheel_coupling")
+        }
 
 
 def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
@@ -120,32 +130,38 @@ def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
     """
     info = method_info(method)
     friction = resolve_friction(scene)
-    given = validate(options_of(method, friction), _what(method, friction, info), scene,
-                     dict(options))
+    given = validate(
+        options_of(method, friction), _what(method, friction, info), scene, dict(options)
+    )
     wheel_on = given.get("wheel", True)
     model = scene.wheel_model if wheel_on else "none"
-    coupling = given.get("wheel_coupling", OPTIONS["wheel_coupling"].default) \
-        if model == "field" else None
+    coupling = (
+        given.get("wheel_coupling", OPTIONS["wheel_coupling"].default) if model == "field" else None
+    )
     check_capabilities(method, scene, coupling)
-    from brake_mol.physics.friction import extreme_scales
+    from brake_mol.physics.scales import extreme_scales
 
     extremes = extreme_scales(scene, uses_eps=info.adaptive and friction == "regularised")
     if extremes:
-        raise SceneError(f"the scene has scales no integrator resolves in double precision: "
-                         f"{'; '.join(extremes)}")
+        raise SceneError(
+            f"the scene has scales no integrator resolves in double precision: "
+            f"{'; '.join(extremes)}"
+        )
     wheel = {k: given[k] for k in WHEEL_OPTIONS if k in given}
     if wheel.get("wheel_resolution") is not None and wheel.get("wheel_mesh") is not None:
         raise SceneError("give wheel_mesh or wheel_resolution, not both")
     if coupling is not None:
         own = COUPLINGS[coupling].options
-        wrong = [k for k in wheel if k not in own + ("wheel", "wheel_coupling")
-                 and wheel[k] is not None]
+        wrong = [
+            k for k in wheel if k not in own + ("wheel", "wheel_coupling") and wheel[k] is not None
+        ]
         if wrong:
             able = [c for c, i in COUPLINGS.items() if wrong[0] in i.options]
-            raise SceneError(f"{wrong[0]}: an option of the {' or '.join(able)} wheel "
-                             f"coupling, not of {coupling!r}")
-        wheel = {"wheel_coupling": coupling, **{k: given.get(k, OPTIONS[k].default)
-                                                for k in own}}
+            raise SceneError(
+                f"{wrong[0]}: an option of the {' or '.join(able)} wheel "
+                f"coupling, not of {coupling!r}"
+            )
+        wheel = {"wheel_coupling": coupling, **{k: given.get(k, OPTIONS[k].default) for k in own}}
     if not wheel_on:
         wheel = {"wheel": False}
     solver = {}
@@ -157,13 +173,23 @@ def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
         elif name != "progress":
             solver[name] = value
     t_eval = save.get("t_eval")
-    at = SaveAt(t_eval=None if t_eval is None else tuple(float(x) for x in t_eval),
-                fields=save.get("fields", True), energy=save.get("energy", True),
-                n_field_times=save.get("n_field_times", 501),
-                save_every=save.get("save_every"))
-    return RunSpec(method=method, friction=friction, wheel=model, coupling=coupling, save=at,
-                   solver=MappingProxyType(solver), wheel_settings=MappingProxyType(wheel),
-                   progress=given.get("progress"))
+    at = SaveAt(
+        t_eval=None if t_eval is None else tuple(float(x) for x in t_eval),
+        fields=save.get("fields", True),
+        energy=save.get("energy", True),
+        n_field_times=save.get("n_field_times", 501),
+        save_every=save.get("save_every"),
+    )
+    return RunSpec(
+        method=method,
+        friction=friction,
+        wheel=model,
+        coupling=coupling,
+        save=at,
+        solver=MappingProxyType(solver),
+        wheel_settings=MappingProxyType(wheel),
+        progress=given.get("progress"),
+    )
 
 
 def _what(method: str, friction: str, info) -> str:

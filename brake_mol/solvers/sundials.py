@@ -9,6 +9,7 @@ failure raises :class:`~brake_mol.errors.SolverError` with t, ω, the SUNDIALS f
 hint, carrying the partial record as a Solution of status "failed" (``simulate(...,
 throw=False)`` returns it).
 """
+
 from __future__ import annotations
 
 import time
@@ -35,8 +36,9 @@ def make_system(scene: Scene, spec: RunSpec):
     coupling = COUPLINGS.get(spec.coupling) if spec.coupling else None
     energy = spec.save.energy
     if coupling is not None and coupling.system:
-        return load(coupling.system)(scene, energy=energy, mechanics=mechanics,
-                                     **spec.wheel_options())
+        return load(coupling.system)(
+            scene, energy=energy, mechanics=mechanics, **spec.wheel_options()
+        )
     note = getattr(mechanics, "setup_note", None)
     if note is not None and note(scene):
         from brake_mol.progress import note as say
@@ -54,9 +56,15 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     o = spec.solver
     wall0 = time.perf_counter()
     system = make_system(scene, spec)
-    solver = system.make_solver(rtol=o["rtol"], atol=o["atol"], linsolver=o["linsolver"],
-                                max_step=o["max_step"], first_step=o["first_step"],
-                                max_order=o["max_order"], max_steps=o["max_steps"])
+    solver = system.make_solver(
+        rtol=o["rtol"],
+        atol=o["atol"],
+        linsolver=o["linsolver"],
+        max_step=o["max_step"],
+        first_step=o["first_step"],
+        max_order=o["max_order"],
+        max_steps=o["max_steps"],
+    )
     handler = load(FRICTIONS[spec.friction].handler)(system, spec)
     setup = time.perf_counter() - wall0
     from brake_mol.progress import make_progress
@@ -64,9 +72,17 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     report = make_progress(spec.progress, scene.t_end)
     save = spec.save
     try:
-        rec = integrate(system, solver, scene.t_end, handler=handler, t_eval=save.times,
-                        fields=save.fields, n_field_times=save.n_field_times,
-                        max_steps=o["max_steps"], report=report)
+        rec = integrate(
+            system,
+            solver,
+            scene.t_end,
+            handler=handler,
+            t_eval=save.times,
+            fields=save.fields,
+            n_field_times=save.n_field_times,
+            max_steps=o["max_steps"],
+            report=report,
+        )
     finally:
         if report is not None:
             report.close()
@@ -76,8 +92,9 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     stats.update(extra_stats)
     stats["sundials_function_evals"] = rec.nfev
     stats["sundials_jacobian_evals"] = rec.njev
-    stats.update(setup_time=setup, solver_time=integrate_time,
-                 wall_time=time.perf_counter() - wall0)
+    stats.update(
+        setup_time=setup, solver_time=integrate_time, wall_time=time.perf_counter() - wall0
+    )
     fields = None
     if save.fields and rec.kept:
         UF, TF = zip(*(system.fields(t, y) for t, y in rec.kept))
@@ -87,19 +104,37 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
         code, why, t_fail, whole = rec.failure
         omega = float(O[-1, Col.OMEGA])
         if code == -1 and not whole:
-            why = (f"more than max_steps = {o['max_steps']} steps; raise max_steps or loosen "
-                   "the tolerances.")
-        message = why if whole else (
-            f"{spec.method} failed at t = {t_fail:.9g}{handler.where()} (omega = {omega:.6g}, "
-            f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: "
-            f"{handler.hint(scene)}")
+            why = (
+                f"more than max_steps = {o['max_steps']} steps; raise max_steps or loosen "
+                "the tolerances."
+            )
+        message = (
+            why
+            if whole
+            else (
+                f"{spec.method} failed at t = {t_fail:.9g}{handler.where()} (omega = {omega:.6g}, "
+                f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: "
+                f"{handler.hint(scene)}"
+            )
+        )
         failure = (code, message, t_fail)
     wheel = system.wheel_result() if hasattr(system, "wheel_result") else None
     sol = Solution.from_observations(
-        scene, spec.method, O, energy=save.energy, fields=fields, stop_time=rec.stop_time,
-        stats=stats, interrupted=rec.status == "interrupted", failure=None if failure is None else failure[:2],
-        options=spec.options(), wheel=wheel, **extra_fields)
+        scene,
+        spec.method,
+        O,
+        energy=save.energy,
+        fields=fields,
+        stop_time=rec.stop_time,
+        stats=stats,
+        interrupted=rec.status == "interrupted",
+        failure=None if failure is None else failure[:2],
+        options=spec.options(),
+        wheel=wheel,
+        **extra_fields,
+    )
     if failure is not None:
-        raise SolverError(failure[1], t=failure[2], omega=float(O[-1, Col.OMEGA]),
-                          code=failure[0], partial=sol)
+        raise SolverError(
+            failure[1], t=failure[2], omega=float(O[-1, Col.OMEGA]), code=failure[0], partial=sol
+        )
     return sol

@@ -16,6 +16,7 @@ stuck satisfies |σ| ≤ μ(0, θ_0)H(p), else slip on in the direction of σ; f
 mode. Switches piling up in a vanishing time (chattering / Zeno) raise an error instead of
 hanging.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,8 +24,8 @@ import time
 
 import numpy as np
 
-from brake_mol.physics.contact import KIND_FIXED_SIGN
 from brake_mol.errors import FAILURE_CODES, SolverError
+from brake_mol.physics.contact import KIND_FIXED_SIGN
 from brake_mol.physics.friction import contact_pressure, hardness, mu_law_value
 from brake_mol.solution.schema import COLUMNS, Col
 from brake_mol.solvers.ida import IDASystem
@@ -116,8 +117,7 @@ class SwitchingSystem(IDASystem):
         tolerance of s (h·atol_ω + atol_v0; atol_v0 for a prescribed ω) and of the friction force (rtol · λ1 max p*).
         """
         s = self.scene
-        force = max(s.lambda1 * float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 17)))),
-                    1e-300)
+        force = max(s.lambda1 * float(np.max(s.p_star_at(np.linspace(0.0, s.t_end, 17)))), 1e-300)
         omega_tol = 0.0 if self.prescribed else atol[OMEGA]  # a prescribed ω is exact
         self.slip_band = 10.0 * (s.h * omega_tol + atol[self.iv[0]])
         self.force_band = 10.0 * rtol * force
@@ -180,11 +180,16 @@ class StickSlip:
     (:meth:`SwitchingSystem.widen_bands`).
     """
 
-    def __init__(self, modes, *, max_switches: int = 1_000_000, zeno_window: float = 1e-9,
-                 zeno_count: int = 50) -> None:
+    def __init__(
+        self,
+        modes,
+        *,
+        max_switches: int = 1_000_000,
+        zeno_window: float = 1e-9,
+        zeno_count: int = 50,
+    ) -> None:
         self.modes = modes
-        self.max_switches, self.zeno_window, self.zeno_count = max_switches, zeno_window, \
-            zeno_count
+        self.max_switches, self.zeno_window, self.zeno_count = max_switches, zeno_window, zeno_count
         self.phases: list[tuple[float, float, str]] = []
         self.phase_start = 0.0
         self.switches = self.zeno = 0
@@ -193,14 +198,18 @@ class StickSlip:
         self._closed = False
 
     @classmethod
-    def for_run(cls, system, spec) -> "StickSlip":
+    def for_run(cls, system, spec) -> StickSlip:
         """The handler of a run: the modes are the system's (or its mechanics', with the
         wheel in the state), the hysteresis bands from the run's tolerances."""
         modes = getattr(system, "mechanics", system)
         o = spec.solver
         modes.set_bands(o["rtol"], modes.atol_vector(o["rtol"], o["atol"]))
-        return cls(modes, max_switches=o["max_switches"], zeno_window=o["zeno_window"],
-                   zeno_count=o["zeno_count"])
+        return cls(
+            modes,
+            max_switches=o["max_switches"],
+            zeno_window=o["zeno_window"],
+            zeno_count=o["zeno_count"],
+        )
 
     def start(self, system, solver):
         m = self.modes
@@ -244,12 +253,18 @@ class StickSlip:
                 f"by t = {t:.9g} in {_label(m)} (omega = {omega:.6g}), and they went on after "
                 "the hysteresis bands of the phase ends were widened 10^4 times: a real "
                 "accumulation of switches (Zeno), not rounding; the regularised method "
-                "(friction='regularised') passes it", t=t, omega=omega,
-                code=FAILURE_CODES["zeno"])
+                "(friction='regularised') passes it",
+                t=t,
+                omega=omega,
+                code=FAILURE_CODES["zeno"],
+            )
         if self.switches > self.max_switches:
-            raise SolverError(f"switching: more than max_switches = {self.max_switches} by "
-                              f"t = {t:.6g}", t=t, omega=omega,
-                              code=FAILURE_CODES["max_switches"])
+            raise SolverError(
+                f"switching: more than max_switches = {self.max_switches} by t = {t:.6g}",
+                t=t,
+                omega=omega,
+                code=FAILURE_CODES["max_switches"],
+            )
         return True
 
     def close(self) -> list[tuple[float, float, str]]:
@@ -276,9 +291,12 @@ class StickSlip:
             if c.stick_zero:
                 O[:, i] = np.where(sig[:, 1] > 0, 0.0, O[:, i])
         O[:, Col.FRICTION_FORCE] = sig[:, 0]
-        stats = {"switches": self.switches, "restart_time": self.restart_time,
-                 "band_widenings": getattr(self.modes, "widenings", 0),
-                 "stick_phases": sum(1 for m in self.phases if m[2] == STICK)}
+        stats = {
+            "switches": self.switches,
+            "restart_time": self.restart_time,
+            "band_widenings": getattr(self.modes, "widenings", 0),
+            "stick_phases": sum(1 for m in self.phases if m[2] == STICK),
+        }
         return O, {"friction_modes": list(self.phases)}, stats
 
 

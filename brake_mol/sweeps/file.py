@@ -54,6 +54,7 @@ CSV readers read it). Floats are written with ``repr`` (they read back bit for b
     csv.reader(line for line in open(path) if not line.startswith("#"))
     from brake_mol.sweeps.file import read_sweep_file     # header, rows, dropped lines
 """
+
 from __future__ import annotations
 
 import csv
@@ -61,16 +62,17 @@ import hashlib
 import json
 import math
 import sys
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
 from brake_mol.errors import SceneError
+from brake_mol.scene.fields import FIELDS
 from brake_mol.scene.piecewise import PiecewiseLinear
 from brake_mol.scene.scene import Scene
-from brake_mol.scene.fields import FIELDS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -118,12 +120,13 @@ def _scene_record(scene: Scene, param: str) -> dict:
     """The scene's fields as its TOML text holds them, without the swept one."""
     code = _code_field(scene, param)
     if code is not None:
-        what = ("a user friction law" if code == "friction_law" else "a Python function")
+        what = "a user friction law" if code == "friction_law" else "a Python function"
         raise SceneError(
             f"sweep file: the scene's {code} is {what}, which cannot be fingerprinted, so a "
             "file of its points could not be checked when resumed; give p_star as a number or "
             "PiecewiseLinear points (friction_law = None), or sweep without out= and save "
-            "with res.to_csv()")
+            "with res.to_csv()"
+        )
     for name in swept(param):
         value = getattr(scene, name)
         if not isinstance(value, (bool, int, float, str)) and value is not None:
@@ -136,8 +139,13 @@ def _scene_record(scene: Scene, param: str) -> dict:
     return data
 
 
-def sweep_description(scene: Scene, param: str, method: str = "ida",
-                      options: dict | None = None, error_bars: bool = False) -> dict:
+def sweep_description(
+    scene: Scene,
+    param: str,
+    method: str = "ida",
+    options: dict | None = None,
+    error_bars: bool = False,
+) -> dict:
     """Everything that determines the numbers of a sweep, as a JSON-able dict.
 
     Keys: ``format`` (:data:`FORMAT`), ``brake_mol`` (the package version), ``param`` (the
@@ -157,10 +165,15 @@ def sweep_description(scene: Scene, param: str, method: str = "ida",
     """
     from brake_mol._version import __version__
 
-    return {"format": FORMAT, "brake_mol": __version__, "param": str(param),
-            "method": str(method), "error_bars": bool(error_bars),
-            "options": {k: repr(_plain(v)) for k, v in sorted((options or {}).items())},
-            "scene": _scene_record(scene, param)}
+    return {
+        "format": FORMAT,
+        "brake_mol": __version__,
+        "param": str(param),
+        "method": str(method),
+        "error_bars": bool(error_bars),
+        "options": {k: repr(_plain(v)) for k, v in sorted((options or {}).items())},
+        "scene": _scene_record(scene, param),
+    }
 
 
 def digest(description: dict) -> str:
@@ -168,8 +181,13 @@ def digest(description: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def sweep_fingerprint(scene: Scene, param: str, method: str = "ida",
-                      options: dict | None = None, error_bars: bool = False) -> str:
+def sweep_fingerprint(
+    scene: Scene,
+    param: str,
+    method: str = "ida",
+    options: dict | None = None,
+    error_bars: bool = False,
+) -> str:
     """The sha256 hex digest of :func:`sweep_description` (canonical JSON, sorted keys).
 
     Two sweeps have the same fingerprint exactly when a point of one has the same result as
@@ -187,10 +205,17 @@ def sweep_fingerprint(scene: Scene, param: str, method: str = "ida",
 
 def header_lines(description: dict, fingerprint: str) -> list[str]:
     d = description
-    return [_MAGIC, f"# format: {d['format']}", f"# fingerprint: {fingerprint}",
-            f"# brake_mol: {d['brake_mol']}", f"# param: {d['param']}",
-            f"# method: {d['method']}", f"# error_bars: {'true' if d['error_bars'] else 'false'}",
-            f"# options: {json.dumps(d['options'])}", f"# scene: {json.dumps(d['scene'])}"]
+    return [
+        _MAGIC,
+        f"# format: {d['format']}",
+        f"# fingerprint: {fingerprint}",
+        f"# brake_mol: {d['brake_mol']}",
+        f"# param: {d['param']}",
+        f"# method: {d['method']}",
+        f"# error_bars: {'true' if d['error_bars'] else 'false'}",
+        f"# options: {json.dumps(d['options'])}",
+        f"# scene: {json.dumps(d['scene'])}",
+    ]
 
 
 def file_columns(param: str, error_bars: bool) -> list[str]:
@@ -268,24 +293,30 @@ class SweepFile:
         """The column line is a sweep's (``PARAM[,PARAM…],stop_time,error,wall_time,
         stick_phases[,…]``), or a format-1 sweep's (no ``stick_phases``: :attr:`legacy`)."""
         k = self.n_params
-        return k >= 1 and (self.columns[k:] in (list(_FIELDS[1:]), list(_FIELDS[1:] + _BARS))
-                           or self.legacy)
+        return k >= 1 and (
+            self.columns[k:] in (list(_FIELDS[1:]), list(_FIELDS[1:] + _BARS)) or self.legacy
+        )
 
     @property
     def legacy(self) -> bool:
         """A format-1 file (``PARAM,stop_time,error,wall_time[,…]``): its rows are not read,
         and it is refused as another sweep's."""
-        return self.n_params == 1 and self.columns[1:] in (list(_FIELDS[1:4]),
-                                                           list(_FIELDS[1:4] + _BARS))
+        return self.n_params == 1 and self.columns[1:] in (
+            list(_FIELDS[1:4]),
+            list(_FIELDS[1:4] + _BARS),
+        )
 
     @property
     def param(self) -> str | None:
-        return ",".join(self.columns[:self.n_params]) if self.n_params else \
-            (self.columns[0] if self.columns else None)
+        return (
+            ",".join(self.columns[: self.n_params])
+            if self.n_params
+            else (self.columns[0] if self.columns else None)
+        )
 
     @property
     def error_bars(self) -> bool:
-        return self.columns[-len(_BARS):] == list(_BARS)
+        return self.columns[-len(_BARS) :] == list(_BARS)
 
     @property
     def fingerprint(self) -> str | None:
@@ -315,8 +346,7 @@ class SweepFile:
         return out
 
 
-def _parse_row(line: str, width: int, bars: bool, k: int = 1
-               ) -> tuple[float | tuple, tuple] | str:
+def _parse_row(line: str, width: int, bars: bool, k: int = 1) -> tuple[float | tuple, tuple] | str:
     """(value, row) of a data line (the value a tuple of k for a grid), or the reason it is
     not one."""
     try:

@@ -14,6 +14,7 @@ Python code), ``method``, ``options`` (JSON of the option reprs), ``engine``,
 a loaded result written with ``to_csv`` resumes as its sweep), and the versions of
 brake_mol, numpy, scipy, scikit-sundae, xarray and dask.
 """
+
 from __future__ import annotations
 
 import json
@@ -28,14 +29,24 @@ __all__ = ["sweep_to_xarray", "sweep_to_netcdf", "FORMAT", "versions"]
 
 #: The layout of the Dataset (its ``brake_mol_format`` attr).
 FORMAT = 1
-_UNITS = {"stop_time": "scaled time (as t)", "wall_time": "s", "stop_time_error":
-          "scaled time (as t)", "stick_phases": "1", "near_jump": "1", "error": "", "code": "1"}
-_LONG = {"stop_time": "stopping time T* (inf: not stopped by t_end; NaN: the run failed)",
-         "error": "failure message ('' on success)", "wall_time": "wall time of the point",
-         "stick_phases": "stick phases of the exact inclusion's run (NaN: regularised sign)",
-         "stop_time_error": "error bar of T* (stopping_time_estimate)",
-         "near_jump": "the point sits at a jump of T* (its companion runs differ)",
-         "code": "result code: 1 stopped, 0 not stopped by t_end, negative a failure"}
+_UNITS = {
+    "stop_time": "scaled time (as t)",
+    "wall_time": "s",
+    "stop_time_error": "scaled time (as t)",
+    "stick_phases": "1",
+    "near_jump": "1",
+    "error": "",
+    "code": "1",
+}
+_LONG = {
+    "stop_time": "stopping time T* (inf: not stopped by t_end; NaN: the run failed)",
+    "error": "failure message ('' on success)",
+    "wall_time": "wall time of the point",
+    "stick_phases": "stick phases of the exact inclusion's run (NaN: regularised sign)",
+    "stop_time_error": "error bar of T* (stopping_time_estimate)",
+    "near_jump": "the point sits at a jump of T* (its companion runs differ)",
+    "code": "result code: 1 stopped, 0 not stopped by t_end, negative a failure",
+}
 
 
 def versions() -> dict[str, str]:
@@ -43,8 +54,17 @@ def versions() -> dict[str, str]:
     import importlib.metadata as md
 
     out = {}
-    for name in ("brake-mol", "numpy", "scipy", "scikit-sundae", "numba", "xarray", "dask",
-                 "distributed", "h5netcdf"):
+    for name in (
+        "brake-mol",
+        "numpy",
+        "scipy",
+        "scikit-sundae",
+        "numba",
+        "xarray",
+        "dask",
+        "distributed",
+        "h5netcdf",
+    ):
         try:
             out[name] = md.version(name)
         except md.PackageNotFoundError:
@@ -56,31 +76,45 @@ def sweep_to_xarray(res) -> Any:
     """:meth:`SweepResult.to_xarray <brake_mol.SweepResult.to_xarray>`."""
     xr = need_extra("SweepResult.to_xarray", "xarray")
     dims = list(res.axes)
-    coords = {n: (n, np.asarray(v, dtype=float), {"long_name": f"scene field {n}"})
-              for n, v in res.axes.items()}
+    coords = {
+        n: (n, np.asarray(v, dtype=float), {"long_name": f"scene field {n}"})
+        for n, v in res.axes.items()
+    }
     shape = res.shape
-    data = {"stop_time": np.asarray(res.stop_times, float).reshape(shape),
-            "error": np.asarray(res.errors, dtype=object).astype(str).reshape(shape),
-            "wall_time": np.asarray(res.wall_times, float).reshape(shape),
-            "stick_phases": (np.asarray(res.stick_phases, float).reshape(shape)
-                             if res.stick_phases is not None else np.full(shape, np.nan)),
-            "code": np.asarray(res.codes, dtype=np.int64).reshape(shape)}
+    data = {
+        "stop_time": np.asarray(res.stop_times, float).reshape(shape),
+        "error": np.asarray(res.errors, dtype=object).astype(str).reshape(shape),
+        "wall_time": np.asarray(res.wall_times, float).reshape(shape),
+        "stick_phases": (
+            np.asarray(res.stick_phases, float).reshape(shape)
+            if res.stick_phases is not None
+            else np.full(shape, np.nan)
+        ),
+        "code": np.asarray(res.codes, dtype=np.int64).reshape(shape),
+    }
     if res.stop_time_errors is not None:
         data["stop_time_error"] = np.asarray(res.stop_time_errors, float).reshape(shape)
         data["near_jump"] = np.asarray(res.near_jump, bool).reshape(shape)
-    ds = xr.Dataset({k: (dims, v, {"units": _UNITS[k], "long_name": _LONG[k]})
-                     for k, v in data.items()}, coords=coords)
+    ds = xr.Dataset(
+        {k: (dims, v, {"units": _UNITS[k], "long_name": _LONG[k]}) for k, v in data.items()},
+        coords=coords,
+    )
     m = res.meta
-    ds.attrs = {"title": "brake_mol stopping-time sweep", "brake_mol_format": FORMAT,
-                "param": res.param, "method": str(m.get("method", "")),
-                "options": json.dumps({k: repr(v) for k, v in (m.get("options") or {}).items()},
-                                      sort_keys=True),
-                "engine": str(m.get("engine", "local")),
-                "error_bars": int(res.stop_time_errors is not None),
-                "scene_toml": m.get("scene_toml") or "",
-                "fingerprint": m.get("fingerprint") or "",
-                "description": json.dumps(m.get("description")) if m.get("description") else "",
-                "versions": json.dumps(versions(), sort_keys=True)}
+    ds.attrs = {
+        "title": "brake_mol stopping-time sweep",
+        "brake_mol_format": FORMAT,
+        "param": res.param,
+        "method": str(m.get("method", "")),
+        "options": json.dumps(
+            {k: repr(v) for k, v in (m.get("options") or {}).items()}, sort_keys=True
+        ),
+        "engine": str(m.get("engine", "local")),
+        "error_bars": int(res.stop_time_errors is not None),
+        "scene_toml": m.get("scene_toml") or "",
+        "fingerprint": m.get("fingerprint") or "",
+        "description": json.dumps(m.get("description")) if m.get("description") else "",
+        "versions": json.dumps(versions(), sort_keys=True),
+    }
     return ds
 
 

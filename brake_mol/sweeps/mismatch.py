@@ -1,14 +1,14 @@
 """A sweep file that belongs to another sweep: what differs between the stored description and
 the new one, said in a few lines (:func:`check_file`), so a resume never mixes two sweeps."""
+
 from __future__ import annotations
 
 import json
 from pathlib import Path
 from typing import Any
-from brake_mol.sweeps.file import _MAGIC, SweepFile, file_columns
-
 
 from brake_mol.errors import SceneError
+from brake_mol.sweeps.file import _MAGIC, SweepFile, file_columns
 
 
 # ---------------------------------------------------------------------------- the check
@@ -23,8 +23,11 @@ def _dict_diff(label: str, old: Any, new: dict, limit: int = 4, raw: bool = Fals
     keys = [k for k in dict.fromkeys([*new, *old]) if old.get(k, None) != new.get(k, None)]
     if not keys:
         return None
-    parts = [f"{k} = {_short(old[k], raw) if k in old else 'unset'} "
-             f"(now {_short(new[k], raw) if k in new else 'unset'})" for k in keys[:limit]]
+    parts = [
+        f"{k} = {_short(old[k], raw) if k in old else 'unset'} "
+        f"(now {_short(new[k], raw) if k in new else 'unset'})"
+        for k in keys[:limit]
+    ]
     if len(keys) > limit:
         parts.append(f"and {len(keys) - limit} more")
     return f"{label} " + ", ".join(parts)
@@ -33,11 +36,13 @@ def _dict_diff(label: str, old: Any, new: dict, limit: int = 4, raw: bool = Fals
 def _differences(old: dict, new: dict) -> list[str]:
     diffs = []
     if old.get("format") != new["format"]:
-        diffs.append(f"file format {old.get('format', '?')} (this brake_mol writes "
-                     f"{new['format']})")
+        diffs.append(
+            f"file format {old.get('format', '?')} (this brake_mol writes {new['format']})"
+        )
     if old.get("brake_mol") != new["brake_mol"]:
-        diffs.append(f"written by brake_mol {old.get('brake_mol', '?')} (this is "
-                     f"{new['brake_mol']})")
+        diffs.append(
+            f"written by brake_mol {old.get('brake_mol', '?')} (this is {new['brake_mol']})"
+        )
     if old.get("method") != new["method"]:
         diffs.append(f"method {old.get('method', '?')!r} (now {new['method']!r})")
     if old.get("error_bars") != new["error_bars"]:
@@ -55,24 +60,30 @@ _HOW = "pass on_mismatch='overwrite' to start it afresh, or use another file"
 def check_file(path: Path, f: SweepFile, description: dict, fingerprint: str) -> None:
     """Refuse a file that is not this sweep's, in one line naming what differs."""
     if not f.is_sweep:
-        raise SceneError(f"{path}: is not a sweep file (its first line is not "
-                         f"'{','.join(file_columns(description['param'], False))}[,...]'); "
-                         f"{_HOW}")
+        raise SceneError(
+            f"{path}: is not a sweep file (its first line is not "
+            f"'{','.join(file_columns(description['param'], False))}[,...]'); "
+            f"{_HOW}"
+        )
     if f.param != description["param"]:
-        raise SceneError(f"{path}: holds a sweep of {f.param!r}, not {description['param']!r}; "
-                         f"{_HOW}")
+        raise SceneError(
+            f"{path}: holds a sweep of {f.param!r}, not {description['param']!r}; {_HOW}"
+        )
     if _MAGIC[2:] not in f.header:
-        raise SceneError(f"{path}: has no fingerprint header (written by brake_mol before "
-                         "sweeps were fingerprinted), so its points cannot be checked against "
-                         "this sweep; pass on_mismatch='overwrite' to recompute it here, or "
-                         "move it away")
+        raise SceneError(
+            f"{path}: has no fingerprint header (written by brake_mol before "
+            "sweeps were fingerprinted), so its points cannot be checked against "
+            "this sweep; pass on_mismatch='overwrite' to recompute it here, or "
+            "move it away"
+        )
     if f.fingerprint == fingerprint:
         return
     diffs = _differences(f.description(), description)
     if f.error_bars != description["error_bars"] and not any("error_bars" in d for d in diffs):
         diffs.append(f"error_bars {f.error_bars} (now {description['error_bars']})")
     if not diffs:
-        diffs = [f"fingerprint {str(f.fingerprint)[:12]}... (this sweep's {fingerprint[:12]}...; "
-                 "the header was edited?)"]
-    raise SceneError(f"{path}: holds a different sweep of {f.param!r}: {'; '.join(diffs)}; "
-                     f"{_HOW}")
+        diffs = [
+            f"fingerprint {str(f.fingerprint)[:12]}... (this sweep's {fingerprint[:12]}...; "
+            "the header was edited?)"
+        ]
+    raise SceneError(f"{path}: holds a different sweep of {f.param!r}: {'; '.join(diffs)}; {_HOW}")

@@ -1,12 +1,14 @@
 """The result of a sweep: :class:`SweepResult` (T* over a field or a grid, with failures and
 error bars), built from a sweep's file rows (:func:`result_from_rows`) or read back from a
 NetCDF or CSV file (:func:`load_sweep`)."""
+
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -22,9 +24,10 @@ def grid_points(axes: Mapping[str, Any]) -> list[tuple[float, ...]]:
     of floats: the points of a grid sweep, its file's row order and its arrays' layout."""
     import itertools
 
-    return [tuple(float(x) for x in pt)
-            for pt in itertools.product(*(np.asarray(a, float).tolist()
-                                          for a in axes.values()))]
+    return [
+        tuple(float(x) for x in pt)
+        for pt in itertools.product(*(np.asarray(a, float).tolist() for a in axes.values()))
+    ]
 
 
 @dataclass
@@ -126,15 +129,23 @@ class SweepResult:
         """
         bars = self.stop_time_errors is not None
         errors = np.asarray(self.errors, dtype=object)
-        stick = self.stick_phases if self.stick_phases is not None else \
-            np.full(self.stop_times.shape, np.nan)
+        stick = (
+            self.stick_phases
+            if self.stick_phases is not None
+            else np.full(self.stop_times.shape, np.nan)
+        )
         rows: dict = {}
         for key, idx in self._points():
             if key not in rows:
-                extra = (float(self.stop_time_errors[idx]), bool(self.near_jump[idx])) \
-                    if bars else ()
-                rows[key] = (float(self.stop_times[idx]), str(errors[idx]),
-                             float(self.wall_times[idx]), float(stick[idx])) + extra
+                extra = (
+                    (float(self.stop_time_errors[idx]), bool(self.near_jump[idx])) if bars else ()
+                )
+                rows[key] = (
+                    float(self.stop_times[idx]),
+                    str(errors[idx]),
+                    float(self.wall_times[idx]),
+                    float(stick[idx]),
+                ) + extra
         desc, fp = self.meta.get("description"), self.meta.get("fingerprint")
         header = header_lines(desc, fp) if desc and fp else []
         text = file_text(file_columns(self.param, bars), header, rows.items())
@@ -165,8 +176,9 @@ class SweepResult:
 # ---------------------------------------------------------------------------- points
 
 
-def result_from_rows(param: str, axes: dict, rows: Mapping, error_bars: bool, grid: bool,
-                     meta: dict) -> SweepResult:
+def result_from_rows(
+    param: str, axes: dict, rows: Mapping, error_bars: bool, grid: bool, meta: dict
+) -> SweepResult:
     """A SweepResult from the file rows of its points (point -> (T*, error, wall time,
     stick phases[, error bar, near_jump])): the 1-D values in the order of ``axes``, a
     grid's points in C order (:func:`grid_points`)."""
@@ -183,17 +195,25 @@ def result_from_rows(param: str, axes: dict, rows: Mapping, error_bars: bool, gr
         return np.array([rows[k][j] for k in keys], dtype=dtype).reshape(shape)
 
     errors: Any = col(1, object) if grid else [rows[k][1] for k in keys]
-    return SweepResult(param=param, values=pts, stop_times=col(0), errors=errors,
-                       wall_times=col(2), stick_phases=col(3),
-                       stop_time_errors=col(4) if error_bars else None,
-                       near_jump=col(5, bool) if error_bars else None, axes=dict(axes),
-                       meta=meta)
+    return SweepResult(
+        param=param,
+        values=pts,
+        stop_times=col(0),
+        errors=errors,
+        wall_times=col(2),
+        stick_phases=col(3),
+        stop_time_errors=col(4) if error_bars else None,
+        near_jump=col(5, bool) if error_bars else None,
+        axes=dict(axes),
+        meta=meta,
+    )
 
 
 def _from_dataset(ds) -> SweepResult:
     if ds.attrs.get("title") != "brake_mol stopping-time sweep" or "stop_time" not in ds:
-        raise SceneError("load_sweep: the dataset is not a brake_mol sweep (no stop_time, no "
-                         "title attr)")
+        raise SceneError(
+            "load_sweep: the dataset is not a brake_mol sweep (no stop_time, no title attr)"
+        )
     dims = list(ds["stop_time"].dims)
     axes = {n: np.asarray(ds[n].values, dtype=float) for n in dims}
     grid = len(dims) > 1 or "," in str(ds.attrs.get("param", ""))
@@ -207,18 +227,28 @@ def _from_dataset(ds) -> SweepResult:
     bars = "stop_time_error" in ds
     desc = ds.attrs.get("description") or ""
     options = json.loads(ds.attrs.get("options") or "{}")
-    meta = {"method": ds.attrs.get("method", ""), "options": options,
-            "engine": ds.attrs.get("engine", ""), "fingerprint": ds.attrs.get("fingerprint")
-            or None, "description": json.loads(desc) if desc else None,
-            "scene_toml": ds.attrs.get("scene_toml") or None,
-            "versions": json.loads(ds.attrs.get("versions") or "{}"), "loaded": True}
-    return SweepResult(param=",".join(dims), values=values, stop_times=st, errors=errors,
-                       wall_times=np.asarray(ds["wall_time"].values, float),
-                       stick_phases=np.asarray(ds["stick_phases"].values, float),
-                       stop_time_errors=np.asarray(ds["stop_time_error"].values, float)
-                       if bars else None,
-                       near_jump=np.asarray(ds["near_jump"].values, bool) if bars else None,
-                       axes=axes, meta=meta)
+    meta = {
+        "method": ds.attrs.get("method", ""),
+        "options": options,
+        "engine": ds.attrs.get("engine", ""),
+        "fingerprint": ds.attrs.get("fingerprint") or None,
+        "description": json.loads(desc) if desc else None,
+        "scene_toml": ds.attrs.get("scene_toml") or None,
+        "versions": json.loads(ds.attrs.get("versions") or "{}"),
+        "loaded": True,
+    }
+    return SweepResult(
+        param=",".join(dims),
+        values=values,
+        stop_times=st,
+        errors=errors,
+        wall_times=np.asarray(ds["wall_time"].values, float),
+        stick_phases=np.asarray(ds["stick_phases"].values, float),
+        stop_time_errors=np.asarray(ds["stop_time_error"].values, float) if bars else None,
+        near_jump=np.asarray(ds["near_jump"].values, bool) if bars else None,
+        axes=axes,
+        meta=meta,
+    )
 
 
 def _from_csv(path: Path) -> SweepResult:
@@ -231,19 +261,28 @@ def _from_csv(path: Path) -> SweepResult:
     names = swept(f.param)
     keys = list(f.rows)
     desc = f.description() if f.header else None
-    meta = {"method": f.header.get("method", ""), "fingerprint": f.fingerprint,
-            "description": desc if f.fingerprint else None, "out": str(path), "loaded": True,
-            "options": (desc or {}).get("options", {})}
+    meta = {
+        "method": f.header.get("method", ""),
+        "fingerprint": f.fingerprint,
+        "description": desc if f.fingerprint else None,
+        "out": str(path),
+        "loaded": True,
+        "options": (desc or {}).get("options", {}),
+    }
     if len(names) == 1:
-        return result_from_rows(names[0], {names[0]: np.array(keys, float)}, f.rows,
-                                f.error_bars, False, meta)
-    axes = {n: np.array(list(dict.fromkeys(k[j] for k in keys)), float)
-            for j, n in enumerate(names)}
+        return result_from_rows(
+            names[0], {names[0]: np.array(keys, float)}, f.rows, f.error_bars, False, meta
+        )
+    axes = {
+        n: np.array(list(dict.fromkeys(k[j] for k in keys)), float) for j, n in enumerate(names)
+    }
     missing = [p for p in grid_points(axes) if p not in f.rows]
     if missing:
-        raise SceneError(f"{path}: a grid of {'x'.join(str(len(a)) for a in axes.values())} "
-                         f"points with {len(missing)} missing (first {missing[0]}); resume it "
-                         "with sweep(..., out=path)")
+        raise SceneError(
+            f"{path}: a grid of {'x'.join(str(len(a)) for a in axes.values())} "
+            f"points with {len(missing)} missing (first {missing[0]}); resume it "
+            "with sweep(..., out=path)"
+        )
     return result_from_rows(f.param, axes, f.rows, f.error_bars, True, meta)
 
 

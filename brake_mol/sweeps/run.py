@@ -11,6 +11,7 @@ computing, and a rerun with the same file resumes where it stopped.
 The file (fingerprint, format, loaders) is :mod:`brake_mol.sweeps.file`; the worker processes
 :mod:`brake_mol.sweeps.workers`.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,25 +19,44 @@ import os
 import sys
 import time
 import warnings
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence, TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
 from brake_mol.errors import SceneError
 from brake_mol.scene.scene import Scene
+from brake_mol.sweeps.file import (
+    FORMAT,
+    SweepFile,
+    digest,
+    file_columns,
+    file_text,
+    header_lines,
+    read_sweep_file,
+    row_text,
+    sweep_description,
+    sweep_fingerprint,
+    write_atomic,
+)
 from brake_mol.sweeps.mismatch import check_file
-from brake_mol.sweeps.file import (FORMAT, SweepFile, digest, file_columns, file_text,
-                         header_lines, read_sweep_file, row_text, sweep_description,
-                         sweep_fingerprint, write_atomic)
 from brake_mol.sweeps.result import SweepResult, grid_points, load_sweep, result_from_rows
 from brake_mol.sweeps.workers import failed_row, point_scene, point_task, warm_task
 
-__all__ = ["sweep", "SweepResult", "sweep_fingerprint", "sweep_description", "read_sweep_file",
-           "SweepFile", "FORMAT", "load_sweep"]  # the last five re-exported for old imports
+__all__ = [
+    "sweep",
+    "SweepResult",
+    "sweep_fingerprint",
+    "sweep_description",
+    "read_sweep_file",
+    "SweepFile",
+    "FORMAT",
+    "load_sweep",
+]  # the last five re-exported for old imports
 
 _LOG_INTERVAL = 10.0  # s between progress lines when stderr is not a terminal
-_TTY_INTERVAL = 0.2   # s between redraws of the bar on a terminal
+_TTY_INTERVAL = 0.2  # s between redraws of the bar on a terminal
 _ON_MISMATCH = ("error", "overwrite")
 
 
@@ -66,16 +86,20 @@ class _Progress:
         eta = "" if final else f" eta {el / n * (self.total - n):.0f} s" if n else " eta ?"
         if self.tty:
             k = int(20 * n / self.total) if self.total else 20
-            self.stream.write(f"\rsweep {self.param} [{'#' * k}{'.' * (20 - k)}] "
-                              f"{n}/{self.total} {failed} failed {el:.1f} s{eta}\033[K")
+            self.stream.write(
+                f"\rsweep {self.param} [{'#' * k}{'.' * (20 - k)}] "
+                f"{n}/{self.total} {failed} failed {el:.1f} s{eta}\033[K"
+            )
             self._drawn = True
             if final:
                 self.stream.write("\n")
                 self._drawn = False
             self.stream.flush()
         else:
-            self.line(f"sweep {self.param}: {n}/{self.total} computed, {failed} failed, "
-                      f"{el:.1f} s" + eta.replace(" eta", ", eta"))
+            self.line(
+                f"sweep {self.param}: {n}/{self.total} computed, {failed} failed, "
+                f"{el:.1f} s" + eta.replace(" eta", ", eta")
+            )
 
     def close(self) -> None:
         if self._drawn:
@@ -100,8 +124,10 @@ def _axes(param: Any, values: Any) -> dict[str, np.ndarray]:
         if name not in {f for f in Scene.__dataclass_fields__} or name == "friction_law":
             from brake_mol.scene.fields import suggest
 
-            raise SceneError(f"sweep: unknown scene field {name!r}"
-                             f"{suggest(str(name), list(Scene.__dataclass_fields__))}")
+            raise SceneError(
+                f"sweep: unknown scene field {name!r}"
+                f"{suggest(str(name), list(Scene.__dataclass_fields__))}"
+            )
         if isinstance(vals, (str, bytes)):
             raise SceneError(f"{where} = {vals!r}: must be a sequence of numbers, not text")
         try:
@@ -111,18 +137,30 @@ def _axes(param: Any, values: Any) -> dict[str, np.ndarray]:
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
             raise SceneError(f"{where}: must be a non-empty 1-D sequence of finite numbers")
         if grid and len(set(arr.tolist())) != arr.size:
-            raise SceneError(f"{where}: a grid axis holds each value once (repeated: "
-                             f"{sorted({v for v in arr.tolist() if arr.tolist().count(v) > 1})})")
+            raise SceneError(
+                f"{where}: a grid axis holds each value once (repeated: "
+                f"{sorted({v for v in arr.tolist() if arr.tolist().count(v) > 1})})"
+            )
         axes[str(name)] = arr
     return axes
 
 
-def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
-          values: Sequence[float] | None = None, method: str = "ida", *,
-          engine: str = "local", scheduler: Any = None, workers: int = 1,
-          out: str | Path | None = None, progress: bool = True, error_bars: bool = False,
-          on_mismatch: str = "error", retry_failed: bool = True,
-          **options: Any) -> SweepResult:
+def sweep(
+    scene: Scene,
+    param: str | Mapping[str, Sequence[float]],
+    values: Sequence[float] | None = None,
+    method: str = "ida",
+    *,
+    engine: str = "local",
+    scheduler: Any = None,
+    workers: int = 1,
+    out: str | Path | None = None,
+    progress: bool = True,
+    error_bars: bool = False,
+    on_mismatch: str = "error",
+    retry_failed: bool = True,
+    **options: Any,
+) -> SweepResult:
     """T* for ``scene`` with ``param`` set to each of ``values``, or over a grid.
 
     Parameters
@@ -178,8 +216,9 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
         if isinstance(values, str) and method == "ida":
             method, values = values, None  # sweep(scene, {grid}, "cvode")
         else:
-            raise SceneError("sweep: a grid {field: values} carries its values; give no "
-                             "values argument")
+            raise SceneError(
+                "sweep: a grid {field: values} carries its values; give no values argument"
+            )
     axes = _axes(param, values)
     grid = len(axes) > 1 or isinstance(param, Mapping)
     pname = ",".join(axes)
@@ -190,12 +229,13 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
 
     check_engine(engine, scheduler)
     if on_mismatch not in _ON_MISMATCH:
-        raise SceneError(f"sweep: on_mismatch = {on_mismatch!r}: must be 'error' or "
-                         "'overwrite'")
+        raise SceneError(f"sweep: on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
     if scene.omega_prescribed is not None or "omega_prescribed" in axes:
-        raise SceneError("sweep: omega_prescribed: a driven wheel does not stop, so it has no "
-                         "stopping time to sweep (omega_prescribed = None)")
-    from brake_mol.physics.friction import extreme_scales
+        raise SceneError(
+            "sweep: omega_prescribed: a driven wheel does not stop, so it has no "
+            "stopping time to sweep (omega_prescribed = None)"
+        )
+    from brake_mol.physics.scales import extreme_scales
     from brake_mol.solvers import stop_time_scene
     from brake_mol.solvers.registry import check_capabilities, check_options
 
@@ -216,8 +256,10 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
             raise SceneError(f"sweep: {_show_point(names, pt)}: {exc}") from None
         extremes = extreme_scales(point, uses_eps=uses_eps)
         if extremes:
-            raise SceneError(f"sweep: {_show_point(names, pt)}: the scene has scales no "
-                             f"integrator resolves: {'; '.join(extremes)}")
+            raise SceneError(
+                f"sweep: {_show_point(names, pt)}: the scene has scales no "
+                f"integrator resolves: {'; '.join(extremes)}"
+            )
     path = Path(out) if out is not None else None
     if path is not None:
         from brake_mol.paths import check_writable
@@ -251,9 +293,12 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
                 if dropped:
                     shown = "; ".join(f"line {n}: {why}" for n, why in dropped[:3])
                     more = f"; and {len(dropped) - 3} more" if len(dropped) > 3 else ""
-                    warnings.warn(f"{path}: dropped {len(dropped)} cut or malformed line(s) "
-                                  f"({shown}{more}); their points are recomputed",
-                                  RuntimeWarning, stacklevel=2)
+                    warnings.warn(
+                        f"{path}: dropped {len(dropped)} cut or malformed line(s) "
+                        f"({shown}{more}); their points are recomputed",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
         if f is None or not f.columns or dirty:  # a fresh or cleaned file before appending
             write_atomic(path, file_text(columns, header, done.items()))
     todo = [v for v in distinct if v not in done or (retry_failed and done[v][1])]
@@ -265,15 +310,13 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
     bar = _Progress(pname, n_total) if progress else None
     where = ""
     if bar is not None:
-        plan = f"{n_total} to compute" + (f" ({n_retried} failed ones again)" if n_retried
-                                            else "")
+        plan = f"{n_total} to compute" + (f" ({n_retried} failed ones again)" if n_retried else "")
         if path is not None:
             plan = f"{n_from_file} from {path}, {plan}"
         if engine == "local" and workers > 1 and n_total > 1:
             plan += f" on {min(workers, n_total)} workers"
         shape = "x".join(str(len(a)) for a in axes.values())
-        bar.line(f"sweep {pname}: {len(distinct)} points{f' ({shape})' if grid else ''}, "
-                 f"{plan}")
+        bar.line(f"sweep {pname}: {len(distinct)} points{f' ({shape})' if grid else ''}, {plan}")
     fh = open(path, "a", newline="", encoding="utf-8") if path is not None and todo else None
 
     def record(res):
@@ -301,17 +344,21 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
             from brake_mol.parallel.executor import Lost, executor
 
             shared = (scene, pname, method, options, error_bars)
-            with executor(engine, workers, scheduler, shared=shared, warm=warm_task,
-                          tasks=len(todo)) as ex:
+            with executor(
+                engine, workers, scheduler, shared=shared, warm=warm_task, tasks=len(todo)
+            ) as ex:
                 if engine == "dask":
                     where = ex.where
                     if bar is not None:
-                        bar.line(f"sweep {pname}: on Dask ({where}, {ex.workers} worker"
-                                 f"{'s' if ex.workers != 1 else ''}; the first points wait "
-                                 "for the workers to load the kernels)")
+                        bar.line(
+                            f"sweep {pname}: on Dask ({where}, {ex.workers} worker"
+                            f"{'s' if ex.workers != 1 else ''}; the first points wait "
+                            "for the workers to load the kernels)"
+                        )
                 for i, res in ex.run(point_task, todo):
-                    record(failed_row(todo[i], res.why, error_bars) if isinstance(res, Lost)
-                           else res)
+                    record(
+                        failed_row(todo[i], res.why, error_bars) if isinstance(res, Lost) else res
+                    )
         ok = True
     finally:
         if fh is not None:
@@ -334,14 +381,30 @@ def sweep(scene: Scene, param: str | Mapping[str, Sequence[float]],
     except SceneError:
         toml = None
     return result_from_rows(
-        pname, axes, done, error_bars, grid,
-        meta={"method": method, "options": dict(options), "engine": engine,
-              "scheduler": where or None, "workers": workers,
-              "wall_time": time.perf_counter() - t_start, "computed": n_total,
-              "retried": n_retried, "from_file": n_from_file, "dropped_lines": len(dropped),
-              "fingerprint": fingerprint, "description": description,
-              "out": str(path) if path is not None else None, "scene_toml": toml,
-              "brake_mol": __version__, "error_bars": bool(error_bars)})
+        pname,
+        axes,
+        done,
+        error_bars,
+        grid,
+        meta={
+            "method": method,
+            "options": dict(options),
+            "engine": engine,
+            "scheduler": where or None,
+            "workers": workers,
+            "wall_time": time.perf_counter() - t_start,
+            "computed": n_total,
+            "retried": n_retried,
+            "from_file": n_from_file,
+            "dropped_lines": len(dropped),
+            "fingerprint": fingerprint,
+            "description": description,
+            "out": str(path) if path is not None else None,
+            "scene_toml": toml,
+            "brake_mol": __version__,
+            "error_bars": bool(error_bars),
+        },
+    )
 
 
 def _show_point(names: list[str], pt: float | tuple) -> str:

@@ -1,6 +1,7 @@
 """One point of a sweep: its stopping time (or estimate), as a task of the execution layer
 (:mod:`brake_mol.parallel.executor`, where the workers' life is kept).
 """
+
 from __future__ import annotations
 
 import math
@@ -17,8 +18,14 @@ def point_scene(scene: Scene, param: str, value: float | tuple) -> Scene:
     return scene.replace(**dict(zip(swept(param), (float(v) for v in values))))
 
 
-def run_point(scene: Scene, param: str, value: float | tuple, method: str, options: dict,
-              error_bars: bool = False):
+def run_point(
+    scene: Scene,
+    param: str,
+    value: float | tuple,
+    method: str,
+    options: dict,
+    error_bars: bool = False,
+):
     """(value, T*, error message, wall time, stick phases[, error bar, near_jump]) of one
     point (``value`` a tuple for a grid point)."""
     from brake_mol.solvers import stop_time_run
@@ -30,8 +37,15 @@ def run_point(scene: Scene, param: str, value: float | tuple, method: str, optio
             from brake_mol.estimate import stopping_time_estimate
 
             est = stopping_time_estimate(point, method=method, **options)
-            return (value, est.value, "", time.perf_counter() - t0, math.nan, est.error,
-                    bool(est.near_jump))
+            return (
+                value,
+                est.value,
+                "",
+                time.perf_counter() - t0,
+                math.nan,
+                est.error,
+                bool(est.near_jump),
+            )
         sol = stop_time_run(point, method=method, **options)
         T = math.inf if sol.stop_time is None else float(sol.stop_time)
         stick = float(sol.stats.get("stick_phases", math.nan))
@@ -39,8 +53,13 @@ def run_point(scene: Scene, param: str, value: float | tuple, method: str, optio
     except Exception as exc:  # noqa: BLE001 - the failure is the result of this point
         from brake_mol.errors import tagged_failure
 
-        fail = (value, math.nan, clean_error(tagged_failure(exc)), time.perf_counter() - t0,
-                math.nan)
+        fail = (
+            value,
+            math.nan,
+            clean_error(tagged_failure(exc)),
+            time.perf_counter() - t0,
+            math.nan,
+        )
         return fail + ((math.nan, False) if error_bars else ())
 
 
@@ -69,5 +88,6 @@ def warm_task(shared: tuple) -> None:
 
 def failed_row(value, why: str, error_bars: bool) -> tuple:
     """The row of a point whose task was lost (its worker died)."""
-    return (value, math.nan, clean_error(why), math.nan, math.nan) + \
-        ((math.nan, False) if error_bars else ())
+    return (value, math.nan, clean_error(why), math.nan, math.nan) + (
+        (math.nan, False) if error_bars else ()
+    )

@@ -32,6 +32,7 @@ their solvers and eigenmodes, the patch load), :mod:`.patch` (the contact-patch 
 (:func:`lumped_wheel`), :mod:`.staggered` (:func:`wheel_field`: the modal and BDF2
 integrators), :mod:`.block` (the monolithic coupling's nodal and modal wheel blocks).
 """
+
 from __future__ import annotations
 
 from brake_mol.wheel.block import ModalWheelBlock, NodalWheelBlock, WheelBlock
@@ -42,7 +43,19 @@ from brake_mol.wheel.patch import accumulate_patch_load, patch_speed, patch_weig
 from brake_mol.wheel.result import WheelGeometryWarning, WheelResult, warn_off_face
 from brake_mol.wheel.staggered import wheel_field
 
-__all__ = ["WheelMesh", "WheelField", "lumped_wheel", "wheel_field", "WheelResult",
-           "WheelGeometryWarning", "patch_speed", "WheelBlock", "NodalWheelBlock",
-           "ModalWheelBlock", "MASS_LUMPING", "patch_weights", "accumulate_patch_load",
-           "warn_off_face"]
+__all__ = [
+    "WheelMesh",
+    "WheelField",
+    "lumped_wheel",
+    "wheel_field",
+    "WheelResult",
+    "WheelGeometryWarning",
+    "patch_speed",
+    "WheelBlock",
+    "NodalWheelBlock",
+    "ModalWheelBlock",
+    "MASS_LUMPING",
+    "patch_weights",
+    "accumulate_patch_load",
+    "warn_off_face",
+]

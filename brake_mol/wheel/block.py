@@ -35,6 +35,7 @@ unknowns): its rows are η' + Λ η − Vᵀ[P L(u(0), Θ) + b_amb] = 0, the whe
 diagonal, and neither factorisation nor 3-D transform is needed — the patch load is projected
 from its few face nodes.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,7 +47,11 @@ from scipy.integrate import cumulative_trapezoid
 from brake_mol.physics.heat import wheel_heat
 from brake_mol.wheel.mesh import WheelMesh
 from brake_mol.wheel.operators import WheelField
-from brake_mol.wheel.patch import add_patch_load, add_source_linearisation, source_linearisation_weights
+from brake_mol.wheel.patch import (
+    add_patch_load,
+    add_source_linearisation,
+    source_linearisation_weights,
+)
 from brake_mol.wheel.result import WheelResult, warn_off_face
 
 __all__ = ["WheelBlock", "NodalWheelBlock", "ModalWheelBlock"]
@@ -169,14 +174,30 @@ class WheelBlock:
         trap = lambda f: cumulative_trapezoid(f, t, initial=0.0)
         warn_off_face(self.scene, self._off, stacklevel=stacklevel)
         mesh = self.field.mesh
-        stats = {"coupling": "monolithic", "h": self.scene.h, "mesh": mesh.shape,
-                 "unknowns": self.n_wheel, "factorisations": self.n_factor,
-                 "patch_off_face": self._off, **stats}
-        return WheelResult(t=t, contact_temperature=R[:, 1], max_temperature=R[:, 2],
-                           heat=R[:, 3], heat_in=trap(P), heat_lost=trap(loss),
-                           snapshot_t=np.array(self._snapshot_t), snapshots=self._snapshots,
-                           angles=R[:, 6], model="field", stats=stats, mesh=mesh,
-                           min_temperature=R[:, 7])
+        stats = {
+            "coupling": "monolithic",
+            "h": self.scene.h,
+            "mesh": mesh.shape,
+            "unknowns": self.n_wheel,
+            "factorisations": self.n_factor,
+            "patch_off_face": self._off,
+            **stats,
+        }
+        return WheelResult(
+            t=t,
+            contact_temperature=R[:, 1],
+            max_temperature=R[:, 2],
+            heat=R[:, 3],
+            heat_in=trap(P),
+            heat_lost=trap(loss),
+            snapshot_t=np.array(self._snapshot_t),
+            snapshots=self._snapshots,
+            angles=R[:, 6],
+            model="field",
+            stats=stats,
+            mesh=mesh,
+            min_temperature=R[:, 7],
+        )
 
 
 class NodalWheelBlock(WheelBlock):
@@ -188,7 +209,7 @@ class NodalWheelBlock(WheelBlock):
 
     def __init__(self, scene, mesh: WheelMesh | None = None, snapshot_times="auto") -> None:
         super().__init__(scene, mesh, snapshot_times)
-        self._fourier = None          # built at the first set-up
+        self._fourier = None  # built at the first set-up
         self._rhs = np.zeros(self.n_wheel)
 
     def initial_temperature(self) -> np.ndarray:
@@ -245,11 +266,20 @@ class NodalWheelBlock(WheelBlock):
         nodes, w, _, _, off = W.patch(u0, y[0])
         self._off = max(self._off, off)
         if not self._rows or t > self._rows[-1][0]:
-            self._record(t, (t, float(w @ th[nodes]), float(th.max()),
-                             float(W.volume_weights @ th) - s.theta_w0 * W.volume_weights.sum(),
-                             P, float(W.robin_weights @ th) - float(W.ambient_load.sum()),
-                             float(y[0]), float(th.min())),
-                         lambda: W.face(th).copy())
+            self._record(
+                t,
+                (
+                    t,
+                    float(w @ th[nodes]),
+                    float(th.max()),
+                    float(W.volume_weights @ th) - s.theta_w0 * W.volume_weights.sum(),
+                    P,
+                    float(W.robin_weights @ th) - float(W.ambient_load.sum()),
+                    float(y[0]),
+                    float(th.min()),
+                ),
+                lambda: W.face(th).copy(),
+            )
 
 
 class ModalWheelBlock(WheelBlock):
@@ -286,12 +316,12 @@ class ModalWheelBlock(WheelBlock):
         # face influence of each modal unknown (rfft synthesis: 1/n for m = 0, n/2, else 2/n)
         m = np.arange(self.nm_phi)
         cm = np.where((m == 0) | (2 * m == nphi), 1.0, 2.0) / nphi
-        infl = cm[:, None] * np.abs(T.face_weights).max(axis=1)         # (m, l·q)
+        infl = cm[:, None] * np.abs(T.face_weights).max(axis=1)  # (m, l·q)
         infl2 = np.repeat(infl.reshape(-1), 2)
         im = np.zeros((self.nm_phi, self.nl * self.nr, 2), bool)
         im[:, :, 1] = True
         dead = im.reshape(-1) & np.repeat(cm.reshape(-1) == 1.0 / nphi, self.nl * self.nr * 2)
-        infl2[dead] = 0.0                 # imaginary parts of m = 0, n/2: identically zero
+        infl2[dead] = 0.0  # imaginary parts of m = 0, n/2: identically zero
         self._influence = infl2
 
     # ---------------------------------------------------------------- set-up
@@ -313,7 +343,7 @@ class ModalWheelBlock(WheelBlock):
         yp[1:] = -res[1:]
 
     def start(self, y0: np.ndarray) -> None:
-        self._eta0_m0 = y0[1:1 + 2 * self.nl * self.nr:2].copy()
+        self._eta0_m0 = y0[1 : 1 + 2 * self.nl * self.nr : 2].copy()
 
     # ---------------------------------------------------------------- residual
     def _project(self, nodes, weights) -> None:
@@ -334,7 +364,7 @@ class ModalWheelBlock(WheelBlock):
     # ---------------------------------------------------------------- the Newton matrix
     def precond_setup(self, cj, P, u0, angle) -> None:
         super().precond_setup(cj, P, u0, angle)
-        if self._diag_cj != cj:   # (c_j + Λ)⁻¹, only when c_j changed
+        if self._diag_cj != cj:  # (c_j + Λ)⁻¹, only when c_j changed
             self._diag = 1.0 / (cj + self._lam2)
             self._diag_cj = cj
 
@@ -367,14 +397,24 @@ class ModalWheelBlock(WheelBlock):
             eta = y[1:]
             nodes, w, _, _, off = W.patch(u0, y[0])
             self._off = max(self._off, off)
-            face = T.face(np.ascontiguousarray(eta).view(np.complex128)
-                          .reshape(self.nm_phi, self.nl, self.nr)).reshape(-1)
-            m0 = eta[:2 * self.nl * self.nr:2]
-            self._record(t, (t, float(w @ face[nodes // W.mesh.x.size]), float(face.max()),
-                             float(self._cH @ m0) - float(self._cH @ self._eta0_m0),
-                             P, float(self._cR @ m0) - self._amb_total, float(y[0]),
-                             float(face.min())),
-                         lambda: face.reshape(self.nr, W.mesh.phi.size).copy())
+            face = T.face(
+                np.ascontiguousarray(eta).view(np.complex128).reshape(self.nm_phi, self.nl, self.nr)
+            ).reshape(-1)
+            m0 = eta[: 2 * self.nl * self.nr : 2]
+            self._record(
+                t,
+                (
+                    t,
+                    float(w @ face[nodes // W.mesh.x.size]),
+                    float(face.max()),
+                    float(self._cH @ m0) - float(self._cH @ self._eta0_m0),
+                    P,
+                    float(self._cR @ m0) - self._amb_total,
+                    float(y[0]),
+                    float(face.min()),
+                ),
+                lambda: face.reshape(self.nr, W.mesh.phi.size).copy(),
+            )
 
     def result(self, stacklevel: int = 4, **stats) -> WheelResult:
         out = super().result(stacklevel + 1, **stats)

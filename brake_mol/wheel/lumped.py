@@ -1,4 +1,5 @@
 """The lumped wheel (SPEC §5 ``wheel_model = "lumped"``): one bulk temperature."""
+
 from __future__ import annotations
 
 import math
@@ -34,15 +35,22 @@ def lumped_wheel(sol) -> WheelResult:
     """One bulk temperature: V dT/dt = (1 − γ)P_f − h* A_e (T − θ_amb), integrated exactly for
     P_f piecewise linear between the recorded times (V, A_e of the wheel's geometry)."""
     s = sol.scene
-    V = math.pi * s.R ** 2 * s.wheel_thickness
-    A = 2 * math.pi * s.R ** 2 + 2 * math.pi * s.R * s.wheel_thickness
+    V = math.pi * s.R**2 * s.wheel_thickness
+    A = 2 * math.pi * s.R**2 + 2 * math.pi * s.R * s.wheel_thickness
     lam = s.h_exchange * A / V
     t, P = sol.t, wheel_heat(s.gamma, np.asarray(sol.frictional_power, dtype=float))
-    T = _lumped_recurrence(np.asarray(t, float), np.asarray(P, float), V, lam, s.theta_amb,
-                           s.theta_w0)
+    T = _lumped_recurrence(
+        np.asarray(t, float), np.asarray(P, float), V, lam, s.theta_amb, s.theta_w0
+    )
     heat_in = cumulative_trapezoid(P, t, initial=0.0)
     heat = V * (T - s.theta_w0)
-    return WheelResult(t=t, contact_temperature=T, max_temperature=T.copy(), heat=heat,
-                       heat_in=heat_in, heat_lost=heat_in - heat, model="lumped",
-                       min_temperature=T.copy())
-
+    return WheelResult(
+        t=t,
+        contact_temperature=T,
+        max_temperature=T.copy(),
+        heat=heat,
+        heat_in=heat_in,
+        heat_lost=heat_in - heat,
+        model="lumped",
+        min_temperature=T.copy(),
+    )

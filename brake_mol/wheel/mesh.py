@@ -6,6 +6,7 @@ and graded outside it and through the thickness; the choice of time-derivative m
 the track at r ≈ h) is insulated — a documented approximation that avoids the axis
 singularity (SPEC §5).
 """
+
 from __future__ import annotations
 
 import math
@@ -76,18 +77,29 @@ class WheelMesh:
             raise SceneError(f"mass = {self.mass!r}: must be one of {sorted(MASS_LUMPING)}")
 
     def __eq__(self, other: object) -> bool:
-        return type(other) is WheelMesh and self.mass == other.mass and all(
-            np.array_equal(getattr(self, k), getattr(other, k)) for k in ("r", "phi", "x"))
+        return (
+            type(other) is WheelMesh
+            and self.mass == other.mass
+            and all(np.array_equal(getattr(self, k), getattr(other, k)) for k in ("r", "phi", "x"))
+        )
 
     def __hash__(self) -> int:
-        return hash((self.mass,) + tuple(np.asarray(getattr(self, k)).tobytes()
-                                         for k in ("r", "phi", "x")))
+        return hash(
+            (self.mass,) + tuple(np.asarray(getattr(self, k)).tobytes() for k in ("r", "phi", "x"))
+        )
 
     @classmethod
-    def for_scene(cls, scene, per_radius: float = 2.5, r0: float | None = None,
-                  ratio: float = 1.25, track: tuple[float, float] | None = None,
-                  speed: float | None = None, layer_ratio: float = 1.2,
-                  mass: str = "mixed") -> "WheelMesh":
+    def for_scene(
+        cls,
+        scene,
+        per_radius: float = 2.5,
+        r0: float | None = None,
+        ratio: float = 1.25,
+        track: tuple[float, float] | None = None,
+        speed: float | None = None,
+        layer_ratio: float = 1.2,
+        mass: str = "mixed",
+    ) -> WheelMesh:
         """A mesh that resolves the patch and the thermal layer under it.
 
         In r and in arc length: ``per_radius`` elements across the patch radius r_p, uniform
@@ -104,8 +116,9 @@ class WheelMesh:
         tip moves far from u = 0.
         """
         R, hw, rp, h = scene.R, scene.wheel_thickness, scene.patch_radius, scene.h
-        if not (isinstance(per_radius, (int, float)) and math.isfinite(per_radius)
-                and per_radius > 0):
+        if not (
+            isinstance(per_radius, (int, float)) and math.isfinite(per_radius) and per_radius > 0
+        ):
             raise SceneError(f"per_radius = {per_radius!r}: must be > 0")
         r0 = R / 15 if r0 is None else r0
         hf = rp / per_radius
@@ -119,7 +132,7 @@ class WheelMesh:
         return cls(r=r, phi=np.arange(n_phi) * 2 * np.pi / n_phi, x=x, mass=mass)
 
     @classmethod
-    def for_path(cls, scene, sol, per_radius: float = 2.5, **kw) -> "WheelMesh":
+    def for_path(cls, scene, sol, per_radius: float = 2.5, **kw) -> WheelMesh:
         """:meth:`for_scene` for a recorded mechanics run: the band the patch path sweeps,
         r = √(u(0)² + h²), and the thermal layer of its largest speed over the material
         (:func:`patch_speed`) — the staggered default."""

@@ -7,6 +7,7 @@ it covers (r_p/R)² of the face, 0.16 % by default, and leaving it out would mak
 time-dependent). :class:`WheelField` holds M, A, their tensor-sweep products and solvers, the
 eigenmodes of (A, M), and the patch load (the disc quadrature of :mod:`.patch`).
 """
+
 from __future__ import annotations
 
 import math
@@ -15,7 +16,14 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
-from brake_mol.fem.cylinder import FourierBandSolver, circulant_eigenvalues, kron3_apply, lumped_mix, p1_matrices, tridiagonal
+from brake_mol.fem.cylinder import (
+    FourierBandSolver,
+    circulant_eigenvalues,
+    kron3_apply,
+    lumped_mix,
+    p1_matrices,
+    tridiagonal,
+)
 from brake_mol.fem.modes import TensorModes
 from brake_mol.wheel.mesh import MASS_LUMPING, WheelMesh
 from brake_mol.wheel.patch import patch_weights
@@ -41,35 +49,41 @@ class WheelField:
         Mr_inv, _ = p1_matrices(m.r, weight=lambda r: 1.0 / r)
         Mp, Kp = p1_matrices(m.phi, periodic=True)
         Mx, Kx = p1_matrices(m.x)
-        ex = sp.diags(np.eye(nx)[0] + np.eye(nx)[-1])          # faces x = −h_w and x = 0
+        ex = sp.diags(np.eye(nx)[0] + np.eye(nx)[-1])  # faces x = −h_w and x = 0
         eR = sp.csr_matrix(([m.r[-1]], ([nr - 1], [nr - 1])), shape=(nr, nr))  # rim r = R
         c = MASS_LUMPING[mass]
         mix = lambda T: lumped_mix(T, c)
-        Mxc = mix(Mx)               # x-mass of M and of the conduction terms alike
-        Ar = k * Kr + hs * eR       # ⊗ Mp ⊗ Mxc
-        Kr_phi = k * Mr_inv         # ⊗ Kp ⊗ Mxc  (the (1/r²)∂φ² term times r)
-        Ax = k * Kx + hs * ex       # Mr ⊗ Mp ⊗
-        self._tri = tuple(tridiagonal(T, periodic=T is Mp or T is Kp)
-                          for T in (Mr, Ar, Kr_phi, Mp, Kp, Mxc, Ax))
+        Mxc = mix(Mx)  # x-mass of M and of the conduction terms alike
+        Ar = k * Kr + hs * eR  # ⊗ Mp ⊗ Mxc
+        Kr_phi = k * Mr_inv  # ⊗ Kp ⊗ Mxc  (the (1/r²)∂φ² term times r)
+        Ax = k * Kx + hs * ex  # Mr ⊗ Mp ⊗
+        self._tri = tuple(
+            tridiagonal(T, periodic=T is Mp or T is Kp) for T in (Mr, Ar, Kr_phi, Mp, Kp, Mxc, Ax)
+        )
         self._work = tuple(np.zeros(m.size) for _ in range(3))
         self._mass_out = np.zeros(m.size)
         self._shape = np.array(m.shape, dtype=np.int64)
         # the 1-D factors every operator is built from (consistent ones, the lumping c)
-        self._f = SimpleNamespace(Mr=Mr, Ar=Ar, Kr_phi=Kr_phi, Mp=Mp, Kp=Kp, Mx=Mx, Mxc=Mxc,
-                                  Ax=Ax, ex=ex, eR=eR, c=c)
+        self._f = SimpleNamespace(
+            Mr=Mr, Ar=Ar, Kr_phi=Kr_phi, Mp=Mp, Kp=Kp, Mx=Mx, Mxc=Mxc, Ax=Ax, ex=ex, eR=eR, c=c
+        )
         # lumped: a diagonal M (the discrete maximum principle's); mixed: its own factors
         rowsum = lambda T: np.asarray(T.sum(axis=1)).ravel()
         k3 = lambda a, b, c: np.kron(np.kron(a, b), c)
         self._diag_mass = k3(rowsum(Mr), rowsum(Mp), rowsum(Mx)) if c == 1.0 else None
-        self._mass_tri = None if c in (0.0, 1.0) else tuple(
-            tridiagonal(mix(T), periodic=T is Mp) for T in (Mr, Mp, Mx))
+        self._mass_tri = (
+            None
+            if c in (0.0, 1.0)
+            else tuple(tridiagonal(mix(T), periodic=T is Mp) for T in (Mr, Mp, Mx))
+        )
         self._modes = None
         self.ones = np.ones(m.size)
         # ∫θ dV = wᵀθ and ∫_Γe h* θ dS = wᵀθ: tensor products of 1-D row sums (every lumping
         # keeps the row sums of the consistent factors)
         self.volume_weights = k3(rowsum(Mr), rowsum(Mp), rowsum(Mx))
-        self.robin_weights = hs * (k3(rowsum(Mr), rowsum(Mp), rowsum(ex))
-                                   + k3(rowsum(eR), rowsum(Mp), rowsum(Mx)))
+        self.robin_weights = hs * (
+            k3(rowsum(Mr), rowsum(Mp), rowsum(ex)) + k3(rowsum(eR), rowsum(Mp), rowsum(Mx))
+        )
         self.ambient_load = scene.theta_amb * self.robin_weights
         # disc quadrature of the patch: polar Gauss, area-weighted, fixed in patch coordinates,
         # finer than the mesh under the patch so that the load does not alias with the grid
@@ -87,8 +101,12 @@ class WheelField:
         self.patch_size = nq4 = 4 * self.q_w.size
         #: the work arrays :meth:`patch` fills and returns (nodes, w, ∂w/∂u, ∂w/∂Θ), which
         #: the patch kernels (:mod:`.patch`) take after :attr:`patch_quadrature`
-        self.patch_buffers = (np.zeros(nq4, dtype=np.int64), np.zeros(nq4), np.zeros(nq4),
-                              np.zeros(nq4))
+        self.patch_buffers = (
+            np.zeros(nq4, dtype=np.int64),
+            np.zeros(nq4),
+            np.zeros(nq4),
+            np.zeros(nq4),
+        )
         #: the quadrature arguments of :func:`~.patch.patch_weights` and the kernels built on
         #: it: (h, dy, dz, weights of the disc points, ring radii, sectors, layers)
         self.patch_quadrature = (scene.h, self.q_dy, self.q_dz, self.q_w, m.r, nphi, nx)
@@ -108,8 +126,9 @@ class WheelField:
         """Conduction + Robin: Ar ⊗ Mp ⊗ Mx_c + Kr_φ ⊗ Kp ⊗ Mx_c + Mr ⊗ Mp ⊗ Ax (sparse)."""
         if not hasattr(self, "_A"):
             f = self._f
-            self._A = (_kron3(f.Ar, f.Mp, f.Mxc) + _kron3(f.Kr_phi, f.Kp, f.Mxc)
-                       + _kron3(f.Mr, f.Mp, f.Ax)).tocsc()
+            self._A = (
+                _kron3(f.Ar, f.Mp, f.Mxc) + _kron3(f.Kr_phi, f.Kp, f.Mxc) + _kron3(f.Mr, f.Mp, f.Ax)
+            ).tocsc()
         return self._A
 
     @property
@@ -117,12 +136,14 @@ class WheelField:
         """The Robin part of A: h* ∫_Γe θ v on the faces x = 0, −h_w and the rim (sparse)."""
         if not hasattr(self, "_robin"):
             f = self._f
-            self._robin = self.scene.h_exchange * (_kron3(f.Mr, f.Mp, f.ex)
-                                                   + _kron3(f.eR, f.Mp, f.Mxc))
+            self._robin = self.scene.h_exchange * (
+                _kron3(f.Mr, f.Mp, f.ex) + _kron3(f.eR, f.Mp, f.Mxc)
+            )
         return self._robin
 
-    def apply(self, a: float, v: np.ndarray, b: float, w: np.ndarray,
-              out: np.ndarray | None = None) -> np.ndarray:
+    def apply(
+        self, a: float, v: np.ndarray, b: float, w: np.ndarray, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """a M v + b A w by tensor-product sweeps (no 3-D sparse product)."""
         out = np.empty(self.mesh.size) if out is None else out
         if self._diag_mass is None and self._mass_tri is None:
@@ -132,12 +153,13 @@ class WheelField:
         if a != 0.0:
             if self._diag_mass is not None:
                 out += a * self._diag_mass * v
-            else:   # the mixed mass: the same sweeps with its factors and b = 0
+            else:  # the mixed mass: the same sweeps with its factors and b = 0
                 Mr, _, Kr_phi, Mp, Kp, Mx, _ = self._tri
                 mr, mp, mx = self._mass_tri
                 tmp = self._mass_out
-                kron3_apply(a, v, 0.0, v, mr, Mr, Kr_phi, mp, Kp, mx, Mx, self._shape, tmp,
-                            *self._work)
+                kron3_apply(
+                    a, v, 0.0, v, mr, Mr, Kr_phi, mp, Kp, mx, Mx, self._shape, tmp, *self._work
+                )
                 out += tmp
         return out
 
@@ -150,8 +172,16 @@ class WheelField:
         """The eigenmodes of (A, M) (:class:`~brake_mol.fem.modes.TensorModes`), built once."""
         if self._modes is None:
             f, n_phi = self._f, self.mesh.phi.size
-            self._modes = TensorModes(f.Mr, f.Ar, f.Kr_phi, lumped_mix(f.Mr, f.c), n_phi,
-                                      *circulant_eigenvalues(n_phi, f.c), f.Mxc, f.Ax)
+            self._modes = TensorModes(
+                f.Mr,
+                f.Ar,
+                f.Kr_phi,
+                lumped_mix(f.Mr, f.c),
+                n_phi,
+                *circulant_eigenvalues(n_phi, f.c),
+                f.Mxc,
+                f.Ax,
+            )
         return self._modes
 
     def solver(self, a: float, b: float):
@@ -169,8 +199,7 @@ class WheelField:
         (clamped onto it: the heat still enters the wheel).
         """
         nodes, w, wu, wpsi = self.patch_buffers
-        off = patch_weights(float(u_tip), float(angle), *self.patch_quadrature, nodes, w, wu,
-                            wpsi)
+        off = patch_weights(float(u_tip), float(angle), *self.patch_quadrature, nodes, w, wu, wpsi)
         return nodes, w, wu, wpsi, off
 
     def patch_load(self, u_tip: float, angle: float, power: float) -> np.ndarray:

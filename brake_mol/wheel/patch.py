@@ -10,6 +10,7 @@ the wheel angle Θ). On those weights: the nodal loads of one or a series of pat
 monolithic coupling's Newton matrix needs (:func:`add_source_linearisation`,
 :func:`source_linearisation_weights`).
 """
+
 from __future__ import annotations
 
 import math
@@ -19,8 +20,15 @@ import numpy as np
 
 from brake_mol.fem.modes import face_load_into
 
-__all__ = ["patch_weights", "accumulate_patch_load", "patch_modal_load", "add_patch_load",
-           "add_source_linearisation", "source_linearisation_weights", "patch_speed"]
+__all__ = [
+    "patch_weights",
+    "accumulate_patch_load",
+    "patch_modal_load",
+    "add_patch_load",
+    "add_source_linearisation",
+    "source_linearisation_weights",
+    "patch_speed",
+]
 
 
 @nb.njit(cache=True)
@@ -80,8 +88,9 @@ def patch_weights(u0, angle, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi):
 
 
 @nb.njit(cache=True)
-def accumulate_patch_load(b, u_s, a_s, p_s, k0, k1, h, qdy, qdz, qw, rn, nphi, nx, nodes, w,
-                          wu, wpsi):
+def accumulate_patch_load(
+    b, u_s, a_s, p_s, k0, k1, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi
+):
     """b += Σ_{k0 ≤ k < k1} p_k L(u_k, Θ_k): patch loads of a series of path samples."""
     for k in range(k0, k1):
         patch_weights(u_s[k], a_s[k], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi)
@@ -90,8 +99,9 @@ def accumulate_patch_load(b, u_s, a_s, p_s, k0, k1, h, qdy, qdz, qw, rn, nphi, n
 
 
 @nb.njit(cache=True)
-def patch_modal_load(k, out, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi, W, tw, u_s,
-                     a_s, p_s):
+def patch_modal_load(
+    k, out, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi, W, tw, u_s, a_s, p_s
+):
     """out = Vᵀ (p_k L(u_k, Θ_k)): the modal load of the patch at path sample k."""
     patch_weights(u_s[k], a_s[k], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi)
     for c in range(w.size):
@@ -129,4 +139,3 @@ def patch_speed(sol) -> float:
     """Largest speed of the patch over the wheel's material: |(u_t(0) − ωh, ωu(0))|, i.e.
     √(s² + (ω u(0))²) (the lab velocity of the face at (u, h) is ω(h, −u))."""
     return float(np.max(np.hypot(sol.slip, sol.omega * sol.tip_displacement))) + 1e-12
-

@@ -1,4 +1,5 @@
 """The wheel's outputs: :class:`WheelResult` and the patch-off-the-face warning."""
+
 from __future__ import annotations
 
 import math
@@ -40,7 +41,7 @@ class WheelResult:
     angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     model: str = "field"
     stats: dict = field(default_factory=dict)
-    mesh: "WheelMesh | None" = None
+    mesh: WheelMesh | None = None
 
     def track(self, i: int, radius: float | None = None):
         """Snapshot ``i`` along the circle r = radius (default: the track, r = h) of the
@@ -61,11 +62,14 @@ def warn_off_face(scene, off: float, stacklevel: int = 3) -> None:
     """Warn when the patch left the contact face (tip displacement beyond the half-chord):
     ``off`` is the largest fraction of the patch beyond the rim (``WheelField.patch``)."""
     if off > 1e-9:
-        l = math.sqrt(max(scene.R ** 2 - scene.h ** 2, 0.0))
-        warnings.warn(f"the contact patch left the wheel face (up to {100 * off:.0f}% of it "
-                      f"beyond the rim R = {scene.R:g}; half-chord l = sqrt(R^2 - h^2) = "
-                      f"{l:.3g}): its heat was put on the rim nodes. Raise R for this scene.",
-                      WheelGeometryWarning, stacklevel=stacklevel)
+        l = math.sqrt(max(scene.R**2 - scene.h**2, 0.0))
+        warnings.warn(
+            f"the contact patch left the wheel face (up to {100 * off:.0f}% of it "
+            f"beyond the rim R = {scene.R:g}; half-chord l = sqrt(R^2 - h^2) = "
+            f"{l:.3g}): its heat was put on the rim nodes. Raise R for this scene.",
+            WheelGeometryWarning,
+            stacklevel=stacklevel,
+        )
 
 
 class WheelGeometryWarning(UserWarning):

@@ -6,6 +6,7 @@ is integrated after the mechanics from the recorded P_f(t), u(0,t) and ω(t)
 (:mod:`brake_mol.fem.modes`; the patch load linear between samples of its path), or by BDF2
 with one factorisation.
 """
+
 from __future__ import annotations
 
 import math
@@ -15,12 +16,17 @@ import numba as nb
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from brake_mol.physics.heat import wheel_heat
 from brake_mol.errors import SceneError
 from brake_mol.fem.modes import decay_weights, load_and_step
+from brake_mol.physics.heat import wheel_heat
 from brake_mol.wheel.mesh import WheelMesh
 from brake_mol.wheel.operators import WheelField
-from brake_mol.wheel.patch import accumulate_patch_load, patch_modal_load, patch_speed, patch_weights
+from brake_mol.wheel.patch import (
+    accumulate_patch_load,
+    patch_modal_load,
+    patch_speed,
+    patch_weights,
+)
 from brake_mol.wheel.result import WheelResult, warn_off_face
 
 __all__ = ["wheel_field"]
@@ -31,9 +37,14 @@ def _angle(t, omega):
     return cumulative_trapezoid(omega, t, initial=0.0)
 
 
-def wheel_field(sol, mesh: WheelMesh | None = None, dt: float | None = None,
-                snapshot_times="auto", substeps: int | None = None,
-                integrator: str = "modal") -> WheelResult:
+def wheel_field(
+    sol,
+    mesh: WheelMesh | None = None,
+    dt: float | None = None,
+    snapshot_times="auto",
+    substeps: int | None = None,
+    integrator: str = "modal",
+) -> WheelResult:
     """The wheel's temperature field from a mechanics Solution (staggered, one-way coupling).
 
     ``integrator="modal"`` (default): exact in time. In the eigenmodes of (A, M)
@@ -115,7 +126,7 @@ def _bdf2_field(sol, F, tg, dt, P, ang_rec, substeps, snaps_t, wall0) -> WheelRe
     theta = np.full(F.mesh.size, s.theta_w0)
     S = F.fourier_solver()
     t_factor = time.perf_counter()
-    S.factor(1.0, dt)             # first step: implicit Euler
+    S.factor(1.0, dt)  # first step: implicit Euler
     t_factor = time.perf_counter() - t_factor
     out_ct, out_max, out_min, out_heat, out_in, out_lost = [], [], [], [], [0.0], [0.0]
     snapshot_t, snapshots, snap_i = [], [], 0
@@ -146,8 +157,16 @@ def _bdf2_field(sol, F, tg, dt, P, ang_rec, substeps, snaps_t, wall0) -> WheelRe
     for n in range(N):
         c0 = time.perf_counter()
         b[:] = F.ambient_load
-        accumulate_patch_load(b, u_s, a_s, p_s, n * substeps, (n + 1) * substeps,
-                              *F.patch_quadrature, *F.patch_buffers)
+        accumulate_patch_load(
+            b,
+            u_s,
+            a_s,
+            p_s,
+            n * substeps,
+            (n + 1) * substeps,
+            *F.patch_quadrature,
+            *F.patch_buffers,
+        )
         if prev is None:
             hist[:] = theta
         else:
@@ -158,7 +177,7 @@ def _bdf2_field(sol, F, tg, dt, P, ang_rec, substeps, snaps_t, wall0) -> WheelRe
         c1 = time.perf_counter()
         if n == 1:
             c = time.perf_counter()
-            S.factor(1.5, dt)      # then BDF2
+            S.factor(1.5, dt)  # then BDF2
             t_refactor = time.perf_counter() - c
             t_factor += t_refactor
         new = S.solve(rhs)
@@ -174,16 +193,36 @@ def _bdf2_field(sol, F, tg, dt, P, ang_rec, substeps, snaps_t, wall0) -> WheelRe
         out_lost.append(q_lost)
         record(n + 1, theta)
     warn_off_face(s, off_max)
-    stats = {"coupling": "staggered", "integrator": "bdf2", "h": s.h, "mesh": F.mesh.shape,
-             "unknowns": F.mesh.size, "steps": N, "dt": dt, "substeps": substeps,
-             "factor_time": t_factor,
-             "load_time": t_load, "solve_time": t_solve - t_refactor,
-             "wall_time": time.perf_counter() - wall0, "patch_off_face": off_max}
-    return WheelResult(t=tg, contact_temperature=np.array(out_ct), max_temperature=np.array(out_max),
-                       heat=np.array(out_heat), heat_in=np.array(out_in),
-                       heat_lost=np.array(out_lost), snapshot_t=np.array(snapshot_t),
-                       snapshots=snapshots, angles=a_g, model="field", stats=stats,
-                       mesh=F.mesh, min_temperature=np.array(out_min))
+    stats = {
+        "coupling": "staggered",
+        "integrator": "bdf2",
+        "h": s.h,
+        "mesh": F.mesh.shape,
+        "unknowns": F.mesh.size,
+        "steps": N,
+        "dt": dt,
+        "substeps": substeps,
+        "factor_time": t_factor,
+        "load_time": t_load,
+        "solve_time": t_solve - t_refactor,
+        "wall_time": time.perf_counter() - wall0,
+        "patch_off_face": off_max,
+    }
+    return WheelResult(
+        t=tg,
+        contact_temperature=np.array(out_ct),
+        max_temperature=np.array(out_max),
+        heat=np.array(out_heat),
+        heat_in=np.array(out_in),
+        heat_lost=np.array(out_lost),
+        snapshot_t=np.array(snapshot_t),
+        snapshots=snapshots,
+        angles=a_g,
+        model="field",
+        stats=stats,
+        mesh=F.mesh,
+        min_temperature=np.array(out_min),
+    )
 
 
 def _modal_field(sol, F, tg, P, ang_rec, substeps, snaps_t, wall0) -> WheelResult:
@@ -217,12 +256,28 @@ def _modal_field(sol, F, tg, P, ang_rec, substeps, snaps_t, wall0) -> WheelResul
     g_amb = pairs(T.project(F.ambient_load))
     c_amb = (a0 + a1)[:, None] * g_amb
     eta = pairs(T.coefficients(np.full(F.mesh.size, s.theta_w0), F.M))
-    g = np.zeros((2,) + eta.shape)       # the load at the two ends of a sub-step
+    g = np.zeros((2,) + eta.shape)  # the load at the two ends of a sub-step
     nlr = nl * nr
     H0 = float(cH @ eta[:nlr, 0])
     quad = F.patch_quadrature + F.patch_buffers
-    march = (E, a0, a1, c_amb, T.face_weights, T.twiddle, nm, cR, T.lam[0].reshape(-1),
-             g_amb[:nlr, 0].copy(), h, amb_total, u_s, a_s, p_s, p_bar)
+    march = (
+        E,
+        a0,
+        a1,
+        c_amb,
+        T.face_weights,
+        T.twiddle,
+        nm,
+        cR,
+        T.lam[0].reshape(-1),
+        g_amb[:nlr, 0].copy(),
+        h,
+        amb_total,
+        u_s,
+        a_s,
+        p_s,
+        p_bar,
+    )
 
     out_ct, out_max, out_min, out_heat, out_in, out_lost = [], [], [], [], [0.0], [0.0]
     snapshot_t, snapshots = [], []
@@ -249,8 +304,7 @@ def _modal_field(sol, F, tg, P, ang_rec, substeps, snaps_t, wall0) -> WheelResul
     parity = np.zeros(1, dtype=np.int64)
     for n in range(N):
         c1 = time.perf_counter()
-        q_lost += _modal_march(n * substeps, (n + 1) * substeps, eta, g, parity, *march,
-                               *quad)
+        q_lost += _modal_march(n * substeps, (n + 1) * substeps, eta, g, parity, *march, *quad)
         q_in = float(cum_s[(n + 1) * substeps])
         c2 = time.perf_counter()
         out_in.append(q_in)
@@ -259,23 +313,74 @@ def _modal_field(sol, F, tg, P, ang_rec, substeps, snaps_t, wall0) -> WheelResul
         t_load += c2 - c1
         t_face += time.perf_counter() - c2
     warn_off_face(s, off_max)
-    stats = {"coupling": "staggered", "integrator": "modal", "h": s.h, "mesh": F.mesh.shape,
-             "unknowns": F.mesh.size, "modes": int(T.lam.size), "steps": N, "dt": dt,
-             "substeps": substeps, "factor_time": t_modes, "load_time": t_load,
-             "solve_time": t_face, "wall_time": time.perf_counter() - wall0,
-             "patch_off_face": off_max}
-    return WheelResult(t=tg, contact_temperature=np.array(out_ct),
-                       max_temperature=np.array(out_max), heat=np.array(out_heat),
-                       heat_in=np.array(out_in), heat_lost=np.array(out_lost),
-                       snapshot_t=np.array(snapshot_t), snapshots=snapshots,
-                       angles=a_s[::substeps].copy(), model="field", stats=stats, mesh=F.mesh,
-                       min_temperature=np.array(out_min))
+    stats = {
+        "coupling": "staggered",
+        "integrator": "modal",
+        "h": s.h,
+        "mesh": F.mesh.shape,
+        "unknowns": F.mesh.size,
+        "modes": int(T.lam.size),
+        "steps": N,
+        "dt": dt,
+        "substeps": substeps,
+        "factor_time": t_modes,
+        "load_time": t_load,
+        "solve_time": t_face,
+        "wall_time": time.perf_counter() - wall0,
+        "patch_off_face": off_max,
+    }
+    return WheelResult(
+        t=tg,
+        contact_temperature=np.array(out_ct),
+        max_temperature=np.array(out_max),
+        heat=np.array(out_heat),
+        heat_in=np.array(out_in),
+        heat_lost=np.array(out_lost),
+        snapshot_t=np.array(snapshot_t),
+        snapshots=snapshots,
+        angles=a_s[::substeps].copy(),
+        model="field",
+        stats=stats,
+        mesh=F.mesh,
+        min_temperature=np.array(out_min),
+    )
 
 
 @nb.njit(cache=True)
-def _modal_march(k0, k1, eta, g, parity, E, a0, a1, c_amb, W, tw, nm, cR, lam0, g_amb0, dt,
-                 amb_total, u_s, a_s, p_s, p_bar, h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu,
-                 wpsi):
+def _modal_march(
+    k0,
+    k1,
+    eta,
+    g,
+    parity,
+    E,
+    a0,
+    a1,
+    c_amb,
+    W,
+    tw,
+    nm,
+    cR,
+    lam0,
+    g_amb0,
+    dt,
+    amb_total,
+    u_s,
+    a_s,
+    p_s,
+    p_bar,
+    h,
+    qdy,
+    qdz,
+    qw,
+    rn,
+    nphi,
+    nx,
+    nodes,
+    w,
+    wu,
+    wpsi,
+):
     """Exact sub-steps k0 → k1 of the modal heat equation under the moving patch.
 
     The load is P(t) L(u(0,t), Θ(t)) linear between the samples, plus a constant share that
@@ -291,13 +396,29 @@ def _modal_march(k0, k1, eta, g, parity, E, a0, a1, c_amb, W, tw, nm, cR, lam0, 
     cur = parity[0]
     for k in range(k0, k1):
         nxt = 1 - cur
-        patch_weights(u_s[k + 1], a_s[k + 1], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu,
-                      wpsi)
+        patch_weights(u_s[k + 1], a_s[k + 1], h, qdy, qdz, qw, rn, nphi, nx, nodes, w, wu, wpsi)
         for i in range(nlr):
             old[i] = eta[i, 0]
         d = p_bar[k] - 0.5 * (p_s[k] + p_s[k + 1])
-        load_and_step(nodes, w, nphi, nx, W, tw, eta, E, a0, a1, g[cur], g[nxt], p_s[k + 1],
-                      d, c_amb, with_c, l0)
+        load_and_step(
+            nodes,
+            w,
+            nphi,
+            nx,
+            W,
+            tw,
+            eta,
+            E,
+            a0,
+            a1,
+            g[cur],
+            g[nxt],
+            p_s[k + 1],
+            d,
+            c_amb,
+            with_c,
+            l0,
+        )
         for i in range(nlr):
             ig = dt * (0.5 * (g[cur, i, 0] + g[nxt, i, 0]) + d * l0[i] + g_amb0[i])
             lost += cR[i] * (ig - (eta[i, 0] - old[i])) / lam0[i]
@@ -305,26 +426,3 @@ def _modal_march(k0, k1, eta, g, parity, E, a0, a1, c_amb, W, tw, nm, cR, lam0, 
         cur = nxt
     parity[0] = cur
     return lost
-
-
-def wheel_field_after(sol, spec):
-    """The staggered coupling's run (the registry's ``after``): the wheel field from the
-    mechanics' recorded P_f, u(0) and ω, on the spec's mesh (or one of ``wheel_resolution``
-    elements per patch radius over the band the recorded path sweeps), with its
-    integrator, step and snapshot times."""
-    w = spec.wheel_options()
-    mesh = w.get("mesh")
-    if w.get("resolution") is not None:
-        mesh = WheelMesh.for_path(sol.scene, sol, w["resolution"])
-    if sol.t.size < 50:
-        raise SceneError("wheel_model needs the mechanics on a fine time grid: call "
-                         "simulate without t_eval (or with a fine one)")
-    integrator = w.get("integrator") or "modal"
-    from brake_mol.progress import note
-
-    note(spec.progress, f"wheel field: the wheel's temperature along the mechanics' "
-         f"{sol.t.size} saved times ({integrator}, after the mechanics; a minute or more on "
-         "a fine wheel mesh)")
-    return wheel_field(sol, mesh=mesh, dt=w.get("dt"), snapshot_times=w.get("snapshots",
-                                                                              "auto"),
-                       integrator=integrator)

@@ -1,0 +1,69 @@
+"""A Solution's summary: the few lines a person reads after a run."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def summary_text(self) -> str:
+    """The summary of the Solution ``self``: status, method, T*, the tip, wear, energy check,
+    statistics and the wheel."""
+    """A few lines a person reads after a run."""
+    s = self.scene
+    T = (
+        (
+            f"not reached (run {self.status})"
+            if self.status in ("interrupted", "failed")
+            else "not stopped by t_end = %g" % s.t_end
+        )
+        if self.stop_time is None
+        else (
+            "%.6g   (its error: bm.stopping_time_estimate, or stop-time --error-bar)"
+            % self.stop_time
+        )
+    )
+    if s.omega_prescribed is not None and self.status not in ("interrupted", "failed"):
+        T = "none: the wheel is driven at a prescribed speed (omega_prescribed)"
+    lines = [
+        f"status        {self.status}: {self.message}",
+        f"method        {self.method} ({self.settings()})",
+        f"elements      {s.n_elements}",
+        f"stop time T*  {T}",
+        f"t reached     {self.t[-1]:.6g}   omega = {self.omega[-1]:.6g}",
+        f"tip u(0,t)    min {self.tip_displacement.min():.6g}  max {self.tip_displacement.max():.6g}",
+        f"tip theta     max {self.tip_temperature.max():.6g}",
+        f"wear xi       {self.wear[-1]:.6g}",
+        f"drive         torque h*F max {np.max(np.abs(self.drive_torque)):.6g}, work "
+        f"{self.energy['drive_work'][-1]:.6g}"
+        if "drive_work" in self.energy
+        else "",
+        f"energy check  relative mismatch {self.relative_energy_mismatch():.3g}"
+        + ("" if not self.warnings else "  (ABOVE the threshold: see the status line)")
+        if self.energy
+        else "",
+        "stats         " + ", ".join(f"{k}={_fmt(v)}" for k, v in self.stats.items()),
+    ]
+    W = self.wheel
+    if W is not None:
+        lines += [
+            f"wheel         {W.model}"
+            + (
+                f" ({W.stats['coupling']} coupling, mesh "
+                f"{W.stats['mesh']}, {W.stats['unknowns']} unknowns)"
+                if W.model == "field"
+                else ""
+            ),
+            f"wheel theta   under the patch at the end {W.contact_temperature[-1]:.6g}, "
+            f"peak {W.max_temperature.max():.6g} at t = {W.t[np.argmax(W.max_temperature)]:.4g}",
+            f"wheel heat    stored {W.heat[-1]:.6g}, entered {W.heat_in[-1]:.6g}, "
+            f"lost {W.heat_lost[-1]:.6g}",
+        ]
+    return "\n".join(l for l in lines if l)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
