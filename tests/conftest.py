@@ -61,3 +61,9 @@ def _dask_config_restored():
         dask.config.config.pop("scheduler", None)
     else:
         dask.config.config["scheduler"] = saved
+
+
+def pytest_collection_modifyitems(config, items):
+    """The tests marked ``slow`` first: with pytest-xdist (the README's ``-n auto``) the
+    longest start at once on the workers and the short ones fill in beside them."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

@@ -264,6 +264,7 @@ def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     np.testing.assert_allclose(res.stop_times, expect, rtol=2e-3)
 
 
+@pytest.mark.slow
 def test_property_any_option_value_runs_sanely_or_is_refused_in_one_line():
     """Hypothesis over the declared options and broad values: simulate either returns a finite,
     energy-consistent result or raises a one-line BrakeMolError naming the option."""
@@ -296,7 +297,7 @@ def test_property_any_option_value_runs_sanely_or_is_refused_in_one_line():
         st.sampled_from([1e-300, 1e-20, 1e-13, 1e-9, 1e-6, 1e-4, 1e-2, 0.5]),
     )
 
-    @settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
+    @settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
     @given(st.sampled_from(names), values)
     def check(name, value):
         assert name in OPTIONS

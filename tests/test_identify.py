@@ -118,6 +118,7 @@ def test_pin_on_disc_recovers_lambda1_and_k_wear(pin, tmp_path):
     assert (tmp_path / "pin.png").stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_a_local_minimum_is_flagged_by_its_residuals_and_rescued(pin):
     """The same fit on the whole data at once stops in a local minimum (λ1 ≈ 0.25): its
     error bars say nothing of that, its residuals do (lag-1 autocorrelation ≫ 0). Without
@@ -146,7 +147,9 @@ def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypa
     """If every try ends with patterned residuals (here: the acceptance bound set so low that
     no residuals pass), every parameter is reported not identifiable, with a warning."""
     true, far, data = pin
-    monkeypatch.setattr(importlib.import_module("brake_mol.identification.result"), "ACF_TOL", -2.0)
+    monkeypatch.setattr(
+        importlib.import_module("brake_mol.identification.assemble"), "ACF_TOL", -2.0
+    )
     near = far.replace(lambda1=0.41, k_wear=1e-4)
     with pytest.warns(bm.IdentificationWarning, match="not noise-like"):
         res = bm.identify(near, data, fit=PIN_BOUNDS, mesh_check=False, max_nfev=4)

@@ -25,8 +25,9 @@ def test_fig03_08_quick(tmp_path):
     assert plus["energy_mismatch"] > 0.1  # the permanent-slip sign creates energy in Example 1
 
 
+@pytest.mark.slow
 def test_fig09_10_quick(tmp_path):
-    res = load("fig09_10_sweeps").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
+    res = load("fig09_10_sweeps").main(["--quick", "--outdir", str(tmp_path), "--workers", "1"])
     for f in (
         "fig09_stop_time_vs_pstar.png",
         "fig10_stop_time_vs_omega0.png",
@@ -40,6 +41,7 @@ def test_fig09_10_quick(tmp_path):
         assert r["tolerance"] < 1e-4 * r["T*_10"]
 
 
+@pytest.mark.slow
 def test_stability_map_quick(tmp_path):
     res = load("stability_map").main(["--quick", "--outdir", str(tmp_path)])
     assert (tmp_path / "stability_map.png").stat().st_size > 1000
@@ -61,6 +63,7 @@ def test_scene_needs_quick(tmp_path):
     assert rows[("Example 1", "no thermal expansion (α = 0 in p)")]["ΔT*/T*"] > 0.05
 
 
+@pytest.mark.slow
 def test_wheel_field_quick(tmp_path):
     res = load("wheel_field").main(["--quick", "--outdir", str(tmp_path)])
     for f in (
@@ -105,8 +108,9 @@ def test_report_stitches_sections(tmp_path, capsys):
     assert pickle.loads(pickle.dumps(mod._fit_task)) is mod._fit_task
 
 
+@pytest.mark.slow
 def test_stop_time_trust_quick(tmp_path):
-    res = load("stop_time_trust").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
+    res = load("stop_time_trust").main(["--quick", "--outdir", str(tmp_path), "--workers", "1"])
     for f in (
         "stop_time_trust.md",
         "fig09_exact.png",
@@ -121,6 +125,7 @@ def test_stop_time_trust_quick(tmp_path):
     assert res["cost_ratio"] < 6.0
 
 
+@pytest.mark.slow
 def test_adversarial_quick_all_clear(tmp_path):
     """The adversarial set's quick subset (validation/adversarial.py): every bad input refused
     in one clear line, every valid extreme runs sanely."""
@@ -133,12 +138,14 @@ def test_adversarial_quick_all_clear(tmp_path):
 
 
 @pytest.mark.reference
+@pytest.mark.slow
 def test_identification_quick(tmp_path):
-    """validation/identification.py on its quick configuration (2 seeds): the synthetic fits
+    """validation/identification.py on its quick configuration (2 seeds; one process: the
+    suite runs on pytest-xdist's workers beside it): the synthetic fits
     recover the true values within the reported error (noise and mesh), the identifiability
     table names what no data here fix, and the report's files are written."""
     res = load("identification").main(
-        ["--quick", "--outdir", str(tmp_path), "--workers", "2", "--seeds", "2"]
+        ["--quick", "--outdir", str(tmp_path), "--workers", "1", "--seeds", "2"]
     )
     mod = load("identification")
     for row in res["recovery"]:  # within 3 (noise + mesh) standard errors, on every install
@@ -160,6 +167,7 @@ def test_identification_quick(tmp_path):
     assert "Coverage" in text and "Identifiability" in text
 
 
+@pytest.mark.slow
 def test_regime_map_quick(tmp_path):
     """validation/regime_map.py on its quick grid (8 x 4) on a LocalCluster: every point
     computed, the Dask engine's numbers equal the local engine's, the files written and the

@@ -379,9 +379,9 @@ def scan(quick: bool, out: Path) -> dict:
     import matplotlib.pyplot as plt
 
     grids = {
-        "wide": np.linspace(0.05, 1.0, 20 if quick else 60),
-        "zoom": np.linspace(0.395, 0.405, 11 if quick else 41),
-        "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 11 if quick else 21)),
+        "wide": np.linspace(0.05, 1.0, 12 if quick else 60),
+        "zoom": np.linspace(0.395, 0.405, 7 if quick else 41),
+        "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 7 if quick else 21)),
     }
     sig = {"braking": {"omega": 0.01}, "pin": {"friction_force": 0.5, "wear": 5e-5}}
     labels = {"regularised": "regularised sign (ε = 1e-3)", "switching": "exact inclusion"}

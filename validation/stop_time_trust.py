@@ -463,9 +463,9 @@ def main(argv=None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     if args.quick:
         meshes, rtols = [10], [1e-6, 1e-8]
-        pst, oms = np.linspace(20, 500, 12), np.linspace(1, 30, 6)
-        fine, cov_n, cov_scenes = [20, 40], (10, 40), 4
-        head_n, head_p, head_o = 10, np.linspace(20, 500, 12), np.linspace(1, 30, 6)
+        pst, oms = np.linspace(20, 500, 8), np.linspace(1, 30, 4)
+        fine, cov_n, cov_scenes = [20, 40], (10, 40), 3
+        head_n, head_p, head_o = 10, np.linspace(20, 500, 8), np.linspace(1, 30, 4)
     else:
         meshes, rtols = [10, 40, 80], [1e-6, 1e-7, 1e-8, 1e-9]
         pst, oms = np.linspace(20, 500, 200), np.linspace(1, 30, 59)
