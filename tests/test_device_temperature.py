@@ -89,3 +89,50 @@ def test_device_temperature_is_a_scene_field():
         bm.Scene(theta_dev=float("nan"))
     with pytest.raises(bm.SceneError, match="theta_dev"):
         bm.Scene(theta_dev="hot")
+
+
+@pytest.mark.parametrize("method, opts", METHODS)
+def test_exchange_at_the_clamp_steady_closed_form(method, opts):
+    """The exchange condition k_B θ_x(1) = γ_dev (θ_dev − θ(1)) (``gamma_dev``), θ(1) a dof:
+    steady θ(x) = θ_dev + γ P_f/γ_dev + γ P_f (1 − x)/k_B, linear, held exactly by P1.
+    Measured: ida 7e-9, cvode 8e-8, paper 8e-9 of the profile's size."""
+    scene = _steady_scene(-0.75).replace(gamma_dev=40.0)
+    sol = bm.simulate(scene, method, **opts)
+    pf = sol.frictional_power[-1]
+    g = scene.gamma * pf
+    exact = scene.theta_dev + g / scene.gamma_dev + g * (1 - sol.x) / scene.k_beam
+    np.testing.assert_allclose(
+        sol.temperature[-1], exact, rtol=0, atol=1e-6 * np.max(np.abs(exact))
+    )
+    assert sol.temperature[-1][-1] != scene.theta_dev  # the clamp node is free
+
+
+@pytest.mark.parametrize("method, opts", METHODS)
+def test_an_insulated_clamp_keeps_all_the_heat(method, opts):
+    """γ_dev = 0: nothing leaves through x = 1, so ∫θ dx = γ ∫P_f dt at every time (SPEC §8's
+    heat balance with no outflow); ∫θ from the saved field by P1's trapezoid."""
+    scene = bm.Scene.paper_example(1).replace(n_elements=20, t_end=0.3, gamma_dev=0.0)
+    sol = bm.simulate(scene, method, **opts)
+    dx = 1.0 / scene.n_elements
+    w = np.full(scene.n_elements + 1, dx)
+    w[0] = w[-1] = dx / 2
+    stored = sol.temperature @ w
+    put_in = scene.gamma * np.interp(sol.field_t, sol.t, sol.energy["friction_work"])
+    # measured: ida/cvode at rtol 1e-9 1e-8, paper 3e-3 (its explicit ∫P_f lags a step)
+    tol = 5e-3 if method == "paper" else 1e-6
+    np.testing.assert_allclose(stored, put_in, rtol=0, atol=tol * put_in[-1])
+
+
+def test_exchange_with_the_exact_inclusion_and_the_wheel_in_the_state():
+    """Every method: the exact inclusion and the monolithic wheel coupling take the clamp's
+    exchange condition too (the state's tail holds θ(1))."""
+    scene = bm.Scene.paper_example(1).replace(
+        n_elements=10, t_end=0.1, gamma_dev=5.0, theta_dev=0.3, friction="switching"
+    )
+    sol = bm.simulate(scene, rtol=1e-8)
+    reg = bm.simulate(scene.replace(friction="regularised", eps=1e-6), rtol=1e-8)
+    assert sol.temperature[-1][-1] == pytest.approx(reg.temperature[-1][-1], rel=1e-3)
+    mono = bm.simulate(
+        scene.replace(wheel_model="field", R=0.25), wheel_coupling="monolithic", rtol=1e-7
+    )
+    assert mono.temperature[-1][-1] == pytest.approx(sol.temperature[-1][-1], rel=1e-4)

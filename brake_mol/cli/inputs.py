@@ -89,7 +89,7 @@ def parse_set(item: str) -> tuple[str, Any]:
             f"--set {item!r}: no value after '='; e.g. --set {key}={example_value(key)}"
         )
     value = parse_value(text)
-    if FIELDS_BY_NAME[key].kind == "speed" and value in ("none", "None"):
+    if FIELDS_BY_NAME[key].kind in ("speed", "exchange") and value in ("none", "None"):
         value = None  # omega_prescribed=none: a free wheel
     return key, value
 

@@ -52,9 +52,22 @@ def set_device_temperature(params, points: tuple, t: float) -> None:
 
 @dataclass(frozen=True)
 class HeatFEM:
-    """Mass M_t = ∫ θ φ, stiffness K_t = ∫ θ_x φ_x and integral weights of P1 elements."""
+    """Mass M_t = ∫ θ φ, stiffness K_t = ∫ θ_x φ_x and integral weights of P1 elements.
+
+    ``exchange`` None: the clamp node is held at θ_dev (removed: n dofs). A number β =
+    γ_dev/k_B ≥ 0: the exchange condition k_B θ_x(1) = γ_dev (θ_dev − θ(1)) keeps the clamp
+    node as a dof (n + 1 dofs), adds β θ(1) φ(1) to the stiffness and moves β θ_dev to the
+    right-hand side (:attr:`clamp_coefficients`).
+    """
 
     n_elements: int
+    exchange: float | None = None
+
+    @classmethod
+    def for_scene(cls, scene) -> HeatFEM:
+        """The beam heat discretisation of ``scene`` (its clamp condition, ``gamma_dev``)."""
+        g = getattr(scene, "gamma_dev", None)
+        return cls(scene.n_elements, None if g is None else float(g) / scene.k_beam)
 
     @property
     def dx(self) -> float:
@@ -62,25 +75,29 @@ class HeatFEM:
 
     @property
     def ndof(self) -> int:
-        return self.n_elements
+        return self.n_elements + (self.exchange is not None)
 
     @property
     def x(self) -> np.ndarray:
-        return np.arange(self.n_elements) * self.dx
+        return np.arange(self.ndof) * self.dx
 
     @cached_property
     def mass(self) -> sp.csr_matrix:
-        n, h = self.n_elements, self.dx
+        n, h = self.ndof, self.dx
         main = np.full(n, 2 * h / 3)
         main[0] = h / 3
+        if self.exchange is not None:
+            main[-1] = h / 3
         off = np.full(n - 1, h / 6)
         return sp.diags([off, main, off], [-1, 0, 1], format="csr")
 
     @cached_property
     def stiffness(self) -> sp.csr_matrix:
-        n, h = self.n_elements, self.dx
+        n, h = self.ndof, self.dx
         main = np.full(n, 2 / h)
         main[0] = 1 / h
+        if self.exchange is not None:
+            main[-1] = 1 / h + self.exchange
         off = np.full(n - 1, -1 / h)
         return sp.diags([off, main, off], [-1, 0, 1], format="csr")
 
@@ -94,23 +111,31 @@ class HeatFEM:
 
     @cached_property
     def integral_weights(self) -> np.ndarray:
-        """w with wᵀθ = ∫₀¹ θ dx exactly for P1 θ (trapezoid weights; θ(1) = 0)."""
-        w = np.full(self.n_elements, self.dx)
+        """w with wᵀθ = ∫₀¹ θ dx exactly for P1 θ (trapezoid weights; the held clamp node's
+        share is :func:`clamp_integral`)."""
+        w = np.full(self.ndof, self.dx)
         w[0] = self.dx / 2
+        if self.exchange is not None:
+            w[-1] = self.dx / 2
         return w
 
     @cached_property
     def right_endpoint_weights(self) -> np.ndarray:
         """The paper's sum (4.6): Σ_{i=1}^{M} l_i θ(x_i) — it leaves out the tip node."""
-        w = np.full(self.n_elements, self.dx)
+        w = np.full(self.ndof, self.dx)
         w[0] = 0.0
         return w
 
     @property
     def clamp_coefficients(self) -> tuple[float, float, float]:
-        """(M_t(n−1, n), K_t(n−1, n), w_n): the removed clamp node's mass and stiffness
-        couplings to the last free node and its integral weight."""
+        """(c_m, c_k, c_w) of the clamp terms: the residual of the last dof's heat row gains
+        c_m θ_dev' + k_B c_k θ_dev (:func:`clamp_row`) and ∫θ gains c_w θ_dev
+        (:func:`clamp_integral`). Held clamp: the removed node's couplings M_t(n−1, n) =
+        Δx/6, K_t(n−1, n) = −1/Δx and its weight Δx/2. Exchange: (0, −β, 0), the source
+        γ_dev θ_dev of the clamp node's row."""
         h = self.dx
+        if self.exchange is not None:
+            return 0.0, -self.exchange, 0.0
         return h / 6.0, -1.0 / h, h / 2.0
 
     @property
@@ -120,5 +145,7 @@ class HeatFEM:
         return e
 
     def temperature(self, dofs: np.ndarray, theta_dev: float = 0.0) -> np.ndarray:
-        """Nodal temperatures including θ(1) = θ_dev."""
+        """Nodal temperatures including θ(1) (θ_dev when the clamp is held)."""
+        if self.exchange is not None:
+            return np.asarray(dofs)
         return np.concatenate([dofs, np.full(dofs.shape[:-1] + (1,), theta_dev)], axis=-1)

@@ -117,8 +117,8 @@ def kernel_parameters(scene) -> np.ndarray:
         ("drive", DRIVE_FREE if scene.omega_prescribed is None else DRIVE_PRESCRIBED),
     ):
         rec[name] = value
-    rec["clamp_mass"], rec["clamp_stiffness"], rec["clamp_weight"] = HeatFEM(
-        scene.n_elements
+    rec["clamp_mass"], rec["clamp_stiffness"], rec["clamp_weight"] = HeatFEM.for_scene(
+        scene
     ).clamp_coefficients
     set_device_temperature(rec, device_points(scene), 0.0)
     return rec

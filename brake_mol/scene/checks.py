@@ -107,6 +107,20 @@ def _check_speed(name: str, w: Any) -> Any:
     raise SceneError(f"{name} = {show(w)}: {what}")
 
 
+def _check_exchange(name: str, g: Any) -> Any:
+    what = "must be None (the clamp held at theta_dev) or a finite number >= 0"
+    if g is None:
+        return None
+    if isinstance(g, (bool, np.bool_)) or not isinstance(g, _NUMBER):
+        raise SceneError(f"{name} = {show(g)}: {what}")
+    v = _float(g)
+    if not math.isfinite(v) or v < 0:
+        raise SceneError(
+            f"{name} = {show(g)} is out of range: valid range None, or finite and >= 0"
+        )
+    return v
+
+
 def _check_temperature(name: str, th: Any) -> Any:
     what = "must be a finite number or DeviceTemperature points (t, theta)"
     if isinstance(th, (bool, np.bool_)) or th is None:

@@ -13,6 +13,7 @@ import numpy as np
 from brake_mol.errors import SceneError
 from brake_mol.scene.checks import (
     _NUMBER,
+    _check_exchange,
     _check_force,
     _check_law,
     _check_speed,
@@ -30,6 +31,7 @@ KINDS: dict[str, str] = {
     "bool": "bool",
     "force": "float, PiecewiseLinear or callable",
     "speed": "None, float or PrescribedSpeed",
+    "exchange": "None or float",
     "temperature": "float or DeviceTemperature",
     "law": "FrictionLaw or None",
 }
@@ -203,6 +205,8 @@ class SceneField:
             return _check_force(name, value)
         if self.kind == "speed":
             return _check_speed(name, value)
+        if self.kind == "exchange":
+            return _check_exchange(name, value)
         if self.kind == "temperature":
             return _check_temperature(name, value)
         return _check_law(name, value)

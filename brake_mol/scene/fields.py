@@ -193,6 +193,18 @@ FIELDS: tuple[SceneField, ...] = (
         "(2.12)",
         valid="finite: a number or points",
     ),
+    SceneField(
+        "gamma_dev",
+        "exchange",
+        None,
+        "Heat exchange coefficient at the clamp (§2): None holds the beam's end at "
+        "θ(L, t) = θ_dev(t); a number γ_dev ≥ 0 gives the exchange condition "
+        "k_B θ_x(L, t) = γ_dev (θ_dev(t) − θ(L, t)) (0: an insulated clamp).",
+        "γ_dev",
+        "§2",
+        shown_default="none (held at θ_dev)",
+        valid="none, or finite, >= 0",
+    ),
     # lo = 2: the smallest mesh every method runs (one element has no interior beam dof; ida,
     # paper and the exact inclusion fail on it, cvode runs)
     SceneField(

@@ -65,6 +65,7 @@ class Scene:
     omega_prescribed: OmegaPrescribed = None
     xi0: float = 0.0
     theta_dev: float | DeviceTemperature = 0.0
+    gamma_dev: float | None = None
     n_elements: int = 1000
     t_end: float = 3.0
     stop_omega: float = 0.001

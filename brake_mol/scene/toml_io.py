@@ -59,7 +59,7 @@ def scene_to_toml(scene: Scene) -> str:
                     f"{f.name}: a user friction law is Python code and cannot be written to TOML"
                 )
             continue
-        if f.kind == "speed" and value is None:
+        if f.kind in ("speed", "exchange") and value is None:
             continue  # a free wheel: TOML has no null, a missing key reads back as None
         if f.kind in _POINTS and not isinstance(value, (int, float)):
             if not isinstance(value, PiecewiseLinear):

@@ -58,9 +58,10 @@ from brake_mol.solvers.residual import atol_vector
 
 
 @lru_cache(maxsize=8)
-def modal_bases(n_elements: int):
-    """(λ, Φ, κ, Ψ) of the clamped–free beam and of the beam heat, M-orthonormal."""
-    beam, heat = BeamFEM(n_elements), HeatFEM(n_elements)
+def modal_bases(n_elements: int, exchange: float | None = None):
+    """(λ, Φ, κ, Ψ) of the clamped–free beam and of the beam heat (its clamp condition:
+    :class:`~brake_mol.fem.heat.HeatFEM`), M-orthonormal."""
+    beam, heat = BeamFEM(n_elements), HeatFEM(n_elements, exchange)
     lam, Phi = sl.eigh(beam.stiffness.toarray(), beam.mass.toarray())
     kap, Psi = sl.eigh(heat.stiffness.toarray(), heat.mass.toarray())
     return lam, Phi, kap, Psi
@@ -101,12 +102,12 @@ class CVODESystem(AttemptCounter):
         self.scene = scene
         self.energy = energy
         n = scene.n_elements
-        self.lam_b, self.Phi, self.kap, self.Psi = modal_bases(n)
+        self.lam_b, self.Phi, self.kap, self.Psi = modal_bases(n, HeatFEM.for_scene(scene).exchange)
         self.m, self.nt = self.lam_b.size, self.kap.size
         self.phi = np.ascontiguousarray(self.Phi[0, :])
         self.psi = np.ascontiguousarray(self.Psi[0, :])
         self.psi_clamp = np.ascontiguousarray(self.Psi[-1, :])
-        self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM(n).integral_weights)
+        self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM.for_scene(scene).integral_weights)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
         self.device, self.device_varies = device_points(scene), device_varies(scene)
@@ -325,6 +326,9 @@ class CVODESystem(AttemptCounter):
         u = np.zeros(self.scene.n_elements + 1)
         th = np.zeros(self.scene.n_elements + 1)
         u[:-1] = self.Phi[0::2, :] @ y[4 : 4 + m]
+        if self.Psi.shape[0] == th.size:  # the exchange condition: θ(1) is a dof
+            th[:] = self.Psi @ y[4 + 2 * m :]
+            return u, th
         th[:-1] = self.Psi @ y[4 + 2 * m :]
         th[-1] = float(self.scene.theta_dev_at(t))
         return u, th

@@ -316,6 +316,9 @@ class IDASystem(ResidualSystem, AttemptCounter):
         u = np.zeros(self.scene.n_elements + 1)
         th = np.zeros(self.scene.n_elements + 1)
         u[:-1] = y[self.iu[0::2]]
+        if self.ith.size == th.size:  # the exchange condition: θ(1) is a dof
+            th[:] = y[self.ith]
+            return u, th
         th[:-1] = y[self.ith]
         th[-1] = (
             float(self.scene.theta_dev_at(t))

@@ -32,6 +32,7 @@ class StateLayout:
 
     n_elements: int
     energy: bool = True
+    clamp_dof: bool = False  # the exchange condition: θ(1) and its q at the tail
 
     @property
     def head(self) -> int:
@@ -43,6 +44,11 @@ class StateLayout:
 
     @property
     def size(self) -> int:
+        return self.head + self.width * self.n_elements + (2 if self.clamp_dof else 0)
+
+    @property
+    def tail(self) -> int:
+        """Index of the clamp node's θ (its q follows) with the exchange condition."""
         return self.head + self.width * self.n_elements
 
     def node(self, j, comp: int):
@@ -62,11 +68,13 @@ class StateLayout:
 
     @cached_property
     def theta(self) -> np.ndarray:
-        return self.node(np.arange(self.n_elements), TH)
+        th = self.node(np.arange(self.n_elements), TH)
+        return np.append(th, self.tail) if self.clamp_dof else th
 
     @cached_property
     def q(self) -> np.ndarray:
-        return self.node(np.arange(self.n_elements), Q)
+        q = self.node(np.arange(self.n_elements), Q)
+        return np.append(q, self.tail + 1) if self.clamp_dof else q
 
     @cached_property
     def z(self) -> np.ndarray:

@@ -141,7 +141,7 @@ def simulate_paper(scene: Scene, spec) -> Solution:
     if save_every is None:
         save_every = max(1, nsteps // 1000)
     beam = BeamFEM(scene.n_elements)
-    heat = HeatFEM(scene.n_elements)
+    heat = HeatFEM.for_scene(scene)
     Lb, Db = ldl_factor(beam.mass_band + k * scene.d * scene.c2 * beam.stiffness_band)
     Lt, Dt = ldl_factor(heat.mass_band + k * scene.k_beam * heat.stiffness_band)
     wint = heat.integral_weights if integral == "exact" else heat.right_endpoint_weights

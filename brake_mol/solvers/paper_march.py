@@ -271,6 +271,10 @@ def _record(
     if save_fields:
         for j in range(out_u.shape[1] - 1):
             out_u[i, j] = u[2 * j]
-        for j in range(out_th.shape[1] - 1):
-            out_th[i, j] = th[j]
-        out_th[i, out_th.shape[1] - 1] = th_clamp
+        if th.size == out_th.shape[1]:  # the exchange condition: θ(1) is a dof
+            for j in range(th.size):
+                out_th[i, j] = th[j]
+        else:
+            for j in range(out_th.shape[1] - 1):
+                out_th[i, j] = th[j]
+            out_th[i, out_th.shape[1] - 1] = th_clamp

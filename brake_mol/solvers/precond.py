@@ -221,7 +221,7 @@ def newton_solve(
         sym_band_matvec(Kb, v, kv)
         sym_band_matvec(Kb, dv, kdv)
         acc = 0.0
-        for j in range(nt - 1, -1, -1):
+        for j in range(iz.size - 1, -1, -1):  # the beam's nodes (θ may have one more)
             node = 0.0
             for c in range(2):
                 i = 2 * j + c

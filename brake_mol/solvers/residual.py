@@ -134,12 +134,13 @@ def residual(
         res[EF] = yp[EF] - Pf
         res[EV] = yp[EV] - y[iz[0]]
         # viscous power chain: z_j - z_{j+1} - d c2 sum_{i in node j} v_i (K v)_i
-        for j in range(nt):
+        nz = iz.size
+        for j in range(nz):
             acc = 0.0
             for c in range(2):
                 i = 2 * j + c
                 acc += y[iv[i]] * _kv_row(Kb, y, iv, i)
-            nxt = y[iz[j + 1]] if j + 1 < nt else 0.0
+            nxt = y[iz[j + 1]] if j + 1 < nz else 0.0
             res[iz[j]] = y[iz[j]] - nxt - dc2 * acc
 
 
@@ -150,9 +151,11 @@ class ResidualSystem:
         from brake_mol.physics.friction import friction_parameters, kernel_for
 
         self.scene = scene
-        self.layout = L = StateLayout(scene.n_elements, energy)
+        self.layout = L = StateLayout(
+            scene.n_elements, energy, getattr(scene, "gamma_dev", None) is not None
+        )
         self.beam = BeamFEM(scene.n_elements)
-        self.heat = HeatFEM(scene.n_elements)
+        self.heat = HeatFEM.for_scene(scene)
         self.lam = friction_parameters(scene)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
