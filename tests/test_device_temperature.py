@@ -6,6 +6,7 @@ import pytest
 
 import brake_mol as bm
 from brake_mol.scene import DeviceTemperature
+from brake_mol.wheel import WheelMesh
 
 #: closed forms: run in every CI configuration
 pytestmark = pytest.mark.reference
@@ -132,7 +133,7 @@ def test_exchange_with_the_exact_inclusion_and_the_wheel_in_the_state():
     sol = bm.simulate(scene, rtol=1e-8)
     reg = bm.simulate(scene.replace(friction="regularised", eps=1e-6), rtol=1e-8)
     assert sol.temperature[-1][-1] == pytest.approx(reg.temperature[-1][-1], rel=1e-3)
-    mono = bm.simulate(
-        scene.replace(wheel_model="field", R=0.25), wheel_coupling="monolithic", rtol=1e-7
-    )
+    field = scene.replace(wheel_model="field", R=0.25)
+    mesh = WheelMesh.for_scene(field, per_radius=1.0)  # coarse: the mechanics is the check
+    mono = bm.simulate(field, wheel_coupling="monolithic", wheel_mesh=mesh, rtol=1e-7)
     assert mono.temperature[-1][-1] == pytest.approx(sol.temperature[-1][-1], rel=1e-4)

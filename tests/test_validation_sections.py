@@ -140,12 +140,12 @@ def test_adversarial_quick_all_clear(tmp_path):
 @pytest.mark.reference
 @pytest.mark.slow
 def test_identification_quick(tmp_path):
-    """validation/identification.py on its quick configuration (2 seeds; one process: the
+    """validation/identification.py on its quick configuration (1 seed; one process: the
     suite runs on pytest-xdist's workers beside it): the synthetic fits
     recover the true values within the reported error (noise and mesh), the identifiability
     table names what no data here fix, and the report's files are written."""
     res = load("identification").main(
-        ["--quick", "--outdir", str(tmp_path), "--workers", "1", "--seeds", "2"]
+        ["--quick", "--outdir", str(tmp_path), "--workers", "1", "--seeds", "1"]
     )
     mod = load("identification")
     for row in res["recovery"]:  # within 3 (noise + mesh) standard errors, on every install

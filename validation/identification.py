@@ -476,7 +476,7 @@ def speed(quick: bool) -> tuple[list, dict]:
     guess = true.replace(n_elements=20, lambda1=0.34, lambda2=0.13, lambda3=0.8)
     fit = {"lambda1": (0.05, 1.0), "lambda2": (0.0, 1.0), "lambda3": (0.05, 5.0)}
     configs = (
-        [(2, True, 3)] if quick else [(2, True, 1), (1, False, 3), (2, False, 3), (2, True, 3)]
+        [(1, False, 3)] if quick else [(2, True, 1), (1, False, 3), (2, False, 3), (2, True, 3)]
     )
     rows, last = [], None
     for workers, spec, stages in configs:
