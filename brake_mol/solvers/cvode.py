@@ -132,52 +132,25 @@ class CVODESystem(AttemptCounter):
         if self.device_varies:
             set_device_temperature(self.params, self.device, t)
 
+    def _evaluate(self, t, y, yp) -> None:
+        """y' = f(t, y) into ``yp`` (the one call of the kernel)."""
+        self.device_at(t)
+        args = (self.params, self.lam, self.lam_b, self.phi, self.kap, self.psi, self.what)
+        self.rhs_kernel(
+            t, y, yp, self.pstar(t), *args, self.m, self.nt, self.drive_t, self.drive_w,
+            self.psi_clamp,
+        )  # fmt: skip
+
     def _rhs(self, t, y, yp):
         self.n_rhs += 1
         self.count(t)
-        self.device_at(t)
-        self.rhs_kernel(
-            t,
-            y,
-            yp,
-            self.pstar(t),
-            self.params,
-            self.lam,
-            self.lam_b,
-            self.phi,
-            self.kap,
-            self.psi,
-            self.what,
-            self.m,
-            self.nt,
-            self.drive_t,
-            self.drive_w,
-            self.psi_clamp,
-        )
+        self._evaluate(t, y, yp)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """y' = f(t, y) of the modal explicit form (for explicit integrators outside
         SUNDIALS, e.g. scipy's ``solve_ivp``)."""
         yp = np.empty_like(y)
-        self.device_at(t)
-        self.rhs_kernel(
-            t,
-            y,
-            yp,
-            self.pstar(t),
-            self.params,
-            self.lam,
-            self.lam_b,
-            self.phi,
-            self.kap,
-            self.psi,
-            self.what,
-            self.m,
-            self.nt,
-            self.drive_t,
-            self.drive_w,
-            self.psi_clamp,
-        )
+        self._evaluate(t, y, yp)
         return yp
 
     def omega(self, t: float, y: np.ndarray) -> float:
