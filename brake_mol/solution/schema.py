@@ -6,7 +6,7 @@ A run's outputs on its saved times are the rows of an observation table whose co
 the CSV header, the NetCDF variable), its unit and meaning, its plot label, whether it can be
 measured (an :func:`~brake_mol.identify` series), whether it is an energy row
 (``sol.energy[name]``), and how the exact inclusion treats it in stick. The kernels write a
-row by position through :class:`Col` (an ``IntEnum`` numba compiles to constants:
+row by position through :data:`Col` (a named tuple of ints numba compiles to constants:
 ``out[Col.PRESSURE] = p``).
 
 Adding an output is one row here plus its line in :func:`brake_mol.solvers.observe.observe_contact`
@@ -18,8 +18,8 @@ existing ones are compiled into numba's cached kernels, which do not see this fi
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
-from enum import IntEnum
 
 __all__ = [
     "Column",
@@ -161,8 +161,9 @@ COLUMNS: tuple[Column, ...] = (
     ),
 )
 
-#: Positions of the columns in a row, by upper-case name (``Col.OMEGA == 1``).
-Col = IntEnum("Col", [(c.name.upper(), i) for i, c in enumerate(COLUMNS)])
+#: Positions of the columns in a row, by upper-case name (``Col.OMEGA == 1``): a named tuple
+#: of ints, which numba compiles as constants (an IntEnum would need numba >= 0.59 to index).
+Col = namedtuple("Col", [c.name.upper() for c in COLUMNS])(*range(len(COLUMNS)))
 N_COLUMNS = len(COLUMNS)
 _BY_NAME = {c.name: c for c in COLUMNS}
 #: The time series of a Solution (attributes on ``sol.t``), ``t`` first.
