@@ -66,7 +66,7 @@ class HeatFEM:
     @classmethod
     def for_scene(cls, scene) -> HeatFEM:
         """The beam heat discretisation of ``scene`` (its clamp condition, ``gamma_dev``)."""
-        g = getattr(scene, "gamma_dev", None)
+        g = scene.gamma_dev
         return cls(scene.n_elements, None if g is None else float(g) / scene.k_beam)
 
     @property

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from brake_mol.errors import SceneError
+from brake_mol.parallel.engines import ENGINES  # noqa: F401 (re-exported)
 
 __all__ = [
     "Lost",
@@ -40,9 +41,6 @@ __all__ = [
     "check_workers",
     "ENGINES",
 ]
-
-#: The engines runs execute on.
-ENGINES = ("local", "dask")
 
 
 @dataclass(frozen=True)

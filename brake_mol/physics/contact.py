@@ -126,14 +126,12 @@ def kernel_parameters(scene) -> np.ndarray:
 
 def device_points(scene) -> tuple[np.ndarray, np.ndarray]:
     """θ_dev as (t, θ) points (a constant: one point)."""
-    if hasattr(scene, "theta_dev_points"):
-        return scene.theta_dev_points()
-    return np.zeros(1), np.zeros(1)
+    return scene.theta_dev_points()
 
 
 def device_varies(scene) -> bool:
     """Whether θ_dev changes in time (the kernels' record is then updated at each call)."""
-    return not isinstance(getattr(scene, "theta_dev", 0.0), float)
+    return not isinstance(scene.theta_dev, float)
 
 
 def drive_points(scene) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,6 @@ from brake_mol.errors import BrakeMolError, SceneError, SolverError
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solvers.registry import COUPLINGS, METHODS, load, method_info, runner
-from brake_mol.solvers.registry import resolve_friction as stop_friction  # noqa: F401 (old name)
 
 __all__ = ["METHODS", "simulate", "stopping_time", "stop_time_run", "stop_time_scene"]
 
@@ -69,7 +68,7 @@ def simulate(
 
 
 def _options_doc() -> str:
-    from brake_mol.solvers.options import OPTIONS
+    from brake_mol.solvers.options import OPTIONS, options_doc
     from brake_mol.solvers.registry import FRICTIONS, options_of
 
     lines = []
@@ -85,9 +84,7 @@ def _options_doc() -> str:
         + ", ".join(n for n, o in OPTIONS.items() if o.group == "wheel")
     )
     lines.append("")
-    for n, o in OPTIONS.items():
-        d = "" if o.default is None else f" (default {o.default!r})"
-        lines.append(f"        ``{n}``: {o.meaning}{d}")
+    lines.append(options_doc(tuple(OPTIONS), indent=" " * 8))
     return "\n".join(lines)
 
 

@@ -102,12 +102,13 @@ class CVODESystem(AttemptCounter):
         self.scene = scene
         self.energy = energy
         n = scene.n_elements
-        self.lam_b, self.Phi, self.kap, self.Psi = modal_bases(n, HeatFEM.for_scene(scene).exchange)
+        heat = HeatFEM.for_scene(scene)
+        self.lam_b, self.Phi, self.kap, self.Psi = modal_bases(n, heat.exchange)
         self.m, self.nt = self.lam_b.size, self.kap.size
         self.phi = np.ascontiguousarray(self.Phi[0, :])
         self.psi = np.ascontiguousarray(self.Psi[0, :])
         self.psi_clamp = np.ascontiguousarray(self.Psi[-1, :])
-        self.what = np.ascontiguousarray(self.Psi.T @ HeatFEM.for_scene(scene).integral_weights)
+        self.what = np.ascontiguousarray(self.Psi.T @ heat.integral_weights)
         self.params = kernel_parameters(scene)
         self.drive_t, self.drive_w = drive_points(scene)
         self.device, self.device_varies = device_points(scene), device_varies(scene)
@@ -115,6 +116,9 @@ class CVODESystem(AttemptCounter):
         self.lam = friction_parameters(scene)
         self.size = 4 + 2 * self.m + self.nt
         self.rhs_kernel = kernel_for(modal_rhs, scene)
+        self._rhs_args = (self.params, self.lam, self.lam_b, self.phi, self.kap, self.psi,
+                          self.what, self.m, self.nt, self.drive_t, self.drive_w,
+                          self.psi_clamp)  # fmt: skip
         self.setup_kernel = kernel_for(precond_setup, scene)
         self.friction = kernel_for(friction_state, scene)
         self.AU = np.zeros((self.size, 3))
@@ -135,11 +139,7 @@ class CVODESystem(AttemptCounter):
     def _evaluate(self, t, y, yp) -> None:
         """y' = f(t, y) into ``yp`` (the one call of the kernel)."""
         self.device_at(t)
-        args = (self.params, self.lam, self.lam_b, self.phi, self.kap, self.psi, self.what)
-        self.rhs_kernel(
-            t, y, yp, self.pstar(t), *args, self.m, self.nt, self.drive_t, self.drive_w,
-            self.psi_clamp,
-        )  # fmt: skip
+        self.rhs_kernel(t, y, yp, self.pstar(t), *self._rhs_args)
 
     def _rhs(self, t, y, yp):
         self.n_rhs += 1

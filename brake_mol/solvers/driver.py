@@ -167,7 +167,7 @@ def integrate(
                 report.update(
                     t, float(obs[-1][Col.OMEGA]), getattr(system, "attempts", len(obs) - 1)
                 )
-            last = t >= t_end or (outputs is not None and at_output and k == outputs.size - 1)
+            last = t >= t_end
             if fields and (
                 outputs is not None or event or last or (nxt < grid.size and t >= grid[nxt])
             ):
@@ -202,7 +202,8 @@ def integrate(
         O = O[want]
         extra = [e for e, w in zip(extra, want) if w]
         if fields:
-            kept = [(t, s) for t, s in kept if t in set(O[:, Col.T].tolist())]
+            saved = set(O[:, Col.T].tolist())
+            kept = [(t, s) for t, s in kept if t in saved]
     rec = Record(
         obs=O,
         extra=extra,

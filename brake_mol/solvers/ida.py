@@ -86,23 +86,7 @@ class IDASystem(ResidualSystem, AttemptCounter):
         report.
         """
         kernel = self.residual_kernel
-        args = (
-            self.lam,
-            self.Mb,
-            self.Kb,
-            self.Mt,
-            self.Kt,
-            self.wint,
-            self.iu,
-            self.iv,
-            self.ith,
-            self.iq,
-            self.iz,
-            self.layout.head,
-            self.layout.energy,
-            self.drive_t,
-            self.drive_w,
-        )
+        args = self.residual_args
         const = isinstance(self.scene.p_star, float)
         pstar = self.pstar
         count = self.count
@@ -320,11 +304,7 @@ class IDASystem(ResidualSystem, AttemptCounter):
             th[:] = y[self.ith]
             return u, th
         th[:-1] = y[self.ith]
-        th[-1] = (
-            float(self.scene.theta_dev_at(t))
-            if self.device_varies
-            else float(self.params[0]["theta_dev"])
-        )
+        th[-1] = float(self.scene.theta_dev_at(t))
         return u, th
 
     def stats(self, solver):

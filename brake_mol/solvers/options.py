@@ -330,11 +330,11 @@ def validate(valid: tuple[str, ...], what: str, scene, options: dict) -> dict:
     return {k: check_value(k, v, scene) for k, v in options.items()}
 
 
-def options_doc(names: tuple[str, ...]) -> str:
-    """Lines ``name : meaning (default ...)`` of the options ``names``, for a docstring."""
+def options_doc(names: tuple[str, ...], indent: str = "    ") -> str:
+    """Lines ``name``: meaning (default ...) of the options ``names``, for a docstring."""
     out = []
     for n in names:
         o = OPTIONS[n]
         d = "" if o.default is None else f" (default {o.default!r})"
-        out.append(f"    ``{n}``: {o.meaning}{d}")
+        out.append(f"{indent}``{n}``: {o.meaning}{d}")
     return "\n".join(out)

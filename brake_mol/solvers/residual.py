@@ -151,9 +151,7 @@ class ResidualSystem:
         from brake_mol.physics.friction import friction_parameters, kernel_for
 
         self.scene = scene
-        self.layout = L = StateLayout(
-            scene.n_elements, energy, getattr(scene, "gamma_dev", None) is not None
-        )
+        self.layout = L = StateLayout(scene.n_elements, energy, scene.gamma_dev is not None)
         self.beam = BeamFEM(scene.n_elements)
         self.heat = HeatFEM.for_scene(scene)
         self.lam = friction_parameters(scene)
@@ -171,6 +169,10 @@ class ResidualSystem:
         self.ith = L.theta.astype(np.int64)
         self.iq = L.q.astype(np.int64)
         self.iz = L.z.astype(np.int64)
+        #: The residual kernel's arguments after (t, y, y', res, p*, params), bound once.
+        self.residual_args = (self.lam, self.Mb, self.Kb, self.Mt, self.Kt, self.wint, self.iu,
+                              self.iv, self.ith, self.iq, self.iz, L.head, L.energy,
+                              self.drive_t, self.drive_w)  # fmt: skip
         self._build_pattern()
 
     # ------------------------------------------------------------------ pattern
@@ -268,29 +270,7 @@ class ResidualSystem:
 
     def residual(self, t, y, yp, res) -> None:
         self.device_at(t)
-        self.residual_kernel(
-            t,
-            y,
-            yp,
-            res,
-            self.pstar(t),
-            self.params,
-            self.lam,
-            self.Mb,
-            self.Kb,
-            self.Mt,
-            self.Kt,
-            self.wint,
-            self.iu,
-            self.iv,
-            self.ith,
-            self.iq,
-            self.iz,
-            self.layout.head,
-            self.layout.energy,
-            self.drive_t,
-            self.drive_w,
-        )
+        self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, *self.residual_args)
 
     def jacobian(self, t, y, cj, data) -> None:
         self.jacobian_kernel(

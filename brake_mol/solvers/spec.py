@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from brake_mol.errors import SceneError
-from brake_mol.solvers.options import GROUPS, OPTIONS, WHEEL_OPTIONS, validate
+from brake_mol.solvers.options import OPTIONS, WHEEL_OPTIONS, validate
 from brake_mol.solvers.registry import (
     COUPLINGS,
     check_capabilities,
@@ -196,7 +196,3 @@ def _what(method: str, friction: str, info) -> str:
     if friction == "switching" and info.systems:
         return "the exact inclusion (friction='switching')"
     return f"method {method!r}"
-
-
-#: The option groups, for the docstring of :func:`~brake_mol.simulate`.
-DOC_GROUPS = GROUPS
