@@ -63,7 +63,14 @@ def _dask_config_restored():
         dask.config.config["scheduler"] = saved
 
 
+def _slow_seconds(item) -> float:
+    mark = item.get_closest_marker("slow")
+    return -1.0 if mark is None else float(mark.kwargs.get("seconds", 10.0))
+
+
 def pytest_collection_modifyitems(config, items):
-    """The tests marked ``slow`` first: with pytest-xdist (the README's ``-n auto``) the
-    longest start at once on the workers and the short ones fill in beside them."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    """The tests marked ``slow`` first, the longest (``slow(seconds=...)``, measured alone
+    on one core) first among them: with pytest-xdist's work stealing (the README's ``-n auto
+    --dist worksteal``) a worker that runs out of tests takes the second half of the other's
+    queue, so the long ones must not be left at its end."""
+    items.sort(key=_slow_seconds, reverse=True)

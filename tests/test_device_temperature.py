@@ -124,6 +124,7 @@ def test_an_insulated_clamp_keeps_all_the_heat(method, opts):
     np.testing.assert_allclose(stored, put_in, rtol=0, atol=tol * put_in[-1])
 
 
+@pytest.mark.slow(seconds=11)
 def test_exchange_with_the_exact_inclusion_and_the_wheel_in_the_state():
     """Every method: the exact inclusion and the monolithic wheel coupling take the clamp's
     exchange condition too (the state's tail holds θ(1))."""

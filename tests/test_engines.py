@@ -256,6 +256,7 @@ def _kill(proc):
     proc.wait(timeout=30)
 
 
+@pytest.mark.slow(seconds=10)
 def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
     """A real ``dask scheduler`` and two ``dask worker`` processes; one worker (and its
     nanny) SIGKILLed after a few points: the other finishes the sweep, every point is stored

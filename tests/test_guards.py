@@ -40,6 +40,9 @@ def _one_line(exc_info, *names):
         ("ida", {"max_order": 9}, ["max_order = 9", "[1, 5]"]),
         ("ida", {"linsolver": "foo"}, ["linsolver = 'foo'", "'band'"]),
         ("ida", {"max_step": -1.0}, ["max_step = -1.0"]),
+        # SCENE's t_end = 0.3 needs 3e8 steps of 1e-9: refused, not 2e6 steps then a failure
+        ("ida", {"max_step": 1e-9}, ["max_step = 1e-09", "max_steps = 2000000", "t_end = 0.3"]),
+        ("cvode", {"max_step": 1e-3, "max_steps": 100}, ["max_step = 0.001", ">= 0.003"]),
         ("paper", {"dt": 0.0}, ["dt = 0.0", "t_end = 0.3"]),
         ("paper", {"save_every": 0}, ["save_every = 0"]),
         ("paper", {"slip_sign": "always"}, ["slip_sign = 'always'", "'kept'"]),
@@ -252,6 +255,7 @@ def test_sweep_checks_every_point_and_its_file_up_front(tmp_path):
     _one_line(info, "omega_prescribed")
 
 
+@pytest.mark.slow(seconds=10)
 def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     """The scene reaches the workers through fork, so a lambda law needs no pickling."""
     law = bm.FrictionLaw(lambda s, th: 0.4, name="constant")
@@ -264,7 +268,7 @@ def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     np.testing.assert_allclose(res.stop_times, expect, rtol=2e-3)
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=12)
 def test_property_any_option_value_runs_sanely_or_is_refused_in_one_line():
     """Hypothesis over the declared options and broad values: simulate either returns a finite,
     energy-consistent result or raises a one-line BrakeMolError naming the option."""

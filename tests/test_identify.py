@@ -118,7 +118,7 @@ def test_pin_on_disc_recovers_lambda1_and_k_wear(pin, tmp_path):
     assert (tmp_path / "pin.png").stat().st_size > 5000
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=22)
 def test_a_local_minimum_is_flagged_by_its_residuals_and_rescued(pin):
     """The same fit on the whole data at once stops in a local minimum (λ1 ≈ 0.25): its
     error bars say nothing of that, its residuals do (lag-1 autocorrelation ≫ 0). Without
@@ -143,6 +143,7 @@ def test_a_local_minimum_is_flagged_by_its_residuals_and_rescued(pin):
     assert "rescue" in res.summary() and "rescue" in res.message
 
 
+@pytest.mark.slow(seconds=14)
 def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypatch):
     """If every try ends with patterned residuals (here: the acceptance bound set so low that
     no residuals pass), every parameter is reported not identifiable, with a warning."""

@@ -78,7 +78,7 @@ def test_the_rtol_perturbation_changes_the_steps_not_the_options(monkeypatch):
 
 
 @pytest.mark.reference
-@pytest.mark.slow
+@pytest.mark.slow(seconds=20)
 def test_report_headline_rows_hold():
     """The committed headline rows (Examples 1–2 on 1000 elements, the stop-time table, the
     identification recovery) rerun here within 3 of their stated errors, and each committed

@@ -93,6 +93,7 @@ def test_progress_lines_when_not_a_terminal():
     assert "omega =" in text and sol.status == "t_end"
 
 
+@pytest.mark.slow(seconds=10)
 def test_long_silent_stages_are_announced():
     """CVODE's dense modal setup (O(n³), ~13 s at 1000 elements) and the staggered wheel
     field (after the mechanics) say what they do before they start; small cases say

@@ -25,7 +25,7 @@ def test_fig03_08_quick(tmp_path):
     assert plus["energy_mismatch"] > 0.1  # the permanent-slip sign creates energy in Example 1
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=24)
 def test_fig09_10_quick(tmp_path):
     res = load("fig09_10_sweeps").main(["--quick", "--outdir", str(tmp_path), "--workers", "1"])
     for f in (
@@ -41,19 +41,21 @@ def test_fig09_10_quick(tmp_path):
         assert r["tolerance"] < 1e-4 * r["T*_10"]
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=9)
 def test_stability_map_quick(tmp_path):
     res = load("stability_map").main(["--quick", "--outdir", str(tmp_path)])
     assert (tmp_path / "stability_map.png").stat().st_size > 1000
     assert res["agree"] == len(res["grid"])  # the modal prediction holds on every run
     assert any(r["observed"] == "blew up" for r in res["grid"])
-    # explicit RK is step-limited by the stiffness: it either runs out of its time budget or
-    # needs tens of thousands of steps for 1 s (not a timing assertion: either outcome counts)
-    out = res["rk"][0]["outcome (1 s of Example 1, rtol 1e-6)"]
+    # explicit RK is step-limited by the stiffness: over 0.05 s it needs at least about
+    # 0.05 / (3 / (d c² λ_max)) steps whatever its tolerance (rtol 1e-6 alone would take a few)
     import re
 
-    steps = re.search(r"(\d+) steps", out)
-    assert "time-out" in out or (steps and int(steps.group(1)) > 20_000), out
+    row = res["rk"][0]
+    out = row["outcome (0.05 s of Example 1, rtol 1e-6)"]
+    steps = re.search(r"finished, (\d+) steps", out)
+    assert steps, out
+    assert int(steps.group(1)) >= 0.5 * 0.05 / row["RK45 stability step ≈ 3/(d c² λ_max)"], out
 
 
 def test_scene_needs_quick(tmp_path):
@@ -63,7 +65,7 @@ def test_scene_needs_quick(tmp_path):
     assert rows[("Example 1", "no thermal expansion (α = 0 in p)")]["ΔT*/T*"] > 0.05
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=29)
 def test_wheel_field_quick(tmp_path):
     res = load("wheel_field").main(["--quick", "--outdir", str(tmp_path)])
     for f in (
@@ -108,7 +110,7 @@ def test_report_stitches_sections(tmp_path, capsys):
     assert pickle.loads(pickle.dumps(mod._fit_task)) is mod._fit_task
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=48)
 def test_stop_time_trust_quick(tmp_path):
     res = load("stop_time_trust").main(["--quick", "--outdir", str(tmp_path), "--workers", "1"])
     for f in (
@@ -125,7 +127,7 @@ def test_stop_time_trust_quick(tmp_path):
     assert res["cost_ratio"] < 6.0
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=23)
 def test_adversarial_quick_all_clear(tmp_path):
     """The adversarial set's quick subset (validation/adversarial.py): every bad input refused
     in one clear line, every valid extreme runs sanely."""
@@ -138,7 +140,7 @@ def test_adversarial_quick_all_clear(tmp_path):
 
 
 @pytest.mark.reference
-@pytest.mark.slow
+@pytest.mark.slow(seconds=75)
 def test_identification_quick(tmp_path):
     """validation/identification.py on its quick configuration (1 seed; one process: the
     suite runs on pytest-xdist's workers beside it): the synthetic fits
@@ -167,7 +169,7 @@ def test_identification_quick(tmp_path):
     assert "Coverage" in text and "Identifiability" in text
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=25)
 def test_regime_map_quick(tmp_path):
     """validation/regime_map.py on its quick grid (8 x 4) on a LocalCluster: every point
     computed, the Dask engine's numbers equal the local engine's, the files written and the

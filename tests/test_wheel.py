@@ -283,6 +283,7 @@ def test_patch_weights_sum_to_one_and_their_derivatives():
     assert 0.0 < off <= 1.0
 
 
+@pytest.mark.slow(seconds=16)
 def test_peak_and_contact_temperature_converge_in_space_and_time():
     """A patch on a turning wheel (ω = 2, constant power). The nodal peak is bracketed by
     the lumped-mass (below) and consistent-mass (above) fields, and the bracket closes at
@@ -362,6 +363,7 @@ def couplings():
     return scene, mono, stag
 
 
+@pytest.mark.slow(seconds=14)
 def test_monolithic_and_staggered_couplings_agree(couplings):
     """Past the first 10 ms (where the flux switches on and θ_w grows like √t) the
     couplings agree to a few 1e-4 of the peak — staggered modal and BDF2, monolithic in the

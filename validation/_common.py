@@ -17,8 +17,19 @@ HERE = Path(__file__).resolve().parent
 def parser(doc: str) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small configuration (test suite)")
-    ap.add_argument("--outdir", default=str(HERE), help="where figures and tables go")
+    ap.add_argument(
+        "--outdir", default=str(HERE), type=_outdir, help="where figures and tables go (made)"
+    )
     return ap
+
+
+def _outdir(path: str) -> str:
+    """``--outdir``: made if missing (with its parents), so that every section writes there."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot make the directory {path!r}: {exc}") from exc
+    return path
 
 
 def table(rows: list[dict], fmt: str = ".6g") -> list[str]:

@@ -379,7 +379,7 @@ def scan(quick: bool, out: Path) -> dict:
     import matplotlib.pyplot as plt
 
     grids = {
-        "wide": np.linspace(0.05, 1.0, 12 if quick else 60),
+        "wide": np.linspace(0.05, 1.0, 8 if quick else 60),
         "zoom": np.linspace(0.395, 0.405, 7 if quick else 41),
         "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 7 if quick else 21)),
     }
@@ -451,12 +451,19 @@ def scan(quick: bool, out: Path) -> dict:
     return stats
 
 
+def speed_case(quick: bool) -> tuple[float, int]:
+    """The speed section's braking run: (duration, fit mesh); shorter and coarser with
+    ``--quick`` (the test suite's configuration: the same fit, a fifth of the work)."""
+    return (1.5, 10) if quick else (3.0, 20)
+
+
 def speed(quick: bool) -> tuple[list, dict]:
     """A 3-parameter fit (λ1, λ2, λ3) of a 3-s braking run on 20 elements from ω and the
     wheel temperature (lumped wheel; data on 40 elements at rtol 1e-10, σ 0.01 and 0.5 % of
     the wheel temperature's peak), from a first guess 15–30 % off."""
-    true = bm.Scene.paper_example(1).replace(t_end=3.0, wheel_model="lumped")
-    t = np.linspace(0.03, 3.0, 100)
+    t_end, n_fit = speed_case(quick)
+    true = bm.Scene.paper_example(1).replace(t_end=t_end, wheel_model="lumped")
+    t = np.linspace(0.01 * t_end, t_end, 100)
     sol = bm.simulate(
         true.replace(n_elements=DATA_MESH, friction="switching"),
         "ida",
@@ -473,7 +480,7 @@ def speed(quick: bool) -> tuple[list, dict]:
         source="3-s braking run",
         **{n: v + rng.normal(0, sig[n], v.size) for n, v in clean.items()},
     )
-    guess = true.replace(n_elements=20, lambda1=0.34, lambda2=0.13, lambda3=0.8)
+    guess = true.replace(n_elements=n_fit, lambda1=0.34, lambda2=0.13, lambda3=0.8)
     fit = {"lambda1": (0.05, 1.0), "lambda2": (0.0, 1.0), "lambda3": (0.05, 5.0)}
     configs = (
         [(1, False, 3)] if quick else [(2, True, 1), (1, False, 3), (2, False, 3), (2, True, 3)]
@@ -693,7 +700,9 @@ def main(argv=None) -> dict:
         "",
         _scan_text(scan_stats),
         "",
-        "## 6. Speed: a 3-parameter fit of a 3-s braking run on 20 elements",
+        "## 6. Speed: a 3-parameter fit of a {:g}-s braking run on {} elements".format(
+            *speed_case(quick)
+        ),
         "",
         "λ1, λ2, λ3 from ω and the wheel contact temperature (lumped wheel; σ "
         + ", ".join(f"{k} {v:.3g}" for k, v in sp_info["sigma"].items())

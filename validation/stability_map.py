@@ -111,14 +111,16 @@ def stick_phases(n, quick):
     return rows
 
 
-def explicit_rk(meshes, time_limit):
+def explicit_rk(meshes, time_limit, horizon=1.0):
+    """RK45 (scipy) on the CVODE right-hand side of Example 1 over ``horizon`` s: explicit
+    steps are bounded by the stiffest beam mode, ≈ 3/(d c² λ_max), whatever the tolerance."""
     from scipy.integrate import solve_ivp
 
     from brake_mol.solvers.cvode import CVODESystem
 
     rows = []
     for n in meshes:
-        scene = bm.Scene.paper_example(1).replace(n_elements=n, t_end=1.0)
+        scene = bm.Scene.paper_example(1).replace(n_elements=n, t_end=horizon)
         S = CVODESystem(scene, energy=False)
         t0 = time.perf_counter()
         calls = [0]
@@ -133,7 +135,7 @@ def explicit_rk(meshes, time_limit):
             return S.rhs(t, y)
 
         try:
-            sol = solve_ivp(f, (0, 1.0), S.initial_state(), method="RK45", rtol=1e-6, atol=1e-9)
+            sol = solve_ivp(f, (0, horizon), S.initial_state(), method="RK45", rtol=1e-6, atol=1e-9)
             outcome = f"finished, {sol.t.size - 1} steps"
         except TimeOut as exc:
             outcome = f"time-out after {time_limit:g} s at t = {float(exc.args[0]):.3g}"
@@ -143,7 +145,7 @@ def explicit_rk(meshes, time_limit):
                 "elements": n,
                 "stiffest eigenvalue d·c²·λ_max": scene.d * scene.c2 * lam_max,
                 "RK45 stability step ≈ 3/(d c² λ_max)": 3.0 / (scene.d * scene.c2 * lam_max),
-                "outcome (1 s of Example 1, rtol 1e-6)": outcome,
+                f"outcome ({horizon:g} s of Example 1, rtol 1e-6)": outcome,
                 "f calls": calls[0],
                 "wall_s": time.perf_counter() - t0,
             }
@@ -151,7 +153,7 @@ def explicit_rk(meshes, time_limit):
     return rows
 
 
-def eps_limit(n, epss):
+def eps_limit(n, epss, max_steps=400_000):
     rows = []
     scene = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0)
     for method in ("ida", "cvode"):
@@ -165,7 +167,7 @@ def eps_limit(n, epss):
                     t_eval=[0.0, 20.0],
                     fields=False,
                     energy=False,
-                    max_steps=400_000,
+                    max_steps=max_steps,
                 )
                 rows.append(
                     {
@@ -243,8 +245,13 @@ def main(argv=None) -> dict:
     plt.close(fig)
     agree = sum(1 for r in grid if (r["observed"] == "stable") == (r["predicted"] == "stable"))
     sticks = stick_phases(10 if q else 50, q)
-    rk = explicit_rk((5,) if q else (10, 50), 5.0 if q else 30.0)
-    eps_rows = eps_limit(10 if q else 20, (1e-3, 1e-5) if q else (1e-3, 1e-4, 1e-5, 1e-6, 1e-7))
+    rk = explicit_rk((5,) if q else (10, 50), 20.0 if q else 30.0, 0.05 if q else 1.0)
+    # --quick: CVODE's failure at ε = 1e-5 shows after 40 000 steps as after 400 000
+    eps_rows = eps_limit(
+        10 if q else 20,
+        (1e-3, 1e-5) if q else (1e-3, 1e-4, 1e-5, 1e-6, 1e-7),
+        max_steps=40_000 if q else 400_000,
+    )
     write_csv(grid, out / "stability_map.csv")
     lines = [
         "# Where methods fail",

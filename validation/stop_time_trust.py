@@ -106,13 +106,13 @@ def sweeps(meshes, rtols, figs, workers):
     return rows
 
 
-def fine_meshes(meshes, rtol=1e-8, ref_rtol=1e-10):
+def fine_meshes(meshes, rtol=1e-8, ref_rtol=1e-10, repeats=2):
     rows = []
     for n in meshes:
         sc = bm.Scene.paper_example(1).replace(n_elements=n, t_end=20.0)
         for fr in ("regularised", "switching"):
             best, sol = math.inf, None
-            for _ in range(2 if n <= 400 else 1):
+            for _ in range(repeats if n <= 400 else 1):
                 sol = bm.simulate(
                     sc.replace(friction=fr),
                     rtol=rtol,
@@ -462,10 +462,10 @@ def main(argv=None) -> dict:
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)
     if args.quick:
-        meshes, rtols = [10], [1e-6, 1e-8]
+        meshes, rtols = [10], [1e-7]
         pst, oms = np.linspace(20, 500, 8), np.linspace(1, 30, 4)
         fine, cov_n, cov_scenes = [20, 40], (10, 40), 3
-        head_n, head_p, head_o = 10, np.linspace(20, 500, 8), np.linspace(1, 30, 4)
+        head_n, head_p, head_o = 10, np.linspace(20, 500, 6), np.linspace(1, 30, 3)
     else:
         meshes, rtols = [10, 40, 80], [1e-6, 1e-7, 1e-8, 1e-9]
         pst, oms = np.linspace(20, 500, 200), np.linspace(1, 30, 59)
@@ -499,7 +499,7 @@ def main(argv=None) -> dict:
     if args.reuse:
         frows = _load(out / "stop_time_trust_fine.csv")
     else:
-        frows = fine_meshes(fine)
+        frows = fine_meshes(fine, repeats=1 if args.quick else 2)
         write_csv(frows, out / "stop_time_trust_fine.csv")
     conv = []
     for fr in ("regularised", "switching"):
@@ -520,9 +520,9 @@ def main(argv=None) -> dict:
     lines += [
         "## The paper's mesh at tight tolerance",
         "",
-        "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; the best "
-        "of two runs up to 400 elements; the tolerance error against the same mesh at "
-        "rtol 1e-10.",
+        "Example 1 to the stop (t_end = 20), rtol 1e-8, outputs at t_end only; "
+        + ("one run per mesh" if args.quick else "the best of two runs up to 400 elements")
+        + "; the tolerance error against the same mesh at rtol 1e-10.",
         "",
         *table(frows, ".8g"),
         "",

@@ -9,6 +9,7 @@ Nothing downstream checks an option again.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -172,6 +173,7 @@ def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
             save[name] = value
         elif name != "progress":
             solver[name] = value
+    _check_reach(scene, solver)
     t_eval = save.get("t_eval")
     at = SaveAt(
         t_eval=None if t_eval is None else tuple(float(x) for x in t_eval),
@@ -190,6 +192,19 @@ def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
         wheel_settings=MappingProxyType(wheel),
         progress=given.get("progress"),
     )
+
+
+def _check_reach(scene, solver: Mapping[str, Any]) -> None:
+    """Refuse a largest step that cannot reach ``t_end`` within ``max_steps`` steps: such a
+    run would integrate until SUNDIALS gives up (minutes of steps) unless the wheel stopped
+    before max_step × max_steps, and a run that must stop that early is a shorter t_end."""
+    h, n = solver.get("max_step", 0.0), solver.get("max_steps")
+    if h and n and scene.t_end / h > n:
+        raise SceneError(
+            f"max_step = {h:g} with max_steps = {n} reaches t = {h * n:g} at most, not "
+            f"t_end = {scene.t_end:g}: give max_step >= {scene.t_end / n:g}, more "
+            f"max_steps (>= {math.ceil(scene.t_end / h)}) or a shorter t_end"
+        )
 
 
 def _what(method: str, friction: str, info) -> str:
