@@ -14,6 +14,7 @@ from brake_mol.errors import (
     EnergyBalanceWarning,
     IdentificationWarning,
     InstabilityError,
+    NoStopWarning,
     SceneError,
     SolverError,
 )
@@ -50,6 +51,7 @@ __all__ = [
     "SolverError",
     "InstabilityError",
     "EnergyBalanceWarning",
+    "NoStopWarning",
     "IdentificationWarning",
     "Measurements",
     "identify",

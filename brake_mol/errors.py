@@ -81,6 +81,12 @@ class EnergyBalanceWarning(UserWarning):
     are (the Solution's ``warnings`` and ``message`` say so too)."""
 
 
+class NoStopWarning(UserWarning):
+    """A stop-time query found no stop: :func:`brake_mol.stopping_time` returned ``inf``;
+    the message names the t_end reached and how to look further
+    (:mod:`brake_mol.solvers.horizon`)."""
+
+
 class IdentificationWarning(UserWarning):
     """A fit whose residuals are not noise-like even after the rescue tries of
     :func:`brake_mol.identification.fit` (a local minimum or a model error)."""

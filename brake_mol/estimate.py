@@ -48,7 +48,8 @@ class StopTimeEstimate:
     Attributes
     ----------
     value : float
-        T* of the query itself (``math.inf`` if the wheel did not stop by t_end).
+        T* of the query itself (``math.inf`` if the wheel did not stop: each run looks until
+        the stop unless a ``t_end`` is given, :mod:`brake_mol.solvers.horizon`).
     error : float
         The error bar: the sum of ``components`` (``math.inf`` when the runs disagree on
         whether the wheel stops at all).
@@ -60,7 +61,8 @@ class StopTimeEstimate:
     runs : list of dict
         Each run: ``label`` (query, tolerance, mesh, friction), ``n_elements``, ``rtol``,
         ``friction``, ``stop_time``, ``stick_phases`` and ``final_mode`` (switching runs),
-        ``wall_time``.
+        ``wall_time``, ``horizon`` (the t_end the run reached) and ``message`` (why it did
+        not stop, or "").
     wall_time : float
         Seconds for all runs.
     """
@@ -80,7 +82,8 @@ class StopTimeEstimate:
 
     def __str__(self) -> str:
         if math.isinf(self.value) and self.error == 0.0:
-            return "T* = inf (the wheel did not stop by t_end in any of the runs)"
+            why = self.runs[0].get("message") if self.runs else ""
+            return f"T* = inf in every run ({why or 'the wheel did not stop'})"
         parts = ", ".join(f"{k} {v:.0e}" if v else f"{k} 0" for k, v in self.components.items())
         flag = "  [near a jump of T*: companions disagree]" if self.near_jump else ""
         return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}"
@@ -123,6 +126,8 @@ def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> d
         "stick_phases": (sum(1 for m in modes if m[2] == "stick") if modes else None),
         "final_mode": modes[-1][2] if modes else None,
         "wall_time": time.perf_counter() - t0,
+        "horizon": float(sol.scene.t_end),
+        "message": sol.message if sol.stop_time is None else "",
     }
 
 
@@ -140,6 +145,7 @@ def stopping_time_estimate(
     refine: int = 2,
     tighten: float = 10.0,
     workers: int = 1,
+    t_end: float | None = None,
     **options: Any,
 ) -> StopTimeEstimate:
     """T* of ``scene`` with an error bar from companion runs.
@@ -160,6 +166,9 @@ def stopping_time_estimate(
         Processes for the query and its companions (3 or 4 runs; default 1: one after the
         other in this process). With 2, the longest (the mesh companion) runs beside the
         others (:mod:`brake_mol.parallel.executor`).
+    t_end : float, optional
+        Caps every run at this time; by default each runs until the wheel stops
+        (:mod:`brake_mol.solvers.horizon`).
     **options
         Passed to every run (e.g. ``atol``, ``max_steps``).
 
@@ -197,6 +206,7 @@ def stopping_time_estimate(
     if scene.friction != "switching":
         plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
     order = sorted(range(len(plan)), key=lambda k: plan[k][0] != "mesh")  # longest first
+    options = dict(options, t_end=t_end)
     with executor("local", workers, shared=(plan, options), tasks=len(plan)) as ex:
         done = dict(zip(order, ex.map(_run_task, order)))
     for k, r in done.items():

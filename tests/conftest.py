@@ -63,6 +63,30 @@ def _dask_config_restored():
         dask.config.config["scheduler"] = saved
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_configure(config):
+    """With pytest-xdist (the README's ``-n auto``), fill numba's kernel cache once, in two
+    processes, before the workers start: on an empty cache (a fresh clone) each worker and
+    each process a test starts would otherwise compile the same kernels (about 50 s each;
+    brake_mol.compile_cache). ``BRAKE_MOL_NO_WARMUP=1`` leaves it out."""
+    import os
+
+    if hasattr(config, "workerinput") or os.environ.get("BRAKE_MOL_NO_WARMUP"):
+        return
+    if not config.getoption("numprocesses", default=None):
+        return
+    import time
+
+    from brake_mol.compile_cache import warm_all
+
+    t0 = time.perf_counter()
+    done = warm_all()
+    parts = ", ".join(f"{g} {r if isinstance(r, str) else f'{r:.0f} s'}" for g, r in done.items())
+    sys.stderr.write(
+        f"brake_mol kernels compiled or loaded in {time.perf_counter() - t0:.0f} s ({parts})\n"
+    )
+
+
 def _slow_seconds(item) -> float:
     mark = item.get_closest_marker("slow")
     return -1.0 if mark is None else float(mark.kwargs.get("seconds", 10.0))

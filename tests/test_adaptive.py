@@ -177,7 +177,8 @@ def test_outputs_do_not_force_steps():
 
 def test_not_stopped_is_inf_and_none():
     scene = bm.Scene.paper_example(2).replace(friction="regularised", n_elements=10, t_end=1.0)
-    assert bm.stopping_time(scene, method="ida") == math.inf
+    with pytest.warns(bm.NoStopWarning, match=r"t_end = 1 \(omega = 9\d\.\d+ there\).*caps"):
+        assert bm.stopping_time(scene, method="ida", t_end=1.0) == math.inf
     assert bm.simulate(scene, method="cvode", fields=False).stop_time is None
 
 

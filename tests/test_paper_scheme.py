@@ -32,7 +32,8 @@ def test_stop_time_is_interpolated_between_steps(rigid_scene):
 def test_not_stopped_gives_none_and_inf():
     scene = bm.Scene.paper_example(2).replace(n_elements=20, t_end=0.2)
     assert bm.simulate(scene, method="paper").stop_time is None
-    assert bm.stopping_time(scene, method="paper") == math.inf
+    with pytest.warns(bm.NoStopWarning, match=r"t_end = 0\.2 "):
+        assert bm.stopping_time(scene, method="paper", t_end=0.2) == math.inf
 
 
 def test_energy_balance_example2_first_order():

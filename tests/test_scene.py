@@ -155,7 +155,7 @@ def test_cli_stop_time_and_run(tmp_path, capsys):
     # pin here: at dt = 1e-3 it moves from 55 to inf under p* x (1 ± 1e-13), its stick phases
     # chatter; validation/fig09_10_sweeps.md)
     scene = bm.Scene.paper_example(3).replace(p_star=400.0, t_end=100.0)
-    want = bm.stopping_time(scene, method="paper")
+    want = bm.stopping_time(scene, method="paper", t_end=100.0)  # --set t_end caps the query
     assert T == want if math.isinf(want) else T == pytest.approx(want, rel=1e-5)  # %.6g
     png, csv = tmp_path / "r.png", tmp_path / "r.csv"
     assert (

@@ -28,8 +28,8 @@ SCENE = bm.Scene.paper_example(3)  # 10 elements
 
 def test_sweep_matches_single_runs_and_keeps_failures(tmp_path):
     scene = bm.Scene.paper_example(3).replace(t_end=5.0)
-    values = [100.0, 300.0, 1e-3]  # the last one cannot stop in 5 s
-    res = bm.sweep(scene, "p_star", values, rtol=1e-7, progress=False)
+    values = [100.0, 300.0, 1e-3]  # the last one cannot stop by the t_end = 5 given
+    res = bm.sweep(scene, "p_star", values, rtol=1e-7, t_end=5.0, progress=False)
     assert res.stop_times[0] == bm.stopping_time(scene.replace(p_star=100.0), rtol=1e-7)
     assert res.stop_times[2] == math.inf and res.errors == ["", "", ""]
     # a failing point: NaN and its message, the others kept

@@ -1550,6 +1550,7 @@ for desc, code, names, q in [
         ("paper", "method"),
         False,
     ),
+    ("stopping_time t_end = -1", "bm.stopping_time(S, t_end=-1.0)", ("t_end",), False),
     ("stopping_time_estimate rtol = 0", "bm.stopping_time_estimate(S, rtol=0.0)", ("rtol",), False),
     ("stopping_time_estimate foo = 1", "bm.stopping_time_estimate(S, foo=1)", ("foo",), False),
     (
@@ -1580,9 +1581,15 @@ for desc, code, chk, q in [
         False,
     ),
     (
-        "stopping_time not stopped by t_end: inf",
-        "bm.stopping_time(B)",
+        "stopping_time capped by a t_end before the stop: inf",
+        "bm.stopping_time(B, t_end=B.t_end)",
         "(r == math.inf, repr(r))",
+        False,
+    ),
+    (
+        "stopping_time runs past the scene's t_end until the stop",
+        "bm.stopping_time(B)",
+        "(math.isfinite(r) and r > B.t_end, repr(r))",
         False,
     ),
     (

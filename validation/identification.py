@@ -268,7 +268,7 @@ IDENT_PARAMS = ("lambda1", "lambda2", "lambda3", "k_wear", "gamma", "delta_w")
 def identifiability(quick: bool) -> tuple[list, list, dict]:
     """The information at the true values (no fit): noise-free data on the fit's mesh with
     the σ a test would have; which fields each data set determines."""
-    n, te = (10, 1.5) if quick else (20, 3.0)
+    n, te = (10, 1.0) if quick else (20, 3.0)
     base = bm.Scene.paper_example(1).replace(n_elements=n, t_end=te, friction="switching")
     t = np.linspace(te / 100, te, 100)
 
@@ -338,7 +338,7 @@ def fd_steps(quick: bool) -> list:
     """The forward-difference derivative of ω(t) in λ1 against the step, per rtol, for the
     exact inclusion and the regularised sign (relative L2 error against a central
     difference at rtol 1e-11)."""
-    sc = bm.Scene.paper_example(1).replace(n_elements=10, t_end=1.5 if quick else 2.0)
+    sc = bm.Scene.paper_example(1).replace(n_elements=10, t_end=1.0 if quick else 2.0)
     t = np.linspace(sc.t_end / 100, sc.t_end, 100)
 
     def om(fr, rtol, lam):
@@ -379,9 +379,9 @@ def scan(quick: bool, out: Path) -> dict:
     import matplotlib.pyplot as plt
 
     grids = {
-        "wide": np.linspace(0.05, 1.0, 8 if quick else 60),
-        "zoom": np.linspace(0.395, 0.405, 7 if quick else 41),
-        "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 7 if quick else 21)),
+        "wide": np.linspace(0.05, 1.0, 6 if quick else 60),
+        "zoom": np.linspace(0.395, 0.405, 5 if quick else 41),
+        "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 5 if quick else 21)),
     }
     sig = {"braking": {"omega": 0.01}, "pin": {"friction_force": 0.5, "wear": 5e-5}}
     labels = {"regularised": "regularised sign (ε = 1e-3)", "switching": "exact inclusion"}
@@ -454,7 +454,7 @@ def scan(quick: bool, out: Path) -> dict:
 def speed_case(quick: bool) -> tuple[float, int]:
     """The speed section's braking run: (duration, fit mesh); shorter and coarser with
     ``--quick`` (the test suite's configuration: the same fit, a fifth of the work)."""
-    return (1.5, 10) if quick else (3.0, 20)
+    return (1.0, 10) if quick else (3.0, 20)
 
 
 def speed(quick: bool) -> tuple[list, dict]:

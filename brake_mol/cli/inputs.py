@@ -94,8 +94,9 @@ def parse_set(item: str) -> tuple[str, Any]:
     return key, value
 
 
-def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
-    """A scene from ``exampleN`` or a TOML path, with ``name=value`` overrides."""
+def load_scene(name: str, sets: Sequence[str] = (), preset: str | None = None) -> Scene:
+    """A scene from ``exampleN`` or a TOML path, then ``preset`` (:meth:`Scene.preset`),
+    then the ``name=value`` overrides."""
     if re.fullmatch(r"example\d+", name):
         if name not in EXAMPLE_SCENES:
             raise BrakeMolError(
@@ -110,8 +111,22 @@ def load_scene(name: str, sets: Sequence[str] = ()) -> Scene:
             f"scene {name!r}: expected example1 .. example4 or a TOML file"
             f"{suggest(name, EXAMPLE_SCENES)}"
         )
+    if preset is not None:
+        scene = scene.preset(preset)
     changes = dict(parse_set(item) for item in sets)
     return scene.replace(**changes) if changes else scene
+
+
+def query_t_end(args) -> float | None:
+    """The t_end that caps a stop-time query of this command line: ``--t-end``, else a
+    ``--set t_end=...``, else None (the query runs until the wheel stops; the scene's t_end
+    is only its first horizon, :mod:`brake_mol.solvers.horizon`)."""
+    if getattr(args, "t_end", None) is not None:
+        if not (args.t_end > 0 and math.isfinite(args.t_end)):
+            raise BrakeMolError(f"--t-end {args.t_end:g}: must be a finite time > 0")
+        return float(args.t_end)
+    given = [v for k, v in (parse_set(item) for item in args.set) if k == "t_end"]
+    return float(given[-1]) if given else None
 
 
 def parse_values(text: str, what: str = "VALUES"):

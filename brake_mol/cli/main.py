@@ -20,6 +20,7 @@ from brake_mol.cli.inputs import (
     method_options,
     needs_adaptive,
     parse_values,
+    query_t_end,
     wheel_options,
     wheel_plot_paths,
 )
@@ -66,7 +67,7 @@ def _validate(args) -> int:
 def _prepare(args) -> tuple[Scene, dict]:
     """Every input of a run, stop-time or sweep command checked (nothing run yet): the
     scene, the method options, the command's own flags and the output paths."""
-    scene = load_scene(args.scene, args.set)
+    scene = load_scene(args.scene, args.set, args.preset)
     opts = method_options(args)
     if args.command == "run":
         opts.update(wheel_options(args, scene))
@@ -109,6 +110,8 @@ def _prepare(args) -> tuple[Scene, dict]:
             check_writable("--out", args.out)
         if args.error_bars:
             needs_adaptive("--error-bars", args)
+        if query_t_end(args) is not None:
+            opts["t_end"] = query_t_end(args)
     elif args.command == "stop-time" and args.error_bar:
         needs_adaptive("--error-bar", args)
     check_outputs(args, scene)
@@ -253,7 +256,7 @@ def _identify(args) -> int:
     from brake_mol.identification.measurements import Measurements
     from brake_mol.solvers.registry import method_info
 
-    scene = load_scene(args.scene, args.set)
+    scene = load_scene(args.scene, args.set, args.preset)
     from brake_mol.identification.measurements import EXAMPLES
 
     if args.data in EXAMPLES and not Path(args.data).exists():
@@ -305,10 +308,11 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
     from brake_mol.solvers import stop_time_run, stop_time_scene
 
     scene = stop_time_scene(scene, args.method)
+    t_end = query_t_end(args)
     if args.error_bar:
         from brake_mol.estimate import stopping_time_estimate
 
-        est = stopping_time_estimate(scene, method=args.method, **opts)
+        est = stopping_time_estimate(scene, method=args.method, t_end=t_end, **opts)
         print(est)
         for r in est.runs:
             print(
@@ -321,6 +325,7 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
     sol = stop_time_run(
         scene,
         args.method,
+        t_end=t_end,
         **opts,
         **({"progress": True} if adaptive(args) and not args.quiet else {}),
     )
@@ -336,7 +341,7 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
         print(f"T* not reached: {sol.message}{where}")
         return 130
     if sol.stop_time is None:
-        print(f"T* = inf (not stopped by t_end = {scene.t_end:g}){where}")
+        print(f"T* = inf ({sol.message}){where}")
     else:
         note = (
             "the fixed-step scheme's error is O(dt) and it chatters in stick phases"

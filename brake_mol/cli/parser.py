@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 from brake_mol.cli.inputs import DEFAULTS
 from brake_mol.scene.fields import field_names, suggest
+from brake_mol.scene.scene import PRESETS
 
 _SCENE_TEXT = "SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields."
 
@@ -208,6 +209,15 @@ def build_parser() -> argparse.ArgumentParser:
             help="change a scene field (repeatable; the fields are listed below)",
         )
         p.add_argument(
+            "--preset",
+            choices=tuple(PRESETS),
+            help="apply a preset of model choices before --set (Scene.preset: "
+            + "; ".join(
+                f"{k}: {', '.join(f'{a}={b}' for a, b in v.items())}" for k, v in PRESETS.items()
+            )
+            + ")",
+        )
+        p.add_argument(
             "--method",
             default=DEFAULT_METHOD,
             choices=METHODS,
@@ -268,6 +278,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--plot", metavar="FILE.png", help="plot T* against PARAM (a grid of two: the map of T*)"
     )
     sw.add_argument(
+        "--t-end",
+        type=float,
+        metavar="T",
+        help="each point looks no further than T (default: until its wheel stops; "
+        "--set t_end=T caps it too)",
+    )
+    sw.add_argument(
         "--error-bars",
         action="store_true",
         help="each point with its error bar (stop-time --error-bar per point)",
@@ -276,8 +293,15 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")
     va.add_argument("--only", help="comma list of section scripts")
-    st = command("stop-time", "print the stopping time T* (inf: not stopped by t_end)")
+    st = command("stop-time", "print the stopping time T*: runs until the wheel stops")
     common(st, "stop-time")
+    st.add_argument(
+        "--t-end",
+        type=float,
+        metavar="T",
+        help="look no further than T (default: until the wheel stops; the scene's t_end is "
+        "only the first horizon; --set t_end=T caps it too)",
+    )
     st.add_argument(
         "--error-bar",
         action="store_true",
@@ -323,6 +347,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="NAME=VALUE",
         help="change a scene field (repeatable)",
+    )
+    idf.add_argument(
+        "--preset", choices=tuple(PRESETS), help="apply a preset of model choices before --set"
     )
     idf.add_argument(
         "--method",

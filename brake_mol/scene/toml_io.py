@@ -90,7 +90,8 @@ def scene_from_toml(cls: type[Scene], path: str | Path) -> Scene:
     """Read a scene of class ``cls`` from the TOML file at ``path`` (str or Path).
 
     Missing fields take the defaults; an optional ``example = N`` key starts from
-    ``cls.paper_example(N)``. ``p_star`` is a number or a table with arrays ``t`` and ``p``;
+    ``cls.paper_example(N)``, an optional ``preset = "NAME"`` then applies
+    :meth:`Scene.preset` (the file's own fields win over both). ``p_star`` is a number or a table with arrays ``t`` and ``p``;
     ``omega_prescribed`` a number or a table with arrays ``t`` and ``omega`` (missing: None).
 
     TOML text goes to :func:`scene_from_toml_text`. For code written before it existed, a
@@ -187,6 +188,11 @@ def scene_from_dict(cls: type[Scene], data: dict, where: str = "scene") -> Scene
         if isinstance(n, bool) or not isinstance(n, int) or n not in (1, 2, 3, 4):
             raise SceneError(f"{where}: example = {show(n)}: the paper has examples 1, 2, 3 and 4")
         base = cls.paper_example(n)
+    if "preset" in data:  # after the example, before the file's own fields
+        try:
+            base = base.preset(data.pop("preset"))
+        except SceneError as exc:
+            raise SceneError(f"{where}: {exc}") from None
     names = [f.name for f in FIELDS if f.in_toml]
     for key in data:
         if key in names:
@@ -197,7 +203,8 @@ def scene_from_dict(cls: type[Scene], data: dict, where: str = "scene") -> Scene
                 f"field; set it in Python: scene.replace({key}=...)"
             )
         raise SceneError(
-            f"{where}: " + unknown_field_message(key, names + ["example"], "unknown field")
+            f"{where}: "
+            + unknown_field_message(key, names + ["example", "preset"], "unknown field")
         )
     for f in FIELDS:
         if f.kind not in _POINTS or f.name not in data:

@@ -144,10 +144,17 @@ def stop_time_scene(scene: Scene, method: str) -> Scene:
     return scene.replace(friction="switching" if method == "ida" else "regularised")
 
 
-def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> Solution:
+def stop_time_run(
+    scene: Scene, method: str = DEFAULT_METHOD, *, t_end: float | None = None, **options: Any
+) -> Solution:
     """The run behind a stop-time query: :func:`stop_time_scene`, no beam fields, no wheel
-    (θ_w does not feed back on T*), and outputs at t_end only (SUNDIALS runs its own loop;
+    (θ_w does not feed back on T*), and outputs at the end only (SUNDIALS runs its own loop;
     the root ends it) without the energy quadratures. ``options`` override these defaults.
+
+    It runs until the wheel stops (:mod:`.horizon`: the scene's t_end is only the first
+    horizon), or to ``t_end`` if one is given. A run that does not stop has
+    ``sol.stop_time = None``, ``sol.scene.t_end`` the horizon reached and ``sol.message``
+    saying so.
     """
     if not isinstance(scene, Scene):
         raise SceneError(
@@ -165,23 +172,48 @@ def stop_time_run(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) ->
             "does not stop; a stop-time query needs a free wheel "
             "(omega_prescribed = None)"
         )
+    from brake_mol.solvers.horizon import run_until_stop
+
     scene = stop_time_scene(scene, method)
     options.setdefault("fields", False)
     if scene.wheel_model != "none":
         options["wheel"] = False
-    if not method_info(method).adaptive:
+    adaptive = method_info(method).adaptive
+    if not adaptive:
         options.setdefault("save_every", 1_000_000_000)
     else:
-        options.setdefault("t_eval", [0.0, scene.t_end])
         options.setdefault("energy", False)
-    return simulate(scene, method, **options)
+
+    def run(sc: Scene, m: str, **opts: Any) -> Solution:
+        if adaptive:
+            opts.setdefault("t_eval", [0.0, sc.t_end])
+        return simulate(sc, m, **opts)
+
+    return run_until_stop(scene, method, t_end, run, **options)
 
 
-def stopping_time(scene: Scene, method: str = DEFAULT_METHOD, **options: Any) -> float:
-    """The stopping time T*: first time ω reaches ``scene.stop_omega``; math.inf if not by t_end.
+def stopping_time(
+    scene: Scene, method: str = DEFAULT_METHOD, *, t_end: float | None = None, **options: Any
+) -> float:
+    """The stopping time T*: the first time ω reaches ``scene.stop_omega``.
 
-    Runs :func:`stop_time_run`. With ``scene.friction = "auto"`` (the default) and
-    ``method="ida"`` it solves the exact stick–slip inclusion (:func:`stop_time_scene`).
+    Runs :func:`stop_time_run`: until the wheel stops (the scene's t_end is only the first
+    horizon, :mod:`.horizon`), or to ``t_end`` if given. With ``scene.friction = "auto"``
+    (the default) and ``method="ida"`` it solves the exact stick–slip inclusion
+    (:func:`stop_time_scene`).
+
+    Returns
+    -------
+    float
+        T*, or ``math.inf`` when the wheel did not stop; then a :class:`NoStopWarning`
+        names the t_end reached and how to look further.
     """
-    sol = stop_time_run(scene, method, **options)
-    return math.inf if sol.stop_time is None else float(sol.stop_time)
+    sol = stop_time_run(scene, method, t_end=t_end, **options)
+    if sol.stop_time is None:
+        import warnings
+
+        from brake_mol.errors import NoStopWarning
+
+        warnings.warn(sol.message or "the wheel did not stop", NoStopWarning, stacklevel=2)
+        return math.inf
+    return float(sol.stop_time)

@@ -172,7 +172,9 @@ def sweep(
         ``stop_times`` has one axis per field, in the order given (``values`` then omitted).
     values : sequence of float
     method : str
-        Passed to :func:`stopping_time` with ``options`` (e.g. ``rtol``).
+        Passed to :func:`stopping_time` with ``options`` (e.g. ``rtol``; ``t_end`` caps each
+        point's query, which otherwise runs until the wheel stops:
+        :mod:`brake_mol.solvers.horizon`).
     engine : {"local", "dask"}
         Where the points run: this machine's processes (``workers``; default), or a Dask
         cluster (:mod:`brake_mol.parallel.engines`; needs ``pip install 'brake-mol[dask]'``). The
@@ -241,8 +243,10 @@ def sweep(
 
     query = stop_time_scene(scene, method)  # a bad method or option fails here, not per point
     info = check_capabilities(method, query)
-    own = ("refine", "tighten") if error_bars else ()
+    own = ("t_end",) + (("refine", "tighten") if error_bars else ())
     check_options(method, query, {k: v for k, v in options.items() if k not in own})
+    if options.get("t_end") is not None:
+        scene.replace(t_end=options["t_end"])  # checked once: each point's query stops there
     uses_eps = info.adaptive and query.friction == "regularised"
     if grid:
         distinct = grid_points(axes)

@@ -65,10 +65,10 @@ def run_point(
 
 def warm(scene: Scene, method: str, options: dict) -> None:
     """Load the compiled kernels in a worker before the first real point."""
-    from brake_mol.solvers import stopping_time
+    from brake_mol.solvers import stop_time_run
 
     try:
-        stopping_time(scene.replace(t_end=min(scene.t_end, 1e-3)), method=method, **options)
+        stop_time_run(scene, method=method, t_end=min(scene.t_end, 1e-3), **options)
     except Exception:  # noqa: BLE001 - a real point will report it
         pass
 
