@@ -139,7 +139,7 @@ def main(argv=None) -> dict:
         ) as c1,
         distributed.Client(c1) as cl1,
     ):
-        oh = overhead(cl1, 20 if quick else 200)
+        oh = overhead(cl1, 10 if quick else 200)
     with (
         distributed.LocalCluster(
             n_workers=args.workers,
@@ -149,7 +149,7 @@ def main(argv=None) -> dict:
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        f9 = fig9(client, args.workers, 20 if quick else 200)
+        f9 = fig9(client, args.workers, 8 if quick else 200)
         res, wall = regime_map(client, quick, out)
     K = res.stick_phases
     T = res.stop_times

@@ -463,7 +463,7 @@ def main(argv=None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     if args.quick:
         meshes, rtols = [10], [1e-7]
-        pst, oms = np.linspace(20, 500, 8), np.linspace(1, 30, 4)
+        pst, oms = np.linspace(20, 500, 6), np.linspace(1, 30, 3)
         fine, cov_n, cov_scenes = [20, 40], (10, 40), 3
         head_n, head_p, head_o = 10, np.linspace(20, 500, 6), np.linspace(1, 30, 3)
     else:
