@@ -50,7 +50,7 @@ def test_a_t_end_given_caps_the_query_and_the_answer_names_it():
 
 
 def test_no_contact_no_stop_said_in_one_line():
-    with pytest.warns(bm.NoStopWarning, match="omega did not fall") as rec:
+    with pytest.warns(bm.NoStopWarning, match="omega stopped falling since the start") as rec:
         assert bm.stopping_time(EX1.replace(p_star=0.0)) == math.inf
     assert "\n" not in str(rec[0].message)
 

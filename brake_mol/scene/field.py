@@ -34,6 +34,7 @@ KINDS: dict[str, str] = {
     "exchange": "None or float",
     "temperature": "float or DeviceTemperature",
     "law": "FrictionLaw or None",
+    "physical": "PhysicalBrake or None",
 }
 
 
@@ -100,7 +101,7 @@ class SceneField:
     @property
     def in_toml(self) -> bool:
         """Whether the field can be written to and read from TOML (not a Python friction law)."""
-        return self.kind != "law"
+        return self.kind not in ("law", "physical")  # physical: its own [physical] table
 
     def range_text(self) -> str:
         """The valid range as the error messages state it (e.g. ``>= 0``, ``[0, 1]``)."""
@@ -209,4 +210,13 @@ class SceneField:
             return _check_exchange(name, value)
         if self.kind == "temperature":
             return _check_temperature(name, value)
+        if self.kind == "physical":
+            from brake_mol.scene.physical import PhysicalBrake
+
+            if value is None or isinstance(value, PhysicalBrake):
+                return value
+            raise SceneError(
+                f"{name} = {show(value)}: must be None or a PhysicalBrake "
+                "(Scene.from_physical builds one)"
+            )
         return _check_law(name, value)

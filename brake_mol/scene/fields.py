@@ -310,6 +310,18 @@ FIELDS: tuple[SceneField, ...] = (
         shown_default="(4.8)",
         valid="none, or a FrictionLaw",
     ),
+    SceneField(
+        "physical",
+        "physical",
+        None,
+        "The brake in SI units (a PhysicalBrake, from Scene.from_physical or a [physical] "
+        "TOML table): the scaled fields above are derived from it and the outputs report "
+        "in SI; None: a scaled scene.",
+        "—",
+        "",
+        shown_default="none (scaled)",
+        valid="none, or a PhysicalBrake",
+    ),
 )
 
 #: The same records by name.

@@ -82,6 +82,7 @@ class Scene:
     wear_feedback: bool = True
     friction: str = "auto"
     friction_law: Any = field(default=None, compare=False)
+    physical: Any = None
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
@@ -135,10 +136,53 @@ class Scene:
             )
         return self.replace(**PRESETS[name])
 
+    @classmethod
+    def from_physical(cls, **inputs: Any) -> Scene:
+        """A scene from a brake in SI units (:mod:`brake_mol.scene.physical`).
+
+        ``inputs`` are the physical quantities of :data:`~brake_mol.scene.physical.QUANTITIES`
+        (numbers in SI, or pint quantities / strings with units such as ``"1000 rpm"``,
+        ``"20 degC"``) and any scene field they do not set (``n_elements``, ``friction``,
+        ``wheel_model``, …). The scaled fields are derived by the scales of the module's
+        docstring; the scene keeps the brake as ``scene.physical`` and its outputs report
+        in SI (:meth:`Solution.in_units <brake_mol.Solution.in_units>`).
+        """
+        from brake_mol.scene.physical import DERIVED, QUANTITIES, PhysicalBrake
+
+        names = set(QUANTITIES) | {"force_t", "force_values"}
+        brake = PhysicalBrake.from_inputs(**{k: v for k, v in inputs.items() if k in names})
+        rest = {k: v for k, v in inputs.items() if k not in names}
+        _check_names(rest)
+        clash = sorted(set(rest) & set(DERIVED))
+        if clash:
+            raise SceneError(
+                f"{clash[0]}: set by the physical quantities (Scene.from_physical derives it); "
+                "give the physical input instead"
+            )
+        return cls(**{**brake.scene_fields(), **rest, "physical": brake})
+
     def replace(self, **changes: Any) -> Scene:
-        """A copy with some fields changed (validated like a new Scene)."""
+        """A copy with some fields changed (validated like a new Scene).
+
+        On a physical scene (``self.physical``) ``p_star``, ``omega0``, ``stop_omega`` and
+        ``t_end`` change its physical inputs too (by the scales); the other derived fields
+        are refused (change ``physical`` with ``scene.with_physical(...)``, or drop it with
+        ``physical=None``).
+        """
         _check_names(changes)
+        if self.physical is not None and changes.get("physical", self.physical) is not None:
+            changes = _physical_changes(self, changes)
         return dataclasses.replace(self, **changes)
+
+    def with_physical(self, **inputs: Any) -> Scene:
+        """This physical scene with some physical inputs changed (SI numbers or quantities);
+        the derived fields follow."""
+        if self.physical is None:
+            raise SceneError(
+                "with_physical: the scene has no physical description (physical = None)"
+            )
+        brake = self.physical.replace(**inputs)
+        return dataclasses.replace(self, **{**brake.scene_fields(), "physical": brake})
 
     # ------------------------------------------------------------------ derived quantities
     def p_star_at(self, t) -> np.ndarray:
@@ -310,6 +354,36 @@ def _force_values(got: Any, shape: tuple) -> np.ndarray:
 Scene.__doc__ = f"{Scene.__doc__.rstrip()}\n\n{docstring_attributes()}\n    "
 
 _FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Scene))
+
+
+def _physical_changes(scene: Scene, changes: dict[str, Any]) -> dict[str, Any]:
+    """``changes`` of a physical scene's ``replace``: the derived fields of
+    :data:`~brake_mol.scene.physical.BACK` turned into physical inputs, the others refused."""
+    from brake_mol.scene.physical import BACK, DERIVED
+
+    brake = changes.get("physical", scene.physical)
+    derived = [k for k in changes if k in DERIVED]
+    if not derived:
+        return changes
+    bad = [k for k in derived if k not in BACK]
+    if bad:
+        raise SceneError(
+            f"{bad[0]}: derived from the physical description of this scene; change it "
+            "with scene.with_physical(...) or drop the description with physical=None"
+        )
+    sc = brake.scales()
+    inputs = {}
+    for k in derived:
+        name, quantity = BACK[k]
+        v = changes[k]
+        if not isinstance(v, (int, float)) or isinstance(v, bool):
+            raise SceneError(
+                f"{k} = {show(v)}: a physical scene takes a number here (or use with_physical)"
+            )
+        inputs[name] = float(v) * sc.factor(quantity)[0]
+    brake = brake.replace(**inputs)
+    rest = {k: v for k, v in changes.items() if k not in derived}
+    return {**rest, **{k: brake.scene_fields()[k] for k in derived}, "physical": brake}
 
 
 def _check_names(given: dict) -> None:

@@ -49,10 +49,20 @@ _POINTS: dict[str, type[PiecewiseLinear]] = {
 def scene_to_toml(scene: Scene) -> str:
     """The scene as TOML text; :func:`scene_from_toml_text` reads it back to an equal
     Scene (and :func:`scene_from_toml` from a file)."""
-    lines = ["# brake_mol scene (scaled units, L = 1); see README for each field"]
+    from brake_mol.scene.physical import DERIVED
+
+    phys = scene.physical
+    lines = [
+        "# brake_mol scene (scaled units, L = 1); see README for each field"
+        if phys is None
+        else "# brake_mol scene: a brake in SI units ([physical]); the scaled fields it "
+        "derives are left out"
+    ]
     tables: list[tuple[str, PiecewiseLinear]] = []
     for f in FIELDS:
         value = getattr(scene, f.name)
+        if f.kind == "physical" or (phys is not None and f.name in DERIVED):
+            continue
         if f.kind == "law":
             if value is not None:
                 raise SceneError(
@@ -77,6 +87,16 @@ def scene_to_toml(scene: Scene) -> str:
         lines.append(
             f"{pts.value_name} = [" + ", ".join(toml_value(float(x)) for x in pts.values) + "]"
         )
+    if phys is not None:
+        table = phys.to_toml_table()
+        force = table.pop("force") if isinstance(table.get("force"), dict) else None
+        lines += ["", "[physical]  # SI units"]
+        lines += [f"{k} = {toml_value(float(v))}" for k, v in table.items()]
+        if force is not None:
+            lines += ["", "[physical.force]"]
+            lines += [
+                f"{k} = [{', '.join(toml_value(float(x)) for x in v)}]" for k, v in force.items()
+            ]
     return "\n".join(lines) + "\n"
 
 
@@ -188,6 +208,16 @@ def scene_from_dict(cls: type[Scene], data: dict, where: str = "scene") -> Scene
         if isinstance(n, bool) or not isinstance(n, int) or n not in (1, 2, 3, 4):
             raise SceneError(f"{where}: example = {show(n)}: the paper has examples 1, 2, 3 and 4")
         base = cls.paper_example(n)
+    if "physical" in data:  # a brake in SI: the scaled fields it sets come from it
+        phys = data.pop("physical")
+        if not isinstance(phys, Mapping):
+            raise SceneError(f"{where}: physical must be a [physical] table of SI quantities")
+        if "example" in data or "preset" in data:
+            raise SceneError(f"{where}: a [physical] scene takes no example or preset key")
+        try:
+            return cls.from_physical(**dict(phys), **data)
+        except SceneError as exc:
+            raise SceneError(f"{where}: {exc}") from None
     if "preset" in data:  # after the example, before the file's own fields
         try:
             base = base.preset(data.pop("preset"))

@@ -10,12 +10,14 @@ t = 3 (the paper's figures), long before the wheel stops. A stop-time query
    initial values: the paper's law only falls as the tip heats and the slip grows, so T* is
    later: 1.6 × the estimate on Example 1, 1.7 × with p* = 120, ω0 = 15; a horizon past the
    stop costs nothing, the stop ends the run);
-2. if the wheel has not stopped there, the next horizon extrapolates ω's mean rate of fall
-   to ω_stop (at least twice, at most :data:`MAX_GROWTH` times the last), and the run is
-   repeated from t = 0 (the integrators keep no state between runs; the repeats cost less
-   than the last run, the horizons growing geometrically);
-3. it gives up with ``inf`` when ω did not fall over a run (p = 0: the wear or a p*(t) that
-   ends took the contact away) or the horizon passed :data:`MAX_HORIZON` × the first.
+2. if the wheel has not stopped there, the next horizon extrapolates ω's rate of fall
+   since the last horizon to ω_stop (at least twice, at most :data:`MAX_GROWTH` times the
+   last), and the run is repeated from t = 0 (the integrators keep no state between runs;
+   the repeats cost less than the last run, the horizons growing geometrically);
+3. it gives up with ``inf`` when ω fell by less than :data:`STALL` of what was left to fall
+   since the last horizon (p = 0: the wear or a p*(t) that ends took the contact away; the
+   fixed-step scheme stuck in a chattering stick phase above ω_stop), or when the next
+   horizon would pass :data:`MAX_HORIZON` × the first.
 
 A ``t_end`` given to the query caps it: one run to that t_end. Either way an ``inf`` answer
 carries a message naming the t_end it reached and how to look further.
@@ -27,9 +29,11 @@ import math
 from typing import Any
 
 #: the horizon grows by at most this factor per repeat
-MAX_GROWTH = 64.0
+MAX_GROWTH = 16.0
 #: a query gives up past this multiple of its first horizon
-MAX_HORIZON = 1.0e4
+MAX_HORIZON = 1.0e3
+#: ω stalled: it fell by less than this fraction of what was left to fall since the last horizon
+STALL = 1e-3
 
 
 def rigid_estimate(scene) -> float:
@@ -54,13 +58,17 @@ def first_horizon(scene) -> float:
     return max(scene.t_end, 3.0 * est) if math.isfinite(est) else scene.t_end
 
 
-def next_horizon(scene, t_end: float, omega_end: float) -> float | None:
-    """The horizon after a run to ``t_end`` that ended at ``omega_end`` above the stop, or
-    None when ω did not fall (the wheel will not stop)."""
-    fall = scene.omega0 - omega_end
-    if not (fall > 1e-12 * max(abs(scene.omega0), 1.0)):
+def next_horizon(
+    scene, t_end: float, omega_end: float, t_last: float = 0.0, omega_last: float | None = None
+) -> float | None:
+    """The horizon after a run to ``t_end`` that ended at ``omega_end`` above the stop, from
+    ω's fall since the last horizon (``t_last``, ``omega_last``; default the start), or
+    None when ω stalled (module docstring, 3)."""
+    w_last = scene.omega0 if omega_last is None else omega_last
+    fall = w_last - omega_end
+    if not (fall > STALL * (w_last - scene.stop_omega)) or t_end <= t_last:
         return None
-    to_go = (omega_end - scene.stop_omega) / (fall / t_end)
+    to_go = (omega_end - scene.stop_omega) / (fall / (t_end - t_last))
     return min(max(2.0 * t_end, 1.25 * (t_end + to_go)), MAX_GROWTH * t_end)
 
 
@@ -86,16 +94,21 @@ def run_until_stop(scene, method: str, t_end: float | None, run, **options: Any)
             sol.message = not_stopped_message(t_end, _omega_end(sol), True)
         return sol
     first = first_horizon(scene)
-    horizon = first
+    horizon, last = first, (0.0, None)
     while True:
         sol = run(scene.replace(t_end=horizon), method, **options)
         if not _open(sol):
             return sol
         omega = _omega_end(sol)
-        nxt = next_horizon(scene, horizon, omega)
+        nxt = next_horizon(scene, horizon, omega, *last)
         if nxt is None:
+            since = f"t = {last[0]:g}" if last[1] is not None else "the start"
             sol.message = not_stopped_message(
-                horizon, omega, False, "omega did not fall (no contact pressure left)"
+                horizon,
+                omega,
+                False,
+                f"omega stopped falling since {since} (no contact pressure left, or a "
+                "fixed-step run stuck in a stick phase)",
             )
             return sol
         if nxt > MAX_HORIZON * first:
@@ -106,7 +119,7 @@ def run_until_stop(scene, method: str, t_end: float | None, run, **options: Any)
                 f"the query looks no further than {MAX_HORIZON:g}x its first horizon",
             )
             return sol
-        horizon = nxt
+        horizon, last = nxt, (horizon, omega)
 
 
 def _open(sol) -> bool:

@@ -1,0 +1,396 @@
+"""A real brake in SI units, and the scales that turn it into the paper's scaled scene.
+
+The model (SPEC §1) is written in scaled variables: the beam of length L = 1, the equations
+divided by ρ|A_b|. :class:`PhysicalBrake` holds a brake's quantities in SI;
+:meth:`PhysicalBrake.scales` gives the factors (:class:`Scales`) and
+:meth:`PhysicalBrake.scene_fields` the scaled scene fields. The derivation, term by term,
+with X = L x, T = t_s t, U = L u, P = F_s p, Θ = T_ref + Θ_s θ (beam), Θ_w = T_ref + Θ_ws θ_w:
+
+- beam (2.8): ρA U_TT + EI U_XXXX + ηI U_TXXXX = 0 (Kelvin–Voigt, σ = Eε + ηε_t), divided
+  by ρA L/t_s²: **t_s = L² √(ρA/(EI))** (the bending time) makes c² = EI t_s²/(ρA L⁴) = 1,
+  and d = η/(E t_s).
+- tip force (2.20): the friction force F = μ H(P) enters the weak form as F w(0); divided
+  like the beam, its scale is **F_s = ρA L²/t_s² = EI/L²**: p* = P*/F_s.
+- wheel (2.22): J_phys Ω_T = −h_phys μ H(P): J = J_phys/(ρA L³), h = h_phys/L, ω = Ω t_s.
+- contact pressure (2.6): the beam's thermal elongation α_T ∫(Θ − T_ref) dX and its wear Ξ
+  against a contact stiffness k_c (default the beam's axial stiffness EA/L):
+  P = P* + k_c (α_T ∫(Θ − T_ref) dX − Ξ), so α = k_c α_T L Θ_s/F_s and δ_w = k_c L/F_s.
+- beam heat (2.9), (2.19): ρ c A Θ_T = κ A Θ_XX, κ A Θ_X(0) = −γ P_f (W):
+  k_B = κ t_s/(ρ c L²) and **Θ_s = F_s/(ρ c A)** (the frictional work F_s L heating the
+  beam's heat capacity ρ c A L).
+- friction law (4.8): λ1 as given, λ2 = λ2_phys L/t_s (λ2_phys in s/m), λ3 = λ3_phys Θ_s
+  (λ3_phys in 1/K).
+- wear (2.23): Archard, Ξ_T = (k_A/A) P |S| with k_A in m³/(N m): k_we = k_A F_s/A.
+- wheel heat (2.13–2.16): ρ_w c_w Θ_T = κ_w ΔΘ, κ_w ∂_nΘ = H (Θ_amb − Θ):
+  k_w = κ_w t_s/(ρ_w c_w L²), h* = H t_s/(ρ_w c_w L) and **Θ_ws = F_s/(ρ_w c_w L²)** (the
+  model's wheel has unit heat capacity per scaled volume); R, thickness and the patch
+  radius in units of L.
+- regularisation: ε = ε_phys t_s/L; by default 1e-3 of the initial sliding speed h ω0 (the
+  paper's examples have h ω0 = 1, ε = 1e-3).
+
+Outputs map back by the same factors (:meth:`Scales.factor`): time t_s, angular speed 1/t_s,
+lengths L, speeds L/t_s, forces F_s, powers F_s L/t_s, energies (and the wheel's heat)
+F_s L, beam temperatures Θ_s and wheel temperatures Θ_ws above T_ref.
+
+Quantities are numbers in SI, or pint quantities / strings with units ("1000 rpm",
+"20 degC", "5 mm") when pint is installed (``pip install 'brake-mol[units]'``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from brake_mol.errors import SceneError
+
+__all__ = ["PhysicalBrake", "Scales", "QUANTITIES", "DERIVED", "to_si"]
+
+#: Each physical input: (SI unit in pint's notation, meaning, default or None if required).
+QUANTITIES: dict[str, tuple[str, str, Any]] = {
+    # beam
+    "youngs_modulus": ("Pa", "beam Young's modulus E", None),
+    "density": ("kg/m**3", "beam density ρ", None),
+    "length": ("m", "beam length L (tip to clamp)", None),
+    "area": ("m**2", "beam cross-section |A_b| (or width × height)", 0.0),
+    "second_moment": ("m**4", "beam second moment I of the section (or width·height³/12)", 0.0),
+    "width": ("m", "rectangular section: width (across the bending plane)", 0.0),
+    "height": ("m", "rectangular section: height (in the bending plane)", 0.0),
+    "viscosity": ("Pa*s", "Kelvin–Voigt viscosity η (σ = Eε + ηε_t)", 0.0),
+    "conductivity": ("W/(m*K)", "beam thermal conductivity κ", None),
+    "heat_capacity": ("J/(kg*K)", "beam specific heat capacity c", None),
+    "expansion": ("1/K", "beam thermal expansion coefficient α_T", 0.0),
+    # wheel
+    "inertia": ("kg*m**2", "wheel moment of inertia J (or from wheel_mass: ½ m R²)", 0.0),
+    "wheel_mass": ("kg", "wheel mass (a uniform disc: J = ½ m R²)", 0.0),
+    "wheel_radius": ("m", "wheel radius R", None),
+    "wheel_thickness": ("m", "wheel thickness", None),
+    "wheel_density": ("kg/m**3", "wheel density ρ_w", None),
+    "wheel_conductivity": ("W/(m*K)", "wheel thermal conductivity κ_w", None),
+    "wheel_heat_capacity": ("J/(kg*K)", "wheel specific heat capacity c_w", None),
+    "heat_transfer": ("W/(m**2*K)", "wheel surface heat transfer coefficient H", 0.0),
+    # contact
+    "arm": ("m", "height h of the contact above the wheel axis", None),
+    "force": ("N", "applied force P* (a number; a t/force table: force_t, force_values)", None),
+    "omega0": ("rad/s", "initial wheel speed (rpm accepted with pint)", None),
+    "stop_omega": ("rad/s", "speed that counts as stopped", 0.0),
+    "lambda1": ("", "friction law (4.8): λ1 (μ = ½λ1 e^{−λ2|s|}(1 + e^{−λ3 θ}))", 0.4),
+    "lambda2": ("s/m", "friction law (4.8): λ2, per sliding speed", 0.0),
+    "lambda3": ("1/K", "friction law (4.8): λ3, per tip temperature rise", 0.0),
+    "gamma": ("", "fraction of the frictional power that enters the beam", 0.5),
+    "wear_coefficient": ("m**3/(N*m)", "Archard's dimensional wear coefficient k_A", 0.0),
+    "contact_stiffness": ("N/m", "stiffness k_c behind the contact (default EA/L)", 0.0),
+    "patch_radius": ("m", "contact patch radius on the wheel face (default √(|A_b|/π))", 0.0),
+    "eps": ("m/s", "regularisation width of sgn (default 1e-3 × arm × omega0)", 0.0),
+    # temperatures
+    "temperature": ("K", "initial temperature of beam and wheel T_ref (°C accepted)", 293.15),
+    "device_temperature": ("K", "temperature of the clamp (default T_ref)", 0.0),
+    "ambient_temperature": ("K", "ambient temperature (default T_ref)", 0.0),
+    # run
+    "t_end": ("s", "simulated time", 1.0),
+}
+
+_TEMPERATURES = ("temperature", "device_temperature", "ambient_temperature")
+#: the scaled scene fields a physical brake sets (:meth:`PhysicalBrake.scene_fields`)
+DERIVED = (
+    "c2", "d", "k_beam", "k_wheel", "alpha", "delta_w", "h", "J", "gamma", "lambda1", "lambda2",
+    "lambda3", "k_wear", "p_star", "omega0", "stop_omega", "theta_dev", "theta_amb",
+    "theta_w0", "R", "wheel_thickness", "h_exchange", "eps", "t_end", "patch_radius",
+)  # fmt: skip
+#: derived fields a physical scene's ``replace`` converts back to its inputs (sweeps, the
+#: stop-time horizon): scaled field -> (input, quantity of the scale)
+BACK = {
+    "p_star": ("force", "force"),
+    "omega0": ("omega0", "angular_speed"),
+    "stop_omega": ("stop_omega", "angular_speed"),
+    "t_end": ("t_end", "time"),
+}
+_FIELD_NAMES = tuple(QUANTITIES) + ("force_t", "force_values")
+
+
+def to_si(name: str, value: Any) -> float:
+    """``value`` of the physical input ``name`` as a float in SI: a number is SI already; a
+    pint Quantity or a string with units ("1000 rpm", "20 degC") is converted with pint.
+    Raises SceneError (one line, naming ``name``) for a wrong dimension or a bad value."""
+    unit = QUANTITIES[name][0] if name in QUANTITIES else ("s" if name == "force_t" else "N")
+    if isinstance(value, bool):
+        raise SceneError(f"physical {name} = {value!r}: must be a number or a quantity in {unit}")
+    if isinstance(value, (int, float)):
+        v = float(value)
+    else:
+        try:
+            import pint
+        except ImportError:
+            raise SceneError(
+                f"physical {name} = {value!r}: quantities with units need pint "
+                "(pip install 'brake-mol[units]'); or give the number in SI "
+                f"({unit or 'dimensionless'})"
+            ) from None
+        ureg = _registry()
+        try:
+            q = ureg.Quantity(value) if isinstance(value, str) else value
+            if not isinstance(q, ureg.Quantity):
+                q = ureg.Quantity(q)
+            q = q.to(unit or "dimensionless")
+        except (pint.errors.DimensionalityError, pint.errors.UndefinedUnitError) as exc:
+            raise SceneError(
+                f"physical {name} = {value!r}: not a {QUANTITIES.get(name, ('', name))[1]} "
+                f"in {unit or 'a pure number'} ({type(exc).__name__}: "
+                f"{str(exc).splitlines()[0]})"
+            ) from None
+        except Exception as exc:  # noqa: BLE001 - pint's parse errors have many types
+            raise SceneError(
+                f"physical {name} = {value!r}: cannot read it as a quantity ({exc})"
+            ) from None
+        v = float(q.magnitude)
+    if not math.isfinite(v):
+        raise SceneError(f"physical {name} = {value!r}: must be finite")
+    if name in _TEMPERATURES and v <= 0 and QUANTITIES[name][2] is not None and v != 0.0:
+        raise SceneError(
+            f"physical {name} = {value!r}: an absolute temperature must be > 0 K "
+            "(give °C as a string, e.g. '20 degC')"
+        )
+    return v
+
+
+_UREG = None
+
+
+def _registry():
+    global _UREG
+    if _UREG is None:
+        import pint
+
+        _UREG = pint.UnitRegistry()
+        _UREG.autoconvert_offset_to_baseunit = True
+    return _UREG
+
+
+@dataclass(frozen=True)
+class Scales:
+    """The factors between the scaled model and SI (module docstring).
+
+    Attributes
+    ----------
+    length, time, force, temperature, wheel_temperature : float
+        L (m), t_s (s), F_s (N), Θ_s and Θ_ws (K).
+    reference_temperature : float
+        T_ref (K): a scaled temperature 0.
+    """
+
+    length: float
+    time: float
+    force: float
+    temperature: float
+    wheel_temperature: float
+    reference_temperature: float
+
+    def factor(self, quantity: str) -> tuple[float, float]:
+        """(scale, offset) with SI = scale × scaled + offset, for a quantity of
+        :data:`brake_mol.solution.units.QUANTITY_UNITS`."""
+        L, t, F = self.length, self.time, self.force
+        return {
+            "time": (t, 0.0),
+            "angular_speed": (1.0 / t, 0.0),
+            "length": (L, 0.0),
+            "speed": (L / t, 0.0),
+            "force": (F, 0.0),
+            "power": (F * L / t, 0.0),
+            "energy": (F * L, 0.0),
+            "wheel_heat": (F * L, 0.0),
+            "temperature": (self.temperature, self.reference_temperature),
+            "wheel_temperature": (self.wheel_temperature, self.reference_temperature),
+            "angle": (1.0, 0.0),
+            "count": (1.0, 0.0),
+            "none": (1.0, 0.0),
+        }[quantity]
+
+
+@dataclass(frozen=True)
+class PhysicalBrake:
+    """A brake in SI units (:data:`QUANTITIES` names each input, its unit and default).
+
+    Build it with :meth:`Scene.from_physical <brake_mol.Scene.from_physical>` or a
+    ``[physical]`` TOML table; every value is stored in SI.
+    """
+
+    items: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """Every input in SI, by name (:data:`QUANTITIES`; a force table as force_t and
+        force_values)."""
+        return dict(self.items)
+
+    @classmethod
+    def from_inputs(cls, **inputs: Any) -> PhysicalBrake:
+        """Check and convert the inputs (numbers in SI, pint quantities, strings)."""
+        from brake_mol.scene.checks import suggest
+
+        for k in inputs:
+            if k not in _FIELD_NAMES:
+                raise SceneError(
+                    f"physical: unknown quantity {k!r}{suggest(k, _FIELD_NAMES)}; "
+                    f"the quantities: {', '.join(QUANTITIES)}"
+                )
+        table = inputs.pop("force_t", None), inputs.pop("force_values", None)
+        if isinstance(inputs.get("force"), dict):
+            d = inputs.pop("force")
+            table = d.get("t"), d.get("force")
+        vals: dict[str, float] = {}
+        for k, (_, meaning, default) in QUANTITIES.items():
+            if k in inputs:
+                if k == "force" and table[0] is not None:
+                    raise SceneError("physical: give force or a force table, not both")
+                vals[k] = to_si(k, inputs[k])
+            elif k == "force" and table[0] is not None:
+                continue
+            elif default is None:
+                raise SceneError(f"physical: {k} ({meaning}) is required")
+            else:
+                vals[k] = float(default)
+        if table[0] is not None:
+            vals["force_t"] = tuple(to_si("force_t", x) for x in table[0])
+            vals["force_values"] = tuple(to_si("force_values", x) for x in table[1] or ())
+        out = cls(tuple(vals.items()))
+        out._check()
+        return out
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_") or name == "items":
+            raise AttributeError(name)
+        try:
+            return dict(self.__dict__["items"])[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    # ------------------------------------------------------------------ derived
+    def section(self) -> tuple[float, float]:
+        """(|A_b|, I) in m², m⁴: given, or from width and height."""
+        v = self.values
+        A, I = v["area"], v["second_moment"]
+        if v["width"] > 0 and v["height"] > 0:
+            A = A or v["width"] * v["height"]
+            I = I or v["width"] * v["height"] ** 3 / 12.0
+        return A, I
+
+    def inertia_si(self) -> float:
+        v = self.values
+        return v["inertia"] or 0.5 * v["wheel_mass"] * v["wheel_radius"] ** 2
+
+    def scales(self) -> Scales:
+        v = self.values
+        A, I = self.section()
+        E, rho, L = v["youngs_modulus"], v["density"], v["length"]
+        t_s = L**2 * math.sqrt(rho * A / (E * I))
+        F_s = E * I / L**2
+        return Scales(
+            length=L,
+            time=t_s,
+            force=F_s,
+            temperature=F_s / (rho * v["heat_capacity"] * A),
+            wheel_temperature=F_s / (v["wheel_density"] * v["wheel_heat_capacity"] * L**2),
+            reference_temperature=v["temperature"],
+        )
+
+    def scene_fields(self) -> dict[str, Any]:
+        """The scaled scene fields this brake sets (module docstring, term by term)."""
+        from brake_mol.scene.piecewise import PiecewiseLinear
+
+        v = self.values
+        A, I = self.section()
+        sc = self.scales()
+        L, t_s, F_s = sc.length, sc.time, sc.force
+        E, rho = v["youngs_modulus"], v["density"]
+        k_c = v["contact_stiffness"] or E * A / L
+        h = v["arm"] / L
+        omega0 = v["omega0"] * t_s
+        T0 = v["temperature"]
+        t_dev = v["device_temperature"] or T0
+        t_amb = v["ambient_temperature"] or T0
+        if "force_t" in v:
+            p_star: Any = PiecewiseLinear(
+                [t / t_s for t in v["force_t"]], [f / F_s for f in v["force_values"]]
+            )
+        else:
+            p_star = v["force"] / F_s
+        rho_w, c_w = v["wheel_density"], v["wheel_heat_capacity"]
+        out = {
+            "c2": E * I * t_s**2 / (rho * A * L**4),
+            "d": v["viscosity"] / (E * t_s),
+            "k_beam": v["conductivity"] * t_s / (rho * v["heat_capacity"] * L**2),
+            "k_wheel": v["wheel_conductivity"] * t_s / (rho_w * c_w * L**2),
+            "alpha": k_c * v["expansion"] * L * sc.temperature / F_s,
+            "delta_w": k_c * L / F_s,
+            "h": h,
+            "J": self.inertia_si() / (rho * A * L**3),
+            "gamma": v["gamma"],
+            "lambda1": v["lambda1"],
+            "lambda2": v["lambda2"] * L / t_s,
+            "lambda3": v["lambda3"] * sc.temperature,
+            "k_wear": v["wear_coefficient"] * F_s / A,
+            "p_star": p_star,
+            "omega0": omega0,
+            "stop_omega": (v["stop_omega"] * t_s) or 1e-4 * omega0,
+            "theta_dev": (t_dev - T0) / sc.temperature,
+            "theta_amb": (t_amb - T0) / sc.wheel_temperature,
+            "theta_w0": 0.0,
+            "R": v["wheel_radius"] / L,
+            "wheel_thickness": v["wheel_thickness"] / L,
+            "h_exchange": v["heat_transfer"] * t_s / (rho_w * c_w * L),
+            "eps": (v["eps"] * t_s / L) or 1e-3 * h * omega0,
+            "t_end": v["t_end"] / t_s,
+        }
+        out["patch_radius"] = (v["patch_radius"] or math.sqrt(A / math.pi)) / L
+        return out
+
+    def _check(self) -> None:
+        v = self.values
+        A, I = self.section()
+        if not (A > 0 and I > 0):
+            raise SceneError(
+                "physical: the beam's section needs area and second_moment, or width and "
+                f"height (got area = {v['area']:g}, second_moment = {v['second_moment']:g}, "
+                f"width = {v['width']:g}, height = {v['height']:g})"
+            )
+        if not self.inertia_si() > 0:
+            raise SceneError("physical: give the wheel's inertia (kg m²) or its wheel_mass (kg)")
+        for k in ("youngs_modulus", "density", "length", "conductivity", "heat_capacity",
+                  "wheel_radius", "wheel_thickness", "wheel_density", "wheel_conductivity",
+                  "wheel_heat_capacity", "arm", "omega0", "t_end"):  # fmt: skip
+            if not v[k] > 0:
+                raise SceneError(f"physical {k} = {v[k]:g}: must be > 0 ({QUANTITIES[k][0]})")
+        for k in ("viscosity", "expansion", "heat_transfer", "wear_coefficient", "stop_omega",
+                  "lambda2", "lambda3", "contact_stiffness", "eps", "patch_radius"):  # fmt: skip
+            if v[k] < 0:
+                raise SceneError(f"physical {k} = {v[k]:g}: must be >= 0 ({QUANTITIES[k][0]})")
+        if "force" in v and v["force"] < 0:
+            raise SceneError(f"physical force = {v['force']:g}: must be >= 0 (N)")
+        if v["arm"] >= v["wheel_radius"]:
+            raise SceneError(
+                f"physical arm = {v['arm']:g} m: must be below wheel_radius = "
+                f"{v['wheel_radius']:g} m (the contact is on the wheel's face)"
+            )
+        if v["stop_omega"] >= v["omega0"]:
+            raise SceneError("physical stop_omega: must be below omega0")
+
+    def to_toml_table(self) -> dict[str, Any]:
+        """The values of a ``[physical]`` table (SI numbers; the defaults left out)."""
+        out: dict[str, Any] = {}
+        for k, (_, _, default) in QUANTITIES.items():
+            if k in self.values and (default is None or self.values[k] != default):
+                out[k] = self.values[k]
+        if "force_t" in self.values:
+            out["force"] = {
+                "t": list(self.values["force_t"]),
+                "force": list(self.values["force_values"]),
+            }
+        return out
+
+    def replace(self, **changes: Any) -> PhysicalBrake:
+        """A copy with some inputs changed (checked again)."""
+        base = {k: x for k, x in self.values.items() if k not in ("force_t", "force_values")}
+        if "force_t" in self.values and "force" not in changes:
+            changes.setdefault("force_t", self.values["force_t"])
+            changes.setdefault("force_values", self.values["force_values"])
+        return PhysicalBrake.from_inputs(**{**base, **changes})
