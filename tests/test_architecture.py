@@ -210,7 +210,8 @@ def test_the_heat_flux_column_is_gamma_pf_in_every_method_and_every_output(tmp_p
     assert back.beam_heat_flux.tobytes() == ida.beam_heat_flux.tobytes()
     pytest.importorskip("xarray")
     ds = ida.to_xarray()
-    assert ds["beam_heat_flux"].attrs["units"] == "scaled power"
+    assert ds["beam_heat_flux"].attrs["units"] == "1"  # scaled (a physical scene: W)
+    assert "scaled power" in ds["beam_heat_flux"].attrs["long_name"]
     assert "beam_heat_flux" in PANELS and "beam_heat_flux" in MEASURABLE
     from brake_mol.plotting import plot_solution
 

@@ -233,9 +233,13 @@ def test_dataset_layout_units_and_attributes(runs):
             getattr(sol, name) if not name.startswith("energy_") else sol.energy[name[7:]],
         )
     assert ds["displacement"].dims == ("field_t", "x") == ds["temperature"].dims
-    for name, var in ds.variables.items():
-        assert set(var.attrs) >= {"units", "long_name"} and name in VARIABLES, name
-    assert ds["omega"].attrs["units"] == "rad/s" and ds["t"].attrs["units"] == "s"
+    for name, var in ds.variables.items():  # strings (phase_mode) have no units (CF)
+        assert "long_name" in var.attrs and name in VARIABLES, name
+        assert "units" in var.attrs or var.dtype.kind not in "fiu", name
+    # a scaled scene: pure numbers, never s or rad/s; the long name says which scaled variable
+    assert ds["omega"].attrs["units"] == "1" == ds["t"].attrs["units"]
+    assert "scaled angular speed" in ds["omega"].attrs["long_name"]
+    assert a_cf(ds.attrs)
     a = ds.attrs
     assert a["brake_mol_format"] == FORMAT == 2 and a["brake_mol_version"] == bm.__version__
     assert a["method"] == "ida" and a["status"] == "stopped" and a["stop_time"] == sol.stop_time
@@ -326,7 +330,8 @@ def test_csv_names_first_then_metadata(runs, tmp_path):
     meta = [l for l in lines if l.startswith("#")]
     assert lines[1 : 1 + len(meta)] == meta  # all metadata before the rows
     units = next(l for l in meta if l.startswith("# units: "))
-    assert "t=s" in units and "omega=rad/s" in units and units.count("=") == len(cols)
+    assert "t=1" in units and "omega=1" in units and units.count("=") == len(cols)
+    assert "# units_system: scaled" in meta
     assert "# method: ida" in meta and "# status: stopped" in meta
     assert f"# stop_time: {sol.stop_time!r}" in meta
     toml = meta[meta.index("# scene:") + 1 :]
@@ -429,3 +434,8 @@ def test_core_package_works_without_the_extra(tmp_path):
     assert line.startswith(
         "Solution.to_xarray needs the optional extra: pip install 'brake-mol[dask]'"
     ) and line.endswith("xarray is not installed)")
+
+
+def a_cf(attrs) -> bool:
+    """The CF-1.8 global attributes a Solution or sweep file carries."""
+    return attrs["Conventions"] == "CF-1.8" and "brake_mol" in attrs["history"]

@@ -128,9 +128,12 @@ def to_si(name: str, value: Any) -> float:
             ) from None
         ureg = _registry()
         try:
-            q = ureg.Quantity(value) if isinstance(value, str) else value
-            if not isinstance(q, ureg.Quantity):
-                q = ureg.Quantity(q)
+            if isinstance(value, str):
+                q = ureg.Quantity(value)
+            elif hasattr(value, "magnitude") and hasattr(value, "units"):  # any registry's
+                q = ureg.Quantity(value.magnitude, str(value.units))
+            else:
+                q = ureg.Quantity(value)
             q = q.to(unit or "dimensionless")
         except (pint.errors.DimensionalityError, pint.errors.UndefinedUnitError) as exc:
             raise SceneError(

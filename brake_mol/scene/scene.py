@@ -152,7 +152,13 @@ class Scene:
         names = set(QUANTITIES) | {"force_t", "force_values"}
         brake = PhysicalBrake.from_inputs(**{k: v for k, v in inputs.items() if k in names})
         rest = {k: v for k, v in inputs.items() if k not in names}
-        _check_names(rest)
+        fields = [f.name for f in FIELDS if f.name != "physical"]
+        for k in rest:
+            if k not in fields:
+                raise SceneError(
+                    f"from_physical: {k!r} is neither a physical quantity nor a scene field"
+                    f"{suggest(k, sorted(names) + fields)}; the quantities: {', '.join(QUANTITIES)}"
+                )
         clash = sorted(set(rest) & set(DERIVED))
         if clash:
             raise SceneError(

@@ -38,7 +38,8 @@ def solution_to_csv(sol: Solution, path: str | os.PathLike | None = None) -> str
         # brake_mol solution
         # format: 1
         # brake_mol: 0.1.0
-        # units: t=s, omega=rad/s, tip_displacement=L, …
+        # units_system: scaled                 (SI: a physical scene's file, in SI units)
+        # units: t=1, omega=1, tip_displacement=1, …   (UDUNITS: "1" scaled, s, rad s-1, m, …)
         # method: ida
         # options: {"rtol": 1e-06, …}          (JSON)
         # status: t_end
@@ -64,20 +65,26 @@ def solution_to_csv(sol: Solution, path: str | os.PathLike | None = None) -> str
     A scene with Python code (a function ``p_star``, a ``friction_law``) is not written:
     the ``# scene:`` line then says why, and :func:`load_solution` needs ``scene=``.
     """
+    from brake_mol.solution.units import units_of
+
+    system = units_of(sol.scene)  # SI for a physical scene (read back to scaled on load)
     series = [c for c in SERIES if sol.series.get(c) is not None]
     cols = series + [f"energy_{k}" for k in sol.energy]
-    data = [sol.series[c] for c in series] + list(sol.energy.values())
-    units = ", ".join(f"{c}={VARIABLES.get(c, ('', ''))[0]}" for c in cols)
+    raw = [sol.series[c] for c in series] + list(sol.energy.values())
+    data = [system.convert(VARIABLES[c][0], v) for c, v in zip(cols, raw)]
+    units = ", ".join(f"{c}={system.unit(VARIABLES[c][0])}" for c in cols)
+    stop = None if sol.stop_time is None else float(system.convert("time", sol.stop_time))
     toml, why = scene_toml(sol)
     meta = [
         CSV_MAGIC[2:],
         f"format: {FORMAT}",
         f"brake_mol: {version()}",
+        f"units_system: {system.name}",
         f"units: {units}",
         f"method: {sol.method}",
         f"options: {dumps(sol.options, 'to_csv: options')}",
         f"status: {sol.status}",
-        f"stop_time: {'none' if sol.stop_time is None else repr(float(sol.stop_time))}",
+        f"stop_time: {'none' if stop is None else repr(stop)}",
         f"message: {_one_line(sol.message)}",
         f"warnings: {dumps([_one_line(w) for w in sol.warnings], 'to_csv: warnings')}",
         f"stats: {dumps(sol.stats, 'to_csv: stats')}",
@@ -175,6 +182,12 @@ def csv_parts(p: Path, where: str, scene: Scene | None) -> dict[str, Any]:
     sc = scene_from("\n".join(toml) + "\n" if toml is not None else None, why, scene, src)
     stop = meta.get("stop_time", "none")
     modes = meta.get("friction_modes")
+    if meta.get("units_system", "scaled") == "SI":  # a physical scene's file: back to scaled
+        from brake_mol.solution.units import units_of
+
+        system = units_of(sc, "SI")
+        col = {c: system.to_scaled(VARIABLES[c][0], v) for c, v in col.items()}
+        stop = stop if stop == "none" else repr(float(system.to_scaled("time", float(stop))))
     return dict(
         scene=sc,
         method=meta.get("method", ""),

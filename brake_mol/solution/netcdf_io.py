@@ -42,9 +42,13 @@ Dimensions and their coordinates:
     ``wheel_contact_temperature`` etc. interpolate these onto ``t``; the file keeps the
     wheel's own times.)
 
-Every variable has ``units`` and ``long_name`` attributes (:data:`VARIABLES`; the model's
-scaled units, beam length L = 1, time in s). Dataset attributes: ``title``,
-``units_system``, ``brake_mol_format`` (:data:`FORMAT`), ``brake_mol_version``, ``method``, ``status``,
+Every variable has ``long_name`` and (but a string) ``units`` in UDUNITS form
+(:mod:`brake_mol.solution.units`): "1" for a scaled scene, whose long names say which
+scaled variable; SI (s, rad s-1, m, K, N, W, J) for a physical scene, whose file holds SI
+values (read back to the scaled Solution). CF-1.8 (``Conventions``, ``history``, ``source``,
+``references``; no ``_FillValue`` on any float). Dataset attributes: ``title``,
+``units_system`` ("scaled" or "SI"), ``brake_mol_format`` (:data:`FORMAT`),
+``brake_mol_version``, ``method``, ``status``,
 ``message``, ``stop_time`` (NaN: the wheel did not stop), ``scene_toml`` (the scene as
 :meth:`Scene.to_toml` writes it), ``options``, ``stats`` and ``warnings`` (JSON), and with a
 wheel ``wheel_model``, ``wheel_stats`` (JSON) and ``wheel_mesh_mass``. JSON keeps ints,
@@ -134,6 +138,9 @@ def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xa
         data["phase_start"] = ("phase", np.array([float(m[0]) for m in modes], dtype=float))
         data["phase_end"] = ("phase", np.array([float(m[1]) for m in modes], dtype=float))
         data["phase_mode"] = ("phase", np.array([str(m[2]) for m in modes], dtype=object))
+    from brake_mol.solution.units import units_of
+
+    system = units_of(sol.scene)  # SI for a physical scene (read back to scaled on load)
     toml, why = scene_toml(sol)
     attrs: dict[str, Any] = {
         "title": "brake_mol Solution",
@@ -142,11 +149,17 @@ def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xa
         "method": str(sol.method),
         "status": str(sol.status),
         "message": str(sol.message),
-        "stop_time": float("nan") if sol.stop_time is None else float(sol.stop_time),
+        "stop_time": float("nan")
+        if sol.stop_time is None
+        else float(system.convert("time", sol.stop_time)),
         "options": dumps(sol.options, f"{what}: options"),
         "stats": dumps(sol.stats, f"{what}: stats"),
         "warnings": dumps(list(sol.warnings), f"{what}: warnings"),
-        "units_system": "scaled units of the model: beam length L = 1, time in s",
+        "units_system": system.name,
+        "Conventions": "CF-1.8",
+        "history": f"{_now()} brake_mol {version()}: simulate(scene, {sol.method!r}) ({sol.status})",
+        "source": f"brake_mol {version()}, method {sol.method}",
+        "references": REFERENCE,
     }
     if toml is not None:
         attrs["scene_toml"] = toml
@@ -154,12 +167,63 @@ def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xa
         attrs["scene_not_stored"] = why
     if sol.wheel is not None:
         _wheel_to(sol.wheel, data, coords, attrs, what)
+    if system.si:  # SI values (before the Dataset: its index coordinates are read-only)
+        data = {k: _converted(system, k, v) for k, v in data.items()}
+        coords = {k: _converted(system, k, v) for k, v in coords.items()}
     ds = xr.Dataset({k: v for k, v in data.items()}, coords=coords, attrs=attrs)
     for name, var in ds.variables.items():
-        units, long_name = VARIABLES.get(name, ("", name))
-        var.attrs.update(units=units, long_name=long_name)
+        quantity, long_name = VARIABLES.get(name, ("none", name))
+        unit = system.unit(quantity)
+        var.attrs.update(long_name=system.long_name(quantity, long_name))
+        if unit:
+            var.attrs["units"] = unit
         if var.dtype.kind == "f":
             var.encoding["_FillValue"] = None
+    return ds
+
+
+#: the paper, for the files' ``references`` attribute (CF)
+REFERENCE = (
+    "Bajkowski, Fernández, Kuttler, Shillor: A thermoviscoelastic beam model for brakes, "
+    "European Journal of Applied Mathematics 15 (2004)"
+)
+
+
+def _now() -> str:
+    import datetime
+
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _converted(system: Any, name: str, entry: Any) -> Any:
+    """A ``data``/``coords`` entry (an array or (dims, array, ...)) with its floats in SI."""
+    q = VARIABLES.get(name, ("none", ""))[0]
+    if isinstance(entry, tuple):
+        arr = np.asarray(entry[1])
+        if arr.dtype.kind != "f":
+            return entry
+        return (entry[0], system.convert(q, arr), *entry[2:])
+    arr = np.asarray(entry)
+    return system.convert(q, arr) if arr.dtype.kind == "f" else entry
+
+
+def _to_scaled(ds: Any, sc: Any) -> Any:
+    """A physical scene's SI Dataset back in the model's scaled variables."""
+    from brake_mol.solution.units import units_of
+
+    system = units_of(sc, "SI")
+    ds = ds.copy()
+    for name in list(ds.variables):
+        var = ds.variables[name]
+        if var.dtype.kind != "f":
+            continue
+        new = system.to_scaled(VARIABLES.get(name, ("none", ""))[0], var.values)
+        if name in ds.dims:
+            ds = ds.assign_coords({name: (name, new, dict(var.attrs))})
+        else:
+            ds[name].values = new
+    st = float(ds.attrs["stop_time"])
+    ds.attrs["stop_time"] = st if st != st else float(system.to_scaled("time", st))
     return ds
 
 
@@ -242,6 +306,9 @@ def dataset_parts(
             f"{FORMAT} and older: upgrade brake_mol"
         )
     sc = scene_from(attrs.get("scene_toml"), attrs.get("scene_not_stored"), scene, where)
+    if attrs.get("units_system") == "SI":
+        ds = _to_scaled(ds, sc)
+        attrs = ds.attrs
 
     def arr(name: str) -> np.ndarray | None:
         return np.array(ds[name].values, dtype=float) if name in ds.variables else None

@@ -402,7 +402,7 @@ def _series_property(c) -> property:
         return self.series.get(c.name)
 
     get.__name__ = c.name
-    return property(get, doc=f"{c.long_name} [{c.unit}], on ``t``.")
+    return property(get, doc=f"{c.long_name} (a {c.quantity.replace('_', ' ')}), on ``t``.")
 
 
 for _c in COLUMNS:

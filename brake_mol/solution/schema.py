@@ -36,8 +36,8 @@ __all__ = [
     "TEMPERATURE_UNIT",
 ]
 
-#: The unit of every temperature (the paper's scaled temperature).
-TEMPERATURE_UNIT = "scaled temperature"
+#: The quantity of the beam temperatures (:data:`brake_mol.solution.units.QUANTITY_UNITS`).
+TEMPERATURE_UNIT = "temperature"
 
 
 @dataclass(frozen=True)
@@ -48,8 +48,11 @@ class Column:
     ----------
     name : str
         Solution attribute (or ``sol.energy`` key), CSV column, NetCDF variable.
-    unit, long_name : str
-        In the model's scaled units (beam length L = 1, time in s); written to the files.
+    quantity : str
+        What it measures (a key of :data:`brake_mol.solution.units.QUANTITY_UNITS`): its
+        unit is the scaled one ("1") or, for a physical scene, SI (:mod:`.units`).
+    long_name : str
+        Its meaning; written to the files.
     label : str
         Plot axis label ("" if not a panel of :func:`~brake_mol.plotting.plot_solution`).
     figure : str
@@ -69,7 +72,7 @@ class Column:
     """
 
     name: str
-    unit: str
+    quantity: str
     long_name: str
     label: str = ""
     figure: str = ""
@@ -80,13 +83,12 @@ class Column:
     since: int = 1
 
 
-_T = TEMPERATURE_UNIT
 #: The observation columns, in the order of a row (append only: see the module docstring).
 COLUMNS: tuple[Column, ...] = (
-    Column("t", "s", "time"),
+    Column("t", "time", "time"),
     Column(
         "omega",
-        "rad/s",
+        "angular_speed",
         "wheel angular speed ω (the prescribed ω_p(t) when driven)",
         "angular speed ω(t)",
         "Fig 4/7 left",
@@ -94,7 +96,7 @@ COLUMNS: tuple[Column, ...] = (
     ),
     Column(
         "tip_displacement",
-        "L",
+        "length",
         "beam tip displacement u(0, t)",
         "tip displacement u(0,t)",
         "Fig 3/6 left",
@@ -102,7 +104,7 @@ COLUMNS: tuple[Column, ...] = (
     ),
     Column(
         "tip_temperature",
-        _T,
+        "temperature",
         "beam tip temperature θ(0, t)",
         "tip temperature θ(0,t)",
         "Fig 3/6 right",
@@ -110,7 +112,7 @@ COLUMNS: tuple[Column, ...] = (
     ),
     Column(
         "wear",
-        "L",
+        "length",
         "tip wear ξ(t), ξ' = k_we p|s| (2.23)",
         "wear ξ(t)",
         "Fig 4/7 right",
@@ -118,41 +120,41 @@ COLUMNS: tuple[Column, ...] = (
     ),
     Column(
         "pressure",
-        "scaled force",
+        "force",
         "contact pressure p = (p* + α∫θ dx − δ_w ξ)₊ (2.6)",
         "contact pressure p(t)",
     ),
     Column(
         "frictional_power",
-        "scaled power",
+        "power",
         "frictional power P_f = μ H(p)|s|",
         "frictional power P_f(t)",
         "Fig 5/8",
         measurable=True,
         stick_zero=True,
     ),
-    Column("slip", "L/s", "slip rate s = hω − u_t(0, t)", "slip rate s = hω − u_t(0)"),
-    Column("kinetic", "scaled energy", "beam kinetic energy ½vᵀM_b v", energy=True),
-    Column("strain", "scaled energy", "beam strain energy ½c²uᵀK_b u", energy=True),
-    Column("viscous_work", "scaled energy", "viscous work ∫ d c² vᵀK_b v dt", energy=True),
-    Column("friction_work", "scaled energy", "frictional work ∫ P_f dt", energy=True),
+    Column("slip", "speed", "slip rate s = hω − u_t(0, t)", "slip rate s = hω − u_t(0)"),
+    Column("kinetic", "energy", "beam kinetic energy ½vᵀM_b v", energy=True),
+    Column("strain", "energy", "beam strain energy ½c²uᵀK_b u", energy=True),
+    Column("viscous_work", "energy", "viscous work ∫ d c² vᵀK_b v dt", energy=True),
+    Column("friction_work", "energy", "frictional work ∫ P_f dt", energy=True),
     Column(
         "friction_force",
-        "scaled force",
+        "force",
         "friction force on the beam F: μ H(p) sgn s in slip, the stick force σ in stick (2.21)",
         "friction force F(t)",
         measurable=True,
     ),
     Column(
         "drive_work",
-        "scaled energy",
+        "energy",
         "work of the prescribed drive ∫ h F ω dt",
         energy=True,
         driven_only=True,
     ),
     Column(
         "beam_heat_flux",
-        "scaled power",
+        "power",
         "heat flux into the beam at the tip, γ P_f (2.19): k_B θ_x(0, t) = −γ P_f",
         "heat flux into the beam γP_f(t)",
         measurable=True,
@@ -175,14 +177,14 @@ ENERGY: tuple[str, ...] = tuple(c.name for c in COLUMNS if c.energy)
 WHEEL_SERIES: tuple[Column, ...] = (
     Column(
         "wheel_contact_temperature",
-        _T,
+        "wheel_temperature",
         "wheel temperature under the contact patch (patch average, lab frame)",
         "wheel temperature under the patch",
         measurable=True,
     ),
     Column(
         "wheel_max_temperature",
-        _T,
+        "wheel_temperature",
         "peak wheel temperature (the bulk temperature for the lumped model)",
         "peak wheel temperature",
     ),
@@ -195,29 +197,32 @@ PANELS: dict[str, tuple[str, str]] = {
     c.name: (c.label, c.figure) for c in COLUMNS + WHEEL_SERIES if c.label
 }
 
-#: ``units`` and ``long_name`` of every variable a Solution file can hold: the columns
+#: ``quantity`` and ``long_name`` of every variable a Solution file can hold: the columns
 #: (energy rows as ``energy_<name>``), then the fields, phases and wheel outputs.
 VARIABLES: dict[str, tuple[str, str]] = {
-    **{("energy_" if c.energy else "") + c.name: (c.unit, c.long_name) for c in COLUMNS},
-    "x": ("L", "beam node coordinate, tip (x = 0) to clamp (x = 1)"),
-    "field_t": ("s", "times of the beam field snapshots"),
-    "displacement": ("L", "beam displacement u(x, t)"),
-    "temperature": (_T, "beam temperature θ(x, t)"),
-    "phase_start": ("s", "start of a phase of the exact stick–slip inclusion"),
-    "phase_end": ("s", "end of a phase of the exact stick–slip inclusion"),
-    "phase_mode": ("", "friction mode of the phase: slip+, slip- or stick"),
-    "wheel_t": ("s", "times of the wheel outputs"),
-    **{c.name: (c.unit, c.long_name) for c in WHEEL_SERIES},
-    "wheel_min_temperature": (_T, "lowest wheel temperature"),
-    "wheel_heat": ("scaled temperature L^3", "heat stored in the wheel ∫(θ_w − θ_w0) dV"),
-    "wheel_heat_in": ("scaled temperature L^3", "heat that entered the wheel by t"),
-    "wheel_heat_lost": ("scaled temperature L^3", "heat lost through the Robin surfaces by t"),
-    "wheel_angles": ("rad", "wheel rotation angle (lab angle = material angle − it)"),
-    "wheel_snapshot_t": ("s", "times of the wheel face snapshots"),
-    "wheel_snapshots": (_T, "wheel temperature on the contact face (material frame)"),
-    "wheel_r": ("L", "wheel mesh ring radius"),
-    "wheel_phi": ("rad", "wheel mesh sector angle (material frame)"),
-    "wheel_x": ("L", "wheel mesh layer position through the thickness (face at 0)"),
+    **{("energy_" if c.energy else "") + c.name: (c.quantity, c.long_name) for c in COLUMNS},
+    "x": ("length", "beam node coordinate, tip (x = 0) to clamp (x = 1)"),
+    "field_t": ("time", "times of the beam field snapshots"),
+    "displacement": ("length", "beam displacement u(x, t)"),
+    "temperature": ("temperature", "beam temperature θ(x, t)"),
+    "phase_start": ("time", "start of a phase of the exact stick–slip inclusion"),
+    "phase_end": ("time", "end of a phase of the exact stick–slip inclusion"),
+    "phase_mode": ("none", "friction mode of the phase: slip+, slip- or stick"),
+    "wheel_t": ("time", "times of the wheel outputs"),
+    **{c.name: (c.quantity, c.long_name) for c in WHEEL_SERIES},
+    "wheel_min_temperature": ("wheel_temperature", "lowest wheel temperature"),
+    "wheel_heat": ("wheel_heat", "heat stored in the wheel ∫(θ_w − θ_w0) dV"),
+    "wheel_heat_in": ("wheel_heat", "heat that entered the wheel by t"),
+    "wheel_heat_lost": ("wheel_heat", "heat lost through the Robin surfaces by t"),
+    "wheel_angles": ("angle", "wheel rotation angle (lab angle = material angle − it)"),
+    "wheel_snapshot_t": ("time", "times of the wheel face snapshots"),
+    "wheel_snapshots": (
+        "wheel_temperature",
+        "wheel temperature on the contact face (material frame)",
+    ),
+    "wheel_r": ("length", "wheel mesh ring radius"),
+    "wheel_phi": ("angle", "wheel mesh sector angle (material frame)"),
+    "wheel_x": ("length", "wheel mesh layer position through the thickness (face at 0)"),
 }
 
 

@@ -29,15 +29,18 @@ __all__ = ["sweep_to_xarray", "sweep_to_netcdf", "FORMAT", "versions"]
 
 #: The layout of the Dataset (its ``brake_mol_format`` attr).
 FORMAT = 1
-_UNITS = {
-    "stop_time": "scaled time (as t)",
-    "wall_time": "s",
-    "stop_time_error": "scaled time (as t)",
-    "stick_phases": "1",
-    "near_jump": "1",
-    "error": "",
-    "code": "1",
+#: each variable's quantity (:mod:`brake_mol.solution.units`); wall_time is always in s
+_QUANTITY = {
+    "stop_time": "time",
+    "wall_time": "wall",
+    "stop_time_error": "time",
+    "stick_phases": "count",
+    "near_jump": "count",
+    "error": "none",
+    "code": "count",
 }
+#: swept scene fields a physical scene's file gives in SI (the others are scaled numbers)
+FIELD_QUANTITY = {"p_star": "force", "omega0": "angular_speed", "stop_omega": "angular_speed"}
 _LONG = {
     "stop_time": "stopping time T* (inf: not stopped by t_end; NaN: the run failed)",
     "error": "failure message ('' on success)",
@@ -73,11 +76,28 @@ def versions() -> dict[str, str]:
 
 
 def sweep_to_xarray(res) -> Any:
-    """:meth:`SweepResult.to_xarray <brake_mol.SweepResult.to_xarray>`."""
+    """:meth:`SweepResult.to_xarray <brake_mol.SweepResult.to_xarray>`: CF-1.8, units in
+    UDUNITS form ("1" for a scaled scene, SI for a physical one)."""
     xr = need_extra("SweepResult.to_xarray", "xarray")
+    from brake_mol.solution.units import SCALED, units_of
+
+    system = SCALED
+    toml = res.meta.get("scene_toml") or ""
+    if "[physical]" in toml:  # a physical scene: SI values and units
+        from brake_mol.scene.scene import Scene
+
+        system = units_of(Scene.from_toml_text(toml))
     dims = list(res.axes)
+
     coords = {
-        n: (n, np.asarray(v, dtype=float), {"long_name": f"scene field {n}"})
+        n: (
+            n,
+            system.convert(FIELD_QUANTITY.get(n, "none"), np.asarray(v, dtype=float)),
+            {
+                "long_name": system.long_name(FIELD_QUANTITY.get(n, "count"), f"scene field {n}"),
+                "units": system.unit(FIELD_QUANTITY.get(n, "count")),
+            },
+        )
         for n, v in res.axes.items()
     }
     shape = res.shape
@@ -90,18 +110,39 @@ def sweep_to_xarray(res) -> Any:
             if res.stick_phases is not None
             else np.full(shape, np.nan)
         ),
-        "code": np.asarray(res.codes, dtype=np.int64).reshape(shape),
+        "code": np.asarray(res.codes, dtype=np.int32).reshape(shape),  # CF-1.8: no int64
     }
     if res.stop_time_errors is not None:
         data["stop_time_error"] = np.asarray(res.stop_time_errors, float).reshape(shape)
         data["near_jump"] = np.asarray(res.near_jump, bool).reshape(shape)
-    ds = xr.Dataset(
-        {k: (dims, v, {"units": _UNITS[k], "long_name": _LONG[k]}) for k, v in data.items()},
-        coords=coords,
-    )
+
+    def attrs_of(k: str) -> dict:
+        q = _QUANTITY[k]
+        if q == "wall":
+            return {"units": "s", "long_name": _LONG[k]}
+        out = {"long_name": system.long_name(q, _LONG[k])}
+        if q != "none":
+            out["units"] = system.unit(q)
+        return out
+
+    for k in ("stop_time", "stop_time_error"):
+        if k in data:
+            data[k] = system.convert("time", data[k])
+    ds = xr.Dataset({k: (dims, v, attrs_of(k)) for k, v in data.items()}, coords=coords)
+    for name in ds.variables:
+        if ds[name].dtype.kind == "f":
+            ds[name].encoding["_FillValue"] = None  # CF: none on coordinates; NaN is data here
     m = res.meta
+    from brake_mol._version import __version__
+    from brake_mol.solution.netcdf_io import REFERENCE, _now
+
     ds.attrs = {
         "title": "brake_mol stopping-time sweep",
+        "Conventions": "CF-1.8",
+        "history": f"{_now()} brake_mol {__version__}: sweep over {res.param}",
+        "source": f"brake_mol {__version__}, method {m.get('method', '')}",
+        "references": REFERENCE,
+        "units_system": system.name,
         "brake_mol_format": FORMAT,
         "param": res.param,
         "method": str(m.get("method", "")),

@@ -214,6 +214,18 @@ def _from_dataset(ds) -> SweepResult:
         raise SceneError(
             "load_sweep: the dataset is not a brake_mol sweep (no stop_time, no title attr)"
         )
+    if ds.attrs.get("units_system") == "SI":  # a physical scene's file: back to scaled
+        from brake_mol.scene.scene import Scene
+        from brake_mol.solution.units import units_of
+        from brake_mol.sweeps.io import FIELD_QUANTITY
+
+        system = units_of(Scene.from_toml_text(ds.attrs["scene_toml"]))
+        ds = ds.copy()
+        for n in ds["stop_time"].dims:
+            ds[n] = system.to_scaled(FIELD_QUANTITY.get(n, "none"), ds[n].values)
+        for k in ("stop_time", "stop_time_error"):
+            if k in ds:
+                ds[k].values = system.to_scaled("time", ds[k].values)
     dims = list(ds["stop_time"].dims)
     axes = {n: np.asarray(ds[n].values, dtype=float) for n in dims}
     grid = len(dims) > 1 or "," in str(ds.attrs.get("param", ""))
