@@ -88,14 +88,21 @@ def plot_solution(
     fig, axes = plt.subplots(nrow, ncol, figsize=(11, 3.0 * nrow), squeeze=False)
     if labels is None:
         labels = [_label(s) for s in solutions]
+    from brake_mol.solution.schema import VARIABLES
+    from brake_mol.solution.units import units_of
+
+    system = units_of(solutions[0].scene)  # SI for a physical scene, "scaled" otherwise
     for ax, key in zip(axes.flat, panels):
         name, ref = PANELS[key]
+        q = VARIABLES[key][0]
         for sol, lab in zip(solutions, labels):
-            ax.plot(sol.t, getattr(sol, key), lw=0.9, label=lab)
+            u = units_of(sol.scene) if sol.scene.physical is not None else system
+            ax.plot(u.convert("time", sol.t), u.convert(q, getattr(sol, key)), lw=0.9, label=lab)
             if key == "omega" and sol.stop_time is not None:
-                ax.axvline(sol.stop_time, ls=":", lw=0.8, color="k")
+                ax.axvline(float(u.convert("time", sol.stop_time)), ls=":", lw=0.8, color="k")
         ax.set_title(name + (f"   [{ref}]" if ref else ""), fontsize=10)
-        ax.set_xlabel("t")
+        ax.set_xlabel(system.label("time", "t"))
+        ax.set_ylabel(system.label(q, _SYMBOL.get(key, key)))
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(panels) :]:
         ax.set_visible(False)
@@ -116,6 +123,35 @@ def plot_solution(
     return fig
 
 
+#: the y-axis symbol of each panel (its title says the rest)
+_SYMBOL = {
+    "omega": "ω",
+    "tip_displacement": "u(0, t)",
+    "tip_temperature": "θ(0, t)",
+    "wear": "ξ",
+    "pressure": "p",
+    "frictional_power": "P_f",
+    "slip": "s",
+    "friction_force": "F",
+    "beam_heat_flux": "γ P_f",
+    "wheel_contact_temperature": "θ_w (patch)",
+    "wheel_max_temperature": "max θ_w",
+}
+
+
+def _sweep_units(result):
+    """The unit system of a sweep's scene, and the quantity of each swept field."""
+    from brake_mol.solution.units import SCALED, units_of
+    from brake_mol.sweeps.io import FIELD_QUANTITY
+
+    toml = result.meta.get("scene_toml") or ""
+    if "[physical]" in toml:
+        from brake_mol.scene.scene import Scene
+
+        return units_of(Scene.from_toml_text(toml)), FIELD_QUANTITY
+    return SCALED, FIELD_QUANTITY
+
+
 def _pstar(scene) -> str:
     return f"{scene.p_star:g}" if isinstance(scene.p_star, float) else "p*(t)"
 
@@ -132,10 +168,13 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(7, 4))
+    system, fq = _sweep_units(result)
+    xq = fq.get(result.param, "count")
+    xs = system.convert(fq.get(result.param, "none"), result.values)
     ok = np.isfinite(result.stop_times)
     ax.plot(
-        result.values[ok],
-        result.stop_times[ok],
+        xs[ok],
+        system.convert("time", result.stop_times[ok]),
         ".-",
         ms=3,
         lw=0.7,
@@ -143,9 +182,9 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
     )
     bad = result.failed
     if bad.any():
-        ax.plot(result.values[bad], np.zeros(bad.sum()), "rx", label="failed")
-    ax.set_xlabel(result.param)
-    ax.set_ylabel("stopping time T*")
+        ax.plot(xs[bad], np.zeros(bad.sum()), "rx", label="failed")
+    ax.set_xlabel(system.label(xq, result.param))
+    ax.set_ylabel(system.label("time", "stopping time T*"))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if own:
@@ -166,16 +205,19 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
             f"{len(result.axes)} axis/axes ({result.param})"
         )
     (na, a), (nb, b) = result.axes.items()
+    system, fq = _sweep_units(result)
+    a, b = system.convert(fq.get(na, "none"), a), system.convert(fq.get(nb, "none"), b)
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(8, 4.8))
     T = np.where(np.isfinite(result.stop_times), result.stop_times, np.nan)
+    T = system.convert("time", T)
     from matplotlib.colors import LogNorm
 
     ok = T[np.isfinite(T) & (T > 0)]
     norm = LogNorm(vmin=ok.min(), vmax=ok.max()) if ok.size and ok.min() > 0 else None
     mesh = ax.pcolormesh(a, b, T.T, shading="nearest", norm=norm, cmap="viridis")
-    plt.colorbar(mesh, ax=ax, label="stopping time T*")
+    plt.colorbar(mesh, ax=ax, label=system.label("time", "stopping time T*"))
     n_lines = 0
     K = result.stick_phases
     if jumps and K is not None and np.any(np.isfinite(K)) and min(len(a), len(b)) >= 2:
@@ -192,8 +234,8 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
         ii, jj = np.nonzero(bad)
         ax.plot(a[ii], b[jj], "rx", ms=4, label="failed")
         ax.legend(fontsize=8)
-    ax.set_xlabel(na)
-    ax.set_ylabel(nb)
+    ax.set_xlabel(system.label(fq.get(na, "count"), na))
+    ax.set_ylabel(system.label(fq.get(nb, "count"), nb))
     ax.set_title(
         "T*" + (" — white: where the number of stick phases changes (k|k+1)" if n_lines else ""),
         fontsize=9,
@@ -218,6 +260,9 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
         else [int(np.argmin(np.abs(W.snapshot_t - t))) for t in times]
     )
     idx = list(idx)
+    from brake_mol.solution.units import units_of
+
+    u = units_of(sol.scene)
     fig, axes = plt.subplots(
         1, len(idx), figsize=(4.2 * len(idx), 4), squeeze=False, subplot_kw={"projection": "polar"}
     )
@@ -227,12 +272,12 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
         face = W.snapshots[i]
         phi = np.concatenate([mesh.phi, [2 * np.pi]]) - angle  # material → lab
         r = mesh.r
-        data = np.concatenate([face, face[:, :1]], axis=1)
+        data = u.convert("wheel_temperature", np.concatenate([face, face[:, :1]], axis=1))
         pc = ax.pcolormesh(phi, r, data, shading="gouraud", cmap="inferno")
-        ax.set_title(f"t = {t:.2f}", fontsize=9)
+        ax.set_title(u.label("time", f"t = {float(u.convert('time', t)):.3g}"), fontsize=9)
         ax.set_yticklabels([])
         fig.colorbar(pc, ax=ax, shrink=0.7)
-    fig.suptitle("wheel contact face (lab frame): θ_w", fontsize=10)
+    fig.suptitle(u.label("wheel_temperature", "wheel contact face (lab frame): θ_w"), fontsize=10)
     fig.tight_layout()
     if path is not None:
         _save(fig, path, 100)
@@ -249,23 +294,30 @@ def plot_wheel_track(sol: Solution, path=None, radius: float | None = None):
     W = sol.wheel
     if W is None or W.model != "field" or not W.snapshots:
         raise ValueError("plot_wheel_track needs wheel_model='field' with snapshots")
+    from brake_mol.solution.units import units_of
+
+    u = units_of(sol.scene)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     for i, t in enumerate(W.snapshot_t):
         lab, ring = W.track(i, radius)
-        a1.plot(np.degrees(lab), ring, lw=1, label=f"t = {t:.2f}")
+        tt = float(u.convert("time", t))
+        a1.plot(np.degrees(lab), u.convert("wheel_temperature", ring), lw=1, label=f"t = {tt:.3g}")
     a1.axvline(90.0, color="k", lw=0.6, ls=":")
     a1.set_xlabel("lab angle on r = h [deg] (patch at 90°, wheel turning to smaller angles)")
-    a1.set_ylabel("θ_w on the contact face")
+    a1.set_ylabel(u.label("wheel_temperature", "θ_w on the contact face"))
     a1.set_xlim(0, 360)
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3)
-    a2.plot(W.t, W.max_temperature, lw=1, label="peak θ_w")
-    a2.plot(W.t, W.contact_temperature, lw=1, label="θ_w under the patch")
-    a2.set_xlabel("t")
-    a2.set_ylabel("θ_w")
+    tw = u.convert("time", W.t)
+    a2.plot(tw, u.convert("wheel_temperature", W.max_temperature), lw=1, label="peak θ_w")
+    a2.plot(
+        tw, u.convert("wheel_temperature", W.contact_temperature), lw=1, label="θ_w under the patch"
+    )
+    a2.set_xlabel(u.label("time", "t"))
+    a2.set_ylabel(u.label("wheel_temperature", "θ_w"))
     a3 = a2.twinx()
-    a3.plot(W.t, W.heat, "g--", lw=1, label="heat stored")
-    a3.set_ylabel("heat stored ∫(θ_w − θ_w0) dV", color="g")
+    a3.plot(tw, u.convert("wheel_heat", W.heat), "g--", lw=1, label="heat stored")
+    a3.set_ylabel(u.label("wheel_heat", "heat stored ∫(θ_w − θ_w0) dV"), color="g")
     a2.legend(fontsize=8, loc="upper left")
     a2.grid(alpha=0.3)
     fig.suptitle(f"wheel track ({W.stats.get('coupling', '')} coupling)", fontsize=10)

@@ -197,3 +197,40 @@ def test_every_netcdf_file_kind_passes_the_cf_checks(tmp_path):
         result.to_netcdf(path)
         assert _cf_errors(path) == [], kind
     assert units_of(phys).unit("time") == "s" and units_of(scaled).unit("time") == "1"
+
+
+@pytest.mark.slow(seconds=20)
+def test_identification_in_si_from_an_si_csv(tmp_path):
+    """A physical scene's run written in SI (its CSV: t in s, ω in rad/s), read back as
+    measurements in SI and fitted: λ1 with its error bar, and the report in SI; a CSV whose
+    header names its units (ω in rpm, t in ms) reads to the same SI values (pint)."""
+    pytest.importorskip("pint")
+    true = bm.Scene.from_physical(**BRAKE, n_elements=10).replace(t_end=60.0)
+    run = bm.simulate(true, fields=False)
+    run.to_csv(tmp_path / "run.csv")
+    data = bm.Measurements.from_csv(tmp_path / "run.csv", series="omega")
+    assert data.units == "SI"
+    u = units_of(true)
+    np.testing.assert_allclose(data.series["omega"], u.convert("angular_speed", run.omega))
+    # the same data as a lab file: t in ms, ω in rpm, with σ in rpm
+    t_ms, rpm = data.t * 1e3, data.series["omega"] * 60 / (2 * math.pi)
+    rows = "\n".join(f"{float(a)!r},{float(b)!r},0.01" for a, b in zip(t_ms, rpm))
+    (tmp_path / "lab.csv").write_text(f"t [ms],omega [rpm],sigma_omega [rpm]\n{rows}\n")
+    lab = bm.Measurements.from_csv(tmp_path / "lab.csv")
+    np.testing.assert_allclose(lab.t, data.t, rtol=1e-14)
+    np.testing.assert_allclose(lab.series["omega"], data.series["omega"], rtol=1e-14)
+    assert lab.sigma["omega"][0] == pytest.approx(0.01 * 2 * math.pi / 60, rel=1e-14)
+    rng = np.random.default_rng(3)
+    sigma = 0.002  # rad/s
+    noisy = bm.Measurements(
+        lab.t, sigma=sigma, units="SI", omega=lab.series["omega"] + rng.normal(0, sigma, lab.t.size)
+    )
+    res = bm.identify(true.replace(lambda1=0.3), noisy, fit={"lambda1": (0.05, 1.0)})
+    name, value, err, unit = res.in_si()["lambda1"]
+    assert name == "lambda1" and unit == "1" and abs(value - 0.4) <= 3 * err, res.summary()
+    assert "(SI: 1)" in res.summary()
+    with pytest.raises(bm.SceneError, match="physical scene"):
+        bm.identify(bm.Scene.paper_example(1).replace(n_elements=10), noisy, fit=["lambda1"])
+    (tmp_path / "bad.csv").write_text("t [s],omega [kg]\n0,1\n1,2\n")
+    with pytest.raises(bm.SceneError, match=r"omega \[kg\]"):
+        bm.Measurements.from_csv(tmp_path / "bad.csv")

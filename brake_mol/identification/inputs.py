@@ -167,7 +167,8 @@ def _experiments(scene_or_experiments: Any, data: Any) -> list[tuple[Scene, Meas
                 f"identify: experiment {k + 1}: data must be brake_mol."
                 f"Measurements, got {type(p[1]).__name__}"
             )
-    return pairs
+    # SI measurements of a physical scene: in its scaled variables (Measurements.to_scaled)
+    return [(sc, d.to_scaled(sc)) for sc, d in pairs]
 
 
 # ---------------------------------------------------------------------- command line

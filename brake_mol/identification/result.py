@@ -148,6 +148,22 @@ class IdentificationResult:
     def _per(self, x) -> list:
         return x if isinstance(x, list) else [x]
 
+    def in_si(self) -> dict[str, tuple[str, float, float, str]]:
+        """For a physical scene: each fitted field that has a physical input
+        (:data:`brake_mol.scene.physical.BACK`) as (input name, value, stderr, unit) in SI;
+        {} for a scaled scene."""
+        from brake_mol.scene.physical import BACK, QUANTITIES, si_factor
+
+        sc = self._per(self.scene)[0]
+        if getattr(sc, "physical", None) is None:
+            return {}
+        out = {}
+        for n in self.names:
+            if n in BACK:
+                name, f = si_factor(sc.physical, n)
+                out[n] = (name, self.values[n] * f, self.stderr[n] * f, QUANTITIES[name][0] or "1")
+        return out
+
     def summary(self) -> str:
         """A table: name, value, ± stderr, 95 % interval, identifiable; then σ, the
         correlations and the cost of the fit."""
@@ -214,6 +230,8 @@ class IdentificationResult:
                     ok,
                 )
             )
+        for n, (name, v, se, unit) in self.in_si().items():
+            rows.append((f"  {name}", f"{v:.6g}", f"± {se:.3g}", "", f"(SI: {unit})", f"= {n}"))
         widths = [max(len(r[i]) for r in rows) for i in range(5)]
         lines = (
             head

@@ -44,7 +44,7 @@ from typing import Any
 
 from brake_mol.errors import SceneError
 
-__all__ = ["PhysicalBrake", "Scales", "QUANTITIES", "DERIVED", "to_si"]
+__all__ = ["PhysicalBrake", "Scales", "QUANTITIES", "DERIVED", "BACK", "si_factor", "to_si"]
 
 #: Each physical input: (SI unit in pint's notation, meaning, default or None if required).
 QUANTITIES: dict[str, tuple[str, str, Any]] = {
@@ -98,13 +98,26 @@ DERIVED = (
     "theta_w0", "R", "wheel_thickness", "h_exchange", "eps", "t_end", "patch_radius",
 )  # fmt: skip
 #: derived fields a physical scene's ``replace`` converts back to its inputs (sweeps, the
-#: stop-time horizon): scaled field -> (input, quantity of the scale)
+#: stop-time horizon, identification): scaled field -> (input, SI per scaled unit)
 BACK = {
-    "p_star": ("force", "force"),
-    "omega0": ("omega0", "angular_speed"),
-    "stop_omega": ("stop_omega", "angular_speed"),
-    "t_end": ("t_end", "time"),
+    "p_star": ("force", lambda sc, A: sc.force),
+    "omega0": ("omega0", lambda sc, A: 1.0 / sc.time),
+    "stop_omega": ("stop_omega", lambda sc, A: 1.0 / sc.time),
+    "t_end": ("t_end", lambda sc, A: sc.time),
+    "lambda1": ("lambda1", lambda sc, A: 1.0),
+    "lambda2": ("lambda2", lambda sc, A: sc.time / sc.length),
+    "lambda3": ("lambda3", lambda sc, A: 1.0 / sc.temperature),
+    "gamma": ("gamma", lambda sc, A: 1.0),
+    "k_wear": ("wear_coefficient", lambda sc, A: A / sc.force),
 }
+
+
+def si_factor(brake: PhysicalBrake, field: str) -> tuple[str, float]:
+    """(physical input, SI value per unit of the scaled ``field``) of a field in :data:`BACK`."""
+    name, f = BACK[field]
+    return name, f(brake.scales(), brake.section()[0])
+
+
 _FIELD_NAMES = tuple(QUANTITIES) + ("force_t", "force_values")
 
 

@@ -170,8 +170,10 @@ class Scene:
     def replace(self, **changes: Any) -> Scene:
         """A copy with some fields changed (validated like a new Scene).
 
-        On a physical scene (``self.physical``) ``p_star``, ``omega0``, ``stop_omega`` and
-        ``t_end`` change its physical inputs too (by the scales); the other derived fields
+        On a physical scene (``self.physical``) the derived fields of
+        :data:`~brake_mol.scene.physical.BACK` (``p_star``, ``omega0``, ``stop_omega``,
+        ``t_end``, ``lambda1``–``lambda3``, ``gamma``, ``k_wear``: what sweeps, stop-time
+        horizons and fits change) change its physical inputs too; the other derived fields
         are refused (change ``physical`` with ``scene.with_physical(...)``, or drop it with
         ``physical=None``).
         """
@@ -377,16 +379,17 @@ def _physical_changes(scene: Scene, changes: dict[str, Any]) -> dict[str, Any]:
             f"{bad[0]}: derived from the physical description of this scene; change it "
             "with scene.with_physical(...) or drop the description with physical=None"
         )
-    sc = brake.scales()
+    from brake_mol.scene.physical import si_factor
+
     inputs = {}
     for k in derived:
-        name, quantity = BACK[k]
         v = changes[k]
         if not isinstance(v, (int, float)) or isinstance(v, bool):
             raise SceneError(
                 f"{k} = {show(v)}: a physical scene takes a number here (or use with_physical)"
             )
-        inputs[name] = float(v) * sc.factor(quantity)[0]
+        name, factor = si_factor(brake, k)
+        inputs[name] = float(v) * factor
     brake = brake.replace(**inputs)
     rest = {k: v for k, v in changes.items() if k not in derived}
     return {**rest, **{k: brake.scene_fields()[k] for k in derived}, "physical": brake}

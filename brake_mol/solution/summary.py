@@ -60,7 +60,43 @@ def summary_text(self) -> str:
             f"wheel heat    stored {W.heat[-1]:.6g}, entered {W.heat_in[-1]:.6g}, "
             f"lost {W.heat_lost[-1]:.6g}",
         ]
+    if s.physical is not None:
+        lines += _si_lines(self)
     return "\n".join(l for l in lines if l)
+
+
+def _si_lines(sol) -> list[str]:
+    """The physical scene's run in SI (brake_mol.solution.units), below the scaled lines."""
+    from brake_mol.solution.units import units_of
+
+    u = units_of(sol.scene)
+    T0 = sol.scene.physical.temperature
+
+    def si(q, v):
+        return float(u.convert(q, v))
+
+    stop = "not stopped" if sol.stop_time is None else f"{si('time', sol.stop_time):.6g} s"
+    out = [
+        "in SI         (the scaled lines above times the scales of scene.physical)",
+        f"  T*          {stop}; t reached {si('time', sol.t[-1]):.6g} s, "
+        f"omega {si('angular_speed', sol.omega[-1]):.6g} rad/s",
+        f"  tip         u(0,t) max {1e6 * si('length', np.max(np.abs(sol.tip_displacement))):.4g} µm, "
+        f"temperature max {si('temperature', sol.tip_temperature.max()):.6g} K "
+        f"(rise {si('temperature', sol.tip_temperature.max()) - T0:.4g} K)",
+        f"  wear        {1e6 * si('length', sol.wear[-1]):.4g} µm; friction force max "
+        f"{np.max(np.abs(u.convert('force', sol.friction_force))):.4g} N",
+    ]
+    if sol.energy:
+        out.append(
+            f"  heat        frictional work {si('energy', sol.energy['friction_work'][-1]):.5g} J"
+        )
+    if sol.wheel is not None:
+        W = sol.wheel
+        out.append(
+            f"  wheel       peak {si('wheel_temperature', W.max_temperature.max()):.6g} K "
+            f"(rise {si('wheel_temperature', W.max_temperature.max()) - T0:.4g} K)"
+        )
+    return out
 
 
 def _fmt(v: Any) -> str:
