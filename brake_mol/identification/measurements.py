@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from brake_mol.errors import SceneError
+from brake_mol.identification import measurement_units as mu
 from brake_mol.identification.measurement_checks import (
     EXAMPLES,
     _array,
@@ -85,9 +86,7 @@ class Measurements:
         self.source = where
         if units not in ("scaled", "SI"):
             raise SceneError(f"{where}: units = {units!r}: must be 'scaled' or 'SI'")
-        #: "scaled" (the model's variables) or "SI" (t in s, ω in rad/s, temperatures in K,
-        #: forces in N, lengths in m: a physical scene's fit converts them by its scales)
-        self.units = units
+        self.units = units  # "scaled", or "SI": a physical scene's fit converts by its scales
         t = _array(t, f"{where}: t")
         if t.size < 2:
             raise SceneError(f"{where}: t needs at least two times, got {t.size}")
@@ -258,14 +257,8 @@ class Measurements:
         if not lines:
             raise SceneError(f"{where}: empty; expected a header line (t,omega,...) and rows")
         head_no, head = lines[0]
-        cols = [c.strip() for c in head.split(",")]
         # "omega [rpm]", "tip_temperature [degC]": the values are converted to SI (pint)
-        units_of_col = {}
-        for i, c in enumerate(cols):
-            if "[" in c and c.endswith("]"):
-                name, unit = c[:-1].split("[", 1)
-                cols[i] = name.strip()
-                units_of_col[cols[i]] = unit.strip()
+        cols, units_of_col = mu.split_units([c.strip() for c in head.split(",")])
         if "t" not in cols:
             try:
                 float(cols[0])
@@ -337,32 +330,18 @@ class Measurements:
                 raise SceneError(
                     f"{where}: line {lines[1 + k][0]}, column {c}: {v[k]!r} is not a finite number"
                 )
-        if units_of_col:
-            byname = {c: _to_si(c, v, units_of_col.get(c), where) for c, v in byname.items()}
+        byname = mu.columns_to_si(byname, units_of_col, where)
         series = {c: v for c, v in byname.items() if c != "t" and not c.startswith("sigma_")}
         sigma = {c[6:]: v for c, v in byname.items() if c.startswith("sigma_")}
         units = "SI" if units_of_col or si_file else "scaled"
         return cls(byname["t"], sigma=sigma or None, source=where, units=units, **series)
 
     def to_scaled(self, scene: Any) -> Measurements:
-        """SI measurements in the scaled variables of the physical ``scene`` (its scales:
-        :mod:`brake_mol.scene.physical`); scaled ones are returned as they are."""
+        """SI measurements in the physical ``scene``'s scaled variables (scaled ones as they are)."""
         if self.units == "scaled":
             return self
-        if getattr(scene, "physical", None) is None:
-            raise SceneError(
-                f"{self.source}: SI measurements need a physical scene (Scene.from_physical) "
-                "to be fitted; a scaled scene fits scaled data"
-            )
-        from brake_mol.solution.schema import VARIABLES
-        from brake_mol.solution.units import units_of
-
-        u = units_of(scene, "SI")
-        series = {n: u.to_scaled(VARIABLES[n][0], v) for n, v in self.series.items()}
-        sigma = {n: v / u.scales.factor(VARIABLES[n][0])[0] for n, v in self.sigma.items()}
-        return Measurements(
-            u.to_scaled("time", self.t), sigma=sigma or None, source=self.source, **series
-        )
+        t, sigma, series = mu.measurements_to_scaled(self, scene)
+        return Measurements(t, sigma=sigma, source=self.source, **series)
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """The data as CSV (``t``, each series and its ``sigma_<series>`` when given), written
@@ -467,35 +446,3 @@ class Measurements:
         if sigma == "noise":
             sigma = {n: levels[n] for n in names if levels.get(n)} or None
         return cls(t, sigma=sigma, source="synthetic data", **out)
-
-
-def _to_si(column: str, values: np.ndarray, unit: str | None, where: str) -> np.ndarray:
-    """A column given in ``unit`` (a pint unit: rpm, degC, mm, ...) in SI; a sigma column
-    converts as a difference (°C and K differences are equal)."""
-    if unit is None:
-        return values
-    from brake_mol.solution.schema import VARIABLES
-    from brake_mol.solution.units import QUANTITY_UNITS
-
-    base = column[6:] if column.startswith("sigma_") else column
-    q = "time" if base == "t" else VARIABLES[base][0]
-    si = {"temperature": "K", "wheel_temperature": "K"}.get(q, QUANTITY_UNITS[q][1])
-    try:
-        import pint
-    except ImportError:
-        raise SceneError(
-            f"{where}: column {column} [{unit}] needs pint (pip install 'brake-mol[units]')"
-        ) from None
-    from brake_mol.scene.physical import _registry
-
-    ureg = _registry()
-    try:
-        if column.startswith("sigma_"):  # a difference: a factor only (1 °C = 1 K)
-            du = f"delta_{unit}" if unit in ("degC", "degF") else unit
-            return values * float(ureg.Quantity(1.0, du).to(si).magnitude)
-        return np.asarray(ureg.Quantity(values, unit).to(si).magnitude, dtype=float)
-    except (pint.errors.DimensionalityError, pint.errors.UndefinedUnitError) as exc:
-        raise SceneError(
-            f"{where}: column {column} [{unit}]: not a unit of {q.replace('_', ' ')} "
-            f"({si}): {str(exc).splitlines()[0]}"
-        ) from None

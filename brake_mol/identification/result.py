@@ -325,17 +325,25 @@ class IdentificationResult:
             gridspec_kw={"height_ratios": [2, 1]},
         )
         many = self.experiments > 1
+        from brake_mol.solution.schema import VARIABLES
+        from brake_mol.solution.units import units_of
+
+        scenes = self._per(self.scene)
         for j, (k, d, n, m, r, s) in enumerate(panels):
             top, bot = axes[0, j], axes[1, j]
-            top.plot(d.t, d[n], ".", ms=3, color="0.4", label="data")
-            top.plot(d.t, m, "-", color="C0", lw=1.2, label="fit")
+            u, q = units_of(scenes[k]), VARIABLES[n][0]  # in SI for a physical scene
+            tt = u.convert("time", d.t)
+            scale = u.scales.factor(q)[0] if u.si else 1.0
+            top.plot(tt, u.convert(q, d[n]), ".", ms=3, color="0.4", label="data")
+            top.plot(tt, u.convert(q, m), "-", color="C0", lw=1.2, label="fit")
             top.set_title(f"{n}{f' (exp {k + 1})' if many else ''}", fontsize=9)
+            top.set_ylabel(u.label(q, n), fontsize=8)
             top.legend(fontsize=8)
-            bot.plot(d.t, r, ".", ms=3, color="C3")
-            sv = np.broadcast_to(s, d.t.shape)
+            bot.plot(tt, np.asarray(r) * scale, ".", ms=3, color="C3")
+            sv = np.broadcast_to(np.asarray(s) * scale, d.t.shape)
             # where given: matplotlib 3.6.0 with numpy 1.24 makes a 0-d default mask and fails
             bot.fill_between(
-                d.t,
+                tt,
                 -2 * sv,
                 2 * sv,
                 where=np.ones(d.t.shape, bool),
@@ -345,8 +353,8 @@ class IdentificationResult:
                 label="±2σ",
             )
             bot.axhline(0, color="k", lw=0.6)
-            bot.set_xlabel("t")
-            bot.set_ylabel("data − fit", fontsize=8)
+            bot.set_xlabel(u.label("time", "t"))
+            bot.set_ylabel(u.label(q, "data − fit"), fontsize=8)
             bot.legend(fontsize=8)
         text = ", ".join(f"{n} = {self.values[n]:.4g} ± {self.stderr[n]:.2g}" for n in self.names)
         fig.suptitle(text, fontsize=9)

@@ -147,25 +147,9 @@ class Scene:
         docstring; the scene keeps the brake as ``scene.physical`` and its outputs report
         in SI (:meth:`Solution.in_units <brake_mol.Solution.in_units>`).
         """
-        from brake_mol.scene.physical import DERIVED, QUANTITIES, PhysicalBrake
+        from brake_mol.scene.physical_scene import scene_from_physical
 
-        names = set(QUANTITIES) | {"force_t", "force_values"}
-        brake = PhysicalBrake.from_inputs(**{k: v for k, v in inputs.items() if k in names})
-        rest = {k: v for k, v in inputs.items() if k not in names}
-        fields = [f.name for f in FIELDS if f.name != "physical"]
-        for k in rest:
-            if k not in fields:
-                raise SceneError(
-                    f"from_physical: {k!r} is neither a physical quantity nor a scene field"
-                    f"{suggest(k, sorted(names) + fields)}; the quantities: {', '.join(QUANTITIES)}"
-                )
-        clash = sorted(set(rest) & set(DERIVED))
-        if clash:
-            raise SceneError(
-                f"{clash[0]}: set by the physical quantities (Scene.from_physical derives it); "
-                "give the physical input instead"
-            )
-        return cls(**{**brake.scene_fields(), **rest, "physical": brake})
+        return scene_from_physical(cls, inputs)
 
     def replace(self, **changes: Any) -> Scene:
         """A copy with some fields changed (validated like a new Scene).
@@ -179,7 +163,9 @@ class Scene:
         """
         _check_names(changes)
         if self.physical is not None and changes.get("physical", self.physical) is not None:
-            changes = _physical_changes(self, changes)
+            from brake_mol.scene.physical_scene import physical_changes
+
+            changes = physical_changes(self, changes)
         return dataclasses.replace(self, **changes)
 
     def with_physical(self, **inputs: Any) -> Scene:
@@ -362,37 +348,6 @@ def _force_values(got: Any, shape: tuple) -> np.ndarray:
 Scene.__doc__ = f"{Scene.__doc__.rstrip()}\n\n{docstring_attributes()}\n    "
 
 _FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Scene))
-
-
-def _physical_changes(scene: Scene, changes: dict[str, Any]) -> dict[str, Any]:
-    """``changes`` of a physical scene's ``replace``: the derived fields of
-    :data:`~brake_mol.scene.physical.BACK` turned into physical inputs, the others refused."""
-    from brake_mol.scene.physical import BACK, DERIVED
-
-    brake = changes.get("physical", scene.physical)
-    derived = [k for k in changes if k in DERIVED]
-    if not derived:
-        return changes
-    bad = [k for k in derived if k not in BACK]
-    if bad:
-        raise SceneError(
-            f"{bad[0]}: derived from the physical description of this scene; change it "
-            "with scene.with_physical(...) or drop the description with physical=None"
-        )
-    from brake_mol.scene.physical import si_factor
-
-    inputs = {}
-    for k in derived:
-        v = changes[k]
-        if not isinstance(v, (int, float)) or isinstance(v, bool):
-            raise SceneError(
-                f"{k} = {show(v)}: a physical scene takes a number here (or use with_physical)"
-            )
-        name, factor = si_factor(brake, k)
-        inputs[name] = float(v) * factor
-    brake = brake.replace(**inputs)
-    rest = {k: v for k, v in changes.items() if k not in derived}
-    return {**rest, **{k: brake.scene_fields()[k] for k in derived}, "physical": brake}
 
 
 def _check_names(given: dict) -> None:
