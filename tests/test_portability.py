@@ -53,12 +53,12 @@ def test_oldest_constraints_are_the_declared_lower_bounds():
 
 def test_ci_runs_the_four_configurations():
     text = (ROOT / ".ci" / "run").read_text()
-    assert 'pip install -e ".[test,dask]" && versions && python -m pytest -q -n auto' in text
+    assert 'pip install -e ".[test,dask]" && versions && python -m pytest -q -n auto --dist worksteal' in text
     assert "python -m ruff check . && python -m ruff format --check ." in text
     assert "-c .ci/oldest.txt" in text and "NUMBA_CPU_NAME=generic" in text
     assert "BRAKE_MOL_RTOL_FACTOR=0.7" in text
     readme = (ROOT / "README.md").read_text()
-    assert 'pip install -e ".[test,dask]" && python -m pytest -q -n auto' in readme
+    assert 'pip install -e ".[test,dask]" && python -m pytest -q -n auto --dist worksteal' in readme
 
 
 def test_the_rtol_perturbation_changes_the_steps_not_the_options(monkeypatch):

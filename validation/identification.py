@@ -379,9 +379,9 @@ def scan(quick: bool, out: Path) -> dict:
     import matplotlib.pyplot as plt
 
     grids = {
-        "wide": np.linspace(0.05, 1.0, 6 if quick else 60),
-        "zoom": np.linspace(0.395, 0.405, 5 if quick else 41),
-        "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 5 if quick else 21)),
+        "wide": np.linspace(0.05, 1.0, 5 if quick else 60),
+        "zoom": np.linspace(0.395, 0.405, 3 if quick else 41),
+        "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 3 if quick else 21)),
     }
     sig = {"braking": {"omega": 0.01}, "pin": {"friction_force": 0.5, "wear": 5e-5}}
     labels = {"regularised": "regularised sign (ε = 1e-3)", "switching": "exact inclusion"}
@@ -483,7 +483,7 @@ def speed(quick: bool) -> tuple[list, dict]:
     guess = true.replace(n_elements=n_fit, lambda1=0.34, lambda2=0.13, lambda3=0.8)
     fit = {"lambda1": (0.05, 1.0), "lambda2": (0.0, 1.0), "lambda3": (0.05, 5.0)}
     configs = (
-        [(1, False, 3)] if quick else [(2, True, 1), (1, False, 3), (2, False, 3), (2, True, 3)]
+        [(1, False, 1)] if quick else [(2, True, 1), (1, False, 3), (2, False, 3), (2, True, 3)]
     )
     rows, last = [], None
     for workers, spec, stages in configs:

@@ -465,7 +465,7 @@ def main(argv=None) -> dict:
         meshes, rtols = [10], [1e-7]
         pst, oms = np.linspace(20, 500, 6), np.linspace(1, 30, 3)
         fine, cov_n, cov_scenes = [20, 40], (10, 40), 3
-        head_n, head_p, head_o = 10, np.linspace(20, 500, 6), np.linspace(1, 30, 3)
+        head_n, head_p, head_o = 10, np.linspace(20, 500, 4), np.linspace(1, 30, 3)
     else:
         meshes, rtols = [10, 40, 80], [1e-6, 1e-7, 1e-8, 1e-9]
         pst, oms = np.linspace(20, 500, 200), np.linspace(1, 30, 59)
