@@ -53,7 +53,10 @@ def test_oldest_constraints_are_the_declared_lower_bounds():
 
 def test_ci_runs_the_four_configurations():
     text = (ROOT / ".ci" / "run").read_text()
-    assert 'pip install -e ".[test,dask]" && versions && python -m pytest -q -n auto --dist worksteal' in text
+    assert (
+        'pip install -e ".[test,dask]" && versions && python -m pytest -q -n auto --dist worksteal'
+        in text
+    )
     assert "python -m ruff check . && python -m ruff format --check ." in text
     assert "-c .ci/oldest.txt" in text and "NUMBA_CPU_NAME=generic" in text
     assert "BRAKE_MOL_RTOL_FACTOR=0.7" in text
