@@ -137,11 +137,13 @@ def test_ctrl_c_stops_the_workers_at_once_and_keeps_the_file(tmp_path):
     proc, workers = _start(out, cmd=cmd)
     t0 = time.time()
     proc.send_signal(signal.SIGINT)
-    rc = proc.wait(timeout=20)
+    rc = proc.wait(timeout=60)
     took = time.time() - t0
-    assert rc == 130 and took < 10.0
-    assert _wait_gone(workers, timeout=5.0) is not None
+    # "at once": a point's worth of time, not the sweep's (40 points); 20 s leaves room for a
+    # loaded machine (the suite's 2 xdist workers beside the sweep's 2)
+    assert rc == 130 and took < 20.0, (rc, took)
+    assert _wait_gone(workers, timeout=10.0) is not None
     f = read_sweep_file(out)
-    assert f.clean and 3 <= len(f.rows) < 40
+    assert f.clean and 3 <= len(f.rows) < 40, (f.clean, len(f.rows))
     values = np.linspace(60, 400, 40).tolist()
     assert list(f.rows) == [v for v in values if v in f.rows]  # rewritten in order

@@ -145,10 +145,14 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(6.0)  # past the imports and the compiled kernels' load
+    # SIGINT once the run steps (its first progress line on stderr): past the imports and
+    # the kernels' load however loaded the machine is (a fixed 6 s failed under xdist)
+    first = proc.stderr.readline()
+    assert first.startswith("t = "), first
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, (out, err)
+    assert proc.returncode == 130, (out, first + err)
     assert "interrupted" in out and "Traceback" not in err
     rows = np.genfromtxt(csv, delimiter=",", skip_header=2)
     assert rows.shape[0] > 10 and rows[-1, 0] < 1e4  # partial, time series up to the cut

@@ -9,6 +9,7 @@ the run is refused). Output paths are used as given.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -310,10 +311,13 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
     scene = stop_time_scene(scene, args.method)
     t_end = query_t_end(args)
     if args.error_bar:
-        from brake_mol.estimate import stopping_time_estimate
+        from brake_mol.estimate import format_with_error, stopping_time_estimate
 
         est = stopping_time_estimate(scene, method=args.method, t_end=t_end, **opts)
         print(est)
+        if scene.physical is not None and math.isfinite(est.value):
+            ts = scene.physical.scales().time  # a physical scene: T* in s
+            print(f"  in SI: T* = {format_with_error(est.value * ts, est.error * ts)} s")
         for r in est.runs:
             print(
                 f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
@@ -348,7 +352,12 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
             if not adaptive(args)
             else "integration error ~ rtol; --error-bar adds the mesh and friction parts"
         )
-        print(f"T* = {sol.stop_time:.6g}{where}\n   ({note})")
+        si = (
+            f" = {sol.stop_time * scene.physical.scales().time:.6g} s"
+            if scene.physical is not None
+            else ""
+        )
+        print(f"T* = {sol.stop_time:.6g}{si}{where}\n   ({note})")
     return 0
 
 
