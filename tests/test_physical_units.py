@@ -151,6 +151,11 @@ def test_si_files_read_back_and_name_their_units(tmp_path):
     np.testing.assert_allclose(
         ds["tip_temperature"].values, sol.tip_temperature * sc.temperature + 293.15, rtol=1e-14
     )
+    si = sol.in_units()  # the view: SI by default for a physical scene
+    np.testing.assert_allclose(si.omega, ds["omega"].values, rtol=1e-15)
+    assert si.units["t"] == "s" and si.units["tip_temperature"] == "K"
+    np.testing.assert_allclose(sol.in_units("degC").tip_temperature, si.tip_temperature - 273.15)
+    assert sol.in_units("scaled").omega is not None
     sol.to_netcdf(tmp_path / "r.nc")
     nc = bm.load_solution(tmp_path / "r.nc")
     np.testing.assert_allclose(nc.omega, sol.omega, rtol=1e-14)

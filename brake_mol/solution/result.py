@@ -390,6 +390,14 @@ friction_force, beam_heat_flux : ndarray
 
         solution_to_netcdf(self, path)
 
+    def in_units(self, system: str | None = None):
+        """The series in a unit system (:func:`brake_mol.solution.units.units_of`): SI for a
+        physical scene by default; attributes as on the Solution (``t`` in s, ``omega`` in
+        rad/s, …) and ``units`` (name -> UDUNITS unit)."""
+        from brake_mol.solution.units import UnitView
+
+        return UnitView(self, system)
+
     def summary(self) -> str:
         """A few lines a person reads after a run (:func:`.summary.summary_text`)."""
         from brake_mol.solution.summary import summary_text

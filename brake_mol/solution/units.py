@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["QUANTITY_UNITS", "UnitSystem", "units_of", "SCALED"]
+__all__ = ["QUANTITY_UNITS", "UnitSystem", "UnitView", "units_of", "SCALED"]
 
 #: quantity -> (SI unit in UDUNITS form, unit for plot labels, scaled meaning)
 QUANTITY_UNITS: dict[str, tuple[str, str, str]] = {
@@ -130,3 +130,27 @@ def units_of(scene: Any, system: str | None = None) -> UnitSystem:
             "with Scene.from_physical to have SI outputs"
         )
     return UnitSystem("SI", phys.scales(), celsius=key == "degc")
+
+
+class UnitView:
+    """A Solution's series and stop time in a unit system (:meth:`Solution.in_units
+    <brake_mol.Solution.in_units>`): ``view.t``, ``view.omega``, …, ``view.stop_time``,
+    ``view.energy``, ``view.units`` (name -> unit) and ``view.system``."""
+
+    def __init__(self, sol: Any, system: str | None = None) -> None:
+        from brake_mol.solution.schema import VARIABLES
+
+        u = units_of(sol.scene, system)
+        self.system = u
+        self.series = {
+            n: None if v is None else u.convert(VARIABLES[n][0], v) for n, v in sol.series.items()
+        }
+        self.energy = {k: u.convert("energy", v) for k, v in sol.energy.items()}
+        self.stop_time = None if sol.stop_time is None else float(u.convert("time", sol.stop_time))
+        self.units = {n: u.unit(VARIABLES[n][0]) for n in self.series}
+
+    def __getattr__(self, name: str) -> Any:
+        series = self.__dict__.get("series", {})
+        if name in series:
+            return series[name]
+        raise AttributeError(name)
