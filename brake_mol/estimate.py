@@ -74,6 +74,13 @@ class StopTimeEstimate:
     runs: list[dict[str, Any]] = field(default_factory=list)
     wall_time: float = 0.0
 
+    def in_si(self, scene: Scene) -> tuple[float, float]:
+        """(T*, error bar) in s for the physical ``scene`` it was computed for."""
+        if getattr(scene, "physical", None) is None:
+            raise SceneError("in_si: the scene is scaled (no physical description)")
+        ts = scene.physical.scales().time
+        return self.value * ts, self.error * ts
+
     @property
     def cost_ratio(self) -> float:
         """Wall time of all runs over that of the query alone."""

@@ -141,15 +141,9 @@ _SYMBOL = {
 
 def _sweep_units(result):
     """The unit system of a sweep's scene, and the quantity of each swept field."""
-    from brake_mol.solution.units import SCALED, units_of
-    from brake_mol.sweeps.io import FIELD_QUANTITY
+    from brake_mol.sweeps.io import FIELD_QUANTITY, sweep_units
 
-    toml = result.meta.get("scene_toml") or ""
-    if "[physical]" in toml:
-        from brake_mol.scene.scene import Scene
-
-        return units_of(Scene.from_toml_text(toml)), FIELD_QUANTITY
-    return SCALED, FIELD_QUANTITY
+    return sweep_units(result), FIELD_QUANTITY
 
 
 def _pstar(scene) -> str:

@@ -201,6 +201,18 @@ def test_every_netcdf_file_kind_passes_the_cf_checks(tmp_path):
     for kind, (result, path) in files.items():
         result.to_netcdf(path)
         assert _cf_errors(path) == [], kind
+    hard = phys.with_physical(force=2000.0)  # stops within 0.02 s
+    phys_sweep = bm.sweep(hard, "p_star", [hard.p_star, 2 * hard.p_star], progress=False)
+    si = phys_sweep.in_units()
+    sc = phys.physical.scales()
+    assert si["units"] == {"stop_time": "s", "p_star": "N"}
+    assert si["axes"]["p_star"] == pytest.approx([2000.0, 4000.0], rel=1e-12)
+    assert np.all(np.isfinite(si["stop_times"])) and np.all(si["stop_times"] < 0.05)
+    assert si["stop_times"] == pytest.approx(phys_sweep.stop_times * sc.time, rel=1e-15)
+    phys_sweep.to_netcdf(tmp_path / "ps.nc")
+    assert _cf_errors(tmp_path / "ps.nc") == []
+    back = bm.load_sweep(tmp_path / "ps.nc")
+    assert back.stop_times == pytest.approx(phys_sweep.stop_times, rel=1e-14)
     assert units_of(phys).unit("time") == "s" and units_of(scaled).unit("time") == "1"
 
 
@@ -239,3 +251,16 @@ def test_identification_in_si_from_an_si_csv(tmp_path):
     (tmp_path / "bad.csv").write_text("t [s],omega [kg]\n0,1\n1,2\n")
     with pytest.raises(bm.SceneError, match=r"omega \[kg\]"):
         bm.Measurements.from_csv(tmp_path / "bad.csv")
+
+
+def test_a_physical_fit_takes_si_names_and_bounds():
+    from brake_mol.identification.inputs import fit_bounds
+
+    s = bm.Scene.from_physical(**BRAKE, n_elements=10)
+    sc = s.physical.scales()
+    b = fit_bounds(s, {"wear_coefficient": (1e-14, 1e-12), "lambda3": (1e-3, 0.1)})
+    A = 0.01 * 0.01
+    assert b["k_wear"] == pytest.approx((1e-14 * sc.force / A, 1e-12 * sc.force / A), rel=1e-14)
+    assert b["lambda3"] == pytest.approx((1e-3 * sc.temperature, 0.1 * sc.temperature), rel=1e-14)
+    moved = s.replace(k_wear=b["k_wear"][1])  # a fit's trial point: the inputs follow
+    assert moved.physical.wear_coefficient == pytest.approx(1e-12, rel=1e-14)

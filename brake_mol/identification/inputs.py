@@ -91,6 +91,27 @@ def default_bounds(scene: Scene, name: str) -> tuple[float, float]:
     return lo, hi
 
 
+def physical_fit(scene: Scene, fit: Mapping) -> dict:
+    """A physical scene's ``fit``: a physical input of :data:`~brake_mol.scene.physical.BACK`
+    (``wear_coefficient``, ``lambda2`` in s/m, ``lambda3`` in 1/K, …) with its bounds in SI,
+    as the scaled field and bounds the fit runs on (``in_si()`` reports it back in SI)."""
+    from brake_mol.scene.physical import BACK, si_factor
+
+    by_input = {name: field for field, (name, _) in BACK.items()}
+    out = {}
+    for name, b in fit.items():
+        field = by_input.get(name)
+        if field is None:
+            out[name] = b
+            continue
+        factor = si_factor(scene.physical, field)[1]
+        try:
+            out[field] = None if b is None else tuple(float(x) / factor for x in b)
+        except (TypeError, ValueError):
+            out[field] = b  # refused below, by the field's own check
+    return out
+
+
 def fit_bounds(scene: Scene, fit: Any) -> dict[str, tuple[float, float]]:
     """``fit`` checked: ``{name: (lo, hi) or None}``, a list of names or one name (None /
     a name alone: :func:`default_bounds`). Each name must be a fittable field, lo < hi
@@ -108,6 +129,8 @@ def fit_bounds(scene: Scene, fit: Any) -> dict[str, tuple[float, float]]:
             ) from None
     if not fit:
         raise SceneError("fit: no fields given; e.g. fit={'lambda1': (0.05, 1.0)}")
+    if getattr(scene, "physical", None) is not None:
+        fit = physical_fit(scene, fit)
     out: dict[str, tuple[float, float]] = {}
     for name, b in fit.items():
         _check_name(scene, name)

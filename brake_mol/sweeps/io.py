@@ -75,18 +75,39 @@ def versions() -> dict[str, str]:
     return out
 
 
+def sweep_units(res) -> Any:
+    """The unit system of a sweep's scene (SI when its stored scene is physical)."""
+    from brake_mol.solution.units import SCALED, units_of
+
+    toml = res.meta.get("scene_toml") or ""
+    if "[physical]" not in toml:
+        return SCALED
+    from brake_mol.scene.scene import Scene
+
+    return units_of(Scene.from_toml_text(toml))
+
+
+def sweep_in_units(res) -> dict[str, Any]:
+    """:meth:`SweepResult.in_units <brake_mol.SweepResult.in_units>`."""
+    u = sweep_units(res)
+    out = {
+        "axes": {n: u.convert(FIELD_QUANTITY.get(n, "none"), v) for n, v in res.axes.items()},
+        "stop_times": u.convert("time", res.stop_times),
+        "units": {"stop_time": u.unit("time")}
+        | {n: u.unit(FIELD_QUANTITY.get(n, "count")) for n in res.axes},
+    }
+    if res.stop_time_errors is not None:
+        out["stop_time_errors"] = np.asarray(res.stop_time_errors) * (
+            u.scales.factor("time")[0] if u.si else 1.0
+        )
+    return out
+
+
 def sweep_to_xarray(res) -> Any:
     """:meth:`SweepResult.to_xarray <brake_mol.SweepResult.to_xarray>`: CF-1.8, units in
     UDUNITS form ("1" for a scaled scene, SI for a physical one)."""
     xr = need_extra("SweepResult.to_xarray", "xarray")
-    from brake_mol.solution.units import SCALED, units_of
-
-    system = SCALED
-    toml = res.meta.get("scene_toml") or ""
-    if "[physical]" in toml:  # a physical scene: SI values and units
-        from brake_mol.scene.scene import Scene
-
-        system = units_of(Scene.from_toml_text(toml))
+    system = sweep_units(res)  # a physical scene: SI values and units
     dims = list(res.axes)
 
     coords = {

@@ -165,6 +165,14 @@ class SweepResult:
 
         return sweep_to_xarray(self)
 
+    def in_units(self) -> dict[str, Any]:
+        """The result in its scene's units: SI for a physical scene (T* in s, p* in N, ω0 in
+        rad/s), scaled otherwise: ``axes``, ``stop_times``, ``stop_time_errors`` (with error
+        bars) and ``units``."""
+        from brake_mol.sweeps.io import sweep_in_units
+
+        return sweep_in_units(self)
+
     def to_netcdf(self, path: str | Path) -> Path:
         """Write :meth:`to_xarray` to a NetCDF-4 file (h5netcdf), atomically;
         :func:`brake_mol.load_sweep` reads it back."""
