@@ -115,7 +115,13 @@ def plot_solution(
         if isinstance(s.omega_prescribed, float)
         else "ω prescribed (points)"
     )
-    fig.suptitle(title or f"{drive}, p* = {_pstar(s)}, {s.n_elements} elements", fontsize=11)
+    if system.si and isinstance(s.p_star, float):  # a physical scene's title in SI
+        w, p = system.convert("angular_speed", s.omega0), system.convert("force", s.p_star)
+        drive = f"ω0 = {w:.4g} rad/s" if s.omega_prescribed is None else drive
+        head = f"{drive}, P* = {p:.4g} N, {s.n_elements} elements"
+    else:
+        head = f"{drive}, p* = {_pstar(s)}, {s.n_elements} elements"
+    fig.suptitle(title or head, fontsize=11)
     fig.tight_layout()
     if path is not None:
         _save(fig, path, 110)
