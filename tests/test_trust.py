@@ -147,8 +147,12 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
     )
     # SIGINT once the run steps (its first progress line on stderr): past the imports and
     # the kernels' load however loaded the machine is (a fixed 6 s failed under xdist)
-    first = proc.stderr.readline()
-    assert first.startswith("t = "), first
+    seen = []
+    while not (seen and seen[-1].startswith("t = ")):  # other stderr lines (a warning) skipped
+        line = proc.stderr.readline()
+        assert line, ("the run ended before its first progress line", seen, proc.poll())
+        seen.append(line)
+    first = "".join(seen)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
