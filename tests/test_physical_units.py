@@ -7,38 +7,14 @@ import math
 
 import numpy as np
 import pytest
+from conftest import load_validation
 
 import brake_mol as bm
 from brake_mol.solution.units import units_of
 
-#: a steel pin (10 × 10 mm, 0.1 m) on a steel disc: handbook values (E, ρ, κ, c, α_T of
-#: carbon steel), a pin-on-disc load of 20 N at 100 rpm on a 0.1 m track
-BRAKE = dict(
-    youngs_modulus=2.0e11,
-    density=7850.0,
-    length=0.1,
-    width=0.01,
-    height=0.01,
-    viscosity=8e4,
-    conductivity=50.0,
-    heat_capacity=460.0,
-    expansion=1.2e-5,
-    contact_stiffness=2e5,
-    wheel_mass=11.1,
-    wheel_radius=0.15,
-    wheel_thickness=0.02,
-    wheel_density=7850.0,
-    wheel_conductivity=50.0,
-    wheel_heat_capacity=460.0,
-    heat_transfer=20.0,
-    arm=0.1,
-    force=20.0,
-    omega0=100 * 2 * math.pi / 60,
-    lambda2=0.01,
-    lambda3=0.01,
-    wear_coefficient=1e-13,
-    t_end=1.0,
-)
+#: the worked brake of validation/physical_brake.py: a steel pin (10 × 10 mm, 0.1 m) on a
+#: steel disc, 20 N at 100 rpm (handbook steel values; its docstring gives the sources)
+BRAKE = load_validation("physical_brake").BRAKE
 
 
 def test_the_scales_as_documented():

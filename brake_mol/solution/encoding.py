@@ -147,3 +147,17 @@ def scene_from(text: str | None, why: str | None, scene: Scene | None, where: st
             "scene out to use the stored one"
         )
     return stored if scene is None else scene
+
+
+#: the paper, for the files' ``references`` attribute (CF)
+REFERENCE = (
+    "Bajkowski, Fernández, Kuttler, Shillor: A thermoviscoelastic beam model for brakes, "
+    "European Journal of Applied Mathematics 15 (2004)"
+)
+
+
+def utc_now() -> str:
+    """The time now (UTC, ISO 8601) for the files' CF ``history`` attribute."""
+    import datetime
+
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")

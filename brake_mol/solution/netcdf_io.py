@@ -72,12 +72,14 @@ import numpy as np
 from brake_mol.errors import BrakeMolError, SceneError
 from brake_mol.solution.encoding import (
     FORMAT,
+    REFERENCE,
     WHEEL_RESULT_SERIES,
     dumps,
     loads,
     netcdf_engine,
     scene_from,
     scene_toml,
+    utc_now,
     version,
     xarray_module,
 )
@@ -157,7 +159,7 @@ def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xa
         "warnings": dumps(list(sol.warnings), f"{what}: warnings"),
         "units_system": system.name,
         "Conventions": "CF-1.8",
-        "history": f"{_now()} brake_mol {version()}: simulate(scene, {sol.method!r}) ({sol.status})",
+        "history": f"{utc_now()} brake_mol {version()}: simulate(scene, {sol.method!r}) ({sol.status})",
         "source": f"brake_mol {version()}, method {sol.method}",
         "references": REFERENCE,
     }
@@ -180,19 +182,6 @@ def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xa
         if var.dtype.kind == "f":
             var.encoding["_FillValue"] = None
     return ds
-
-
-#: the paper, for the files' ``references`` attribute (CF)
-REFERENCE = (
-    "Bajkowski, Fernández, Kuttler, Shillor: A thermoviscoelastic beam model for brakes, "
-    "European Journal of Applied Mathematics 15 (2004)"
-)
-
-
-def _now() -> str:
-    import datetime
-
-    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
 def _converted(system: Any, name: str, entry: Any) -> Any:

@@ -86,25 +86,24 @@ class UnitSystem:
             return text
         return f"{text} ({QUANTITY_UNITS[quantity][2]})"
 
-    def convert(self, quantity: str, values: Any) -> Any:
-        """Scaled values of ``quantity`` in this system (as float arrays)."""
-        v = np.asarray(values, dtype=float)
+    def _affine(self, quantity: str) -> tuple[float, float] | None:
+        """(scale, offset) of SI = scale × scaled + offset, or None when nothing changes."""
         if not self.si or quantity in ("none", "count", "angle"):
-            return v
+            return None
         scale, offset = self.scales.factor(quantity)
         if self.celsius and quantity in ("temperature", "wheel_temperature"):
             offset -= 273.15
-        return v * scale + offset
+        return scale, offset
+
+    def convert(self, quantity: str, values: Any) -> Any:
+        """Scaled values of ``quantity`` in this system (as float arrays)."""
+        v, a = np.asarray(values, dtype=float), self._affine(quantity)
+        return v if a is None else v * a[0] + a[1]
 
     def to_scaled(self, quantity: str, values: Any) -> Any:
         """The inverse of :meth:`convert` (a physical scene's SI file read back)."""
-        v = np.asarray(values, dtype=float)
-        if not self.si or quantity in ("none", "count", "angle"):
-            return v
-        scale, offset = self.scales.factor(quantity)
-        if self.celsius and quantity in ("temperature", "wheel_temperature"):
-            offset -= 273.15
-        return (v - offset) / scale
+        v, a = np.asarray(values, dtype=float), self._affine(quantity)
+        return v if a is None else (v - a[1]) / a[0]
 
 
 #: The scaled system (any scene without a physical description).

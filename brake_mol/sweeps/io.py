@@ -155,12 +155,12 @@ def sweep_to_xarray(res) -> Any:
             ds[name].encoding["_FillValue"] = None  # CF: none on coordinates; NaN is data here
     m = res.meta
     from brake_mol._version import __version__
-    from brake_mol.solution.netcdf_io import REFERENCE, _now
+    from brake_mol.solution.encoding import REFERENCE, utc_now
 
     ds.attrs = {
         "title": "brake_mol stopping-time sweep",
         "Conventions": "CF-1.8",
-        "history": f"{_now()} brake_mol {__version__}: sweep over {res.param}",
+        "history": f"{utc_now()} brake_mol {__version__}: sweep over {res.param}",
         "source": f"brake_mol {__version__}, method {m.get('method', '')}",
         "references": REFERENCE,
         "units_system": system.name,
