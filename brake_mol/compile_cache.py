@@ -35,6 +35,9 @@ def warm(group: str) -> float:
         bm.simulate(s.replace(wheel_model="lumped"), "ida")
         bm.simulate(s.replace(omega_prescribed=5.0), "ida")
         bm.simulate(s, "paper")
+        # the stop-time path (exact inclusion, outputs at the end, no energy quadratures)
+        bm.stopping_time(s, t_end=s.t_end)
+        bm.simulate(s.replace(omega_prescribed=5.0), "ida", fields=False, energy=False)
     else:
         w = s.replace(wheel_model="field")
         bm.simulate(w, "ida")
