@@ -118,6 +118,13 @@ def test_sigkilled_sweep_leaves_no_workers_and_resumes_exactly(tmp_path, death_s
 
 def test_ctrl_c_stops_the_workers_at_once_and_keeps_the_file(tmp_path):
     out = tmp_path / "i.csv"
+    # one point first, so that every kernel the sweep needs is in numba's cache (on a cold
+    # clone the test failed: processes still compiling when SIGINT came)
+    subprocess.run(
+        [sys.executable, "-m", "brake_mol.cli", "stop-time", "example3", "--set", "p_star=60",
+         "--rtol", "1e-6", "--quiet"],
+        capture_output=True, check=True,
+    )  # fmt: skip
     cmd = [
         sys.executable,
         "-m",

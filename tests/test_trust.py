@@ -121,6 +121,11 @@ def test_long_silent_stages_are_announced():
 def test_ctrl_c_returns_what_was_computed(tmp_path):
     # a real process: SIGINT mid-run; the CLI writes the partial result and says so
     csv = tmp_path / "partial.csv"
+    # the same run for 0.01 s first: every kernel it needs is then in numba's cache (on a cold
+    # clone a child still compiling when SIGINT came kept running: the test timed out)
+    args = ["run", "example1", "--set", "n_elements=50", "--set", "omega_prescribed=5"]
+    short = [*args, "--set", "t_end=0.01", "--rtol", "1e-10", "--quiet"]
+    subprocess.run([sys.executable, "-m", "brake_mol.cli", *short], capture_output=True, check=True)
     proc = subprocess.Popen(
         # a pin-on-disc test of 1e4 s never stops by itself (minutes of work on any machine;
         # Example 2 to its stop at t = 427 finished within 6 s on a fast install)
