@@ -27,6 +27,7 @@ FAILURE_CODES = {
     "max_switches": -103,  # the exact inclusion switched more than max_switches times
     "input": -110,  # a point or forward run refused its input (a SceneError)
     "other": -111,  # any other exception
+    "interrupted": -112,  # not computed: the call was cut by Ctrl-C (KeyboardInterrupt)
 }
 
 
@@ -68,6 +69,52 @@ class SolverError(BrakeMolError, RuntimeError):
 
 class InstabilityError(SolverError):
     """A fixed-step run blew up: a quantity grew beyond any physical bound."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) during a brake_mol call, with what was computed before it.
+
+    A KeyboardInterrupt, so it stops a script or a loop as Python's convention asks (scipy,
+    numpy and dask let it propagate too); ``except KeyboardInterrupt`` catches it. The
+    partial result travels with it:
+
+    Attributes
+    ----------
+    partial
+        What the call had computed: a :class:`~brake_mol.Solution` (``simulate``; status
+        ``"interrupted"``, its series end where the solver was), a
+        :class:`~brake_mol.SweepResult` (``sweep``: the points computed, the others
+        failed with the code ``interrupted``; with ``out=`` they are in the file and a rerun
+        resumes), an :class:`~brake_mol.IdentificationResult` (``identify``: the best
+        point so far) or None (nothing yet).
+    solution, result, fit
+        ``partial`` by the name of its kind (None when it is of another kind).
+    message : str
+        Where the call was cut and what was kept.
+    """
+
+    def __init__(self, message: str, partial=None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.partial = partial
+
+    def _kind(self, name: str):
+        return self.partial if type(self.partial).__name__ == name else None
+
+    @property
+    def solution(self):
+        return self._kind("Solution")
+
+    @property
+    def result(self):
+        return self._kind("SweepResult")
+
+    @property
+    def fit(self):
+        return self._kind("IdentificationResult")
+
+    def __str__(self) -> str:
+        return self.message
 
 
 class NoWheelError(BrakeMolError, AttributeError):

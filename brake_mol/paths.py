@@ -118,3 +118,20 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
             fh.write(text)
 
     replace_atomically(path, write)
+
+
+def check_format(where: str, kind: str, found, supported: int, writer: str | None = None) -> None:
+    """Refuse a file of a newer layout than this brake_mol reads, in one line: ``found`` is
+    the file's format number (None or unreadable: the file's own checks decide)."""
+    try:
+        fmt = int(found)
+    except (TypeError, ValueError):
+        return
+    if fmt > supported:
+        from brake_mol._version import __version__
+        from brake_mol.errors import BrakeMolError
+
+        raise BrakeMolError(
+            f"{where}: a {kind} written by brake_mol {writer or '?'} in format {fmt}; this "
+            f"brake_mol ({__version__}) reads format {supported} and older: upgrade brake_mol"
+        )

@@ -208,71 +208,34 @@ def test_bad_solver_options(opts, field):
         )
 
 
-def test_user_friction_law_in_adaptive_methods():
-    """A constant μ gives the rigid-beam closed form ω(t) = ω0 − h μ p t/J (in a fresh
-    process, so that the kernels come from the on-disk cache as a user's would)."""
-    import subprocess
-    import sys
-
-    code = """
-import brake_mol as bm
-law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
-scene = bm.Scene(friction="regularised", c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0,
-                 friction_law=law, eps=1e-8)
-for method in ("ida", "cvode"):
-    sol = bm.simulate(scene, method=method, rtol=1e-8)
-    print(sol.omega[-1])
-"""
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    ).stdout.split()
-    for w in out:
-        assert float(w) == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
-
-
-def test_user_law_does_not_leak():
-    import subprocess
-    import sys
-
-    code = """
-import sys, brake_mol as bm
-if sys.argv[1] == "law":
-    law = bm.FrictionLaw(lambda s, th: 0.25, name="constant")
-    bm.simulate(bm.Scene(n_elements=5, t_end=0.2, friction_law=law), method="ida", rtol=1e-8)
-s = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05)
-print(bm.simulate(s, rtol=1e-7).frictional_power[3])
-"""
-    run = lambda a: float(
-        subprocess.run(
-            [sys.executable, "-c", code, a], capture_output=True, text=True, check=True
-        ).stdout
-    )
-    assert run("law") == pytest.approx(run("none"), rel=1e-9)
-
-
-def test_two_user_laws_and_the_paper_law_in_one_process():
-    """Kernels specialised for a user law carry names of their own: numba links cached
+def test_user_laws_in_adaptive_methods_and_the_paper_law_after_them():
+    """A constant μ gives the rigid-beam closed form ω(t) = ω0 − h μ p t/J with ida and
+    cvode, in a fresh process (the kernels come from the on-disk cache as a user's would).
+    Kernels specialised for a user law carry names of their own: numba links cached
     kernels' callees by mangled name, and a copy named like the paper-law helper once took its
-    place (a user law compiled first made Example 1's P_f 25.0 instead of 36.2)."""
+    place (a user law compiled first made Example 1's P_f 25.0 instead of 36.2): after two
+    user laws the paper law's run in the same process equals one in a clean process."""
     import subprocess
     import sys
 
     code = """
 import brake_mol as bm
 base = bm.Scene(friction="regularised", c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=5, t_end=1.0, eps=1e-8)
-for mu in (0.25, 0.5):
+for mu, methods in ((0.25, ("ida", "cvode")), (0.5, ("ida",))):
     law = bm.FrictionLaw(lambda s, th, mu=mu: mu, name=str(mu))
-    print(bm.simulate(base.replace(friction_law=law), method="ida", rtol=1e-8).omega[-1])
+    for method in methods:
+        print(bm.simulate(base.replace(friction_law=law), method=method, rtol=1e-8).omega[-1])
 s = bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05)
 print(bm.simulate(s, rtol=1e-7).frictional_power[3])
 """
-    w1, w2, pf = (
+    w1, w1_cvode, w2, pf = (
         float(x)
         for x in subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, check=True
         ).stdout.split()
     )
-    assert w1 == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
+    for w in (w1, w1_cvode):
+        assert w == pytest.approx(10.0 - 0.1 * 0.25 * 100, rel=1e-7)
     assert w2 == pytest.approx(10.0 - 0.1 * 0.5 * 100, rel=1e-7)
     ref = bm.simulate(
         _s := bm.Scene.paper_example(1).replace(friction="regularised", n_elements=10, t_end=0.05),

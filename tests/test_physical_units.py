@@ -199,7 +199,7 @@ def test_identification_in_si_from_an_si_csv(tmp_path):
     header names its units (ω in rpm, t in ms) reads to the same SI values (pint)."""
     pytest.importorskip("pint")
     true = bm.Scene.from_physical(**BRAKE, n_elements=10).replace(t_end=60.0)
-    run = bm.simulate(true, fields=False)
+    run = bm.simulate(true, fields=False, t_eval=np.linspace(0.6, 60.0, 100))  # 100 samples
     run.to_csv(tmp_path / "run.csv")
     data = bm.Measurements.from_csv(tmp_path / "run.csv", series="omega")
     assert data.units == "SI"

@@ -82,7 +82,8 @@ def _same_wheel(x: WheelResult | None, y: WheelResult | None):
 
 
 class _Cut(Progress):
-    """Ctrl-C once the run is past ``at`` (the drivers catch it: status "interrupted")."""
+    """Ctrl-C once the run is past ``at`` (simulate raises bm.Interrupted with the run up to
+    there, status "interrupted")."""
 
     def __init__(self, t_end, at):
         super().__init__(t_end, stream=io.StringIO(), interval=0.0)
@@ -91,6 +92,12 @@ class _Cut(Progress):
     def update(self, t, omega, steps):
         if t > self.at:
             raise KeyboardInterrupt
+
+
+def _interrupted(scene, at):
+    with pytest.raises(bm.Interrupted) as cut:
+        bm.simulate(scene, progress=_Cut(scene.t_end, at))
+    return cut.value.solution
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +114,7 @@ def runs():
             "stopped": bm.simulate(
                 EX1.replace(friction="switching", omega0=1.0, t_end=20.0), rtol=1e-6
             ),
-            "interrupted": bm.simulate(EX1, progress=_Cut(EX1.t_end, 0.05)),
+            "interrupted": _interrupted(EX1, 0.05),
             "lumped": bm.simulate(EX1.replace(wheel_model="lumped")),
             "field": bm.simulate(field, wheel_mesh=WheelMesh.for_scene(field, per_radius=1.0)),
             "pin": bm.simulate(

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ import pytest
 import brake_mol as bm
 from brake_mol.estimate import format_with_error
 from brake_mol.progress import Progress
+from brake_mol.wheel import WheelMesh
 
 
 def test_error_bar_covers_finer_tighter_exact_reference():
@@ -93,16 +95,15 @@ def test_progress_lines_when_not_a_terminal():
     assert "omega =" in text and sol.status == "t_end"
 
 
-@pytest.mark.slow(seconds=10)
 def test_long_silent_stages_are_announced():
     """CVODE's dense modal setup (O(n³), ~13 s at 1000 elements) and the staggered wheel
     field (after the mechanics) say what they do before they start; small cases say
     nothing."""
     buf = io.StringIO()
-    bm.simulate(
-        bm.Scene.paper_example(1).replace(n_elements=300, t_end=0.002),
+    bm.simulate(  # the note comes before the setup, whatever t_end
+        bm.Scene.paper_example(1).replace(n_elements=300, t_end=2e-5),
         "cvode",
-        progress=Progress(0.002, stream=buf, interval=1e9),
+        progress=Progress(2e-5, stream=buf, interval=1e9),
     )
     assert "cvode: computing the beam's 600 modes" in buf.getvalue()
     buf = io.StringIO()
@@ -113,8 +114,15 @@ def test_long_silent_stages_are_announced():
     )
     assert "modes" not in buf.getvalue()
     buf = io.StringIO()
-    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.2, wheel_model="field", R=0.25)
-    bm.simulate(scene, "ida", progress=Progress(0.2, stream=buf, interval=1e9))
+    scene = bm.Scene.paper_example(1).replace(
+        n_elements=10, t_end=0.02, wheel_model="field", R=0.25
+    )
+    coarse = WheelMesh.for_scene(scene, per_radius=0.5)
+    with warnings.catch_warnings():  # 0.02 s: the balance of so short a run is not the point
+        warnings.simplefilter("ignore", bm.EnergyBalanceWarning)
+        bm.simulate(
+            scene, "ida", wheel_mesh=coarse, progress=Progress(0.02, stream=buf, interval=1e9)
+        )
     assert "wheel field: the wheel's temperature along the mechanics'" in buf.getvalue()
 
 

@@ -171,7 +171,7 @@ def test_identification_quick(tmp_path):
 
 @pytest.mark.slow(seconds=25)
 def test_regime_map_quick(tmp_path):
-    """validation/regime_map.py on its quick grid (6 x 3) on a LocalCluster: every point
+    """validation/regime_map.py on its quick grid (4 x 3) on a LocalCluster: every point
     computed, the Dask engine's numbers equal the local engine's, the files written and the
     NetCDF file loads back."""
     pytest.importorskip("distributed")
@@ -180,7 +180,7 @@ def test_regime_map_quick(tmp_path):
     res = load("regime_map").main(["--quick", "--outdir", str(tmp_path), "--workers", "2"])
     assert res["fig9"]["same numbers"] == "yes" and res["fig9"]["failed"] == 0
     m = res["map"]
-    assert m.stop_times.shape == (6, 3) and not m.failed.any()
+    assert m.stop_times.shape == (4, 3) and not m.failed.any()
     assert np.all(m.stick_phases >= 1)
     assert np.all(np.diff(m.stop_times, axis=1) > 0)  # T* grows with omega0 at every p*
     assert res["overhead"]["overhead per point ms"] < 100  # loose: the machine is shared

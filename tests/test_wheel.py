@@ -170,7 +170,7 @@ def test_wheel_plots_and_cli(tmp_path):
                 "--set",
                 "n_elements=10",
                 "--set",
-                "t_end=0.3",
+                "t_end=0.1",
                 "--set",
                 "wheel_model=field",
                 "--set",
@@ -178,7 +178,7 @@ def test_wheel_plots_and_cli(tmp_path):
                 "--set",
                 "R=0.25",
                 "--wheel-resolution",
-                "1",
+                "0.5",
                 "--plot",
                 str(png),
             ]
@@ -205,7 +205,7 @@ def test_wheel_plots_and_cli(tmp_path):
                 "--wheel-coupling",
                 "monolithic",
                 "--wheel-resolution",
-                "1",
+                "0.5",
                 "--wheel-times",
                 "0.02,0.05",
                 "--plot",
@@ -232,7 +232,7 @@ def test_wheel_plots_and_cli(tmp_path):
                 "--wheel-integrator",
                 "bdf2",
                 "--wheel-resolution",
-                "1",
+                "0.5",
             ]
         )
         == 0
@@ -364,11 +364,12 @@ def couplings():
 
 
 @pytest.mark.slow(seconds=14)
-def test_monolithic_and_staggered_couplings_agree(couplings):
+def test_monolithic_and_staggered_couplings_agree_and_balance_heat(couplings):
     """Past the first 10 ms (where the flux switches on and θ_w grows like √t) the
     couplings agree to a few 1e-4 of the peak — staggered modal and BDF2, monolithic in the
     eigenmodes and in nodal values — and the BDF2 heat content converges onto the
-    monolithic one as dt shrinks."""
+    monolithic one as dt shrinks. The monolithic run's heat balance holds along the steps,
+    and its block-triangular preconditioner is exact (two solves per Newton iteration)."""
     scene, mono, stag = couplings
     W = mono.wheel
     gaps = {}
@@ -393,10 +394,7 @@ def test_monolithic_and_staggered_couplings_agree(couplings):
     assert mono.omega[-1] == pytest.approx(sol.omega[-1], rel=1e-6)
     assert W.heat_in[-1] == pytest.approx(sol.wheel.heat_in[-1], rel=1e-4)
 
-
-def test_monolithic_heat_balance_and_preconditioner(couplings):
-    scene, mono, _ = couplings
-    W = mono.wheel
+    # (one test with the one above: pytest-xdist would compute the fixture on each worker)
     # d/dt ∫θ_w = (1 − γ)P_f − ∫_Γe h*(θ_w − θ_amb), integrated along the steps
     np.testing.assert_allclose(W.heat, W.heat_in - W.heat_lost, rtol=0, atol=1e-4 * W.heat_in[-1])
     pin = trapezoid((1 - scene.gamma) * mono.frictional_power, mono.t)

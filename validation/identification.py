@@ -109,9 +109,12 @@ def measurements(name: str, quick: bool, level: int, seed: int, mesh: int = DATA
     )
 
 
+@functools.cache
 def one_fit(
     name: str, quick: bool, level: int, seed: int, mesh: int = DATA_MESH, workers: int = 1
 ) -> dict:
+    """One synthetic fit's row (cached: the coverage section's seed 0 is the recovery's fit,
+    computed once)."""
     c = case(name, quick)
     data = measurements(name, quick, level, seed, mesh)
     guess = c["true"].replace(n_elements=FIT_MESH, **c["guess"])
@@ -152,7 +155,7 @@ def _fit_task(args):
 
 def run_fits(tasks: list, workers: int) -> list:
     if workers <= 1:
-        return [one_fit(*a) for a in tasks]
+        return [dict(one_fit(*a)) for a in tasks]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(_fit_task, tasks))
 
@@ -268,7 +271,7 @@ IDENT_PARAMS = ("lambda1", "lambda2", "lambda3", "k_wear", "gamma", "delta_w")
 def identifiability(quick: bool) -> tuple[list, list, dict]:
     """The information at the true values (no fit): noise-free data on the fit's mesh with
     the σ a test would have; which fields each data set determines."""
-    n, te = (10, 1.0) if quick else (20, 3.0)
+    n, te = (10, 0.5) if quick else (20, 3.0)
     base = bm.Scene.paper_example(1).replace(n_elements=n, t_end=te, friction="switching")
     t = np.linspace(te / 100, te, 100)
 
@@ -453,8 +456,9 @@ def scan(quick: bool, out: Path) -> dict:
 
 def speed_case(quick: bool) -> tuple[float, int]:
     """The speed section's braking run: (duration, fit mesh); shorter and coarser with
-    ``--quick`` (the test suite's configuration: the same fit, a fifth of the work)."""
-    return (1.0, 10) if quick else (3.0, 20)
+    ``--quick`` (the test suite's configuration: the same fit over half a second, its data
+    on 20 elements)."""
+    return (0.5, 10) if quick else (3.0, 20)
 
 
 def speed(quick: bool) -> tuple[list, dict]:
@@ -465,7 +469,7 @@ def speed(quick: bool) -> tuple[list, dict]:
     true = bm.Scene.paper_example(1).replace(t_end=t_end, wheel_model="lumped")
     t = np.linspace(0.01 * t_end, t_end, 100)
     sol = bm.simulate(
-        true.replace(n_elements=DATA_MESH, friction="switching"),
+        true.replace(n_elements=20 if quick else DATA_MESH, friction="switching"),
         "ida",
         rtol=DATA_RTOL,
         fields=False,
@@ -707,7 +711,8 @@ def main(argv=None) -> dict:
         "λ1, λ2, λ3 from ω and the wheel contact temperature (lumped wheel; σ "
         + ", ".join(f"{k} {v:.3g}" for k, v in sp_info["sigma"].items())
         + "), first guess "
-        "(0.34, 0.13, 0.8), true (0.4, 0.1, 1); data on 40 elements at rtol 1e-10. The "
+        f"(0.34, 0.13, 0.8), true (0.4, 0.1, 1); data on {20 if quick else DATA_MESH} "
+        "elements at rtol 1e-10. The "
         "machine's 2 cores are shared with other work, so wall times vary by tens of "
         "percent.",
         "",

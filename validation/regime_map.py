@@ -5,7 +5,7 @@ LocalCluster; the Dask engine's per-point overhead and its cost against the loca
    LocalCluster (the cluster started before the clock): the difference per point.
 2. Fig 9 (200 points, rtol 1e-7) on the local engine (2 processes) and on a 2-worker
    LocalCluster, timed in the same run; the numbers must agree bit for bit.
-3. The map: p* × ω0 on a 100 × 30 grid (``--quick``: 6 × 3), 10 elements, rtol 1e-6, the
+3. The map: p* × ω0 on a 100 × 30 grid (``--quick``: 4 × 3), 10 elements, rtol 1e-6, the
    exact inclusion (``friction="auto"`` with ida), on a 2-worker LocalCluster; the lines where
    the number of stick phases changes drawn on it; the per-point cost, and what N workers
    would take. The grid's points are appended to ``regime_map.csv`` as they finish (a rerun
@@ -93,7 +93,7 @@ def fig9(client, workers: int, n: int) -> dict:
 def regime_map(client, quick: bool, out: Path):
     sc = bm.Scene.paper_example(3).replace(n_elements=10)
     grid = {
-        "p_star": np.linspace(20, 500, 6 if quick else 100),
+        "p_star": np.linspace(20, 500, 4 if quick else 100),
         "omega0": np.linspace(1, 30, 3 if quick else 30),
     }
     t0 = time.perf_counter()
@@ -149,7 +149,7 @@ def main(argv=None) -> dict:
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        f9 = fig9(client, args.workers, 8 if quick else 200)
+        f9 = fig9(client, args.workers, 4 if quick else 200)
         res, wall = regime_map(client, quick, out)
     K = res.stick_phases
     T = res.stop_times

@@ -463,9 +463,9 @@ def main(argv=None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     if args.quick:
         meshes, rtols = [10], [1e-7]
-        pst, oms = np.linspace(20, 500, 6), np.linspace(1, 30, 3)
+        pst, oms = np.linspace(20, 500, 4), np.linspace(1, 30, 3)
         fine, cov_n, cov_scenes = [20, 40], (10, 40), 3
-        head_n, head_p, head_o = 10, np.linspace(20, 500, 4), np.linspace(1, 30, 3)
+        head_n, head_p, head_o = 10, np.linspace(20, 500, 3), np.linspace(1, 30, 2)
     else:
         meshes, rtols = [10, 40, 80], [1e-6, 1e-7, 1e-8, 1e-9]
         pst, oms = np.linspace(20, 500, 200), np.linspace(1, 30, 59)
@@ -597,7 +597,7 @@ def main(argv=None) -> dict:
         if args.reuse
         else headline(out, head_n, 1e-7, head_p, head_o, args.workers)
     )
-    jrows = explain_jump(out, head["fig09"], head_n, 1e-8)
+    jrows = explain_jump(out, head["fig09"], head_n, 1e-7 if args.quick else 1e-8)
     for name in ("fig09", "fig10"):
         ex, reg, t_ex = head[name]
         ok = np.isfinite(ex.stop_times) & np.isfinite(reg.stop_times)

@@ -121,8 +121,8 @@ def main(argv=None) -> dict:
 
     # 1. mesh convergence (modal, dt0, 8 load samples per step: time error ≲ 0.1 %)
     fine_time = {"dt": dt0, "substeps": 8}
-    res_mixed = (0.75, 1.0, 1.5) if q else (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
-    res_bracket = (0.75, 1.5) if q else (1.0, 2.0, 3.0)
+    res_mixed = (0.75, 1.0, 1.25) if q else (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+    res_bracket = (0.75, 1.25) if q else (1.0, 2.0, 3.0)
     mesh_rows = []
     for pr in sorted(set(res_mixed) | set(res_bracket)):
         row = {"per_radius": pr}

@@ -146,9 +146,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (BrakeMolError, ValueError, OSError) as exc:
         print(f"brake-mol: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("brake-mol: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # bm.Interrupted says what was kept
+        print(
+            f"brake-mol: interrupted{': ' + _cli_words(exc) if str(exc) else ''}", file=sys.stderr
+        )
         return 130
+
+
+def _cli_words(exc: BaseException) -> str:
+    """An Interrupted message for the command line: the CLI's words for what is kept."""
+    text = _one_line(exc)
+    for py, cli in (
+        ("; exc.solution holds the run up to there", ""),
+        ("; exc.result holds them", ""),
+        ("; exc.fit holds it", ""),
+        ("the same sweep with out=", "the same command with --csv "),
+        (
+            " (give out=FILE to keep the points of a long sweep across runs)",
+            " (give --csv FILE to keep the points of a long sweep across runs)",
+        ),
+    ):
+        text = text.replace(py, cli)
+    return text
 
 
 def _run(args, scene: Scene, opts: dict) -> int:
@@ -157,7 +176,12 @@ def _run(args, scene: Scene, opts: dict) -> int:
 
     if adaptive(args) and not args.quiet:
         opts["progress"] = True
-    sol = simulate(scene, method=args.method, **opts)
+    from brake_mol.errors import Interrupted
+
+    try:
+        sol = simulate(scene, method=args.method, **opts)
+    except Interrupted as exc:
+        sol = exc.solution
     print(sol.summary())
     if sol.status == "interrupted":
         print(f"interrupted: {sol.message}; the outputs below hold the run up to there")
@@ -283,25 +307,35 @@ def _identify(args) -> int:
         raise BrakeMolError("--scheduler: needs --engine dask")
     if args.plot:
         check_outputs(args, scene)
-    res = identify(
-        scene,
-        data,
-        fit=fit,
-        method=args.method,
-        workers=args.workers,
-        multistart=args.multistart,
-        stages=args.stages,
-        verbose=not args.quiet,
-        rescue=not args.no_rescue,
-        engine=args.engine,
-        scheduler=args.scheduler,
-        **opts,
-    )
+    from brake_mol.errors import Interrupted
+
+    cut = None
+    try:
+        res = identify(
+            scene,
+            data,
+            fit=fit,
+            method=args.method,
+            workers=args.workers,
+            multistart=args.multistart,
+            stages=args.stages,
+            verbose=not args.quiet,
+            rescue=not args.no_rescue,
+            engine=args.engine,
+            scheduler=args.scheduler,
+            **opts,
+        )
+    except Interrupted as exc:
+        if exc.fit is None:
+            raise
+        cut, res = exc, exc.fit
     print(res.summary())
+    if cut is not None:
+        print(f"interrupted: {_cli_words(cut)}; the summary and plot hold that point")
     if args.plot:
         res.plot_fit(args.plot)
         print(f"wrote {args.plot}")
-    return 0
+    return 130 if cut is not None else 0
 
 
 def _stop_time(args, scene: Scene, opts: dict) -> int:
@@ -326,13 +360,20 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
             )
         print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
         return 0
-    sol = stop_time_run(
-        scene,
-        args.method,
-        t_end=t_end,
-        **opts,
-        **({"progress": True} if adaptive(args) and not args.quiet else {}),
-    )
+    from brake_mol.errors import Interrupted
+
+    try:
+        sol = stop_time_run(
+            scene,
+            args.method,
+            t_end=t_end,
+            **opts,
+            **({"progress": True} if adaptive(args) and not args.quiet else {}),
+        )
+    except Interrupted as exc:
+        if exc.solution is None:
+            raise
+        sol = exc.solution
     if adaptive(args) and scene.friction != "switching":
         opts["eps"] = scene.eps  # the exact inclusion has no ε
     detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))

@@ -53,13 +53,19 @@ def _result(
     method: str,
     wall0: float,
     mesh_check: bool = True,
+    interrupted: str | None = None,
 ) -> IdentificationResult:
+    """The fit's result at ``best.x``. ``interrupted``: the message of a fit cut by Ctrl-C;
+    the result is then the best point so far without error bars (no more forward runs:
+    stderr, intervals and correlations NaN, nothing reported identifiable)."""
     from scipy import stats
 
     z = np.asarray(best.x, float)
     x = prob.x(z)
     names, p, N = prob.names, len(prob.names), prob.n
     r, _ = prob._weighted(z)
+    if interrupted is not None:
+        return _interrupted_result(prob, z, x, r, records, x0, options, method, wall0, interrupted)
     Jz = prob.jacobian(z)
     # the difference quotients checked against a 10x larger step (see _check_jacobian)
     W = np.concatenate([e.w() for e in prob.exps])
@@ -110,33 +116,7 @@ def _result(
         else:
             why[n] = ""
     at_bound = {n: bool(z[i] <= 1e-6 or z[i] >= 1 - 1e-6) for i, n in enumerate(names)}
-    fitted, resid, sig, est, scenes = [], [], [], [], []
-    models = prob.models_at(z)
-    for e, m in zip(prob.exps, models):
-        fitted.append({n: m[n] for n in e.names})
-        resid.append({n: e.data[n] - m[n] for n in e.names})
-        sig.append(
-            {
-                n: (
-                    float(e.sigma[n][0])
-                    if np.all(e.sigma[n] == e.sigma[n][0])
-                    else e.sigma[n].copy()
-                )
-                for n in e.names
-            }
-        )
-        est.append({n: n not in e.given for n in e.names})
-        scenes.append(e.scene.replace(**values))
-    acf = []
-    for e, res_e in zip(prob.exps, resid):
-        row = {}
-        for n in e.names:
-            u = res_e[n] / e.sigma[n]
-            u = u - u.mean()
-            den = float(u @ u)
-            row[n] = float(u[1:] @ u[:-1]) / den if den > 0 else 0.0
-        acf.append(row)
-    noise_like = all(v <= ACF_TOL for row in acf for v in row.values())
+    fitted, resid, sig, est, scenes, acf, noise_like = _series(prob, z, values)
     one = len(prob.exps) == 1
     pick = (lambda v: v[0]) if one else (lambda v: v)
     msg = str(best.message)
@@ -184,4 +164,87 @@ def _result(
         noise_like=noise_like,
         jacobian_check={n: float(a) for n, a in zip(names, agree)},
         nonsmooth={n: int(d) for n, d in zip(names, dropped)},
+    )
+
+
+def _series(prob: _Problem, z: np.ndarray, values: dict):
+    """Per experiment at z (cached runs): fitted series, residuals, σ, whether σ was
+    estimated, the scene; the residuals' lag-1 autocorrelations and whether all are
+    noise-like."""
+    fitted, resid, sig, est, scenes = [], [], [], [], []
+    models = prob.models_at(z)
+    for e, m in zip(prob.exps, models):
+        fitted.append({n: m[n] for n in e.names})
+        resid.append({n: e.data[n] - m[n] for n in e.names})
+        sig.append(
+            {
+                n: (
+                    float(e.sigma[n][0])
+                    if np.all(e.sigma[n] == e.sigma[n][0])
+                    else e.sigma[n].copy()
+                )
+                for n in e.names
+            }
+        )
+        est.append({n: n not in e.given for n in e.names})
+        scenes.append(e.scene.replace(**values))
+    acf = []
+    for e, res_e in zip(prob.exps, resid):
+        row = {}
+        for n in e.names:
+            u = res_e[n] / e.sigma[n]
+            u = u - u.mean()
+            den = float(u @ u)
+            row[n] = float(u[1:] @ u[:-1]) / den if den > 0 else 0.0
+        acf.append(row)
+    noise_like = all(v <= ACF_TOL for row in acf for v in row.values())
+    return fitted, resid, sig, est, scenes, acf, noise_like
+
+
+def _interrupted_result(prob, z, x, r, records, x0, options, method, wall0, message):
+    """The best point of a fit cut by Ctrl-C, without error bars (see :func:`_result`)."""
+    names, p = prob.names, len(prob.names)
+    values = {n: float(v) for n, v in zip(names, x)}
+    fitted, resid, sig, est, scenes, acf, noise_like = _series(prob, z, values)
+    one = len(prob.exps) == 1
+    pick = (lambda v: v[0]) if one else (lambda v: v)
+    nan = {n: math.nan for n in names}
+    nan2 = {n: (math.nan, math.nan) for n in names}
+    why = {n: "not computed: the fit was interrupted (Ctrl-C)" for n in names}
+    return IdentificationResult(
+        names=names,
+        values=values,
+        stderr=dict(nan),
+        interval=dict(nan2),
+        mesh_error=dict(nan),
+        total_error=dict(nan),
+        interval_total=dict(nan2),
+        correlation=np.full((p, p), np.nan),
+        covariance=np.full((p, p), np.nan),
+        identifiable={n: False for n in names},
+        why=why,
+        at_bound={n: bool(z[i] <= 1e-6 or z[i] >= 1 - 1e-6) for i, n in enumerate(names)},
+        singular_values=np.full(p, np.nan),
+        bounds={n: (float(a), float(b)) for n, a, b in zip(names, prob.lo, prob.hi)},
+        scene=pick(scenes),
+        cost=0.5 * float(r @ r),
+        residuals=pick(resid),
+        fitted=pick(fitted),
+        sigma=pick(sig),
+        sigma_estimated=pick(est),
+        data=pick([e.data for e in prob.exps]),
+        n_solves=prob.n_solves,
+        n_failed=prob.n_failed,
+        n_stopped_early=prob.n_stopped,
+        failures=[(code_of(e), e) for e in prob.errors],
+        wall_time=time.perf_counter() - wall0,
+        success=False,
+        message=message,
+        starts=records,
+        first_guess={n: float(v) for n, v in zip(names, x0)},
+        method=method,
+        options=dict(options),
+        dof=max(prob.n - p, 1),
+        residual_autocorrelation=pick(acf),
+        noise_like=noise_like,
     )

@@ -44,6 +44,7 @@ error bars assume (``noise_like``): a local minimum or model error shows there.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from typing import Any
@@ -268,16 +269,29 @@ def _tries(
                     file=sys.stderr,
                     flush=True,
                 )
-            r = _identify(
-                scene_or_experiments,
-                data,
-                fit,
-                multistart=ms,
-                stages=st,
-                options=dict(options),
-                profile=pr,
-                **kw,
-            )
+            try:
+                r = _identify(
+                    scene_or_experiments,
+                    data,
+                    fit,
+                    multistart=ms,
+                    stages=st,
+                    options=dict(options),
+                    profile=pr,
+                    **kw,
+                )
+            except KeyboardInterrupt:  # the best completed try, with its error bars
+                from brake_mol.errors import Interrupted
+
+                done = _settle(tries, time.perf_counter() - wall0, True)
+                msg = (
+                    f"identify interrupted (Ctrl-C) during the rescue's try with stages={st}: "
+                    "the best completed fit (with its error bars, residuals not noise-like); "
+                    "exc.fit holds it"
+                )
+                raise Interrupted(
+                    msg, partial=dataclasses.replace(done, message=f"{msg}; {done.message}")
+                ) from None
             tries.append((r, st, ms))
             if r.noise_like:
                 break

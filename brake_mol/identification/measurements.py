@@ -45,6 +45,9 @@ SERIES: dict[str, str] = dict(MEASURABLE)
 #: Columns of a Solution CSV that are not measured series (read with ``series=``).
 _RUN_ONLY = tuple(n for n in SCHEMA_SERIES if n != "t" and n not in MEASURABLE)
 
+#: The layout of :meth:`Measurements.to_csv` files (their ``# format:`` line).
+MEASUREMENTS_FORMAT = 1
+
 
 class Measurements:
     """Measured series on common times, with their standard deviations.
@@ -253,6 +256,13 @@ class Measurements:
             raise SceneError(f"{where}: cannot read ({exc.strerror or exc})") from None
         lines = [(i + 1, line.strip()) for i, line in enumerate(text.splitlines())]
         si_file = any(line == "# units_system: SI" for _, line in lines)  # a physical run's CSV
+        if any(line.startswith("# brake_mol measurements") for _, line in lines[:1]):
+            from brake_mol.paths import check_format
+
+            fmt = next(
+                (ln[len("# format:") :] for _, ln in lines if ln.startswith("# format:")), None
+            )
+            check_format(where, "measurements file", fmt, MEASUREMENTS_FORMAT)
         lines = [(i, line) for i, line in lines if line and not line.startswith("#")]
         if not lines:
             raise SceneError(f"{where}: empty; expected a header line (t,omega,...) and rows")
@@ -355,6 +365,7 @@ class Measurements:
                 data.append(self.sigma[name])
         buf = io.StringIO()
         buf.write(f"# brake_mol measurements: {len(self)} times, series {', '.join(self.series)}\n")
+        buf.write(f"# format: {MEASUREMENTS_FORMAT}\n")
         np.savetxt(
             buf,
             np.column_stack(data),
@@ -365,10 +376,10 @@ class Measurements:
         )
         text = buf.getvalue()
         if path is not None:
-            from brake_mol.paths import check_writable
+            from brake_mol.paths import check_writable, write_text_atomic
 
             check_writable("to_csv", path)
-            Path(path).write_text(text)
+            write_text_atomic(path, text)  # a kill or a full disk leaves the old file
         return text
 
     def select(self, series: Sequence[str] | str) -> Measurements:

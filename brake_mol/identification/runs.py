@@ -87,9 +87,7 @@ def _forward(
             opts["t_eval"] = t_eval
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # energy-balance notes: the residuals judge the fit
-            sol = simulate(sc, method, **opts)
-        if sol.status == "interrupted":
-            raise KeyboardInterrupt
+            sol = simulate(sc, method, **opts)  # Ctrl-C: bm.Interrupted, re-raised below
         out = {}
         st = np.asarray(sol.t, dtype=float)
         past = t > st[-1] * (1 + 1e-12) + 1e-300

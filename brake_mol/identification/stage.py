@@ -132,10 +132,62 @@ def _identify(
     pool = executor if executor is not None else SerialExecutor()
     counts = {"n_solves": 0, "n_failed": 0, "n_stopped": 0, "errors": []}
     records: list = []
+    current: dict = {}  # the stage's problem while it runs: what a Ctrl-C keeps the best of
+    try:
+        return _stages(
+            exps, fractions, bounds, method, step, pool, spec, verbose, p, x0, multistart, seed,
+            nfev, optimize, records, counts, profile, options, wall0, mesh_check, current,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        raise _cut(current.get("prob"), records, x0, options, method, wall0) from None
+
+
+def _cut(prob, records, x0, options, method, wall0):
+    """The Interrupted of a fit cut by Ctrl-C: the best point its forward runs reached (from
+    their cache, no more runs), without error bars."""
+    from types import SimpleNamespace
+
+    from brake_mol.errors import Interrupted
+
+    best, cost = None, math.inf
+    for key in list(prob.cache) if prob is not None else []:
+        if any(m is None for m, _ in prob.cache[key]):
+            continue
+        z = np.frombuffer(key, dtype=float).copy()
+        c = prob.cost(z)
+        if c < cost:
+            best, cost = z, c
+    if best is None:
+        return Interrupted(
+            "identify interrupted (Ctrl-C) before its first forward run ended: nothing to keep"
+        )
+    msg = (
+        f"identify interrupted (Ctrl-C) after {prob.n_solves} forward runs: the best point so "
+        f"far ({prob._show(best)}, cost {cost:.6g}) without error bars; exc.fit holds it"
+    )
+    res = _result(
+        prob,
+        SimpleNamespace(x=best, message=msg, success=False),
+        records,
+        prob.x(prob.z(x0)),
+        options,
+        method,
+        wall0,
+        interrupted=msg,
+    )
+    return Interrupted(msg, partial=res)
+
+
+def _stages(
+    exps, fractions, bounds, method, step, pool, spec, verbose, p, x0, multistart, seed,
+    nfev, optimize, records, counts, profile, options, wall0, mesh_check, current,
+):  # fmt: skip
+    """The fit on growing horizons (the stages), then its result."""
     z = None
     for j, frac in enumerate(fractions):
         stage = exps if frac == 1.0 else [_truncated(e, frac, p) for e in exps]
         prob = _Problem(stage, bounds, method, step, pool.workers, spec, verbose, pool)
+        current["prob"] = prob
         if frac != 1.0:  # an earlier stage only has to reach the basin
             prob.stop_step = STAGE_STOP_STEP
         if z is None:

@@ -62,4 +62,6 @@ def physical_changes(scene: Any, changes: dict[str, Any]) -> dict[str, Any]:
         inputs[name] = float(v) * factor
     brake = brake.replace(**inputs)
     rest = {k: v for k, v in changes.items() if k not in derived}
-    return {**rest, **{k: brake.scene_fields()[k] for k in derived}, "physical": brake}
+    # the scaled values exactly as given (the round trip through SI would round them:
+    # t_end = 60 became 59.99999999999999), the physical inputs within one rounding of them
+    return {**rest, **{k: float(changes[k]) for k in derived}, "physical": brake}

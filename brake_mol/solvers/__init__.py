@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from brake_mol.errors import BrakeMolError, SceneError, SolverError
+from brake_mol.errors import BrakeMolError, Interrupted, SceneError, SolverError
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solvers.registry import COUPLINGS, METHODS, load, method_info, runner
@@ -44,6 +44,12 @@ def simulate(
         Returns
         -------
         Solution
+
+        Raises
+        ------
+        Interrupted
+            Ctrl-C during the run (a KeyboardInterrupt, so a script or loop stops): the run up
+            to there, status ``"interrupted"``, is ``exc.solution``.
     """
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
@@ -58,6 +64,12 @@ def simulate(
         if throw or exc.partial is None:
             raise
         return exc.partial
+    if sol.status == "interrupted":  # Ctrl-C: propagate, with the run up to there
+        raise Interrupted(
+            f"simulate: {sol.message}; exc.solution holds the run up to there"
+            + ("" if spec.wheel == "none" else " (without the wheel temperature)"),
+            partial=sol,
+        )
     if spec.wheel == "lumped":
         from brake_mol.wheel import lumped_wheel
 

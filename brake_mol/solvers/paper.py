@@ -33,7 +33,15 @@ from brake_mol.physics.friction import friction_parameters, kernel_for
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.schema import N_COLUMNS, Col
-from brake_mol.solvers.paper_march import _ENERGY, _NONFINITE, _STOPPED, GROWTH, _march
+from brake_mol.solvers.paper_march import (
+    _ENERGY,
+    _NONFINITE,
+    _OK,
+    _STOPPED,
+    GROWTH,
+    _march,
+    record_state,
+)
 
 SLIP_SIGNS = {"kept": 0, "paper": 1}
 
@@ -71,6 +79,35 @@ def stability_limit(scene: Scene) -> float:
     return scene.d + math.sqrt(scene.d**2 + 4.0 / (scene.c2 * lam))
 
 
+#: The most steps a run of the fixed-step scheme takes (t_end/dt, as the scheme counts).
+MAX_STEPS = 10**9
+#: The largest record (saved rows and fields) a run of the scheme allocates.
+MAX_RECORD_BYTES = 4 * 2**30
+
+
+def steps_of(t_end: float, dt: float) -> int:
+    """The number of steps N = ⌈t_end/dt⌉ (within 1e-9 of an integer: that integer); the
+    step is then t_end/N."""
+    return int(math.ceil(t_end / dt - 1e-9))
+
+
+def block_steps(n_elements: int) -> int:
+    """Steps per call of the time loop: about 4e6 element-steps (a few ms to 0.1 s), between
+    1024 and 65536; p*(t) is evaluated per block, Ctrl-C and progress seen between blocks."""
+    return int(min(65536, max(1024, 2**22 // max(int(n_elements), 1))))
+
+
+def max_pstar(scene: Scene, nsteps: int, k: float, chunk: int) -> float:
+    """max p*(t_n) over the run's steps, evaluated block by block (memory O(block))."""
+    if isinstance(scene.p_star, (int, float)):
+        return float(scene.p_star)
+    top = 0.0
+    for n0 in range(0, nsteps + 1, chunk):
+        tn = np.arange(n0, min(n0 + chunk, nsteps + 1)) * k
+        top = max(top, float(np.max(scene.p_star_at(tn))))
+    return top
+
+
 def _clamp(scene, heat) -> np.ndarray:
     """(M_t(n−1, n), k_B K_t(n−1, n), w_n) of the clamp (:mod:`brake_mol.fem.heat`)."""
     cm, cs, cw = heat.clamp_coefficients
@@ -97,8 +134,8 @@ def simulate_paper(scene: Scene, spec) -> Solution:
         Save every this many steps (default: about 1000 saved times in all).
     fields : bool
         Keep the beam fields u(x,t), θ(x,t) at the saved times.
-    progress : ignored
-        The whole time loop is one numba call (no progress to show).
+    progress : bool or Progress
+        Report t, ω and the steps between blocks of steps (:func:`block_steps`).
     allow_unstable : bool
         Run at a Δt at or above :func:`stability_limit` (to watch the blow-up, as the
         stability map does); refused otherwise.
@@ -122,13 +159,13 @@ def simulate_paper(scene: Scene, spec) -> Solution:
     )
     save_every, fields = spec.save.save_every, spec.save.fields
     wall0 = time.perf_counter()
-    if scene.t_end / dt > 1e9:
+    nsteps = steps_of(scene.t_end, dt)
+    if nsteps > MAX_STEPS:
         raise SceneError(
-            f"t_end = {scene.t_end:g} with dt = {dt!r}: {scene.t_end / dt:.3g} "
-            "steps, more than the 1e9 the fixed-step scheme allows (it would run "
-            "for days); lower t_end or raise dt"
+            f"t_end = {scene.t_end:g} with dt = {dt!r}: {nsteps:.4g} steps, more than the "
+            f"{MAX_STEPS:.0e} the fixed-step scheme allows (it would run for days); lower "
+            "t_end or raise dt"
         )
-    nsteps = int(math.ceil(scene.t_end / dt - 1e-9))
     k = scene.t_end / nsteps
     limit = stability_limit(scene)
     if k >= limit and not allow_unstable:
@@ -145,58 +182,103 @@ def simulate_paper(scene: Scene, spec) -> Solution:
     Lb, Db = ldl_factor(beam.mass_band + k * scene.d * scene.c2 * beam.stiffness_band)
     Lt, Dt = ldl_factor(heat.mass_band + k * scene.k_beam * heat.stiffness_band)
     wint = heat.integral_weights if integral == "exact" else heat.right_endpoint_weights
-    pstar = scene.p_star_at(np.arange(nsteps + 1) * k)
     lam = friction_parameters(scene)
     march = kernel_for(_march, scene)
     nsave = nsteps // save_every + 3
     nx = scene.n_elements + 1
+    size = nsave * (N_COLUMNS + (2 * nx if fields else 0)) * 8
+    if size > MAX_RECORD_BYTES:
+        raise SceneError(
+            f"save_every = {save_every}: {nsave:.3g} saved rows of {nsteps:.3g} steps "
+            f"({size / 2**30:.3g} GiB{' with the beam fields' if fields else ''}), more than "
+            f"{MAX_RECORD_BYTES / 2**30:.0f} GiB; raise save_every"
+            + (" or pass fields=False" if fields else "")
+        )
     out_s = np.zeros((nsave, N_COLUMNS))
     out_u = np.zeros((nsave if fields else 1, nx))
     out_th = np.zeros((nsave if fields else 1, nx))
     prescribed = scene.omega_prescribed is not None
-    omega_p = scene.omega_prescribed_at(np.arange(nsteps + 1) * k) if prescribed else np.zeros(1)
+    varies = device_varies(scene)
+    chunk = block_steps(scene.n_elements)
     # the strain energy of the static deflection under the largest friction force λ1 max p*
     # (what a stuck beam holds); an unstable mode passes it within a few growth periods
-    f_ref = scene.lambda1 * float(np.max(pstar))
+    f_ref = scene.lambda1 * max_pstar(scene, nsteps, k, chunk)
     energy_floor = f_ref * f_ref / (6.0 * scene.c2)
+    beam_state = np.zeros((6, Db.size))
+    heat_state = np.zeros((2, Dt.size))
+    state = np.zeros(8)
+    clamp = _clamp(scene, heat)
+    theta_dev0 = np.array([float(scene.theta_dev)]) if not varies else None
+    from brake_mol.progress import make_progress
+
+    report = make_progress(spec.progress, scene.t_end)
     t_setup = time.perf_counter() - wall0
-    status, nsaved, nreached, t_stop = march(
-        Lb,
-        Db,
-        beam.stiffness_band,
-        Lt,
-        Dt,
-        heat.mass_band,
-        wint,
-        pstar,
-        k,
-        scene.c2,
-        scene.d,
-        scene.h,
-        scene.J,
-        scene.gamma,
-        scene.k_wear,
-        scene.alpha_eff,
-        scene.delta_w_eff,
-        scene.delta_star,
-        lam,
-        scene.omega0,
-        scene.xi0,
-        scene.stop_omega,
-        SLIP_SIGNS[slip_sign],
-        int(save_every),
-        energy_floor,
-        out_s,
-        out_u,
-        out_th,
-        fields,
-        prescribed,
-        np.asarray(omega_p, dtype=float),
-        scene.theta_dev_at(np.arange(nsteps + 1) * k)
-        if device_varies(scene)
-        else np.array([float(scene.theta_dev)]),
-        _clamp(scene, heat),
-    )
+    status, nsaved, nreached, t_stop = _OK, 0, 0, -1.0
+    interrupted = False
+    try:
+        for n0 in range(0, nsteps, chunk):
+            n1 = min(n0 + chunk, nsteps)
+            tn = np.arange(n0, n1 + 1) * k  # the times of steps n0 … n1 (n·k, as always)
+            status, nsaved, nreached, t_stop = march(
+                Lb,
+                Db,
+                beam.stiffness_band,
+                Lt,
+                Dt,
+                heat.mass_band,
+                wint,
+                scene.p_star_at(tn),
+                k,
+                scene.c2,
+                scene.d,
+                scene.h,
+                scene.J,
+                scene.gamma,
+                scene.k_wear,
+                scene.alpha_eff,
+                scene.delta_w_eff,
+                scene.delta_star,
+                lam,
+                scene.omega0,
+                scene.xi0,
+                scene.stop_omega,
+                SLIP_SIGNS[slip_sign],
+                int(save_every),
+                energy_floor,
+                out_s,
+                out_u,
+                out_th,
+                fields,
+                prescribed,
+                np.asarray(scene.omega_prescribed_at(tn), dtype=float)
+                if prescribed
+                else np.zeros(1),
+                scene.theta_dev_at(tn) if varies else theta_dev0,
+                clamp,
+                beam_state,
+                heat_state,
+                state,
+                n0,
+                nsteps,
+                nsaved,
+            )
+            if report is not None:
+                report.update(nreached * k, float(state[0]), int(nreached))
+            if status != _OK:
+                break
+    except KeyboardInterrupt:  # between two blocks: the rows saved so far, and where it was
+        interrupted = True
+    finally:
+        if report is not None:
+            report.close()
+    if interrupted and nreached > 0 and out_s[nsaved - 1, Col.T] < nreached * k:
+        t_cut = nreached * k
+        kernel_for(record_state, scene)(
+            out_s, out_u, out_th, nsaved, t_cut, scene.h, lam, scene.delta_star,
+            SLIP_SIGNS[slip_sign], scene.gamma, fields, beam_state, heat_state, state,
+            float(scene.theta_dev_at(np.array([t_cut]))[0]),
+        )  # fmt: skip
+        nsaved += 1
     wall = time.perf_counter() - wall0
     S = out_s[:nsaved]
     failure = None
@@ -231,6 +313,7 @@ def simulate_paper(scene: Scene, spec) -> Solution:
         if fields
         else None,
         stop_time=float(t_stop) if status == _STOPPED else None,
+        interrupted=interrupted,
         stats={
             "steps": int(nreached),
             "rejected_steps": 0,

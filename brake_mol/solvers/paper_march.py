@@ -1,12 +1,13 @@
-"""The time loop of the paper's fixed-step scheme (4.1)–(4.7), one numba call for the whole
-run, and its record of the observation rows (:data:`brake_mol.solution.schema.COLUMNS`)."""
+"""The time loop of the paper's fixed-step scheme (4.1)–(4.7), one numba call per block of
+steps (the state carried between blocks in arrays: p*(t) is evaluated per block, memory is
+O(saved outputs), and Ctrl-C and progress are seen between blocks), and its record of the
+observation rows (:data:`brake_mol.solution.schema.COLUMNS`)."""
 
 from __future__ import annotations
 
 import math
 
 import numba as nb
-import numpy as np
 
 from brake_mol.fem.banded import ldl_solve, sym_band_matvec
 from brake_mol.physics.contact import wheel_step
@@ -57,8 +58,21 @@ def _march(
     omega_p,
     theta_dev,
     clamp,
+    beam,
+    heat,
+    state,
+    n0,
+    nsteps,
+    isave,
 ):
-    """Run the scheme; returns (status, n_saved, step reached, stop time).
+    """Run the steps n0 + 1 … n0 + pstar.size − 1 of the scheme's ``nsteps``; returns
+    (status, n_saved, step reached, stop time).
+
+    ``pstar``, ``omega_p`` and ``theta_dev`` hold p*(t_n), ω_p(t_n) and θ_dev(t_n) for
+    n = n0 … (one value: constant). The state is carried between calls in ``beam`` (rows u,
+    v, M_b v, K_b u, K_b v, work), ``heat`` (rows θ, work) and ``state`` (ω, ξ, p, W_drive,
+    W_visc, W_fric, E_kin, E_strain); with n0 = 0 they are initialised and the first row
+    recorded. ``isave``: the rows saved so far.
 
     out_s[i, :] = the observation row (:data:`brake_mol.solution.schema.COLUMNS`). With
     ``prescribed``, ω_n = omega_p[n] replaces (4.2) and the drive's work
@@ -72,60 +86,55 @@ def _march(
     """
     nb_ = Db.size
     nt = Dt.size
-    nsteps = pstar.size - 1
-    u = np.zeros(nb_)
-    v = np.zeros(nb_)
-    Mv = np.zeros(nb_)
-    Ku = np.zeros(nb_)
-    Kv = np.zeros(nb_)
-    rhs = np.zeros(nb_)
-    th = np.zeros(nt)
-    rt = np.zeros(nt)
-    omega = omega_p[0] if prescribed else omega0
-    xi = xi0
+    n1 = n0 + pstar.size - 1
+    u, v, Mv, Ku, Kv, rhs = beam[0], beam[1], beam[2], beam[3], beam[4], beam[5]
+    th, rt = heat[0], heat[1]
     # the clamp at θ_dev (lifted, :mod:`brake_mol.fem.heat`): clamp = (M_t(n−1, n),
-    # k_B K_t(n−1, n), w_n), theta_dev[n] its value at step n (one value: constant)
+    # k_B K_t(n−1, n), w_n), theta_dev[n − n0] its value at step n (one value: constant)
     cm, cs, cw = clamp[0], clamp[1], clamp[2]
     vary = theta_dev.size > 1
-    thint = cw * theta_dev[0]
-    p = contact_pressure(pstar[0], alpha, thint, delta_w, xi)
-    w_drive = 0.0
-    w_visc = 0.0
-    w_fric = 0.0
-    e_kin = 0.0
-    e_strain = 0.0
     dc2 = d * c2
     t_stop = -1.0
     status = _OK
-    # initial record
-    s0 = h * omega - v[0]
-    mu0 = mu_law(abs(s0), th[0], lam)
-    _record(
-        out_s,
-        out_u,
-        out_th,
-        0,
-        0.0,
-        omega,
-        u,
-        th,
-        xi,
-        p,
-        mu0 * hardness(p, delta_star) * abs(s0),
-        s0,
-        e_kin,
-        e_strain,
-        w_visc,
-        w_fric,
-        save_fields,
-        mu0 * hardness(p, delta_star) * _direction(s0, sign_mode),
-        w_drive,
-        gamma,
-        theta_dev[0],
-    )
-    isave = 1
-    n = 0
-    for n in range(1, nsteps + 1):
+    if n0 == 0:
+        beam[:, :] = 0.0
+        heat[:, :] = 0.0
+        state[:] = 0.0
+        state[0] = omega_p[0] if prescribed else omega0
+        state[1] = xi0
+        state[2] = contact_pressure(pstar[0], alpha, cw * theta_dev[0], delta_w, xi0)
+    omega, xi, p = state[0], state[1], state[2]
+    w_drive, w_visc, w_fric = state[3], state[4], state[5]
+    e_kin, e_strain = state[6], state[7]
+    if n0 == 0:  # initial record
+        s0 = h * omega - v[0]
+        mu0 = mu_law(abs(s0), th[0], lam)
+        _record(
+            out_s,
+            out_u,
+            out_th,
+            0,
+            0.0,
+            omega,
+            u,
+            th,
+            xi,
+            p,
+            mu0 * hardness(p, delta_star) * abs(s0),
+            s0,
+            e_kin,
+            e_strain,
+            w_visc,
+            w_fric,
+            save_fields,
+            mu0 * hardness(p, delta_star) * _direction(s0, sign_mode),
+            w_drive,
+            gamma,
+            theta_dev[0],
+        )
+        isave = 1
+    n = n0
+    for n in range(n0 + 1, n1 + 1):
         # friction from step n-1
         s_prev = h * omega - v[0]
         mu = mu_law(abs(s_prev), th[0], lam)
@@ -146,7 +155,7 @@ def _march(
             vKv += v[i] * Kv[i]
         # (4.2)
         omega_old = omega
-        omega = wheel_step(omega, k, h, F, J, prescribed, omega_p[n if prescribed else 0])
+        omega = wheel_step(omega, k, h, F, J, prescribed, omega_p[n - n0 if prescribed else 0])
         if prescribed:
             w_drive += k * h * F * omega
         # (4.3)
@@ -155,8 +164,8 @@ def _march(
         # (4.4)
         sym_band_matvec(Mt, th, rt)
         rt[0] += k * beam_heat(gamma, muH * s_abs)
-        th_n = theta_dev[n] if vary else theta_dev[0]
-        th_o = theta_dev[n - 1] if vary else theta_dev[0]
+        th_n = theta_dev[n - n0] if vary else theta_dev[0]
+        th_o = theta_dev[n - 1 - n0] if vary else theta_dev[0]
         rt[nt - 1] -= cm * (th_n - th_o) + k * cs * th_n  # the clamp, implicit Euler
         ldl_solve(Lt, Dt, rt)
         thint = cw * th_n
@@ -164,7 +173,7 @@ def _march(
             th[i] = rt[i]
             thint += wint[i] * rt[i]
         # (4.6)
-        p = contact_pressure(pstar[n], alpha, thint, delta_w, xi)
+        p = contact_pressure(pstar[n - n0], alpha, thint, delta_w, xi)
         # (4.7) and the products the next step needs: K u_n = K u_{n-1} + k K v_n,
         # M v_n = rhs_n - k d c² K v_n (from (4.1) itself)
         vMv = 0.0
@@ -221,6 +230,9 @@ def _march(
             isave += 1
         if status != _OK:
             break
+    state[0], state[1], state[2] = omega, xi, p
+    state[3], state[4], state[5] = w_drive, w_visc, w_fric
+    state[6], state[7] = e_kin, e_strain
     return status, isave, n, t_stop
 
 
@@ -278,3 +290,39 @@ def _record(
             for j in range(out_th.shape[1] - 1):
                 out_th[i, j] = th[j]
             out_th[i, out_th.shape[1] - 1] = th_clamp
+
+
+@nb.njit(cache=True)
+def record_state(
+    out_s, out_u, out_th, i, t, h, lam, delta_star, sign_mode, gamma, save_fields, beam, heat,
+    state, th_clamp,
+):  # fmt: skip
+    """Record the carried state (:func:`_march`'s ``beam``, ``heat``, ``state``) at time t as
+    row i: where a run cut between two blocks was (Ctrl-C)."""
+    u, v, th = beam[0], beam[1], heat[0]
+    omega, xi, p = state[0], state[1], state[2]
+    s_n = h * omega - v[0]
+    mu_n = mu_law(abs(s_n), th[0], lam)
+    _record(
+        out_s,
+        out_u,
+        out_th,
+        i,
+        t,
+        omega,
+        u,
+        th,
+        xi,
+        p,
+        mu_n * hardness(p, delta_star) * abs(s_n),
+        s_n,
+        state[6],
+        state[7],
+        state[4],
+        state[5],
+        save_fields,
+        mu_n * hardness(p, delta_star) * _direction(s_n, sign_mode),
+        state[3],
+        gamma,
+        th_clamp,
+    )

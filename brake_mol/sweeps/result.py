@@ -150,10 +150,10 @@ class SweepResult:
         header = header_lines(desc, fp) if desc and fp else []
         text = file_text(file_columns(self.param, bars), header, rows.items())
         if path is not None:
-            from brake_mol.paths import check_writable
+            from brake_mol.paths import check_writable, write_text_atomic
 
             check_writable("to_csv:", path)
-            Path(path).write_text(text)
+            write_text_atomic(path, text)  # a kill or a full disk leaves the old file
         return text
 
     def to_xarray(self):
@@ -218,10 +218,15 @@ def result_from_rows(
 
 
 def _from_dataset(ds) -> SweepResult:
+    from brake_mol.paths import check_format
+    from brake_mol.sweeps.io import FORMAT as DATASET_FORMAT
+
     if ds.attrs.get("title") != "brake_mol stopping-time sweep" or "stop_time" not in ds:
         raise SceneError(
             "load_sweep: the dataset is not a brake_mol sweep (no stop_time, no title attr)"
         )
+    check_format("load_sweep", "sweep dataset", ds.attrs.get("brake_mol_format"),
+                 DATASET_FORMAT, ds.attrs.get("brake_mol_version"))  # fmt: skip
     if ds.attrs.get("units_system") == "SI":  # a physical scene's file: back to scaled
         from brake_mol.scene.scene import Scene
         from brake_mol.solution.units import units_of
@@ -275,7 +280,12 @@ def _from_csv(path: Path) -> SweepResult:
     """A sweep CSV file (:mod:`brake_mol.sweeps.file`) as a SweepResult, its rows in file
     order; a grid's file must hold every point of its grid."""
 
+    from brake_mol.paths import check_format
+    from brake_mol.sweeps.file import FORMAT as FILE_FORMAT
+
     f = read_sweep_file(path)
+    check_format(f"load_sweep: {path}", "sweep file", f.header.get("format"), FILE_FORMAT,
+                 f.header.get("brake_mol"))  # fmt: skip
     if not f.is_sweep:
         raise SceneError(f"{path}: is not a sweep file (first line {','.join(f.columns)!r})")
     names = swept(f.param)

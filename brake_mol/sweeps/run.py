@@ -25,7 +25,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from brake_mol.errors import SceneError
+from brake_mol.errors import FAILURE_CODES, Interrupted, SceneError
 from brake_mol.scene.scene import Scene
 from brake_mol.sweeps.file import (
     FORMAT,
@@ -343,6 +343,7 @@ def sweep(
 
     pending = set(todo)
     ok = False
+    cut = False  # Ctrl-C: the points computed are kept (file and result), then Interrupted
     try:
         if todo:
             from brake_mol.parallel.executor import Lost, executor
@@ -364,6 +365,8 @@ def sweep(
                         failed_row(todo[i], res.why, error_bars) if isinstance(res, Lost) else res
                     )
         ok = True
+    except KeyboardInterrupt:
+        cut = True
     finally:
         if fh is not None:
             fh.close()
@@ -384,10 +387,14 @@ def sweep(
         toml = scene.to_toml()
     except SceneError:
         toml = None
-    return result_from_rows(
+    rows = done
+    if cut:  # the points not computed: failed with the code "interrupted" (not in the file)
+        why = f"[{FAILURE_CODES['interrupted']}] Interrupted: not computed (Ctrl-C)"
+        rows = {**done, **{v: failed_row(v, why, error_bars)[1:] for v in pending}}
+    res = result_from_rows(
         pname,
         axes,
-        done,
+        rows,
         error_bars,
         grid,
         meta={
@@ -407,8 +414,21 @@ def sweep(
             "scene_toml": toml,
             "brake_mol": __version__,
             "error_bars": bool(error_bars),
+            "interrupted": cut,
         },
     )
+    if cut:
+        kept = (
+            f"; they are in {path}: the same sweep with out={str(path)!r} resumes from them"
+            if path is not None
+            else " (give out=FILE to keep the points of a long sweep across runs)"
+        )
+        raise Interrupted(
+            f"sweep {pname} interrupted (Ctrl-C): {n_done} of {n_total} points computed"
+            f"{kept}; exc.result holds them",
+            partial=res,
+        ) from None
+    return res
 
 
 def _show_point(names: list[str], pt: float | tuple) -> str:
