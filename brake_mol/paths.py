@@ -76,6 +76,19 @@ def check_figure(flag: str, path) -> None:
         )
 
 
+class WriteError(BrakeMolError, OSError):
+    """A file could not be written (a full disk, no permission): one line naming it, and
+    whether the old file is kept (it always is: writes go to a temporary file first)."""
+
+    def __init__(self, message: str, errno: int | None = None) -> None:
+        BrakeMolError.__init__(self, message)
+        self.errno = errno
+        self.strerror = message
+
+    def __str__(self) -> str:
+        return self.strerror
+
+
 def replace_atomically(path: str | os.PathLike, write: Callable[[Path], None]) -> None:
     """Replace ``path`` in one step: ``write(tmp)`` makes the new file beside it (same
     folder, ``.<name>.<pid>.tmp``), which is synced, given the old file's mode and renamed
@@ -93,11 +106,17 @@ def replace_atomically(path: str | os.PathLike, write: Callable[[Path], None]) -
             except OSError:
                 pass
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             tmp.unlink()
         except OSError:
             pass
+        if isinstance(exc, OSError) and not isinstance(exc, WriteError):  # a full disk, …
+            raise WriteError(
+                f"{path}: cannot write it ({exc.strerror or exc}); "
+                + ("the old file is kept" if path.exists() else "nothing was written"),
+                exc.errno,
+            ) from None
         raise
     if os.name == "posix":  # the rename itself to disk
         try:

@@ -269,118 +269,127 @@ def sweep(
         from brake_mol.paths import check_writable
 
         check_writable("sweep: out", path)
-    try:
-        description = sweep_description(scene, pname, method, options, error_bars)
-    except SceneError:
+    from brake_mol.sweeps.lock import owning
+
+    with owning(path):  # one sweep per out file (a second one is refused in one line)
+        try:
+            description = sweep_description(scene, pname, method, options, error_bars)
+        except SceneError:
+            if path is not None:
+                raise
+            description = None
+        fingerprint = digest(description) if description is not None else None
+        columns = file_columns(pname, error_bars)
+        header = header_lines(description, fingerprint) if description is not None else []
+
+        done: dict = {}  # point -> row, the file's content in its order
+        dropped: list[tuple[int, str]] = []
+        dirty = False  # the file's text is not what its rows would write
         if path is not None:
-            raise
-        description = None
-    fingerprint = digest(description) if description is not None else None
-    columns = file_columns(pname, error_bars)
-    header = header_lines(description, fingerprint) if description is not None else []
-
-    done: dict = {}  # point -> row, the file's content in its order
-    dropped: list[tuple[int, str]] = []
-    dirty = False  # the file's text is not what its rows would write
-    if path is not None:
-        f = read_sweep_file(path) if path.exists() else None
-        if f is not None and f.columns:
-            try:
-                check_file(path, f, description, fingerprint)
-            except SceneError:
-                if on_mismatch == "error":
-                    raise
-                f = None  # overwrite: a fresh file
-            else:
-                done, dropped = dict(f.rows), f.dropped
-                dirty = not f.clean
-                if dropped:
-                    shown = "; ".join(f"line {n}: {why}" for n, why in dropped[:3])
-                    more = f"; and {len(dropped) - 3} more" if len(dropped) > 3 else ""
-                    warnings.warn(
-                        f"{path}: dropped {len(dropped)} cut or malformed line(s) "
-                        f"({shown}{more}); their points are recomputed",
-                        RuntimeWarning,
-                        stacklevel=2,
-                    )
-        if f is None or not f.columns or dirty:  # a fresh or cleaned file before appending
-            write_atomic(path, file_text(columns, header, done.items()))
-    todo = [v for v in distinct if v not in done or (retry_failed and done[v][1])]
-    n_retried = sum(1 for v in todo if v in done)
-    n_from_file = len(distinct) - len(todo)
-
-    t_start = time.perf_counter()
-    n_total, n_done, n_failed = len(todo), 0, 0
-    bar = _Progress(pname, n_total) if progress else None
-    where = ""
-    if bar is not None:
-        plan = f"{n_total} to compute" + (f" ({n_retried} failed ones again)" if n_retried else "")
-        if path is not None:
-            plan = f"{n_from_file} from {path}, {plan}"
-        if engine == "local" and workers > 1 and n_total > 1:
-            plan += f" on {min(workers, n_total)} workers"
-        shape = "x".join(str(len(a)) for a in axes.values())
-        bar.line(f"sweep {pname}: {len(distinct)} points{f' ({shape})' if grid else ''}, {plan}")
-    fh = open(path, "a", newline="", encoding="utf-8") if path is not None and todo else None
-
-    def record(res):
-        nonlocal n_done, n_failed
-        v = tuple(float(x) for x in res[0]) if grid else float(res[0])
-        row = tuple(res[1:])
-        if v not in pending:
-            return  # stored already (a lost Dask worker's point reported twice)
-        pending.discard(v)
-        done.pop(v, None)  # a retried point's row supersedes the old one
-        done[v] = row
-        n_done += 1
-        n_failed += bool(row[1])
-        if fh is not None:
-            fh.write(row_text(v, row) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        if bar is not None:
-            bar.update(n_done, n_failed)
-
-    pending = set(todo)
-    ok = False
-    cut = False  # Ctrl-C: the points computed are kept (file and result), then Interrupted
-    try:
-        if todo:
-            from brake_mol.parallel.executor import Lost, executor
-
-            shared = (scene, pname, method, options, error_bars)
-            with executor(
-                engine, workers, scheduler, shared=shared, warm=warm_task, tasks=len(todo)
-            ) as ex:
-                if engine == "dask":
-                    where = ex.where
-                    if bar is not None:
-                        bar.line(
-                            f"sweep {pname}: on Dask ({where}, {ex.workers} worker"
-                            f"{'s' if ex.workers != 1 else ''}; the first points wait "
-                            "for the workers to load the kernels)"
+            f = read_sweep_file(path) if path.exists() else None
+            if f is not None and f.columns:
+                try:
+                    check_file(path, f, description, fingerprint)
+                except SceneError:
+                    if on_mismatch == "error":
+                        raise
+                    f = None  # overwrite: a fresh file
+                else:
+                    done, dropped = dict(f.rows), f.dropped
+                    dirty = not f.clean
+                    if dropped:
+                        shown = "; ".join(f"line {n}: {why}" for n, why in dropped[:3])
+                        more = f"; and {len(dropped) - 3} more" if len(dropped) > 3 else ""
+                        warnings.warn(
+                            f"{path}: dropped {len(dropped)} cut or malformed line(s) "
+                            f"({shown}{more}); their points are recomputed",
+                            RuntimeWarning,
+                            stacklevel=2,
                         )
-                for i, res in ex.run(point_task, todo):
-                    record(
-                        failed_row(todo[i], res.why, error_bars) if isinstance(res, Lost) else res
-                    )
-        ok = True
-    except KeyboardInterrupt:
-        cut = True
-    finally:
-        if fh is not None:
-            fh.close()
+            if f is None or not f.columns or dirty:  # a fresh or cleaned file before appending
+                write_atomic(path, file_text(columns, header, done.items()))
+        todo = [v for v in distinct if v not in done or (retry_failed and done[v][1])]
+        n_retried = sum(1 for v in todo if v in done)
+        n_from_file = len(distinct) - len(todo)
+
+        t_start = time.perf_counter()
+        n_total, n_done, n_failed = len(todo), 0, 0
+        bar = _Progress(pname, n_total) if progress else None
+        where = ""
         if bar is not None:
-            bar.close()
-        if path is not None and (n_done or dirty):
-            # one row per value, this sweep's values in their order, then the file's others
-            wanted = set(distinct)
-            order = [v for v in distinct if v in done] + [v for v in done if v not in wanted]
-            try:
-                write_atomic(path, file_text(columns, header, ((v, done[v]) for v in order)))
-            except OSError:
-                if ok:
-                    raise  # else the appended file stands; the first error is the one to see
+            plan = f"{n_total} to compute" + (
+                f" ({n_retried} failed ones again)" if n_retried else ""
+            )
+            if path is not None:
+                plan = f"{n_from_file} from {path}, {plan}"
+            if engine == "local" and workers > 1 and n_total > 1:
+                plan += f" on {min(workers, n_total)} workers"
+            shape = "x".join(str(len(a)) for a in axes.values())
+            bar.line(
+                f"sweep {pname}: {len(distinct)} points{f' ({shape})' if grid else ''}, {plan}"
+            )
+        fh = open(path, "a", newline="", encoding="utf-8") if path is not None and todo else None
+
+        def record(res):
+            nonlocal n_done, n_failed
+            v = tuple(float(x) for x in res[0]) if grid else float(res[0])
+            row = tuple(res[1:])
+            if v not in pending:
+                return  # stored already (a lost Dask worker's point reported twice)
+            pending.discard(v)
+            done.pop(v, None)  # a retried point's row supersedes the old one
+            done[v] = row
+            n_done += 1
+            n_failed += bool(row[1])
+            if fh is not None:
+                fh.write(row_text(v, row) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+            if bar is not None:
+                bar.update(n_done, n_failed)
+
+        pending = set(todo)
+        ok = False
+        cut = False  # Ctrl-C: the points computed are kept (file and result), then Interrupted
+        try:
+            if todo:
+                from brake_mol.parallel.executor import Lost, executor
+
+                shared = (scene, pname, method, options, error_bars)
+                with executor(
+                    engine, workers, scheduler, shared=shared, warm=warm_task, tasks=len(todo)
+                ) as ex:
+                    if engine == "dask":
+                        where = ex.where
+                        if bar is not None:
+                            bar.line(
+                                f"sweep {pname}: on Dask ({where}, {ex.workers} worker"
+                                f"{'s' if ex.workers != 1 else ''}; the first points wait "
+                                "for the workers to load the kernels)"
+                            )
+                    for i, res in ex.run(point_task, todo):
+                        record(
+                            failed_row(todo[i], res.why, error_bars)
+                            if isinstance(res, Lost)
+                            else res
+                        )
+            ok = True
+        except KeyboardInterrupt:
+            cut = True
+        finally:
+            if fh is not None:
+                fh.close()
+            if bar is not None:
+                bar.close()
+            if path is not None and (n_done or dirty):
+                # one row per value, this sweep's values in their order, then the file's others
+                wanted = set(distinct)
+                order = [v for v in distinct if v in done] + [v for v in done if v not in wanted]
+                try:
+                    write_atomic(path, file_text(columns, header, ((v, done[v]) for v in order)))
+                except OSError:
+                    if ok:
+                        raise  # else the appended file stands; the first error is the one to see
     from brake_mol._version import __version__
 
     try:
