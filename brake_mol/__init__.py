@@ -8,6 +8,7 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 >>> sol = bm.simulate(scene, method="paper", dt=1e-3)
 """
 
+from brake_mol import numba_cache as _numba_cache  # noqa: F401 (a corrupt kernel cache is rebuilt)
 from brake_mol._version import __version__  # noqa: F401 (the package version)
 from brake_mol.errors import (
     BrakeMolError,
