@@ -165,3 +165,23 @@ def test_a_cut_fit_keeps_its_best_point(monkeypatch, tmp_path):
 def _omega(scene, t):
     s = bm.simulate(scene.replace(friction="switching"), t_eval=t, fields=False, energy=False)
     return np.interp(t, s.t, s.omega)
+
+
+def test_cli_messages_name_only_cli_options(tmp_path, capsys):
+    """Two messages pointed to Python-only keywords (on_mismatch='overwrite',
+    allow_unstable=True): the CLI names its own flags, and the flags exist."""
+    assert main(["run", "example1", "--method", "paper", "--dt", "0.01"]) == 2
+    err = capsys.readouterr().err
+    assert "--allow-unstable" in err and "allow_unstable" not in err, err
+    csv = str(tmp_path / "m.csv")
+    assert main(["sweep", "example3", "p_star", "100,200", "--csv", csv, "--quiet"]) == 0
+    capsys.readouterr()
+    other = ["sweep", "example3", "p_star", "100,200", "--csv", csv, "--set", "n_elements=12"]
+    assert main([*other, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "pass --overwrite" in err and "on_mismatch" not in err, err
+    assert main([*other, "--quiet", "--overwrite"]) == 0
+    assert bm.load_sweep(csv).meta["description"]["scene"]["n_elements"] == 12
+    rc = main(["run", "example1", "--method", "paper", "--set", "n_elements=4", "--set",
+               "t_end=1", "--dt", "0.5", "--allow-unstable"])  # fmt: skip
+    assert rc == 2 and "paper scheme unstable" in capsys.readouterr().err

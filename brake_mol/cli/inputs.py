@@ -195,7 +195,8 @@ def method_options(args) -> dict:
             takes = [flag for k, flag in METHOD_FLAGS.items() if k in info.options]
             able = [m for m, i in METHODS.items() if key in i.options]
             raise BrakeMolError(
-                f"{METHOD_FLAGS[key]} {show_option(value)}: not taken by "
+                f"{METHOD_FLAGS[key]}{'' if value is True else ' ' + show_option(value)}: "
+                "not taken by "
                 f"--method {args.method} ({kind}; it takes "
                 f"{', '.join(takes) or 'none of these'}); "
                 f"{METHOD_FLAGS[key]} is for --method {' or '.join(able)}"

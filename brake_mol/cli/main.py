@@ -144,7 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _sweep(args, scene, opts)
         return _stop_time(args, scene, opts)
     except (BrakeMolError, ValueError, OSError) as exc:
-        print(f"brake-mol: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"brake-mol: error: {_cli_words(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:  # bm.Interrupted says what was kept
         print(
@@ -154,9 +154,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _cli_words(exc: BaseException) -> str:
-    """An Interrupted message for the command line: the CLI's words for what is kept."""
+    """A message in the command line's words: its flags for the Python keywords an error
+    or an Interrupted names (on_mismatch, allow_unstable, out=, exc.*)."""
     text = _one_line(exc)
     for py, cli in (
+        ("pass on_mismatch='overwrite'", "pass --overwrite"),
+        ("allow_unstable=True", "--allow-unstable"),
         ("; exc.solution holds the run up to there", ""),
         ("; exc.result holds them", ""),
         ("; exc.fit holds it", ""),
@@ -222,6 +225,7 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
         engine=args.engine,
         scheduler=args.scheduler,
         out=args.csv,
+        on_mismatch="overwrite" if args.overwrite else "error",
         error_bars=args.error_bars,
         progress=not args.quiet,
         **opts,

@@ -165,7 +165,10 @@ def option_flags(
             "dest": o.flag[2:].replace("-", "_"),
             "help": (o.meaning + who + shown).replace("%", "%%"),
         }
-        if o.choices:
+        if o.flag_type is bool:  # a switch: given, True; absent, the method's default
+            kw.update(action="store_const", const=True, default=None)
+            kw["help"] = (o.meaning + who).replace("%", "%%")
+        elif o.choices:
             kw["choices"] = o.choices
         elif o.flag_type is not None:
             kw["type"] = o.flag_type
@@ -267,6 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--csv",
         metavar="FILE.csv",
         help="append each finished point here; a rerun skips the points it holds",
+    )
+    sw.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="--csv holds another sweep (other scene, method or options): start it afresh "
+        "instead of refusing",
     )
     sw.add_argument(
         "--out",

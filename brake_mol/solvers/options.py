@@ -196,10 +196,13 @@ _SPECS = [
     ),
     Option(
         "allow_unstable",
-        "run the paper scheme at a step above its stability limit",
+        "run the paper scheme at a step above its stability limit (to watch it blow up)",
         _flag("allow_unstable"),
         False,
         "fixed",
+        flag="--allow-unstable",
+        flag_type=bool,
+        commands=("run", "stop-time"),
     ),
     Option(
         "fields", "keep the beam fields u(x,t), theta(x,t)", _flag("fields"), True, "save-fixed"
