@@ -153,6 +153,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def _security(args):
+    """The TLS certificates of ``--tls DIR`` (with ``--engine dask``), or None."""
+    if getattr(args, "tls", None) is None:
+        return None
+    if args.engine != "dask":
+        raise BrakeMolError("--tls: the certificates of a Dask cluster; needs --engine dask")
+    from brake_mol.parallel.security import cluster_security
+
+    return cluster_security(args.tls)
+
+
 def _cli_words(exc: BaseException) -> str:
     """A message in the command line's words: its flags for the Python keywords an error
     or an Interrupted names (on_mismatch, allow_unstable, out=, exc.*)."""
@@ -160,6 +171,11 @@ def _cli_words(exc: BaseException) -> str:
     for py, cli in (
         ("pass on_mismatch='overwrite'", "pass --overwrite"),
         ("allow_unstable=True", "--allow-unstable"),
+        ("security=cluster_security(DIR) or --tls DIR", "--tls DIR"),
+        (
+            "pass security=brake_mol.parallel.security.cluster_security(DIR) (CLI: --tls DIR)",
+            "pass --tls DIR",
+        ),
         ("; exc.solution holds the run up to there", ""),
         ("; exc.result holds them", ""),
         ("; exc.fit holds it", ""),
@@ -226,6 +242,7 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
         scheduler=args.scheduler,
         out=args.csv,
         on_mismatch="overwrite" if args.overwrite else "error",
+        security=_security(args),
         error_bars=args.error_bars,
         progress=not args.quiet,
         **opts,
@@ -327,6 +344,7 @@ def _identify(args) -> int:
             rescue=not args.no_rescue,
             engine=args.engine,
             scheduler=args.scheduler,
+            security=_security(args),
             **opts,
         )
     except Interrupted as exc:

@@ -244,6 +244,13 @@ def build_parser() -> argparse.ArgumentParser:
             "or a Dask cluster (dask; pip install 'brake-mol[dask]')",
         )
         p.add_argument(
+            "--tls",
+            metavar="DIR",
+            help="--engine dask: the cluster's TLS certificates (ca.pem, node.pem, node.key; "
+            "python -m brake_mol.parallel.security DIR makes them); a plain tcp:// "
+            "scheduler must be on this machine (127.0.0.1, or an SSH tunnel to it)",
+        )
+        p.add_argument(
             "--scheduler",
             metavar="ADDRESS|FILE",
             help="--engine dask: the scheduler's address (tcp://host:8786) or its "

@@ -108,6 +108,7 @@ def identify(
     rescue: bool = True,
     engine: str = "local",
     scheduler: Any = None,
+    security: Any = None,
     **options: Any,
 ) -> IdentificationResult:
     """Fit Scene fields to measurements by weighted least squares.
@@ -135,7 +136,11 @@ def identify(
         a Dask cluster (``scheduler``: an address, a scheduler file, a Client, or None for a
         LocalCluster of ``workers``); the same numbers either way.
     scheduler : str, path, distributed.Client or None
-        With ``engine="dask"``.
+        With ``engine="dask"`` (a plain-TCP scheduler on another machine is refused:
+        :mod:`brake_mol.parallel.security`).
+    security : distributed.security.Security, optional
+        With ``engine="dask"``: the cluster's TLS certificates
+        (:func:`brake_mol.parallel.security.cluster_security`).
     multistart : int
         Extra starts: the best ``multistart`` of ``8·multistart`` Latin-hypercube points
         within the bounds (``seed``), ranked by their cost on the first stage's data (one
@@ -217,7 +222,7 @@ def identify(
     )
     from brake_mol.parallel.executor import executor
 
-    with executor(engine, workers, scheduler, shared=warm, warm=_warm) as ex:
+    with executor(engine, workers, scheduler, shared=warm, warm=_warm, security=security) as ex:
         kw["workers"] = ex.workers
         kw["executor"] = ex
         return _tries(

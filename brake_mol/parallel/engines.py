@@ -67,34 +67,44 @@ class dask_client:
     """``with dask_client(scheduler, workers) as client``: a Client of the cluster given, or
     of a LocalCluster started (and closed at the end) for None."""
 
-    def __init__(self, scheduler: Any, workers: int = 1) -> None:
-        self.scheduler, self.workers = scheduler, workers
+    def __init__(self, scheduler: Any, workers: int = 1, security: Any = None) -> None:
+        self.scheduler, self.workers, self.security = scheduler, workers, security
         self.client = self.cluster = None
         self.owned = False
 
     def __enter__(self):
+        from brake_mol.parallel.main_guard import check_main_guard
+        from brake_mol.parallel.security import check_address
+
         distributed = need_extra("engine='dask'")
-        s = self.scheduler
+        s, sec = self.scheduler, self.security
         if isinstance(s, distributed.Client):
+            check_address(str(s.scheduler.address), True, "scheduler (the Client's)")
             self.client = s
             return s
         self.owned = True
         if s is None:
+            check_main_guard("engine='dask' without a scheduler (a LocalCluster)")
             self.cluster = distributed.LocalCluster(
                 n_workers=self.workers,
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
                 silence_logs=logging.ERROR,
+                host="127.0.0.1",  # this machine only
+                **({"security": sec, "protocol": "tls://"} if sec is not None else {}),
             )
-            self.client = distributed.Client(self.cluster)
+            self.client = distributed.Client(self.cluster, **({"security": sec} if sec else {}))
             return self.client
         text = os.fspath(s)
+        kw = {"timeout": CONNECT_TIMEOUT, **({"security": sec} if sec is not None else {})}
         try:
             if "://" in text:
-                self.client = distributed.Client(text, timeout=CONNECT_TIMEOUT)
+                check_address(text, sec)
+                self.client = distributed.Client(text, **kw)
             elif Path(text).is_file():
-                self.client = distributed.Client(scheduler_file=text, timeout=CONNECT_TIMEOUT)
+                check_address(_file_address(text), sec, f"scheduler file {text}")
+                self.client = distributed.Client(scheduler_file=text, **kw)
             else:
                 raise SceneError(
                     f"scheduler = {text!r}: neither an address (tcp://host:8786) "
@@ -117,6 +127,18 @@ class dask_client:
     def where(self) -> str:
         """A LocalCluster started here, or the scheduler's address."""
         return "a LocalCluster" if self.cluster is not None else str(self.client.scheduler.address)
+
+
+def _file_address(path: str) -> str:
+    """The scheduler address a scheduler file (``dask scheduler --scheduler-file``) holds."""
+    import json
+
+    try:
+        return str(json.loads(Path(path).read_text())["address"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise SceneError(
+            f"scheduler = {path!r}: not a scheduler file (JSON with an address)"
+        ) from None
 
 
 #: Points per Dask task at most (:func:`chunk_size`).

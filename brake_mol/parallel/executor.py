@@ -174,11 +174,16 @@ class DaskExecutor(Executor):
     closed at the end."""
 
     def __init__(
-        self, workers: int, scheduler: Any = None, shared: Any = None, warm: Callable | None = None
+        self,
+        workers: int,
+        scheduler: Any = None,
+        shared: Any = None,
+        warm: Callable | None = None,
+        security: Any = None,
     ) -> None:
         from brake_mol.parallel.engines import dask_client, warm_workers
 
-        self._ctx = dask_client(scheduler, workers)
+        self._ctx = dask_client(scheduler, workers, security)
         self.client = self._ctx.__enter__()
         try:
             self.where = self._ctx.where()
@@ -237,6 +242,7 @@ def executor(
     shared: Any = None,
     warm: Callable | None = None,
     tasks: int | None = None,
+    security: Any = None,
 ) -> Executor:
     """Where a batch of ``tasks`` runs: in this process (one worker, or one task), local
     processes (``engine="local"``) or a Dask cluster (``engine="dask"``).
@@ -253,13 +259,19 @@ def executor(
     tasks : int, optional
         How many tasks will run (fewer local processes are started than workers asked for
         when there are fewer tasks).
+    security : distributed.security.Security, optional
+        ``engine="dask"``: the TLS certificates of the cluster
+        (:func:`brake_mol.parallel.security.cluster_security`); a plain-TCP scheduler on
+        another machine is refused (:mod:`brake_mol.parallel.security`).
     """
     from brake_mol.parallel.engines import check_engine
 
     check_engine(engine, scheduler)
     workers = check_workers(workers)
+    if security is not None and engine != "dask":
+        raise SceneError("security: a Dask cluster's certificates; pass engine='dask' too")
     if engine == "dask":
-        return DaskExecutor(workers, scheduler, shared, warm)
+        return DaskExecutor(workers, scheduler, shared, warm, security)
     n = workers if tasks is None else min(workers, max(int(tasks), 1))
     if n <= 1:
         return SerialExecutor(shared)

@@ -153,6 +153,7 @@ def sweep(
     *,
     engine: str = "local",
     scheduler: Any = None,
+    security: Any = None,
     workers: int = 1,
     out: str | Path | None = None,
     progress: bool = True,
@@ -181,7 +182,12 @@ def sweep(
         numbers are the same whatever the engine.
     scheduler : str, path, distributed.Client or None
         With ``engine="dask"``: a scheduler address (``tcp://host:8786``), a scheduler file,
-        or a Client; None starts a LocalCluster of ``workers`` processes for this call.
+        or a Client; None starts a LocalCluster of ``workers`` processes for this call
+        (on 127.0.0.1). A plain-TCP scheduler on another machine is refused: a Dask
+        scheduler runs any client's code (:mod:`brake_mol.parallel.security`).
+    security : distributed.security.Security, optional
+        With ``engine="dask"``: the cluster's TLS certificates
+        (:func:`brake_mol.parallel.security.cluster_security`) for a ``tls://`` scheduler.
     workers : int
         Processes (1: in this process) of the local engine, or of the LocalCluster that
         ``engine="dask"`` starts. Local workers die with this process, even if it is
@@ -357,7 +363,13 @@ def sweep(
 
                 shared = (scene, pname, method, options, error_bars)
                 with executor(
-                    engine, workers, scheduler, shared=shared, warm=warm_task, tasks=len(todo)
+                    engine,
+                    workers,
+                    scheduler,
+                    shared=shared,
+                    warm=warm_task,
+                    tasks=len(todo),
+                    security=security,
                 ) as ex:
                     if engine == "dask":
                         where = ex.where
