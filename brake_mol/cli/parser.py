@@ -253,8 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--scheduler",
             metavar="ADDRESS|FILE",
-            help="--engine dask: the scheduler's address (tcp://host:8786) or its "
-            "scheduler file (default: a LocalCluster of --workers processes)",
+            help="--engine dask: the scheduler's address (tcp://127.0.0.1:8786, or "
+            "tls://host:8786 with --tls) or its scheduler file (dask scheduler --host "
+            "127.0.0.1 --scheduler-file sched.json); default: a LocalCluster of --workers "
+            "processes on 127.0.0.1",
         )
 
     run = command("run", "simulate a scene and print a summary")
