@@ -103,6 +103,9 @@ PREFIX = {
     "sweep": "SW",
     "toml": "TO",
     "cli": "CL",
+    "interrupt": "IN",
+    "files": "FI",
+    "cluster": "DA",
 }
 
 
@@ -1868,6 +1871,449 @@ add(
     check="sweep_ok(r)",
 )
 
+# ---- Ctrl-C, files, cluster (issue 24) ---------------------------------------------------
+# A cut run: ``cut(at)`` is a progress report that raises KeyboardInterrupt past t = at; the
+# case catches the bm.Interrupted it must raise and returns it (its check: cut_ok).
+CUT = (
+    "import io\n"
+    "from brake_mol.progress import Progress\n"
+    "class cut(Progress):\n"
+    "    def __init__(self, t_end, at):\n"
+    "        super().__init__(t_end, stream=io.StringIO(), interval=0.0); self.at = at\n"
+    "    def update(self, t, omega, steps):\n"
+    "        if t > self.at: raise KeyboardInterrupt\n"
+)
+
+
+def _cut_case(desc, call, at, q=False):
+    code = CUT + f"try:\n    {call}\n    r = None\nexcept bm.Interrupted as e:\n    r = e\nr"
+    add("interrupt", desc, "run", code, check=f"cut_ok(r, {at!r})", quick=q)
+
+
+for desc, call, at, q in [
+    ("ida run cut", "bm.simulate(B, progress=cut(0.5, 0.05))", 0.05, True),
+    ("cvode run cut", "bm.simulate(B, 'cvode', progress=cut(0.5, 0.05))", 0.05, False),
+    (
+        "exact inclusion cut",
+        "bm.simulate(B.replace(friction='switching'), progress=cut(0.5, 0.05))",
+        0.05,
+        False,
+    ),
+    (
+        "paper scheme cut between blocks",
+        "bm.simulate(B.replace(t_end=3.0), 'paper', dt=1e-5, progress=cut(3.0, 0.5))",
+        0.5,
+        True,
+    ),
+    (
+        "lumped wheel cut",
+        "bm.simulate(B.replace(wheel_model='lumped'), progress=cut(0.5, 0.05))",
+        0.05,
+        False,
+    ),
+    (
+        "pin-on-disc cut",
+        "bm.simulate(B.replace(omega_prescribed=5.0), progress=cut(0.5, 0.05))",
+        0.05,
+        False,
+    ),
+    (
+        "t_eval run cut",
+        "bm.simulate(B, t_eval=np.linspace(0.01, 0.5, 50), progress=cut(0.5, 0.05))",
+        0.05,
+        False,
+    ),
+    (
+        "fields off, cut",
+        "bm.simulate(B, fields=False, energy=False, progress=cut(0.5, 0.05))",
+        0.05,
+        False,
+    ),
+    ("cut at the first step", "bm.simulate(B, progress=cut(0.5, 0.0))", 0.0, False),
+    ("cut near t_end", "bm.simulate(B, progress=cut(0.5, 0.45))", 0.45, False),
+    ("stop-time query cut", "bm.stopping_time(B, progress=cut(0.5, 0.05))", 0.05, False),
+    (
+        "cvode pin-on-disc cut",
+        "bm.simulate(B.replace(omega_prescribed=5.0), 'cvode', progress=cut(0.5, 0.05))",
+        0.05,
+        False,
+    ),
+]:
+    _cut_case(desc, call, at, q)
+
+# a sweep cut at its third point: the two points before it kept, the file resumable
+SWEEP_CUT = (
+    "import importlib\n"
+    "run = importlib.import_module('brake_mol.sweeps.run')\n"
+    "real, n = run.point_task, [0]\n"
+    "def task(*a, **k):\n"
+    "    n[0] += 1\n"
+    "    if n[0] == 3: raise KeyboardInterrupt\n"
+    "    return real(*a, **k)\n"
+    "run.point_task = task\n"
+    "try:\n"
+    "    bm.sweep(S, 'p_star', [100.0, 200.0, 300.0, 400.0], out=str(tmp / 's.csv'), progress=False)\n"
+    "    r = None\n"
+    "except bm.Interrupted as e:\n"
+    "    r = e\n"
+    "finally:\n"
+    "    run.point_task = real\n"
+    "r"
+)
+add(
+    "interrupt",
+    "sweep cut at its third point",
+    "run",
+    SWEEP_CUT,
+    check="sweep_cut_ok(r, 2, tmp / 's.csv')",
+    quick=True,
+)
+add(
+    "interrupt",
+    "sweep cut, then resumed",
+    "run",
+    SWEEP_CUT
+    + "\nres = bm.sweep(S, 'p_star', [100.0, 200.0, 300.0, 400.0], out=str(tmp / 's.csv'), progress=False)\n(res, r)",
+    check="sweep_ok(r[0]) if r[0].meta['from_file'] == 2 else (False, r[0].meta)",
+)
+FIT_CUT = (
+    "import importlib\n"
+    "runs = importlib.import_module('brake_mol.identification.runs')\n"
+    "real, n = runs._forward, [0]\n"
+    "def fwd(*a):\n"
+    "    n[0] += 1\n"
+    "    if n[0] == {k}: raise KeyboardInterrupt\n"
+    "    return real(*a)\n"
+    "runs._forward = fwd\n"
+    "t = np.linspace(0.01, 0.5, 30)\n"
+    "sol = bm.simulate(B.replace(friction='switching'), t_eval=t, fields=False, energy=False)\n"
+    "data = bm.Measurements.from_solution(sol, ['omega'], t=t, noise=0.01, seed=1, sigma=0.01)\n"
+    "try:\n"
+    "    bm.identify(B.replace(lambda1=0.3), data, fit={{'lambda1': (0.05, 1.0)}})\n"
+    "    r = None\n"
+    "except bm.Interrupted as e:\n"
+    "    r = e\n"
+    "finally:\n"
+    "    runs._forward = real\n"
+    "r"
+)
+add(
+    "interrupt", "fit cut at its 5th forward run", "run", FIT_CUT.format(k=5), check="fit_cut_ok(r)"
+)
+add(
+    "interrupt",
+    "fit cut at its first forward run",
+    "run",
+    FIT_CUT.format(k=1),
+    check="fit_cut_ok(r, nothing=True)",
+)
+
+# files: one sweep per out file, atomic writes, format versions
+FULL = (
+    "import os, errno\n"
+    "real = os.fsync\n"
+    "def full(fd): raise OSError(errno.ENOSPC, 'No space left on device')\n"
+    "os.fsync = full\n"
+    "try:\n"
+    "    {call}\n"
+    "finally:\n"
+    "    os.fsync = real\n"
+)
+for desc, prep, call in [
+    (
+        "Solution.to_csv on a full disk",
+        "sol = bm.simulate(B, fields=False)",
+        "sol.to_csv(write('old.csv', 'old'))",
+    ),
+    (
+        "Solution.to_netcdf on a full disk",
+        "sol = bm.simulate(B, fields=False)",
+        "sol.to_netcdf(write('old.nc', 'old'))",
+    ),
+    (
+        "SweepResult.to_csv on a full disk",
+        "res = bm.sweep(S, 'p_star', [200.0], progress=False)",
+        "res.to_csv(write('old.csv', 'old'))",
+    ),
+    (
+        "SweepResult.to_netcdf on a full disk",
+        "res = bm.sweep(S, 'p_star', [200.0], progress=False)",
+        "res.to_netcdf(write('old.nc', 'old'))",
+    ),
+    (
+        "Measurements.to_csv on a full disk",
+        "m = bm.Measurements(np.array([0.1, 0.2]), omega=np.array([1.0, 0.9]))",
+        "m.to_csv(write('old.csv', 'old'))",
+    ),
+    (
+        "a sweep's out file on a full disk",
+        "pass",
+        "bm.sweep(S, 'p_star', [200.0], out=write('old.csv', 'old'), progress=False, on_mismatch='overwrite')",
+    ),
+]:
+    add(
+        "files",
+        desc,
+        code=prep + "\n" + FULL.format(call=call),
+        names=("old.",),
+        vals=("!No space left",),
+    )
+add(
+    "files",
+    "a sweep on an out file another sweep owns",
+    code="from brake_mol.sweeps.lock import owning\nfrom pathlib import Path\n"
+    "with owning(Path(tmp / 'busy.csv')):\n    bm.sweep(S, 'p_star', [200.0], out=str(tmp / 'busy.csv'), progress=False)",
+    names=("busy.csv",),
+    vals=("!in use by another sweep (process",),
+    quick=True,
+)
+add(
+    "files",
+    "a stale lock file (its owner died) does not hold the sweep",
+    "run",
+    "write('s.csv.lock', '')\nwrite('s.csv.lock.owner', 'process 1 on nowhere since 1999')\n"
+    "bm.sweep(S, 'p_star', [200.0], out=str(tmp / 's.csv'), progress=False)",
+    check="sweep_ok(r)",
+)
+for desc, code, names, vals in [
+    (
+        "load_sweep of a newer sweep CSV format",
+        "res = bm.sweep(S, 'p_star', [200.0], out=str(tmp / 's.csv'), progress=False)\n"
+        "t = (tmp / 's.csv').read_text().replace('# format: 2', '# format: 9')\nbm.load_sweep(write('n.csv', t))",
+        ("n.csv",),
+        ("!format 9",),
+    ),
+    (
+        "load_solution of a newer CSV format",
+        "bm.simulate(B, fields=False).to_csv(tmp / 'r.csv')\n"
+        "t = (tmp / 'r.csv').read_text().replace('# format: 2', '# format: 8')\nbm.load_solution(write('n.csv', t))",
+        ("n.csv",),
+        ("!format 8",),
+    ),
+    (
+        "Measurements.from_csv of a newer format",
+        "bm.Measurements(np.array([0.1, 0.2]), omega=np.array([1.0, 0.9])).to_csv(tmp / 'm.csv')\n"
+        "t = (tmp / 'm.csv').read_text().replace('# format: 1', '# format: 4')\nbm.Measurements.from_csv(write('n.csv', t))",
+        ("n.csv",),
+        ("!format 4",),
+    ),
+    (
+        "load_sweep of a newer NetCDF format",
+        "import h5py\nres = bm.sweep(S, 'p_star', [200.0], progress=False)\nres.to_netcdf(tmp / 's.nc')\n"
+        "f = h5py.File(tmp / 's.nc', 'a'); f.attrs['brake_mol_format'] = 7; f.close()\nbm.load_sweep(tmp / 's.nc')",
+        ("load_sweep",),
+        ("!format 7",),
+    ),
+    (
+        "load_solution of a newer NetCDF format",
+        "import h5py\nbm.simulate(B, fields=False).to_netcdf(tmp / 'r.nc')\n"
+        "f = h5py.File(tmp / 'r.nc', 'a'); f.attrs['brake_mol_format'] = 6; f.close()\nbm.load_solution(tmp / 'r.nc')",
+        ("r.nc",),
+        ("!format 6",),
+    ),
+    ("load_sweep of an empty file", "bm.load_sweep(write('e.csv', ''))", ("e.csv",), ()),
+    (
+        "load_sweep of a Solution CSV",
+        "bm.simulate(B, fields=False).to_csv(tmp / 'r.csv')\nbm.load_sweep(tmp / 'r.csv')",
+        ("r.csv",),
+        (),
+    ),
+    ("load_sweep of a directory", "bm.load_sweep(tmp)", ("load_sweep",), ()),
+    ("load_sweep of a missing file", "bm.load_sweep(tmp / 'none.csv')", ("none.csv",), ()),
+    (
+        "Solution.to_csv into a directory",
+        "bm.simulate(B, fields=False).to_csv(tmp)",
+        ("to_csv",),
+        (),
+    ),
+    (
+        "Solution.to_csv into a missing folder",
+        "bm.simulate(B, fields=False).to_csv(tmp / 'no' / 'x.csv')",
+        ("x.csv",),
+        (),
+    ),
+    (
+        "SweepResult.to_csv into a missing folder",
+        "bm.sweep(S, 'p_star', [200.0], progress=False).to_csv(tmp / 'no' / 'x.csv')",
+        ("x.csv",),
+        (),
+    ),
+    (
+        "Measurements.to_csv into a missing folder",
+        "bm.Measurements(np.array([0.1, 0.2]), omega=np.array([1.0, 0.9])).to_csv(tmp / 'no' / 'x.csv')",
+        ("x.csv",),
+        (),
+    ),
+    (
+        "sweep out into a missing folder",
+        "bm.sweep(S, 'p_star', [200.0], out=str(tmp / 'no' / 'x.csv'), progress=False)",
+        ("x.csv",),
+        (),
+    ),
+]:
+    add("files", desc, code=code, names=names, vals=vals)
+add(
+    "files",
+    "an atomic rewrite keeps the file's mode",
+    "run",
+    "import os\np = write('m.csv', 'x')\nos.chmod(p, 0o640)\n"
+    "bm.Measurements(np.array([0.1, 0.2]), omega=np.array([1.0, 0.9])).to_csv(p)\n"
+    "oct(os.stat(p).st_mode & 0o777)",
+    check="(r == '0o640', r)",
+)
+
+# the cluster: no plain TCP to another machine, TLS only with certificates
+SW1 = "bm.sweep(S, 'p_star', [200.0], engine='dask', scheduler="
+MEAS = "bm.Measurements(np.array([0.1, 0.2, 0.3]), omega=np.array([9.0, 8.0, 7.0]))"
+for desc, code, names, vals, q in [
+    ("sweep on a plain-TCP scheduler of another machine", SW1 + "'tcp://10.1.2.3:8786')",
+     ("tcp://10.1.2.3:8786",), ("!runs the code any client sends",), True),
+    ("sweep on a scheduler address without a port", SW1 + "'tcp://10.1.2.3')",
+     ("tcp://10.1.2.3",), ("!plain tcp://",), False),
+    ("sweep on a public address", SW1 + "'tcp://8.8.8.8:8786')", ("tcp://8.8.8.8:8786",),
+     ("!ssh",), False),
+    ("sweep on a websocket scheduler of another machine", SW1 + "'ws://10.1.2.3:8786')",
+     ("ws://10.1.2.3:8786",), ("!plain ws://",), False),
+    ("sweep on a TLS scheduler without certificates", SW1 + "'tls://10.1.2.3:8786')",
+     ("tls://10.1.2.3:8786",), ("!needs certificates",), False),
+    ("sweep with a scheduler file of another machine",
+     SW1 + "write('s.json', '{\"address\": \"tcp://10.9.9.9:8786\"}'))", ("s.json",),
+     ("!plain tcp://",), False),
+    ("sweep with a scheduler file that is not JSON", SW1 + "write('s.json', 'tcp://127.0.0.1:1'))",
+     ("s.json",), ("!not a scheduler file",), False),
+    ("sweep with a scheduler file without an address",
+     SW1 + "write('s.json', '{\"type\": \"Scheduler\"}'))", ("s.json",),
+     ("!not a scheduler file",), False),
+    ("identify on a plain-TCP scheduler of another machine",
+     f"bm.identify(B, {MEAS}, fit=['lambda1'], engine='dask', scheduler='tcp://10.1.2.3:8786')",
+     ("tcp://10.1.2.3:8786",), ("!runs the code",), False),
+    ("security with the local engine", "bm.sweep(S, 'p_star', [200.0], security=object())",
+     ("security",), ("!engine='dask'",), False),
+    ("cluster_security of a folder without certificates",
+     "from brake_mol.parallel.security import cluster_security\ncluster_security(tmp)",
+     ("ca.pem",), ("!python -m brake_mol.parallel.security",), False),
+]:  # fmt: skip
+    add("cluster", desc, code=code, names=names, vals=vals, quick=q)
+add(
+    "cluster",
+    "certificates made, and their key private",
+    "run",
+    "import os\nfrom brake_mol.parallel.security import make_certificates\np = make_certificates(tmp / 'c')\n"
+    "(sorted(x.name for x in p.values()), oct(os.stat(p['key']).st_mode & 0o777))",
+    check="(r == (['ca.pem', 'node.key', 'node.pem'], '0o600'), r)",
+)
+add(
+    "cluster",
+    "a loopback address is allowed (then no scheduler answers)",
+    "either",
+    "from brake_mol.parallel.security import check_address\ncheck_address('tcp://127.0.0.1:1', None)\n'allowed'",
+    check="(r == 'allowed', r)",
+)
+
+# the fixed-step scheme: steps counted as it counts them, its record bounded
+for desc, code, names, vals in [
+    (
+        "paper dt just past 1e9 steps",
+        "bm.simulate(B.replace(t_end=1.0), 'paper', dt=1.0 / (1e9 + 2))",
+        ("dt", "t_end"),
+        ("!1e+09",),
+    ),
+    (
+        "paper save_every = 1 over 2e8 steps",
+        "bm.simulate(B.replace(t_end=2.0), 'paper', dt=1e-8, save_every=1)",
+        ("save_every",),
+        ("!GiB",),
+    ),
+    (
+        "paper fields over 5e7 saved rows",
+        "bm.simulate(B.replace(t_end=0.5), 'paper', dt=1e-8, save_every=1)",
+        ("save_every",),
+        ("!raise save_every",),
+    ),
+]:
+    add("method", desc, code=code, names=names, vals=vals)
+
+# the CLI: its own flags in its messages
+for desc, argv, names, vals in [
+    (
+        "--allow-unstable with ida",
+        ["run", "example1", "--allow-unstable"],
+        ("--allow-unstable",),
+        ("!--method paper",),
+    ),
+    (
+        "paper dt above the limit names --allow-unstable",
+        ["run", "example1", "--method", "paper", "--dt", "0.01"],
+        ("dt",),
+        ("!--allow-unstable",),
+    ),
+    (
+        "--tls without --engine dask",
+        ["sweep", "example3", "p_star", "100", "--tls", "certs"],
+        ("--tls",),
+        ("!--engine dask",),
+    ),
+    (
+        "--tls of a folder without certificates",
+        ["sweep", "example3", "p_star", "100", "--engine", "dask", "--tls", "nocerts"],
+        ("nocerts",),
+        ("!python -m brake_mol.parallel.security",),
+    ),
+    (
+        "--scheduler of another machine over plain TCP",
+        [
+            "sweep",
+            "example3",
+            "p_star",
+            "100",
+            "--engine",
+            "dask",
+            "--scheduler",
+            "tcp://10.1.2.3:8786",
+        ],
+        ("tcp://10.1.2.3:8786",),
+        ("!--tls DIR",),
+    ),
+    (
+        "identify --scheduler of another machine",
+        [
+            "identify",
+            "example1",
+            "--data",
+            "d.csv",
+            "--fit",
+            "lambda1",
+            "--engine",
+            "dask",
+            "--scheduler",
+            "tcp://10.1.2.3:8786",
+        ],
+        ("tcp://10.1.2.3:8786", "d.csv"),
+        (),
+    ),
+    (
+        "identify --tls without --engine dask",
+        ["identify", "example1", "--data", "d.csv", "--fit", "lambda1", "--tls", "certs"],
+        ("--tls",),
+        ("!--engine dask",),
+    ),
+]:
+    add(
+        "cli",
+        desc,
+        argv=argv,
+        names=names,
+        vals=vals,
+        files={"d.csv": "t,omega\n0.1,9.9\n0.2,9.8\n0.3,9.7\n"},
+    )
+add(
+    "cli",
+    "sweep --overwrite on a fresh file",
+    "run",
+    argv=["sweep", "example3", "p_star", "100,200", "--csv", "fresh.csv", "--overwrite", "--quiet"],
+    check="files:fresh.csv",
+)
+
 # ---- TOML -------------------------------------------------------------------------------
 TN = ("TOML", "toml")
 for desc, code, names, vals, q in [
@@ -2573,6 +3019,39 @@ def _checks(bm, ns):
                 )
         return True, f"T* = {T:.9g}" + (f" (reference {ref:.9g})" if ref is not None else "")
 
+    def cut_ok(exc, at):
+        """A run cut by Ctrl-C: bm.Interrupted (a KeyboardInterrupt) with the run up to where
+        the solver was (past ``at``), finite, status "interrupted"."""
+        if not isinstance(exc, bm.Interrupted) or not isinstance(exc, KeyboardInterrupt):
+            return False, f"no bm.Interrupted raised: {type(exc).__name__}"
+        sol = exc.solution
+        if sol is None or sol.status != "interrupted":
+            return False, f"partial = {type(exc.partial).__name__}"
+        if not (sol.t[-1] >= at and np.all(np.isfinite(sol.omega))):
+            return False, f"the record ends at t = {sol.t[-1]:g} (cut past {at:g})"
+        return True, f"Interrupted at t = {sol.t[-1]:.6g}: {str(exc)[:80]}"
+
+    def sweep_cut_ok(exc, n_done, path):
+        if not isinstance(exc, bm.Interrupted) or exc.result is None:
+            return False, f"no Interrupted with a result: {exc!r}"[:200]
+        res = exc.result
+        T = np.asarray(res.stop_times, float)
+        rows = [
+            ln for ln in Path(path).read_text().splitlines()[1:] if ln and not ln.startswith("#")
+        ]
+        ok = int(np.isfinite(T).sum()) == n_done and len(rows) == n_done
+        return ok, f"{np.isfinite(T).sum()} points kept, {len(rows)} rows in the file: {exc}"[:300]
+
+    def fit_cut_ok(exc, nothing=False):
+        if not isinstance(exc, bm.Interrupted):
+            return False, f"no Interrupted: {exc!r}"[:200]
+        if nothing:
+            return exc.fit is None, str(exc)[:200]
+        f = exc.fit
+        if f is None or f.success or not math.isnan(f.stderr["lambda1"]):
+            return False, f"fit = {f!r}"[:200]
+        return "interrupted" in f.summary(), str(exc)[:200]
+
     def sweep_ok(res, ref=None, ref_T=None, rel=1e-9, rows=None):
         if not isinstance(res, bm.SweepResult):
             return False, f"not a SweepResult: {type(res).__name__}"
@@ -2630,6 +3109,9 @@ def _checks(bm, ns):
         "sol_ok": sol_ok,
         "T_ok": T_ok,
         "sweep_ok": sweep_ok,
+        "cut_ok": cut_ok,
+        "sweep_cut_ok": sweep_cut_ok,
+        "fit_cut_ok": fit_cut_ok,
         "interp_ok": interp_ok,
         "scene_is": scene_is,
         "rigid_T": rigid_T,
@@ -3173,6 +3655,9 @@ QUICK_PER_CLASS = {
     "friction_law": 3,
     "stop_time": 3,
     "output": 0,
+    "interrupt": 2,
+    "files": 1,
+    "cluster": 1,
 }
 
 

@@ -411,7 +411,11 @@ def sweep(
     rows = done
     if cut:  # the points not computed: failed with the code "interrupted" (not in the file)
         why = f"[{FAILURE_CODES['interrupted']}] Interrupted: not computed (Ctrl-C)"
-        rows = {**done, **{v: failed_row(v, why, error_bars)[1:] for v in pending}}
+        # (every point not in done: a Ctrl-C inside record() can leave one in neither)
+        rows = {
+            **done,
+            **{v: failed_row(v, why, error_bars)[1:] for v in distinct if v not in done},
+        }
     res = result_from_rows(
         pname,
         axes,
