@@ -188,3 +188,19 @@ def test_regime_map_quick(tmp_path):
     np.testing.assert_array_equal(back.stop_times, m.stop_times)
     for name in ("regime_map.md", "regime_map.png", "regime_map.csv"):
         assert (tmp_path / name).stat().st_size > 500, name
+
+
+@pytest.mark.slow(seconds=20)
+def test_soak_quick(tmp_path):
+    """validation/soak.py on a tiny case: memory flat over 100 calls, and a 60-point sweep on
+    a 2-worker LocalCluster with 2 worker kills and a client restart stores every point once."""
+    pytest.importorskip("distributed")
+    res = load("soak").main(
+        ["--quick", "--outdir", str(tmp_path), "--calls", "100", "--points", "60"]
+    )
+    assert res["growth"] < 0.10
+    sw = res["sweep"]
+    assert sw["lost"] == 0 and sw["duplicated"] == 0 and sw["failed points"] == 0
+    assert sw["sample equal to the local engine"] and sw["rows in the file"] == 60
+    assert [p["interrupted"] for p in sw["parts"]] == [True, False]
+    assert (tmp_path / "soak.md").stat().st_size > 500

@@ -143,10 +143,13 @@ def cluster_sweep(n: int, kills: int, out: Path) -> dict:
             stop = threading.Event()
             share = kills // 2 if part == 1 else kills - kills // 2
             expect = per_point * (cut_after if part == 1 else n - cut_after) / 2
-            th = threading.Thread(target=_killer, args=(client, share, expect, stop, log))
+            th = threading.Thread(
+                target=_killer, args=(client, share, expect, stop, log), daemon=True
+            )
             th.start()
             cutter = None
             if part == 1:  # the client stops half-way: Ctrl-C in the main thread
+
                 def cut():
                     while stop.wait(0.2) is False:
                         done = _rows(path)
@@ -154,7 +157,7 @@ def cluster_sweep(n: int, kills: int, out: Path) -> dict:
                             os.kill(os.getpid(), signal.SIGINT)
                             return
 
-                cutter = threading.Thread(target=cut)
+                cutter = threading.Thread(target=cut, daemon=True)
                 cutter.start()
             t1 = time.perf_counter()
             try:
