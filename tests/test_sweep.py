@@ -23,6 +23,7 @@ from brake_mol.sweeps.run import read_sweep_file, sweep_description, sweep_finge
 
 sweep_module = importlib.import_module("brake_mol.sweeps.run")  # bm.sweep is the function
 sweep_file = importlib.import_module("brake_mol.sweeps.file")
+progress_bar = importlib.import_module("brake_mol.sweeps.progress_bar")
 SCENE = bm.Scene.paper_example(3)  # 10 elements
 
 
@@ -377,7 +378,7 @@ class _Tty(io.StringIO):
 def test_progress_plain_lines_off_a_terminal_and_a_bar_on_one(tmp_path, capsys, monkeypatch):
     _quick([100.0, 200.0], tmp_path / "p.csv", progress=False)
     assert capsys.readouterr().err == ""
-    monkeypatch.setattr(sweep_module, "_LOG_INTERVAL", 0.0)
+    monkeypatch.setattr(progress_bar, "_LOG_INTERVAL", 0.0)
     _quick([100.0, 200.0, 300.0], tmp_path / "p.csv", progress=True)
     err = capsys.readouterr().err
     assert "\r" not in err and "\033" not in err
@@ -385,7 +386,7 @@ def test_progress_plain_lines_off_a_terminal_and_a_bar_on_one(tmp_path, capsys, 
     assert lines[0] == f"sweep p_star: 3 points, 2 from {tmp_path / 'p.csv'}, 1 to compute"
     assert lines[1].startswith("sweep p_star: 1/1 computed, 0 failed, ") and len(lines) == 2
     tty = _Tty()
-    monkeypatch.setattr(sweep_module, "_TTY_INTERVAL", 0.0)
+    monkeypatch.setattr(progress_bar, "_TTY_INTERVAL", 0.0)
     monkeypatch.setattr(sys, "stderr", tty)
     bm.sweep(SCENE, "p_star", [100.0, 200.0], rtol=1e-6)
     monkeypatch.undo()

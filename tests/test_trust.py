@@ -99,6 +99,7 @@ def test_long_silent_stages_are_announced():
     """CVODE's dense modal setup (O(n³), ~13 s at 1000 elements) and the staggered wheel
     field (after the mechanics) say what they do before they start; small cases say
     nothing."""
+    warnings.simplefilter("ignore", bm.EnergyBalanceWarning)  # 2e-5 s: not the point here
     buf = io.StringIO()
     bm.simulate(  # the note comes before the setup, whatever t_end
         bm.Scene.paper_example(1).replace(n_elements=300, t_end=2e-5),

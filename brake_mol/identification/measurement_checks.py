@@ -60,3 +60,35 @@ def _is_float(x: str) -> bool:
         return True
     except ValueError:
         return False
+
+
+def csv_text(m: Any, fmt: int) -> str:
+    """:meth:`Measurements.to_csv`'s text: the header lines (what, the format ``fmt``), then
+    ``t``, each series and its ``sigma_<series>`` when given, 17 significant digits."""
+    import io
+
+    cols, data = ["t"], [m.t]
+    for name, v in m.series.items():
+        cols.append(name)
+        data.append(v)
+        if name in m.sigma:
+            cols.append(f"sigma_{name}")
+            data.append(m.sigma[name])
+    buf = io.StringIO()
+    buf.write(f"# brake_mol measurements: {len(m)} times, series {', '.join(m.series)}\n")
+    buf.write(f"# format: {fmt}\n")
+    np.savetxt(
+        buf, np.column_stack(data), delimiter=",", header=",".join(cols), comments="", fmt="%.17g"
+    )
+    return buf.getvalue()
+
+
+def check_file_format(lines: list[tuple[int, str]], where: str, supported: int) -> None:
+    """A measurements file of :meth:`Measurements.to_csv` of a newer format: refused in one
+    line (a lab's CSV has no such header and is read as it is)."""
+    if not any(line.startswith("# brake_mol measurements") for _, line in lines[:1]):
+        return
+    from brake_mol.paths import check_format
+
+    fmt = next((ln[len("# format:") :] for _, ln in lines if ln.startswith("# format:")), None)
+    check_format(where, "measurements file", fmt, supported)

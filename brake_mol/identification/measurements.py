@@ -15,7 +15,6 @@ by :meth:`Measurements.check_scene`, which :func:`~brake_mol.identification.fit`
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,6 +29,8 @@ from brake_mol.identification.measurement_checks import (
     _first_bad,
     _is_float,
     _unknown,
+    check_file_format,
+    csv_text,
 )
 from brake_mol.scene.fields import show, suggest
 from brake_mol.solution.schema import MEASURABLE
@@ -256,13 +257,7 @@ class Measurements:
             raise SceneError(f"{where}: cannot read ({exc.strerror or exc})") from None
         lines = [(i + 1, line.strip()) for i, line in enumerate(text.splitlines())]
         si_file = any(line == "# units_system: SI" for _, line in lines)  # a physical run's CSV
-        if any(line.startswith("# brake_mol measurements") for _, line in lines[:1]):
-            from brake_mol.paths import check_format
-
-            fmt = next(
-                (ln[len("# format:") :] for _, ln in lines if ln.startswith("# format:")), None
-            )
-            check_format(where, "measurements file", fmt, MEASUREMENTS_FORMAT)
+        check_file_format(lines, where, MEASUREMENTS_FORMAT)
         lines = [(i, line) for i, line in lines if line and not line.startswith("#")]
         if not lines:
             raise SceneError(f"{where}: empty; expected a header line (t,omega,...) and rows")
@@ -356,25 +351,7 @@ class Measurements:
     def to_csv(self, path: str | Path | None = None) -> str:
         """The data as CSV (``t``, each series and its ``sigma_<series>`` when given), written
         to ``path`` when given; :meth:`from_csv` reads it back exactly."""
-        cols, data = ["t"], [self.t]
-        for name, v in self.series.items():
-            cols.append(name)
-            data.append(v)
-            if name in self.sigma:
-                cols.append(f"sigma_{name}")
-                data.append(self.sigma[name])
-        buf = io.StringIO()
-        buf.write(f"# brake_mol measurements: {len(self)} times, series {', '.join(self.series)}\n")
-        buf.write(f"# format: {MEASUREMENTS_FORMAT}\n")
-        np.savetxt(
-            buf,
-            np.column_stack(data),
-            delimiter=",",
-            header=",".join(cols),
-            comments="",
-            fmt="%.17g",
-        )
-        text = buf.getvalue()
+        text = csv_text(self, MEASUREMENTS_FORMAT)
         if path is not None:
             from brake_mol.paths import check_writable, write_text_atomic
 

@@ -14,14 +14,12 @@ The file (fingerprint, format, loaders) is :mod:`brake_mol.sweeps.file`; the wor
 
 from __future__ import annotations
 
-import math
 import os
-import sys
 import time
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +39,7 @@ from brake_mol.sweeps.file import (
     write_atomic,
 )
 from brake_mol.sweeps.mismatch import check_file
+from brake_mol.sweeps.progress_bar import SweepProgress as _Progress
 from brake_mol.sweeps.result import SweepResult, grid_points, load_sweep, result_from_rows
 from brake_mol.sweeps.workers import failed_row, point_scene, point_task, warm_task
 
@@ -55,57 +54,7 @@ __all__ = [
     "load_sweep",
 ]  # the last five re-exported for old imports
 
-_LOG_INTERVAL = 10.0  # s between progress lines when stderr is not a terminal
-_TTY_INTERVAL = 0.2  # s between redraws of the bar on a terminal
 _ON_MISMATCH = ("error", "overwrite")
-
-
-class _Progress:
-    """A bar rewritten in place on a terminal; a plain line per interval otherwise."""
-
-    def __init__(self, param: str, total: int, stream: TextIO | None = None) -> None:
-        self.stream = sys.stderr if stream is None else stream
-        isatty = getattr(self.stream, "isatty", None)
-        self.tty = bool(isatty()) if callable(isatty) else False
-        self.param, self.total = param, total
-        self.t0 = time.perf_counter()
-        self._last = -math.inf if self.tty else self.t0  # a bar at once, a log line per interval
-        self._drawn = False
-
-    def line(self, text: str) -> None:
-        self.stream.write(text + "\n")
-        self.stream.flush()
-
-    def update(self, n: int, failed: int) -> None:
-        now = time.perf_counter()
-        final = n >= self.total
-        if not final and now - self._last < (_TTY_INTERVAL if self.tty else _LOG_INTERVAL):
-            return
-        self._last = now
-        el = now - self.t0
-        eta = "" if final else f" eta {el / n * (self.total - n):.0f} s" if n else " eta ?"
-        if self.tty:
-            k = int(20 * n / self.total) if self.total else 20
-            self.stream.write(
-                f"\rsweep {self.param} [{'#' * k}{'.' * (20 - k)}] "
-                f"{n}/{self.total} {failed} failed {el:.1f} s{eta}\033[K"
-            )
-            self._drawn = True
-            if final:
-                self.stream.write("\n")
-                self._drawn = False
-            self.stream.flush()
-        else:
-            self.line(
-                f"sweep {self.param}: {n}/{self.total} computed, {failed} failed, "
-                f"{el:.1f} s" + eta.replace(" eta", ", eta")
-            )
-
-    def close(self) -> None:
-        if self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._drawn = False
 
 
 # ---------------------------------------------------------------------------- sweep
