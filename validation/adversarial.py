@@ -2279,7 +2279,6 @@ for desc, argv, names, vals in [
         [
             "identify",
             "example1",
-            "--data",
             "d.csv",
             "--fit",
             "lambda1",
@@ -2293,7 +2292,7 @@ for desc, argv, names, vals in [
     ),
     (
         "identify --tls without --engine dask",
-        ["identify", "example1", "--data", "d.csv", "--fit", "lambda1", "--tls", "certs"],
+        ["identify", "example1", "d.csv", "--fit", "lambda1", "--tls", "certs"],
         ("--tls",),
         ("!--engine dask",),
     ),

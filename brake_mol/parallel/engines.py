@@ -52,6 +52,16 @@ def check_engine(engine: Any, scheduler: Any) -> None:
         )
     if engine == "dask":
         need_extra("engine='dask'")
+        if isinstance(scheduler, (str, os.PathLike)):  # refused before any work or output
+            from brake_mol.parallel.security import check_address
+
+            text = os.fspath(scheduler)
+            if "://" in text and not text.lower().startswith("tls://"):
+                check_address(text, None)
+            elif Path(text).is_file():
+                address = _file_address(text)
+                if not address.lower().startswith("tls://"):
+                    check_address(address, None, f"scheduler file {text}")
         if scheduler is not None and not isinstance(scheduler, (str, os.PathLike)):
             import distributed
 
