@@ -497,3 +497,18 @@ def test_rotation_sense_matches_the_slip():
     # measured 1.5 % (a translated disc is a rotated one up to its quadrature points'
     # spin about the centre); the opposite sense of rotation gives 200 %
     assert abs(ride) < 0.05 * abs(rest)
+
+
+def test_a_wheel_after_the_mechanics_needs_a_fine_series():
+    """The lumped wheel (and the staggered field) are integrated along the saved series:
+    with t_eval = [0.5] the lumped wheel came out at θ_w = 0 (against 2441 along the steps),
+    silently. A coarse t_eval is refused; a fine one agrees with the steps' series."""
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.5, wheel_model="lumped")
+    with pytest.raises(bm.SceneError, match=r"t_eval: 1 output time\(s\), and wheel_model"):
+        bm.simulate(scene, t_eval=[0.5])
+    steps = bm.simulate(scene, fields=False).wheel_contact_temperature[-1]
+    fine = bm.simulate(scene, t_eval=np.linspace(0.0025, 0.5, 200), fields=False)
+    # within 1 % (0.31 % measured at 200 times, 0.37 % at 50: the frictional power
+    # oscillates between the outputs, the wheel integrates its samples)
+    assert fine.wheel_contact_temperature[-1] == pytest.approx(steps, rel=1e-2)
+    assert bm.simulate(scene, t_eval=[0.5], wheel=False).t.tolist() == [0.5]

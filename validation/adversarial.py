@@ -1224,6 +1224,13 @@ add(
     check="(False, f'returned {r!r} for a run without energy terms')",
 )
 add("method", "max_steps = 10**12", "run", "bm.simulate(B, max_steps=10**12)", check="sol_ok(r)")
+add(
+    "method",
+    "max_steps = 10 with t_eval = [0.1, 0.5] (an IndexError once)",
+    code="bm.simulate(B, max_steps=10, t_eval=[0.1, 0.5])",
+    names=("max_steps",),
+    vals=("10",),
+)
 # the paper scheme
 for v, q in [
     ("0", True),

@@ -58,6 +58,14 @@ def simulate(
     from brake_mol.solvers.spec import make_spec
 
     spec = make_spec(method, scene, options)
+    after = spec.wheel == "lumped" or (spec.wheel == "field" and COUPLINGS[spec.coupling].after)
+    if after and spec.save.times is not None and len(spec.save.times) < WHEEL_MIN_TIMES:
+        raise SceneError(  # the wheel is integrated along the saved series: it must be fine
+            f"t_eval: {len(spec.save.times)} output time(s), and wheel_model = "
+            f"{scene.wheel_model!r} is integrated along the mechanics' saved series (it needs "
+            f">= {WHEEL_MIN_TIMES}): call simulate without t_eval (or with a fine one), or "
+            "pass wheel=False"
+        )
     try:
         sol = _mechanics(scene, spec)
     except SolverError as exc:
@@ -77,6 +85,11 @@ def simulate(
     elif spec.wheel == "field" and COUPLINGS[spec.coupling].after:
         sol = sol.with_wheel(load(COUPLINGS[spec.coupling].after)(sol, spec))
     return sol
+
+
+#: The fewest saved times a wheel integrated after the mechanics (lumped, or the staggered
+#: field) is computed along; a coarser t_eval is refused (it gave θ_w = 0 at t_eval = [0.5]).
+WHEEL_MIN_TIMES = 50
 
 
 def _options_doc() -> str:
