@@ -195,12 +195,25 @@ def test_soak_quick(tmp_path):
     """validation/soak.py on a tiny case: memory flat over 100 calls, and a 60-point sweep on
     a 2-worker LocalCluster with 2 worker kills and a client restart stores every point once."""
     pytest.importorskip("distributed")
+    # the first client stops after half the values (a Ctrl-C, SIGINT to this process, is not
+    # delivered in a pytest-xdist worker: the test hung there; tests/test_interrupts.py and
+    # validation/soak.md cover the Ctrl-C'd sweep)
     res = load("soak").main(
-        ["--quick", "--outdir", str(tmp_path), "--calls", "100", "--points", "60"]
+        [
+            "--quick",
+            "--outdir",
+            str(tmp_path),
+            "--calls",
+            "100",
+            "--points",
+            "60",
+            "--cut",
+            "subset",
+        ]
     )
     assert res["growth"] < 0.10
     sw = res["sweep"]
     assert sw["lost"] == 0 and sw["duplicated"] == 0 and sw["failed points"] == 0
     assert sw["sample equal to the local engine"] and sw["rows in the file"] == 60
-    assert [p["interrupted"] for p in sw["parts"]] == [True, False]
+    assert [p["from the file"] for p in sw["parts"]] == [0, 30]
     assert (tmp_path / "soak.md").stat().st_size > 500

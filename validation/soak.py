@@ -92,21 +92,42 @@ def calls(n: int, out: Path) -> tuple[list[dict], dict]:
     return rows, {"growth": growth, "calls": n}
 
 
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (Linux /proc)."""
+    out = []
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as fh:
+                out += [int(x) for x in fh.read().split()]
+    except OSError:
+        pass
+    return out
+
+
 def _killer(client, kills: int, duration: float, stop: threading.Event, log: list) -> None:
-    """SIGKILL a random worker process ``kills`` times, spread over ``duration`` seconds."""
+    """SIGKILL a random worker process ``kills`` times, spread over ``duration`` seconds.
+
+    The worker processes are found as the children of the nannies (asked once, while all
+    are up): a ``client.run`` to a worker that is restarting waits for it, and the soak hung
+    there once."""
     rng = random.Random(11)
     times = sorted(rng.uniform(0.1, 0.9) * duration for _ in range(kills))
+    try:
+        nannies = sorted(client.run(os.getpid, nanny=True).values())
+    except Exception as exc:  # noqa: BLE001
+        log.append(f"no nanny pids ({type(exc).__name__}): no kills")
+        return
     t0 = time.perf_counter()
     for at in times:
         while time.perf_counter() - t0 < at:
             if stop.wait(0.05):
                 return
-        try:
-            pids = client.run(os.getpid)
-        except Exception as exc:  # noqa: BLE001 - a worker may be restarting
-            log.append(f"t={time.perf_counter() - t0:.1f}s: no pids ({type(exc).__name__})")
+        workers = [c for n in nannies for c in _children(n)]
+        workers = [w for w in workers if "spawn_main" in _cmdline(w)]
+        if not workers:
+            log.append(f"t={time.perf_counter() - t0:.1f}s: no worker process up")
             continue
-        addr, pid = rng.choice(sorted(pids.items()))
+        pid = rng.choice(workers)
         try:
             os.kill(pid, signal.SIGKILL)
             log.append(f"t={time.perf_counter() - t0:.1f}s: SIGKILL worker pid {pid}")
@@ -114,8 +135,21 @@ def _killer(client, kills: int, duration: float, stop: threading.Event, log: lis
             log.append(f"t={time.perf_counter() - t0:.1f}s: pid {pid} gone already")
 
 
-def cluster_sweep(n: int, kills: int, out: Path) -> dict:
-    """The long sweep with worker kills and one client restart (see the module doc)."""
+def _cmdline(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as fh:
+            return fh.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def cluster_sweep(n: int, kills: int, out: Path, cut: str = "sigint") -> dict:
+    """The long sweep with worker kills and one client restart (see the module doc).
+
+    ``cut``: how the first client stops half-way: ``"sigint"`` (Ctrl-C in this process, the
+    user's way) or ``"subset"`` (it sweeps the first half of the values, then the second
+    client sweeps all of them: for a process whose SIGINT is not the user's, e.g. a
+    pytest-xdist worker)."""
     import distributed
 
     scene = bm.Scene.paper_example(3).replace(n_elements=10, friction="regularised")
@@ -148,7 +182,7 @@ def cluster_sweep(n: int, kills: int, out: Path) -> dict:
             )
             th.start()
             cutter = None
-            if part == 1:  # the client stops half-way: Ctrl-C in the main thread
+            if part == 1 and cut == "sigint":  # the client stops half-way: Ctrl-C
 
                 def cut():
                     while stop.wait(0.2) is False:
@@ -160,16 +194,17 @@ def cluster_sweep(n: int, kills: int, out: Path) -> dict:
                 cutter = threading.Thread(target=cut, daemon=True)
                 cutter.start()
             t1 = time.perf_counter()
+            todo = values[:cut_after] if part == 1 and cut == "subset" else values
             try:
-                res = bm.sweep(scene, "p_star", values, engine="dask", scheduler=client,
+                res = bm.sweep(scene, "p_star", todo, engine="dask", scheduler=client,
                                out=path, progress=False)  # fmt: skip
                 interrupted = False
             except bm.Interrupted as exc:
                 res, interrupted = exc.result, True
             stop.set()
-            th.join()
+            th.join(timeout=30)
             if cutter is not None:
-                cutter.join()
+                cutter.join(timeout=30)
             parts.append(
                 {
                     "part": part,
@@ -212,13 +247,19 @@ def main(argv=None) -> dict:
     ap = parser(__doc__)
     ap.add_argument("--calls", type=int, help="simulate calls (default 2000; 200 with --quick)")
     ap.add_argument("--points", type=int, help="sweep points (default 5000; 200 with --quick)")
+    ap.add_argument(
+        "--cut",
+        choices=("sigint", "subset"),
+        default="sigint",
+        help="how the first client stops half-way: Ctrl-C (default) or a first half-sweep",
+    )
     args = ap.parse_args(argv)
     out = Path(args.outdir)
     n_calls = args.calls or (200 if args.quick else 2000)
     n_points = args.points or (200 if args.quick else 5000)
     kills = 2 if args.quick else 10
     rss_rows, flat = calls(n_calls, out)
-    sweep = cluster_sweep(n_points, kills, out)
+    sweep = cluster_sweep(n_points, kills, out, args.cut)
     (out / "soak_sweep.csv").unlink(missing_ok=True)
     ok_mem = flat["growth"] < 0.10
     ok_sweep = (
@@ -247,8 +288,13 @@ def main(argv=None) -> dict:
         "",
         f"Example 3 (10 elements, regularised), p* over [200, 500]; {kills} SIGKILLs of "
         "random worker processes (the nannies restart them; the scheduler reruns their "
-        "tasks); the client stopped by Ctrl-C once half the points were in the file, then "
-        "the same sweep resumed from the file on a new cluster:",
+        "tasks); "
+        + (
+            "the client stopped by Ctrl-C once half the points were in the file, then "
+            if args.cut == "sigint"
+            else "a first client swept the first half of the values, then "
+        )
+        + "the same sweep resumed from the file on a new cluster:",
         "",
         *table(sweep["parts"]),
         "",

@@ -151,6 +151,9 @@ def _file_address(path: str) -> str:
         ) from None
 
 
+#: Seconds the workers' warm-up (:func:`warm_workers`) is waited on at most.
+WARM_TIMEOUT = 300.0
+
 #: Points per Dask task at most (:func:`chunk_size`).
 MAX_CHUNK = 8
 
@@ -166,9 +169,15 @@ def warm_workers(client, warm: Callable, *args) -> None:
     """``warm(*args)`` once on every worker of the cluster (a task pinned to each, failures
     skipped: a real task will report them), so that the compiled kernels are loaded before
     the first real task."""
+    import distributed
+
     addrs = list(client.scheduler_info().get("workers", {}))
+    # each pinned to its worker, but allowed elsewhere: a worker killed during the warm-up
+    # comes back under another address, and a task pinned to the old one waited forever
+    # (the soak hung there); and not waited on for more than WARM_TIMEOUT: it is optional
     futs = [
-        client.submit(warm, *args, workers=[a], allow_other_workers=False, pure=False)
-        for a in addrs
+        client.submit(warm, *args, workers=[a], allow_other_workers=True, pure=False) for a in addrs
     ]
-    client.gather(futs, errors="skip")
+    done, pending = distributed.wait(futs, timeout=WARM_TIMEOUT, return_when="ALL_COMPLETED")
+    if pending:
+        client.cancel(list(pending))
