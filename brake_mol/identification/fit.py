@@ -196,7 +196,7 @@ def identify(
         raise SceneError(f"rescue = {show(rescue)}: must be True or False")
     from brake_mol.parallel.engines import check_engine
 
-    check_engine(engine, scheduler)
+    check_engine(engine, scheduler, security)
     kw = dict(
         method=method,
         workers=workers,

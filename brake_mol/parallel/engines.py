@@ -37,8 +37,9 @@ ENGINES = ("local", "dask")
 CONNECT_TIMEOUT = 20.0
 
 
-def check_engine(engine: Any, scheduler: Any) -> None:
-    """Refuse an unknown engine, or a scheduler given to the local engine, in one line."""
+def check_engine(engine: Any, scheduler: Any, security: Any = None) -> None:
+    """Refuse an unknown engine, a scheduler given to the local engine, or a scheduler
+    anyone could use (:mod:`.security`), in one line, before any work."""
     if engine not in ENGINES:
         from brake_mol.scene.fields import suggest
 
@@ -56,12 +57,10 @@ def check_engine(engine: Any, scheduler: Any) -> None:
             from brake_mol.parallel.security import check_address
 
             text = os.fspath(scheduler)
-            if "://" in text and not text.lower().startswith("tls://"):
-                check_address(text, None)
+            if "://" in text:
+                check_address(text, security)
             elif Path(text).is_file():
-                address = _file_address(text)
-                if not address.lower().startswith("tls://"):
-                    check_address(address, None, f"scheduler file {text}")
+                check_address(_file_address(text), security, f"scheduler file {text}")
         if scheduler is not None and not isinstance(scheduler, (str, os.PathLike)):
             import distributed
 

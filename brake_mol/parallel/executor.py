@@ -266,7 +266,7 @@ def executor(
     """
     from brake_mol.parallel.engines import check_engine
 
-    check_engine(engine, scheduler)
+    check_engine(engine, scheduler, security)
     workers = check_workers(workers)
     if security is not None and engine != "dask":
         raise SceneError("security: a Dask cluster's certificates; pass engine='dask' too")

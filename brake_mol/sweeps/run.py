@@ -184,7 +184,7 @@ def sweep(
     workers = check_workers(workers, "sweep: workers")
     from brake_mol.parallel.engines import check_engine
 
-    check_engine(engine, scheduler)
+    check_engine(engine, scheduler, security)
     if on_mismatch not in _ON_MISMATCH:
         raise SceneError(f"sweep: on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
     if scene.omega_prescribed is not None or "omega_prescribed" in axes:
