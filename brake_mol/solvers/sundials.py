@@ -113,8 +113,9 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
             if whole
             else (
                 f"{spec.method} failed at t = {t_fail:.9g}{handler.where()} (omega = {omega:.6g}, "
-                f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: "
-                f"{handler.hint(scene)}"
+                f"after {stats.get('steps', '?')} steps): flag {code}: {why}"
+                # the step limit says its own fix; the tolerance hint is for the others
+                + ("" if code == -1 else f" Hint: {handler.hint(scene)}")
             )
         )
         failure = (code, message, t_fail)
