@@ -33,6 +33,19 @@ class _Cut(Progress):
             raise KeyboardInterrupt
 
 
+def _ctrl_c_at_call(k: int, real):
+    """``real``, with Ctrl-C (KeyboardInterrupt) in place of its k-th call."""
+    calls = {"n": 0}
+
+    def wrapped(*a, **kw):
+        calls["n"] += 1
+        if calls["n"] == k:
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    return wrapped
+
+
 @pytest.mark.parametrize(
     "method, scene, opts",
     [
@@ -92,15 +105,7 @@ def test_a_cut_sweep_keeps_its_points_in_the_file_and_resumes(tmp_path, monkeypa
     values = np.linspace(100, 500, 5)
     out = tmp_path / "s.csv"
     real = sweep_run.point_task
-    calls = {"n": 0}
-
-    def cut_at_the_third(*a, **k):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return real(*a, **k)
-
-    monkeypatch.setattr(sweep_run, "point_task", cut_at_the_third)
+    monkeypatch.setattr(sweep_run, "point_task", _ctrl_c_at_call(3, real))
     with pytest.raises(bm.Interrupted) as info:
         bm.sweep(scene, "p_star", values, out=out, progress=False)
     part = info.value.result
@@ -116,16 +121,7 @@ def test_a_cut_sweep_keeps_its_points_in_the_file_and_resumes(tmp_path, monkeypa
 
 
 def test_the_cli_sweep_says_what_is_saved_and_how_to_resume(tmp_path, monkeypatch, capsys):
-    real = sweep_run.point_task
-    calls = {"n": 0}
-
-    def cut(*a, **k):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise KeyboardInterrupt
-        return real(*a, **k)
-
-    monkeypatch.setattr(sweep_run, "point_task", cut)
+    monkeypatch.setattr(sweep_run, "point_task", _ctrl_c_at_call(2, sweep_run.point_task))
     csv = tmp_path / "s.csv"
     rc = main(["sweep", "example3", "p_star", "100,200,300", "--csv", str(csv), "--quiet"])
     err = capsys.readouterr().err
@@ -139,16 +135,7 @@ def test_a_cut_fit_keeps_its_best_point(monkeypatch, tmp_path):
     t = np.linspace(0.01, 1.0, 40)
     sol = bm.simulate(true.replace(friction="switching"), t_eval=t, fields=False, energy=False)
     data = bm.Measurements.from_solution(sol, ["omega"], t=t, noise=0.01, seed=2, sigma=0.01)
-    real = runs._forward
-    calls = {"n": 0}
-
-    def cut_at_the_sixth(*a):
-        calls["n"] += 1
-        if calls["n"] == 6:
-            raise KeyboardInterrupt
-        return real(*a)
-
-    monkeypatch.setattr(runs, "_forward", cut_at_the_sixth)
+    monkeypatch.setattr(runs, "_forward", _ctrl_c_at_call(6, runs._forward))
     guess = true.replace(lambda1=0.3)
     with pytest.raises(bm.Interrupted) as info:
         bm.identify(guess, data, fit={"lambda1": (0.05, 1.0)})

@@ -260,7 +260,8 @@ def main(argv=None) -> dict:
     kills = 2 if args.quick else 10
     rss_rows, flat = calls(n_calls, out)
     sweep = cluster_sweep(n_points, kills, out, args.cut)
-    (out / "soak_sweep.csv").unlink(missing_ok=True)
+    for name in ("soak_sweep.csv", "soak_sweep.csv.lock", "soak_sweep.csv.lock.owner"):
+        (out / name).unlink(missing_ok=True)  # the sweep's file and its lock: scratch
     ok_mem = flat["growth"] < 0.10
     ok_sweep = (
         sweep["lost"] == 0

@@ -115,17 +115,11 @@ def _result(
             why[n] = "error bar (noise and mesh) larger than |value|"
         else:
             why[n] = ""
-    at_bound = {n: bool(z[i] <= 1e-6 or z[i] >= 1 - 1e-6) for i, n in enumerate(names)}
-    fitted, resid, sig, est, scenes, acf, noise_like = _series(prob, z, values)
-    one = len(prob.exps) == 1
-    pick = (lambda v: v[0]) if one else (lambda v: v)
     msg = str(best.message)
     if prob.n_failed:
         msg += f"; {prob.n_failed} forward run(s) failed (first: {prob.errors[0][:120]})"
-    opts = dict(options)
     return IdentificationResult(
-        names=names,
-        values=values,
+        **_at_point(prob, z, values, r, records, x0, options, method, wall0),
         stderr=stderr,
         interval={n: (values[n] - q * stderr[n], values[n] + q * stderr[n]) for n in names},
         mesh_error={n: float(m) for n, m in zip(names, mesh)},
@@ -137,40 +131,22 @@ def _result(
         covariance=cov,
         identifiable={n: not why[n] for n in names},
         why=why,
-        at_bound=at_bound,
         singular_values=rel,
-        bounds={n: (float(a), float(b)) for n, a, b in zip(names, prob.lo, prob.hi)},
-        scene=pick(scenes),
-        cost=0.5 * float(r @ r),
-        residuals=pick(resid),
-        fitted=pick(fitted),
-        sigma=pick(sig),
-        sigma_estimated=pick(est),
-        data=pick([e.data for e in prob.exps]),
-        n_solves=prob.n_solves,
-        n_failed=prob.n_failed,
-        n_stopped_early=prob.n_stopped,
-        failures=[(code_of(e), e) for e in prob.errors],
-        wall_time=time.perf_counter() - wall0,
         success=bool(best.success),
         message=msg,
-        starts=records,
-        first_guess={n: float(v) for n, v in zip(names, x0)},
-        method=method,
-        options=opts,
         dof=dof,
         jacobian=Jx,
-        residual_autocorrelation=pick(acf),
-        noise_like=noise_like,
         jacobian_check={n: float(a) for n, a in zip(names, agree)},
         nonsmooth={n: int(d) for n, d in zip(names, dropped)},
     )
 
 
-def _series(prob: _Problem, z: np.ndarray, values: dict):
-    """Per experiment at z (cached runs): fitted series, residuals, σ, whether σ was
-    estimated, the scene; the residuals' lag-1 autocorrelations and whether all are
-    noise-like."""
+def _at_point(prob: _Problem, z, values, r, records, x0, options, method, wall0) -> dict:
+    """The fields of a fit's result that the point and the problem decide, whatever the
+    error analysis: per experiment at z (cached runs) the fitted series, residuals, σ,
+    whether σ was estimated, the scene, the residuals' lag-1 autocorrelations and whether
+    all are noise-like; the bounds, the counters, the first guess."""
+    names = prob.names
     fitted, resid, sig, est, scenes = [], [], [], [], []
     models = prob.models_at(z)
     for e, m in zip(prob.exps, models):
@@ -197,34 +173,11 @@ def _series(prob: _Problem, z: np.ndarray, values: dict):
             den = float(u @ u)
             row[n] = float(u[1:] @ u[:-1]) / den if den > 0 else 0.0
         acf.append(row)
-    noise_like = all(v <= ACF_TOL for row in acf for v in row.values())
-    return fitted, resid, sig, est, scenes, acf, noise_like
-
-
-def _interrupted_result(prob, z, x, r, records, x0, options, method, wall0, message):
-    """The best point of a fit cut by Ctrl-C, without error bars (see :func:`_result`)."""
-    names, p = prob.names, len(prob.names)
-    values = {n: float(v) for n, v in zip(names, x)}
-    fitted, resid, sig, est, scenes, acf, noise_like = _series(prob, z, values)
-    one = len(prob.exps) == 1
-    pick = (lambda v: v[0]) if one else (lambda v: v)
-    nan = {n: math.nan for n in names}
-    nan2 = {n: (math.nan, math.nan) for n in names}
-    why = {n: "not computed: the fit was interrupted (Ctrl-C)" for n in names}
-    return IdentificationResult(
+    pick = (lambda v: v[0]) if len(prob.exps) == 1 else (lambda v: v)
+    return dict(
         names=names,
         values=values,
-        stderr=dict(nan),
-        interval=dict(nan2),
-        mesh_error=dict(nan),
-        total_error=dict(nan),
-        interval_total=dict(nan2),
-        correlation=np.full((p, p), np.nan),
-        covariance=np.full((p, p), np.nan),
-        identifiable={n: False for n in names},
-        why=why,
         at_bound={n: bool(z[i] <= 1e-6 or z[i] >= 1 - 1e-6) for i, n in enumerate(names)},
-        singular_values=np.full(p, np.nan),
         bounds={n: (float(a), float(b)) for n, a, b in zip(names, prob.lo, prob.hi)},
         scene=pick(scenes),
         cost=0.5 * float(r @ r),
@@ -238,13 +191,34 @@ def _interrupted_result(prob, z, x, r, records, x0, options, method, wall0, mess
         n_stopped_early=prob.n_stopped,
         failures=[(code_of(e), e) for e in prob.errors],
         wall_time=time.perf_counter() - wall0,
-        success=False,
-        message=message,
         starts=records,
         first_guess={n: float(v) for n, v in zip(names, x0)},
         method=method,
         options=dict(options),
-        dof=max(prob.n - p, 1),
         residual_autocorrelation=pick(acf),
-        noise_like=noise_like,
+        noise_like=all(v <= ACF_TOL for row in acf for v in row.values()),
+    )
+
+
+def _interrupted_result(prob, z, x, r, records, x0, options, method, wall0, message):
+    """The best point of a fit cut by Ctrl-C, without error bars (see :func:`_result`)."""
+    names, p = prob.names, len(prob.names)
+    values = {n: float(v) for n, v in zip(names, x)}
+    nan = {n: math.nan for n in names}
+    nan2 = {n: (math.nan, math.nan) for n in names}
+    return IdentificationResult(
+        **_at_point(prob, z, values, r, records, x0, options, method, wall0),
+        stderr=dict(nan),
+        interval=dict(nan2),
+        mesh_error=dict(nan),
+        total_error=dict(nan),
+        interval_total=dict(nan2),
+        correlation=np.full((p, p), np.nan),
+        covariance=np.full((p, p), np.nan),
+        identifiable={n: False for n in names},
+        why={n: "not computed: the fit was interrupted (Ctrl-C)" for n in names},
+        singular_values=np.full(p, np.nan),
+        success=False,
+        message=message,
+        dof=max(prob.n - p, 1),
     )

@@ -107,12 +107,10 @@ class dask_client:
             return self.client
         text = os.fspath(s)
         kw = {"timeout": CONNECT_TIMEOUT, **({"security": sec} if sec is not None else {})}
-        try:
+        try:  # the address was checked by check_engine (loopback, or TLS with certificates)
             if "://" in text:
-                check_address(text, sec)
                 self.client = distributed.Client(text, **kw)
             elif Path(text).is_file():
-                check_address(_file_address(text), sec, f"scheduler file {text}")
                 self.client = distributed.Client(scheduler_file=text, **kw)
             else:
                 raise SceneError(

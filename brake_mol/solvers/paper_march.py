@@ -107,31 +107,8 @@ def _march(
     w_drive, w_visc, w_fric = state[3], state[4], state[5]
     e_kin, e_strain = state[6], state[7]
     if n0 == 0:  # initial record
-        s0 = h * omega - v[0]
-        mu0 = mu_law(abs(s0), th[0], lam)
-        _record(
-            out_s,
-            out_u,
-            out_th,
-            0,
-            0.0,
-            omega,
-            u,
-            th,
-            xi,
-            p,
-            mu0 * hardness(p, delta_star) * abs(s0),
-            s0,
-            e_kin,
-            e_strain,
-            w_visc,
-            w_fric,
-            save_fields,
-            mu0 * hardness(p, delta_star) * _direction(s0, sign_mode),
-            w_drive,
-            gamma,
-            theta_dev[0],
-        )
+        record_state(out_s, out_u, out_th, 0, 0.0, h, lam, delta_star, sign_mode, gamma,
+                     save_fields, beam, heat, state, theta_dev[0])  # fmt: skip
         isave = 1
     n = n0
     for n in range(n0 + 1, n1 + 1):
@@ -202,38 +179,22 @@ def _march(
             t_stop = t - k + k * (omega_old - stop_omega) / (omega_old - omega)
             status = _STOPPED
         if status != _OK or n % save_every == 0 or n == nsteps:
-            s_n = h * omega - v[0]
-            mu_n = mu_law(abs(s_n), th[0], lam)
-            _record(
-                out_s,
-                out_u,
-                out_th,
-                isave,
-                t,
-                omega,
-                u,
-                th,
-                xi,
-                p,
-                mu_n * hardness(p, delta_star) * abs(s_n),
-                s_n,
-                e_kin,
-                e_strain,
-                w_visc,
-                w_fric,
-                save_fields,
-                mu_n * hardness(p, delta_star) * _direction(s_n, sign_mode),
-                w_drive,
-                gamma,
-                th_n,
-            )
+            _carry(state, omega, xi, p, w_drive, w_visc, w_fric, e_kin, e_strain)
+            record_state(out_s, out_u, out_th, isave, t, h, lam, delta_star, sign_mode, gamma,
+                         save_fields, beam, heat, state, th_n)  # fmt: skip
             isave += 1
         if status != _OK:
             break
+    _carry(state, omega, xi, p, w_drive, w_visc, w_fric, e_kin, e_strain)
+    return status, isave, n, t_stop
+
+
+@nb.njit(cache=True)
+def _carry(state, omega, xi, p, w_drive, w_visc, w_fric, e_kin, e_strain):
+    """The scalars of the scheme into ``state`` (the layout of :func:`_march`)."""
     state[0], state[1], state[2] = omega, xi, p
     state[3], state[4], state[5] = w_drive, w_visc, w_fric
     state[6], state[7] = e_kin, e_strain
-    return status, isave, n, t_stop
 
 
 @nb.njit(cache=True)
