@@ -79,8 +79,16 @@ def owning(path: Path | None, timeout: float = 0.0) -> Iterator[None]:
         lock.release()
 
 
-def _owner(path: Path) -> str:
-    try:
-        return _owner_path(path).read_text().strip() or "owner unknown"
-    except OSError:
-        return "owner unknown"
+def _owner(path: Path, wait: float = 2.0) -> str:
+    """Who holds the lock, from its note; the owner writes the note just after taking the
+    lock, so a sweep refused in that instant waits up to ``wait`` s for it (a test that
+    started two sweeps at once once saw "owner unknown")."""
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            text = _owner_path(path).read_text().strip()
+        except OSError:
+            text = ""
+        if text or time.monotonic() >= deadline:
+            return text or "owner unknown"
+        time.sleep(0.02)
