@@ -13,8 +13,9 @@ class Progress:
 
     Parameters
     ----------
-    t_end : float
-        The run's final time (for the percentage).
+    t_end : float or None
+        The run's final time, shown in each line; None: the time the run is given (set by
+        :func:`make_progress`).
     stream : file, optional
         Default ``sys.stderr``.
     interval : float, optional
@@ -25,12 +26,12 @@ class Progress:
 
     def __init__(
         self,
-        t_end: float,
+        t_end: float | None,
         stream: TextIO | None = None,
         interval: float | None = None,
         label: str = "",
     ) -> None:
-        self.t_end = float(t_end)
+        self.t_end = None if t_end is None else float(t_end)
         self.stream = sys.stderr if stream is None else stream
         isatty = getattr(self.stream, "isatty", None)
         self.tty = bool(isatty()) if callable(isatty) else False
@@ -71,6 +72,8 @@ def make_progress(progress, t_end: float, label: str = "") -> Progress | None:
     if progress is True:
         return Progress(t_end, label=label)
     if isinstance(progress, Progress):
+        if progress.t_end is None:
+            progress.t_end = float(t_end)
         return progress
     from brake_mol.errors import SceneError
 

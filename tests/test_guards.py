@@ -262,10 +262,14 @@ def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     S = bm.Scene.paper_example(3).replace(
         n_elements=10, friction_law=law, gamma=0.0, alpha=0.0, delta_w=0.0, c2=1e6
     )
+    # the law's kernels compiled here first (4 s each): the forked workers inherit them
+    # with the scene, as a user's would after a first run
+    first = bm.simulate(S.replace(p_star=200.0, t_end=1e-3))
     res = bm.sweep(S, "p_star", [50.0, 100.0], workers=2, progress=False)
     # rigid beam, constant mu: T* = J (omega0 - stop) / (h mu p*)
     expect = [(10.0 - 0.001) / (0.1 * 0.4 * p) for p in (50.0, 100.0)]
     np.testing.assert_allclose(res.stop_times, expect, rtol=2e-3)
+    assert first.status == "t_end" and res.meta["computed"] == 2
 
 
 @pytest.mark.slow(seconds=12)

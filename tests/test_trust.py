@@ -154,6 +154,8 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
             "1e-10",
             "--csv",
             str(csv),
+            "--progress-every",
+            "0.25",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -167,7 +169,9 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
         assert line, ("the run ended before its first progress line", seen, proc.poll())
         seen.append(line)
     first = "".join(seen)
-    time.sleep(1.0)
+    t_first = time.perf_counter()
+    second = proc.stderr.readline()  # --progress-every 0.25: the next line within a second
+    assert second.startswith("t = ") and time.perf_counter() - t_first < 2.0, second
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, (out, first + err)

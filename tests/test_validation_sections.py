@@ -192,28 +192,18 @@ def test_regime_map_quick(tmp_path):
 
 @pytest.mark.slow(seconds=20)
 def test_soak_quick(tmp_path):
-    """validation/soak.py on a tiny case: memory flat over 100 calls, and a 60-point sweep on
+    """validation/soak.py on a tiny case: memory flat over 60 calls, and a 40-point sweep on
     a 2-worker LocalCluster with 2 worker kills and a client restart stores every point once."""
     pytest.importorskip("distributed")
     # the first client stops after half the values (a Ctrl-C, SIGINT to this process, is not
     # delivered in a pytest-xdist worker: the test hung there; tests/test_interrupts.py and
     # validation/soak.md cover the Ctrl-C'd sweep)
     res = load("soak").main(
-        [
-            "--quick",
-            "--outdir",
-            str(tmp_path),
-            "--calls",
-            "100",
-            "--points",
-            "60",
-            "--cut",
-            "subset",
-        ]
+        ["--quick", "--outdir", str(tmp_path), "--calls", "60", "--points", "40", "--cut", "subset"]
     )
-    assert res["growth"] < 0.10
+    assert len(res["rss"]) == 3 and res["growth"] < 0.10  # calls 20, 40, 60
     sw = res["sweep"]
     assert sw["lost"] == 0 and sw["duplicated"] == 0 and sw["failed points"] == 0
-    assert sw["sample equal to the local engine"] and sw["rows in the file"] == 60
-    assert [p["from the file"] for p in sw["parts"]] == [0, 30]
+    assert sw["sample equal to the local engine"] and sw["rows in the file"] == 40
+    assert [p["from the file"] for p in sw["parts"]] == [0, 20]
     assert (tmp_path / "soak.md").stat().st_size > 500

@@ -161,8 +161,14 @@ def run_fits(tasks: list, workers: int) -> list:
 
 
 # ---------------------------------------------------------------------- sections
+#: The noise levels of the recovery section. ``--quick`` (the test suite) fits the smallest and
+#: the largest: level 1 is refitted by the headline check (validation/headline.py), and the
+#: quick coverage section reuses the level-2 fit.
+RECOVERY_LEVELS = {False: (0, 1, 2), True: (0, 2)}
+
+
 def recovery(quick: bool, workers: int) -> tuple[list, list]:
-    tasks = [(n, quick, lev, 0) for n in ("braking", "pin") for lev in range(3)]
+    tasks = [(n, quick, lev, 0) for n in ("braking", "pin") for lev in RECOVERY_LEVELS[quick]]
     fits = run_fits(tasks, workers)
     rows = []
     for f in fits:
@@ -223,7 +229,7 @@ def recovery_verdict(rows: list[dict]) -> str:
 
 
 def coverage(quick: bool, workers: int, seeds: int) -> tuple[list, list]:
-    levels = (1,) if quick else (0, 1, 2)
+    levels = (2,) if quick else (0, 1, 2)
     tasks = [(n, quick, lev, s) for n in ("braking", "pin") for lev in levels for s in range(seeds)]
     if not quick:  # the inverse-crime control at the smallest noise: data on the fit's mesh
         tasks += [(n, quick, 0, s, FIT_MESH) for n in ("braking", "pin") for s in range(seeds)]
@@ -603,7 +609,7 @@ def main(argv=None) -> dict:
         "step sqrt(rtol) = 1e-4; `scipy.optimize.least_squares` (trf, bounds) in the "
         "parameters scaled to [0, 1] by their bounds.",
         "",
-        "## 1. Recovery at three noise levels",
+        f"## 1. Recovery at {('two', 'three')[len(RECOVERY_LEVELS[quick]) - 2]} noise levels",
         "",
         "Braking run (Example 1, ω measured at 100 times, σ given): λ1, λ3 from the first "
         "guess λ1 = 0.3, λ3 = 1.5. Pin-on-disc test (ω = 5 prescribed, 1 s; friction force and "

@@ -1,7 +1,8 @@
 """The regime map T*(p*, ω0) of Example 3 with the exact stick–slip inclusion, on a Dask
 LocalCluster; the Dask engine's per-point overhead and its cost against the local engine.
 
-1. Overhead: points that cost nothing (t_end = 1e-3), in this process and on a 1-worker
+1. Overhead: points that cost almost nothing (Example 3 from ω0 = 1 at p* = 400–500, 20 ms
+   each), in this process and on a 1-worker
    LocalCluster (the cluster started before the clock): the difference per point.
 2. Fig 9 (200 points, rtol 1e-7) on the local engine (2 processes) and on a 2-worker
    LocalCluster, timed in the same run; the numbers must agree bit for bit.
@@ -36,9 +37,12 @@ RTOL_FIG9 = 1e-7
 
 def overhead(client, n: int) -> dict:
     """Per-point cost of the Dask engine over an in-process sweep, for points that cost
-    ~nothing (min of 3 repeats)."""
-    sc = bm.Scene.paper_example(3).replace(n_elements=10, t_end=1e-3)
-    values = np.linspace(20, 500, n)
+    ~nothing (min of 3 repeats): Example 3 from omega0 = 1 at p* = 400-500 stops at
+    T* = 0.91 in about 20 ms. (A sweep runs each point to its stop, whatever t_end says:
+    until 2026-12 this measured p* = 20-500 from omega0 = 10, 0.2 s a point, and took the
+    overhead as a small difference of two large times.)"""
+    sc = bm.Scene.paper_example(3).replace(n_elements=10, omega0=1.0)
+    values = np.linspace(400, 500, n)
     bm.sweep(sc, "p_star", values[:2], progress=False)  # kernels loaded here
     local, dask = [], []
     for _ in range(3):
@@ -183,8 +187,9 @@ def main(argv=None) -> dict:
         "",
         "## 1. The Dask engine's overhead per point",
         "",
-        "Points that cost nothing (t_end = 1e-3), in this process and on a LocalCluster of "
-        "one worker (started before the clock); min of 3 repeats each.",
+        "Points that cost almost nothing (Example 3 from ω0 = 1 at p* = 400–500: T* = 0.91 "
+        "in about 20 ms each), in this process and on a LocalCluster of one worker "
+        "(started before the clock); min of 3 repeats each.",
         "",
         *table([oh], ".4g"),
         "",

@@ -51,7 +51,8 @@ def rss_mb() -> float:
 
 
 def calls(n: int, out: Path) -> tuple[list[dict], dict]:
-    """``n`` simulate calls in a cycle of scenes and methods; RSS every 100 calls."""
+    """``n`` simulate calls in a cycle of scenes and methods; RSS every 100 calls (every
+    n/3 calls below 300, so that a short run still compares a later block with the first)."""
     import warnings
 
     from brake_mol.plotting import plot_solution
@@ -65,6 +66,7 @@ def calls(n: int, out: Path) -> tuple[list[dict], dict]:
         (base.replace(wheel_model="lumped"), "ida", {}),
         (base.replace(omega_prescribed=5.0), "ida", {"fields": False}),
     ]
+    every = 100 if n >= 300 else max(1, n // 3)
     rows, t0 = [], time.perf_counter()
     first = None
     with warnings.catch_warnings():
@@ -74,7 +76,7 @@ def calls(n: int, out: Path) -> tuple[list[dict], dict]:
             sol = bm.simulate(scene.replace(p_star=100.0 + (i % 7)), method, **opts)
             if i % 50 == 0:
                 plot_solution(sol, out / "soak_last.png")
-            if i % 100 == 0:
+            if i % every == 0:
                 gc.collect()
                 m = rss_mb()
                 first = m if first is None else first
@@ -82,14 +84,14 @@ def calls(n: int, out: Path) -> tuple[list[dict], dict]:
                     {
                         "calls": i,
                         "RSS MB": round(m, 1),
-                        "growth since call 100": f"{100 * (m / first - 1):+.1f} %",
+                        f"growth since call {every}": f"{100 * (m / first - 1):+.1f} %",
                         "s per call": round((time.perf_counter() - t0) / i, 4),
                     }
                 )
                 print(rows[-1], flush=True)
     growth = rows[-1]["RSS MB"] / rows[0]["RSS MB"] - 1
     (out / "soak_last.png").unlink(missing_ok=True)
-    return rows, {"growth": growth, "calls": n}
+    return rows, {"growth": growth, "calls": n, "every": every}
 
 
 def _children(pid: int) -> list[int]:
@@ -278,11 +280,11 @@ def main(argv=None) -> dict:
         "",
         "A cycle of six scenes (10 elements, 0.05 s): ida, cvode, the paper scheme, the exact "
         "inclusion, the lumped wheel, a pin-on-disc run; a figure every 50 calls. Resident "
-        "memory after a garbage collection every 100 calls:",
+        f"memory after a garbage collection every {flat['every']} calls:",
         "",
         *table(rss_rows),
         "",
-        f"Growth from call 100 to call {n_calls}: **{100 * flat['growth']:+.1f} %** (goal "
+        f"Growth from call {flat['every']} to call {n_calls}: **{100 * flat['growth']:+.1f} %** (goal "
         f"< 10 %): {'met' if ok_mem else 'NOT met'}.",
         "",
         f"## A {n_points}-point sweep on a 2-worker cluster that loses workers",

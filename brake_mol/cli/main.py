@@ -189,12 +189,21 @@ def _cli_words(exc: BaseException) -> str:
     return text
 
 
+def _progress(args):
+    """Progress lines on stderr: every ``--progress-every`` seconds when given."""
+    if getattr(args, "progress_every", None) is None:
+        return True
+    from brake_mol.progress import Progress
+
+    return Progress(None, interval=args.progress_every)
+
+
 def _run(args, scene: Scene, opts: dict) -> int:
     """``run``: simulate, print the summary, write the CSV and the figures."""
     from brake_mol.solvers import simulate
 
     if adaptive(args) and not args.quiet:
-        opts["progress"] = True
+        opts["progress"] = _progress(args)
     from brake_mol.errors import Interrupted
 
     try:
@@ -390,7 +399,7 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
             args.method,
             t_end=t_end,
             **opts,
-            **({"progress": True} if adaptive(args) and not args.quiet else {}),
+            **({"progress": _progress(args)} if adaptive(args) and not args.quiet else {}),
         )
     except Interrupted as exc:
         if exc.solution is None:

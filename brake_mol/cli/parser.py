@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import textwrap
 from collections.abc import Sequence
@@ -175,6 +176,17 @@ def option_flags(
         else:
             kw["metavar"] = "T1,T2,..."
         p.add_argument(o.flag, **kw)
+
+
+def _positive_seconds(text: str) -> float:
+    """``--progress-every``: a finite number of seconds > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number of seconds > 0")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -403,4 +415,12 @@ def build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
     for p in (run, st, sw, idf):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    for p in (run, st):
+        p.add_argument(
+            "--progress-every",
+            type=_positive_seconds,
+            metavar="SECONDS",
+            help="wall time between progress lines on stderr (default 0.2 s on a terminal, "
+            "10 s into a file or a pipe)",
+        )
     return parser
