@@ -38,8 +38,8 @@ def warm(group: str) -> float:
         # the stop-time path (exact inclusion, outputs at the end, no energy quadratures)
         bm.stopping_time(s, t_end=s.t_end)
         bm.simulate(s.replace(omega_prescribed=5.0), "ida", fields=False, energy=False)
-    else:
-        w = s.replace(wheel_model="field")
+    else:  # the wheel field's steps are costly (its modal load): a shorter run compiles the same
+        w = s.replace(wheel_model="field", t_end=0.004)
         bm.simulate(w, "ida")
         bm.simulate(w, "ida", wheel_coupling="monolithic")
     return time.perf_counter() - t0

@@ -5,13 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt  # the backend is the user's (inline in a notebook; headless Agg without a display)
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from brake_mol.solution.result import Solution  # noqa: E402
-from brake_mol.solution.schema import PANELS as SCHEMA_PANELS  # noqa: E402
+from brake_mol.solution.result import Solution
+from brake_mol.solution.schema import PANELS as SCHEMA_PANELS
 
 __all__ = [
     "plot_solution",

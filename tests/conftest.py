@@ -98,3 +98,35 @@ def pytest_collection_modifyitems(config, items):
     --dist worksteal``) a worker that runs out of tests takes the second half of the other's
     queue, so the long ones must not be left at its end."""
     items.sort(key=_slow_seconds, reverse=True)
+    if "docs" not in (config.getoption("markexpr", default="") or ""):
+        # the docs pages' code blocks run in the docs job (.ci/run docs: pytest -m docs)
+        docs = [i for i in items if i.get_closest_marker("docs") is not None]
+        if docs:
+            items[:] = [i for i in items if i.get_closest_marker("docs") is None]
+            config.hook.pytest_deselected(items=docs)
+
+
+def sigint_as_from_a_terminal() -> None:
+    """``preexec_fn`` of a child that a test will Ctrl-C: SIGINT at its default disposition
+    and not blocked, as a shell gives it. A child inherits both from the thread that forks it,
+    and in the suite a SIGINT to such a child was twice lost (the run went on, a sweep ended
+    with status 0): Python installs its KeyboardInterrupt handler only where SIGINT is not
+    ignored."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def sigint_state(pid: int) -> str:
+    """How ``pid`` takes SIGINT (ignored / blocked / caught, from /proc), for a message."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError as exc:
+        return f"pid {pid}: {exc}"
+    bits = {}
+    for line in lines:
+        key, _, value = line.partition(":")
+        if key in ("SigBlk", "SigIgn", "SigCgt"):
+            bits[key] = bool(int(value.strip(), 16) & 0x2)
+    return f"pid {pid} SIGINT " + ", ".join(f"{k} {v}" for k, v in bits.items())

@@ -448,8 +448,11 @@ def test_console_script_version():
 
 # ---------------------------------------------------------------------- README
 def _written_by_readme():
-    """(file, where) for every file the README's commands and Python tour write."""
-    text = README.read_text()
+    """(file, where) for every file the code blocks of the README and the docs' pages write
+    (a reader who runs them in one folder must not overwrite one page's file by another's)."""
+    from test_docs import pages
+
+    text = "\n".join(p.read_text() for p in pages())
     files = []
     for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
         for line in block.splitlines():
@@ -462,7 +465,7 @@ def _written_by_readme():
                         (stem + "_face.png", line.strip()),
                         (stem + "_track.png", line.strip()),
                     ]
-    for block in re.findall(r"```python\n(.*?)```", text, flags=re.S):
+    for block in re.findall(r"```(?:\{code-block\}\s*)?python\n(.*?)```", text, flags=re.S):
         for name in re.findall(
             r"""(?:out=|to_csv\(|plot_solution\(sol, )["']([^"']+)["']""", block
         ):
@@ -471,8 +474,8 @@ def _written_by_readme():
 
 
 def test_readme_commands_write_distinct_files():
-    files = _written_by_readme()
+    files = sorted(set(_written_by_readme()))  # the same command on two pages writes one file
     names = [n for n, _ in files]
-    assert {"fig9.csv", "series.csv", "panels.png", "example1.png"} <= set(names)
+    assert {"example1.png", "example1_50.png", "run.csv", "resume_demo.csv"} <= set(names)
     dup = {n: [w for m, w in files if m == n] for n in names if names.count(n) > 1}
     assert not dup, dup

@@ -151,6 +151,10 @@ def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypa
     monkeypatch.setattr(
         importlib.import_module("brake_mol.identification.assemble"), "ACF_TOL", -2.0
     )
+    # the grid search's resolution is not what this test is about: 8 values, not 48
+    monkeypatch.setattr(
+        importlib.import_module("brake_mol.identification.search"), "PROFILE_POINTS", 8
+    )
     near = far.replace(lambda1=0.41, k_wear=1e-4)
     with pytest.warns(bm.IdentificationWarning, match="not noise-like"):
         res = bm.identify(near, data, fit=PIN_BOUNDS, mesh_check=False, max_nfev=4)

@@ -3,6 +3,7 @@
 import dataclasses
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ import brake_mol as bm
 from brake_mol.cli.inputs import load_scene
 from brake_mol.cli.parser import EPILOG
 from brake_mol.scene.field_docs import docstring_attributes, markdown_table
-from brake_mol.scene.fields import FIELDS, FIELDS_BY_NAME, TABLE_END, TABLE_START, field_names
+from brake_mol.scene.fields import FIELDS, FIELDS_BY_NAME, field_names
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -74,11 +75,26 @@ def test_relations_between_fields():
 
 
 # ---------------------------------------------------------------------- generated texts
-def test_readme_table_is_the_generated_one():
-    text = README.read_text()
-    assert text.count(TABLE_START) == 1 and text.count(TABLE_END) == 1
-    inside = text.split(TABLE_START, 1)[1].split(TABLE_END, 1)[0]
-    assert inside == "\n" + markdown_table() + "\n"
+def test_the_docs_table_is_the_generated_one(tmp_path):
+    """The docs' scene-field page includes the table the docs build writes from the field
+    declarations (docs/_ext/brake_mol_docs.py), so the page cannot drift."""
+    root = README.parent
+    page = (root / "docs" / "reference" / "scene-fields.md").read_text()
+    assert "```{include} _generated/scene_fields.md" in page
+    sys.path.insert(0, str(root / "docs" / "_ext"))
+    try:
+        import brake_mol_docs
+    finally:
+        sys.path.pop(0)
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "validation").symlink_to(root / "validation")
+    written = brake_mol_docs.write_generated(tmp_path / "docs")
+    table = tmp_path / "docs" / "reference" / "_generated" / "scene_fields.md"
+    assert table in written and table.read_text() == markdown_table() + "\n"
+    pages = [p.name for p in written]
+    assert "stop_time_trust.md" in pages and "identification.md" in pages
+    # the report's pages carry their figures
+    assert (tmp_path / "docs" / "validation" / "_generated" / "fig09_exact.png").exists()
 
 
 def test_markdown_table_has_a_row_per_field():
@@ -100,7 +116,7 @@ def test_docstring_attributes_are_generated():
 
 
 def test_cli_help_lists_the_fields():
-    listed = EPILOG.split("Scene fields (see README):", 1)[1].split()
+    listed = EPILOG.split("Scene fields (see docs/reference/scene-fields):", 1)[1].split()
     assert listed == field_names() and "omega_prescribed" in listed
     assert "friction_law" not in listed  # Python only
 

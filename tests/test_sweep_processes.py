@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import sigint_as_from_a_terminal, sigint_state
 
 import brake_mol as bm
 from brake_mol.sweeps.run import read_sweep_file
@@ -62,7 +63,11 @@ def _rows(path):
 def _start(out, env=None, cmd=None):
     cmd = cmd or [sys.executable, "-c", SCRIPT, str(out)]
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, **(env or {})}
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, **(env or {})},
+        preexec_fn=sigint_as_from_a_terminal,
     )
     t0 = time.time()
     workers = []
@@ -142,13 +147,14 @@ def test_ctrl_c_stops_the_workers_at_once_and_keeps_the_file(tmp_path):
         "--quiet",
     ]
     proc, workers = _start(out, cmd=cmd)
+    state = sigint_state(proc.pid)
     t0 = time.time()
     proc.send_signal(signal.SIGINT)
     rc = proc.wait(timeout=60)
     took = time.time() - t0
     # "at once": a point's worth of time, not the sweep's (40 points); 20 s leaves room for a
     # loaded machine (the suite's 2 xdist workers beside the sweep's 2)
-    assert rc == 130 and took < 20.0, (rc, took)
+    assert rc == 130 and took < 20.0, (rc, took, state)
     assert _wait_gone(workers, timeout=10.0) is not None
     f = read_sweep_file(out)
     assert f.clean and 3 <= len(f.rows) < 40, (f.clean, len(f.rows))

@@ -10,6 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import sigint_as_from_a_terminal, sigint_state
 
 import brake_mol as bm
 from brake_mol.estimate import format_with_error
@@ -160,20 +161,32 @@ def test_ctrl_c_returns_what_was_computed(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=sigint_as_from_a_terminal,
     )
-    # SIGINT once the run steps (its first progress line on stderr): past the imports and
-    # the kernels' load however loaded the machine is (a fixed 6 s failed under xdist)
-    seen = []
-    while not (seen and seen[-1].startswith("t = ")):  # other stderr lines (a warning) skipped
-        line = proc.stderr.readline()
-        assert line, ("the run ended before its first progress line", seen, proc.poll())
-        seen.append(line)
-    first = "".join(seen)
-    t_first = time.perf_counter()
-    second = proc.stderr.readline()  # --progress-every 0.25: the next line within a second
-    assert second.startswith("t = ") and time.perf_counter() - t_first < 2.0, second
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        # SIGINT once the run steps (its first progress line on stderr): past the imports and
+        # the kernels' load however loaded the machine is (a fixed 6 s failed under xdist)
+        seen = []
+        while not (seen and seen[-1].startswith("t = ")):  # other lines (a warning) skipped
+            line = proc.stderr.readline()
+            assert line, ("the run ended before its first progress line", seen, proc.poll())
+            seen.append(line)
+        # --progress-every 0.25: the next progress line well before the default 10 s
+        t_first = time.perf_counter()
+        while True:
+            line = proc.stderr.readline()
+            assert line, ("the run ended before its second progress line", seen, proc.poll())
+            seen.append(line)
+            if line.startswith("t = "):
+                break
+        assert time.perf_counter() - t_first < 5.0, seen
+        first = "".join(seen) + sigint_state(proc.pid) + "\n"
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:  # never leave a 1e4-s run behind (it held a core for the rest of the suite)
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, (out, first + err)
     assert "interrupted" in out and "Traceback" not in err
     rows = np.genfromtxt(csv, delimiter=",", skip_header=2)

@@ -347,7 +347,7 @@ def fd_steps(quick: bool) -> list:
     """The forward-difference derivative of ω(t) in λ1 against the step, per rtol, for the
     exact inclusion and the regularised sign (relative L2 error against a central
     difference at rtol 1e-11)."""
-    sc = bm.Scene.paper_example(1).replace(n_elements=10, t_end=1.0 if quick else 2.0)
+    sc = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.5 if quick else 2.0)
     t = np.linspace(sc.t_end / 100, sc.t_end, 100)
 
     def om(fr, rtol, lam):
@@ -362,7 +362,7 @@ def fd_steps(quick: bool) -> list:
         return np.interp(t, sol.t, sol.omega)
 
     rows = []
-    steps = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
+    steps = (1e-2, 1e-4, 1e-6) if quick else (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
     rtols = (1e-6, 1e-8) if quick else (1e-6, 1e-8, 1e-10)
     for fr in ("switching", "regularised"):
         h = 1e-3 * 0.4

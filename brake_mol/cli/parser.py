@@ -16,7 +16,9 @@ from brake_mol.scene.scene import PRESETS
 _SCENE_TEXT = "SCENE is example1 .. example4 (the paper's examples) or a TOML file of scene fields."
 
 
-_FIELDS_TEXT = textwrap.fill("Scene fields (see README): " + " ".join(field_names()), width=88)
+_FIELDS_TEXT = textwrap.fill(
+    "Scene fields (see docs/reference/scene-fields): " + " ".join(field_names()), width=88
+)
 
 
 def _examples(lines: Sequence[tuple[str, str]]) -> str:
@@ -345,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DATA.csv",
         help="a t column, series columns (omega, wheel_contact_temperature, "
         "tip_temperature, tip_displacement, wear, friction_force, "
-        "frictional_power) and optional sigma_<series> columns; '#' lines "
+        "frictional_power) and optional sigma_SERIES columns; '#' lines "
         "are comments; or built-in synthetic data: example1-omega "
         "(example1, t_end=2), example1-pin (example1, t_end=1, "
         "omega_prescribed=5)",
@@ -353,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     idf.add_argument(
         "--series",
         metavar="NAME,NAME,...",
-        help="the columns of DATA.csv to fit (with their sigma_ columns); "
+        help="the columns of DATA.csv to fit (with their sigma_SERIES columns); "
         "default every column, which must then all be measured series "
         "(a 'brake-mol run --csv' file holds more: name the ones to fit)",
     )

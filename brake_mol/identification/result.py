@@ -43,13 +43,13 @@ class IdentificationResult:
     covariance : ndarray
     identifiable : dict of bool
         False where the data cannot determine the field: near-singular information
-        (relative singular value < :data:`SINGULAR_TOL`) or an error bar larger than |value|.
+        (relative singular value < :data:`SINGULAR_TOL`) or an error bar larger than ``|value|``.
     why : dict of str
         The reason for each False in ``identifiable`` ("" where True).
     at_bound : dict of bool
         The value sits on a bound (the interval is then not a Gaussian one).
     singular_values : ndarray
-        Singular values of J·diag(|x|) relative to the largest (the information's spectrum).
+        Singular values of ``J·diag(|x|)`` relative to the largest (the information's spectrum).
     bounds : dict
     scene : Scene or list of Scene
         The fitted scene (per experiment, a list when several were fitted).
@@ -300,9 +300,6 @@ class IdentificationResult:
         from brake_mol.paths import check_figure
 
         check_figure("plot_fit", path)
-        import matplotlib
-
-        matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         panels = []

@@ -126,7 +126,7 @@ class FrictionLawError(ValueError):
 
 
 class FrictionLaw:
-    """A friction coefficient μ(|s|, θ_tip) usable by every solver.
+    """A friction coefficient μ(``|s|``, θ_tip) usable by every solver.
 
     Parameters
     ----------
@@ -171,7 +171,7 @@ class FrictionLaw:
     def compiled(self) -> tuple:
         """Numba-compiled (μ, ∂μ/∂s, ∂μ/∂θ), each a function of (s_abs, θ_tip).
 
-        Compiled and tried once at (|s|, θ) = (0.1, 0): a law numba cannot compile, or
+        Compiled and tried once at (``|s|``, θ) = (0.1, 0): a law numba cannot compile, or
         that raises, is refused in one line naming it.
         """
         if not hasattr(self, "_compiled"):

@@ -64,7 +64,7 @@ class Solution:
 friction_force, beam_heat_flux : ndarray
         The series of :data:`brake_mol.solution.schema.COLUMNS` on ``t`` (read-only
         properties of ``series``): ω(t), u(0,t), θ(0,t), ξ(t), p(t) (2.6),
-        P_f(t) = μ H(p)|s|, s = hω − u_t(0), the friction force on the beam F = μ H(p) sgn s
+        P_f(t) = μ H(p) ``|s|``, s = hω − u_t(0), the friction force on the beam F = μ H(p) sgn s
         (2.21) in slip and the stick force σ in stick phases, and the heat flux into the beam
         at the tip γ P_f (2.19). With a prescribed speed (``scene.omega_prescribed``) ω is
         ω_p(t). The wheel feels the torque h F (:attr:`drive_torque`).
@@ -347,7 +347,7 @@ friction_force, beam_heat_flux : ndarray
         )
 
     def relative_energy_mismatch(self) -> float:
-        """max |energy mismatch| divided by the largest energy put in."""
+        """max ``|energy mismatch|`` divided by the largest energy put in."""
         mismatch = self.energy_mismatch()
         scale = float(np.max(np.abs(self.energy_input)))
         if scale == 0.0:
