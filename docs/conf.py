@@ -36,7 +36,6 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb"}
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "jupyter_execute"]
-templates_path = ["_templates"]
 
 # MyST and the executed tutorials
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
@@ -59,7 +58,6 @@ numpydoc_xref_param_type = False
 
 html_theme = "pydata_sphinx_theme"
 html_title = f"brake_mol {release}"
-html_static_path = ["_static"]
 html_theme_options = {
     "navigation_depth": 3,
     "show_toc_level": 2,

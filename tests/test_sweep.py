@@ -430,3 +430,39 @@ def test_rows_round_trip_and_a_cut_file_keeps_every_complete_row(tmp_path_factor
         assert sweep_file.clean_error(got[1]) == got[1]
         assert not set(got[1]) & set(',"#\n\r')
     assert len(f.dropped) == (cut < len(data) and data[cut - 1 : cut] != b"\n" and cut > head)
+
+
+def test_a_file_from_before_a_new_field_resumes_if_the_field_is_at_its_default(tmp_path):
+    """A sweep file written before a scene field existed (here: θ_dev and γ_dev, added in
+    issue 22; validation/regime_map.csv is such a file) holds this sweep's points when the new
+    fields are at their defaults, which keep the old results; at another value it is refused,
+    naming the field."""
+    import json
+
+    from brake_mol.sweeps.file import digest
+
+    scene = bm.Scene.paper_example(3).replace(n_elements=10)
+    out = tmp_path / "old.csv"
+    first = bm.sweep(scene, "p_star", [100.0, 200.0], out=out, progress=False)
+    lines = out.read_text().splitlines()
+    head = {l.split(": ", 1)[0]: i for i, l in enumerate(lines) if l.startswith("# ")}
+    old_scene = json.loads(lines[head["# scene"]].split(": ", 1)[1])
+    for k in ("theta_dev", "gamma_dev"):
+        old_scene.pop(k, None)
+    desc = {
+        "format": int(lines[head["# format"]].split(": ", 1)[1]),
+        "brake_mol": lines[head["# brake_mol"]].split(": ", 1)[1],
+        "param": "p_star",
+        "method": "ida",
+        "error_bars": False,
+        "options": json.loads(lines[head["# options"]].split(": ", 1)[1]),
+        "scene": old_scene,
+    }
+    lines[head["# scene"]] = f"# scene: {json.dumps(old_scene)}"
+    lines[head["# fingerprint"]] = f"# fingerprint: {digest(desc)}"
+    out.write_text("\n".join(lines) + "\n")
+    again = bm.sweep(scene, "p_star", [100.0, 200.0], out=out, progress=False)
+    assert again.meta["computed"] == 0
+    np.testing.assert_array_equal(again.stop_times, first.stop_times)
+    with pytest.raises(bm.SceneError, match="theta_dev"):
+        bm.sweep(scene.replace(theta_dev=0.5), "p_star", [100.0], out=out, progress=False)

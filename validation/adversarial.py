@@ -3728,8 +3728,14 @@ def main(argv=None) -> dict:
 
     api = [c for c in cases if c.kind == "api"]
     batches: list[list[Case]] = []
-    for cls in dict.fromkeys(c.cls for c in api):
-        group = [c for c in api if c.cls == cls]
+    # per class (a crash restarts its class's batch); --quick pools the classes into batches
+    # of up to 30, which saves a process start per class (the test suite runs it)
+    groups = (
+        [api]
+        if args.quick
+        else [[c for c in api if c.cls == cls] for cls in dict.fromkeys(c.cls for c in api)]
+    )
+    for group in groups:
         alone = [c for c in group if c.batch1]
         rest = [c for c in group if not c.batch1]
         batches += [[c] for c in alone] + [rest[i : i + 30] for i in range(0, len(rest), 30)]

@@ -57,6 +57,27 @@ def _differences(old: dict, new: dict) -> list[str]:
 _HOW = "pass on_mismatch='overwrite' to start it afresh, or use another file"
 
 
+def _only_new_fields_at_default(old: dict, new: dict) -> bool:
+    """True when the file's sweep is this one but for scene fields added to brake_mol after
+    the file was written, each at its default here. A new field's default keeps the results
+    it had before (docs/architecture.md: how to add a scene field; θ_dev = 0 reproduced the
+    old results bit for bit), so such a file's points are this sweep's."""
+    from brake_mol.scene.scene import Scene
+    from brake_mol.sweeps.file import _scene_record
+
+    old_scene, new_scene = old.get("scene"), new.get("scene")
+    if not isinstance(old_scene, dict) or not isinstance(new_scene, dict):
+        return False
+    added = [k for k in new_scene if k not in old_scene]
+    if not added:
+        return False
+    defaults = _scene_record(Scene(), new.get("param", ""))
+    if any(k not in defaults or new_scene[k] != defaults[k] for k in added):
+        return False
+    reduced = dict(new, scene={k: v for k, v in new_scene.items() if k not in added})
+    return not _differences(old, reduced)
+
+
 def check_file(path: Path, f: SweepFile, description: dict, fingerprint: str) -> None:
     """Refuse a file that is not this sweep's, in one line naming what differs."""
     if not f.is_sweep:
@@ -77,6 +98,8 @@ def check_file(path: Path, f: SweepFile, description: dict, fingerprint: str) ->
             "move it away"
         )
     if f.fingerprint == fingerprint:
+        return
+    if _only_new_fields_at_default(f.description(), description):
         return
     diffs = _differences(f.description(), description)
     if f.error_bars != description["error_bars"] and not any("error_bars" in d for d in diffs):
