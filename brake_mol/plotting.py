@@ -149,6 +149,21 @@ def _sweep_units(result):
     return sweep_units(result), FIELD_QUANTITY
 
 
+def _field_text(name: str) -> str:
+    """A swept field as an axis names it: the paper's symbol, then the field's name
+    (``p* (p_star)``), or the name alone where the symbol is the name."""
+    from brake_mol.scene.fields import FIELDS_BY_NAME
+
+    spec = FIELDS_BY_NAME.get(name)
+    symbol = getattr(spec, "symbol", "") if spec is not None else ""
+    return f"{symbol} ({name})" if symbol and symbol not in ("—", name) else name
+
+
+def _symbol(name: str) -> str:
+    text = _field_text(name)
+    return text.split(" (", 1)[0] if " (" in text else text
+
+
 def _pstar(scene) -> str:
     return f"{scene.p_star:g}" if isinstance(scene.p_star, float) else "p*(t)"
 
@@ -180,11 +195,12 @@ def plot_sweep(result, path=None, label: str | None = None, ax=None):
     bad = result.failed
     if bad.any():
         ax.plot(xs[bad], np.zeros(bad.sum()), "rx", label="failed")
-    ax.set_xlabel(system.label(xq, result.param))
+    ax.set_xlabel(system.label(xq, _field_text(result.param)))
     ax.set_ylabel(system.label("time", "stopping time T*"))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if own:
+        ax.set_title(f"Stopping time T* against {_symbol(result.param)}", fontsize=10)
         _finish(fig, path, 110)
     return ax
 
@@ -231,10 +247,11 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
         ii, jj = np.nonzero(bad)
         ax.plot(a[ii], b[jj], "rx", ms=4, label="failed")
         ax.legend(fontsize=8)
-    ax.set_xlabel(system.label(fq.get(na, "count"), na))
-    ax.set_ylabel(system.label(fq.get(nb, "count"), nb))
+    ax.set_xlabel(system.label(fq.get(na, "count"), _field_text(na)))
+    ax.set_ylabel(system.label(fq.get(nb, "count"), _field_text(nb)))
     ax.set_title(
-        "T*" + (" — white: where the number of stick phases changes (k|k+1)" if n_lines else ""),
+        f"Stopping time T* over {_symbol(na)} × {_symbol(nb)}"
+        + (" — white: where the number of stick phases changes (k|k+1)" if n_lines else ""),
         fontsize=9,
     )
     if own:

@@ -33,11 +33,16 @@ def test_every_readme_figure_has_units_on_its_axes(tmp_path, monkeypatch):
     sol = bm.simulate(s)
     _axes_labelled(plot_solution(sol), "run --plot")
     sw = bm.sweep(bm.Scene.paper_example(3), "p_star", [100.0, 300.0], progress=False)
-    _axes_labelled(plot_sweep(sw).figure, "sweep --plot")
+    ax = plot_sweep(sw)
+    # a sweep names its field by the paper's symbol and says what the figure is (issue 25)
+    assert ax.get_xlabel().startswith("p* (p_star)") and "against p*" in ax.get_title()
+    _axes_labelled(ax.figure, "sweep --plot")
     grid = bm.sweep(
         bm.Scene.paper_example(3), {"p_star": [100.0, 300.0], "omega0": [5.0, 10.0]}, progress=False
     )
-    _axes_labelled(plot_sweep_map(grid).figure, "sweep map --plot")
+    ax = plot_sweep_map(grid)
+    assert "p*" in ax.get_title() and "ω0" in ax.get_title() and "(omega0)" in ax.get_ylabel()
+    _axes_labelled(ax.figure, "sweep map --plot")
     w = bm.simulate(s.replace(wheel_model="field", t_end=0.02), wheel_snapshots=[0.01, 0.02])
     _axes_labelled(plot_wheel_track(w), "wheel track")
     data = bm.Measurements(sol.t[1:], sigma=0.01, omega=sol.omega[1:])
