@@ -100,7 +100,7 @@ def main(argv=None) -> dict:
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)
     q = args.quick
-    t_end = 0.3 if q else 3.0
+    t_end = 0.15 if q else 3.0
     scene = bm.Scene.paper_example(1).replace(
         n_elements=20 if q else 50, R=0.25, t_end=t_end, wheel_model="field"
     )
