@@ -264,7 +264,16 @@ def test_sweep_of_a_scene_with_a_lambda_law_runs_on_workers():
     )
     # the law's kernels compiled here first (4 s each): the forked workers inherit them
     # with the scene, as a user's would after a first run
-    first = bm.simulate(S.replace(p_star=200.0, t_end=1e-3))
+    import io
+
+    from brake_mol.progress import Progress
+
+    said = io.StringIO()
+    first = bm.simulate(S.replace(p_star=200.0, t_end=1e-3), progress=Progress(None, stream=said))
+    # the compile is reported apart from the solver's time, with a note when it starts (issue 25)
+    st = first.stats
+    assert st["compile_time"] > 0.5 * st["wall_time"] and st["solver_time"] < st["compile_time"]
+    assert "compiling numba kernels" in said.getvalue()
     res = bm.sweep(S, "p_star", [50.0, 100.0], workers=2, progress=False)
     # rigid beam, constant mu: T* = J (omega0 - stop) / (h mu p*)
     expect = [(10.0 - 0.001) / (0.1 * 0.4 * p) for p in (50.0, 100.0)]

@@ -115,6 +115,22 @@ def _clamp(scene, heat) -> np.ndarray:
 
 
 def simulate_paper(scene: Scene, spec) -> Solution:
+    """Integrate ``scene`` with the paper's fixed-step scheme (4.1)–(4.7); the time spent
+    compiling kernels is ``stats["compile_time"]``, not solver time (:func:`_simulate_paper`)."""
+    from brake_mol.jit_clock import compile_clock, compiling_note, take_compile_time
+
+    with compile_clock(compiling_note(spec.progress)) as clock:
+        try:
+            sol = _simulate_paper(scene, spec)
+        except InstabilityError as exc:
+            if getattr(exc, "partial", None) is not None:
+                take_compile_time(exc.partial.stats, clock.seconds)
+            raise
+    take_compile_time(sol.stats, clock.seconds)
+    return sol
+
+
+def _simulate_paper(scene: Scene, spec) -> Solution:
     """Integrate ``scene`` with the paper's fixed-step scheme (4.1)–(4.7).
 
     Parameters

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from brake_mol.errors import SolverError
+from brake_mol.jit_clock import compile_clock, compiling_note
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.schema import Col
@@ -55,6 +56,24 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     """
     o = spec.solver
     wall0 = time.perf_counter()
+    with compile_clock(compiling_note(spec.progress)) as clock:
+        rec, system, solver, handler, setup, c_setup = _integrate(scene, spec, o, wall0, clock)
+    integrate_time = time.perf_counter() - wall0 - setup
+    O, extra_fields, extra_stats = handler.finish(rec.obs, rec.extra)
+    stats: dict[str, Any] = system.stats(solver)
+    stats.update(extra_stats)
+    stats["sundials_function_evals"] = rec.nfev
+    stats["sundials_jacobian_evals"] = rec.njev
+    stats.update(
+        setup_time=setup - c_setup,
+        solver_time=integrate_time - (clock.seconds - c_setup),
+        compile_time=clock.seconds,
+        wall_time=time.perf_counter() - wall0,
+    )
+    return _solution(scene, spec, system, handler, rec, O, extra_fields, stats)
+
+
+def _integrate(scene, spec, o, wall0, clock):
     system = make_system(scene, spec)
     solver = system.make_solver(
         rtol=o["rtol"],
@@ -67,6 +86,7 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     )
     handler = load(FRICTIONS[spec.friction].handler)(system, spec)
     setup = time.perf_counter() - wall0
+    c_setup = clock.seconds
     from brake_mol.progress import make_progress
 
     report = make_progress(spec.progress, scene.t_end)
@@ -86,15 +106,12 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     finally:
         if report is not None:
             report.close()
-    integrate_time = time.perf_counter() - wall0 - setup
-    O, extra_fields, extra_stats = handler.finish(rec.obs, rec.extra)
-    stats: dict[str, Any] = system.stats(solver)
-    stats.update(extra_stats)
-    stats["sundials_function_evals"] = rec.nfev
-    stats["sundials_jacobian_evals"] = rec.njev
-    stats.update(
-        setup_time=setup, solver_time=integrate_time, wall_time=time.perf_counter() - wall0
-    )
+    return rec, system, solver, handler, setup, c_setup
+
+
+def _solution(scene, spec, system, handler, rec, O, extra_fields, stats):
+    """The Solution of a run (a failure raises :class:`SolverError` with it as the partial)."""
+    save, o = spec.save, spec.solver
     fields = None
     if save.fields and rec.kept:
         UF, TF = zip(*(system.fields(t, y) for t, y in rec.kept))
