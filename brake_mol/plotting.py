@@ -290,7 +290,8 @@ def plot_wheel_face(sol: Solution, path=None, times=None):
         pc = ax.pcolormesh(phi, r, data, shading="gouraud", cmap="inferno")
         ax.set_title(u.label("time", f"t = {float(u.convert('time', t)):.3g}"), fontsize=9)
         ax.set_yticklabels([])
-        fig.colorbar(pc, ax=ax, shrink=0.7)
+        ax.tick_params(axis="x", pad=1, labelsize=8)  # the angle labels stay inside the panel
+        fig.colorbar(pc, ax=ax, shrink=0.7, pad=0.12, label=u.label("wheel_temperature", "θ_w"))
     fig.suptitle(u.label("wheel_temperature", "wheel contact face (lab frame): θ_w"), fontsize=10)
     fig.tight_layout()
     if path is not None:

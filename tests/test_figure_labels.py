@@ -10,7 +10,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 import brake_mol as bm  # noqa: E402
-from brake_mol.plotting import plot_solution, plot_sweep, plot_sweep_map, plot_wheel_track  # noqa: E402
+from brake_mol.plotting import (  # noqa: E402
+    plot_solution,
+    plot_sweep,
+    plot_sweep_map,
+    plot_wheel_face,
+    plot_wheel_track,
+)
 
 UNIT = re.compile(r"\[[^\]]+\]")
 
@@ -45,6 +51,10 @@ def test_every_readme_figure_has_units_on_its_axes(tmp_path, monkeypatch):
     _axes_labelled(ax.figure, "sweep map --plot")
     w = bm.simulate(s.replace(wheel_model="field", t_end=0.02), wheel_snapshots=[0.01, 0.02])
     _axes_labelled(plot_wheel_track(w), "wheel track")
+    face = plot_wheel_face(w)  # its colour bars say what the colours are, with the unit
+    bars = [ax for ax in face.axes if ax.get_label() == "<colorbar>"]
+    assert bars and all(UNIT.search(ax.get_ylabel()) for ax in bars), [a.get_ylabel() for a in bars]
+    plt.close(face)
     data = bm.Measurements(sol.t[1:], sigma=0.01, omega=sol.omega[1:])
     res = bm.identify(s, data, fit={"lambda1": (0.1, 1.0)}, optimize=False)
     closed = []
