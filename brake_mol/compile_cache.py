@@ -19,7 +19,7 @@ import sys
 import time
 
 #: the groups of :func:`warm`
-GROUPS = ("mechanics", "fields")
+GROUPS = ("mechanics", "fields")  # the keys of ITEMS, in the order warm_all reports them
 
 #: the items of each group, the longest to compile first (a run each, :func:`warm_item`)
 ITEMS = {

@@ -17,11 +17,10 @@ __all__ = ["CompileClock", "compile_clock", "compiling_note", "take_compile_time
 
 
 class CompileClock:
-    """Seconds spent in numba compiles, and how many compiles (outermost only)."""
+    """Seconds spent in numba compiles (outermost compiles only)."""
 
     def __init__(self, note: Callable[[], None] | None = None) -> None:
         self.seconds = 0.0
-        self.compiles = 0
         self._depth = 0
         self._t0 = 0.0
         self._note = note
@@ -38,7 +37,6 @@ class CompileClock:
         self._depth = max(0, self._depth - 1)
         if self._depth == 0:
             self.seconds += time.perf_counter() - self._t0
-            self.compiles += 1
 
 
 @contextmanager
@@ -76,9 +74,11 @@ def compiling_note(progress) -> Callable[[], None] | None:
     )
 
 
-def take_compile_time(stats: dict, seconds: float) -> None:
-    """Record ``seconds`` of compiling in a run's ``stats`` and take them out of its
+def take_compile_time(stats: dict, seconds: float, in_setup: float = 0.0) -> None:
+    """Record ``seconds`` of compiling in a run's ``stats`` and take them out of the times
+    they were counted in: ``in_setup`` of them out of ``setup_time``, the rest out of
     ``solver_time`` (where the kernels' first calls are)."""
     stats["compile_time"] = seconds
-    if "solver_time" in stats:
-        stats["solver_time"] = max(0.0, stats["solver_time"] - seconds)
+    for key, part in (("setup_time", in_setup), ("solver_time", seconds - in_setup)):
+        if key in stats:
+            stats[key] = max(0.0, stats[key] - part)

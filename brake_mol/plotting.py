@@ -149,19 +149,19 @@ def _sweep_units(result):
     return sweep_units(result), FIELD_QUANTITY
 
 
-def _field_text(name: str) -> str:
-    """A swept field as an axis names it: the paper's symbol, then the field's name
-    (``p* (p_star)``), or the name alone where the symbol is the name."""
+def _symbol(name: str) -> str:
+    """A scene field's symbol in the paper (``p*`` for ``p_star``), or its name."""
     from brake_mol.scene.fields import FIELDS_BY_NAME
 
     spec = FIELDS_BY_NAME.get(name)
     symbol = getattr(spec, "symbol", "") if spec is not None else ""
-    return f"{symbol} ({name})" if symbol and symbol not in ("—", name) else name
+    return symbol if symbol and symbol != "—" else name
 
 
-def _symbol(name: str) -> str:
-    text = _field_text(name)
-    return text.split(" (", 1)[0] if " (" in text else text
+def _field_text(name: str) -> str:
+    """A swept field as an axis names it: ``p* (p_star)``, or the name alone."""
+    symbol = _symbol(name)
+    return name if symbol == name else f"{symbol} ({name})"
 
 
 def _pstar(scene) -> str:

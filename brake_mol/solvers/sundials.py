@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from brake_mol.errors import SolverError
-from brake_mol.jit_clock import compile_clock, compiling_note
+from brake_mol.jit_clock import compile_clock, compiling_note, take_compile_time
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.schema import Col
@@ -57,7 +57,38 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     o = spec.solver
     wall0 = time.perf_counter()
     with compile_clock(compiling_note(spec.progress)) as clock:
-        rec, system, solver, handler, setup, c_setup = _integrate(scene, spec, o, wall0, clock)
+        system = make_system(scene, spec)
+        solver = system.make_solver(
+            rtol=o["rtol"],
+            atol=o["atol"],
+            linsolver=o["linsolver"],
+            max_step=o["max_step"],
+            first_step=o["first_step"],
+            max_order=o["max_order"],
+            max_steps=o["max_steps"],
+        )
+        handler = load(FRICTIONS[spec.friction].handler)(system, spec)
+        setup = time.perf_counter() - wall0
+        compiled_in_setup = clock.seconds
+        from brake_mol.progress import make_progress
+
+        report = make_progress(spec.progress, scene.t_end)
+        save = spec.save
+        try:
+            rec = integrate(
+                system,
+                solver,
+                scene.t_end,
+                handler=handler,
+                t_eval=save.times,
+                fields=save.fields,
+                n_field_times=save.n_field_times,
+                max_steps=o["max_steps"],
+                report=report,
+            )
+        finally:
+            if report is not None:
+                report.close()
     integrate_time = time.perf_counter() - wall0 - setup
     O, extra_fields, extra_stats = handler.finish(rec.obs, rec.extra)
     stats: dict[str, Any] = system.stats(solver)
@@ -65,53 +96,9 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     stats["sundials_function_evals"] = rec.nfev
     stats["sundials_jacobian_evals"] = rec.njev
     stats.update(
-        setup_time=setup - c_setup,
-        solver_time=integrate_time - (clock.seconds - c_setup),
-        compile_time=clock.seconds,
-        wall_time=time.perf_counter() - wall0,
+        setup_time=setup, solver_time=integrate_time, wall_time=time.perf_counter() - wall0
     )
-    return _solution(scene, spec, system, handler, rec, O, extra_fields, stats)
-
-
-def _integrate(scene, spec, o, wall0, clock):
-    system = make_system(scene, spec)
-    solver = system.make_solver(
-        rtol=o["rtol"],
-        atol=o["atol"],
-        linsolver=o["linsolver"],
-        max_step=o["max_step"],
-        first_step=o["first_step"],
-        max_order=o["max_order"],
-        max_steps=o["max_steps"],
-    )
-    handler = load(FRICTIONS[spec.friction].handler)(system, spec)
-    setup = time.perf_counter() - wall0
-    c_setup = clock.seconds
-    from brake_mol.progress import make_progress
-
-    report = make_progress(spec.progress, scene.t_end)
-    save = spec.save
-    try:
-        rec = integrate(
-            system,
-            solver,
-            scene.t_end,
-            handler=handler,
-            t_eval=save.times,
-            fields=save.fields,
-            n_field_times=save.n_field_times,
-            max_steps=o["max_steps"],
-            report=report,
-        )
-    finally:
-        if report is not None:
-            report.close()
-    return rec, system, solver, handler, setup, c_setup
-
-
-def _solution(scene, spec, system, handler, rec, O, extra_fields, stats):
-    """The Solution of a run (a failure raises :class:`SolverError` with it as the partial)."""
-    save, o = spec.save, spec.solver
+    take_compile_time(stats, clock.seconds, in_setup=compiled_in_setup)
     fields = None
     if save.fields and rec.kept:
         UF, TF = zip(*(system.fields(t, y) for t, y in rec.kept))
@@ -130,9 +117,8 @@ def _solution(scene, spec, system, handler, rec, O, extra_fields, stats):
             if whole
             else (
                 f"{spec.method} failed at t = {t_fail:.9g}{handler.where()} (omega = {omega:.6g}, "
-                f"after {stats.get('steps', '?')} steps): flag {code}: {why}"
-                # the step limit says its own fix; the tolerance hint is for the others
-                + ("" if code == -1 else f" Hint: {handler.hint(scene)}")
+                f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: "
+                f"{handler.hint(scene)}"
             )
         )
         failure = (code, message, t_fail)
