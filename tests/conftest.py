@@ -1,7 +1,19 @@
 import importlib.util
 import math
+import os
 import sys
 from pathlib import Path
+
+# One BLAS thread per test process: pytest-xdist runs one process per core, and OpenBLAS's
+# own threads on top of them (numpy's eigh, matmul) spin for cores that are taken, which
+# made tests/test_wheel.py 2.4x slower on 2 workers (30.7 s against 12.7 s). Set before
+# numpy loads (the workers' children, sweeps' pools and Dask's, inherit it).
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+if "numpy" in sys.modules:  # too late for the variables: say so rather than run slow
+    import warnings
+
+    warnings.warn("numpy was imported before tests/conftest.py: BLAS may run multithreaded")
 
 import pytest
 

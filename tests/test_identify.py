@@ -119,21 +119,40 @@ def test_pin_on_disc_recovers_lambda1_and_k_wear(pin, tmp_path):
 
 
 @pytest.mark.slow(seconds=22)
-def test_a_local_minimum_is_flagged_by_its_residuals_and_rescued(pin):
+def test_a_local_minimum_is_flagged_by_its_residuals_and_rescued(pin, monkeypatch):
     """The same fit on the whole data at once stops in a local minimum (λ1 ≈ 0.25): its
     error bars say nothing of that, its residuals do (lag-1 autocorrelation ≫ 0). Without
     the rescue such a fit comes back flagged; with it (the default) identify fits again with
-    stages=3 and keeps the noise-like optimum, the truth."""
+    stages=3 and keeps the noise-like optimum, the truth.
+
+    The first try is computed once: the rescued call's first fit is what ``rescue=False``
+    returns (identify settles the tries it made; with one try and no rescue, that try)."""
     true, far, data = pin
-    stuck = bm.identify(far, data, fit=PIN_BOUNDS, rescue=False, mesh_check=False)
+    tries = []
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        if hasattr(out, "noise_like"):  # a fit (not the dry run that lists the setups)
+            tries.append(out)
+        return out
+
+    real = idm._identify
+    monkeypatch.setattr(idm, "_identify", spy)
+    res = bm.identify(far, data, fit=PIN_BOUNDS, mesh_check=False)
+    monkeypatch.undo()
+    a0 = res.attempts[0]  # identify(..., rescue=False):
+    stuck = idm._settle([(tries[0], a0["stages"], a0["multistart"])], 0.0, False)
     assert abs(stuck.values["lambda1"] - 0.4) > 10 * stuck.stderr["lambda1"]  # a wrong value
     assert not stuck.noise_like
     assert max(stuck.residual_autocorrelation.values()) > idm.ACF_TOL
     assert "WARNING: the residuals are not noise-like" in stuck.summary()
     assert len(stuck.attempts) == 1 and stuck.attempts[0]["kept"]
+    # each try is reported with its values, error bars and residual autocorrelation
+    first = res.attempts[0]
+    assert first["values"] == stuck.values and first["stderr"] == stuck.stderr
+    assert first["residual_autocorrelation"] == stuck.residual_autocorrelation
 
-    res = bm.identify(far, data, fit=PIN_BOUNDS, mesh_check=False)
-    assert res.noise_like and len(res.attempts) == 2, res.summary()
+    assert res.noise_like and len(res.attempts) == 2 == len(tries), res.summary()
     assert [a["noise_like"] for a in res.attempts] == [False, True]
     assert res.attempts[1]["kept"] and res.attempts[1]["stages"] == 3
     assert res.attempts[1]["cost"] < res.attempts[0]["cost"] / 10

@@ -333,6 +333,8 @@ def _settle(tries: list, wall: float, rescued: bool) -> IdentificationResult:
             "stages": st,
             "multistart": ms,
             "values": dict(r.values),
+            "stderr": dict(r.stderr),
+            "residual_autocorrelation": r.residual_autocorrelation,
             "noise_like": r.noise_like,
             "cost": _comparable_cost(r),
             "n_solves": r.n_solves,

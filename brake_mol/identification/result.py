@@ -94,7 +94,7 @@ class IdentificationResult:
         error — and the error bars, which assume independent noise, are too small.
     attempts : list of dict
         Each fit :func:`~brake_mol.identification.fit` ran: ``stages``, ``multistart``, ``values``,
-        ``noise_like``, ``cost`` (in the first weights, comparable across tries),
+        ``stderr``, ``residual_autocorrelation``, ``noise_like``, ``cost`` (in the first weights, comparable across tries),
         ``n_solves``, ``wall_time``, ``kept``. More than one when the first fit's residuals
         were not noise-like (``rescue``).
     method, options : str, dict
