@@ -13,11 +13,13 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 if "numpy" in sys.modules:  # too late for the variables: say so rather than run slow
     import warnings
 
-    warnings.warn("numpy was imported before tests/conftest.py: BLAS may run multithreaded")
+    warnings.warn(
+        "numpy was imported before tests/conftest.py: BLAS may run multithreaded", stacklevel=1
+    )
 
-import pytest
+import pytest  # noqa: E402
 
-import brake_mol as bm
+import brake_mol as bm  # noqa: E402
 
 
 def rigid_beam_scene(**changes) -> bm.Scene:
