@@ -34,7 +34,7 @@ from typing import Any
 from brake_mol.errors import SceneError
 from brake_mol.scene.scene import Scene
 
-__all__ = ["StopTimeEstimate", "stopping_time_estimate"]
+__all__ = ["StopTimeEstimate", "stopping_time_estimate", "tolerance_error"]
 
 #: A companion farther than this fraction of T* is on another branch of T*(parameter): the
 #: resolved errors are 1e-4 of T* at worst on the paper's scenes, its jumps 2–40 %.
@@ -116,6 +116,67 @@ def format_with_error(value: float, error: float) -> str:
     err = math.ceil(error / q - 1e-9) * q
     decimals = max(0, -exp)
     return f"{value:.{decimals}f} ± {err:.{decimals}f}"
+
+
+#: What a printed T* without an error bar keeps: four significant digits. At the adaptive
+#: methods' default tolerances the tolerance part of T*'s error is 1e-5-1e-3 of T* on the
+#: paper's scenes (stick-slip amplifies the local error: Example 1 at rtol 1e-6 gives 4.48399
+#: against 4.48127 at 1e-8), so a fifth or sixth digit would be noise.
+UNCHECKED_DIGITS = 4
+
+
+def format_stop_time(value: float, error: float | None = None) -> str:
+    """T* as text with the digits its error allows: ``value ± error`` when the error is known
+    (:func:`format_with_error`), else :data:`UNCHECKED_DIGITS` significant digits."""
+    if error is not None and math.isfinite(value):
+        return format_with_error(value, error)
+    return f"{value:.{UNCHECKED_DIGITS}g}" if math.isfinite(value) else f"{value}"
+
+
+def tolerance_error(sol, tighten: float = 10.0) -> float:
+    """The tolerance part of the error of ``sol.stop_time``: one companion run of the same
+    scene and method with the accuracy setting tightened.
+
+    Adaptive methods: ``|T* − T*(rtol / tighten)|`` (``atol`` tightened alike). The paper's
+    fixed-step scheme, first order in Δt: ``|T* − T*(Δt / 2)| · 2/(2 − 1)``, the Richardson
+    estimate. The companion keeps no fields, no energy and no wheel (none feeds back on T*).
+    The mesh and friction parts are not included (:func:`stopping_time_estimate` adds them).
+
+    Returns
+    -------
+    float
+        The error estimate; ``math.inf`` if one run stops and the other does not.
+
+    Raises
+    ------
+    SceneError
+        If ``sol`` has no stop time.
+    """
+    if sol.stop_time is None:
+        raise SceneError("tolerance_error: the solution has no stop time (sol.stop_time is None)")
+    if not (isinstance(tighten, (int, float)) and tighten > 1):
+        raise SceneError(f"tighten = {tighten!r}: must be > 1")
+    from brake_mol.solvers import simulate
+
+    opts = dict(sol.options)
+    for k in ("t_eval", "n_field_times", "save_every"):
+        opts.pop(k, None)
+    opts.update({k: False for k in ("fields", "energy") if k in opts})
+    if "rtol" in opts:  # an adaptive method
+        opts["rtol"] = opts["rtol"] / tighten
+        if isinstance(opts.get("atol"), (int, float)):
+            opts["atol"] = opts["atol"] / tighten
+        factor = 1.0
+    else:  # the paper's scheme: first order in dt
+        opts["dt"] = opts["dt"] / 2.0
+        factor = 2.0
+    wheel_keys = [k for k in opts if k.startswith("wheel")]
+    for k in wheel_keys:
+        opts.pop(k)
+    other = simulate(sol.scene.replace(wheel_model="none"), sol.method, **opts)
+    if other.stop_time is None:
+        return math.inf
+    return factor * abs(float(sol.stop_time) - float(other.stop_time))
 
 
 def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> dict[str, Any]:

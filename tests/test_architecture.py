@@ -251,7 +251,7 @@ def test_a_failure_is_a_result_with_throw_false():
 def test_sweeps_store_a_code_per_point(tmp_path):
     scene = bm.Scene.paper_example(3).replace(n_elements=10, t_end=20.0)
     res = bm.sweep(scene, "p_star", [100.0, 200.0], max_steps=30, progress=False)
-    assert np.all(res.codes == -1) and all("max_steps" in e for e in res.errors)
+    assert np.all(res.codes == -1) and all("max_steps" in e for e in res.failures)
     ok = bm.sweep(scene, "p_star", [100.0], progress=False)
     assert ok.codes[0] in (0, 1)
 

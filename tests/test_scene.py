@@ -150,13 +150,14 @@ def test_cli_stop_time_and_run(tmp_path, capsys):
         == 0
     )
     out = capsys.readouterr().out
-    T = float(out.split("=")[1].split()[0])
+    text = out.split("=")[1].split("[")[0].split("(")[0]  # "V ± E" (E: a run at dt/2) or inf
+    T, err = (float(x) for x in text.split("±")) if "±" in text else (float(text), 0.0)
     # the command runs the query it was asked (the paper scheme's T* itself is no number to
     # pin here: at dt = 1e-3 it moves from 55 to inf under p* x (1 ± 1e-13), its stick phases
     # chatter; validation/fig09_10_sweeps.md)
     scene = bm.Scene.paper_example(3).replace(p_star=400.0, t_end=100.0)
     want = bm.stopping_time(scene, method="paper", t_end=100.0)  # --set t_end caps the query
-    assert T == want if math.isinf(want) else T == pytest.approx(want, rel=1e-5)  # %.6g
+    assert T == want if math.isinf(want) else abs(T - want) <= max(err, 1e-9 * want)
     png, csv = tmp_path / "r.png", tmp_path / "r.csv"
     assert (
         main(

@@ -37,7 +37,7 @@ def test_sweep_matches_single_runs_and_keeps_failures(tmp_path):
     bad = bm.sweep(scene, "p_star", [100.0, 200.0], rtol=1e-7, max_steps=20, progress=False)
     assert np.all(np.isnan(bad.stop_times)) and all("max_steps" in e for e in bad.errors)
     text = res.to_csv(tmp_path / "r.csv")
-    assert text.splitlines()[0] == "p_star,stop_time,error,wall_time,stick_phases"
+    assert text.splitlines()[0] == "p_star,stop_time,failure,wall_time,stick_phases"
 
 
 def test_sweep_resume_skips_finished_points(tmp_path):
@@ -193,7 +193,7 @@ def test_resume_refuses_another_scene_method_options_or_param(tmp_path):
     text = out.read_text()
     lines = text.splitlines()
     assert (
-        lines[0] == "p_star,stop_time,error,wall_time,stick_phases"
+        lines[0] == "p_star,stop_time,failure,wall_time,stick_phases"
         and lines[1] == "# brake_mol sweep"
     )
     assert f"# fingerprint: {first.meta['fingerprint']}" in lines
@@ -338,25 +338,26 @@ def test_file_reads_with_common_loaders(tmp_path):
     with open(out, "a") as fh:  # the failure as a row of this file (retry_failed=False below)
         fh.write(fail_row + "\n")
     res = _quick([100.0, 200.0, 300.0], out, retry_failed=False)
-    assert res.meta["computed"] == 0 and res.errors[2].startswith("[-1] SolverError")
+    assert res.meta["computed"] == 0 and res.failures[2].startswith("[-1] SolverError")
     assert list(res.codes) == [1, 1, -1]  # stopped, stopped, too many steps (SUNDIALS -1)
     tab = np.genfromtxt(out, names=True, delimiter=",", comments="#", dtype=None, encoding=None)
-    assert tab.dtype.names == ("p_star", "stop_time", "error", "wall_time", "stick_phases")
+    assert tab.dtype.names == ("p_star", "stop_time", "failure", "wall_time", "stick_phases")
     np.testing.assert_array_equal(tab["p_star"], [100.0, 200.0, 300.0])
     np.testing.assert_array_equal(tab["stop_time"], res.stop_times)
-    assert list(tab["error"]) == res.errors
+    assert list(tab["failure"]) == res.failures
     with open(out, newline="") as fh:
         rows = list(csv.reader(l for l in fh if not l.startswith("#")))
     assert (
-        rows[0] == ["p_star", "stop_time", "error", "wall_time", "stick_phases"] and len(rows) == 4
+        rows[0] == ["p_star", "stop_time", "failure", "wall_time", "stick_phases"]
+        and len(rows) == 4
     )
     assert [float(r[1]) for r in rows[1:3]] == list(res.stop_times[:2])
-    assert rows[3][2] == res.errors[2]
+    assert rows[3][2] == res.failures[2]
     header = read_sweep_file(out).header
     assert json.loads(header["scene"])["n_elements"] == 10 and header["method"] == "ida"
     pd = pytest.importorskip("pandas")
     frame = pd.read_csv(out, comment="#")
-    assert list(frame.columns) == ["p_star", "stop_time", "error", "wall_time", "stick_phases"]
+    assert list(frame.columns) == ["p_star", "stop_time", "failure", "wall_time", "stick_phases"]
     assert list(frame["p_star"]) == [100.0, 200.0, 300.0]
 
 
@@ -466,3 +467,21 @@ def test_a_file_from_before_a_new_field_resumes_if_the_field_is_at_its_default(t
     np.testing.assert_array_equal(again.stop_times, first.stop_times)
     with pytest.raises(bm.SceneError, match="theta_dev"):
         bm.sweep(scene.replace(theta_dev=0.5), "p_star", [100.0], out=out, progress=False)
+
+
+def test_a_file_with_the_old_error_column_is_resumed(tmp_path):
+    """Before issue 25 the failure column was called ``error`` (beside ``stop_time_error``,
+    the error bar): such a file is read and resumed as it is, its failures in ``failures``
+    (``errors``, the old attribute, still reads them)."""
+    out = tmp_path / "old_names.csv"
+    _quick([300.0], out, max_steps=20)  # one failed point
+    new = out.read_text()
+    assert new.startswith("p_star,stop_time,failure,")
+    out.write_text(new.replace("p_star,stop_time,failure,", "p_star,stop_time,error,", 1))
+    res = _quick([300.0], out, max_steps=20, retry_failed=False)
+    assert res.meta["computed"] == 0 and res.meta["from_file"] == 1
+    assert res.failures[0].startswith("[-1] SolverError") and res.errors is res.failures
+    assert list(res.codes) == [-1]
+    more = _quick([300.0, 100.0], out, max_steps=20, retry_failed=False)  # extends the file
+    assert more.meta["computed"] == 1 and more.failed.tolist() == [True, True]  # 20 steps
+    assert read_sweep_file(out).is_sweep and len(read_sweep_file(out).rows) == 2

@@ -13,7 +13,7 @@ import pytest
 from conftest import sigint_as_from_a_terminal, sigint_state
 
 import brake_mol as bm
-from brake_mol.estimate import format_with_error
+from brake_mol.estimate import format_stop_time, format_with_error, tolerance_error
 from brake_mol.progress import Progress
 from brake_mol.wheel import WheelMesh
 
@@ -60,6 +60,44 @@ def test_format_with_error_cuts_digits_at_the_error():
     assert format_with_error(4.480834, 1.2e-4) == "4.48083 ± 0.00012"
     assert format_with_error(12.7, 2.0) == "13 ± 2"
     assert format_with_error(math.inf, 0.0) == "inf"
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize(
+    "method, rtol",
+    [("ida", 1e-5), ("ida", 1e-6), ("cvode", 1e-6)],
+    ids=["ida-5", "ida-6", "cvode-6"],
+)
+def test_tolerance_error_measures_the_distance_to_a_tight_run(method, rtol):
+    """The tolerance part of T*'s error, |T* − T*(rtol/10)|, against the distance to the same
+    run at rtol 1e-11 (Example 3, regularised: measured ratios 1.00, 1.17, 1.04)."""
+    scene = bm.Scene.paper_example(3)
+    sol = bm.simulate(scene, method, rtol=rtol, fields=False)
+    tight = bm.simulate(scene, method, rtol=1e-11, fields=False)
+    err, true = tolerance_error(sol), abs(sol.stop_time - tight.stop_time)
+    assert 0.3 * true < err < 3.0 * true, (err, true)
+    with pytest.raises(bm.SceneError, match="no stop time"):
+        tolerance_error(bm.simulate(scene.replace(t_end=1.0), method, rtol=rtol, fields=False))
+
+
+def test_printed_stop_times_carry_the_digits_their_error_allows(capsys):
+    """``run`` prints T* with the digits of its tolerance error (a companion run), a sweep
+    without error bars four digits: never the six of %.6g, whose 4th was wrong (Example 1:
+    4.48399 at rtol 1e-6 against 4.48127 at 1e-8)."""
+    from brake_mol.cli.main import main
+
+    assert format_stop_time(4.483994, 2.7e-3) == "4.484 ± 0.003"
+    assert format_stop_time(4.483994) == "4.484" and format_stop_time(math.inf) == "inf"
+    assert main(["run", "example3", "--set", "n_elements=10", "--quiet"]) == 0
+    line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("stop time T*"))
+    value, error = (float(x) for x in line.split("T*")[1].split("(")[0].split("±"))
+    decimals = len(line.split("±")[0].split(".")[1].strip())
+    assert 0 < error < 1e-3 and 10.0 ** (-decimals) <= 2 * error, line  # no digit below it
+    exact = bm.stopping_time(bm.Scene.paper_example(3).replace(friction="regularised"), rtol=1e-10)
+    assert abs(value - exact) <= 3 * error, (line, exact)
+    assert main(["sweep", "example3", "p_star", "100:200:2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "p_star = 100  T* = 4.472" in out and "T* to 4 digits" in out, out
 
 
 def test_estimate_refuses_bad_options():

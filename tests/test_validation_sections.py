@@ -207,3 +207,23 @@ def test_soak_quick(tmp_path):
     assert sw["sample equal to the local engine"] and sw["rows in the file"] == 40
     assert [p["from the file"] for p in sw["parts"]] == [0, 20]
     assert (tmp_path / "soak.md").stat().st_size > 500
+
+
+def test_a_section_run_alone_writes_no_tracked_file():
+    """``python validation/X.py`` without ``--outdir`` writes to validation/out/ (untracked),
+    never over the committed report's files (issue 25: bench_paper_step.py rewrote its .md)."""
+    import subprocess
+
+    from conftest import VALIDATION
+
+    common = load("_common")
+    default = common.parser("doc").parse_args([]).outdir
+    assert default == str(VALIDATION / "out")
+    tracked = subprocess.run(
+        ["git", "ls-files", "validation/out"], cwd=VALIDATION.parent, capture_output=True, text=True
+    )
+    assert tracked.returncode != 0 or tracked.stdout == ""  # nothing of out/ is committed
+    ignored = subprocess.run(
+        ["git", "check-ignore", "-q", "validation/out/x.md"], cwd=VALIDATION.parent
+    )
+    assert ignored.returncode in (0, 128)  # ignored (128: not a git checkout, nothing to ask)

@@ -12,13 +12,21 @@ import matplotlib
 matplotlib.use("Agg")
 
 HERE = Path(__file__).resolve().parent
+#: Where a section run on its own writes (untracked): the committed figures and tables of
+#: this folder are the report's (``brake-mol validate``, ``report.py``, which pass
+#: ``--outdir`` explicitly), so trying a benchmark never rewrites a tracked file.
+SCRATCH = HERE / "out"
 
 
 def parser(doc: str) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small configuration (test suite)")
     ap.add_argument(
-        "--outdir", default=str(HERE), type=_outdir, help="where figures and tables go (made)"
+        "--outdir",
+        default=str(SCRATCH),
+        type=_outdir,
+        help="where figures and tables go (made; default validation/out/, untracked: the "
+        "committed files of validation/ are written by brake-mol validate)",
     )
     return ap
 

@@ -3062,7 +3062,7 @@ def _checks(bm, ns):
         if not isinstance(res, bm.SweepResult):
             return False, f"not a SweepResult: {type(res).__name__}"
         T = np.asarray(res.stop_times, float)
-        errs = [e for e in res.errors if e]
+        errs = [e for e in res.failures if e]
         if errs:
             return False, f"{len(errs)} of {T.size} points failed: {errs[0][:160]}"
         if np.any(np.isnan(T)) or np.any(T <= 0):

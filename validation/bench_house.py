@@ -35,7 +35,7 @@ t0 = time.perf_counter()
 res = bm.sweep(scene, "p_star", values, workers=2, progress=False)
 wall = time.perf_counter() - t0
 import math
-print("RESULT", wall, sum(1 for e in res.errors if e), float(np.nansum(np.where(np.isfinite(res.stop_times), res.stop_times, 0))))
+print("RESULT", wall, sum(1 for e in res.failures if e), float(np.nansum(np.where(np.isfinite(res.stop_times), res.stop_times, 0))))
 """
 
 ESTIMATE = """

@@ -4,7 +4,7 @@ For Example 1 (stopping time, rtol fixed) on 50 and 1000 elements: solver time, 
 Jacobian evaluations and linear solves, and — in the same run — the time of the linear algebra
 alone: as many band LU factorisations (LAPACK dgbtrf) and band solves (dgbtrs) of the same
 size and bandwidths as IDA performed. Writes ``bench_ida_cost.md`` in ``--outdir`` (default:
-this folder).
+``validation/out/``, untracked).
 
     python validation/bench_ida_cost.py [--quick] [--outdir DIR] [--rtol 1e-6]
 """

@@ -2,7 +2,7 @@
 
 Compares the time per step with the linear algebra a step cannot avoid — one banded solve
 and one banded matrix–vector product of the beam's size (2n unknowns, half-bandwidth 3) —
-measured in the same run. Writes ``bench_paper_step.md`` in ``--outdir`` (default: this folder).
+measured in the same run. Writes ``bench_paper_step.md`` in ``--outdir`` (default: ``validation/out/``, untracked).
 
     python validation/bench_paper_step.py [--quick] [--outdir DIR]
 """

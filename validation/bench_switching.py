@@ -3,7 +3,7 @@
 Example 1 on 50 elements (t_end = 20 so the wheel stops): T*, wall time (minimum of repeated
 runs), steps, switches and the time spent restarting IDA, at the same rtol; then the
 regularised T* for ε = 1e-2 … 1e-5 against the switching T*. Writes ``bench_switching.md``
-in ``--outdir`` (default: this folder).
+in ``--outdir`` (default: ``validation/out/``, untracked).
 
     python validation/bench_switching.py [--quick] [--outdir DIR]
 """

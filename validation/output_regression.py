@@ -6,8 +6,8 @@ inclusion) the stopping time T* (run to the stop; Example 2 on 50 elements) and 
 wheel temperatures of the lumped and field models (staggered and monolithic couplings).
 ``--write`` stores them in ``output_regression.json``, each with its own error (below); the
 default compares a fresh run with the stored file and writes ``output_regression.md`` (before,
-after, change, the stored error and the change in units of it) in ``--outdir`` (default: this
-folder). The stored reference is always read from and written to this folder (``--quick``:
+after, change, the stored error and the change in units of it) in ``--outdir`` (default:
+``validation/out/``, untracked). The stored reference is always read from and written to this folder (``--quick``:
 ``output_regression_quick.json`` / ``.md``).
 
 Every stored number carries the error it is known to (issue 21): stick–slip amplifies

@@ -30,7 +30,7 @@ C. Identification: the recovery cases (braking and pin-on-disc, three noise leve
 
 ``run`` collects in each configuration (a subprocess with its interpreter and environment,
 a numba cache of its own), then compares; it writes ``reproducibility.md`` and
-``reproducibility.json`` in ``--outdir`` (default: this folder).
+``reproducibility.json`` in ``--outdir`` (default: ``validation/out/``, untracked; ``--outdir validation`` to rewrite the committed study).
 """
 
 from __future__ import annotations
@@ -356,7 +356,7 @@ def main(argv=None) -> dict:
     m = sub.add_parser("compare", help="compare collected files (the first is the reference)")
     m.add_argument("files", nargs="+")
     for p in (r, m):
-        p.add_argument("--outdir", default=str(HERE))
+        p.add_argument("--outdir", default=str(HERE / "out"))
     args = ap.parse_args(argv)
     if str(HERE) not in sys.path:
         sys.path.insert(0, str(HERE))

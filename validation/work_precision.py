@@ -16,7 +16,7 @@ Python user would reach for; the friction couples every mode, so its finite-diff
 Jacobian needs one f evaluation per column).
 
 Writes ``work_precision.csv``, ``work_precision.png`` and ``work_precision.md`` in
-``--outdir`` (default: this folder; ``--quick``: a 10-element case only, for the test suite).
+``--outdir`` (default: ``validation/out/``, untracked; ``--quick``: a 10-element case only, for the test suite).
 
     python validation/work_precision.py [--quick] [--outdir DIR] [--cases ex1-50,ex2-50,...]
 """

@@ -210,7 +210,15 @@ def _run(args, scene: Scene, opts: dict) -> int:
         sol = simulate(scene, method=args.method, **opts)
     except Interrupted as exc:
         sol = exc.solution
-    print(sol.summary())
+    err = None
+    if sol.status == "stopped" and sol.stop_time is not None:
+        from brake_mol.estimate import tolerance_error
+
+        try:  # T*'s digits: the tolerance's part of its error, from one companion run
+            err = tolerance_error(sol)
+        except Interrupted:
+            err = None
+    print(sol.summary(stop_time_error=err))
     if sol.status == "interrupted":
         print(f"interrupted: {sol.message}; the outputs below hold the run up to there")
     if args.csv:
@@ -235,7 +243,7 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
     """``sweep``: T* at each value, printed, appended to the CSV, plotted."""
     import numpy as np
 
-    from brake_mol.estimate import format_with_error
+    from brake_mol.estimate import UNCHECKED_DIGITS, format_stop_time, format_with_error
     from brake_mol.sweeps.run import sweep
 
     grid = len(args.axes) > 1
@@ -259,7 +267,7 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
     names = list(res.axes)
     flat = res.values.reshape(-1, len(names))
     T_all = np.asarray(res.stop_times).ravel()
-    E_all = np.asarray(res.errors, dtype=object).ravel()
+    E_all = np.asarray(res.failures, dtype=object).ravel()
     bars = None if res.stop_time_errors is None else np.asarray(res.stop_time_errors).ravel()
     near = None if res.near_jump is None else np.asarray(res.near_jump).ravel()
     shown_rows = len(T_all) if len(T_all) <= _PRINT_ROWS else 0
@@ -268,17 +276,23 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
         shown = (
             format_with_error(float(T), float(bars[i])) + ("  (near a jump)" if near[i] else "")
             if args.error_bars and not e
-            else f"{float(T):.6g}"
+            else format_stop_time(float(T))
         )
         where = "  ".join(f"{n} = {v:.6g}" for n, v in zip(names, flat[i]))
         print(f"{where}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
     if not shown_rows:
         ok = T_all[np.isfinite(T_all)]
         print(
-            f"T* from {ok.min():.6g} to {ok.max():.6g} (median {np.median(ok):.6g}) over "
+            f"T* from {format_stop_time(ok.min())} to {format_stop_time(ok.max())} (median "
+            f"{format_stop_time(float(np.median(ok)))}) over "
             f"the {len(T_all)} points"
             if ok.size
             else "no point stopped by t_end"
+        )
+    if not args.error_bars:
+        print(
+            f"T* to {UNCHECKED_DIGITS} digits: its error is not estimated (--error-bars: each "
+            "point's, from companion runs)"
         )
     shape = "x".join(str(len(a)) for a in res.axes.values())
     print(
@@ -419,17 +433,28 @@ def _stop_time(args, scene: Scene, opts: dict) -> int:
     if sol.stop_time is None:
         print(f"T* = inf ({sol.message}){where}")
     else:
+        import time
+
+        from brake_mol.estimate import format_stop_time, tolerance_error
+
+        t0 = time.perf_counter()
+        err = tolerance_error(sol)  # the digits T* is printed with
+        cost = time.perf_counter() - t0
         note = (
-            "the fixed-step scheme's error is O(dt) and it chatters in stick phases"
-            if not adaptive(args)
-            else "integration error ~ rtol; --error-bar adds the mesh and friction parts"
+            f"± the tolerance's part of the error: the same run at rtol/10, {cost:.2g} s; "
+            "--error-bar adds the mesh and friction parts"
+            if adaptive(args)
+            else f"± the step's part of the error: the same run at dt/2 (first order), "
+            f"{cost:.2g} s; the fixed-step scheme chatters in stick phases"
         )
+        if not math.isfinite(err):
+            note = "the companion run did not stop: T* is not to be trusted; --error-bar"
         si = (
-            f" = {sol.stop_time * scene.physical.scales().time:.6g} s"
+            f" = {format_stop_time(sol.stop_time * scene.physical.scales().time, err * scene.physical.scales().time)} s"
             if scene.physical is not None
             else ""
         )
-        print(f"T* = {sol.stop_time:.6g}{si}{where}\n   ({note})")
+        print(f"T* = {format_stop_time(sol.stop_time, err)}{si}{where}\n   ({note})")
     return 0
 
 

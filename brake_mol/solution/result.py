@@ -398,11 +398,14 @@ friction_force, beam_heat_flux : ndarray
 
         return UnitView(self, system)
 
-    def summary(self) -> str:
-        """A few lines a person reads after a run (:func:`.summary.summary_text`)."""
+    def summary(self, stop_time_error: float | None = None) -> str:
+        """A few lines a person reads after a run (:func:`.summary.summary_text`).
+
+        ``stop_time_error``: T*'s error when known (e.g. :func:`brake_mol.tolerance_error`),
+        which sets the digits T* is printed with; without it, four significant digits."""
         from brake_mol.solution.summary import summary_text
 
-        return summary_text(self)
+        return summary_text(self, stop_time_error)
 
 
 def _series_property(c) -> property:

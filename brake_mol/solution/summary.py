@@ -7,10 +7,12 @@ from typing import Any
 import numpy as np
 
 
-def summary_text(self) -> str:
-    """The summary of the Solution ``self``: status, method, T*, the tip, wear, energy check,
+def summary_text(self, stop_time_error: float | None = None) -> str:
+    """The summary of the Solution ``self``: status, method, T* (with the digits its error
+    allows: ``stop_time_error`` when given, else four), the tip, wear, energy check,
     statistics and the wheel."""
-    """A few lines a person reads after a run."""
+    from brake_mol.estimate import UNCHECKED_DIGITS, format_stop_time
+
     s = self.scene
     T = (
         (
@@ -20,8 +22,12 @@ def summary_text(self) -> str:
         )
         if self.stop_time is None
         else (
-            "%.6g   (its error: bm.stopping_time_estimate, or stop-time --error-bar)"
-            % self.stop_time
+            f"{format_stop_time(self.stop_time, stop_time_error)}   (the tolerance's part of "
+            "its error; bm.stopping_time_estimate or stop-time --error-bar add the mesh's "
+            "and the friction's)"
+            if stop_time_error is not None
+            else f"{format_stop_time(self.stop_time)}   ({UNCHECKED_DIGITS} digits: its error "
+            "is not estimated here; bm.stopping_time_estimate or stop-time --error-bar)"
         )
     )
     if s.omega_prescribed is not None and self.status not in ("interrupted", "failed"):

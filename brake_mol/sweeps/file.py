@@ -23,7 +23,7 @@ File format (format 2)
 ----------------------
 ::
 
-    p_star,stop_time,error,wall_time,stick_phases
+    p_star,stop_time,failure,wall_time,stick_phases
     # brake_mol sweep
     # format: 2
     # fingerprint: 6f1c…                     (sha256 hex, see sweep_fingerprint)
@@ -45,9 +45,10 @@ The column names come first and the metadata after them as ``#`` lines, because
 ``numpy.genfromtxt(names=True)`` takes its names from the first line even when it is a
 comment. With ``error_bars=True`` two more columns follow: ``stop_time_error`` and
 ``near_jump`` (0/1). ``stop_time`` is ``inf`` where the wheel did not stop by ``t_end`` and
-``nan`` where the point failed; ``error`` is empty on success, else the failure message on
+``nan`` where the point failed; ``failure`` is empty on success, else the failure message on
 one line, unquoted, with ``,`` → ``;``, ``"`` → ``'``, ``#`` → ``No.`` (so that comment-aware
-CSV readers read it). Floats are written with ``repr`` (they read back bit for bit). Readers::
+CSV readers read it). Files written before the column was named ``failure`` call it
+``error``; they are read (and resumed) as they are. Floats are written with ``repr`` (they read back bit for bit). Readers::
 
     numpy.genfromtxt(path, names=True, delimiter=",", comments="#", dtype=None, encoding=None)
     pandas.read_csv(path, comment="#")
@@ -81,7 +82,9 @@ else:  # pragma: no cover
 
 __all__ = ["sweep_fingerprint", "sweep_description", "read_sweep_file", "SweepFile", "FORMAT"]
 
-_FIELDS = ("value", "stop_time", "error", "wall_time", "stick_phases")
+_FIELDS = ("value", "stop_time", "failure", "wall_time", "stick_phases")
+#: the failure column's name before brake_mol 0.x (issue 25): read as ``failure``
+_OLD_NAMES = {"error": "failure"}
 _BARS = ("stop_time_error", "near_jump")
 #: The version of the sweep file layout (the ``# format:`` line; part of the fingerprint).
 #: 2: the ``stick_phases`` column and grids of several parameters (format 1 files are
@@ -231,7 +234,7 @@ def clean_error(e: Any) -> str:
 
 
 def row_text(v: float | tuple, row: tuple) -> str:
-    """A data line: the point (a value, or a grid point's values), then T*, the error
+    """A data line: the point (a value, or a grid point's values), then T*, the failure
     message, the wall time, the number of stick phases[, the error bar, near_jump]."""
     T, e, w, k = row[:4]
     point = ",".join(repr(float(x)) for x in v) if isinstance(v, tuple) else repr(float(v))
@@ -290,7 +293,7 @@ class SweepFile:
 
     @property
     def is_sweep(self) -> bool:
-        """The column line is a sweep's (``PARAM[,PARAM…],stop_time,error,wall_time,
+        """The column line is a sweep's (``PARAM[,PARAM…],stop_time,failure,wall_time,
         stick_phases[,…]``), or a format-1 sweep's (no ``stick_phases``: :attr:`legacy`)."""
         k = self.n_params
         return k >= 1 and (
@@ -299,7 +302,7 @@ class SweepFile:
 
     @property
     def legacy(self) -> bool:
-        """A format-1 file (``PARAM,stop_time,error,wall_time[,…]``): its rows are not read,
+        """A format-1 file (``PARAM,stop_time,failure,wall_time[,…]``): its rows are not read,
         and it is refused as another sweep's."""
         return self.n_params == 1 and self.columns[1:] in (
             list(_FIELDS[1:4]),
@@ -393,7 +396,7 @@ def read_sweep_file(path: str | Path) -> SweepFile:
     out = SweepFile(path=path, columns=[], header={}, rows={})
     if not lines:
         return out
-    out.columns = lines[0].rstrip("\r").split(",")
+    out.columns = [_OLD_NAMES.get(c, c) for c in lines[0].rstrip("\r").split(",")]
     width, bars, k = len(out.columns), out.error_bars, out.n_params
     in_header = True
     for n, raw in enumerate(lines[1:], start=2):

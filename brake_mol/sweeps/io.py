@@ -36,14 +36,14 @@ _QUANTITY = {
     "stop_time_error": "time",
     "stick_phases": "count",
     "near_jump": "count",
-    "error": "none",
+    "failure": "none",
     "code": "count",
 }
 #: swept scene fields a physical scene's file gives in SI (the others are scaled numbers)
 FIELD_QUANTITY = {"p_star": "force", "omega0": "angular_speed", "stop_omega": "angular_speed"}
 _LONG = {
     "stop_time": "stopping time T* (inf: not stopped by t_end; NaN: the run failed)",
-    "error": "failure message ('' on success)",
+    "failure": "failure message ('' on success)",
     "wall_time": "wall time of the point",
     "stick_phases": "stick phases of the exact inclusion's run (NaN: regularised sign)",
     "stop_time_error": "error bar of T* (stopping_time_estimate)",
@@ -124,7 +124,7 @@ def sweep_to_xarray(res) -> Any:
     shape = res.shape
     data = {
         "stop_time": np.asarray(res.stop_times, float).reshape(shape),
-        "error": np.asarray(res.errors, dtype=object).astype(str).reshape(shape),
+        "failure": np.asarray(res.failures, dtype=object).astype(str).reshape(shape),
         "wall_time": np.asarray(res.wall_times, float).reshape(shape),
         "stick_phases": (
             np.asarray(res.stick_phases, float).reshape(shape)

@@ -44,9 +44,10 @@ class SweepResult:
     stop_times : ndarray
         T* per value (for a grid: one axis per field, in the order given): ``math.inf``
         where the wheel did not stop by t_end, NaN where the run failed.
-    errors : list of str, or ndarray of str for a grid
+    failures : list of str, or ndarray of str for a grid
         The failure message per value ('' where the run succeeded), as the file stores it
-        (one line; ``,`` → ``;``, ``"`` → ``'``, ``#`` → ``No.``).
+        (one line; ``,`` → ``;``, ``"`` → ``'``, ``#`` → ``No.``). ``errors`` is its old
+        name, still read (not to be confused with ``stop_time_errors``, the error bars).
     wall_times : ndarray
         Seconds per point.
     meta : dict
@@ -72,7 +73,7 @@ class SweepResult:
     param: str
     values: np.ndarray
     stop_times: np.ndarray
-    errors: Any
+    failures: Any
     wall_times: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
     stop_time_errors: np.ndarray | None = None
@@ -83,6 +84,11 @@ class SweepResult:
     def __post_init__(self) -> None:
         if not self.axes:
             self.axes = {self.param: np.asarray(self.values, dtype=float)}
+
+    @property
+    def errors(self) -> Any:
+        """The old name of :attr:`failures` (kept for code written before issue 25)."""
+        return self.failures
 
     @property
     def params(self) -> tuple[str, ...]:
@@ -101,7 +107,7 @@ class SweepResult:
         for a failure stored by an older version without its code)."""
         from brake_mol.errors import FAILURE_CODES, code_of
 
-        errs = np.asarray(self.errors, dtype=object).reshape(np.shape(self.stop_times))
+        errs = np.asarray(self.failures, dtype=object).reshape(np.shape(self.stop_times))
         out = np.where(np.isfinite(self.stop_times), 1, 0).astype(int)
         for idx in np.ndindex(errs.shape):
             e = errs[idx]
@@ -112,7 +118,7 @@ class SweepResult:
 
     @property
     def failed(self) -> np.ndarray:
-        return np.vectorize(bool, otypes=[bool])(np.asarray(self.errors, dtype=object))
+        return np.vectorize(bool, otypes=[bool])(np.asarray(self.failures, dtype=object))
 
     def _points(self):
         """(key, index) per point, in C order (a float key for 1-D, a tuple for a grid)."""
@@ -128,7 +134,7 @@ class SweepResult:
         given to :func:`sweep` as ``out`` to extend or resume this sweep.
         """
         bars = self.stop_time_errors is not None
-        errors = np.asarray(self.errors, dtype=object)
+        failures = np.asarray(self.failures, dtype=object)
         stick = (
             self.stick_phases
             if self.stick_phases is not None
@@ -142,7 +148,7 @@ class SweepResult:
                 )
                 rows[key] = (
                     float(self.stop_times[idx]),
-                    str(errors[idx]),
+                    str(failures[idx]),
                     float(self.wall_times[idx]),
                     float(stick[idx]),
                 ) + extra
@@ -202,12 +208,12 @@ def result_from_rows(
     def col(j, dtype=float):
         return np.array([rows[k][j] for k in keys], dtype=dtype).reshape(shape)
 
-    errors: Any = col(1, object) if grid else [rows[k][1] for k in keys]
+    failures: Any = col(1, object) if grid else [rows[k][1] for k in keys]
     return SweepResult(
         param=param,
         values=pts,
         stop_times=col(0),
-        errors=errors,
+        failures=failures,
         wall_times=col(2),
         stick_phases=col(3),
         stop_time_errors=col(4) if error_bars else None,
@@ -243,12 +249,13 @@ def _from_dataset(ds) -> SweepResult:
     axes = {n: np.asarray(ds[n].values, dtype=float) for n in dims}
     grid = len(dims) > 1 or "," in str(ds.attrs.get("param", ""))
     st = np.asarray(ds["stop_time"].values, float)
+    fname = "failure" if "failure" in ds else "error"  # the old name, in older files
     if grid:
         values = np.array(grid_points(axes), dtype=float).reshape(st.shape + (len(dims),))
-        errors: Any = np.asarray(ds["error"].values, dtype=object).astype(str).astype(object)
+        failures: Any = np.asarray(ds[fname].values, dtype=object).astype(str).astype(object)
     else:
         values = axes[dims[0]]
-        errors = [str(e) for e in ds["error"].values.tolist()]
+        failures = [str(e) for e in ds[fname].values.tolist()]
     bars = "stop_time_error" in ds
     desc = ds.attrs.get("description") or ""
     options = json.loads(ds.attrs.get("options") or "{}")
@@ -266,7 +273,7 @@ def _from_dataset(ds) -> SweepResult:
         param=",".join(dims),
         values=values,
         stop_times=st,
-        errors=errors,
+        failures=failures,
         wall_times=np.asarray(ds["wall_time"].values, float),
         stick_phases=np.asarray(ds["stick_phases"].values, float),
         stop_time_errors=np.asarray(ds["stop_time_error"].values, float) if bars else None,

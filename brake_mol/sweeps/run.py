@@ -2,7 +2,7 @@
 
 >>> res = bm.sweep(bm.Scene.paper_example(3), "p_star", np.linspace(10, 500, 200),
 ...                workers=2, out="fig9.csv", rtol=1e-7)
->>> res.values, res.stop_times, res.errors
+>>> res.values, res.stop_times, res.failures
 
 Every point's result or failure is kept. With ``out``, each finished point is appended to the
 CSV file at once (flushed and fsynced), so a killed sweep loses at most the points it was
