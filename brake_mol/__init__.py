@@ -20,7 +20,7 @@ from brake_mol.errors import (
     SceneError,
     SolverError,
 )
-from brake_mol.estimate import StopTimeEstimate, stopping_time_estimate
+from brake_mol.estimate import StopTimeEstimate, stopping_time_estimate, tolerance_error
 from brake_mol.identification.fit import IdentificationResult, identify
 from brake_mol.identification.measurements import Measurements
 from brake_mol.physics.friction import FrictionLaw
@@ -31,6 +31,7 @@ from brake_mol.solution.result import Solution
 from brake_mol.solvers import METHODS, simulate, stopping_time
 from brake_mol.sweeps.result import SweepResult, load_sweep
 from brake_mol.sweeps.run import sweep
+from brake_mol.uncertainty import Propagation, Sensitivity, propagate, sensitivity
 
 __all__ = [
     "Scene",
@@ -43,6 +44,7 @@ __all__ = [
     "simulate",
     "stopping_time",
     "stopping_time_estimate",
+    "tolerance_error",
     "StopTimeEstimate",
     "METHODS",
     "sweep",
@@ -59,4 +61,8 @@ __all__ = [
     "Measurements",
     "identify",
     "IdentificationResult",
+    "propagate",
+    "Propagation",
+    "sensitivity",
+    "Sensitivity",
 ]

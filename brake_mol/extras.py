@@ -9,13 +9,16 @@ from types import ModuleType
 __all__ = ["need_extra"]
 
 
-def need_extra(what: str, module: str = "distributed") -> ModuleType:
-    """Import ``module`` of the optional extra, or raise one clear line naming it."""
+def need_extra(what: str, module: str = "distributed", extra: str = "dask") -> ModuleType:
+    """Import ``module`` of the optional extra ``extra``, or raise one clear line naming it."""
+    what_in = {
+        "dask": "dask[distributed], xarray, h5netcdf",
+        "uncertainty": "SALib, for the Sobol indices",
+    }.get(extra, extra)
     try:
         return importlib.import_module(module)
     except ImportError:
         raise ImportError(
-            f"{what} needs the optional extra: pip install 'brake-mol[dask]' "
-            f"(dask[distributed], xarray, h5netcdf; {module} is not "
-            "installed)"
+            f"{what} needs the optional extra: pip install 'brake-mol[{extra}]' "
+            f"({what_in}; {module} is not installed)"
         ) from None

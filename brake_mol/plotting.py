@@ -230,6 +230,9 @@ def plot_sweep_map(result, path=None, ax=None, jumps: bool = True, max_lines: in
     ok = T[np.isfinite(T) & (T > 0)]
     norm = LogNorm(vmin=ok.min(), vmax=ok.max()) if ok.size and ok.min() > 0 else None
     mesh = ax.pcolormesh(a, b, T.T, shading="nearest", norm=norm, cmap="viridis")
+    for lim, v in ((ax.set_xlim, a), (ax.set_ylim, b)):  # the cells' edges go half a cell
+        if len(v) > 1:  # beyond the grid (ω0 down to −2 on a coarse grid): show the grid's range
+            lim(float(np.min(v)), float(np.max(v)))
     plt.colorbar(mesh, ax=ax, label=system.label("time", "stopping time T*"))
     n_lines = 0
     K = result.stick_phases
@@ -328,6 +331,9 @@ def plot_wheel_track(sol: Solution, path=None, radius: float | None = None):
     a2.plot(
         tw, u.convert("wheel_temperature", W.contact_temperature), lw=1, label="θ_w under the patch"
     )
+    from matplotlib.ticker import MaxNLocator
+
+    a2.xaxis.set_major_locator(MaxNLocator(6))  # a short run's 0.0025 steps ran together
     a2.set_xlabel(u.label("time", "t"))
     a2.set_ylabel(u.label("wheel_temperature", "θ_w"))
     a3 = a2.twinx()

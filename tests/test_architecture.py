@@ -266,3 +266,14 @@ def test_the_estimate_runs_its_companions_in_parallel_to_the_same_numbers():
     assert math.isfinite(one.value)
     with pytest.raises(bm.SceneError, match="workers = 0"):
         bm.stopping_time_estimate(scene, workers=0)
+
+
+def test_every_public_name_has_its_api_page():
+    """docs/reference/api.md lists every name of ``brake_mol.__all__`` (issue 25: the API
+    reference covers every public name)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "reference" / "api.md").read_text()
+    listed = {line.strip() for line in text.splitlines() if line.startswith("   ")}
+    missing = [n for n in bm.__all__ if n not in listed and not n.startswith("__")]
+    assert not missing, missing

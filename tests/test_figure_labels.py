@@ -22,6 +22,9 @@ UNIT = re.compile(r"\[[^\]]+\]")
 
 
 def _axes_labelled(fig, what, close=True):
+    from brake_mol.figure_checks import figure_problems
+
+    assert not figure_problems(fig), (what, figure_problems(fig))  # title, labels, legible ticks
     for ax in fig.axes:
         if not ax.get_visible() or ax.name == "polar" or ax.get_label() == "<colorbar>":
             continue

@@ -13,8 +13,9 @@ import pytest
 from conftest import sigint_as_from_a_terminal, sigint_state
 
 import brake_mol as bm
-from brake_mol.estimate import format_stop_time, format_with_error, tolerance_error
+from brake_mol.estimate import tolerance_error
 from brake_mol.progress import Progress
+from brake_mol.solution.digits import format_stop_time, format_with_error
 from brake_mol.wheel import WheelMesh
 
 

@@ -8,6 +8,26 @@ import pytest
 from conftest import load_validation as load
 
 
+@pytest.fixture(autouse=True)
+def _every_saved_figure_explains_itself(monkeypatch):
+    """Each figure a section saves has a title, labelled axes and colour bars, and tick labels
+    that do not overlap at its size (brake_mol.figure_checks, issue 25): checked as it is
+    saved, so every figure function of every section run here is covered."""
+    from matplotlib.figure import Figure
+
+    from brake_mol.figure_checks import figure_problems
+
+    found, save = [], Figure.savefig
+
+    def checked(self, fname, *a, **k):
+        found.extend(f"{getattr(fname, 'name', fname)}: {p}" for p in figure_problems(self))
+        return save(self, fname, *a, **k)
+
+    monkeypatch.setattr(Figure, "savefig", checked)
+    yield
+    assert not found, found
+
+
 def test_fig03_08_quick(tmp_path):
     res = load("fig03_08_examples").main(["--quick", "--outdir", str(tmp_path)])
     for f in (

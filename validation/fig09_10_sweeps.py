@@ -116,10 +116,16 @@ def main(argv=None) -> dict:
         paper = bm.sweep(scene, param, vals, method="paper", workers=args.workers, progress=False)
         bars = error_bars(scene, param, vals[::bars_every], rtol)
         fig_, ax = plt.subplots(figsize=(8, 4.5))
+        # the two meshes lie on each other away from the jumps: the finer as a thick pale band
+        # underneath, the 10-element curve as a thin line with open markers on top
         ax.plot(
-            vals, coarse.stop_times, ".-", ms=3, lw=0.7, label=f"ida, 10 elements (rtol {rtol:g})"
-        )
-        ax.plot(vals, conv.stop_times, ".-", ms=3, lw=0.7, label=f"ida, {fine} elements")
+            vals, conv.stop_times, "-", color="C1", lw=3.5, alpha=0.45, zorder=1,
+            label=f"ida, {fine} elements",
+        )  # fmt: skip
+        ax.plot(
+            vals, coarse.stop_times, "o-", color="C0", ms=3, mfc="none", mew=0.6, lw=0.7, zorder=2,
+            label=f"ida, 10 elements (rtol {rtol:g})",
+        )  # fmt: skip
         pt = np.where(np.isfinite(paper.stop_times), paper.stop_times, np.nan)
         ax.plot(vals, pt, "x", ms=3, label="paper scheme Δt 1e-3, 10 elements")
         hung = ~np.isfinite(paper.stop_times)
@@ -151,8 +157,14 @@ def main(argv=None) -> dict:
             capsize=2,
             label="error bar: tolerance + mesh + ε",
         )
-        ax.set_xlabel(param)
-        ax.set_ylabel("T*")
+        sym = {"p_star": "p*", "omega0": "ω0"}[param]
+        ax.set_xlabel(f"{sym} ({param}) [scaled]")
+        ax.set_ylabel("stopping time T* [scaled]")
+        ax.set_title(
+            f"Fig {'9' if name == 'fig09' else '10'}: T* against {sym}, Example "
+            f"{'3' if name == 'fig09' else '4'}, regularised sign (ε = {scene.eps:g})",
+            fontsize=9,
+        )
         ax.set_yscale("log")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)

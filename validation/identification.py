@@ -422,7 +422,7 @@ def scan(quick: bool, out: Path) -> dict:
             cv = {g: np.array([cost(fr, v) for v in x]) for g, x in grids.items()}
             for j, g in enumerate(grids):
                 y = cv[g] if g == "wide" else cv[g] - cv[g].min()
-                x = grids[g] / 0.4 - 1.0 if g == "step" else grids[g]
+                x = 1e4 * (grids[g] / 0.4 - 1.0) if g == "step" else grids[g]
                 ax[row, j].plot(x, y, st, marker=".", ms=4, label=labels[fr])
             w, z, q = cv["wide"], cv["zoom"], cv["step"]
             d = np.diff(w)
@@ -443,6 +443,7 @@ def scan(quick: bool, out: Path) -> dict:
         ax[row, 0].set_ylabel(f"{what}: cost ½Σr²")
         ax[row, 1].set_ylabel("cost − its minimum")
         ax[row, 2].set_ylabel("cost − its minimum")
+        ax[row, 2].set_xlim(-2.1, 2.1)
         for j, title in enumerate(
             (
                 "over the range",
@@ -452,7 +453,7 @@ def scan(quick: bool, out: Path) -> dict:
         ):
             ax[row, j].set_title(f"{what}, {title}", fontsize=9)
             ax[row, j].axvline(0.0 if j == 2 else 0.4, color="0.6", lw=0.6)
-            ax[row, j].set_xlabel("λ1/0.4 − 1" if j == 2 else "λ1")
+            ax[row, j].set_xlabel("(λ1/0.4 − 1) × 10⁴" if j == 2 else "λ1 [scaled]")
             ax[row, j].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "identification_scan.png", dpi=100)

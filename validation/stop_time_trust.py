@@ -288,8 +288,14 @@ def headline(out: Path, n, rtol, pstars, omegas, workers):
                 ms=6,
                 label="near a jump (companions differ in phase sequence)",
             )
-        ax.set_xlabel(param)
-        ax.set_ylabel("T*")
+        sym = {"p_star": "p*", "omega0": "ω0"}[param]
+        ax.set_xlabel(f"{sym} ({param}) [scaled]")
+        ax.set_ylabel("stopping time T* [scaled]")
+        ax.set_title(
+            f"Fig {'9' if name == 'fig09' else '10'} with the exact stick–slip inclusion: "
+            f"T* against {sym}, with its error bars",
+            fontsize=9,
+        )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
         f.tight_layout()
@@ -341,6 +347,31 @@ def headline_from_csv(out: Path, n):
     return res
 
 
+def _why_omega_rises(sols) -> str:
+    """The caption of the jump figure: why ω climbs in the last stick phase of the run that
+    stops later (from that run's numbers), or '' if it does not climb."""
+    (v0, s0), (v1, s1) = sols
+    (a, b, _), t = [m for m in s0.friction_modes if m[2] == "stick"][-1], s0.t
+    k0, k1 = np.searchsorted(t, a), np.searchsorted(t, b)
+    inside = slice(k0, max(k1, k0 + 1))
+    km = k0 + int(np.argmax(s0.omega[inside]))
+    if not (s0.omega[km] > 1.5 * s0.omega[k0] and s0.tip_displacement[k0] < 0):
+        return ""  # not the spring-back this caption explains
+    u = s0.tip_displacement
+    strain = s0.energy["strain"]
+    fw = s0.energy["friction_work"]
+    return (
+        f"Why ω rises (p* = {v0:.4g}, solid): when the tip sticks to the rim again at t = {a:.3g} "
+        f"the beam, having sprung back, is bent against the rotation (u(0) = {u[k0]:.2g}). "
+        f"Stuck, beam and wheel swing as one: the beam's strain energy ({strain[k0]:.2g}) "
+        f"drives the wheel, ω climbs from {s0.omega[k0]:.2g} to {s0.omega[km]:.2g} "
+        f"(at t = {t[km]:.3g}, u(0) = {u[km]:.2g}), then the wheel bends the beam forward "
+        f"(u(0) = {u[k1 - 1]:.2g}) until it stops at t = {s0.stop_time:.3g}; friction does no "
+        f"work while stuck (its work stays {fw[k1 - 1]:.3g}). At p* = {v1:.4g} (dashed) the "
+        f"wheel stops at t = {s1.stop_time:.3g}, before the spring-back: T* jumps."
+    )
+
+
 def explain_jump(out: Path, sweep_res, n, rtol):
     """The largest jump of T*(p*) in the exact sweep: ω(t) and the phases on both sides."""
     ex = sweep_res[0]
@@ -351,11 +382,12 @@ def explain_jump(out: Path, sweep_res, n, rtol):
     # the first detected jump (a step standing out from its neighbours), else the largest step
     cand = [j for j in range(d.size) if j in set(marked) and j + 1 in set(marked)]
     i = max(cand, key=lambda j: d[j]) if cand else int(np.argmax(d))
-    f, ax = plt.subplots(figsize=(8, 4.5))
-    rows = []
+    f, ax = plt.subplots(figsize=(8, 5.2))
+    rows, sols = [], []
     for v, style in ((vals[i], "-"), (vals[i + 1], "--")):
         sc = EX3.replace(n_elements=n, friction="switching", p_star=float(v))
-        sol = bm.simulate(sc, rtol=rtol, fields=False, energy=False)
+        sol = bm.simulate(sc, rtol=rtol, fields=False)
+        sols.append((float(v), sol))
         ax.plot(sol.t, sol.omega, style, lw=1, label=f"p* = {v:.4g}: T* = {sol.stop_time:.4f}")
         for a, b, m in sol.friction_modes:
             if m == "stick":
@@ -379,16 +411,22 @@ def explain_jump(out: Path, sweep_res, n, rtol):
                 ),
             }
         )
-    ax.set_xlabel("t")
-    ax.set_ylabel("ω")
+    why = _why_omega_rises(sols)
+    if why:
+        f.text(0.01, 0.01, why, fontsize=7.5, va="bottom", ha="left", wrap=True)
+    ax.set_xlabel("time t [scaled]")
+    ax.set_ylabel("wheel speed ω [scaled]")
     ax.set_yscale("log")
-    ax.set_title("both sides of the largest jump of T*(p*) (shaded: stick phases)")
+    ax.set_title(
+        "Both sides of the largest jump of T*(p*), exact inclusion (shaded: stick phases)",
+        fontsize=10,
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    f.tight_layout()
+    f.tight_layout(rect=(0, 0.12 if why else 0, 1, 1))
     f.savefig(out / "fig09_jump_omega.png", dpi=110)
     plt.close(f)
-    return rows
+    return rows, why
 
 
 def jump_text(rows) -> str:
@@ -597,7 +635,7 @@ def main(argv=None) -> dict:
         if args.reuse
         else headline(out, head_n, 1e-7, head_p, head_o, args.workers)
     )
-    jrows = explain_jump(out, head["fig09"], head_n, 1e-7 if args.quick else 1e-8)
+    jrows, why = explain_jump(out, head["fig09"], head_n, 1e-7 if args.quick else 1e-8)
     for name in ("fig09", "fig10"):
         ex, reg, t_ex = head[name]
         ok = np.isfinite(ex.stop_times) & np.isfinite(reg.stop_times)
@@ -626,6 +664,7 @@ def main(argv=None) -> dict:
         *table([{k: v for k, v in r.items() if k != "sequence"} for r in jrows], ".6g"),
         "",
         jump_text(jrows),
+        *(["", why] if why else []),
         "",
     ]
     (out / "stop_time_trust.md").write_text("\n".join(lines) + "\n")

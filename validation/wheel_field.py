@@ -262,8 +262,12 @@ def main(argv=None) -> dict:
             [r["unknowns"] for r in rr], [r[f"peak_{mass}"] for r in rr], mk, label=f"{mass} mass"
         )
     ax[0].axhspan(peak_ref * 0.99, peak_ref * 1.01, color="0.85", label="reference ± 1 %")
+    from matplotlib.ticker import NullFormatter
+
+    ax[0].xaxis.set_minor_formatter(NullFormatter())  # the minor labels ran into each other
     ax[0].set_xlabel("wheel unknowns")
-    ax[0].set_ylabel(f"peak surface temperature over [0, {t_end:g}]")
+    ax[0].set_ylabel(f"peak surface temperature over [0, {t_end:g}] [scaled]")
+    ax[0].set_title("mesh: the mass matrices bracket the peak", fontsize=9)
     ax[0].legend(fontsize=8)
     ax[0].grid(alpha=0.3, which="both")
     for name, mk in (("modal", "o-"), ("BDF2", "s-"), ("IDA", "^-")):
@@ -283,6 +287,7 @@ def main(argv=None) -> dict:
     ax[1].axvline(1e-2, color="k", lw=0.6, ls=":")
     ax[1].set_xlabel(f"|peak error| vs modal dt0/2 reference (per_radius {pr_use:g})")
     ax[1].set_ylabel("wall time [s]")
+    ax[1].set_title("time integration: error against cost", fontsize=9)
     ax[1].legend(fontsize=8)
     ax[1].grid(alpha=0.3, which="both")
     fig.suptitle(f"wheel field, Example 1 over {t_end:g} s (R = 0.25)", fontsize=10)

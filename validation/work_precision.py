@@ -158,7 +158,7 @@ def main(argv=None) -> dict:
                 for r in csv.DictReader(fh)
             ]
         cases = list(dict.fromkeys(r["case"] for r in rows))
-        plot(rows, cases, out.with_suffix(".png"))
+        plot(rows, cases, out.with_suffix(".png"), _omissions_from_md(out.with_suffix(".md")))
         return {"rows": rows}
     if args.quick:
         cases = ["ex1-10"]
@@ -265,7 +265,7 @@ def main(argv=None) -> dict:
         w.writeheader()
         w.writerows(rows)
     summary = summarise(rows, failures, cases)
-    plot(rows, cases, out.with_suffix(".png"))
+    plot(rows, cases, out.with_suffix(".png"), failures)
     write_md(rows, failures, summary, out.with_suffix(".md"), args.quick)
     out.with_suffix(".partial.csv").unlink(missing_ok=True)
     return {"rows": rows, "failures": failures, "summary": summary}
@@ -292,13 +292,44 @@ def summarise(rows, failures, cases):
     return s
 
 
-def plot(rows, cases, path):
+def _omissions_from_md(path: Path) -> list[dict]:
+    """The failed runs as the .md lists them (for --replot, which has the CSV only)."""
+    out = []
+    if not path.exists():
+        return out
+    lines = path.read_text().splitlines()
+    if "## Omissions (failed runs and their cause)" not in lines:
+        return out
+    for line in lines[lines.index("## Omissions (failed runs and their cause)") + 1 :]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[0] not in ("case", "---") and not cells[0].startswith("-"):
+            try:
+                setting = float(cells[2])
+            except ValueError:
+                continue
+            out.append(
+                {"case": cells[0], "method": cells[1], "setting": setting, "cause": cells[3]}
+            )
+    return out
+
+
+def _short_cause(cause: str) -> str:
+    if cause.startswith("wrong answer"):
+        return "did not stop"
+    if cause.startswith("TimeOut"):
+        return "time-out"
+    return cause.split(":")[0]
+
+
+def plot(rows, cases, path, failures=()):
+    """One row of panels per case, the two error measures side by side (2 x 5 panels in a
+    row were 2500 px wide and unreadable); each panel lists the runs it lacks and why."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, len(cases), figsize=(5 * len(cases), 8), squeeze=False)
+    fig, axes = plt.subplots(len(cases), 2, figsize=(11, 3.3 * len(cases) + 0.6), squeeze=False)
     marks = {
         "ida": "o-",
         "cvode": "s-",
@@ -307,15 +338,19 @@ def plot(rows, cases, path):
         "scipy-Radau": "d-",
         "scipy-LSODA": "p-",
     }
-    for col, case in enumerate(cases):
+    for r_, case in enumerate(cases):
         q = next(r["quantity"] for r in rows if r["case"] == case)
-        for row, (key, label) in enumerate(
+        missing = [f for f in failures if f["case"] == case]
+        note = "; ".join(
+            f"{f['method']} {f['setting']:.0e}: {_short_cause(f['cause'])}" for f in missing
+        )
+        for col, (key, label) in enumerate(
             (
                 ("rel_error", f"relative error of {q}"),
-                ("u_tip_series_error", "max error of u(0,t), t ≤ 3 (rel.)"),
+                ("u_tip_series_error", "max relative error of u(0,t), t ≤ 3"),
             )
         ):
-            ax = axes[row, col]
+            ax = axes[r_, col]
             for m, mk in marks.items():
                 # joined in the order of the tolerance (or Δt) sequence, loosest first
                 pts = sorted(
@@ -324,15 +359,36 @@ def plot(rows, cases, path):
                     if r["case"] == case and r["method"] == m and math.isfinite(r[key])
                 )
                 if pts:
-                    ax.loglog([p[2] for p in pts], [p[1] for p in pts], mk, label=m, ms=4)
-            ax.set_xlabel(label)
-            ax.set_ylabel("wall time [s] (min of repeats)")
-            ax.set_title(case.replace("ex", "Example ").replace("-", ", ") + " elements")
+                    ax.loglog(
+                        [p[2] for p in pts], [p[1] for p in pts], mk, ms=4,
+                        label=f"{m} ({len(pts)} run{'s' if len(pts) > 1 else ''})",
+                    )  # fmt: skip
+            ax.set_xlabel(label + " (← more accurate)")
+            ax.set_ylabel("wall time [s], min of repeats")
+            ax.set_title(
+                case.replace("ex", "Example ").replace("-", ", ") + " elements: " + label.split(" of ")[-1],
+                fontsize=9,
+            )  # fmt: skip
             ax.grid(True, which="both", alpha=0.3)
             ax.invert_xaxis()
-            ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+            ax.legend(fontsize=6.5, loc="best")
+            if note and col == 0:
+                import textwrap
+
+                ax.text(
+                    0.01, 0.02, textwrap.fill("not shown: " + note, 60), transform=ax.transAxes,
+                    fontsize=6, va="bottom", color="0.3",
+                )  # fmt: skip
+            from matplotlib.ticker import NullFormatter
+
+            ax.yaxis.set_minor_formatter(NullFormatter())  # 2x10^0 3x10^0 … ran together
+    fig.suptitle(
+        "Work-precision: error against a tight IDA reference (rtol 1e-11), log-log; "
+        "runs that failed are named in their panel",
+        fontsize=10,
+    )
+    fig.tight_layout(rect=(0, 0, 1, 0.985))  # the suptitle above the first row's titles
+    fig.savefig(path, dpi=90)
     plt.close(fig)
 
 

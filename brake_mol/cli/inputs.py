@@ -292,3 +292,12 @@ def check_outputs(args, scene) -> None:
 
 
 # ---------------------------------------------------------------------- parser
+
+
+def progress_option(args):
+    """Progress lines on stderr: every ``--progress-every`` seconds when given."""
+    if getattr(args, "progress_every", None) is None:
+        return True
+    from brake_mol.progress import Progress
+
+    return Progress(None, interval=args.progress_every)

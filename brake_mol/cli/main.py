@@ -9,7 +9,6 @@ the run is refused). Output paths are used as given.
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +20,7 @@ from brake_mol.cli.inputs import (
     method_options,
     needs_adaptive,
     parse_values,
+    progress_option,
     query_t_end,
     wheel_options,
     wheel_plot_paths,
@@ -142,7 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args, scene, opts)
         if args.command == "sweep":
             return _sweep(args, scene, opts)
-        return _stop_time(args, scene, opts)
+        from brake_mol.cli.stop_time import stop_time_command
+
+        return stop_time_command(args, scene, opts)
     except (BrakeMolError, ValueError, OSError) as exc:
         print(f"brake-mol: error: {_cli_words(exc)}", file=sys.stderr)
         return 2
@@ -189,21 +191,12 @@ def _cli_words(exc: BaseException) -> str:
     return text
 
 
-def _progress(args):
-    """Progress lines on stderr: every ``--progress-every`` seconds when given."""
-    if getattr(args, "progress_every", None) is None:
-        return True
-    from brake_mol.progress import Progress
-
-    return Progress(None, interval=args.progress_every)
-
-
 def _run(args, scene: Scene, opts: dict) -> int:
     """``run``: simulate, print the summary, write the CSV and the figures."""
     from brake_mol.solvers import simulate
 
     if adaptive(args) and not args.quiet:
-        opts["progress"] = _progress(args)
+        opts["progress"] = progress_option(args)
     from brake_mol.errors import Interrupted
 
     try:
@@ -243,7 +236,7 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
     """``sweep``: T* at each value, printed, appended to the CSV, plotted."""
     import numpy as np
 
-    from brake_mol.estimate import UNCHECKED_DIGITS, format_stop_time, format_with_error
+    from brake_mol.solution.digits import UNCHECKED_DIGITS, format_stop_time, format_with_error
     from brake_mol.sweeps.run import sweep
 
     grid = len(args.axes) > 1
@@ -381,81 +374,6 @@ def _identify(args) -> int:
         res.plot_fit(args.plot)
         print(f"wrote {args.plot}")
     return 130 if cut is not None else 0
-
-
-def _stop_time(args, scene: Scene, opts: dict) -> int:
-    """``stop-time``: T* with the settings used, or with its error bar."""
-    from brake_mol.solvers import stop_time_run, stop_time_scene
-
-    scene = stop_time_scene(scene, args.method)
-    t_end = query_t_end(args)
-    if args.error_bar:
-        from brake_mol.estimate import format_with_error, stopping_time_estimate
-
-        est = stopping_time_estimate(scene, method=args.method, t_end=t_end, **opts)
-        print(est)
-        if scene.physical is not None and math.isfinite(est.value):
-            ts = scene.physical.scales().time  # a physical scene: T* in s
-            print(f"  in SI: T* = {format_with_error(est.value * ts, est.error * ts)} s")
-        for r in est.runs:
-            print(
-                f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
-                f"friction={r['friction']:<11} T* = {r['stop_time']:.10g}  "
-                f"({r['wall_time']:.2f} s)"
-            )
-        print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
-        return 0
-    from brake_mol.errors import Interrupted
-
-    try:
-        sol = stop_time_run(
-            scene,
-            args.method,
-            t_end=t_end,
-            **opts,
-            **({"progress": _progress(args)} if adaptive(args) and not args.quiet else {}),
-        )
-    except Interrupted as exc:
-        if exc.solution is None:
-            raise
-        sol = exc.solution
-    if adaptive(args) and scene.friction != "switching":
-        opts["eps"] = scene.eps  # the exact inclusion has no ε
-    detail = ", ".join(f"{k}={v:g}" for k, v in opts.items() if isinstance(v, float))
-    friction = scene.friction if adaptive(args) else "exact sign (the paper's scheme)"
-    where = (
-        f"  [method {args.method}{', ' + detail if detail else ''}, {scene.n_elements} "
-        f"elements, friction {friction}]"
-    )
-    if sol.status == "interrupted":
-        print(f"T* not reached: {sol.message}{where}")
-        return 130
-    if sol.stop_time is None:
-        print(f"T* = inf ({sol.message}){where}")
-    else:
-        import time
-
-        from brake_mol.estimate import format_stop_time, tolerance_error
-
-        t0 = time.perf_counter()
-        err = tolerance_error(sol)  # the digits T* is printed with
-        cost = time.perf_counter() - t0
-        note = (
-            f"± the tolerance's part of the error: the same run at rtol/10, {cost:.2g} s; "
-            "--error-bar adds the mesh and friction parts"
-            if adaptive(args)
-            else f"± the step's part of the error: the same run at dt/2 (first order), "
-            f"{cost:.2g} s; the fixed-step scheme chatters in stick phases"
-        )
-        if not math.isfinite(err):
-            note = "the companion run did not stop: T* is not to be trusted; --error-bar"
-        si = (
-            f" = {format_stop_time(sol.stop_time * scene.physical.scales().time, err * scene.physical.scales().time)} s"
-            if scene.physical is not None
-            else ""
-        )
-        print(f"T* = {format_stop_time(sol.stop_time, err)}{si}{where}\n   ({note})")
-    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -11,7 +11,7 @@ def summary_text(self, stop_time_error: float | None = None) -> str:
     """The summary of the Solution ``self``: status, method, T* (with the digits its error
     allows: ``stop_time_error`` when given, else four), the tip, wear, energy check,
     statistics and the wheel."""
-    from brake_mol.estimate import UNCHECKED_DIGITS, format_stop_time
+    from brake_mol.solution.digits import UNCHECKED_DIGITS, format_stop_time
 
     s = self.scene
     T = (

@@ -1,0 +1,149 @@
+"""Issue 26: input distributions carried into predictions (bm.propagate), global sensitivity
+(bm.sensitivity, SALib) and forecasts from a fit."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import brake_mol as bm
+
+EX3 = bm.Scene.paper_example(3).replace(n_elements=10)
+
+
+def rigid(**changes) -> bm.Scene:
+    """A rigid beam (c2 = 1e6), no heating, no pressure feedback, constant μ = λ1 (λ2 = 0):
+    T* = J (ω0 − ω_stop) / (h λ1 p*) exactly for the stick-slip inclusion."""
+    base = dict(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=10, lambda2=0.0,
+                lambda3=0.0, t_end=5.0)  # fmt: skip
+    base.update(changes)
+    return bm.Scene(**base)
+
+
+def product_sobol(factors):
+    """Exact first- and total-order Sobol indices of Y = Π g_i(X_i), X_i independent, from
+    the moments m_i = E[g_i], q_i = E[g_i²] (each a pair)."""
+    m = np.array([f[0] for f in factors])
+    q = np.array([f[1] for f in factors])
+    V = np.prod(q) - np.prod(m) ** 2
+    S1 = np.array([np.prod(np.delete(m, i) ** 2) * (q[i] - m[i] ** 2) for i in range(len(m))])
+    ST = np.array([np.prod(np.delete(q, i)) * (q[i] - m[i] ** 2) for i in range(len(m))])
+    return S1 / V, ST / V
+
+
+def uniform_moments(a, b, power):
+    """(E[X^power], E[X^(2 power)]) for X uniform on [a, b], by quadrature."""
+    from scipy.integrate import quad
+
+    return tuple(quad(lambda x, p=p: x**p, a, b, epsabs=0, epsrel=1e-13)[0] / (b - a)
+                 for p in (power, 2 * power))  # fmt: skip
+
+
+@pytest.mark.reference
+def test_sobol_indices_of_the_rigid_beam_against_the_closed_form():
+    """T* = J (ω0 − ω_stop) / (h λ1 p*): a product of independent factors, whose Sobol
+    indices are exact from the factors' moments. The package's estimates (N = 64, 320 exact
+    runs) lie within twice their 95 % half-widths of them."""
+    pytest.importorskip("SALib")
+    ranges = {"lambda1": (0.3, 0.5), "p_star": (50.0, 150.0), "omega0": (5.0, 15.0)}
+    res = bm.sensitivity(rigid(), ranges, n=64, seed=1, progress=False)
+    s = rigid().stop_omega
+    S1, ST = product_sobol(
+        [uniform_moments(0.3, 0.5, -1), uniform_moments(50, 150, -1),
+         uniform_moments(5 - s, 15 - s, 1)]
+    )  # fmt: skip
+    d = res.indices["stop_time"]
+    assert res.names == ("lambda1", "p_star", "omega0") and len(res.runs.failures) == 64 * 5
+    # the runs are the closed form to rounding (the rigid beam sticks: no mesh error)
+    x = res.runs.inputs
+    exact = (x[:, 2] - s) / (0.1 * x[:, 0] * x[:, 1])
+    np.testing.assert_allclose(res.runs.outputs["stop_time"], exact, rtol=1e-6)
+    for key, want in (("S1", S1), ("ST", ST)):
+        err = np.abs(d[key] - want)
+        assert np.all(err <= 2 * d[f"{key}_conf"] + 0.01), (key, d[key], want, d[f"{key}_conf"])
+    # p*'s range decides most; a product has interactions: ΣS1 < 1 < ΣST (0.94, 1.06 here)
+    assert np.argmax(d["ST"]) == np.argmax(ST) == 1 and S1.sum() < 1.0 < ST.sum()
+
+
+def test_propagation_is_reproducible_and_its_file_resumes_after_a_cut(tmp_path):
+    """The same seed draws the same points; a file cut after some points (a kill) is
+    resumed: its points are not recomputed, the numbers are the same."""
+    inputs = {"p_star": stats.norm(200, 10), "lambda1": stats.uniform(0.35, 0.1)}
+    out = tmp_path / "prop.csv"
+    full = bm.propagate(EX3, inputs, n=8, out=out, progress=False)
+    assert full.meta["computed"] == 8 and not full.failed.any()
+    lines = out.read_text().splitlines()
+    assert lines[0] == "sample,p_star,lambda1,stop_time,failure,wall_time"
+    out.write_text("\n".join(lines[:6]) + "\n" + lines[6][:10])  # 2 rows kept, 1 cut
+    again = bm.propagate(EX3, inputs, n=8, out=out, progress=False)
+    assert again.meta["from_file"] == 2 and again.meta["computed"] == 6
+    np.testing.assert_array_equal(again.inputs, full.inputs)
+    np.testing.assert_allclose(again.outputs["stop_time"], full.outputs["stop_time"], rtol=1e-12)
+    # the same call once more computes nothing; another seed is another propagation
+    assert bm.propagate(EX3, inputs, n=8, out=out, progress=False).meta["computed"] == 0
+    with pytest.raises(bm.SceneError, match="holds a different propagation"):
+        bm.propagate(EX3, inputs, n=8, seed=1, out=out, progress=False)
+    s = full.stats("stop_time")
+    assert s["95%"][0] <= s["68%"][0] <= s["median"] <= s["68%"][1] <= s["95%"][1]
+
+
+def test_outputs_from_the_schema_and_correlated_normals():
+    """max:, end: and @t outputs are the Solution's; a joint normal's points have its
+    correlation."""
+    mvn = stats.multivariate_normal([0.4, 1.0], [[1e-4, 0.8e-4], [0.8e-4, 1e-4]])
+    res = bm.propagate(
+        EX3.replace(t_end=6.0), {("lambda1", "lambda3"): mvn}, n=64, sampling="lhs",
+        outputs=("stop_time", "max:tip_temperature", "end:wear", "omega@1.0"), progress=False,
+    )  # fmt: skip
+    r = np.corrcoef(res.inputs.T)[0, 1]
+    assert 0.7 < r < 0.9, r
+    sol = bm.simulate(
+        EX3.replace(
+            t_end=6.0,
+            friction="switching",
+            lambda1=float(res.inputs[0, 0]),
+            lambda3=float(res.inputs[0, 1]),
+        ),
+        fields=False,
+        energy=False,
+    )  # fmt: skip  (the point's run: no energy quadratures, which change the steps)
+    assert res.outputs["stop_time"][0] == pytest.approx(sol.stop_time, rel=1e-9)
+    assert res.outputs["max:tip_temperature"][0] == pytest.approx(
+        sol.tip_temperature.max(), rel=1e-9
+    )
+    assert res.outputs["end:wear"][0] == pytest.approx(sol.wear[-1], rel=1e-9)
+    assert res.outputs["omega@1.0"][0] == pytest.approx(np.interp(1.0, sol.t, sol.omega), rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "inputs, match",
+    [
+        ({"p_star": stats.norm(200, -1)}, "finite, positive spread"),
+        ({"n_elements": stats.uniform(5, 10)}, "cannot vary"),
+        ({"friction": stats.uniform(0, 1)}, "cannot vary"),
+        ({"lambda1": stats.norm(0.4, 0.3)}, "mass outside the field's valid range"),
+        ({"lambdaa1": stats.norm(0.4, 0.01)}, "did you mean 'lambda1'"),
+        ({"p_star": "normal"}, "not a frozen scipy.stats distribution"),
+        ({}, "non-empty dict"),
+    ],
+)
+def test_a_bad_distribution_is_refused_in_one_line(inputs, match):
+    with pytest.raises(bm.SceneError, match=match) as err:
+        bm.propagate(EX3, inputs, n=4, progress=False)
+    assert "\n" not in str(err.value)
+
+
+def test_bad_outputs_and_options_are_refused_in_one_line():
+    ok = {"p_star": stats.uniform(100, 50)}
+    for kw, match in (
+        (dict(outputs=("peak",)), "must be one of"),
+        (dict(outputs=("max:omegaa",)), "no series 'omegaa'"),
+        (dict(outputs=("omega@-1",)), "number >= 0"),
+        (dict(sampling="grid"), "sampling = 'grid'"),
+        (dict(n=1), "n = 1"),
+    ):
+        with pytest.raises(bm.SceneError, match=match):
+            bm.propagate(EX3, ok, progress=False, **kw)
+    with pytest.raises(bm.SceneError, match="power of 2"):
+        bm.sensitivity(EX3, {"p_star": (100, 150)}, n=10, progress=False)
+    with pytest.raises(bm.SceneError, match="independent inputs"):
+        bm.sensitivity(EX3, {"lambda1": stats.multivariate_normal([0.4], [[1e-4]])}, n=8)
