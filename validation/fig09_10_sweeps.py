@@ -89,7 +89,7 @@ def main(argv=None) -> dict:
     out = Path(args.outdir)
     rtol = 1e-7
     if args.quick:
-        pstars, omegas, fine, bars_every = np.linspace(50, 450, 4), np.linspace(2, 20, 3), 20, 3
+        pstars, omegas, fine, bars_every = np.linspace(50, 450, 4), np.linspace(2, 20, 3), 20, 4
     else:
         pstars, omegas, fine, bars_every = np.linspace(20, 500, 200), np.linspace(1, 30, 59), 40, 10
     # the regularised model explicitly ("auto", the default, is exact in stop-time queries);

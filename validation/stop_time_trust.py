@@ -237,6 +237,59 @@ def coverage(scenes, base_n, ref_n, rtol, ref_rtol):
     return rows
 
 
+def plot_exact(path: Path, name, param, vals, ex, reg, n, rtol) -> None:
+    """Fig 9 or 10 with the exact inclusion and its error bars, the regularised curve over it."""
+    f, ax = plt.subplots(figsize=(8, 4.5))
+    ax.errorbar(
+        vals,
+        ex.stop_times,
+        yerr=ex.stop_time_errors,
+        fmt="o-",
+        ms=3,
+        mfc="none",
+        mew=0.6,
+        lw=0.7,
+        zorder=2,
+        elinewidth=0.8,
+        capsize=1.5,
+        label=f"exact inclusion, {n} elements, rtol {rtol:g}, error bar (tolerance + mesh)",
+    )
+    ax.plot(
+        vals,
+        reg.stop_times,
+        "-",
+        color="C1",
+        lw=3.5,
+        alpha=0.45,
+        zorder=1,
+        label="regularised ε = 1e-3 (the approximation; a pale band where the two coincide)",
+    )
+    nj = ex.near_jump
+    if nj.any():
+        ax.plot(
+            vals[nj],
+            ex.stop_times[nj],
+            "o",
+            mfc="none",
+            mec="r",
+            ms=6,
+            label="near a jump (companions differ in phase sequence)",
+        )
+    sym = {"p_star": "p*", "omega0": "ω0"}[param]
+    ax.set_xlabel(f"{sym} ({param}) [scaled]")
+    ax.set_ylabel("stopping time T* [scaled]")
+    ax.set_title(
+        f"Fig {'9' if name == 'fig09' else '10'} with the exact stick–slip inclusion: "
+        f"T* against {sym}, with its error bars",
+        fontsize=9,
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
+
+
 def headline(out: Path, n, rtol, pstars, omegas, workers):
     """Figs 9 and 10 with the exact method and error bars; returns the two sweeps."""
     res = {}
@@ -257,50 +310,8 @@ def headline(out: Path, n, rtol, pstars, omegas, workers):
             )
         t_ex = tm.seconds
         reg = bm.sweep(sc, param, vals, rtol=rtol, workers=workers, progress=False)
-        f, ax = plt.subplots(figsize=(8, 4.5))
-        ax.errorbar(
-            vals,
-            ex.stop_times,
-            yerr=ex.stop_time_errors,
-            fmt=".-",
-            ms=3,
-            lw=0.8,
-            elinewidth=0.8,
-            capsize=1.5,
-            label=f"exact inclusion, {n} elements, rtol {rtol:g}, error bar (tolerance + mesh)",
-        )
-        ax.plot(
-            vals,
-            reg.stop_times,
-            "-",
-            lw=0.8,
-            alpha=0.8,
-            label="regularised ε = 1e-3 (the approximation)",
-        )
+        plot_exact(out / fig, name, param, vals, ex, reg, n, rtol)
         nj = ex.near_jump
-        if nj.any():
-            ax.plot(
-                vals[nj],
-                ex.stop_times[nj],
-                "o",
-                mfc="none",
-                mec="r",
-                ms=6,
-                label="near a jump (companions differ in phase sequence)",
-            )
-        sym = {"p_star": "p*", "omega0": "ω0"}[param]
-        ax.set_xlabel(f"{sym} ({param}) [scaled]")
-        ax.set_ylabel("stopping time T* [scaled]")
-        ax.set_title(
-            f"Fig {'9' if name == 'fig09' else '10'} with the exact stick–slip inclusion: "
-            f"T* against {sym}, with its error bars",
-            fontsize=9,
-        )
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-        f.tight_layout()
-        f.savefig(out / fig, dpi=110)
-        plt.close(f)
         rows = [
             {
                 param: float(v),
@@ -321,7 +332,7 @@ def headline(out: Path, n, rtol, pstars, omegas, workers):
     return res
 
 
-def headline_from_csv(out: Path, n):
+def headline_from_csv(out: Path, n, rtol):
     """The two headline sweeps as written by :func:`headline` (for ``--reuse``)."""
     import json
     from types import SimpleNamespace
@@ -344,6 +355,8 @@ def headline_from_csv(out: Path, n):
         )
         reg = SimpleNamespace(stop_times=arr("T*_regularised"))
         res[name] = (ex, reg, times.get(name, math.nan))
+        ex.near_jump = ex.near_jump.astype(bool)
+        plot_exact(out / f"{name}_exact.png", name, param, ex.values, ex, reg, n, rtol)
     return res
 
 
@@ -631,7 +644,7 @@ def main(argv=None) -> dict:
         "",
     ]
     head = (
-        headline_from_csv(out, head_n)
+        headline_from_csv(out, head_n, 1e-7)
         if args.reuse
         else headline(out, head_n, 1e-7, head_p, head_o, args.workers)
     )
