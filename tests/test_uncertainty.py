@@ -88,14 +88,18 @@ def test_propagation_is_reproducible_and_its_file_resumes_after_a_cut(tmp_path):
 
 def test_outputs_from_the_schema_and_correlated_normals():
     """max:, end: and @t outputs are the Solution's; a joint normal's points have its
-    correlation."""
+    correlation (256 points drawn, none run) and its marginals."""
+    from brake_mol.uncertainty.inputs import check_inputs, sample_points
+
     mvn = stats.multivariate_normal([0.4, 1.0], [[1e-4, 0.8e-4], [0.8e-4, 1e-4]])
+    pts = sample_points(check_inputs(EX3, {("lambda1", "lambda3"): mvn}), 256, "sobol", 0)
+    assert abs(np.corrcoef(pts.T)[0, 1] - 0.8) < 0.05
+    np.testing.assert_allclose(pts.mean(axis=0), [0.4, 1.0], atol=2e-3)
+    np.testing.assert_allclose(pts.std(axis=0), [0.01, 0.01], rtol=0.1)
     res = bm.propagate(
-        EX3.replace(t_end=6.0), {("lambda1", "lambda3"): mvn}, n=64, sampling="lhs",
+        EX3.replace(t_end=6.0), {("lambda1", "lambda3"): mvn}, n=2, sampling="lhs",
         outputs=("stop_time", "max:tip_temperature", "end:wear", "omega@1.0"), progress=False,
     )  # fmt: skip
-    r = np.corrcoef(res.inputs.T)[0, 1]
-    assert 0.7 < r < 0.9, r
     sol = bm.simulate(
         EX3.replace(
             t_end=6.0,
@@ -147,3 +151,48 @@ def test_bad_outputs_and_options_are_refused_in_one_line():
         bm.sensitivity(EX3, {"p_star": (100, 150)}, n=10, progress=False)
     with pytest.raises(bm.SceneError, match="independent inputs"):
         bm.sensitivity(EX3, {"lambda1": stats.multivariate_normal([0.4], [[1e-4]])}, n=8)
+
+
+@pytest.fixture(scope="module")
+def braking_fit():
+    """λ1 and λ3 fitted to ω(t) of Example 1 over 1.5 s (data: 20 elements, rtol 1e-10,
+    σ = 0.01), the truth (λ1, λ3) = (0.4, 1.0)."""
+    true = bm.Scene.paper_example(1).replace(t_end=1.5, n_elements=10)
+    t = np.linspace(0.015, 1.5, 80)
+    sol = bm.simulate(
+        true.replace(n_elements=20, friction="switching"), rtol=1e-10, t_eval=t, fields=False,
+        energy=False,
+    )  # fmt: skip
+    data = bm.Measurements.from_solution(sol, ["omega"], t=t, noise=0.01, seed=3, sigma="noise")
+    guess = true.replace(lambda1=0.3, lambda3=1.5)
+    return bm.identify(guess, data, fit={"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)})
+
+
+@pytest.mark.reference
+def test_forecast_linear_and_sampled_agree_where_T_is_smooth(braking_fit):
+    """At p* = 200 (Example 3, 10 elements) T* is smooth in (λ1, λ3): the linear forecast is
+    valid and the sampled one (64 points of the fit's joint normal) agrees with it to the
+    sampling error; the truth's T* lies inside the 95 % interval."""
+    op = EX3.replace(p_star=200.0)
+    lin = braking_fit.predict(op, how="linear").row()
+    smp = braking_fit.predict(op, how="sample", n=64).row()
+    assert lin["linear_valid"] and lin["how"] == "linear" and smp["how"] == "sample"
+    sd = lin["parameter_std"]
+    assert 0 < sd < 0.05 * lin["value"]
+    assert abs(smp["value"] - lin["value"]) < 0.3 * sd  # the medians: sampling error ~ sd/8
+    assert abs(smp["parameter_std"] / sd - 1) < 0.3  # 64 points: the spread to ~10 %
+    truth = bm.stopping_time(op.replace(lambda1=0.4, lambda3=1.0), rtol=1e-6)
+    assert lin["95%"][0] <= truth <= lin["95%"][1]
+
+
+def test_forecast_near_a_jump_is_flagged_and_sampled(braking_fit):
+    """At p* = 308, T*(p*) jumps (3.4 → 1.7 between 307 and 309 in the exact model): within
+    the parameters' uncertainty T* takes both branches. The linear check fails, the default
+    samples, and the sample is flagged bimodal with an interval spanning both branches."""
+    f = braking_fit.predict(EX3.replace(p_star=308.0), n=32)
+    r = f.row()
+    assert not r["linear_valid"] and r["how"] == "sample" and r["bimodal"], r
+    v = f.samples[(0, "stop_time")]
+    assert v.min() < 2.0 < 3.0 < v.max()
+    assert r["95%"][0] < 2.0 and r["95%"][1] > 3.0
+    assert "linearisation not valid" in f.summary() and "bimodal" in f.summary()

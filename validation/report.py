@@ -43,6 +43,11 @@ SECTIONS = [
         lambda d: ["--outdir", str(d), "--workers", "2"],
     ),
     (
+        "uncertainty",
+        "Uncertainty: forecasts, propagation and Sobol indices",
+        lambda d: ["--outdir", str(d), "--workers", "2"],
+    ),
+    (
         "regime_map",
         "The regime map T*(p*, ω0) on a Dask cluster",
         lambda d: ["--outdir", str(d), "--workers", "2"],

@@ -24,6 +24,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "run": {"rtol": 1e-6, "dt": 1e-3, "slip_sign": "kept"},
     "stop-time": {"rtol": 1e-8, "dt": 1e-3, "slip_sign": "kept"},
     "sweep": {"rtol": 1e-7, "dt": 1e-3, "slip_sign": "kept"},
+    "propagate": {"rtol": 1e-7, "dt": 1e-3, "slip_sign": "kept"},
 }
 
 

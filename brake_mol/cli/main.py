@@ -142,6 +142,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args, scene, opts)
         if args.command == "sweep":
             return _sweep(args, scene, opts)
+        if args.command == "propagate":
+            from brake_mol.cli.propagate import propagate_command
+
+            return propagate_command(args, scene, opts)
         from brake_mol.cli.stop_time import stop_time_command
 
         return stop_time_command(args, scene, opts)

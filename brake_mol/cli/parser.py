@@ -51,6 +51,18 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
             "+ ex1_wheel_face.png, ex1_wheel_track.png",
         ),
     ],
+    "propagate": [
+        (
+            "brake-mol propagate example3 --input p_star=norm:200,10 --input "
+            "lambda1=uniform:0.35,0.1 --n 256 --workers 2 --csv prop.csv --plot prop.png",
+            "T* with p* and λ1 uncertain; resumable",
+        ),
+        (
+            "brake-mol propagate example3 --input lambda3=truncnorm:-3,3,1,0.1 --outputs "
+            "stop_time,max:tip_temperature,end:wear --n 64",
+            "several outputs",
+        ),
+    ],
     "stop-time": [
         (
             "brake-mol stop-time example1 --set t_end=20",
@@ -321,6 +333,34 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="each point with its error bar (stop-time --error-bar per point)",
     )
+    pr = command("propagate", "the distribution of T* (or other outputs) when inputs vary")
+    common(pr, "propagate")
+    pr.add_argument(
+        "--input",
+        action="append",
+        default=[],
+        required=True,
+        metavar="FIELD=DIST:ARGS",
+        help="an uncertain scene field and its scipy.stats distribution with its arguments "
+        "(norm:MEAN,SD; uniform:LOW,WIDTH; truncnorm:A,B,MEAN,SD; lognorm:S,0,SCALE); "
+        "repeatable",
+    )
+    pr.add_argument(
+        "--outputs",
+        default="stop_time",
+        help="comma list: stop_time, max:SERIES, end:SERIES, SERIES@T (default stop_time)",
+    )
+    pr.add_argument("--n", type=int, default=256, help="points (default 256)")
+    pr.add_argument("--sampling", choices=("sobol", "lhs", "mc"), default="sobol")
+    pr.add_argument("--seed", type=int, default=0, help="the points' seed (default 0)")
+    engine_options(pr, "the points")
+    pr.add_argument(
+        "--csv", metavar="FILE.csv", help="store each point here as it finishes; a rerun resumes"
+    )
+    pr.add_argument(
+        "--overwrite", action="store_true", help="--csv holds another propagation: start afresh"
+    )
+    pr.add_argument("--plot", metavar="FILE.png", help="the first output's histogram")
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")
@@ -415,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
         "grid search of each parameter)",
     )
     idf.add_argument("--plot", metavar="FILE.png", help="data, fit and residuals per series")
-    for p in (run, st, sw, idf):
+    for p in (run, st, sw, idf, pr):
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     for p in (run, st):
         p.add_argument(

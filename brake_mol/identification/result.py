@@ -295,6 +295,23 @@ class IdentificationResult:
     def __str__(self) -> str:
         return self.summary()
 
+    def predict(self, scenes, outputs=("stop_time",), *, how: str = "auto", n: int = 256,
+                seed: int = 0, method: str = "ida", engine: str = "local", workers: int = 1,
+                **options):  # fmt: skip
+        """Forecast ``outputs`` at ``scenes`` (a Scene or a list: the operating points, the
+        fitted fields set to their fitted values) with this fit's parameter uncertainty
+        (covariance + mesh part) and the outputs' numerical error: linear, or sampled where
+        the linearisation is not valid (:mod:`brake_mol.uncertainty.forecast`).
+
+        Returns
+        -------
+        brake_mol.uncertainty.forecast.Forecast
+        """
+        from brake_mol.uncertainty.forecast import forecast
+
+        return forecast(self, scenes, outputs, how=how, n=n, seed=seed, method=method,
+                        engine=engine, workers=workers, **options)  # fmt: skip
+
     def plot_fit(self, path: str | Path) -> None:
         """Per measured series: data and fit (top), residuals with ±2σ (bottom)."""
         from brake_mol.paths import check_figure

@@ -28,6 +28,7 @@ REPORT_PAGES = (
     "bench_ida_cost",
     "wheel_field",
     "identification",
+    "uncertainty",
     "regime_map",
     "physical_brake",
     "reproducibility",
