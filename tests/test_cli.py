@@ -383,7 +383,11 @@ def _subparsers():
 
 def test_each_command_has_its_own_examples():
     subs = _subparsers()
-    assert set(subs) == set(EXAMPLES) == {"run", "stop-time", "sweep", "validate", "identify"}
+    assert (
+        set(subs)
+        == set(EXAMPLES)
+        == {"run", "stop-time", "sweep", "propagate", "validate", "identify"}
+    )
     epilogs = {name: p.epilog for name, p in subs.items()}
     assert len(set(epilogs.values())) == len(epilogs)
     for name, text in epilogs.items():

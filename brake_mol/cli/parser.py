@@ -333,34 +333,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="each point with its error bar (stop-time --error-bar per point)",
     )
+    from brake_mol.cli.propagate import add_arguments as propagate_arguments
+
     pr = command("propagate", "the distribution of T* (or other outputs) when inputs vary")
     common(pr, "propagate")
-    pr.add_argument(
-        "--input",
-        action="append",
-        default=[],
-        required=True,
-        metavar="FIELD=DIST:ARGS",
-        help="an uncertain scene field and its scipy.stats distribution with its arguments "
-        "(norm:MEAN,SD; uniform:LOW,WIDTH; truncnorm:A,B,MEAN,SD; lognorm:S,0,SCALE); "
-        "repeatable",
-    )
-    pr.add_argument(
-        "--outputs",
-        default="stop_time",
-        help="comma list: stop_time, max:SERIES, end:SERIES, SERIES@T (default stop_time)",
-    )
-    pr.add_argument("--n", type=int, default=256, help="points (default 256)")
-    pr.add_argument("--sampling", choices=("sobol", "lhs", "mc"), default="sobol")
-    pr.add_argument("--seed", type=int, default=0, help="the points' seed (default 0)")
-    engine_options(pr, "the points")
-    pr.add_argument(
-        "--csv", metavar="FILE.csv", help="store each point here as it finishes; a rerun resumes"
-    )
-    pr.add_argument(
-        "--overwrite", action="store_true", help="--csv holds another propagation: start afresh"
-    )
-    pr.add_argument("--plot", metavar="FILE.png", help="the first output's histogram")
+    propagate_arguments(pr, engine_options)
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")

@@ -6,6 +6,36 @@ from brake_mol.errors import BrakeMolError
 from brake_mol.scene.scene import Scene
 
 
+def add_arguments(pr, engine_options) -> None:
+    """The propagate command's own flags (after the scene's, from the parser)."""
+    pr.add_argument(
+        "--input",
+        action="append",
+        default=[],
+        required=True,
+        metavar="FIELD=DIST:ARGS",
+        help="an uncertain scene field and its scipy.stats distribution with its arguments "
+        "(norm:MEAN,SD; uniform:LOW,WIDTH; truncnorm:A,B,MEAN,SD; lognorm:S,0,SCALE); "
+        "repeatable",
+    )
+    pr.add_argument(
+        "--outputs",
+        default="stop_time",
+        help="comma list: stop_time, max:SERIES, end:SERIES, SERIES@T (default stop_time)",
+    )
+    pr.add_argument("--n", type=int, default=256, help="points (default 256)")
+    pr.add_argument("--sampling", choices=("sobol", "lhs", "mc"), default="sobol")
+    pr.add_argument("--seed", type=int, default=0, help="the points' seed (default 0)")
+    engine_options(pr, "the points")
+    pr.add_argument(
+        "--csv", metavar="FILE.csv", help="store each point here as it finishes; a rerun resumes"
+    )
+    pr.add_argument(
+        "--overwrite", action="store_true", help="--csv holds another propagation: start afresh"
+    )
+    pr.add_argument("--plot", metavar="FILE.png", help="the first output's histogram")
+
+
 def parse_input(text: str):
     """``FIELD=DIST:A,B,…`` as (field, frozen scipy.stats distribution), or one clear line."""
     from scipy import stats
