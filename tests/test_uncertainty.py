@@ -19,6 +19,17 @@ def rigid(**changes) -> bm.Scene:
     return bm.Scene(**base)
 
 
+def _explains_itself(fig):
+    """A figure function's figure: titled, labelled, legible (brake_mol.figure_checks)."""
+    import matplotlib.pyplot as plt
+
+    from brake_mol.figure_checks import figure_problems
+
+    problems = figure_problems(fig)
+    plt.close(fig)
+    assert not problems, problems
+
+
 def product_sobol(factors):
     """Exact first- and total-order Sobol indices of Y = Π g_i(X_i), X_i independent, from
     the moments m_i = E[g_i], q_i = E[g_i²] (each a pair)."""
@@ -62,6 +73,7 @@ def test_sobol_indices_of_the_rigid_beam_against_the_closed_form():
         assert np.all(err <= 2 * d[f"{key}_conf"] + 0.01), (key, d[key], want, d[f"{key}_conf"])
     # p*'s range decides most; a product has interactions: ΣS1 < 1 < ΣST (0.94, 1.06 here)
     assert np.argmax(d["ST"]) == np.argmax(ST) == 1 and S1.sum() < 1.0 < ST.sum()
+    _explains_itself(res.plot())
 
 
 def test_propagation_is_reproducible_and_its_file_resumes_after_a_cut(tmp_path):
@@ -82,6 +94,7 @@ def test_propagation_is_reproducible_and_its_file_resumes_after_a_cut(tmp_path):
     assert bm.propagate(EX3, inputs, n=8, out=out, progress=False).meta["computed"] == 0
     with pytest.raises(bm.SceneError, match="holds a different propagation"):
         bm.propagate(EX3, inputs, n=8, seed=1, out=out, progress=False)
+    _explains_itself(full.plot())
     s = full.stats("stop_time")
     assert s["95%"][0] <= s["68%"][0] <= s["median"] <= s["68%"][1] <= s["95%"][1]
 
@@ -183,6 +196,7 @@ def test_forecast_linear_and_sampled_agree_where_T_is_smooth(braking_fit):
     assert abs(smp["parameter_std"] / sd - 1) < 0.3  # 64 points: the spread to ~10 %
     truth = bm.stopping_time(op.replace(lambda1=0.4, lambda3=1.0), rtol=1e-6)
     assert lin["95%"][0] <= truth <= lin["95%"][1]
+    _explains_itself(braking_fit.predict(op, how="linear").plot())
 
 
 def test_forecast_near_a_jump_is_flagged_and_sampled(braking_fit):
