@@ -187,7 +187,8 @@ def test_forecast_linear_and_sampled_agree_where_T_is_smooth(braking_fit):
     valid and the sampled one (64 points of the fit's joint normal) agrees with it to the
     sampling error; the truth's T* lies inside the 95 % interval."""
     op = EX3.replace(p_star=200.0)
-    lin = braking_fit.predict(op, how="linear").row()
+    lin_forecast = braking_fit.predict(op, how="linear")
+    lin = lin_forecast.row()
     smp = braking_fit.predict(op, how="sample", n=64).row()
     assert lin["linear_valid"] and lin["how"] == "linear" and smp["how"] == "sample"
     sd = lin["parameter_std"]
@@ -196,7 +197,7 @@ def test_forecast_linear_and_sampled_agree_where_T_is_smooth(braking_fit):
     assert abs(smp["parameter_std"] / sd - 1) < 0.3  # 64 points: the spread to ~10 %
     truth = bm.stopping_time(op.replace(lambda1=0.4, lambda3=1.0), rtol=1e-6)
     assert lin["95%"][0] <= truth <= lin["95%"][1]
-    _explains_itself(braking_fit.predict(op, how="linear").plot())
+    _explains_itself(lin_forecast.plot())
 
 
 def test_forecast_near_a_jump_is_flagged_and_sampled(braking_fit):
