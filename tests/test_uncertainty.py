@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+from conftest import rigid_beam_scene
 from scipy import stats
 
 import brake_mol as bm
@@ -11,12 +12,10 @@ EX3 = bm.Scene.paper_example(3).replace(n_elements=10)
 
 
 def rigid(**changes) -> bm.Scene:
-    """A rigid beam (c2 = 1e6), no heating, no pressure feedback, constant μ = λ1 (λ2 = 0):
-    T* = J (ω0 − ω_stop) / (h λ1 p*) exactly for the stick-slip inclusion."""
-    base = dict(c2=1e6, gamma=0.0, alpha=0.0, delta_w=0.0, n_elements=10, lambda2=0.0,
-                lambda3=0.0, t_end=5.0)  # fmt: skip
-    base.update(changes)
-    return bm.Scene(**base)
+    """conftest's rigid beam (c2 = 1e6, no heating, no pressure feedback) with constant
+    μ = λ1 (λ2 = λ3 = 0): T* = J (ω0 − ω_stop) / (h λ1 p*) exactly for the stick-slip
+    inclusion."""
+    return rigid_beam_scene(lambda2=0.0, lambda3=0.0, **changes)
 
 
 def _explains_itself(fig):

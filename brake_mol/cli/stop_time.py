@@ -76,10 +76,7 @@ def stop_time_command(args, scene: Scene, opts: dict) -> int:
         )
         if not math.isfinite(err):
             note = "the companion run did not stop: T* is not to be trusted; --error-bar"
-        si = (
-            f" = {format_stop_time(sol.stop_time * scene.physical.scales().time, err * scene.physical.scales().time)} s"
-            if scene.physical is not None
-            else ""
-        )
+        ts = scene.physical.scales().time if scene.physical is not None else None
+        si = f" = {format_stop_time(sol.stop_time * ts, err * ts)} s" if ts is not None else ""
         print(f"T* = {format_stop_time(sol.stop_time, err)}{si}{where}\n   ({note})")
     return 0

@@ -74,6 +74,8 @@ class Forecast:
         """The forecast intervals per scene (and the samples' histograms where sampled)."""
         import matplotlib.pyplot as plt
 
+        from brake_mol.plotting import _finish
+
         rows = [r for r in self.rows if r["output"] == output]
         fig, ax = plt.subplots(figsize=(7, 1.2 + 0.6 * len(rows)))
         for i, r in enumerate(rows):
@@ -89,10 +91,7 @@ class Forecast:
         ax.set_xlabel(f"{output} [scaled]")
         ax.set_ylabel("operating point")
         ax.set_title(f"Forecast of {output}: 68 % (thick) and 95 % intervals", fontsize=9)
-        fig.tight_layout()
-        if path is not None:
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
+        _finish(fig, path, 110)
         return fig
 
 
@@ -203,9 +202,12 @@ def forecast(
             how == "auto" and not all(r["linear_valid"] for r in rows if r["scene"] == si)
         )
         if want_sample:
-            joint = stats.multivariate_normal(theta, C)
             key = tuple(names) if len(names) > 1 else names[0]
-            dist = joint if len(names) > 1 else stats.norm(theta[0], sig[0])
+            dist = (
+                stats.multivariate_normal(theta, C)
+                if len(names) > 1
+                else stats.norm(theta[0], sig[0])
+            )
             prop = propagate(
                 base, {key: dist}, outputs, n=n, seed=seed, method=method, engine=engine,
                 workers=workers, progress=False, **options,

@@ -121,9 +121,7 @@ def check_inputs(scene, inputs: dict) -> list[Block]:
                 raise SceneError(f"inputs: {n} is given twice")
             seen.add(n)
         fields = [_field(n) for n in names]
-        if len(names) > 1 or isinstance(
-            dist, getattr(stats, "_multivariate", stats).multi_rv_frozen
-        ):
+        if len(names) > 1 or (hasattr(dist, "cov") and not hasattr(dist, "ppf")):
             mean = np.atleast_1d(np.asarray(getattr(dist, "mean", None), dtype=float))
             cov = getattr(getattr(dist, "cov_object", None), "covariance", None)
             if cov is None:

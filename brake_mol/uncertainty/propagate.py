@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from brake_mol.errors import Interrupted, SceneError
+from brake_mol.scene.scene import Scene
 from brake_mol.uncertainty.inputs import SAMPLINGS, check_inputs, check_outputs, sample_points
 from brake_mol.uncertainty.result import Propagation
 
@@ -106,6 +107,39 @@ def _read(path: Path, columns: list[str], fingerprint: str) -> dict[int, tuple]:
     return rows
 
 
+def setup_runs(scene, method, outputs, options, seed, on_mismatch, workers):
+    """The checks every batch of sample points shares (:func:`propagate`,
+    :func:`brake_mol.sensitivity`), before any run: the seed, ``on_mismatch``, the workers
+    and the method's options; a ``t_end`` given with a series output becomes the scene's
+    horizon. Returns (scene, options, workers)."""
+    from brake_mol.parallel.executor import check_workers
+    from brake_mol.solvers import stop_time_scene
+    from brake_mol.solvers.registry import check_options
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise SceneError(f"seed = {seed!r}: must be an integer >= 0")
+    if on_mismatch not in ("error", "overwrite"):
+        raise SceneError(f"on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
+    workers = check_workers(workers)
+    options = dict(options)
+    if outputs != ("stop_time",) and options.get("t_end") is not None:
+        scene = scene.replace(t_end=options.pop("t_end"))  # the runs' horizon
+    query = stop_time_scene(scene, method)
+    check_options(method, query, {k: v for k, v in options.items() if k != "t_end"})
+    return scene, options, workers
+
+
+def check_points(scene, names, pts: np.ndarray, who: str) -> None:
+    """Every point's scene is valid (each field's smallest and largest drawn value checked),
+    or SceneError naming the point."""
+    for j, nm in enumerate(names):
+        for k in (int(np.argmin(pts[:, j])), int(np.argmax(pts[:, j]))):
+            try:
+                scene.replace(**dict(zip(names, map(float, pts[k]))))
+            except SceneError as exc:
+                raise SceneError(f"{who}: point {k} ({nm} = {pts[k, j]:.6g}): {exc}") from None
+
+
 def propagate(
     scene,
     inputs: dict,
@@ -165,11 +199,6 @@ def propagate(
     Interrupted
         Ctrl-C: ``exc.partial`` holds the points computed (and ``out`` keeps them).
     """
-    from brake_mol.parallel.executor import check_workers
-    from brake_mol.scene.scene import Scene
-    from brake_mol.solvers import stop_time_scene
-    from brake_mol.solvers.registry import check_options
-
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
     blocks = check_inputs(scene, inputs)
@@ -178,24 +207,12 @@ def propagate(
         raise SceneError(f"n = {n!r}: must be an integer >= 2")
     if sampling not in SAMPLINGS:
         raise SceneError(f"sampling = {sampling!r}: must be one of {', '.join(SAMPLINGS)}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise SceneError(f"seed = {seed!r}: must be an integer >= 0")
-    if on_mismatch not in ("error", "overwrite"):
-        raise SceneError(f"on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
-    workers = check_workers(workers)
-    options = dict(options)
-    if outputs != ("stop_time",) and options.get("t_end") is not None:
-        scene = scene.replace(t_end=options.pop("t_end"))  # the runs' horizon
-    query = stop_time_scene(scene, method)
-    check_options(method, query, {k: v for k, v in options.items() if k != "t_end"})
+    scene, options, workers = setup_runs(
+        scene, method, outputs, options, seed, on_mismatch, workers
+    )
     names = tuple(nm for b in blocks for nm in b.names)
     pts = sample_points(blocks, int(n), sampling, int(seed))
-    for j, nm in enumerate(names):  # every point's scene, checked before any run
-        for k in (int(np.argmin(pts[:, j])), int(np.argmax(pts[:, j]))):
-            try:
-                scene.replace(**dict(zip(names, map(float, pts[k]))))
-            except SceneError as exc:
-                raise SceneError(f"propagate: point {k} ({nm} = {pts[k, j]:.6g}): {exc}") from None
+    check_points(scene, names, pts, "propagate")
     desc = None
     if out is not None:
         desc = _description(scene, blocks, names, outputs, n, sampling, seed, method, options)

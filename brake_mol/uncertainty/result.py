@@ -119,6 +119,8 @@ class Propagation:
         and 95 % intervals."""
         import matplotlib.pyplot as plt
 
+        from brake_mol.plotting import _finish
+
         name = name or next(iter(self.outputs))
         v = np.asarray(self.outputs[name], float)
         v = v[np.isfinite(v)]
@@ -138,8 +140,5 @@ class Propagation:
             f"{name} over {v.size} points of " + ", ".join(self.names) + " (propagated)", fontsize=9
         )
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        if path is not None:
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
+        _finish(fig, path, 110)
         return fig

@@ -68,6 +68,8 @@ class Sensitivity:
         """Bars of S1 and ST per input with their confidence intervals."""
         import matplotlib.pyplot as plt
 
+        from brake_mol.plotting import _finish
+
         output = output or next(iter(self.indices))
         d = self.indices[output]
         x = np.arange(len(self.names))
@@ -85,10 +87,7 @@ class Sensitivity:
             fontsize=9,
         )
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        if path is not None:
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
+        _finish(fig, path, 110)
         return fig
 
 
@@ -147,7 +146,7 @@ def sensitivity(
     """
     from brake_mol.extras import need_extra
     from brake_mol.uncertainty.inputs import check_inputs, check_outputs
-    from brake_mol.uncertainty.propagate import _description, run_points
+    from brake_mol.uncertainty.propagate import _description, check_points, run_points, setup_runs
 
     if not isinstance(inputs, dict) or not inputs:
         raise SceneError("inputs must be a non-empty dict {field: (lo, hi) or distribution}")
@@ -158,6 +157,9 @@ def sensitivity(
         raise SceneError(f"n = {n!r}: must be a power of 2 >= 2 (Saltelli's Sobol design)")
     if not 0.5 <= conf_level < 1:
         raise SceneError(f"conf_level = {conf_level!r}: must be in [0.5, 1)")
+    scene, options, workers = setup_runs(
+        scene, method, outputs, options, seed, on_mismatch, workers
+    )
     need_extra("bm.sensitivity (Sobol indices by SALib)", "SALib", "uncertainty")
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import sobol as sobol_sample
@@ -168,9 +170,7 @@ def sensitivity(
     u = sobol_sample.sample(problem, int(n), calc_second_order=False, scramble=True, seed=seed)
     u = np.clip(u, 1e-15, 1 - 1e-15)
     pts = np.column_stack([b.from_uniform(u[:, [j]])[:, 0] for j, b in enumerate(blocks)])
-    options = dict(options)
-    if outputs != ("stop_time",) and options.get("t_end") is not None:
-        scene = scene.replace(t_end=options.pop("t_end"))
+    check_points(scene, names, pts, "sensitivity")
     desc = None
     if out is not None:
         desc = _description(
