@@ -32,6 +32,7 @@ except ImportError:
     from validation._common import parser, table, write_csv
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker as mticker
 
 
 def spectral_radius(n: int, dt: float, c2: float, d: float) -> float:
@@ -236,6 +237,11 @@ def main(argv=None) -> dict:
     ax.axvline(2 * bm.Scene().d, ls="--", color="k", lw=0.8, label="Δt = 2d")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # ticks at the Δt and meshes run, so no matplotlib version's minor log labels can crowd
+    ax.set_xticks(dts, [f"{v:g}" for v in dts], rotation=90 if len(dts) > 4 else 0)
+    ax.set_yticks(meshes, [str(m) for m in meshes])
+    ax.xaxis.set_minor_formatter(mticker.NullFormatter())
+    ax.yaxis.set_minor_formatter(mticker.NullFormatter())
     ax.set_xlabel("Δt")
     ax.set_ylabel("elements")
     ax.set_title("paper scheme, Example 1: o stable, x blew up (□: prediction missed)", fontsize=9)

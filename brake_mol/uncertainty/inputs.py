@@ -102,6 +102,14 @@ def _check_mass(name: str, f, cdf_lo: float, sf_hi: float, what: str) -> None:
         )
 
 
+def is_joint(dist) -> bool:
+    """Whether ``dist`` is a joint (multivariate) distribution such as
+    ``scipy.stats.multivariate_normal(mean, cov)``: it has a covariance and no quantile
+    function. Its covariance is ``cov`` (scipy >= 1.11) or ``cov_object.covariance``
+    (scipy 1.10, the oldest this package supports)."""
+    return (hasattr(dist, "cov") or hasattr(dist, "cov_object")) and not hasattr(dist, "ppf")
+
+
 def check_inputs(scene, inputs: dict) -> list[Block]:
     """The input blocks of ``inputs`` (module docstring), or SceneError in one line."""
     from scipy import stats
@@ -121,7 +129,7 @@ def check_inputs(scene, inputs: dict) -> list[Block]:
                 raise SceneError(f"inputs: {n} is given twice")
             seen.add(n)
         fields = [_field(n) for n in names]
-        if len(names) > 1 or (hasattr(dist, "cov") and not hasattr(dist, "ppf")):
+        if len(names) > 1 or is_joint(dist):
             mean = np.atleast_1d(np.asarray(getattr(dist, "mean", None), dtype=float))
             cov = getattr(getattr(dist, "cov_object", None), "covariance", None)
             if cov is None:

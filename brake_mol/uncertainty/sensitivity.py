@@ -99,7 +99,9 @@ def _distribution(name: str, spec: Any):
         if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
             raise SceneError(f"inputs: {name} = {tuple(spec)!r}: a range (lo, hi) with lo < hi")
         return stats.uniform(lo, hi - lo)
-    if hasattr(spec, "cov") and not hasattr(spec, "ppf"):  # multivariate_normal(...)
+    from brake_mol.uncertainty.inputs import is_joint
+
+    if is_joint(spec):  # multivariate_normal(...)
         raise SceneError(
             f"inputs: {name}: Sobol indices need independent inputs (a joint distribution "
             "is refused; give each field its own)"
