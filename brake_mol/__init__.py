@@ -10,6 +10,7 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 
 from brake_mol import numba_cache as _numba_cache  # noqa: F401 (a corrupt kernel cache is rebuilt)
 from brake_mol._version import __version__  # noqa: F401 (the package version)
+from brake_mol.design import DesignResult, ParetoResult, Schedule, design, pareto
 from brake_mol.errors import (
     BrakeMolError,
     EnergyBalanceWarning,
@@ -65,4 +66,9 @@ __all__ = [
     "Propagation",
     "sensitivity",
     "Sensitivity",
+    "Schedule",
+    "design",
+    "DesignResult",
+    "pareto",
+    "ParetoResult",
 ]

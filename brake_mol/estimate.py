@@ -97,6 +97,28 @@ class StopTimeEstimate:
         return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}"
 
 
+def companion_options(sol, tighten: float = 10.0) -> tuple[dict, float]:
+    """The options of ``sol``'s tolerance companion and the factor of its difference
+    (:func:`tolerance_error`): ``rtol`` and ``atol`` divided by ``tighten`` (factor 1) for
+    the adaptive methods, ``dt`` halved (Richardson, factor 2) for the paper's scheme; no
+    fields, no energy, no wheel, no output times."""
+    opts = dict(sol.options)
+    for k in ("t_eval", "n_field_times", "save_every"):
+        opts.pop(k, None)
+    opts.update({k: False for k in ("fields", "energy") if k in opts})
+    if "rtol" in opts:  # an adaptive method
+        opts["rtol"] = opts["rtol"] / tighten
+        if isinstance(opts.get("atol"), (int, float)):
+            opts["atol"] = opts["atol"] / tighten
+        factor = 1.0
+    else:  # the paper's scheme: first order in dt
+        opts["dt"] = opts["dt"] / 2.0
+        factor = 2.0
+    for k in [k for k in opts if k.startswith("wheel")]:
+        opts.pop(k)
+    return opts, factor
+
+
 def tolerance_error(sol, tighten: float = 10.0) -> float:
     """The tolerance part of the error of ``sol.stop_time``: one companion run of the same
     scene and method with the accuracy setting tightened.
@@ -122,21 +144,7 @@ def tolerance_error(sol, tighten: float = 10.0) -> float:
         raise SceneError(f"tighten = {tighten!r}: must be > 1")
     from brake_mol.solvers import simulate
 
-    opts = dict(sol.options)
-    for k in ("t_eval", "n_field_times", "save_every"):
-        opts.pop(k, None)
-    opts.update({k: False for k in ("fields", "energy") if k in opts})
-    if "rtol" in opts:  # an adaptive method
-        opts["rtol"] = opts["rtol"] / tighten
-        if isinstance(opts.get("atol"), (int, float)):
-            opts["atol"] = opts["atol"] / tighten
-        factor = 1.0
-    else:  # the paper's scheme: first order in dt
-        opts["dt"] = opts["dt"] / 2.0
-        factor = 2.0
-    wheel_keys = [k for k in opts if k.startswith("wheel")]
-    for k in wheel_keys:
-        opts.pop(k)
+    opts, factor = companion_options(sol, tighten)
     other = simulate(sol.scene.replace(wheel_model="none"), sol.method, **opts)
     if other.stop_time is None:
         return math.inf

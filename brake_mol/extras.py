@@ -1,5 +1,6 @@
-"""The gate of the optional extra ``[dask]`` (dask[distributed], xarray, h5netcdf): a leaf,
-so that any wing may ask for it."""
+"""The gate of the optional extras (``[dask]``: dask[distributed], xarray, h5netcdf;
+``[uncertainty]``: SALib; ``[design]``: cma, pymoo): a leaf, so that any wing may ask for
+them."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ def need_extra(what: str, module: str = "distributed", extra: str = "dask") -> M
     what_in = {
         "dask": "dask[distributed], xarray, h5netcdf",
         "uncertainty": "SALib, for the Sobol indices",
+        "design": "cma and pymoo, for bm.design and bm.pareto",
     }.get(extra, extra)
     try:
         return importlib.import_module(module)

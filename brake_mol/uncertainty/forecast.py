@@ -27,7 +27,7 @@ import numpy as np
 
 from brake_mol.errors import SceneError
 
-__all__ = ["forecast", "Forecast"]
+__all__ = ["forecast", "Forecast", "fit_distribution"]
 
 Z68, Z95 = 1.0, 1.959963984540054
 #: Linear check: the one-sided slopes at ±r σ may differ by this fraction of the larger.
@@ -117,6 +117,24 @@ def _numerical_errors(scene, names, theta, outputs, method, options, y0) -> np.n
     return np.abs(y1 - y0)
 
 
+def fit_distribution(fit, who: str) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """The fitted parameters' names, values θ̂ and covariance C (the noise's covariance plus
+    the mesh part, diag(mesh_error²)): the normal N(θ̂, C) a forecast samples. SceneError
+    when a parameter is not identifiable (its uncertainty is unbounded)."""
+    names = list(fit.names)
+    theta = np.array([fit.values[k] for k in names], dtype=float)
+    std = np.array([fit.stderr[k] for k in names], dtype=float)
+    if not np.all(np.isfinite(std)) or not all(fit.identifiable.values()):
+        bad = [k for k in names if not (math.isfinite(fit.stderr[k]) and fit.identifiable[k])]
+        raise SceneError(
+            f"{who}: {', '.join(bad)} not identifiable from the fit's data: its uncertainty "
+            "is unbounded, no forecast can carry it (fit only what the data determine)"
+        )
+    mesh = np.array([fit.mesh_error.get(k, 0.0) for k in names], dtype=float)
+    mesh = np.where(np.isfinite(mesh), mesh, 0.0)
+    return names, theta, np.asarray(fit.covariance, dtype=float) + np.diag(mesh**2)
+
+
 def forecast(
     fit,
     scenes,
@@ -143,18 +161,7 @@ def forecast(
     if not scenes or not all(isinstance(s, Scene) for s in scenes):
         raise SceneError("predict: give a Scene or a list of Scenes (the operating points)")
     outputs = check_outputs(outputs)
-    names = list(fit.names)
-    theta = np.array([fit.values[k] for k in names], dtype=float)
-    std = np.array([fit.stderr[k] for k in names], dtype=float)
-    if not np.all(np.isfinite(std)) or not all(fit.identifiable.values()):
-        bad = [k for k in names if not (math.isfinite(fit.stderr[k]) and fit.identifiable[k])]
-        raise SceneError(
-            f"predict: {', '.join(bad)} not identifiable from the fit's data: its uncertainty "
-            "is unbounded, no forecast can carry it (fit only what the data determine)"
-        )
-    mesh = np.array([fit.mesh_error.get(k, 0.0) for k in names], dtype=float)
-    mesh = np.where(np.isfinite(mesh), mesh, 0.0)
-    C = np.asarray(fit.covariance, dtype=float) + np.diag(mesh**2)
+    names, theta, C = fit_distribution(fit, "predict")
     sig = np.sqrt(np.diag(C))
     rows, samples = [], {}
     for si, scene in enumerate(scenes):

@@ -7,7 +7,8 @@ correlated normals, ``{("lambda1", "lambda3"): scipy.stats.multivariate_normal(m
 A field that cannot vary (an integer, a choice, a law), a distribution without a finite
 spread, or one with mass outside the field's valid range is refused in one line.
 
-Outputs (:data:`OUTPUTS`): ``stop_time``; ``max:SERIES`` (the largest value over the run,
+Outputs (:data:`OUTPUTS`): ``stop_time``; ``stick_phases`` (how many stick phases the exact
+inclusion went through; NaN for a regularised run); ``max:SERIES`` (the largest value over the run,
 e.g. ``max:tip_temperature``); ``end:SERIES`` (at the stop, or at t_end when the wheel did not
 stop: ``end:wear``); ``SERIES@T`` (at time T, interpolated; NaN when the run ended before T,
 e.g. ``omega@1.5``). SERIES is a column of the output schema
@@ -30,7 +31,7 @@ __all__ = ["Block", "check_inputs", "check_outputs", "sample_points", "SAMPLINGS
 #: hypercube, or plain Monte Carlo (:mod:`scipy.stats.qmc`, numpy's generator).
 SAMPLINGS = ("sobol", "lhs", "mc")
 #: The output forms (module docstring).
-OUTPUTS = ("stop_time", "max:SERIES", "end:SERIES", "SERIES@T")
+OUTPUTS = ("stop_time", "stick_phases", "max:SERIES", "end:SERIES", "SERIES@T")
 #: Mass a distribution may put outside a field's valid range (rounding: a normal 20
 #: standard deviations from a bound).
 OUTSIDE_MASS = 1e-12
@@ -192,7 +193,7 @@ def check_outputs(outputs) -> tuple[str, ...]:
     for o in outputs:
         if not isinstance(o, str):
             raise SceneError(f"outputs: {o!r} is not an output name")
-        if o == "stop_time":
+        if o in ("stop_time", "stick_phases"):
             continue
         if o.startswith(("max:", "end:")):
             s = o[4:]

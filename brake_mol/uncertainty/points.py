@@ -16,6 +16,9 @@ def output_value(sol, name: str) -> float:
     """The output ``name`` of the Solution ``sol`` (the forms of :data:`.inputs.OUTPUTS`)."""
     if name == "stop_time":
         return math.inf if sol.stop_time is None else float(sol.stop_time)
+    if name == "stick_phases":  # the exact inclusion's count; none for a regularised run
+        k = (sol.stats or {}).get("stick_phases")
+        return math.nan if k is None else float(k)
     if name.startswith("max:"):
         return float(np.nanmax(getattr(sol, name[4:])))
     if name.startswith("end:"):
@@ -30,7 +33,7 @@ def output_value(sol, name: str) -> float:
 def _run(scene, method: str, options: dict, outputs: tuple[str, ...]):
     from brake_mol.solvers import simulate, stop_time_run, stop_time_scene
 
-    if outputs == ("stop_time",):  # as bm.stopping_time: to the stop, outputs at the end only
+    if set(outputs) <= {"stop_time", "stick_phases"}:  # as bm.stopping_time: to the stop
         return stop_time_run(scene, method, **options)
     opts = dict(options, fields=False)
     if method in ("ida", "cvode"):

@@ -122,7 +122,7 @@ def setup_runs(scene, method, outputs, options, seed, on_mismatch, workers):
         raise SceneError(f"on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
     workers = check_workers(workers)
     options = dict(options)
-    if outputs != ("stop_time",) and options.get("t_end") is not None:
+    if not set(outputs) <= {"stop_time", "stick_phases"} and options.get("t_end") is not None:
         scene = scene.replace(t_end=options.pop("t_end"))  # the runs' horizon
     query = stop_time_scene(scene, method)
     check_options(method, query, {k: v for k, v in options.items() if k != "t_end"})

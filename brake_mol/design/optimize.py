@@ -1,0 +1,355 @@
+"""Single-objective braking design (issue 27): ``bm.design``.
+
+>>> s = bm.Schedule(knots=6, bounds=(0.0, 300.0), horizon=4.0)
+>>> best = bm.design(bm.Scene.paper_example(3), vary={"p_star": s}, minimize="stop_time",
+...                  subject_to={"max_tip_temperature": ("<=", 2.0)}, budget=300)
+>>> print(best.summary()); best.plot("design.png")
+
+The optimisers are global and derivative free, so that the jumps of T* (where the number of
+stick phases changes) do not trap them: CMA-ES (``method="cmaes"``, the `cma` package) or
+differential evolution (``method="de"``, :func:`scipy.optimize.differential_evolution`), on
+x scaled to the unit cube, optionally polished by a compass search (``polish=True``: the
+2·dim neighbours of the best at once, the step halved until 1e-4). The limits are handled by
+feasibility first (Deb's rules): every feasible candidate ranks before every infeasible one,
+the infeasible by their violation, so an infeasible design is never preferred to a feasible
+one; a failed run or a wheel that did not stop is infeasible.
+
+The result is verified: the best candidate is run again with the tolerance tightened 10×
+(:func:`brake_mol.estimate.companion_options`), which gives each output its error bar; a
+candidate whose limits do not also hold in that run is not reported feasible (the next best
+is verified instead). Every evaluation is kept in ``out`` as it arrives, and the same call
+resumes from it (:mod:`brake_mol.design.evaluate`).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brake_mol.design.problem import make_problem
+from brake_mol.design.result import DesignResult, search_limits, verify
+from brake_mol.errors import Interrupted, SceneError
+
+__all__ = ["design", "OPTIMIZERS", "penalised"]
+
+#: The global optimisers.
+OPTIMIZERS = ("cmaes", "de")
+#: Where the infeasible candidates rank: above every feasible objective value.
+INFEASIBLE = 1e12
+
+
+def penalised(objective: float, violation: float) -> float:
+    """The ranking value of a candidate (feasibility first): the objective when feasible,
+    else INFEASIBLE + the violation (a failed run: INFEASIBLE²)."""
+    if violation == 0.0 and math.isfinite(objective):
+        return float(objective)
+    return INFEASIBLE * INFEASIBLE if not math.isfinite(violation) else INFEASIBLE + violation
+
+
+def _int(name: str, v: Any, lo: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+        raise SceneError(f"{name} = {v!r}: must be an integer >= {lo}")
+    return int(v)
+
+
+def check_run_settings(solver, options, engine, workers, seed, on_mismatch, who):
+    """The solver's options, the engine and the seed, checked before any run."""
+    from brake_mol.parallel.engines import check_engine
+    from brake_mol.parallel.executor import check_workers
+    from brake_mol.solvers.registry import check_options
+
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise SceneError(f"{who}: seed = {seed!r}: must be an integer >= 0")
+    if on_mismatch not in ("error", "overwrite"):
+        raise SceneError(f"{who}: on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
+    check_engine(engine, None, None)
+    return check_workers(workers), check_options
+
+
+class _Run:
+    """The bookkeeping of one optimisation: every candidate's ranking value, the best so far,
+    the budget and the progress line."""
+
+    def __init__(self, problem, ev, budget, progress, who):
+        self.problem, self.ev, self.budget, self.who = problem, ev, budget, who
+        self.progress = progress
+        self.history: list[dict] = []
+        self.best: dict | None = None
+        self.last = time.monotonic()
+
+    @property
+    def used(self) -> int:
+        return len(self.history)
+
+    def evaluate(self, us, stage: str, generation: int) -> list[float]:
+        p = self.problem
+        xs = [p.repair(p.x_of(u)) for u in us]
+        out = []
+        for x, (vals, failure) in zip(xs, self.ev.batch(xs)):
+            viol = math.inf if failure else p.violation(vals)
+            f = vals[p.objectives[0]]
+            row = {
+                "evaluation": len(self.history),
+                "stage": stage,
+                "generation": generation,
+                "x": np.asarray(x),
+                "outputs": vals,
+                "failure": failure,
+                "violation": viol,
+                "fitness": penalised(f, viol),
+            }
+            self.history.append(row)
+            if self.best is None or row["fitness"] < self.best["fitness"]:
+                self.best = row
+            out.append(row["fitness"])
+        if self.progress and time.monotonic() - self.last > 5.0:
+            b = self.best
+            what = (
+                f"best {p.objectives[0]} = {b['outputs'][p.objectives[0]]:.5g} (feasible)"
+                if b["violation"] == 0
+                else f"no feasible design yet (least violation {b['violation']:.3g})"
+            )
+            print(f"{self.who}: {self.used}/{self.budget} evaluations, {what}", file=sys.stderr)
+            self.last = time.monotonic()
+        return out
+
+
+def _cmaes(run: _Run, u0, sigma0, population, seed):
+    from brake_mol.extras import need_extra
+
+    cma = need_extra("method='cmaes'", module="cma", extra="design")
+    opts = {
+        "bounds": [0.0, 1.0],
+        "popsize": population,
+        "seed": int(seed) + 1,  # cma: seed 0 is "from the clock"
+        "verbose": -9,
+        "tolx": 1e-5,
+        "tolfun": 1e-9,
+        "tolflatfitness": 3,
+        "verb_log": 0,  # no outcmaes/ files
+        "verb_disp": 0,
+    }
+    es = cma.CMAEvolutionStrategy(list(u0), sigma0, opts)
+    g = 0
+    while not es.stop() and run.used + population <= run.budget:
+        us = es.ask()
+        es.tell(us, run.evaluate(us, "cmaes", g))
+        g += 1
+    return g
+
+
+def _de(run: _Run, u0, population, seed):
+    from scipy.optimize import differential_evolution
+
+    dim = run.problem.dim
+    gen = [0]
+
+    def mapper(_func, iterable):
+        us = list(iterable)
+        f = run.evaluate(us, "de", gen[0])
+        gen[0] += 1
+        return f
+
+    per = max(population, 5)
+    maxiter = max((run.budget - per) // per, 1)
+    init = np.vstack([u0, np.random.default_rng(seed).random((per - 1, dim))])
+    differential_evolution(
+        lambda u: 0.0, [(0.0, 1.0)] * dim, maxiter=maxiter, init=init, seed=int(seed),
+        workers=mapper, updating="deferred", polish=False, tol=1e-9, atol=0.0,
+    )  # fmt: skip
+    return gen[0]
+
+
+def _compass(run: _Run, budget: int):
+    """Compass search from the best: its 2·dim neighbours at ±h along each axis at once."""
+    dim = run.problem.dim
+    h, g = 0.05, 0
+    while h >= 1e-4 and run.used + 2 * dim <= budget:
+        u = run.problem.u_of(run.best["x"])
+        f0 = run.best["fitness"]
+        trial = []
+        for i in range(dim):
+            for s in (-h, h):
+                v = u.copy()
+                v[i] = min(max(v[i] + s, 0.0), 1.0)
+                trial.append(v)
+        if min(run.evaluate(trial, "polish", g)) >= f0:
+            h /= 2.0
+        g += 1
+
+
+def design(
+    scene,
+    vary: dict,
+    minimize: str = "stop_time",
+    subject_to: dict | None = None,
+    *,
+    method: str = "cmaes",
+    budget: int = 400,
+    population: int | None = None,
+    sigma0: float = 0.3,
+    polish: bool = False,
+    solver: str = "ida",
+    engine: str = "local",
+    workers: int = 1,
+    scheduler: Any = None,
+    seed: int = 0,
+    robust: dict | None = None,
+    out: str | Path | None = None,
+    on_mismatch: str = "error",
+    progress: bool = True,
+    **options: Any,
+) -> DesignResult:
+    """The design that minimises ``minimize`` within the limits ``subject_to``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The fixed fields.
+    vary : dict
+        ``{"p_star": Schedule(...), field: (lo, hi), ...}`` (:mod:`brake_mol.design.problem`).
+    minimize : str
+        An output: ``stop_time``, ``max_tip_temperature``, ``wear``, ``stick_phases``,
+        ``max:SERIES``, ``end:SERIES``, ``SERIES@T``.
+    subject_to : dict, optional
+        ``{output: ("<=", limit) or (">=", limit)}``.
+    method : {"cmaes", "de"}
+        CMA-ES (the ``[design]`` extra's `cma`) or scipy's differential evolution.
+    budget : int
+        The most evaluations (runs), the polish's included.
+    population : int, optional
+        Candidates per generation (default 4 + 3 ln dim, at least 8, rounded up to a
+        multiple of ``workers``).
+    sigma0 : float
+        CMA-ES's initial step on the unit cube.
+    polish : bool
+        A compass search from the best (a quarter of the budget, at most).
+    solver, **options
+        The runs' method (``ida``, ``cvode``, ``paper``) and its options (``rtol``, …).
+    engine, workers, scheduler
+        Where the runs go (as for :func:`brake_mol.sweep`): each generation's candidates
+        run at once.
+    seed : int
+        The optimiser's seed: the same call gives the same design.
+    robust : dict, optional
+        ``{"fit": IdentificationResult or "inputs": {field: distribution}, "quantile": 0.9,
+        "n": 16, "seed": 0}``: each output evaluated at its quantile over the parameters'
+        uncertainty (:mod:`brake_mol.design.evaluate`).
+    out : path, optional
+        A CSV file every evaluation is kept in; the same call resumes from it.
+    on_mismatch : {"error", "overwrite"}
+        What to do with an ``out`` file of another design.
+
+    Returns
+    -------
+    DesignResult
+        ``.scene`` (the best design's scene), ``.outputs`` and ``.errors``, ``.constraints``
+        (value, limit, margin, whether it holds), ``.feasible``, ``.history``; ``.plot()``.
+
+    Raises
+    ------
+    SceneError
+        Bad input, in one line (an unknown output, a bound outside a field's range, K < 2).
+    Interrupted
+        Ctrl-C: ``exc.partial`` is the result so far (``out`` keeps every evaluation).
+    """
+    from brake_mol.design.evaluate import Evaluator, description
+    from brake_mol.design.robust import robust_points
+
+    who = "design"
+    if not isinstance(minimize, str):
+        raise SceneError(f"design: minimize = {minimize!r}: one output name (see bm.pareto)")
+    problem = make_problem(scene, vary, (minimize,), subject_to, who)
+    if method not in OPTIMIZERS:
+        raise SceneError(f"design: method = {method!r}: must be one of {', '.join(OPTIMIZERS)}")
+    budget = _int("design: budget", budget, 10)
+    if not (isinstance(sigma0, (int, float)) and 0 < sigma0 <= 1):
+        raise SceneError(f"design: sigma0 = {sigma0!r}: must be in (0, 1] (the unit cube)")
+    workers, check_options = check_run_settings(
+        solver, options, engine, workers, seed, on_mismatch, who
+    )
+    from brake_mol.solvers import stop_time_scene
+
+    check_options(solver, stop_time_scene(problem.scene, solver), options)
+    if population is None:
+        population = max(8, 4 + int(3 * math.log(max(problem.dim, 1))))
+        population = -(-population // workers) * workers
+    population = _int("design: population", population, 4)
+    if population > budget:
+        raise SceneError(f"design: population = {population} is more than budget = {budget}")
+    robust_spec = robust_points(problem, robust, who)
+    optimizer = {"method": method, "budget": budget, "population": population,
+                 "sigma0": float(sigma0), "polish": bool(polish), "seed": int(seed)}  # fmt: skip
+    desc = description(problem, optimizer, solver, options, robust_spec) if out else {}
+    u0 = np.clip(problem.u_of(_start(problem)), 0.0, 1.0)
+    t0 = time.perf_counter()
+    ev = Evaluator(
+        problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
+        out=out, on_mismatch=on_mismatch, description=desc, robust=robust_spec,
+        progress=progress, who=who,
+    )  # fmt: skip
+    main_budget = budget - (budget // 4 if polish else 0)
+    searched, safety = search_limits(problem, solver, options)
+    run = _Run(searched, ev, main_budget, progress, who)
+    cut = False
+    result = None
+    with ev:
+        try:
+            run.evaluate([u0], "start", -1)
+            if method == "cmaes":
+                gens = _cmaes(run, u0, float(sigma0), population, seed)
+            else:
+                gens = _de(run, u0, population, seed)
+            if polish:
+                run.budget = budget
+                _compass(run, budget)
+            result = verify(problem, run.history, solver, options, robust_spec, who)
+        except KeyboardInterrupt:
+            cut = True
+            gens = None
+    meta = {
+        **optimizer,
+        "solver": solver,
+        "options": dict(options),
+        "generations": gens,
+        "engine": engine,
+        "workers": workers,
+        "out": None if out is None else str(out),
+        "computed": ev.computed,
+        "from_file": ev.from_file,
+        "fingerprint": ev.fingerprint if out else None,
+        "wall_time": time.perf_counter() - t0,
+        "robust": None if robust is None else {k: v for k, v in robust.items() if k != "fit"},
+        "safety": safety,
+    }
+    if cut:
+        partial = DesignResult.unverified(problem, run.history, meta)
+        raise Interrupted(
+            f"design interrupted (Ctrl-C) after {run.used} evaluations"
+            + (f"; {out} keeps them: the same call resumes" if out is not None else "")
+            + "; exc.partial holds the best so far (not verified)",
+            partial=partial,
+        )
+    result.meta.update(meta)
+    return result
+
+
+def _start(problem) -> np.ndarray:
+    """x0: the schedule's values and, for a field, the scene's value where it is inside
+    the range (else the middle)."""
+    x, j = [], 0
+    for nm in problem.names:
+        if nm == "p_star" and problem.schedule is not None:
+            x += list(problem.schedule.free_values)
+            j += problem.schedule.free
+            continue
+        v = getattr(problem.scene, nm)
+        lo, hi = problem.lower[j], problem.upper[j]
+        x.append(v if isinstance(v, float) and lo <= v <= hi else 0.5 * (lo + hi))
+        j += 1
+    return np.array(x, dtype=float)
