@@ -137,6 +137,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _validate(args)
         if args.command == "identify":
             return _identify(args)
+        if args.command in ("design", "pareto"):
+            from brake_mol.cli.design import design_command
+
+            return design_command(args, _security(args))
         scene, opts = _prepare(args)
         if args.command == "run":
             return _run(args, scene, opts)

@@ -63,6 +63,24 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
             "several outputs",
         ),
     ],
+    "design": [
+        (
+            "brake-mol design rigid-power --workers 2 --plot rigid_power.png",
+            "the known optimum (bang-bang, T* = 3.12475)",
+        ),
+        (
+            "brake-mol design example3-limits --workers 2 --budget 120 --csv design.csv",
+            "Example 3 within a tip-temperature and a stick-phase limit; resumable",
+        ),
+        ("brake-mol design example3-limits --show > my_design.toml", "a design file to edit"),
+    ],
+    "pareto": [
+        (
+            "brake-mol pareto example3-front --population 12 --generations 4 --workers 2 "
+            "--out front.nc --plot front.png",
+            "T*, peak tip temperature and wear (a short run; the file's: 40 x 30)",
+        )
+    ],
     "stop-time": [
         (
             "brake-mol stop-time example1 --set t_end=20",
@@ -126,6 +144,11 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
 def _epilog(command: str) -> str:
     if command == "validate":
         return _examples(EXAMPLES[command]) + "\n"
+    if command in ("design", "pareto"):
+        return (
+            "DESIGN is a design file (brake-mol design NAME --show prints one) or a built-in "
+            f"design.\n\n{_examples(EXAMPLES[command])}\n"
+        )
     return f"{_SCENE_TEXT}\n\n{_examples(EXAMPLES[command])}\n\n{_FIELDS_TEXT}\n"
 
 
@@ -338,6 +361,12 @@ def build_parser() -> argparse.ArgumentParser:
     pr = command("propagate", "the distribution of T* (or other outputs) when inputs vary")
     common(pr, "propagate")
     propagate_arguments(pr, engine_options)
+    from brake_mol.cli.design import add_arguments as design_arguments
+
+    de = command("design", "the fastest braking schedule within temperature, wear, chatter limits")
+    design_arguments(de, engine_options, "design")
+    pa = command("pareto", "the Pareto front between stopping time, temperature and wear")
+    design_arguments(pa, engine_options, "pareto")
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")

@@ -4,8 +4,9 @@ execution engine, and a file that keeps every evaluation as it arrives.
 A design is resumed by replaying it: the optimisers are deterministic for a seed, so the same
 call asks for the same candidates in the same order, and each one found in the file (the same
 x, bit for bit) is read instead of run. The file carries the fingerprint of everything that
-sets the numbers (the scene, the problem, the optimiser and its settings, the solver and its
-options); a file of another design is refused in one line.
+sets the numbers (the scene, the problem, the solver and its options; not the optimiser's
+settings, so a larger budget continues a design); a file of another design is refused in
+one line.
 
 Robust design (``robust=``): each candidate runs at the same ``n`` parameter points (common
 random numbers, drawn once from the fit's covariance or the given distributions), and each
@@ -83,10 +84,12 @@ class Evaluator:
     def __init__(
         self, problem, solver, options, *, engine, workers, scheduler, out, on_mismatch,
         description: dict, robust=None, progress: bool = True, who: str = "design",
+        security=None,
     ) -> None:  # fmt: skip
         self.problem, self.solver, self.options = problem, solver, dict(options)
         self.engine, self.workers, self.scheduler = engine, workers, scheduler
         self.robust, self.progress, self.who = robust, progress, who
+        self.security = security
         self.path = Path(out) if out is not None else None
         self.columns = [
             "evaluation", *problem.labels, *problem.outputs, "failure", "wall_time",
@@ -126,8 +129,8 @@ class Evaluator:
                 head[k] = v
         if head.get("fingerprint") != self.fingerprint:
             raise SceneError(
-                f"{self.path}: a file of another {self.who} (another scene, problem, optimiser "
-                "or solver setting: its fingerprint differs); give another out= or "
+                f"{self.path}: a file of another {self.who} (another scene, problem or solver "
+                "setting: its fingerprint differs); give another out= or "
                 "on_mismatch='overwrite'"
             )
         nx, no = self.problem.dim, len(self.problem.outputs)
@@ -172,7 +175,7 @@ class Evaluator:
         shared = (self.problem, self.solver, self.options, self.robust)
         self._ex = executor(
             self.engine, self.workers, self.scheduler, shared=shared, warm=_warm,
-            tasks=self.workers,
+            tasks=self.workers, security=self.security,
         )  # fmt: skip
         self._ex.__enter__()
         return self
@@ -228,8 +231,11 @@ class Evaluator:
         return result
 
 
-def description(problem, optimizer: dict, solver: str, options: dict, robust) -> dict:
-    """Everything that sets a design's numbers (its file's fingerprint)."""
+def description(problem, solver: str, options: dict, robust) -> dict:
+    """Everything that sets the numbers of an evaluation (its file's fingerprint): the
+    scene, the problem, the solver and its options, the robust points. Not the optimiser's
+    settings: the file is a cache of runs, so a rerun with a larger budget (or another
+    optimiser, or a polish) reuses every run it asks for again."""
     import tomllib
 
     from brake_mol._version import __version__
@@ -250,7 +256,6 @@ def description(problem, optimizer: dict, solver: str, options: dict, robust) ->
         "format": FORMAT,
         "brake_mol": __version__,
         "problem": problem.describe(),
-        "optimizer": {k: repr(_plain(v)) for k, v in sorted(optimizer.items())},
         "solver": solver,
         "options": {k: repr(_plain(v)) for k, v in sorted(options.items())},
         "robust": None

@@ -8,7 +8,8 @@
 The optimisers are global and derivative free, so that the jumps of T* (where the number of
 stick phases changes) do not trap them: CMA-ES (``method="cmaes"``, the `cma` package) or
 differential evolution (``method="de"``, :func:`scipy.optimize.differential_evolution`), on
-x scaled to the unit cube, optionally polished by a compass search (``polish=True``: the
+x scaled to the unit cube (CMA-ES restarted from the best with twice the population while
+budget is left: IPOP), optionally polished by a compass search (``polish=True``: the
 2·dim neighbours of the best at once, the step halved until 1e-4). The limits are handled by
 feasibility first (Deb's rules): every feasible candidate ranks before every infeasible one,
 the infeasible by their violation, so an infeasible design is never preferred to a feasible
@@ -134,12 +135,20 @@ def _cmaes(run: _Run, u0, sigma0, population, seed):
         "verb_log": 0,  # no outcmaes/ files
         "verb_disp": 0,
     }
-    es = cma.CMAEvolutionStrategy(list(u0), sigma0, opts)
-    g = 0
-    while not es.stop() and run.used + population <= run.budget:
-        us = es.ask()
-        es.tell(us, run.evaluate(us, "cmaes", g))
-        g += 1
+    g, restart, start = 0, 0, list(u0)
+    while run.used + population <= run.budget:
+        es = cma.CMAEvolutionStrategy(start, sigma0, dict(opts, popsize=population))
+        while not es.stop() and run.used + population <= run.budget:
+            us = es.ask()
+            es.tell(us, run.evaluate(us, f"cmaes{restart}" if restart else "cmaes", g))
+            g += 1
+        # IPOP: converged with budget left, restart from the best with twice the population
+        # (a premature convergence on a limit, or a local optimum between jumps of T*)
+        restart += 1
+        population *= 2
+        opts["seed"] = int(seed) + 1 + restart
+        start = list(run.problem.u_of(run.best["x"]))
+    run.restarts = restart - 1
     return g
 
 
@@ -192,12 +201,13 @@ def design(
     method: str = "cmaes",
     budget: int = 400,
     population: int | None = None,
-    sigma0: float = 0.3,
-    polish: bool = False,
+    sigma0: float = 0.15,
+    polish: bool = True,
     solver: str = "ida",
     engine: str = "local",
     workers: int = 1,
     scheduler: Any = None,
+    security: Any = None,
     seed: int = 0,
     robust: dict | None = None,
     out: str | Path | None = None,
@@ -223,15 +233,16 @@ def design(
     budget : int
         The most evaluations (runs), the polish's included.
     population : int, optional
-        Candidates per generation (default 4 + 3 ln dim, at least 8, rounded up to a
-        multiple of ``workers``).
+        Candidates per generation (default 4 + 3 ln dim, at least 8, rounded up to even;
+        not tied to ``workers``, so that every engine gives the same design).
     sigma0 : float
         CMA-ES's initial step on the unit cube.
     polish : bool
-        A compass search from the best (a quarter of the budget, at most).
+        A compass search from the best at the end (a quarter of the budget, at most). On the
+        rigid-beam optimum it takes 500 runs from 0.9–2.2 % to 0.7–1.1 % of the closed form.
     solver, **options
         The runs' method (``ida``, ``cvode``, ``paper``) and its options (``rtol``, …).
-    engine, workers, scheduler
+    engine, workers, scheduler, security
         Where the runs go (as for :func:`brake_mol.sweep`): each generation's candidates
         run at once.
     seed : int
@@ -278,20 +289,20 @@ def design(
     check_options(solver, stop_time_scene(problem.scene, solver), options)
     if population is None:
         population = max(8, 4 + int(3 * math.log(max(problem.dim, 1))))
-        population = -(-population // workers) * workers
+        population += population % 2
     population = _int("design: population", population, 4)
     if population > budget:
         raise SceneError(f"design: population = {population} is more than budget = {budget}")
     robust_spec = robust_points(problem, robust, who)
     optimizer = {"method": method, "budget": budget, "population": population,
                  "sigma0": float(sigma0), "polish": bool(polish), "seed": int(seed)}  # fmt: skip
-    desc = description(problem, optimizer, solver, options, robust_spec) if out else {}
+    desc = description(problem, solver, options, robust_spec) if out else {}
     u0 = np.clip(problem.u_of(_start(problem)), 0.0, 1.0)
     t0 = time.perf_counter()
     ev = Evaluator(
         problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
         out=out, on_mismatch=on_mismatch, description=desc, robust=robust_spec,
-        progress=progress, who=who,
+        progress=progress, who=who, security=security,
     )  # fmt: skip
     main_budget = budget - (budget // 4 if polish else 0)
     searched, safety = search_limits(problem, solver, options)

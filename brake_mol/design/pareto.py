@@ -197,6 +197,7 @@ def pareto(
     engine: str = "local",
     workers: int = 1,
     scheduler: Any = None,
+    security: Any = None,
     seed: int = 0,
     robust: dict | None = None,
     out: str | Path | None = None,
@@ -208,8 +209,8 @@ def pareto(
 
     Parameters
     ----------
-    scene, vary, subject_to, solver, engine, workers, scheduler, seed, robust, out,
-    on_mismatch, **options
+    scene, vary, subject_to, solver, engine, workers, scheduler, security, seed, robust,
+    out, on_mismatch, progress, **options
         As for :func:`brake_mol.design`.
     objectives : sequence of str
         Two or three outputs (``stop_time``, ``max_tip_temperature``, ``wear``, …).
@@ -253,12 +254,12 @@ def pareto(
     box = PymooProblem(n_var=problem.dim, n_obj=len(objectives), n_ieq_constr=nc, xl=0.0, xu=1.0)
     optimizer = {"method": "nsga2", "population": population, "generations": generations,
                  "seed": int(seed)}  # fmt: skip
-    desc = description(problem, optimizer, solver, options, robust_spec) if out else {}
+    desc = description(problem, solver, options, robust_spec) if out else {}
     t0 = time.perf_counter()
     ev = Evaluator(
         problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
         out=out, on_mismatch=on_mismatch, description=desc, robust=robust_spec,
-        progress=progress, who=who,
+        progress=progress, who=who, security=security,
     )  # fmt: skip
     from brake_mol.design.result import search_limits
 
