@@ -136,6 +136,19 @@ def test_an_infeasible_start_ends_feasible():
     first = best.history[0]
     assert first["violation"] > 0  # the start: p = 100 at ω0 gives 40 > 20
     assert best.feasible and best.outputs["max_frictional_power"] <= POWER
+    _explains_itself(best.plot())
+
+
+def _explains_itself(fig):
+    """Titled, labelled, legible (brake_mol.figure_checks, issue 25)."""
+    import matplotlib.pyplot as plt
+
+    from brake_mol.figure_checks import figure_problems
+
+    try:
+        assert figure_problems(fig) == []
+    finally:
+        plt.close(fig)
 
 
 def test_a_limit_no_schedule_meets_is_reported_infeasible_with_the_least_violation():
@@ -193,6 +206,7 @@ def test_pareto_front_of_constant_force_follows_its_closed_form(tmp_path):
     for i in range(len(F)):  # no point dominates another
         assert not np.any(np.all(F <= F[i], axis=1) & np.any(F < F[i], axis=1))
     assert front.reproduced.all()
+    _explains_itself(front.plot())
     assert np.all(front.errors["stop_time"] < 1e-3)
     xr = pytest.importorskip("xarray")
     path = front.to_netcdf(tmp_path / "front.nc")

@@ -229,6 +229,20 @@ def test_soak_quick(tmp_path):
     assert (tmp_path / "soak.md").stat().st_size > 500
 
 
+@pytest.mark.slow(seconds=22)
+def test_design_quick(tmp_path):
+    pytest.importorskip("pymoo")
+    res = load("design").main(["--quick", "--outdir", str(tmp_path), "--workers", "1"])
+    for f in ("design.md", "design_rigid.png", "design_example3.png", "design_front.png"):
+        assert (tmp_path / f).stat().st_size > 200
+    row = res["optimum"][0]
+    assert row["feasible"] == "yes"
+    assert float(row["off the closed form"].split()[0]) >= -0.01  # nothing beats bang-bang
+    assert all(r["feasible"] == "yes" for r in res["example3"])
+    fr = res["front"]
+    assert fr["dominated"] == 0 and fr["reproduced"] == fr["points"] >= 3
+
+
 def test_a_section_run_alone_writes_no_tracked_file():
     """``python validation/X.py`` without ``--outdir`` writes to validation/out/ (untracked),
     never over the committed report's files (issue 25: bench_paper_step.py rewrote its .md)."""

@@ -48,6 +48,11 @@ SECTIONS = [
         lambda d: ["--outdir", str(d), "--workers", "2"],
     ),
     (
+        "design",
+        "Braking design: the fastest stop within limits, and the Pareto front",
+        lambda d: ["--outdir", str(d), "--workers", "2"],
+    ),
+    (
         "regime_map",
         "The regime map T*(p*, ω0) on a Dask cluster",
         lambda d: ["--outdir", str(d), "--workers", "2"],

@@ -192,7 +192,8 @@ class Evaluator:
 
     # -- the runs -----------------------------------------------------------------------
     def batch(self, xs) -> list[tuple[dict, str]]:
-        """The outputs ``{name: value}`` and failure text of each x (rows of ``xs``)."""
+        """The outputs ``{name: value}``, failure text and wall time of each x (rows of
+        ``xs``)."""
         from brake_mol.parallel.executor import Lost
 
         xs = [tuple(float(v) for v in x) for x in np.atleast_2d(np.asarray(xs, dtype=float))]
@@ -227,7 +228,7 @@ class Evaluator:
                 outs, failure, wall = self.cache[x]
                 self.from_file += 1
                 self.rows.append((x, outs, failure, wall, True))
-            result.append((dict(zip(self.problem.outputs, map(float, outs))), failure))
+            result.append((dict(zip(self.problem.outputs, map(float, outs))), failure, wall))
         return result
 
 

@@ -91,7 +91,7 @@ class _Run:
         p = self.problem
         xs = [p.repair(p.x_of(u)) for u in us]
         out = []
-        for x, (vals, failure) in zip(xs, self.ev.batch(xs)):
+        for x, (vals, failure, wall) in zip(xs, self.ev.batch(xs)):
             viol = math.inf if failure else p.violation(vals)
             f = vals[p.objectives[0]]
             row = {
@@ -103,6 +103,7 @@ class _Run:
                 "failure": failure,
                 "violation": viol,
                 "fitness": penalised(f, viol),
+                "wall_time": wall,
             }
             self.history.append(row)
             if self.best is None or row["fitness"] < self.best["fitness"]:
@@ -229,7 +230,8 @@ def design(
     subject_to : dict, optional
         ``{output: ("<=", limit) or (">=", limit)}``.
     method : {"cmaes", "de"}
-        CMA-ES (the ``[design]`` extra's `cma`) or scipy's differential evolution.
+        CMA-ES (the ``[design]`` extra's `cma`) or scipy's differential evolution (also
+        what a design of one variable runs: CMA-ES needs two or more).
     budget : int
         The most evaluations (runs), the polish's included.
     population : int, optional
@@ -294,6 +296,8 @@ def design(
     if population > budget:
         raise SceneError(f"design: population = {population} is more than budget = {budget}")
     robust_spec = robust_points(problem, robust, who)
+    if problem.dim == 1:
+        method = "de"  # CMA-ES needs two or more variables (cma < 4 refuses one)
     optimizer = {"method": method, "budget": budget, "population": population,
                  "sigma0": float(sigma0), "polish": bool(polish), "seed": int(seed)}  # fmt: skip
     desc = description(problem, solver, options, robust_spec) if out else {}
@@ -312,7 +316,7 @@ def design(
     with ev:
         try:
             run.evaluate([u0], "start", -1)
-            if method == "cmaes":
+            if method == "cmaes" and problem.dim > 1:
                 gens = _cmaes(run, u0, float(sigma0), population, seed)
             else:
                 gens = _de(run, u0, population, seed)

@@ -90,7 +90,8 @@ class DesignResult:
         The summed relative excess over the limits (0 when feasible).
     history : list of dict
         Every evaluation in order: ``stage``, ``generation``, ``x``, ``outputs``,
-        ``failure``, ``violation``, ``fitness``.
+        ``failure``, ``violation``, ``fitness``, ``wall_time`` (of its run, or of the run
+        that put it in the file).
     note : str
         What the verification found.
     """

@@ -55,6 +55,12 @@ __all__ = ["load_design_file"]
 _TOP = {"scene", "vary", "objective", "subject_to", "optimizer", "solver"}
 _DESIGN = {"method", "budget", "population", "sigma0", "polish", "seed"}
 _PARETO = {"population", "generations", "seed"}
+#: Keywords of design/pareto that a [solver] table must not hold.
+_NOT_SOLVER = {
+    "engine", "workers", "scheduler", "security", "seed", "robust", "out", "on_mismatch",
+    "progress", "budget", "population", "generations", "sigma0", "polish", "solver", "scene",
+    "vary", "minimize", "objectives", "subject_to",
+}  # fmt: skip
 
 
 def _scene(spec: Any, base: Path, where: str):
@@ -154,6 +160,12 @@ def load_design_file(path: str | Path, kind: str = "design") -> dict:
         raise SceneError(f"{where}: [optimizer]: unknown {bad!r}; {kind} takes {sorted(allowed)}")
     out.update(opt)
     solver = dict(data.get("solver", {}))
+    clash = sorted(set(solver) & _NOT_SOLVER)
+    if clash:
+        raise SceneError(
+            f"{where}: [solver]: {clash} are not solver options (the method and its options: "
+            "rtol, atol, dt, ...); give them as command-line flags or in [optimizer]"
+        )
     if "method" in solver:
         out["solver"] = solver.pop("method")
     out["options"] = solver

@@ -29,6 +29,7 @@ REPORT_PAGES = (
     "wheel_field",
     "identification",
     "uncertainty",
+    "design",
     "regime_map",
     "physical_brake",
     "reproducibility",
