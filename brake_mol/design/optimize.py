@@ -301,7 +301,7 @@ def design(
     optimizer = {"method": method, "budget": budget, "population": population,
                  "sigma0": float(sigma0), "polish": bool(polish), "seed": int(seed)}  # fmt: skip
     desc = description(problem, solver, options, robust_spec) if out else {}
-    u0 = np.clip(problem.u_of(_start(problem)), 0.0, 1.0)
+    u0 = np.clip(problem.u_of(problem.start()), 0.0, 1.0)
     t0 = time.perf_counter()
     ev = Evaluator(
         problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
@@ -352,19 +352,3 @@ def design(
         )
     result.meta.update(meta)
     return result
-
-
-def _start(problem) -> np.ndarray:
-    """x0: the schedule's values and, for a field, the scene's value where it is inside
-    the range (else the middle)."""
-    x, j = [], 0
-    for nm in problem.names:
-        if nm == "p_star" and problem.schedule is not None:
-            x += list(problem.schedule.free_values)
-            j += problem.schedule.free
-            continue
-        v = getattr(problem.scene, nm)
-        lo, hi = problem.lower[j], problem.upper[j]
-        x.append(v if isinstance(v, float) and lo <= v <= hi else 0.5 * (lo + hi))
-        j += 1
-    return np.array(x, dtype=float)

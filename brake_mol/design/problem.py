@@ -123,6 +123,21 @@ class Problem:
                 j += 1
         return out
 
+    def start(self) -> np.ndarray:
+        """x0: the schedule's values and, for a field, the scene's value where it is inside
+        its range (else the middle)."""
+        x, j = [], 0
+        for nm in self.names:
+            if nm == "p_star" and self.schedule is not None:
+                x += list(self.schedule.free_values)
+                j += self.schedule.free
+                continue
+            v = getattr(self.scene, nm)
+            lo, hi = self.lower[j], self.upper[j]
+            x.append(v if isinstance(v, float) and lo <= v <= hi else 0.5 * (lo + hi))
+            j += 1
+        return np.array(x, dtype=float)
+
     def scene_at(self, x: np.ndarray):
         return self.scene.replace(**self.assign(x))
 

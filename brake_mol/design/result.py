@@ -27,10 +27,8 @@ def search_limits(problem, solver: str, options: dict):
 
     if not problem.constraints:
         return problem, {}
-    from brake_mol.design.optimize import _start
-
     try:
-        _, err, _ = run_outputs(problem, problem.scene_at(_start(problem)), solver, options)
+        _, err, _ = run_outputs(problem, problem.scene_at(problem.start()), solver, options)
     except Exception:  # noqa: BLE001 - a start that fails: the floor alone
         err = {}
     shifted, safety = [], {}
