@@ -243,6 +243,36 @@ def test_robust_objective_is_the_quantile_over_the_same_parameter_points():
     assert p > 0.9 * P_MAX
 
 
+def test_robust_design_under_a_fit_draws_from_its_covariance():
+    """``robust={"fit": fit}`` draws the fitted parameters from N(θ̂, C + diag(mesh²)):
+    the points' mean and spread follow the fit's (Sobol points, 64 of them)."""
+    from types import SimpleNamespace
+
+    from scipy import stats
+
+    from brake_mol.design.problem import make_problem
+    from brake_mol.design.robust import robust_points
+
+    fit = SimpleNamespace(
+        names=["lambda1"], values={"lambda1": 0.4}, stderr={"lambda1": 0.01},
+        identifiable={"lambda1": True}, mesh_error={"lambda1": 0.0075},
+        covariance=np.array([[1e-4]]),
+    )  # fmt: skip
+    problem = make_problem(rigid(), {"p_star": (50.0, P_MAX)}, ("stop_time",), None, "t")
+    names, pts, q, sides = robust_points(problem, {"fit": fit, "n": 64}, "t")
+    assert names == ("lambda1",) and q == 0.9 and sides == ("high",)
+    assert np.mean(pts) == pytest.approx(0.4, abs=2e-4)
+    assert np.std(pts) == pytest.approx(math.hypot(0.01, 0.0075), rel=0.05)
+    fit.identifiable = {"lambda1": False}
+    with pytest.raises(bm.SceneError, match="not identifiable"):
+        robust_points(problem, {"fit": fit}, "t")
+    with pytest.raises(bm.SceneError, match="both designed"):
+        robust_points(
+            make_problem(rigid(), {"lambda1": (0.3, 0.5)}, ("stop_time",), None, "t"),
+            {"inputs": {"lambda1": stats.uniform(0.3, 0.1)}}, "t",
+        )  # fmt: skip
+
+
 def test_stick_phases_is_an_output_of_the_exact_inclusion():
     from scipy import stats
 
