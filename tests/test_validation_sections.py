@@ -229,7 +229,7 @@ def test_soak_quick(tmp_path):
     assert (tmp_path / "soak.md").stat().st_size > 500
 
 
-@pytest.mark.slow(seconds=22)
+@pytest.mark.slow(seconds=14)
 def test_design_quick(tmp_path):
     pytest.importorskip("pymoo")
     res = load("design").main(["--quick", "--outdir", str(tmp_path), "--workers", "1"])

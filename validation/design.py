@@ -83,7 +83,7 @@ def projected(history, workers: int) -> float:
 def known_optimum(quick: bool, workers: int, out: Path):
     T, tc, p = bang_bang()
     rows, best6 = [], None
-    cases = ((3, 40),) if quick else ((4, 600), (6, 1500), (8, 2000))
+    cases = ((3, 30),) if quick else ((4, 600), (6, 1500), (8, 2000))
     for K, budget in cases:
         t0 = time.perf_counter()
         s = bm.Schedule(knots=K, bounds=(0.0, P_MAX), horizon=2.5)
@@ -118,7 +118,8 @@ def constant_scan(scene, workers: int, quick: bool):
     stick phases: the best feasible constant force."""
     from brake_mol.uncertainty.propagate import run_points
 
-    ps = np.arange(20.0, 351.0, 165.0 if quick else 1.0)
+    # --quick: three forces near the best (a low force runs long: 77 stick phases at 20)
+    ps = np.array([160.0, 185.0, 210.0]) if quick else np.arange(20.0, 351.0, 1.0)
     outs = ("stop_time", "max:tip_temperature", "stick_phases")
     res = run_points(
         scene, ("p_star",), ps[:, None], outs, "ida", {}, workers=workers, progress=False
@@ -144,10 +145,13 @@ def example3(quick: bool, workers: int, out: Path):
         progress=False,
     )  # fmt: skip
     t0 = time.perf_counter()
-    s = bm.Schedule(knots=3 if quick else 6, bounds=(0.0, 350.0), horizon=4.0)
+    s = bm.Schedule(
+        knots=3 if quick else 6, bounds=(100.0 if quick else 0.0, 350.0), horizon=4.0,
+        values=[175.0] * 3 if quick else None,
+    )  # fmt: skip
     best = bm.design(
-        scene, {"p_star": s}, "stop_time", limits, budget=16 if quick else 400, seed=0,
-        workers=workers, progress=False,
+        scene, {"p_star": s}, "stop_time", limits, budget=10 if quick else 400,
+        population=4 if quick else None, seed=0, workers=workers, progress=False,
     )  # fmt: skip
     wall = time.perf_counter() - t0
     best.plot(out / "design_example3.png")
@@ -182,7 +186,7 @@ def example3(quick: bool, workers: int, out: Path):
             bm.solvers.stop_time_scene(const.scene, "ida"), fields=False, energy=False
         ).frictional_power)),
     }  # fmt: skip
-    return rows, {"why": why, "scan_points": len(ps), "scan_wall": scan_wall, "feasible_constants":
+    return rows, {"why": why, "scan_points": len(ps), "scan_lo": ps[0], "scan_hi": ps[-1], "scan_wall": scan_wall, "feasible_constants":
                   int(ok.sum()), "design_wall": wall, "runs": len(best.history),
                   "best": best, "const": const}  # fmt: skip
 
@@ -271,7 +275,8 @@ def main(argv=None) -> dict:
         "## Example 3 within a tip-temperature and a stick-phase limit", "",
         f"Example 3 on {4 if q else 10} elements, peak tip temperature ≤ {T_LIMIT:g} and at most "
         f"{STICK_LIMIT} stick phases. The best constant force is found by running every p* of "
-        f"a scan ({ex['scan_points']} values from 20 to 350, {ex['feasible_constants']} "
+        f"a scan ({ex['scan_points']} values from {ex['scan_lo']:g} to {ex['scan_hi']:g}, "
+        f"{ex['feasible_constants']} "
         f"feasible; {ex['scan_wall']:.0f} s) and a short design around the best; the schedule "
         f"has {3 if q else 6} knots over 4 time units ({ex['runs']} runs, {ex['design_wall']:.0f} s on "
         f"{args.workers} processes, goal ≤ 600 s).", "",
