@@ -483,3 +483,16 @@ def test_readme_commands_write_distinct_files():
     assert {"example1.png", "example1_50.png", "run.csv", "resume_demo.csv"} <= set(names)
     dup = {n: [w for m, w in files if m == n] for n in names if names.count(n) > 1}
     assert not dup, dup
+
+
+def test_write_scene_writes_the_scene_a_later_command_reads(tmp_path, capsys):
+    """``--write-scene`` writes the scene after --preset and --set, and runs nothing: the
+    file reads back as the same scene (the --help example that a scene-file example uses)."""
+    f = tmp_path / "my_brake.toml"
+    assert (
+        main(["run", "example1", "--set", "J=2", "--set", "n_elements=12", "--write-scene", str(f)])
+        == 0
+    )
+    assert "wrote" in capsys.readouterr().out
+    back = bm.Scene.from_toml(f)
+    assert back == bm.Scene.paper_example(1).replace(J=2.0, n_elements=12)

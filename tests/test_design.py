@@ -208,6 +208,17 @@ def test_pareto_front_of_constant_force_follows_its_closed_form(tmp_path):
     assert front.reproduced.all()
     _explains_itself(front.plot())
     assert np.all(front.errors["stop_time"] < 1e-3)
+    again = bm.pareto(  # its file resumes: every run read back, the same front
+        rigid(), {"p_star": (20.0, 100.0)}, ("stop_time", "max_frictional_power"),
+        population=8, generations=4, seed=0, progress=False, out=tmp_path / "f.csv",
+    )  # fmt: skip
+    resumed = bm.pareto(
+        rigid(), {"p_star": (20.0, 100.0)}, ("stop_time", "max_frictional_power"),
+        population=8, generations=4, seed=0, progress=False, out=tmp_path / "f.csv",
+    )  # fmt: skip
+    assert again.meta["computed"] + again.meta["from_file"] == len(again.history)
+    assert resumed.meta["computed"] == 0 and resumed.meta["from_file"] == len(again.history)
+    assert np.array_equal(resumed.x, front.x) and np.array_equal(again.x, front.x)
     xr = pytest.importorskip("xarray")
     path = front.to_netcdf(tmp_path / "front.nc")
     with xr.open_dataset(path, engine="h5netcdf") as ds:

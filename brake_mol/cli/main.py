@@ -142,6 +142,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return design_command(args, _security(args))
         scene, opts = _prepare(args)
+        if getattr(args, "write_scene", None):
+            from brake_mol.paths import check_writable
+
+            check_writable("--write-scene", args.write_scene)
+            Path(args.write_scene).write_text(scene.to_toml(), encoding="utf-8")
+            print(f"wrote {args.write_scene}: edit it, then brake-mol run {args.write_scene}")
+            return 0
         if args.command == "run":
             return _run(args, scene, opts)
         if args.command == "sweep":

@@ -162,6 +162,11 @@ def build_parser() -> argparse.ArgumentParser:
             choices=METHODS,
             help=f"time integrator (default {DEFAULT_METHOD})",
         )
+        p.add_argument(
+            "--write-scene",
+            metavar="FILE.toml",
+            help="write the scene (after --preset and --set) as a TOML file to edit, and stop",
+        )
         option_flags(p, name, d, adaptive, fixed)
 
     def engine_options(p, what: str):
