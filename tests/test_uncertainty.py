@@ -210,3 +210,39 @@ def test_forecast_near_a_jump_is_flagged_and_sampled(braking_fit):
     assert v.min() < 2.0 < 3.0 < v.max()
     assert r["95%"][0] < 2.0 and r["95%"][1] > 3.0
     assert "linearisation not valid" in f.summary() and "bimodal" in f.summary()
+
+
+@pytest.mark.reference
+def test_forecast_coverage_over_a_small_seed_set():
+    """Coverage on 20 noise seeds (issue 26): ω(t) of the rigid beam with constant μ = λ1
+    (σ = 0.01 at 30 times), λ1 fitted, T* forecast at p* = 150, where the truth is the closed
+    form J (ω0 − ω_stop) / (h λ1 p*). The 95 % interval holds the truth in at least 17 of 20
+    seeds (19 here; 17 or more has probability 0.98 for a true 95 % interval), and the
+    z-scores' RMS is 1 within the spread of 20 draws (1.12 here)."""
+    import warnings
+
+    base = rigid_beam_scene(lambda2=0.0, lambda3=0.0, n_elements=4, t_end=1.0)
+    t = np.linspace(0.05, 1.0, 30)
+    sol = bm.simulate(
+        base.replace(friction="switching"), rtol=1e-10, t_eval=t, fields=False, energy=False
+    )
+    op = base.replace(p_star=150.0, t_end=5.0)
+    truth = op.J * (op.omega0 - op.stop_omega) / (op.h * 0.4 * op.p_star)
+    inside, z = 0, []
+    for seed in range(20):
+        data = bm.Measurements.from_solution(
+            sol, ["omega"], t=t, noise=0.01, seed=seed, sigma="noise"
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = bm.identify(
+                base.replace(lambda1=0.3), data, fit={"lambda1": (0.05, 1.0)}, progress=False
+            )
+        r = fit.predict(op, how="linear").row()
+        lo, hi = r["95%"]
+        assert r["linear_valid"], r["why"]
+        inside += lo <= truth <= hi
+        z.append((r["value"] - truth) / ((hi - lo) / (2 * 1.959963984540054)))
+    rms = float(np.sqrt(np.mean(np.square(z))))
+    assert inside >= 17, (inside, z)
+    assert 0.7 <= rms <= 1.4, z
