@@ -27,10 +27,7 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
             f"the paper's scheme, dt {_num(DEFAULTS['run']['dt'])}",
         ),
         ("brake-mol run example2 --method cvode --rtol 1e-8 --csv ex2.csv", ""),
-        (
-            "brake-mol run example1 --set J=2 --write-scene my_brake.toml",
-            "a scene file to edit",
-        ),
+        ("brake-mol run example1 --set J=2 --write-scene my_brake.toml", "a scene file to edit"),
         ("brake-mol run my_brake.toml --set n_elements=50 --set omega0=20", "a scene file"),
         ("brake-mol run example1 --set n_elements=50 --set omega_prescribed=5", "pin-on-disc"),
         (
