@@ -228,6 +228,22 @@ def test_the_schema_owns_the_positions():
 
 
 # ---------------------------------------------------------------------- failures as results
+def test_a_failed_stop_time_query_says_the_speed_where_it_failed():
+    """A stop-time query saves only t = 0 and its end: the failure's ω is SUNDIALS' last
+    state, not the last saved row (it said ω0 = 10 at t = 0.025, where ω ≈ 9.9)."""
+    import re
+
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, eps=1e-5, friction="regularised")
+    with pytest.raises(bm.SolverError) as info:
+        bm.stopping_time(scene, "cvode", max_steps=4000)
+    m = re.search(r"failed at t = ([\d.e-]+) \(omega = ([\d.e-]+)", str(info.value))
+    assert m, str(info.value)
+    t, omega = float(m.group(1)), float(m.group(2))
+    # J dω/dt = −h μ p* with μ ≤ λ1: ω has fallen, by at most h λ1 p* t / J (plus the slip)
+    assert 0 < t and omega < scene.omega0
+    assert omega > scene.omega0 - 1.5 * scene.h * scene.lambda1 * scene.p_star * t / scene.J
+
+
 def test_a_failure_is_a_result_with_throw_false():
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=1.0)
     with pytest.raises(bm.SolverError) as info:

@@ -52,6 +52,9 @@ class Record:
         ``why`` is a whole message already (the handler's) or SUNDIALS' words.
     nfev, njev : int
         SUNDIALS' own function and Jacobian counters of the last call.
+    failure_omega : float or None
+        ω where the failed step left the state (SUNDIALS' last state): with output times
+        (a stop-time query saves only t = 0 and t_end), the last saved row is not there.
     """
 
     obs: np.ndarray
@@ -59,6 +62,7 @@ class Record:
     kept: list
     status: str
     failure: tuple | None = None
+    failure_omega: float | None = None
     nfev: int = 0
     njev: int = 0
     stop_time: float | None = field(default=None)
@@ -145,6 +149,7 @@ def integrate(
     obs, extra = [system.observe(0.0, y)], [handler.row(0.0, y, yp)]
     kept = [(0.0, compact(y))] if fields else []
     status, failure, res = "t_end", None, None
+    failed_at = None
     k, nxt = 1, 1
     try:
         while True:
@@ -157,6 +162,7 @@ def integrate(
             if not res.success:
                 failure = (int(res.status), str(res.message), False)
                 status = "failed"
+                failed_at = _state_at(system, res)
                 break
             t, y, yp = float(res.t), res.y, getattr(res, "yp", None)
             event = res.status == 2
@@ -217,4 +223,16 @@ def integrate(
     if failure is not None:
         t_fail = max(float(O[-1, Col.T]), float(getattr(system, "last_t", 0.0)))
         rec.failure = (failure[0], failure[1], t_fail, failure[2])
+        rec.failure_omega = failed_at
     return rec
+
+
+def _state_at(system, res) -> float | None:
+    """ω of SUNDIALS' last state after a failed step, or None where it has none."""
+    try:
+        y = getattr(res, "y", None)
+        if y is None or not np.all(np.isfinite(y)):
+            return None
+        return float(system.observe(float(res.t), y)[Col.OMEGA])
+    except Exception:  # noqa: BLE001 - the message falls back to the last saved row
+        return None

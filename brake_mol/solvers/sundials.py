@@ -106,7 +106,7 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     failure = None
     if rec.failure is not None:
         code, why, t_fail, whole = rec.failure
-        omega = float(O[-1, Col.OMEGA])
+        omega = rec.failure_omega if rec.failure_omega is not None else float(O[-1, Col.OMEGA])
         if code == -1 and not whole:
             why = (
                 f"more than max_steps = {o['max_steps']} steps; raise max_steps or loosen "
