@@ -3,7 +3,7 @@
 
 import numpy as np
 import pytest
-from conftest import rigid_beam_scene
+from conftest import load_validation, rigid_beam_scene
 from scipy import stats
 
 import brake_mol as bm
@@ -29,25 +29,6 @@ def _explains_itself(fig):
     assert not problems, problems
 
 
-def product_sobol(factors):
-    """Exact first- and total-order Sobol indices of Y = Π g_i(X_i), X_i independent, from
-    the moments m_i = E[g_i], q_i = E[g_i²] (each a pair)."""
-    m = np.array([f[0] for f in factors])
-    q = np.array([f[1] for f in factors])
-    V = np.prod(q) - np.prod(m) ** 2
-    S1 = np.array([np.prod(np.delete(m, i) ** 2) * (q[i] - m[i] ** 2) for i in range(len(m))])
-    ST = np.array([np.prod(np.delete(q, i)) * (q[i] - m[i] ** 2) for i in range(len(m))])
-    return S1 / V, ST / V
-
-
-def uniform_moments(a, b, power):
-    """(E[X^power], E[X^(2 power)]) for X uniform on [a, b], by quadrature."""
-    from scipy.integrate import quad
-
-    return tuple(quad(lambda x, p=p: x**p, a, b, epsabs=0, epsrel=1e-13)[0] / (b - a)
-                 for p in (power, 2 * power))  # fmt: skip
-
-
 @pytest.mark.reference
 def test_sobol_indices_of_the_rigid_beam_against_the_closed_form():
     """T* = J (ω0 − ω_stop) / (h λ1 p*): a product of independent factors, whose Sobol
@@ -57,9 +38,10 @@ def test_sobol_indices_of_the_rigid_beam_against_the_closed_form():
     ranges = {"lambda1": (0.3, 0.5), "p_star": (50.0, 150.0), "omega0": (5.0, 15.0)}
     res = bm.sensitivity(rigid(), ranges, n=64, seed=1, progress=False)
     s = rigid().stop_omega
-    S1, ST = product_sobol(
-        [uniform_moments(0.3, 0.5, -1), uniform_moments(50, 150, -1),
-         uniform_moments(5 - s, 15 - s, 1)]
+    closed = load_validation("uncertainty")  # the exact indices of a product (its moments)
+    S1, ST = closed.product_indices(
+        [closed.moments(0.3, 0.5, -1), closed.moments(50, 150, -1),
+         closed.moments(5 - s, 15 - s, 1)]
     )  # fmt: skip
     d = res.indices["stop_time"]
     assert res.names == ("lambda1", "p_star", "omega0") and len(res.runs.failures) == 64 * 5

@@ -98,9 +98,6 @@ def design_command(args, security) -> int:
         if args.out:
             res.to_netcdf(args.out)
             print(f"wrote {args.out}")
-    if args.csv:
-        print(f"wrote {args.csv}")
-    if args.plot:
-        res.plot(args.plot)
-        print(f"wrote {args.plot}")
-    return 0
+    from brake_mol.cli.propagate import written
+
+    return written(args, res)

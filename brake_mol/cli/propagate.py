@@ -70,6 +70,12 @@ def propagate_command(args, scene: Scene, opts: dict) -> int:
         **opts,
     )  # fmt: skip
     print(res.summary())
+    return written(args, res)
+
+
+def written(args, res) -> int:
+    """After a resumable command (propagate, design, pareto): say where its ``--csv`` file
+    is, draw ``--plot``; 0 (the exit code)."""
     if args.csv:
         print(f"wrote {args.csv}")
     if args.plot:

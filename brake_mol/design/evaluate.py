@@ -197,12 +197,11 @@ class Evaluator:
         from brake_mol.parallel.executor import Lost
 
         xs = [tuple(float(v) for v in x) for x in np.atleast_2d(np.asarray(xs, dtype=float))]
-        todo = [i for i, x in enumerate(xs) if x not in self.cache]
-        todo = list(dict.fromkeys(todo))
         fresh: dict[tuple, tuple] = {}
-        first = {}
-        for i in todo:
-            first.setdefault(xs[i], i)
+        first: dict[tuple, int] = {}  # each x not in the file, run once
+        for i, x in enumerate(xs):
+            if x not in self.cache:
+                first.setdefault(x, i)
         items = [(i, xs[i]) for i in first.values()]
         if items:
             for j, r in self._ex.run(design_task, items):

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,10 +59,12 @@ def _int(name: str, v: Any, lo: int) -> int:
     return int(v)
 
 
-def check_run_settings(solver, options, engine, workers, seed, on_mismatch, who):
-    """The solver's options, the engine and the seed, checked before any run."""
+def check_run_settings(problem, solver, options, engine, workers, seed, on_mismatch, who):
+    """The solver and its options, the engine and the seed, checked before any run; the
+    workers as an int."""
     from brake_mol.parallel.engines import check_engine
     from brake_mol.parallel.executor import check_workers
+    from brake_mol.solvers import stop_time_scene
     from brake_mol.solvers.registry import check_options
 
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -69,7 +72,63 @@ def check_run_settings(solver, options, engine, workers, seed, on_mismatch, who)
     if on_mismatch not in ("error", "overwrite"):
         raise SceneError(f"{who}: on_mismatch = {on_mismatch!r}: must be 'error' or 'overwrite'")
     check_engine(engine, None, None)
-    return check_workers(workers), check_options
+    workers = check_workers(workers)
+    check_options(solver, stop_time_scene(problem.scene, solver), options)
+    return workers
+
+
+@dataclass
+class Search:
+    """What :func:`design` and :func:`brake_mol.pareto` share: the evaluator (the engine
+    and the file), the bookkeeping of the runs on the limits moved inside by their safety
+    margins (:func:`~brake_mol.design.result.search_limits`), and the robust points."""
+
+    ev: Any
+    run: Any
+    searched: Any
+    safety: dict
+    robust: Any
+    settings: dict
+    t0: float
+
+    def meta(self) -> dict:
+        """The run's record: the solver, the engine, the file, what was computed."""
+        ev = self.ev
+        return {
+            **self.settings,
+            "computed": ev.computed,
+            "from_file": ev.from_file,
+            "fingerprint": ev.fingerprint if self.settings["out"] else None,
+            "wall_time": time.perf_counter() - self.t0,
+            "safety": self.safety,
+        }
+
+
+def open_search(
+    problem, who, budget, solver, options, *, engine, workers, scheduler, security, seed,
+    robust, out, on_mismatch, progress,
+) -> Search:  # fmt: skip
+    """Check the run settings and the robust spec, and set up the evaluator and the runs'
+    bookkeeping (nothing runs but the start design's tolerance companion)."""
+    from brake_mol.design.evaluate import Evaluator, description
+    from brake_mol.design.robust import robust_points
+
+    workers = check_run_settings(problem, solver, options, engine, workers, seed, on_mismatch, who)
+    spec = robust_points(problem, robust, who)
+    desc = description(problem, solver, options, spec) if out else {}
+    t0 = time.perf_counter()
+    ev = Evaluator(
+        problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
+        out=out, on_mismatch=on_mismatch, description=desc, robust=spec,
+        progress=progress, who=who, security=security,
+    )  # fmt: skip
+    searched, safety = search_limits(problem, solver, options)
+    settings = {
+        "solver": solver, "options": dict(options), "engine": engine, "workers": workers,
+        "out": None if out is None else str(out),
+    }  # fmt: skip
+    run = _Run(searched, ev, budget, progress, who)
+    return Search(ev, run, searched, safety, spec, settings, t0)
 
 
 class _Run:
@@ -127,7 +186,6 @@ def _cmaes(run: _Run, u0, sigma0, population, seed):
     cma = need_extra("method='cmaes'", module="cma", extra="design")
     opts = {
         "bounds": [0.0, 1.0],
-        "popsize": population,
         "seed": int(seed) + 1,  # cma: seed 0 is "from the clock"
         "verbose": -9,
         "tolx": 1e-5,
@@ -271,9 +329,6 @@ def design(
     Interrupted
         Ctrl-C: ``exc.partial`` is the result so far (``out`` keeps every evaluation).
     """
-    from brake_mol.design.evaluate import Evaluator, description
-    from brake_mol.design.robust import robust_points
-
     who = "design"
     if not isinstance(minimize, str):
         raise SceneError(f"design: minimize = {minimize!r}: one output name (see bm.pareto)")
@@ -283,34 +338,23 @@ def design(
     budget = _int("design: budget", budget, 10)
     if not (isinstance(sigma0, (int, float)) and 0 < sigma0 <= 1):
         raise SceneError(f"design: sigma0 = {sigma0!r}: must be in (0, 1] (the unit cube)")
-    workers, check_options = check_run_settings(
-        solver, options, engine, workers, seed, on_mismatch, who
-    )
-    from brake_mol.solvers import stop_time_scene
-
-    check_options(solver, stop_time_scene(problem.scene, solver), options)
     if population is None:
         population = max(8, 4 + int(3 * math.log(max(problem.dim, 1))))
         population += population % 2
     population = _int("design: population", population, 4)
     if population > budget:
         raise SceneError(f"design: population = {population} is more than budget = {budget}")
-    robust_spec = robust_points(problem, robust, who)
     if problem.dim == 1:
         method = "de"  # CMA-ES needs two or more variables (cma < 4 refuses one)
     optimizer = {"method": method, "budget": budget, "population": population,
                  "sigma0": float(sigma0), "polish": bool(polish), "seed": int(seed)}  # fmt: skip
-    desc = description(problem, solver, options, robust_spec) if out else {}
     u0 = np.clip(problem.u_of(problem.start()), 0.0, 1.0)
-    t0 = time.perf_counter()
-    ev = Evaluator(
-        problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
-        out=out, on_mismatch=on_mismatch, description=desc, robust=robust_spec,
-        progress=progress, who=who, security=security,
+    search = open_search(
+        problem, who, budget - (budget // 4 if polish else 0), solver, options,
+        engine=engine, workers=workers, scheduler=scheduler, security=security, seed=seed,
+        robust=robust, out=out, on_mismatch=on_mismatch, progress=progress,
     )  # fmt: skip
-    main_budget = budget - (budget // 4 if polish else 0)
-    searched, safety = search_limits(problem, solver, options)
-    run = _Run(searched, ev, main_budget, progress, who)
+    ev, run, robust_spec = search.ev, search.run, search.robust
     cut = False
     result = None
     with ev:
@@ -329,18 +373,9 @@ def design(
             gens = None
     meta = {
         **optimizer,
-        "solver": solver,
-        "options": dict(options),
+        **search.meta(),
         "generations": gens,
-        "engine": engine,
-        "workers": workers,
-        "out": None if out is None else str(out),
-        "computed": ev.computed,
-        "from_file": ev.from_file,
-        "fingerprint": ev.fingerprint if out else None,
-        "wall_time": time.perf_counter() - t0,
         "robust": None if robust is None else {k: v for k, v in robust.items() if k != "fit"},
-        "safety": safety,
     }
     if cut:
         partial = DesignResult.unverified(problem, run.history, meta)

@@ -23,14 +23,13 @@ point remains.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from brake_mol.design.optimize import _int, check_run_settings
+from brake_mol.design.optimize import _int, open_search
 from brake_mol.design.problem import make_problem
 from brake_mol.errors import Interrupted, SceneError
 
@@ -223,9 +222,6 @@ def pareto(
     ParetoResult
         ``.outputs``, ``.errors``, ``.x``, ``.to_xarray()``, ``.to_netcdf()``, ``.plot()``.
     """
-    from brake_mol.design.evaluate import Evaluator, description
-    from brake_mol.design.optimize import _Run
-    from brake_mol.design.robust import robust_points
     from brake_mol.extras import need_extra
 
     who = "pareto"
@@ -237,13 +233,6 @@ def pareto(
     problem = make_problem(scene, vary, objectives, subject_to, who)
     population = _int("pareto: population", population, 4)
     generations = _int("pareto: generations", generations, 1)
-    workers, check_options = check_run_settings(
-        solver, options, engine, workers, seed, on_mismatch, who
-    )
-    from brake_mol.solvers import stop_time_scene
-
-    check_options(solver, stop_time_scene(problem.scene, solver), options)
-    robust_spec = robust_points(problem, robust, who)
     need_extra("bm.pareto", module="pymoo", extra="design")
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.evaluator import Evaluator as PymooEvaluator
@@ -254,17 +243,12 @@ def pareto(
     box = PymooProblem(n_var=problem.dim, n_obj=len(objectives), n_ieq_constr=nc, xl=0.0, xu=1.0)
     optimizer = {"method": "nsga2", "population": population, "generations": generations,
                  "seed": int(seed)}  # fmt: skip
-    desc = description(problem, solver, options, robust_spec) if out else {}
-    t0 = time.perf_counter()
-    ev = Evaluator(
-        problem, solver, options, engine=engine, workers=workers, scheduler=scheduler,
-        out=out, on_mismatch=on_mismatch, description=desc, robust=robust_spec,
-        progress=progress, who=who, security=security,
+    search = open_search(
+        problem, who, population * generations + 1, solver, options, engine=engine,
+        workers=workers, scheduler=scheduler, security=security, seed=seed, robust=robust,
+        out=out, on_mismatch=on_mismatch, progress=progress,
     )  # fmt: skip
-    from brake_mol.design.result import search_limits
-
-    searched, safety = search_limits(problem, solver, options)
-    run = _Run(searched, ev, population * generations + 1, progress, who)
+    ev, run, searched = search.ev, search.run, search.searched
     algorithm = NSGA2(pop_size=population)
     algorithm.setup(box, termination=("n_gen", generations), seed=int(seed) + 1, verbose=False)
     cut = False
@@ -280,28 +264,17 @@ def pareto(
                     [[_num(r["outputs"][o], r["failure"]) for o in objectives] for r in rows]
                 )
                 if nc:
-                    G = np.array([[_g(r, c) for c in searched.constraints] for r in rows])
+                    G = np.array([_constraint_values(searched, r) for r in rows])
                     static = StaticProblem(box, F=F, G=G)
                 else:
                     static = StaticProblem(box, F=F)
                 PymooEvaluator().eval(static, pop)
                 algorithm.tell(infills=pop)
                 g += 1
-            front = _verified_front(problem, run.history, solver, options, robust_spec)
+            front = _verified_front(problem, run.history, solver, options, search.robust)
         except KeyboardInterrupt:
             cut = True
-    meta = {
-        **optimizer,
-        "solver": solver,
-        "options": dict(options),
-        "engine": engine,
-        "workers": workers,
-        "computed": ev.computed,
-        "from_file": ev.from_file,
-        "out": None if out is None else str(out),
-        "wall_time": time.perf_counter() - t0,
-        "safety": safety,
-    }
+    meta = {**optimizer, **search.meta()}
     if cut:
         raise Interrupted(
             f"pareto interrupted (Ctrl-C) after {run.used} evaluations"
@@ -316,12 +289,12 @@ def _num(v: float, failure: str) -> float:
     return _FAILED if failure or not math.isfinite(v) else float(v)
 
 
-def _g(row, c) -> float:
-    name, op, limit = c
-    v = row["outputs"][name]
-    if row["failure"] or not math.isfinite(v):
-        return _FAILED
-    return ((v - limit) if op == "<=" else (limit - v)) / max(abs(limit), 1.0)
+def _constraint_values(problem, row) -> list[float]:
+    """NSGA-II's inequality constraints (≤ 0 inside): the relative excess of each limit, a
+    large number for a failed run (it needs numbers)."""
+    if row["failure"]:
+        return [_FAILED] * len(problem.constraints)
+    return [min(e, _FAILED) for e in problem.excesses(row["outputs"])]
 
 
 def _verified_front(problem, history, solver, options, robust):

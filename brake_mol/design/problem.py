@@ -141,20 +141,22 @@ class Problem:
     def scene_at(self, x: np.ndarray):
         return self.scene.replace(**self.assign(x))
 
+    def excesses(self, values: dict) -> list[float]:
+        """Each limit's relative excess, (value − limit) / max(|limit|, 1) for ``<=`` (the
+        other way for ``>=``): ≤ 0 inside; inf for an output that is not a finite number."""
+        out = []
+        for name, op, limit in self.constraints:
+            v = values[name]
+            e = (v - limit if op == "<=" else limit - v) / max(abs(limit), 1.0)
+            out.append(e if math.isfinite(e) else math.inf)
+        return out
+
     def violation(self, values: dict) -> float:
         """The summed relative excess over the limits (0 when feasible; inf when an output
         of a limit or the objective is not a number or infinite)."""
-        total = 0.0
-        for o in self.objectives:
-            if not math.isfinite(values[o]):
-                return math.inf
-        for name, op, limit in self.constraints:
-            v = values[name]
-            if not math.isfinite(v):
-                return math.inf
-            excess = v - limit if op == "<=" else limit - v
-            total += max(excess, 0.0) / max(abs(limit), 1.0)
-        return total
+        if not all(math.isfinite(values[o]) for o in self.objectives):
+            return math.inf
+        return sum(max(e, 0.0) for e in self.excesses(values))
 
     def margins(self, values: dict) -> list[dict]:
         """Each limit with the value, the margin (> 0: inside) and whether it holds."""

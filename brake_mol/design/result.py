@@ -283,11 +283,12 @@ def _rows(problem, y, err, yt) -> list[dict]:
 
 
 def _inside(problem, outputs: dict, margin: dict) -> bool:
-    for name, op, limit in problem.constraints:
-        v, m = outputs[name], margin.get(name, 0.0)
-        if not math.isfinite(v) or (v > limit - m if op == "<=" else v < limit + m):
-            return False
-    return math.isfinite(outputs[problem.objectives[0]])
+    """Every limit holds with at least ``margin[name]`` to spare, and the objective is a
+    finite number."""
+    return math.isfinite(outputs[problem.objectives[0]]) and all(
+        math.isfinite(r["value"]) and r["margin"] >= margin.get(r["output"], 0.0)
+        for r in problem.margins(outputs)
+    )
 
 
 def verify(problem, history, solver, options, robust, who) -> DesignResult:
