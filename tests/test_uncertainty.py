@@ -192,6 +192,17 @@ def test_forecast_near_a_jump_is_flagged_and_sampled(braking_fit):
     assert v.min() < 2.0 < 3.0 < v.max()
     assert r["95%"][0] < 2.0 and r["95%"][1] > 3.0
     assert "linearisation not valid" in f.summary() and "bimodal" in f.summary()
+    # T* is not monotone in θ here: the interval holds the quantiles' own and every sampled
+    # T* of a parameter point inside the parameters' 95 % region (its image)
+    from scipy import stats
+
+    lo, hi = r["95%"]
+    assert lo <= r["quantile_95"][0] and r["quantile_95"][1] <= hi
+    dx = f.meta["inputs"][0] - f.meta["theta"]
+    assert len(dx) == v.size  # every point stopped
+    d2 = np.einsum("ij,ij->i", dx, np.linalg.solve(f.meta["covariance"], dx.T).T)
+    central = v[d2 <= stats.chi2.ppf(0.95, dx.shape[1])]
+    assert central.size > 0.8 * v.size and np.all((lo <= central) & (central <= hi))
 
 
 @pytest.mark.reference

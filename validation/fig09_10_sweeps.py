@@ -41,24 +41,27 @@ def stop_mode(scene) -> tuple[str, int]:
     return sol.friction_modes[-1][2], sol.stats["stick_phases"]
 
 
-def error_bars(scene, param, values, rtol):
+def error_bars(scene, param, values, rtol, fine=40):
+    """Per value: T* on 10 elements, its tolerance part (against rtol 1e-9), its mesh part
+    (``fine`` against 2 ``fine`` elements) and its ε part (the regularised sign against the
+    exact inclusion on ``fine`` elements)."""
     rows = []
     for v in values:
         s = scene.replace(**{param: float(v)})
         T = bm.stopping_time(s, rtol=rtol)
         T_tol = bm.stopping_time(s, rtol=1e-9)
-        T40 = bm.stopping_time(s.replace(n_elements=40), rtol=1e-9)
-        T80 = bm.stopping_time(s.replace(n_elements=80), rtol=1e-9)
-        T_sw = bm.stopping_time(s.replace(n_elements=40, friction="switching"), rtol=1e-9)
+        Tf = bm.stopping_time(s.replace(n_elements=fine), rtol=1e-9)
+        T2f = bm.stopping_time(s.replace(n_elements=2 * fine), rtol=1e-9)
+        T_sw = bm.stopping_time(s.replace(n_elements=fine, friction="switching"), rtol=1e-9)
         rows.append(
             {
                 param: float(v),
                 "T*_10": T,
                 "tolerance": abs(T - T_tol),
-                "T*_40": T40,
-                "mesh(40 vs 80)": abs(T40 - T80),
-                "eps(1e-3 vs switching)": abs(T40 - T_sw),
-                "T*_switching_40": T_sw,
+                f"T*_{fine}": Tf,
+                f"mesh({fine} vs {2 * fine})": abs(Tf - T2f),
+                "eps(1e-3 vs switching)": abs(Tf - T_sw),
+                f"T*_switching_{fine}": T_sw,
             }
         )
     return rows
@@ -114,7 +117,7 @@ def main(argv=None) -> dict:
             progress=False,
         )
         paper = bm.sweep(scene, param, vals, method="paper", workers=args.workers, progress=False)
-        bars = error_bars(scene, param, vals[::bars_every], rtol)
+        bars = error_bars(scene, param, vals[::bars_every], rtol, fine)
         fig_, ax = plt.subplots(figsize=(8, 4.5))
         # the two meshes lie on each other away from the jumps: the finer as a thick pale band
         # underneath, the 10-element curve as a thin line with open markers on top
@@ -143,7 +146,7 @@ def main(argv=None) -> dict:
                 [
                     r[param],
                     r["T*_10"],
-                    r["tolerance"] + r["mesh(40 vs 80)"] + r["eps(1e-3 vs switching)"],
+                    r["tolerance"] + r[f"mesh({fine} vs {2 * fine})"] + r["eps(1e-3 vs switching)"],
                 ]
                 for r in bars
             ]

@@ -388,7 +388,7 @@ def scan(quick: bool, out: Path) -> dict:
     import matplotlib.pyplot as plt
 
     grids = {
-        "wide": np.linspace(0.05, 1.0, 5 if quick else 60),
+        "wide": np.linspace(0.05, 1.0, 3 if quick else 60),
         "zoom": np.linspace(0.395, 0.405, 3 if quick else 41),
         "step": 0.4 * (1 + np.linspace(-2e-4, 2e-4, 3 if quick else 21)),
     }

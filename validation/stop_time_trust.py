@@ -515,7 +515,7 @@ def main(argv=None) -> dict:
     if args.quick:
         meshes, rtols = [10], [1e-7]
         pst, oms = np.array([100.0, 200.0, 400.0]), np.linspace(1, 15, 2)  # no jump between
-        fine, cov_n, cov_scenes = [20, 40], (10, 40), 3
+        fine, cov_n, cov_scenes = [10, 20], (10, 40), 3
         head_n, head_p, head_o = 10, np.linspace(20, 500, 2), np.linspace(1, 15, 2)
     else:
         meshes, rtols = [10, 40, 80], [1e-6, 1e-7, 1e-8, 1e-9]

@@ -133,7 +133,16 @@ def fit_seed(seed: int) -> dict:
                                          sigma="noise")  # fmt: skip
     fit = bm.identify(true.replace(lambda1=0.3, lambda3=1.5), data,
                       fit={"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)})  # fmt: skip
-    out = {"seed": seed, "lambda1": fit.values["lambda1"], "lambda3": fit.values["lambda3"]}
+    from brake_mol.uncertainty.forecast import fit_distribution
+
+    names, theta, C = fit_distribution(fit, "coverage")
+    dx = np.array([TRUE[k] for k in names]) - theta
+    out = {
+        "seed": seed,
+        "lambda1": fit.values["lambda1"],
+        "lambda3": fit.values["lambda3"],
+        "truth's (θ − θ̂)ᵀ C⁻¹ (θ − θ̂)": float(dx @ np.linalg.solve(C, dx)),
+    }
     for label, p in POINTS.items():
         f = fit.predict(bm.Scene.paper_example(3).replace(n_elements=10, p_star=p), n=N_FORECAST)
         r = f.row()
@@ -147,9 +156,29 @@ def fit_seed(seed: int) -> dict:
                 f"{label}: 95% hi": r["95%"][1],
                 f"{label}: truth": T,
                 f"{label}: covered": bool(r["95%"][0] <= T <= r["95%"][1]),
+                f"{label}: covered by the quantiles": bool(
+                    r.get("quantile_95", r["95%"])[0] <= T <= r.get("quantile_95", r["95%"])[1]
+                ),
             }
         )
     return out
+
+
+def _misses_text(cov: list[dict]) -> str:
+    """What the forecasts that missed have in common: is the truth outside the fit's own 95 %
+    region of the parameters (then no interval built from the fit need hold it)?"""
+    limit = float(stats.chi2.ppf(0.95, len(TRUE)))
+    key = "truth's (θ − θ̂)ᵀ C⁻¹ (θ − θ̂)"
+    parts = []
+    for label in POINTS:
+        miss = [r for r in cov if not r[f"{label}: covered"]]
+        out = [r for r in miss if r[key] > limit]
+        seeds = ", ".join(f"{r['seed']} ({r[key]:.3g})" for r in miss) or "none"
+        parts.append(
+            f"p* = {POINTS[label]:g}: missed by seeds {seeds}; {len(out)} of {len(miss)} with "
+            f"the truth outside the fit's 95 % region (distance² > {limit:.3g})"
+        )
+    return "The misses (seed, the truth's distance² from the fit): " + "; ".join(parts) + "."
 
 
 def coverage_section(seeds: int, workers: int):
@@ -271,6 +300,9 @@ def main(argv=None) -> dict:
                 "seeds": len(cov),
                 "truth inside the 95 % interval": sum(r[f"{label}: covered"] for r in cov),
                 "coverage": np.mean([r[f"{label}: covered"] for r in cov]),
+                "by the samples' quantiles alone": sum(
+                    r[f"{label}: covered by the quantiles"] for r in cov
+                ),
                 "linearisation flagged": sum(r[f"{label}: flagged"] for r in cov),
                 "sampled": sum(r[f"{label}: how"] == "sample" for r in cov),
             }
@@ -284,6 +316,14 @@ def main(argv=None) -> dict:
         "(rtol 1e-9):",
         "",
         *table(crow, ".3g"),
+        "",
+        "Where the linear check fails, the sampled interval holds the samples' equal-tailed "
+        "quantiles and also the image of the parameters' region of the same probability "
+        "(the samples with (θ − θ̂)ᵀ C⁻¹ (θ − θ̂) ≤ χ²₀.₉₅(2)). Next to the jump, T* is not "
+        "monotone in θ: on the branch before the jump it rises to a sawtooth top, so the "
+        "largest T* come from central parameters, which equal-tailed quantiles cut off. The "
+        "column 'by the samples' quantiles alone' counts the seeds those would have covered. "
+        + _misses_text(cov),
         "",
     ]
     agr = agreement_section(args.quick, out)

@@ -121,8 +121,8 @@ def main(argv=None) -> dict:
 
     # 1. mesh convergence (modal, dt0, 8 load samples per step: time error ≲ 0.1 %)
     fine_time = {"dt": dt0, "substeps": 8}
-    res_mixed = (0.75, 1.0, 1.25) if q else (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
-    res_bracket = (0.75, 1.25) if q else (1.0, 2.0, 3.0)
+    res_mixed = (0.5, 0.75) if q else (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+    res_bracket = (0.5, 0.75) if q else (1.0, 2.0, 3.0)
     mesh_rows = []
     for pr in sorted(set(res_mixed) | set(res_bracket)):
         row = {"per_radius": pr}
@@ -158,11 +158,11 @@ def main(argv=None) -> dict:
                 * (r["peak_consistent"] - r["peak_lumped"])
                 / (0.5 * (r["peak_consistent"] + r["peak_lumped"]))
             )
-    default_row = next(r for r in mixed if r["per_radius"] == (1.0 if q else pr_default))
+    default_row = next(r for r in mixed if r["per_radius"] == (0.5 if q else pr_default))
     mesh_error = abs(default_row["error_mixed"])
 
     # 2. time convergence / work-precision on the default mesh
-    pr_use = 1.0 if q else pr_default
+    pr_use = 0.5 if q else pr_default
     mesh = WheelMesh.for_path(scene, mech, per_radius=pr_use)
     ref_wall, ref = field(pr_use, dt=dt0 / 2, substeps=8)
     peak_t_ref = quantities(ref)["peak"]

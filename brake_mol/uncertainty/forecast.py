@@ -10,7 +10,13 @@ operating point, with the output's own numerical error.
   linearisation is flagged not valid.
 * ``how="sample"``: :func:`brake_mol.propagate` of the joint normal N(θ̂, C) (C = covariance
   + diag(mesh_error²)); the intervals are the sample's quantiles widened by e_num, and a
-  bimodal sample (a gap in it) is flagged.
+  bimodal sample (a gap in it) is flagged. Where the linear check failed (a jump or a turn
+  of the output inside the parameters' region), each interval is also stretched to hold the
+  image of the parameters' region of the same probability (the samples with (θ − θ̂)ᵀ C⁻¹
+  (θ − θ̂) ≤ χ²_p(k)): an output that is not monotone in θ can put the sampled values of
+  central parameters into a tail, where equal-tailed quantiles would cut them off (a T*
+  near the top of a sawtooth before a jump); the image holds y(θ_true) whenever the region
+  holds θ_true. ``quantile_95`` keeps the quantiles' own 95 % interval.
 * ``how="auto"`` (default): linear, and the sample where the linear check fails.
 
 e_num is the output's tolerance error (:func:`brake_mol.tolerance_error` for T*; the same
@@ -47,6 +53,9 @@ class Forecast:
         (the linear check), ``bimodal`` (sampled).
     samples : dict
         (scene index, output) -> the sampled values, where sampled.
+    meta : dict
+        ``names``, ``theta`` and ``covariance`` (the parameters' normal), ``how``, and
+        ``inputs``: scene index -> the sampled parameter points (rows, in ``names`` order).
     """
 
     rows: list[dict]
@@ -108,13 +117,24 @@ def _evaluate(scene, names, points, outputs, method, options) -> np.ndarray:
 
 
 def _numerical_errors(scene, names, theta, outputs, method, options, y0) -> np.ndarray:
-    """|y(rtol) − y(rtol/10)| per output at the fitted parameters (the adaptive methods)."""
-    if method not in ("ida", "cvode"):
-        return np.zeros(len(outputs))
-    opts = dict(options)
-    opts["rtol"] = opts.get("rtol", 1e-6) / 10.0
+    """The outputs' tolerance error at the fitted parameters: |y(rtol) − y(rtol/10)| for the
+    adaptive methods, the Richardson estimate 2 |y(Δt) − y(Δt/2)| for the paper's
+    first-order scheme (as :func:`brake_mol.tolerance_error`)."""
+    from brake_mol.solvers.options import OPTIONS
+
+    opts, factor = dict(options), 1.0
+    if method == "paper":
+        opts["dt"], factor = opts.get("dt", OPTIONS["dt"].default) / 2.0, 2.0
+    else:
+        opts["rtol"] = opts.get("rtol", OPTIONS["rtol"].default) / 10.0
     y1 = _evaluate(scene, names, [theta], outputs, method, opts)[0]
-    return np.abs(y1 - y0)
+    return factor * np.abs(y1 - y0)
+
+
+def _mahalanobis2(points, theta, C) -> np.ndarray:
+    """(x − θ̂)ᵀ C⁻¹ (x − θ̂) of each sampled parameter point (a row of ``points``)."""
+    dx = np.asarray(points, dtype=float).reshape(len(points), -1) - theta
+    return np.einsum("ij,ij->i", dx, np.linalg.solve(np.atleast_2d(C), dx.T).T)
 
 
 def fit_distribution(fit, who: str) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -163,7 +183,7 @@ def forecast(
     outputs = check_outputs(outputs)
     names, theta, C = fit_distribution(fit, "predict")
     sig = np.sqrt(np.diag(C))
-    rows, samples = [], {}
+    rows, samples, inputs = [], {}, {}
     for si, scene in enumerate(scenes):
         base = scene.replace(**dict(zip(names, theta)))
         y0 = _evaluate(base, names, [theta], outputs, method, options)[0]
@@ -231,12 +251,25 @@ def forecast(
                     return (med - math.hypot(med - lo, z * e), med + math.hypot(hi - med, z * e))
 
                 q = np.quantile(v, [0.16, 0.84, 0.025, 0.975])
+                quantile = {"68%": (q[0], q[1]), "95%": (q[2], q[3])}
+                ends = dict(quantile)
+                if not r["linear_valid"]:  # a jump or a turn: the region's image too
+                    d2 = _mahalanobis2(prop.inputs, theta, C)
+                    y = np.asarray(prop.outputs[o], dtype=float)
+                    for lv, level in (("68%", 0.68), ("95%", 0.95)):
+                        inside = y[(d2 <= stats.chi2.ppf(level, len(names))) & np.isfinite(y)]
+                        if inside.size:
+                            lo, hi = ends[lv]
+                            ends[lv] = (min(lo, inside.min()), max(hi, inside.max()))
                 r.update(
                     how="sample",
                     value=med,
                     parameter_std=float(np.std(v, ddof=1)),
-                    **{"68%": widen(q[0], q[1], Z68), "95%": widen(q[2], q[3], Z95)},
+                    **{"68%": widen(*ends["68%"], Z68), "95%": widen(*ends["95%"], Z95)},
+                    quantile_95=widen(*quantile["95%"], Z95),
                     bimodal=bimodal,
                 )
                 samples[(si, o)] = v
-    return Forecast(rows, samples, {"names": names, "covariance": C, "how": how})
+            inputs[si] = prop.inputs
+    meta = {"names": names, "theta": theta, "covariance": C, "how": how, "inputs": inputs}
+    return Forecast(rows, samples, meta)
