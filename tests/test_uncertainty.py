@@ -239,3 +239,21 @@ def test_forecast_coverage_over_a_small_seed_set():
     rms = float(np.sqrt(np.mean(np.square(z))))
     assert inside >= 17, (inside, z)
     assert 0.7 <= rms <= 1.4, z
+
+
+def test_a_forecast_carries_the_numerical_error_of_its_method():
+    """The numerical part of a forecast is the method's tolerance error, as
+    :func:`brake_mol.tolerance_error` measures it: rtol/10 for ida, the Richardson estimate
+    2 |T*(Δt) − T*(Δt/2)| for the paper's first-order scheme (it was 0 for the paper
+    scheme)."""
+    from brake_mol.uncertainty.forecast import _numerical_errors
+
+    for method, opts in (("paper", {"dt": 1e-3}), ("ida", {"rtol": 1e-6})):
+        # the exact inclusion for ida, as a forecast's stop-time runs take it
+        sc = EX3.replace(p_star=200.0, friction="switching" if method == "ida" else "auto")
+        sol = bm.simulate(sc, method, fields=False, **opts)
+        y0 = np.array([sol.stop_time])
+        e = _numerical_errors(sc, ["lambda1"], np.array([sc.lambda1]), ("stop_time",), method,
+                              opts, y0)[0]  # fmt: skip
+        assert e == pytest.approx(bm.tolerance_error(sol), rel=1e-6, abs=1e-12), method
+        assert e > 0, method
