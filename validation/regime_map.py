@@ -19,6 +19,7 @@ Writes ``regime_map.png``, ``regime_map.nc``, ``regime_map.csv`` and ``regime_ma
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -61,7 +62,7 @@ def overhead(client, n: int) -> dict:
     }
 
 
-def fig9(client, workers: int, n: int) -> dict:
+def fig9(client, workers: int, n: int, repeats: int = 2) -> dict:
     """Fig 9 on the local engine (a new pool per call, as always) and on the LocalCluster:
     its first sweep (cold: the spawned workers load brake_mol and the compiled kernels) and
     its second (warm, a cluster that has run before); the local engine twice, the faster
@@ -69,7 +70,7 @@ def fig9(client, workers: int, n: int) -> dict:
     sc = bm.Scene.paper_example(3)
     values = np.linspace(20, 500, n)
     t_dask, t_local, results = [], [], []
-    for _ in range(2):
+    for _ in range(repeats):
         t0 = time.perf_counter()
         b = bm.sweep(
             sc, "p_star", values, engine="dask", scheduler=client, progress=False, rtol=RTOL_FIG9
@@ -86,9 +87,9 @@ def fig9(client, workers: int, n: int) -> dict:
         "workers": workers,
         "local engine s (min of 2)": local,
         "Dask, cold cluster s": t_dask[0],
-        "Dask, warm cluster s": t_dask[1],
+        "Dask, warm cluster s": t_dask[-1] if repeats > 1 else math.nan,
         "Dask / local, cold": t_dask[0] / local,
-        "Dask / local, warm": t_dask[1] / local,
+        "Dask / local, warm": t_dask[-1] / local if repeats > 1 else math.nan,
         "same numbers": "yes" if same else "NO",
         "failed": int(a.failed.sum()),
     }
@@ -97,8 +98,9 @@ def fig9(client, workers: int, n: int) -> dict:
 def regime_map(client, quick: bool, out: Path):
     sc = bm.Scene.paper_example(3).replace(n_elements=10)
     grid = {
-        "p_star": np.linspace(20, 500, 4 if quick else 100),
-        "omega0": np.linspace(1, 30, 3 if quick else 30),
+        # --quick (the test suite): 4 x 3 points off the long corner (p* 20 from ω0 30)
+        "p_star": np.linspace(100, 500, 4) if quick else np.linspace(20, 500, 100),
+        "omega0": np.linspace(1, 15, 3) if quick else np.linspace(1, 30, 30),
     }
     t0 = time.perf_counter()
     res = bm.sweep(
@@ -153,7 +155,7 @@ def main(argv=None) -> dict:
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        f9 = fig9(client, args.workers, 4 if quick else 200)
+        f9 = fig9(client, args.workers, 4 if quick else 200, 1 if quick else 2)
         res, wall = regime_map(client, quick, out)
     K = res.stick_phases
     T = res.stop_times
@@ -203,10 +205,15 @@ def main(argv=None) -> dict:
         "",
         *table([f9], ".4g"),
         "",
-        f"On a cluster that has run before the Dask engine takes "
-        f"{f9['Dask / local, warm']:.2f}× the local engine's time on the same "
-        f"{args.workers} cores (goal ≤ 1.3×), with the same numbers; the first sweep on a "
-        f"fresh cluster, whose spawned workers import brake_mol and load the compiled "
+        (
+            f"On a cluster that has run before the Dask engine takes "
+            f"{f9['Dask / local, warm']:.2f}× the local engine's time on the same "
+            f"{args.workers} cores (goal ≤ 1.3×), with the same numbers; the first sweep on a "
+            if not math.isnan(f9["Dask / local, warm"])
+            else "(`--quick`: one sweep each, no warm cluster), with the same numbers; "
+            "the first sweep on a "
+        )
+        + "fresh cluster, whose spawned workers import brake_mol and load the compiled "
         f"kernels first, {f9['Dask / local, cold']:.2f}×. (With one point per task it "
         "was 1.28 – 1.47×: the scheduler, in this process beside the 2 workers on 2 cores, "
         "took its share of the CPU for every point.)",
