@@ -463,9 +463,9 @@ def scan(quick: bool, out: Path) -> dict:
 
 def speed_case(quick: bool) -> tuple[float, int]:
     """The speed section's braking run: (duration, fit mesh); shorter and coarser with
-    ``--quick`` (the test suite's configuration: the same fit over half a second, its data
+    ``--quick`` (the test suite's configuration: the same fit over 0.3 s, its data
     on 20 elements)."""
-    return (0.5, 10) if quick else (3.0, 20)
+    return (0.3, 10) if quick else (3.0, 20)
 
 
 def speed(quick: bool) -> tuple[list, dict]:
