@@ -89,3 +89,27 @@ def test_code_blocks_run(page, tmp_path):
         [sys.executable, "page.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600
     )
     assert r.returncode == 0, r.stderr[-3000:]
+
+
+def test_the_link_check_finds_a_missing_page_and_a_missing_anchor(tmp_path):
+    """docs/link_check.py (CI's docs job, after the build): a link to a page the build does
+    not have and one to an anchor its page does not have are each named; good links, outside
+    links and the theme's templates are not."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("link_check", DOCS / "link_check.py")
+    lc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lc)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "_static").mkdir()
+    (tmp_path / "index.html").write_text(
+        '<a href="sub/a.html#there">ok</a> <a href="sub/a.html#gone">x</a> '
+        '<a href="missing.html">x</a> <img src="sub/fig.png"> <a href="https://x.org/y">out</a>'
+    )
+    (tmp_path / "sub" / "a.html").write_text('<h1 id="there">A</h1><a href="../index.html">up</a>')
+    (tmp_path / "sub" / "fig.png").write_bytes(b"png")
+    (tmp_path / "_static" / "t.html").write_text('<a href="{{ pathto(x) }}">template</a>')
+    checked, broken = lc.broken_links(tmp_path)
+    assert checked == 5 and len(broken) == 2, broken
+    assert any("#gone" in b for b in broken) and any("missing.html" in b for b in broken)
+    assert lc.main(["--html", str(tmp_path)]) == 1
