@@ -226,6 +226,9 @@ def agreement_section(quick: bool, out: Path) -> list[dict]:
         ax[k].hist(v, bins=30, color="C0", alpha=0.7, label=f"sampled ({v.size} points)")
         lo, hi = lin.row()["95%"]
         ax[k].axvspan(lo, hi, color="C1", alpha=0.3, label="linear 95 % interval")
+        for j, end in enumerate(smp.row()["95%"]):
+            ax[k].axvline(end, color="C0", ls="--", lw=1.2,
+                          label="sampled 95 % interval" if j == 0 else None)  # fmt: skip
         ax[k].axvline(_truth(POINTS[label]), color="k", lw=1, label="truth")
         ax[k].set_xlabel("forecast stopping time T* [scaled]")
         ax[k].set_ylabel("points")
