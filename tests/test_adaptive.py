@@ -80,7 +80,6 @@ def test_energy_balance_example1():
     assert np.any(sol.slip < 0)
 
 
-@pytest.mark.slow(seconds=6)
 def test_tolerance_proportionality():
     scene = bm.Scene.paper_example(3).replace(friction="regularised", p_star=50.0)
     ref = bm.stopping_time(scene, method="ida", rtol=1e-11)
@@ -209,7 +208,6 @@ def test_bad_solver_options(opts, field):
         )
 
 
-@pytest.mark.slow(seconds=15)
 def test_user_laws_in_adaptive_methods_and_the_paper_law_after_them():
     """A constant μ gives the rigid-beam closed form ω(t) = ω0 − h μ p t/J with ida and
     cvode, in a fresh process (the kernels come from the on-disk cache as a user's would).

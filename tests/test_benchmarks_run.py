@@ -47,7 +47,6 @@ def test_bench_switching_quick(tmp_path):
     assert d[0] > d[1]
 
 
-@pytest.mark.slow(seconds=6)
 @pytest.mark.reference
 @pytest.mark.parametrize("rtol_scale", [1.0, 0.7], ids=["as stored", "rtol x 0.7"])
 def test_outputs_match_the_stored_reference(rtol_scale):

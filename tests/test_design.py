@@ -100,7 +100,6 @@ def test_bad_design_input_is_refused_in_one_line():
 
 
 # -- the known optimum ---------------------------------------------------------------------
-@pytest.mark.slow(seconds=14)
 @pytest.mark.reference
 def test_design_finds_the_bang_bang_optimum_of_the_rigid_beam():
     """Feasible, never below the closed form beyond its error bar (no schedule beats the

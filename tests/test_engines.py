@@ -208,7 +208,6 @@ def local_cluster():
         yield client
 
 
-@pytest.mark.slow(seconds=7)
 def test_a_local_cluster_sweep_equals_the_local_engine(local_cluster, grid_result, tmp_path):
     values = np.linspace(60, 400, 8)
     local = bm.sweep(SCENE, "p_star", values, rtol=1e-6, progress=False, workers=2)
@@ -355,7 +354,6 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
         _kill(sched)
 
 
-@pytest.mark.slow(seconds=8)
 def test_identify_runs_its_forward_solves_on_dask(local_cluster):
     """The same fit on the Dask engine: the forward runs are deterministic, so the optimum
     and its error bars are the local engine's, bit for bit."""

@@ -37,7 +37,6 @@ def _axes_labelled(fig, what, close=True):
         plt.close(fig)
 
 
-@pytest.mark.slow(seconds=7)
 def test_every_readme_figure_has_units_on_its_axes(tmp_path, monkeypatch):
     s = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.1)
     sol = bm.simulate(s)

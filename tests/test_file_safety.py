@@ -32,7 +32,6 @@ SWEEP = textwrap.dedent(
 )
 
 
-@pytest.mark.slow(seconds=7)
 def test_two_sweeps_on_one_file_at_once_store_every_point_once(tmp_path):
     out = tmp_path / "s.csv"
     procs = [
@@ -95,7 +94,6 @@ WRITER = textwrap.dedent(
 )
 
 
-@pytest.mark.slow(seconds=5)
 def test_sigkill_during_writes_leaves_the_old_or_the_new_file(tmp_path):
     """A child rewrites a 4 MB file (all A or all B) as fast as it can; SIGKILL at random
     moments: the file is always one of the two, whole."""

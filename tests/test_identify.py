@@ -98,7 +98,6 @@ def pin():
 PIN_BOUNDS = {"lambda1": (0.05, 1.0), "k_wear": (1e-6, 1e-2)}
 
 
-@pytest.mark.slow(seconds=6)
 def test_pin_on_disc_recovers_lambda1_and_k_wear(pin, tmp_path):
     """σ estimated for both series (the weights re-estimated at the optimum); a first guess
     25 % off: on the whole second the friction force's stick-slip cycles are out of phase
@@ -183,7 +182,6 @@ def test_a_fit_that_no_rescue_makes_noise_like_is_not_identifiable(pin, monkeypa
     assert all("not noise-like" in res.why[n] for n in res.names)
 
 
-@pytest.mark.slow(seconds=7)
 def test_k_wear_from_omega_alone_is_not_identifiable(braking):
     """On a short braking run the wear changes p by δ_w ξ ~ 1e-4 of p*: ω cannot see k_wear.
     The difference quotients of its column are the forward runs' noise (a naive Jacobian
@@ -441,7 +439,6 @@ def test_a_run_csv_is_read_as_data_with_series(tmp_path):
     assert d.select("omega").names == ["omega"]
 
 
-@pytest.mark.slow(seconds=7)
 def test_built_in_example_data_are_fitted_from_the_command_line(capsys):
     """``brake-mol identify example1 example1-omega …`` (the --help example): noisy ω of a
     braking run from a finer mesh; the fit from λ1 = 0.35 recovers λ1 = 0.4, λ3 = 1 within

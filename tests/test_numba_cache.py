@@ -42,7 +42,6 @@ def _run(tmp_path, who):
     )
 
 
-@pytest.mark.slow(seconds=4)
 @pytest.mark.parametrize("what", ["index", "data"])
 def test_a_corrupt_cache_file_is_rebuilt(tmp_path, what):
     (tmp_path / "kernel.py").write_text(KERNEL)

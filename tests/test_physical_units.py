@@ -68,7 +68,6 @@ def test_similar_brakes_have_the_same_scaled_scene_and_results_that_map():
     )  # fmt: skip
 
 
-@pytest.mark.slow(seconds=7)
 def test_rigid_beam_closed_form_in_si():
     """Constant μ, a well-damped beam (η = 1e7 Pa s: no ringing, the tip never outruns the
     wheel), no heating: T* = J (ω0 − ω_stop) / (h μ P) in s, by hand from the SI inputs."""
@@ -151,7 +150,6 @@ def _cf_errors(path) -> list:
     ]
 
 
-@pytest.mark.slow(seconds=7)
 def test_every_netcdf_file_kind_passes_the_cf_checks(tmp_path):
     pytest.importorskip("xarray")
     scaled = bm.Scene.paper_example(1).replace(n_elements=10, t_end=0.1)

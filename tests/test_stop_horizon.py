@@ -28,7 +28,6 @@ def test_the_query_runs_past_t_end_to_the_stop_and_equals_a_long_enough_run():
     assert sol.stop_time == pytest.approx(capped, rel=1e-4)
 
 
-@pytest.mark.slow(seconds=6)
 def test_rigid_beam_closed_form_needs_no_t_end():
     """Rigid beam, constant μ: T* = J (ω0 − ω_stop) / (h μ p*), whatever the scene's t_end."""
     law = bm.FrictionLaw(lambda s, th: 0.3, name="constant")

@@ -62,7 +62,6 @@ def test_sweep_resume_skips_finished_points(tmp_path):
         bm.sweep(scene, "omega0", [5.0], out=out, progress=False)
 
 
-@pytest.mark.slow(seconds=8)
 def test_sweep_killed_half_way_resumes_without_loss(tmp_path):
     out = tmp_path / "k.csv"
     cmd = [

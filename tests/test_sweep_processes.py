@@ -90,7 +90,6 @@ def _wait_gone(pids, timeout):
     return None
 
 
-@pytest.mark.slow(seconds=4)
 @pytest.mark.parametrize("death_signal", ["prctl", "thread"])
 def test_sigkilled_sweep_leaves_no_workers_and_resumes_exactly(tmp_path, death_signal):
     out = tmp_path / "k.csv"
@@ -122,7 +121,6 @@ def test_sigkilled_sweep_leaves_no_workers_and_resumes_exactly(tmp_path, death_s
     assert read_sweep_file(out).clean
 
 
-@pytest.mark.slow(seconds=6)
 def test_ctrl_c_stops_the_workers_at_once_and_keeps_the_file(tmp_path):
     out = tmp_path / "i.csv"
     # one point first, so that every kernel the sweep needs is in numba's cache (on a cold

@@ -58,7 +58,6 @@ def test_regularised_converges_to_switching_example1_coarse():
     assert d[-1] / T_sw < 1e-5
 
 
-@pytest.mark.slow(seconds=11)
 def test_regularised_converges_to_switching_example3_small_pstar():
     scene = bm.Scene.paper_example(3).replace(p_star=20.0, friction="regularised")
     T_sw = _T(scene.replace(friction="switching"), rtol=1e-10)

@@ -19,7 +19,6 @@ from brake_mol.solution.digits import format_stop_time, format_with_error
 from brake_mol.wheel import WheelMesh
 
 
-@pytest.mark.slow(seconds=6)
 def test_error_bar_covers_finer_tighter_exact_reference():
     # Example 1 on 50 elements: the bar must cover the distance to the exact T* on a mesh
     # four times finer at a tolerance 100 times tighter, and must not be vacuous
@@ -70,7 +69,6 @@ def test_format_with_error_cuts_digits_at_the_error():
     [("ida", 1e-5), ("ida", 1e-6), ("cvode", 1e-6)],
     ids=["ida-5", "ida-6", "cvode-6"],
 )
-@pytest.mark.slow(seconds=4)
 def test_tolerance_error_measures_the_distance_to_a_tight_run(method, rtol):
     """The tolerance part of T*'s error, |T* − T*(rtol/10)|, against the distance to the same
     run at rtol 1e-11 (Example 3, regularised: measured ratios 1.00, 1.17, 1.04)."""

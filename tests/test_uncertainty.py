@@ -162,7 +162,6 @@ def braking_fit():
     return bm.identify(guess, data, fit={"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)})
 
 
-@pytest.mark.slow(seconds=16)
 @pytest.mark.reference
 def test_forecast_linear_and_sampled_agree_where_T_is_smooth(braking_fit):
     """At p* = 200 (Example 3, 10 elements) T* is smooth in (λ1, λ3): the linear forecast is

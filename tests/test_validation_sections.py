@@ -28,7 +28,6 @@ def _every_saved_figure_explains_itself(monkeypatch):
     assert not found, found
 
 
-@pytest.mark.slow(seconds=10)
 def test_fig03_08_quick(tmp_path):
     res = load("fig03_08_examples").main(["--quick", "--outdir", str(tmp_path)])
     for f in (

@@ -73,7 +73,6 @@ def test_modes_diagonalise_the_wheel_operators(mass):
     np.testing.assert_allclose(T.face(g / T.lam), F.face(steady), atol=1e-11 * abs(steady).max())
 
 
-@pytest.mark.slow(seconds=6)
 def test_stationary_patch_against_carslaw_jaeger():
     """ω = 0, thick insulated wheel: centre temperature under a uniform disc flux on a
     half-space, T = 2q√(κt)/K (1/√π − ierfc(a / 2√(κt))), before heat reaches the far faces.
