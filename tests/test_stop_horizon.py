@@ -37,7 +37,11 @@ def test_rigid_beam_closed_form_needs_no_t_end():
     want = scene.J * (scene.omega0 - scene.stop_omega) / (scene.h * 0.3 * 40.0)
     assert rigid_estimate(scene) == pytest.approx(want, rel=1e-12)
     assert first_horizon(scene) == pytest.approx(3 * want, rel=1e-12)
-    assert bm.stopping_time(scene) == pytest.approx(want, rel=2e-3)
+    # the run with the paper's law at λ2 = λ3 = 0, the same constant μ = λ1: a user law's run
+    # compiles its own kernels (7 s; test_adaptive and test_paper_scheme run user laws)
+    paper = scene.replace(friction_law=None, lambda1=0.3, lambda2=0.0, lambda3=0.0)
+    assert rigid_estimate(paper) == pytest.approx(want, rel=1e-12)
+    assert bm.stopping_time(paper) == pytest.approx(want, rel=2e-3)
 
 
 def test_a_t_end_given_caps_the_query_and_the_answer_names_it():
