@@ -71,13 +71,14 @@ def test_similar_brakes_have_the_same_scaled_scene_and_results_that_map():
 def test_rigid_beam_closed_form_in_si():
     """Constant μ, a well-damped beam (η = 1e7 Pa s: no ringing, the tip never outruns the
     wheel), no heating: T* = J (ω0 − ω_stop) / (h μ P) in s, by hand from the SI inputs."""
-    mu = 0.3
-    law = bm.FrictionLaw(lambda s, th: mu, name="constant")
+    mu = 0.3  # the paper's law (4.8) at λ2 = λ3 = 0: μ = λ1 (a user law compiles its kernels)
     inputs = dict(
         BRAKE, viscosity=1e7, expansion=0.0, gamma=0.0, wear_coefficient=0.0,
         omega0="5 rad/s", force="200 N", stop_omega=0.5,
     )  # fmt: skip
-    s = bm.Scene.from_physical(**inputs, n_elements=10).replace(friction_law=law)
+    s = bm.Scene.from_physical(**inputs, n_elements=10).replace(
+        lambda1=mu, lambda2=0.0, lambda3=0.0
+    )
     J = 0.5 * 11.1 * 0.15**2  # kg m², the disc's ½ m R²
     want = J * (5.0 - 0.5) / (0.1 * mu * 200.0)
     T = bm.stopping_time(s) * s.physical.scales().time
