@@ -222,7 +222,7 @@ def test_friction_law_checks_in_one_line():
     _one_line(info, "friction_law 'late' raised ValueError during the run: table ends")
     with pytest.raises(bm.SceneError) as info:
         bm.simulate(SCENE.replace(friction_law=bm.FrictionLaw(lambda s, th: 1e300, name="big")))
-    _one_line(info, "mu = 1e+300", "<= 1000")
+    _one_line(info, "mu = 1e+300", "<= 1000", "trial call")  # before its kernels compile
 
 
 def test_sweep_checks_every_point_and_its_file_up_front(tmp_path):

@@ -171,8 +171,9 @@ class FrictionLaw:
     def compiled(self) -> tuple:
         """Numba-compiled (μ, ∂μ/∂s, ∂μ/∂θ), each a function of (s_abs, θ_tip).
 
-        Compiled and tried once at (``|s|``, θ) = (0.1, 0): a law numba cannot compile, or
-        that raises, is refused in one line naming it.
+        Compiled and tried once at (``|s|``, θ) = (0.1, 0): a law numba cannot compile, that
+        raises, or whose μ there is not finite, ≥ 0 and ≤ :data:`MU_MAX`, is refused in one
+        line naming it (before the solvers' kernels compile for it).
         """
         if not hasattr(self, "_compiled"):
             from brake_mol.errors import SceneError
@@ -212,6 +213,13 @@ class FrictionLaw:
                     raise SceneError(
                         f"friction_law {self.name!r}: {what}(0.1, 0.0) returned "
                         f"{type(value).__name__}, not a float"
+                    )
+                if what == "mu" and not (0.0 <= value <= MU_MAX):  # NaN fails both
+                    # refused before the kernels compile for it (seconds), as the run would
+                    raise SceneError(
+                        f"friction_law {self.name!r} returned mu = {value!r} at |s| = 0.1, "
+                        f"theta_tip = 0 (the trial call): a friction coefficient must be "
+                        f"finite, >= 0 and <= {MU_MAX:g}"
                     )
             mu = jitted["mu"]
             if self.dmu_ds is not None:
