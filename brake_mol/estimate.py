@@ -99,10 +99,17 @@ class StopTimeEstimate:
 
 def companion_options(sol, tighten: float = 10.0) -> tuple[dict, float]:
     """The options of ``sol``'s tolerance companion and the factor of its difference
-    (:func:`tolerance_error`): ``rtol`` and ``atol`` divided by ``tighten`` (factor 1) for
-    the adaptive methods, ``dt`` halved (Richardson, factor 2) for the paper's scheme; no
-    fields, no energy, no wheel, no output times."""
-    opts = dict(sol.options)
+    (:func:`tolerance_error`): :func:`tightened` of ``sol.options``."""
+    return tightened(sol.options, tighten)
+
+
+def tightened(options: dict, tighten: float = 10.0) -> tuple[dict, float]:
+    """A run's options (its method's accuracy setting included: ``rtol``, or ``dt`` for the
+    paper's scheme) made into its tolerance companion's, and the factor of their difference:
+    ``rtol`` and ``atol`` divided by ``tighten`` (factor 1) for the adaptive methods, ``dt``
+    halved (Richardson, factor 2) for the paper's scheme; no fields, no energy, no wheel, no
+    output times."""
+    opts = dict(options)
     for k in ("t_eval", "n_field_times", "save_every"):
         opts.pop(k, None)
     opts.update({k: False for k in ("fields", "energy") if k in opts})

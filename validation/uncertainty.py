@@ -133,20 +133,21 @@ def fit_seed(seed: int) -> dict:
                                          sigma="noise")  # fmt: skip
     fit = bm.identify(true.replace(lambda1=0.3, lambda3=1.5), data,
                       fit={"lambda1": (0.05, 1.0), "lambda3": (0.05, 5.0)})  # fmt: skip
-    from brake_mol.uncertainty.forecast import fit_distribution
+    from brake_mol.uncertainty.forecast import fit_distribution, mahalanobis2
 
     names, theta, C = fit_distribution(fit, "coverage")
-    dx = np.array([TRUE[k] for k in names]) - theta
+    truth = np.array([[TRUE[k] for k in names]])
     out = {
         "seed": seed,
         "lambda1": fit.values["lambda1"],
         "lambda3": fit.values["lambda3"],
-        "truth's (θ − θ̂)ᵀ C⁻¹ (θ − θ̂)": float(dx @ np.linalg.solve(C, dx)),
+        "truth's (θ − θ̂)ᵀ C⁻¹ (θ − θ̂)": float(mahalanobis2(truth, theta, C)[0]),
     }
     for label, p in POINTS.items():
         f = fit.predict(bm.Scene.paper_example(3).replace(n_elements=10, p_star=p), n=N_FORECAST)
         r = f.row()
         T = _truth(p)
+        q_lo, q_hi = r.get("quantile_95", r["95%"])  # sampled: the quantiles' own interval
         out.update(
             {
                 f"{label}: how": r["how"],
@@ -156,9 +157,7 @@ def fit_seed(seed: int) -> dict:
                 f"{label}: 95% hi": r["95%"][1],
                 f"{label}: truth": T,
                 f"{label}: covered": bool(r["95%"][0] <= T <= r["95%"][1]),
-                f"{label}: covered by the quantiles": bool(
-                    r.get("quantile_95", r["95%"])[0] <= T <= r.get("quantile_95", r["95%"])[1]
-                ),
+                f"{label}: covered by the quantiles": bool(q_lo <= T <= q_hi),
             }
         )
     return out

@@ -29,6 +29,7 @@ __all__ = [
     "sgn_eps_ds",
     "FrictionLaw",
     "FrictionLawError",
+    "bad_mu_text",
 ]
 
 
@@ -117,6 +118,14 @@ REGULARIZATIONS = {"tanh": 0, "sqrt": 1}
 #: The largest friction coefficient a user law may return (measured coefficients are O(1);
 #: a law returning 1e300 only overflows the integrators).
 MU_MAX = 1e3
+
+
+def bad_mu_text(name: str, mu: float, s_abs: float, theta_tip: float) -> str:
+    """The one line that refuses a user law's μ outside [0, :data:`MU_MAX`] (or NaN)."""
+    return (
+        f"friction_law {name!r} returned mu = {mu!r} at |s| = {s_abs:.6g}, theta_tip = "
+        f"{theta_tip:.6g}: a friction coefficient must be finite, >= 0 and <= {MU_MAX:g}"
+    )
 
 
 class FrictionLawError(ValueError):
@@ -216,11 +225,7 @@ class FrictionLaw:
                     )
                 if what == "mu" and not (0.0 <= value <= MU_MAX):  # NaN fails both
                     # refused before the kernels compile for it (seconds), as the run would
-                    raise SceneError(
-                        f"friction_law {self.name!r} returned mu = {value!r} at |s| = 0.1, "
-                        f"theta_tip = 0 (the trial call): a friction coefficient must be "
-                        f"finite, >= 0 and <= {MU_MAX:g}"
-                    )
+                    raise SceneError(bad_mu_text(self.name, value, 0.1, 0.0) + " (the trial call)")
             mu = jitted["mu"]
             if self.dmu_ds is not None:
                 ds = jitted["dmu_ds"]

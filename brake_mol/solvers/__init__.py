@@ -124,14 +124,9 @@ def _mechanics(scene: Scene, spec) -> Solution:
     try:
         return runner(spec.method)(scene, spec)
     except FrictionLawError as exc:
-        from brake_mol.physics.friction import MU_MAX
+        from brake_mol.physics.friction import bad_mu_text
 
-        mu, s_abs, theta = exc.args
-        raise SceneError(
-            f"friction_law {scene.friction_law.name!r} returned mu = {mu!r} at "
-            f"|s| = {s_abs:.6g}, theta_tip = {theta:.6g}: a friction coefficient "
-            f"must be finite, >= 0 and <= {MU_MAX:g}"
-        ) from None
+        raise SceneError(bad_mu_text(scene.friction_law.name, *exc.args)) from None
     except BrakeMolError:
         raise
     except Exception as exc:  # noqa: BLE001 - from the user's friction law, named in one line

@@ -33,7 +33,7 @@ import numpy as np
 
 from brake_mol.errors import SceneError
 
-__all__ = ["forecast", "Forecast", "fit_distribution"]
+__all__ = ["forecast", "Forecast", "fit_distribution", "mahalanobis2"]
 
 Z68, Z95 = 1.0, 1.959963984540054
 #: Linear check: the one-sided slopes at ±r σ may differ by this fraction of the larger.
@@ -117,21 +117,19 @@ def _evaluate(scene, names, points, outputs, method, options) -> np.ndarray:
 
 
 def _numerical_errors(scene, names, theta, outputs, method, options, y0) -> np.ndarray:
-    """The outputs' tolerance error at the fitted parameters: |y(rtol) − y(rtol/10)| for the
-    adaptive methods, the Richardson estimate 2 |y(Δt) − y(Δt/2)| for the paper's
-    first-order scheme (as :func:`brake_mol.tolerance_error`)."""
+    """The outputs' tolerance error at the fitted parameters, by the companion rule of
+    :func:`brake_mol.tolerance_error` (:func:`brake_mol.estimate.tightened`): |y(rtol) −
+    y(rtol/10)| for the adaptive methods, 2 |y(Δt) − y(Δt/2)| for the paper's scheme."""
+    from brake_mol.estimate import tightened
     from brake_mol.solvers.options import OPTIONS
 
-    opts, factor = dict(options), 1.0
-    if method == "paper":
-        opts["dt"], factor = opts.get("dt", OPTIONS["dt"].default) / 2.0, 2.0
-    else:
-        opts["rtol"] = opts.get("rtol", OPTIONS["rtol"].default) / 10.0
+    setting = ("dt",) if method == "paper" else ("rtol", "atol")
+    opts, factor = tightened({**{k: OPTIONS[k].default for k in setting}, **options})
     y1 = _evaluate(scene, names, [theta], outputs, method, opts)[0]
     return factor * np.abs(y1 - y0)
 
 
-def _mahalanobis2(points, theta, C) -> np.ndarray:
+def mahalanobis2(points, theta, C) -> np.ndarray:
     """(x − θ̂)ᵀ C⁻¹ (x − θ̂) of each sampled parameter point (a row of ``points``)."""
     dx = np.asarray(points, dtype=float).reshape(len(points), -1) - theta
     return np.einsum("ij,ij->i", dx, np.linalg.solve(np.atleast_2d(C), dx.T).T)
@@ -254,7 +252,7 @@ def forecast(
                 quantile = {"68%": (q[0], q[1]), "95%": (q[2], q[3])}
                 ends = dict(quantile)
                 if not r["linear_valid"]:  # a jump or a turn: the region's image too
-                    d2 = _mahalanobis2(prop.inputs, theta, C)
+                    d2 = mahalanobis2(prop.inputs, theta, C)
                     y = np.asarray(prop.outputs[o], dtype=float)
                     for lv, level in (("68%", 0.68), ("95%", 0.95)):
                         inside = y[(d2 <= stats.chi2.ppf(level, len(names))) & np.isfinite(y)]
