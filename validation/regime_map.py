@@ -64,9 +64,9 @@ def overhead(client, n: int) -> dict:
 
 def fig9(client, workers: int, n: int, repeats: int = 2) -> dict:
     """Fig 9 on the local engine (a new pool per call, as always) and on the LocalCluster:
-    its first sweep (cold: the spawned workers load brake_mol and the compiled kernels) and
-    its second (warm, a cluster that has run before); the local engine twice, the faster
-    kept."""
+    its first sweep (cold: the spawned workers load brake_mol and the compiled kernels) and,
+    with ``repeats`` 2, its second (warm, a cluster that has run before); the local engine
+    as often, the fastest kept."""
     sc = bm.Scene.paper_example(3)
     values = np.linspace(20, 500, n)
     t_dask, t_local, results = [], [], []
@@ -85,7 +85,7 @@ def fig9(client, workers: int, n: int, repeats: int = 2) -> dict:
     return {
         "points": n,
         "workers": workers,
-        "local engine s (min of 2)": local,
+        f"local engine s (min of {repeats})": local,
         "Dask, cold cluster s": t_dask[0],
         "Dask, warm cluster s": t_dask[-1] if repeats > 1 else math.nan,
         "Dask / local, cold": t_dask[0] / local,
