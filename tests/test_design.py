@@ -179,12 +179,19 @@ def test_a_cut_design_file_resumes_to_the_same_design(tmp_path):
     assert len(rows) >= len(whole.history) - 1
     out.write_text("\n".join(head + rows[:20]) + "\n" + rows[20][:7])  # cut mid-line
     again = bm.design(*args, out=out, **kw)
+    # each ask is computed, read from the file, or a repeat of an x asked before (a repair
+    # onto a bound can ask one twice: how often depends on the search's path, not the file)
+    for r in (whole, again):
+        m = r.meta
+        assert m["computed"] + m["from_file"] + m["repeated"] == len(r.history)
+    assert whole.meta["from_file"] == 0
     assert again.meta["from_file"] == 20
-    assert again.meta["computed"] == len(whole.history) - 20
+    assert again.meta["repeated"] == whole.meta["repeated"]
+    assert again.meta["computed"] == whole.meta["computed"] - 20
     assert np.array_equal(again.x, whole.x)
     assert again.outputs["stop_time"] == whole.outputs["stop_time"]
     more = bm.design(*args, out=out, **dict(kw, budget=64))  # a larger budget continues
-    assert more.meta["from_file"] >= len(whole.history)
+    assert more.meta["from_file"] >= whole.meta["computed"]
     assert more.outputs["stop_time"] <= whole.outputs["stop_time"]
     other = (rigid(J=2.0), *args[1:])
     with pytest.raises(bm.SceneError, match="a file of another design"):
@@ -216,8 +223,10 @@ def test_pareto_front_of_constant_force_follows_its_closed_form(tmp_path):
         rigid(), {"p_star": (20.0, 100.0)}, ("stop_time", "max_frictional_power"),
         population=8, generations=4, seed=0, progress=False, out=tmp_path / "f.csv",
     )  # fmt: skip
-    assert again.meta["computed"] + again.meta["from_file"] == len(again.history)
-    assert resumed.meta["computed"] == 0 and resumed.meta["from_file"] == len(again.history)
+    m = again.meta
+    assert m["computed"] + m["from_file"] + m["repeated"] == len(again.history)
+    assert resumed.meta["computed"] == 0 and resumed.meta["from_file"] == m["computed"]
+    assert resumed.meta["repeated"] == m["repeated"]
     assert np.array_equal(resumed.x, front.x) and np.array_equal(again.x, front.x)
     xr = pytest.importorskip("xarray")
     path = front.to_netcdf(tmp_path / "front.nc")

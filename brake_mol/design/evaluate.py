@@ -98,7 +98,10 @@ class Evaluator:
         self.fingerprint = hashlib.sha256(text.encode()).hexdigest()
         self.cache: dict[tuple, tuple] = {}
         self.rows: list[tuple] = []  # (x, outputs, failure, wall, from_file) in order asked
-        self.computed = self.from_file = 0
+        # every ask is one of: computed now, read from the file (its first ask), or repeated
+        # (an x this run asked before: an optimiser's repair onto a bound can ask one twice)
+        self.computed = self.from_file = self.repeated = 0
+        self._asked: set[tuple] = set()
         if self.path is not None:
             from brake_mol.paths import check_writable
 
@@ -216,17 +219,27 @@ class Evaluator:
                     os.fsync(self._fh.fileno())
                 self._next += 1
         result = []
+        counted: set[tuple] = set()  # an x asked twice in one batch is computed once
         for x in xs:
-            if x in fresh:
+            read = False
+            if x in fresh and x not in counted:
                 outs, failure, wall = fresh[x]
                 self.computed += 1
-                self.rows.append((x, outs, failure, wall, False))
+                counted.add(x)
                 if not failure:
                     self.cache[x] = (outs, failure, wall)
+            elif x in fresh:
+                outs, failure, wall = fresh[x]
+                self.repeated += 1
             else:
                 outs, failure, wall = self.cache[x]
-                self.from_file += 1
-                self.rows.append((x, outs, failure, wall, True))
+                read = x not in self._asked
+                if read:
+                    self.from_file += 1
+                else:
+                    self.repeated += 1
+            self._asked.add(x)
+            self.rows.append((x, outs, failure, wall, read))
             result.append((dict(zip(self.problem.outputs, map(float, outs))), failure, wall))
         return result
 

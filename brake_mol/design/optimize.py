@@ -98,6 +98,7 @@ class Search:
             **self.settings,
             "computed": ev.computed,
             "from_file": ev.from_file,
+            "repeated": ev.repeated,
             "fingerprint": ev.fingerprint if self.settings["out"] else None,
             "wall_time": time.perf_counter() - self.t0,
             "safety": self.safety,

@@ -92,6 +92,11 @@ class DesignResult:
         that put it in the file).
     note : str
         What the verification found.
+    meta : dict
+        The run's record: the settings, ``computed`` (runs made now), ``from_file`` (runs
+        read back from ``out``), ``repeated`` (asks of an x this search asked before, served
+        from memory: ``computed + from_file + repeated == len(history)``), ``fingerprint``,
+        ``wall_time``, ``safety``.
     """
 
     problem: Any
