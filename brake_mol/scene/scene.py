@@ -240,7 +240,11 @@ class Scene:
     def p_star_value(self, t: float) -> float:
         """p*(t) at one time (a number scene returns its constant without evaluation)."""
         ps = self.p_star
-        return ps if isinstance(ps, float) else float(self.p_star_at(np.array([t]))[0])
+        if isinstance(ps, float):
+            return ps
+        if isinstance(ps, PiecewiseLinear):  # points checked finite and >= 0 when made
+            return float(np.interp(t, ps.t, ps.values))
+        return float(self.p_star_at(np.array([t]))[0])
 
     @property
     def is_prescribed(self) -> bool:

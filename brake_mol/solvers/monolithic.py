@@ -51,6 +51,7 @@ from brake_mol.physics.heat import wheel_heat
 from brake_mol.solvers.ida import IDASystem
 from brake_mol.solvers.layout import OMEGA, XI
 from brake_mol.solvers.options import solver_rtol
+from brake_mol.solvers.residual import readonly
 from brake_mol.wheel.block import ModalWheelBlock, NodalWheelBlock
 
 
@@ -137,7 +138,7 @@ class MonolithicSystem:
     def source(self, t, y, dP):
         """(P, u(0), ω): the patch power (1 − γ)P_f, the tip displacement and the wheel
         speed of the state Y, ∂P/∂(s, θ_0, q_0, ξ) into dP."""
-        P, u0 = self._src(y, self.mechanics.pstar(t), *self._src_args, dP)
+        P, u0 = self._src(readonly(y), self.mechanics.pstar(t), *self._src_args, dP)
         return P, u0, y[OMEGA]
 
     # ---------------------------------------------------------------- residual
@@ -264,7 +265,7 @@ class MonolithicSystem:
         yw, ypw = self.wheel.initial_state(y0[OMEGA])
         y, yp = np.concatenate([y0, yw]), np.concatenate([yp0, ypw])
         res = np.zeros(self.size)
-        self._resfn(0.0, y, yp, res)
+        self._resfn(0.0, readonly(y), readonly(yp), res)  # as SUNDIALS hands them
         self.wheel.consistent_rates(res[nm:], yp[nm:])
         return y, yp
 

@@ -270,7 +270,9 @@ class ResidualSystem:
 
     def residual(self, t, y, yp, res) -> None:
         self.device_at(t)
-        self.residual_kernel(t, y, yp, res, self.pstar(t), self.params, *self.residual_args)
+        self.residual_kernel(
+            t, readonly(y), readonly(yp), res, self.pstar(t), self.params, *self.residual_args
+        )
 
     def jacobian(self, t, y, cj, data) -> None:
         self.jacobian_kernel(
@@ -411,6 +413,14 @@ class ResidualSystem:
             yp[self.iz] = np.cumsum(node[::-1])[::-1]
             yp[EV] = y[self.iz[0]]
         return yp
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: the arrays scikit-sundae hands the callbacks are read-only,
+    and a kernel called with both kinds compiles twice (numba types them apart)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
 
 
 def atol_vector(scales: np.ndarray, rtol: float, atol: float | None) -> np.ndarray:

@@ -22,16 +22,25 @@ from __future__ import annotations
 import math
 import time
 
+import numba as nb
 import numpy as np
 
 from brake_mol.errors import FAILURE_CODES, SolverError
 from brake_mol.physics.contact import KIND_FIXED_SIGN
-from brake_mol.physics.friction import contact_pressure, hardness, mu_law_value
+from brake_mol.physics.friction import contact_pressure, hardness, mu_law_value, paper_friction
 from brake_mol.solution.schema import COLUMNS, Col
 from brake_mol.solvers.ida import IDASystem
 from brake_mol.solvers.layout import OMEGA, XI
 
 STICK = "stick"
+
+
+@nb.njit(cache=True)
+def stick_bound(pstar, theta_tip, q0, xi, alpha, delta_w, delta_star, lam1, lam2, lam3):
+    """μ(0, θ_0) H(p) of the paper's law (4.8) with the pressure (2.6): the largest friction
+    force the contact holds while stuck (:meth:`SwitchingSystem.friction_bound`, one call)."""
+    p = contact_pressure(pstar, alpha, q0, delta_w, xi)
+    return paper_friction(0.0, theta_tip, lam1, lam2, lam3) * hardness(p, delta_star)
 
 
 class SwitchingSystem(IDASystem):
@@ -140,6 +149,35 @@ class SwitchingSystem(IDASystem):
             return self.friction_bound(t, y) - abs(self.stick_force(t, y, yp))
         return self.sign * self.slip_rate(t, y)
 
+    def _gap_function(self):
+        """:meth:`phase_gap`, with the scene's numbers bound once where the case allows
+        (a free wheel, the paper's law (4.8), this class's own methods): the root function
+        runs at every step, and the method chain cost more than the residual. The same
+        operations in the same order, so the same numbers."""
+        s = self.scene
+        own = all(
+            getattr(type(self), m) is getattr(SwitchingSystem, m)
+            for m in ("phase_gap", "friction_bound", "stick_force", "slip_rate", "mu0",
+                      "omega", "pstar")
+        )  # fmt: skip
+        if not own or self.prescribed or s.friction_law is not None:
+            return self.phase_gap
+        system = self
+        h, iv0, iq0, ith0 = s.h, int(self.iv[0]), int(self.iq[0]), int(self.ith[0])
+        consts = (s.alpha_eff, s.delta_w_eff, s.delta_star, s.lambda1, s.lambda2, s.lambda3)
+        inertia = -s.J / s.h**2  # σ = −(J/h²) v_0'
+        const = isinstance(s.p_star, float)
+        p0, pstar = (s.p_star if const else 0.0), self.pstar
+
+        def gap(t, y, yp):
+            if system.mode == STICK:
+                p = p0 if const else pstar(t)
+                bound = stick_bound(p, y[ith0], y[iq0], y[XI], *consts)
+                return bound - abs(inertia * yp[iv0])
+            return system.sign * (h * y[OMEGA] - y[iv0])
+
+        return gap
+
     def event_function(self):
         """Roots: ω = stop_omega, and the end of the current phase (s = 0 in slip,
         |σ| = μ(0, θ_0)H(p) in stick), each positive inside the phase, offset by the
@@ -147,10 +185,11 @@ class SwitchingSystem(IDASystem):
         stop = self.scene.stop_omega
         system = self
         prescribed = self.prescribed
+        gap = self._gap_function()
 
         def events(t, y, yp, out):
             out[0] = 1.0 if prescribed else y[OMEGA] - stop
-            g = system.phase_gap(t, y, yp)
+            g = gap(t, y, yp)
             band = system.force_band if system.mode == STICK else system.slip_band
             if not system.armed:
                 if g > 2.0 * band:
