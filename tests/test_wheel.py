@@ -431,7 +431,9 @@ def test_monolithic_system_composes_mechanics_and_wheel_block(basis):
     sc = np.where(np.isfinite(S.scales()), S.scales(), 1.0)
     v = sc * np.random.default_rng(4).standard_normal(S.size)
     t, cj, eps = 0.01, 40.0, 1e-6
-    F = lambda a, b: (lambda r: (S._resfn(t, a, b, r), r)[1])(np.zeros(S.size))
+    from brake_mol.solvers.residual import readonly  # as SUNDIALS hands them: no recompile
+
+    F = lambda a, b: (lambda r: (S._resfn(t, readonly(a), readonly(b), r), r)[1])(np.zeros(S.size))
     fd = (F(y + eps * v, yp + cj * eps * v) - F(y - eps * v, yp - cj * eps * v)) / (2 * eps)
     res = F(y, yp)
     S._jtsetup(t, y, yp, res, cj)

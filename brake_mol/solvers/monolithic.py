@@ -289,7 +289,7 @@ class MonolithicSystem:
         yp[:nm] = self.mechanics.consistent_yp(t, y[:nm])
         yp[nm] = self.omega(t, y)
         res = np.zeros(self.size)
-        self._resfn(t, y, yp, res)
+        self._resfn(t, readonly(y), readonly(yp), res)
         self.wheel.consistent_rates(res[nm:], yp[nm:])
         return yp
 
