@@ -436,6 +436,7 @@ def test_monolithic_system_composes_mechanics_and_wheel_block(basis):
     F = lambda a, b: (lambda r: (S._resfn(t, readonly(a), readonly(b), r), r)[1])(np.zeros(S.size))
     fd = (F(y + eps * v, yp + cj * eps * v) - F(y - eps * v, yp - cj * eps * v)) / (2 * eps)
     res = F(y, yp)
+    y, yp = readonly(y), readonly(yp)
     S._jtsetup(t, y, yp, res, cj)
     Jv = np.zeros(S.size)
     S._jtsolve(t, y, yp, res, v, Jv, cj)

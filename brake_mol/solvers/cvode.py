@@ -54,7 +54,7 @@ from brake_mol.solvers.cvode_precond import (
 from brake_mol.solvers.observe import record_contact
 from brake_mol.solvers.options import solver_rtol
 from brake_mol.solvers.registry import AttemptCounter
-from brake_mol.solvers.residual import atol_vector
+from brake_mol.solvers.residual import atol_vector, readonly
 
 
 @lru_cache(maxsize=8)
@@ -150,7 +150,7 @@ class CVODESystem(AttemptCounter):
         """y' = f(t, y) of the modal explicit form (for explicit integrators outside
         SUNDIALS, e.g. scipy's ``solve_ivp``)."""
         yp = np.empty_like(y)
-        self._evaluate(t, y, yp)
+        self._evaluate(t, readonly(y), yp)  # as SUNDIALS hands it: one compiled kernel
         return yp
 
     def omega(self, t: float, y: np.ndarray) -> float:

@@ -319,7 +319,7 @@ class ResidualSystem:
     def jacobian_matrix(self, t, y, cj) -> sp.csc_matrix:
         """The Jacobian as a scipy matrix (for tests and diagnostics)."""
         data = np.zeros(self.pattern.nnz)
-        self.jacobian(t, y, cj, data)
+        self.jacobian(t, readonly(y), cj, data)  # as SUNDIALS hands it: one compiled kernel
         return sp.csc_matrix(
             (data, self.pattern.indices, self.pattern.indptr), shape=self.pattern.shape
         )
