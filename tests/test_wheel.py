@@ -439,12 +439,12 @@ def test_monolithic_system_composes_mechanics_and_wheel_block(basis):
     y, yp = readonly(y), readonly(yp)
     S._jtsetup(t, y, yp, res, cj)
     Jv = np.zeros(S.size)
-    S._jtsolve(t, y, yp, res, v, Jv, cj)
+    S._jtsolve(t, y, yp, res, readonly(v), Jv, cj)
     # measured ≤ 2e-10 (FD error); leaving out the source's P ∂L terms gives 1e-5 (modal)
     for rows in (slice(0, S.nm), slice(S.nm, S.nm + 1), slice(S.nm + 1, None)):
         np.testing.assert_allclose(Jv[rows], fd[rows], rtol=0, atol=1e-8 * np.abs(fd[rows]).max())
     z = np.zeros(S.size)
-    S._psolve(t, y, yp, res, Jv, z, cj, 0.0)
+    S._psolve(t, y, yp, res, readonly(Jv), z, cj, 0.0)
     np.testing.assert_allclose(z, v, rtol=0, atol=1e-8 * np.abs(v).max())
 
 
