@@ -179,8 +179,8 @@ def test_a_cut_design_file_resumes_to_the_same_design(tmp_path):
     assert len(rows) >= len(whole.history) - 1
     out.write_text("\n".join(head + rows[:20]) + "\n" + rows[20][:7])  # cut mid-line
     again = bm.design(*args, out=out, **kw)
-    # each ask is computed, read from the file, or a repeat of an x asked before (a repair
-    # onto a bound can ask one twice: how often depends on the search's path, not the file)
+    # each ask is computed, read from the file, or a repeat of an x asked before (a search
+    # can ask for one twice: how often depends on the search's path, not the file)
     for r in (whole, again):
         m = r.meta
         assert m["computed"] + m["from_file"] + m["repeated"] == len(r.history)

@@ -126,3 +126,37 @@ def test_switching_former_zeno_scenes_reach_regularised_limit(p_star):
     for rtol in (1e-6, 1e-8):
         T = bm.stopping_time(scene.replace(friction="switching"), rtol=rtol)
         assert abs(T - limit) < 1e-3 * limit, (rtol, T, limit)
+
+
+@pytest.mark.parametrize("p_star", [150.0, bm.PiecewiseLinear(t=[0.0, 1.0], p=[100.0, 300.0])])
+def test_bound_once_phase_gap_is_the_inclusions_distance(p_star):
+    """The root function's gap, with the scene's numbers bound once, is phase_gap to the bit
+    and the inclusion's distance (2.20)–(2.22): g s in slip, μ(0, θ_0) H(p) − (J/h²)|v_0'| in
+    stick, with p = p* + α ∫θ − δ_w ξ and H(p) = p (1 − δ* p)₊."""
+    from brake_mol.solvers.layout import OMEGA, XI
+    from brake_mol.solvers.switching import SwitchingSystem
+
+    s = bm.Scene.paper_example(1).replace(
+        n_elements=6, friction="switching", p_star=p_star, delta_star=1e-4, delta_w=0.5
+    )
+    S = SwitchingSystem(s)
+    gap = S._gap_function()
+    assert gap != S.phase_gap  # the bound-once path is taken for a free wheel, paper law
+    y0, yp0 = S.initial_state()
+    rng = np.random.default_rng(2)
+    for mode, sign in (("slip", 1.0), ("slip", -1.0), (STICK, 0.0)):
+        S.set_mode(mode, sign)
+        for _ in range(50):
+            y = y0 + 0.1 * rng.standard_normal(y0.size)
+            yp = yp0 + rng.standard_normal(y0.size)
+            t = float(rng.uniform(0.0, 1.0))
+            g = gap(t, y, yp)
+            assert g == S.phase_gap(t, y, yp)
+            v0, th0, q0 = y[S.iv[0]], y[S.ith[0]], y[S.iq[0]]
+            if mode == STICK:
+                p = max(s.p_star_value(t) + s.alpha_eff * q0 - s.delta_w_eff * y[XI], 0.0)
+                mu = 0.5 * s.lambda1 * (1 + np.exp(-s.lambda3 * th0))
+                want = mu * p * max(1 - s.delta_star * p, 0.0) - s.J / s.h**2 * abs(yp[S.iv[0]])
+            else:
+                want = sign * (s.h * y[OMEGA] - v0)
+            assert g == pytest.approx(want, rel=1e-12, abs=1e-12)

@@ -99,7 +99,7 @@ class Evaluator:
         self.cache: dict[tuple, tuple] = {}
         self.rows: list[tuple] = []  # (x, outputs, failure, wall, from_file) in order asked
         # every ask is one of: computed now, read from the file (its first ask), or repeated
-        # (an x this run asked before: an optimiser's repair onto a bound can ask one twice)
+        # (an x this run asked before: a search can ask for one twice)
         self.computed = self.from_file = self.repeated = 0
         self._asked: set[tuple] = set()
         if self.path is not None:
@@ -228,16 +228,11 @@ class Evaluator:
                 counted.add(x)
                 if not failure:
                     self.cache[x] = (outs, failure, wall)
-            elif x in fresh:
-                outs, failure, wall = fresh[x]
-                self.repeated += 1
-            else:
-                outs, failure, wall = self.cache[x]
-                read = x not in self._asked
-                if read:
-                    self.from_file += 1
-                else:
-                    self.repeated += 1
+            else:  # the file's row on its first ask, else a repeat
+                outs, failure, wall = fresh[x] if x in fresh else self.cache[x]
+                read = x not in fresh and x not in self._asked
+                self.from_file += read
+                self.repeated += not read
             self._asked.add(x)
             self.rows.append((x, outs, failure, wall, read))
             result.append((dict(zip(self.problem.outputs, map(float, outs))), failure, wall))

@@ -52,6 +52,8 @@ class SwitchingSystem(IDASystem):
         self.widenings = 0
         self.params["kind"] = KIND_FIXED_SIGN
         self.set_mode("slip", 1.0)
+        s = scene  # the scene's numbers of stick_bound, after its state arguments
+        self._paper = (s.alpha_eff, s.delta_w_eff, s.delta_star, s.lambda1, s.lambda2, s.lambda3)
 
     def set_mode(self, mode: str, sign: float) -> None:
         self.mode, self.sign = mode, sign
@@ -62,6 +64,8 @@ class SwitchingSystem(IDASystem):
     def friction_bound(self, t: float, y: np.ndarray) -> float:
         """μ(0, θ_0) H(p): the largest friction force the contact can hold while stuck."""
         s = self.scene
+        if s.friction_law is None:
+            return stick_bound(self.pstar(t), y[self.ith[0]], y[self.iq[0]], y[XI], *self._paper)
         p = contact_pressure(self.pstar(t), s.alpha_eff, y[self.iq[0]], s.delta_w_eff, y[XI])
         return self.mu0(y[self.ith[0]]) * hardness(p, s.delta_star)
 
@@ -164,7 +168,7 @@ class SwitchingSystem(IDASystem):
             return self.phase_gap
         system = self
         h, iv0, iq0, ith0 = s.h, int(self.iv[0]), int(self.iq[0]), int(self.ith[0])
-        consts = (s.alpha_eff, s.delta_w_eff, s.delta_star, s.lambda1, s.lambda2, s.lambda3)
+        consts = self._paper
         inertia = -s.J / s.h**2  # σ = −(J/h²) v_0'
         const = isinstance(s.p_star, float)
         p0, pstar = (s.p_star if const else 0.0), self.pstar
