@@ -10,6 +10,14 @@ Method-of-lines simulation of the model of Bajkowski, Fernández, Kuttler & Shil
 
 from brake_mol import numba_cache as _numba_cache  # noqa: F401 (a corrupt kernel cache is rebuilt)
 from brake_mol._version import __version__  # noqa: F401 (the package version)
+from brake_mol.analysis import (
+    SceneScales,
+    StabilityMap,
+    StabilityResult,
+    scene_scales,
+    stability,
+    stability_map,
+)
 from brake_mol.design import DesignResult, ParetoResult, Schedule, design, pareto
 from brake_mol.errors import (
     BrakeMolError,
@@ -66,6 +74,12 @@ __all__ = [
     "Propagation",
     "sensitivity",
     "Sensitivity",
+    "scene_scales",
+    "SceneScales",
+    "stability",
+    "StabilityResult",
+    "stability_map",
+    "StabilityMap",
     "Schedule",
     "design",
     "DesignResult",

@@ -25,6 +25,7 @@ FAILURE_CODES = {
     "unstable": -101,  # the paper's fixed-step scheme blew up (InstabilityError)
     "zeno": -102,  # the exact inclusion's switches accumulate (Zeno)
     "max_switches": -103,  # the exact inclusion switched more than max_switches times
+    "budget": -104,  # a ringing beam's run would pass max_steps: ended early (solvers/budget.py)
     "input": -110,  # a point or forward run refused its input (a SceneError)
     "other": -111,  # any other exception
     "interrupted": -112,  # not computed: the call was cut by Ctrl-C (KeyboardInterrupt)

@@ -107,8 +107,9 @@ def tightened(options: dict, tighten: float = 10.0) -> tuple[dict, float]:
     """A run's options (its method's accuracy setting included: ``rtol``, or ``dt`` for the
     paper's scheme) made into its tolerance companion's, and the factor of their difference:
     ``rtol`` and ``atol`` divided by ``tighten`` (factor 1) for the adaptive methods, ``dt``
-    halved (Richardson, factor 2) for the paper's scheme; no fields, no energy, no wheel, no
-    output times."""
+    halved (Richardson, factor 2) for the paper's scheme; ``max_steps`` raised with them (×4
+    at rtol/10, ×2 at dt/2: the companion takes more steps than the run it checks); no
+    fields, no energy, no wheel, no output times."""
     opts = dict(options)
     for k in ("t_eval", "n_field_times", "save_every"):
         opts.pop(k, None)
@@ -121,6 +122,9 @@ def tightened(options: dict, tighten: float = 10.0) -> tuple[dict, float]:
     else:  # the paper's scheme: first order in dt
         opts["dt"] = opts["dt"] / 2.0
         factor = 2.0
+    if "max_steps" in opts:  # the companion takes more steps than the run it checks: twice
+        # the fixed steps at dt/2; ~10^(1/q) more adaptive steps at rtol/10 (order q ≥ 2)
+        opts["max_steps"] = int(opts["max_steps"] * (2 if "dt" in opts else 4))
     for k in [k for k in opts if k.startswith("wheel")]:
         opts.pop(k)
     return opts, factor

@@ -16,6 +16,7 @@ __all__ = [
     "plot_sweep_map",
     "plot_wheel_face",
     "plot_wheel_track",
+    "plot_stability_map",
     "PANELS",
 ]
 
@@ -347,3 +348,52 @@ def plot_wheel_track(sol: Solution, path=None, radius: float | None = None):
         _save(fig, path, 100)
         plt.close(fig)
     return fig
+
+
+def plot_stability_map(smap, path=None, ax=None, modes: int = 3):
+    """A squeal-propensity chart (:func:`brake_mol.stability_map`): the growth rates of the
+    ``modes`` lowest modes against the wheel speed (against t for a Solution's map), the
+    unstable side shaded, the thresholds marked."""
+    import numpy as np
+
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(7, 4))
+    si = smap.units == "SI"
+    run = smap.t is not None
+    x = smap.t if run else smap.omega
+    for j in range(min(modes, smap.growth_rates.shape[1])):
+        f = np.nanmedian(smap.frequencies[:, j])
+        ax.plot(x, smap.growth_rates[:, j], lw=1.0,
+                label=f"mode {j + 1} ({f:.4g} {'Hz' if si else 'cycles per unit time'})")  # fmt: skip
+    ax.axhline(0.0, color="k", lw=0.6)
+    top = np.nanmax(smap.growth_rates[:, :modes])
+    if top > 0:
+        ax.axhspan(
+            0.0, 1.1 * top, color="tab:red", alpha=0.08, label="unstable: the vibration grows"
+        )
+    for th in smap.thresholds:
+        xc = th["t"] if run else th["omega"]
+        ax.axvline(xc, color="tab:red", ls="--", lw=0.8)
+        ax.annotate(f"becomes {th['becomes']}\nω = {th['omega']:.4g}", (xc, 0.0),
+                    textcoords="offset points", xytext=(4, 6), fontsize=7, color="tab:red")  # fmt: skip
+    rate = "growth rate Re s [1/s]" if si else "growth rate Re s [scaled]"
+    ax.set_ylabel(rate)
+    if run:
+        ax.set_xlabel("time t [s]" if si else "time t [scaled]")
+    else:
+        ax.set_xlabel("wheel speed ω [rad/s]" if si else "wheel speed ω [scaled]")
+        ax.invert_xaxis()  # the braking runs from right to left: ω falls
+    # the first mode's rates near 0 linear, the faster-decaying modes' on a log scale
+    lin = float(np.nanmax(np.abs(smap.growth_rates[:, 0]))) or 1.0
+    ax.set_yscale("symlog", linthresh=lin)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    if own:
+        ax.set_title(
+            "Stability of steady sliding (complex eigenvalues of the linearised beam)"
+            + (" along the run" if run else ""),
+            fontsize=10,
+        )
+        _finish(fig, path, 110)
+    return ax

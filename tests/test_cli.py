@@ -386,7 +386,18 @@ def test_each_command_has_its_own_examples():
     assert (
         set(subs)
         == set(EXAMPLES)
-        == {"run", "stop-time", "sweep", "propagate", "design", "pareto", "validate", "identify"}
+        == {
+            "run",
+            "stop-time",
+            "sweep",
+            "propagate",
+            "design",
+            "pareto",
+            "validate",
+            "identify",
+            "scales",
+            "stability",
+        }  # fmt: skip
     )
     epilogs = {name: p.epilog for name, p in subs.items()}
     assert len(set(epilogs.values())) == len(epilogs)

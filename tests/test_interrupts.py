@@ -88,16 +88,17 @@ def test_a_loop_stops_at_the_first_ctrl_c():
 
 
 def test_the_paper_scheme_memory_is_that_of_its_saved_rows():
-    """1e9 steps (the refusal's bound, exactly) no longer allocate p*(t) per step (7.45 GiB):
-    the run starts and is cut; 1e9 + 1 steps are refused in one line."""
+    """1e9 steps (max_steps raised to exactly that) no longer allocate p*(t) per step
+    (7.45 GiB): the run starts and is cut; 1e9 + 1 steps are refused in one line naming
+    the count and the time it would take."""
     sc = bm.Scene.paper_example(3).replace(p_star=50.0, t_end=1.0)
     cut = _Cut(1.0, 1e-3)
     with pytest.raises(bm.Interrupted) as info:
-        bm.simulate(sc, "paper", dt=1e-9, progress=cut, fields=False)
+        bm.simulate(sc, "paper", dt=1e-9, max_steps=10**9, progress=cut, fields=False)
     sol = info.value.solution
     assert sol.t[-1] == pytest.approx(cut.last) and 1e-3 < sol.t[-1] < 0.01
-    with pytest.raises(bm.SceneError, match=r"1\.000e\+09 steps|1e\+09 the fixed-step"):
-        bm.simulate(sc, "paper", dt=1.0 / (1e9 + 1.5))
+    with pytest.raises(bm.SceneError, match=r"1e\+09 steps .* min at .* max_steps = 1000000000"):
+        bm.simulate(sc, "paper", dt=1.0 / (1e9 + 1.5), max_steps=10**9)
 
 
 def test_a_cut_sweep_keeps_its_points_in_the_file_and_resumes(tmp_path, monkeypatch):

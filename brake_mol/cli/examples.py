@@ -118,6 +118,20 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
             "force and wear",
         ),
     ],
+    "scales": [
+        (
+            "brake-mol scales example2",
+            "the beam's period, the heat's depth, the stop, in scaled units",
+        ),
+        ("brake-mol scales example1 --set n_elements=20", "the element against the heat's depth"),
+    ],
+    "stability": [
+        ("brake-mol stability example1", "steady sliding at omega0: unstable (lambda2 > 0)"),
+        (
+            "brake-mol stability example2 --omega 100:1:100 --plot ex2_stability.png",
+            "the growth rates as the wheel slows: unstable below omega = 25.8",
+        ),
+    ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),
         ("brake-mol validate --quick --only fig09_10_sweeps --outdir /tmp/report", "one section"),

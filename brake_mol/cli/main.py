@@ -137,6 +137,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _validate(args)
         if args.command == "identify":
             return _identify(args)
+        if args.command in ("scales", "stability"):
+            from brake_mol.cli import analysis
+
+            return getattr(analysis, f"{args.command}_command")(args)
         if args.command in ("design", "pareto"):
             from brake_mol.cli.design import design_command
 

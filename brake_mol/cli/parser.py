@@ -72,7 +72,7 @@ def option_flags(
 ) -> None:
     """The flags of the options declared with one (:data:`brake_mol.solvers.options.OPTIONS`)
     for ``command``: their meaning, the methods that take them and the command's default."""
-    from brake_mol.solvers.options import OPTIONS
+    from brake_mol.solvers.options import GROUPS, OPTIONS
 
     for name, o in OPTIONS.items():
         if not o.flag or o.group not in groups or command not in o.commands:
@@ -80,6 +80,8 @@ def option_flags(
         who = {"adaptive": f" (--method {adaptive})", "fixed": f" (--method {fixed})"}.get(
             o.group, ""
         )
+        if name in GROUPS["adaptive"] and name in GROUPS["fixed"]:
+            who = ""  # every method takes it
         default = defaults.get(name, o.default if o.group != "wheel" else None)
         shown = (
             ""
@@ -259,6 +261,11 @@ def build_parser() -> argparse.ArgumentParser:
     design_arguments(de, engine_options, "design")
     pa = command("pareto", "the Pareto front between stopping time, temperature and wear")
     design_arguments(pa, engine_options, "pareto")
+    from brake_mol.cli.analysis import add_arguments as analysis_arguments
+
+    sc = command("scales", "the scene's time and length scales, and what a run of it needs")
+    stab = command("stability", "is steady sliding stable? complex eigenvalues of the beam")
+    analysis_arguments(sc, stab)
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")

@@ -1,6 +1,6 @@
 """Finite elements on the beam: Hermite cubic displacement, P1 temperature (SPEC §4)."""
 
-from brake_mol.fem.beam import BeamFEM, cantilever_beta
+from brake_mol.fem.beam import BeamFEM, beam_modes, cantilever_beta, highest_eigenvalue
 from brake_mol.fem.heat import HeatFEM
 
-__all__ = ["BeamFEM", "HeatFEM", "cantilever_beta"]
+__all__ = ["BeamFEM", "HeatFEM", "beam_modes", "cantilever_beta", "highest_eigenvalue"]

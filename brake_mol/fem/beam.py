@@ -9,7 +9,7 @@ displacement is dof 0. The moment-free tip (2.18) is natural.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numba as nb
 import numpy as np
@@ -188,3 +188,59 @@ def cantilever_beta(k: int = 3) -> np.ndarray:
         guess = (j - 0.5) * np.pi
         out.append(so.brentq(f, guess - 1.0, guess + 1.0, xtol=1e-15))
     return np.array(out)
+
+
+@lru_cache(maxsize=32)
+def highest_eigenvalue(n_elements: int) -> float:
+    """Largest generalised eigenvalue of K_b v = λ M_b v (≈ 3585.34 n⁴ for Hermite cubics):
+    the beam's highest resolved angular frequency is c √λ_max."""
+    import scipy.sparse.linalg as spl
+
+    beam = BeamFEM(n_elements)
+    if beam.ndof <= 8:
+        import scipy.linalg as sl
+
+        return float(sl.eigh(beam.stiffness.toarray(), beam.mass.toarray(), eigvals_only=True)[-1])
+    return float(
+        spl.eigsh(
+            beam.stiffness.tocsc(),
+            k=1,
+            M=beam.mass.tocsc(),
+            which="LA",
+            return_eigenvectors=False,
+            tol=1e-10,
+        )[0]
+    )
+
+
+@lru_cache(maxsize=32)
+def beam_modes(n_elements: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The k lowest eigenpairs (λ, Φ) of K_b φ = λ M_b φ, M-orthonormal (ΦᵀM_bΦ = I), each
+    mode's tip value φ(0) = Φ[0] > 0 (read-only arrays; k is capped at the 2n dofs).
+
+    Shift-invert Lanczos about 0 (ARPACK): the low eigenvalues to about 1e-11 relative on
+    1000 elements, where a dense ``eigh`` of the whole pencil loses them to the rounding of
+    λ_max ~ 3585 n⁴ (the first frequency 4e-4 off). With the clamped–free beam's Δx⁴
+    convergence (SPEC §8) that is the mesh's own eigenvalue, not the solver's (dense ``eigh``
+    loses 1e-8 of λ₁ already on 80 elements). Only tiny pencils (2n ≤ 12, or k ≥ 2n − 1) are
+    solved whole.
+    """
+    import scipy.linalg as sl
+    import scipy.sparse.linalg as spl
+
+    beam = BeamFEM(n_elements)
+    N = beam.ndof
+    k = max(1, min(int(k), N))
+    if N <= 12 or k >= N - 1:
+        lam, Phi = sl.eigh(beam.stiffness.toarray(), beam.mass.toarray())
+        lam, Phi = lam[:k], Phi[:, :k]
+    else:
+        lam, Phi = spl.eigsh(
+            beam.stiffness.tocsc(), k=k, M=beam.mass.tocsc(), sigma=0.0, which="LM", tol=1e-13
+        )
+        order = np.argsort(lam)
+        lam, Phi = lam[order], Phi[:, order]
+    Phi = Phi * np.where(Phi[0] < 0, -1.0, 1.0)
+    lam, Phi = np.ascontiguousarray(lam), np.ascontiguousarray(Phi)
+    lam.flags.writeable = Phi.flags.writeable = False
+    return lam, Phi

@@ -8,7 +8,12 @@ with X = L x, T = t_s t, U = L u, P = F_s p, Θ = T_ref + Θ_s θ (beam), Θ_w =
 
 - beam (2.8): ρA U_TT + EI U_XXXX + ηI U_TXXXX = 0 (Kelvin–Voigt, σ = Eε + ηε_t), divided
   by ρA L/t_s²: **t_s = L² √(ρA/(EI))** (the bending time) makes c² = EI t_s²/(ρA L⁴) = 1,
-  and d = η/(E t_s).
+  and d = η/(E t_s). A ``loss_factor`` ℓ instead of η gives η = ℓ E/ω₁ at the first bending
+  frequency ω₁ = β₁²/t_s (β₁ = 1.8751): d = ℓ/β₁², the first mode's damping ratio ℓ/2 (a
+  Kelvin–Voigt beam's ratio grows with the frequency: ζ_n = ℓ β_n²/(2β₁²)). Typical loss
+  factors (flexural, room temperature): steel 1e-4–1e-3, cast iron 1e-3–1e-2 (Cremer &
+  Heckl, *Structure-Borne Sound*, the tables of material loss factors; grey cast iron at the
+  top of the range), friction composites (polymer-bonded pads) 1e-2–1e-1.
 - tip force (2.20): the friction force F = μ H(P) enters the weak form as F w(0); divided
   like the beam, its scale is **F_s = ρA L²/t_s² = EI/L²**: p* = P*/F_s.
 - wheel (2.22): J_phys Ω_T = −h_phys μ H(P): J = J_phys/(ρA L³), h = h_phys/L, ω = Ω t_s.
@@ -57,6 +62,11 @@ QUANTITIES: dict[str, tuple[str, str, Any]] = {
     "width": ("m", "rectangular section: width (across the bending plane)", 0.0),
     "height": ("m", "rectangular section: height (in the bending plane)", 0.0),
     "viscosity": ("Pa*s", "Kelvin–Voigt viscosity η (σ = Eε + ηε_t)", 0.0),
+    "loss_factor": (
+        "",
+        "material loss factor at the first bending mode (η = loss_factor·E/ω₁)",
+        0.0,
+    ),
     "conductivity": ("W/(m*K)", "beam thermal conductivity κ", None),
     "heat_capacity": ("J/(kg*K)", "beam specific heat capacity c", None),
     "expansion": ("1/K", "beam thermal expansion coefficient α_T", 0.0),
@@ -91,6 +101,8 @@ QUANTITIES: dict[str, tuple[str, str, Any]] = {
 }
 
 _TEMPERATURES = ("temperature", "device_temperature", "ambient_temperature")
+#: β₁ of the clamped–free beam: its first bending frequency is β₁²/t_s
+BETA1 = 1.8751040687119611
 #: the scaled scene fields a physical brake sets (:meth:`PhysicalBrake.scene_fields`)
 DERIVED = (
     "c2", "d", "k_beam", "k_wheel", "alpha", "delta_w", "h", "J", "gamma", "lambda1", "lambda2",
@@ -333,7 +345,7 @@ class PhysicalBrake:
         rho_w, c_w = v["wheel_density"], v["wheel_heat_capacity"]
         out = {
             "c2": E * I * t_s**2 / (rho * A * L**4),
-            "d": v["viscosity"] / (E * t_s),
+            "d": v["viscosity"] / (E * t_s) or v["loss_factor"] / BETA1**2,
             "k_beam": v["conductivity"] * t_s / (rho * v["heat_capacity"] * L**2),
             "k_wheel": v["wheel_conductivity"] * t_s / (rho_w * c_w * L**2),
             "alpha": k_c * v["expansion"] * L * sc.temperature / F_s,
@@ -376,7 +388,18 @@ class PhysicalBrake:
                   "wheel_heat_capacity", "arm", "omega0", "t_end"):  # fmt: skip
             if not v[k] > 0:
                 raise SceneError(f"physical {k} = {v[k]:g}: must be > 0 ({QUANTITIES[k][0]})")
-        for k in ("viscosity", "expansion", "heat_transfer", "wear_coefficient", "stop_omega",
+        if v["viscosity"] > 0 and v["loss_factor"] > 0:
+            raise SceneError(
+                f"physical: viscosity = {v['viscosity']:g} Pa s and loss_factor = "
+                f"{v['loss_factor']:g} both given; give one (loss_factor sets the viscosity "
+                "loss_factor·E/ω₁ at the first bending frequency)"
+            )
+        if not v["loss_factor"] < 2.0:
+            raise SceneError(
+                f"physical loss_factor = {v['loss_factor']:g}: must be in [0, 2) (a damping "
+                "ratio of loss_factor/2 at the first mode; 1e-4 steel .. 1e-1 pad materials)"
+            )
+        for k in ("viscosity", "loss_factor", "expansion", "heat_transfer", "wear_coefficient", "stop_omega",
                   "lambda2", "lambda3", "contact_stiffness", "eps", "patch_radius"):  # fmt: skip
             if v[k] < 0:
                 raise SceneError(f"physical {k} = {v[k]:g}: must be >= 0 ({QUANTITIES[k][0]})")

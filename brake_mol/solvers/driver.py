@@ -26,10 +26,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from brake_mol.errors import SolverError
+from brake_mol.errors import FAILURE_CODES, SolverError
 from brake_mol.solution.schema import Col
 
 __all__ = ["Record", "TerminalStop", "integrate"]
+
+#: a watched run asks its watch every this many steps (saving every step), or at this many
+#: intermediate times over t_end (outputs at given times)
+WATCH_EVERY, WATCH_POINTS = 500, 400
 
 
 @dataclass
@@ -118,6 +122,7 @@ def integrate(
     n_field_times: int = 501,
     max_steps: int = 2_000_000,
     report=None,
+    watch=None,
 ) -> Record:
     """Integrate ``system`` with ``solver`` from t = 0 to the stop or ``t_end``.
 
@@ -140,6 +145,10 @@ def integrate(
         Steps allowed when saving every step (SUNDIALS counts them with ``t_eval``).
     report : Progress, optional
         Updated after every step or output.
+    watch : StepWatch, optional
+        Asked every :data:`WATCH_EVERY` steps (and at intermediate times of an output
+        interval, which the solver interpolates: its steps do not change) whether the run is
+        still affordable (:mod:`brake_mol.solvers.budget`); its message ends the run.
     """
     handler = TerminalStop() if handler is None else handler
     compact = getattr(system, "compact", lambda y: y)
@@ -151,12 +160,19 @@ def integrate(
     status, failure, res = "t_end", None, None
     failed_at = None
     k, nxt = 1, 1
+    # the watch's intermediate times: from its first interval (the time of its first check's
+    # steps, as the scales predict them), doubling, at most t_end/WATCH_POINTS apart
+    chunk, t_now = (watch.first_interval if watch is not None else np.inf), 0.0
     try:
         while True:
             if outputs is not None:
                 if k >= outputs.size:
                     break
-                res = solver.step(float(outputs[k]), method="normal", tstop=float(outputs[-1]))
+                target = float(outputs[k])
+                if target - t_now > chunk:  # an intermediate time, for the watch alone
+                    target = t_now + chunk
+                    chunk = min(2.0 * chunk, t_end / WATCH_POINTS)
+                res = solver.step(target, method="normal", tstop=float(outputs[-1]))
             else:
                 res = solver.step(t_end, method="onestep", tstop=t_end)
             if not res.success:
@@ -166,6 +182,18 @@ def integrate(
                 break
             t, y, yp = float(res.t), res.y, getattr(res, "yp", None)
             event = res.status == 2
+            if watch is not None and (outputs is not None or len(obs) % WATCH_EVERY == 0):
+                steps = getattr(system, "attempts", len(obs)) - getattr(system, "rejected", 0)
+                why = watch.check(t, steps)
+                if why is not None:
+                    status, failure = "failed", (FAILURE_CODES["budget"], why, True)
+                    failed_at = float(system.observe(t, y)[Col.OMEGA])
+                    obs.append(system.observe(t, y))
+                    extra.append(handler.row(t, y, yp))
+                    break
+            t_now = t
+            if watch is not None and outputs is not None and not event and t < outputs[k]:
+                continue  # the watch's intermediate time: nothing is recorded
             at_output = outputs is not None and not event and t >= outputs[k]
             obs.append(system.observe(t, y))
             extra.append(handler.row(t, y, yp))

@@ -139,7 +139,18 @@ _SPECS = [
         "auto",
         "adaptive",
     ),
-    Option("max_steps", "internal steps allowed", _integer("max_steps", 1), 2_000_000, "adaptive"),
+    Option(
+        "max_steps",
+        "steps allowed: internal steps (ida, cvode; a ringing beam's run ends early when its "
+        "projected steps pass it), or steps of dt to t_end (paper, refused before it starts)",
+        _integer("max_steps", 1),
+        2_000_000,
+        "adaptive",
+        "--max-steps",
+        int,
+        (),
+        ("run", "stop-time", "sweep"),
+    ),
     Option("max_step", "largest step (0: unbounded)", _max_step, 0.0, "adaptive"),
     Option("first_step", "first step (0: automatic)", _real("first_step", 0.0), 0.0, "adaptive"),
     Option("max_order", "highest BDF order", _integer("max_order", 1, 5), 5, "adaptive"),
@@ -177,6 +188,7 @@ _SPECS = [
         "switching",
     ),
     Option("dt", "time step of the paper's scheme", _dt, 1e-3, "fixed", "--dt", float),
+    Option("max_steps", "steps of dt allowed", _integer("max_steps", 1), 2_000_000, "fixed"),
     Option(
         "slip_sign",
         "the paper scheme's friction direction: sgn(s) kept, or +1 (the paper's)",
@@ -289,7 +301,8 @@ _SPECS = [
         _FIELD,
     ),
 ]
-#: Every option, by name (an option of two groups, ``fields``, by the first declared).
+#: Every option, by name (an option of two groups, ``fields`` and ``max_steps``, by the first
+#: declared).
 OPTIONS: dict[str, Option] = {}
 for _o in _SPECS:
     OPTIONS.setdefault(_o.name, _o)

@@ -21,18 +21,19 @@ from __future__ import annotations
 
 import math
 import time
-from functools import lru_cache
 
 import numpy as np
 
 from brake_mol.errors import FAILURE_CODES, InstabilityError, SceneError
 from brake_mol.fem import BeamFEM, HeatFEM
 from brake_mol.fem.banded import ldl_factor
+from brake_mol.fem.beam import highest_eigenvalue
 from brake_mol.physics.contact import device_varies
 from brake_mol.physics.friction import friction_parameters, kernel_for
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.schema import N_COLUMNS, Col
+from brake_mol.solvers.budget import fixed_step_cost
 from brake_mol.solvers.paper_march import (
     _ENERGY,
     _NONFINITE,
@@ -48,24 +49,6 @@ SLIP_SIGNS = {"kept": 0, "paper": 1}
 # Status codes returned by the kernel.
 
 
-@lru_cache(maxsize=32)
-def _beam_lambda_max(n_elements: int) -> float:
-    """Largest generalised eigenvalue of K_b v = λ M_b v (≈ 3585.34 n⁴ for Hermite cubics)."""
-    import scipy.sparse.linalg as spl
-
-    beam = BeamFEM(n_elements)
-    return float(
-        spl.eigsh(
-            beam.stiffness.tocsc(),
-            k=1,
-            M=beam.mass.tocsc(),
-            which="LA",
-            return_eigenvectors=False,
-            tol=1e-10,
-        )[0]
-    )
-
-
 def stability_limit(scene: Scene) -> float:
     """The largest Δt at which the scheme is stable on ``scene``'s mesh (friction-free modal
     analysis, validated in validation/stability_map.md).
@@ -75,12 +58,10 @@ def stability_limit(scene: Scene) -> float:
     is stable while b < 4 + 2a, i.e. Δt < Δt* = d + √(d² + 4/(c²λ_max)): 2d on fine meshes,
     2/(c√λ_max) without viscosity.
     """
-    lam = _beam_lambda_max(scene.n_elements)
+    lam = highest_eigenvalue(scene.n_elements)
     return scene.d + math.sqrt(scene.d**2 + 4.0 / (scene.c2 * lam))
 
 
-#: The most steps a run of the fixed-step scheme takes (t_end/dt, as the scheme counts).
-MAX_STEPS = 10**9
 #: The largest record (saved rows and fields) a run of the scheme allocates.
 MAX_RECORD_BYTES = 4 * 2**30
 
@@ -176,12 +157,6 @@ def _simulate_paper(scene: Scene, spec) -> Solution:
     save_every, fields = spec.save.save_every, spec.save.fields
     wall0 = time.perf_counter()
     nsteps = steps_of(scene.t_end, dt)
-    if nsteps > MAX_STEPS:
-        raise SceneError(
-            f"t_end = {scene.t_end:g} with dt = {dt!r}: {nsteps:.4g} steps, more than the "
-            f"{MAX_STEPS:.0e} the fixed-step scheme allows (it would run for days); lower "
-            "t_end or raise dt"
-        )
     k = scene.t_end / nsteps
     limit = stability_limit(scene)
     if k >= limit and not allow_unstable:
@@ -210,6 +185,11 @@ def _simulate_paper(scene: Scene, spec) -> Solution:
             f"{MAX_RECORD_BYTES / 2**30:.0f} GiB; raise save_every"
             + (" or pass fields=False" if fields else "")
         )
+    long_run = fixed_step_cost(scene, nsteps, dt, o["max_steps"])
+    if long_run is not None:
+        from brake_mol.progress import note
+
+        note(spec.progress, long_run)
     out_s = np.zeros((nsave, N_COLUMNS))
     out_u = np.zeros((nsave if fields else 1, nx))
     out_th = np.zeros((nsave if fields else 1, nx))

@@ -22,6 +22,7 @@ from brake_mol.jit_clock import compile_clock, compiling_note, take_compile_time
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.schema import Col
+from brake_mol.solvers.budget import step_watch, too_many_steps
 from brake_mol.solvers.driver import integrate
 from brake_mol.solvers.registry import COUPLINGS, FRICTIONS, load, method_info
 from brake_mol.solvers.spec import RunSpec
@@ -74,6 +75,7 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
 
         report = make_progress(spec.progress, scene.t_end)
         save = spec.save
+        watch = step_watch(scene, spec.method, o)
         try:
             rec = integrate(
                 system,
@@ -85,6 +87,7 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
                 n_field_times=save.n_field_times,
                 max_steps=o["max_steps"],
                 report=report,
+                watch=watch,
             )
         finally:
             if report is not None:
@@ -107,18 +110,15 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
     if rec.failure is not None:
         code, why, t_fail, whole = rec.failure
         omega = rec.failure_omega if rec.failure_omega is not None else float(O[-1, Col.OMEGA])
+        hint = handler.hint(scene)
         if code == -1 and not whole:
-            why = (
-                f"more than max_steps = {o['max_steps']} steps; raise max_steps or loosen "
-                "the tolerances."
-            )
+            why, hint = too_many_steps(scene, o, t_fail, stats.get("steps"), hint)
         message = (
             why
             if whole
             else (
                 f"{spec.method} failed at t = {t_fail:.9g}{handler.where()} (omega = {omega:.6g}, "
-                f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: "
-                f"{handler.hint(scene)}"
+                f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: {hint}"
             )
         )
         failure = (code, message, t_fail)
