@@ -78,6 +78,16 @@ def test_stability_map_quick(tmp_path):
     assert int(steps.group(1)) >= 0.5 * 0.05 / row["RK45 stability step ≈ 3/(d c² λ_max)"], out
 
 
+@pytest.mark.slow(seconds=12)
+def test_sliding_stability_quick(tmp_path):
+    """The CEA section on a tiny case: the verdicts with the runs' stick phases, the growth
+    rate of a prescribed-speed run against the prediction (asserted inside to 5 %)."""
+    res = load("sliding_stability").main(["--quick", "--outdir", str(tmp_path)])
+    assert abs(res["threshold"] - 25.797) < 1e-3
+    assert abs(res["growth"][0]["relative difference"]) < 0.05
+    assert (tmp_path / "sliding_stability.png").stat().st_size > 20_000
+
+
 def test_scene_needs_quick(tmp_path):
     res = load("scene_needs").main(["--quick", "--outdir", str(tmp_path)])
     rows = {(r["case"], r["variant"]): r for r in res["rows"]}

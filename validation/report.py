@@ -32,6 +32,11 @@ SECTIONS = [
     ),
     ("work_precision", "Work-precision", lambda d: ["--outdir", str(d)]),
     ("stability_map", "Where methods fail", lambda d: ["--outdir", str(d)]),
+    (
+        "sliding_stability",
+        "Stability of steady sliding: complex eigenvalues against the runs",
+        lambda d: ["--outdir", str(d)],
+    ),
     ("scene_needs", "What a scene needs", lambda d: ["--outdir", str(d)]),
     ("bench_switching", "Exact stick–slip vs regularised", lambda d: ["--outdir", str(d)]),
     ("bench_paper_step", "Paper scheme: cost per step", lambda d: ["--outdir", str(d)]),

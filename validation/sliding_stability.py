@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 import brake_mol as bm
 
@@ -76,6 +77,7 @@ def verdicts(n_cea: int, n_run: int) -> list[dict]:
             t_eval=np.linspace(0, 3, 3001),
         )
         i = r.least_stable
+        sticks = [a for a, _b, m in run.friction_modes or [] if m == "stick"]
         rows.append(
             {
                 "example": ex,
@@ -86,8 +88,8 @@ def verdicts(n_cea: int, n_run: int) -> list[dict]:
                 "growth rate": float(r.growth_rates[i]),
                 "frequency": float(r.frequencies[i]),
                 "verdict": r.verdict,
-                "run: first stick": first_stick(run),
-                "run: periods before it": first_stick(run) / (2 * math.pi / abs(r.eigenvalues[i])),
+                "run: stick phases, t ≤ 3": len(sticks),
+                "run: stick phases, 2 ≤ t ≤ 3": sum(a >= 2.0 for a in sticks),
             }
         )
     return rows
@@ -102,7 +104,7 @@ def example2_along_its_run(n: int, rtol: float):
         scene.replace(t_end=T), rtol=rtol, fields=False, t_eval=np.linspace(0, T, 4001)
     )
     smap = bm.stability_map(sol, n_elements=n)
-    at_start = bm.stability_map(scene, omega=np.linspace(100, 2, 99), n_elements=n)
+    at_start = bm.stability_map(scene, omega=np.linspace(100, 2, 99), n_elements=max(n, 20))
     return scene, T, sol, smap, at_start
 
 
@@ -166,7 +168,7 @@ def mesh_convergence(meshes, reference: int) -> list[dict]:
     return rows
 
 
-def pin_now() -> dict:
+def pin_now(damped: bool = True) -> dict:
     scene = bm.Scene.from_physical(**PIN, n_elements=20)
     t0 = time.perf_counter()
     try:
@@ -175,17 +177,14 @@ def pin_now() -> dict:
     except bm.SolverError as exc:
         what, steps = str(exc), exc.partial.stats["steps"]
     wall = time.perf_counter() - t0
-    damped = bm.Scene.from_physical(**PIN, loss_factor=2e-3, n_elements=10)
-    t1 = time.perf_counter()
-    T = bm.stopping_time(damped) * damped.physical.scales().time
-    return {
-        "undamped: message": what,
-        "undamped: steps": steps,
-        "undamped: wall [s]": wall,
-        "loss factor 2e-3: T* [s]": T,
-        "rigid T* [s]": bm.scene_scales(damped).rigid_stop_time,
-        "loss factor 2e-3: wall [s]": time.perf_counter() - t1,
-    }
+    row = {"undamped: message": what, "undamped: steps": steps, "undamped: wall [s]": wall}
+    if damped:
+        scene = bm.Scene.from_physical(**PIN, loss_factor=2e-3, n_elements=10)
+        t1 = time.perf_counter()
+        row["loss factor 2e-3: T* [s]"] = bm.stopping_time(scene) * scene.physical.scales().time
+        row["rigid T* [s]"] = bm.scene_scales(scene).rigid_stop_time
+        row["loss factor 2e-3: wall [s]"] = time.perf_counter() - t1
+    return row
 
 
 def plot(path, at_start, smap, T_stick, curves):
@@ -229,13 +228,19 @@ def main(argv=None) -> dict:
     q = args.quick
     t0 = time.perf_counter()
     v = verdicts(n_cea=20 if q else 40, n_run=10 if q else 20)
-    scene2, T2, sol2, smap2, at_start = example2_along_its_run(10 if q else 20, 1e-7 if q else 1e-8)
+    scene2, T2, sol2, smap2, at_start = example2_along_its_run(5 if q else 20, 1e-6 if q else 1e-8)
     T_stick = first_stick(sol2)
     lost = [th for th in smap2.thresholds if th["becomes"] == "unstable"]
-    speeds = (24.0, 27.5) if q else (22.0, 24.0, 25.0, 26.5, 27.5, 30.0)
-    grow, curves = transient_growth(speeds, 10 if q else 20, 120.0 if q else 220.0, 1e-10)
+    g = np.nan_to_num(smap2.max_growth)
+    cut = lost[0]["t"] if lost else smap2.t[-1]
+    early = smap2.t <= cut
+    before = float(trapezoid(g[early], smap2.t[early]))
+    after = float(trapezoid(g[~early], smap2.t[~early])) if (~early).any() else 0.0
+    gain = before + after
+    speeds = (22.0,) if q else (22.0, 24.0, 25.0, 26.5, 27.5, 30.0)
+    grow, curves = transient_growth(speeds, 5 if q else 20, 100.0 if q else 220.0, 1e-10)
     conv = mesh_convergence((5, 10, 20) if q else (5, 10, 20, 40, 80), 160 if q else 640)
-    pin = pin_now()
+    pin = pin_now(damped=not q)
     write_csv(grow, out / "sliding_stability.csv")
     plot(out / "sliding_stability.png", at_start, smap2, T_stick, curves)
     (th0,) = at_start.thresholds
@@ -252,8 +257,9 @@ def main(argv=None) -> dict:
         "",
         *table(v, ".4g"),
         "",
-        "An unstable start sticks within the first few vibration periods (the exact "
-        "inclusion's first stick phase); Example 2's stable start does not stick in 3 s.",
+        "Where steady sliding is unstable the runs stick and slip throughout (stick phases "
+        "of the exact inclusion to the end of the window, long after the start-up); Example "
+        "2's stable start never sticks.",
         "",
         "## Where Example 2 loses stability",
         "",
@@ -268,8 +274,11 @@ def main(argv=None) -> dict:
         )
         + f"; the run's first stick at t = {T_stick:.6g}"
         + (f" (ω = {np.interp(T_stick, sol2.t, sol2.omega):.6g})" if math.isfinite(T_stick) else "")
-        + ". The heated tip's μ is lower than at θ = 0, so the threshold speed along the run "
-        "is below 25.8.",
+        + f". The first mode's net amplitude factor over the run, exp ∫σ dt: e^{gain:.4g} "
+        f"(decay e^{before:.4g} before the threshold, growth e^{after:.4g} after it): the "
+        "vibration the late instability amplifies has decayed to nothing by then, so the run "
+        "reaches its stop sliding; a brake that slows through the threshold from a "
+        "vibrating state would stick (the growth-rate table below).",
         "",
         "## Growth rates against transient runs at a prescribed wheel speed",
         "",
@@ -301,6 +310,7 @@ def main(argv=None) -> dict:
     worst = max(abs(r["relative difference"]) for r in grow)
     assert worst < 0.05, f"CEA and transient growth rates differ by {worst:.3g}"
     assert [r["verdict"].startswith("unstable") for r in v] == [True, False, True, True]
+    assert [r["run: stick phases, 2 ≤ t ≤ 3"] > 0 for r in v] == [True, False, True, True]
     assert abs(th0["omega"] - 25.797) < 1e-3
     return {"growth": grow, "verdicts": v, "threshold": th0["omega"], "stick": T_stick}
 

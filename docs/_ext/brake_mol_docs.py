@@ -22,6 +22,7 @@ REPORT_PAGES = (
     "stop_time_trust",
     "work_precision",
     "stability_map",
+    "sliding_stability",
     "scene_needs",
     "bench_switching",
     "bench_paper_step",
