@@ -15,7 +15,10 @@ one setting):
   differences 2.8e-4, 7e-5 from 50 to 100 to 200 elements) but more slowly beyond (2.7e-5,
   2.4e-5 from 200 to 400 to 800), so the bar assumes the lower order;
 * ``friction``: for the regularised model, |T − T(exact inclusion)|, the error of sgn_ε
-  against the model itself (no ε); 0 for the exact inclusion, which has none.
+  against the model itself (no ε); 0 for the exact inclusion, which has none;
+* ``model``: a reduced beam's error bound against the full model (the quasi-static beam:
+  :func:`brake_mol.analysis.model_choice.quasi_static_error`); 0 for the full model. A
+  reduced beam's mesh companion refines its heat mesh too.
 
 ``error`` is their sum. ``near_jump`` is set where the answer cannot be trusted to the bar:
 the switching runs among query and companions end in a different phase sequence (number of
@@ -66,6 +69,10 @@ class StopTimeEstimate:
         not stop, or "").
     wall_time : float
         Seconds for all runs.
+    model, model_reason : str
+        The beam model of every run (``scene.beam_model`` resolved for a stop-time query:
+        :func:`brake_mol.analysis.model_choice.choose`) and why; a reduced model's error
+        bound is the ``model`` component.
     """
 
     value: float
@@ -74,6 +81,8 @@ class StopTimeEstimate:
     near_jump: bool
     runs: list[dict[str, Any]] = field(default_factory=list)
     wall_time: float = 0.0
+    model: str = "full"
+    model_reason: str = ""
 
     def in_si(self, scene: Scene) -> tuple[float, float]:
         """(T*, error bar) in s for the physical ``scene`` it was computed for."""
@@ -94,7 +103,8 @@ class StopTimeEstimate:
             return f"T* = inf in every run ({why or 'the wheel did not stop'})"
         parts = ", ".join(f"{k} {v:.0e}" if v else f"{k} 0" for k, v in self.components.items())
         flag = "  [near a jump of T*: companions disagree]" if self.near_jump else ""
-        return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}"
+        beam = f"  [{self.model} beam]" if self.model != "full" else ""
+        return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}{beam}"
 
 
 def companion_options(sol, tighten: float = 10.0) -> tuple[dict, float]:
@@ -244,7 +254,8 @@ def stopping_time_estimate(
         raise SceneError(f"tighten = {tighten!r}: must be > 1 with rtol/tighten >= 1e-13")
     from brake_mol.solvers import stop_time_scene
 
-    scene = stop_time_scene(scene, method)
+    scene, why = stop_time_scene(scene, method, reason=True)
+    model = scene.beam_model
     from brake_mol.parallel.executor import Lost, check_workers, executor
 
     workers = check_workers(workers)
@@ -252,7 +263,7 @@ def stopping_time_estimate(
     plan = [
         ("query", scene, method, rtol),
         ("tolerance", scene, method, rtol / tighten),
-        ("mesh", scene.replace(n_elements=refine * scene.n_elements), method, rtol),
+        ("mesh", _refined(scene, refine), method, rtol),
     ]
     if scene.friction != "switching":
         plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
@@ -272,9 +283,10 @@ def stopping_time_estimate(
     order = 1.0  # the lower of T*'s observed orders in Δx (module docstring)
     richardson = refine**order / (refine**order - 1.0)
     stops = {math.isfinite(r["stop_time"]) for r in runs}
+    said = {"model": model, "model_reason": why}
     if stops == {False}:
-        comp = {"tolerance": 0.0, "mesh": 0.0, "friction": 0.0}
-        return StopTimeEstimate(T, 0.0, comp, False, runs, time.perf_counter() - t0)
+        comp = {"tolerance": 0.0, "mesh": 0.0, "friction": 0.0, "model": 0.0}
+        return StopTimeEstimate(T, 0.0, comp, False, runs, time.perf_counter() - t0, **said)
     if len(stops) > 1:
         comp = {
             "tolerance": math.inf
@@ -282,14 +294,37 @@ def stopping_time_estimate(
             else abs(T - tol["stop_time"]),
             "mesh": math.inf,
             "friction": math.inf,
+            "model": math.inf,
         }
-        return StopTimeEstimate(T, math.inf, comp, True, runs, time.perf_counter() - t0)
+        return StopTimeEstimate(T, math.inf, comp, True, runs, time.perf_counter() - t0, **said)
     comp = {
         "tolerance": abs(T - tol["stop_time"]),
         "mesh": richardson * abs(T - fine["stop_time"]),
         "friction": abs(T - exact["stop_time"]) if exact is not None else 0.0,
+        "model": model_error(scene) * abs(T),
     }
     error = sum(comp.values())
     sequences = {(r["stick_phases"], r["final_mode"]) for r in runs if r["friction"] == "switching"}
-    near = len(sequences) > 1 or max(comp.values()) > JUMP_FRACTION * T
-    return StopTimeEstimate(T, error, comp, near, runs, time.perf_counter() - t0)
+    companions = (comp["tolerance"], comp["mesh"], comp["friction"])  # not the model's bound
+    near = len(sequences) > 1 or max(companions) > JUMP_FRACTION * T
+    return StopTimeEstimate(T, error, comp, near, runs, time.perf_counter() - t0, **said)
+
+
+def _refined(scene: Scene, refine: int) -> Scene:
+    """The mesh companion's scene: ``refine`` × the elements of every field's mesh (a
+    reduced beam's heat mesh, :func:`brake_mol.analysis.model_choice.heat_mesh`)."""
+    out = scene.replace(n_elements=refine * scene.n_elements)
+    if scene.beam_model != "full":
+        out = out.replace(heat_elements=refine * (scene.heat_elements or 40))
+    return out
+
+
+def model_error(scene: Scene) -> float:
+    """The relative error bound on T* of the scene's (resolved) beam model: 0 for the full
+    model, :func:`brake_mol.analysis.model_choice.quasi_static_error` for the quasi-static
+    one."""
+    if scene.beam_model == "quasi-static":
+        from brake_mol.analysis.model_choice import quasi_static_error
+
+        return quasi_static_error(scene)
+    return 0.0

@@ -10,6 +10,7 @@ import pytest
 from conftest import rigid_beam_scene, rigid_beam_stop_time
 
 import brake_mol as bm
+from brake_mol.solvers import stop_time_run
 from brake_mol.analysis.rigid import (
     finite_rod_tip_temperature,
     rigid_brake,
@@ -112,7 +113,7 @@ def test_the_undamped_pin_ends_early_with_its_cause():
     """The undamped steel pin (20 elements) used to run 2,000,000 steps (57-107 s) and
     advise raising max_steps; its scales predict ~1e8 ringing steps, and the run ends at
     the first checks of its projection, naming the ringing and the remedies."""
-    scene = bm.Scene.from_physical(**PIN, n_elements=20)
+    scene = bm.Scene.from_physical(**PIN, n_elements=20, beam_model="full")
     with pytest.raises(bm.SolverError) as err:
         bm.stopping_time(scene)
     exc = err.value
@@ -121,10 +122,14 @@ def test_the_undamped_pin_ends_early_with_its_cause():
     assert "undamped" in text and "loss_factor" in text and "835.5 Hz" in text
     assert "raise max_steps or loosen" not in text
     assert exc.partial is not None and exc.partial.stats["steps"] < 100_000
-    # damped, the same pin is affordable and unwatched: the rigid value to 1e-5
-    damped = bm.Scene.from_physical(**PIN, loss_factor=2e-3, n_elements=10)
+    # damped, the same pin's full model is affordable and unwatched: the rigid value to 1e-5
+    damped = bm.Scene.from_physical(**PIN, loss_factor=2e-3, n_elements=10, beam_model="full")
     T = bm.stopping_time(damped) * damped.physical.scales().time
     assert T == pytest.approx(bm.scene_scales(damped).rigid_stop_time, rel=1e-5)
+    # at its defaults (beam_model "auto": the quasi-static beam) the undamped pin answers
+    auto = stop_time_run(bm.Scene.from_physical(**PIN))
+    assert auto.model == "quasi-static" and "extinguishes" in auto.model_reason
+    assert auto.stop_time * auto.scene.physical.scales().time == pytest.approx(0.9523, abs=1e-4)
 
 
 def test_the_paper_scheme_says_its_steps_before_it_starts():

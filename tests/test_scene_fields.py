@@ -44,6 +44,7 @@ def test_kinds_cover_the_fields():
         "regularization",
         "wheel_model",
         "friction",
+        "beam_model",
     }
     assert {n for n, k in kinds.items() if k == "bool"} == {"thermal_expansion", "wear_feedback"}
     assert FIELDS_BY_NAME["gamma"].range_text() == "[0, 1]"

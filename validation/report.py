@@ -102,14 +102,22 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     out = Path(args.outdir) if args.outdir else (HERE / "quick" if args.quick else HERE)
     out.mkdir(parents=True, exist_ok=True)
-    chosen = [s for s in SECTIONS if args.only is None or s[0] in args.only.split(",")]
+    only = None if args.only is None else set(args.only.split(","))
+    # --only runs those sections; the others keep their last run in the report (where OUTDIR
+    # holds one), so that rerunning one section never drops the rest from REPORT.md
+    chosen = [
+        s
+        for s in SECTIONS
+        if only is None or s[0] in only or (out / MD.get(s[0], f"{s[0]}.md")).exists()
+    ]
     parts, status = [], {}
     logs = out / "logs"
     for name, title, argf in chosen:
         t0 = time.perf_counter()
+        stitch = args.stitch or (only is not None and name not in only)
         print(f"== {name}", flush=True)
         try:
-            if not args.stitch:
+            if not stitch:
                 run = lambda: load(name).main(argf(out) + (["--quick"] if args.quick else []))
                 if args.verbose:
                     run()
@@ -125,7 +133,7 @@ def main(argv=None) -> dict:
             md = (out / MD.get(name, f"{name}.md")).read_text()
             status[name] = (
                 "ok (stitched from its last run)"
-                if args.stitch
+                if stitch
                 else f"ok ({time.perf_counter() - t0:.0f} s)"
             )
         except Exception as exc:  # noqa: BLE001 - a failed section is reported, not hidden

@@ -131,6 +131,15 @@ class BeamPencil:
             return best[1], True
         return s0, False
 
+    def lowest_root(self, c_tip: float) -> complex:
+        """The polished root of smallest |s| in the upper half plane (the first mode's)."""
+        raw = self.modal_roots(c_tip)
+        up = raw[raw.imag >= -REAL * np.abs(raw)]
+        s0 = up[np.argmin(np.abs(up))]
+        others = np.abs(raw - s0)
+        others = others[others > 0]
+        return self.polish(s0, c_tip, 0.25 * float(others.min() if others.size else abs(s0)))[0]
+
     def roots(self, c_tip: float) -> tuple[np.ndarray, np.ndarray]:
         """The upper-half-plane roots (one of each conjugate pair, every real one), polished,
         ordered by |s| (a lightly damped mode's |s| is its natural frequency c √λ_n: the

@@ -293,6 +293,32 @@ FIELDS: tuple[SceneField, ...] = (
         choices=("auto", "regularised", "switching"),
     ),
     SceneField(
+        "beam_model",
+        "choice",
+        "auto",
+        "The beam model: auto (by the scene's scales and the stability of sliding: the "
+        "quasi-static beam when its dynamics average out, else the full one; a scaled "
+        "scene's time series keeps the full model), full (the transient FEM beam), "
+        "quasi-static (the beam's inertia dropped, its heat on a mesh graded to the tip; "
+        "ida only).",
+        "—",
+        "(2.8)",
+        choices=("auto", "full", "quasi-static"),
+    ),
+    SceneField(
+        "heat_elements",
+        "int",
+        0,
+        "Elements of the beam temperature's own mesh, graded towards the tip, in the "
+        "reduced beam models (0: 40); the full model's heat shares the beam's mesh.",
+        "—",
+        "SPEC §4",
+        lo=0,
+        lo_inclusive=True,
+        hi=100_000,
+        hi_inclusive=True,
+    ),
+    SceneField(
         "friction_law",
         "law",
         None,

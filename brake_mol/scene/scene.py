@@ -81,6 +81,8 @@ class Scene:
     thermal_expansion: bool = True
     wear_feedback: bool = True
     friction: str = "auto"
+    beam_model: str = "auto"
+    heat_elements: int = 0
     friction_law: Any = field(default=None, compare=False)
     physical: Any = None
 

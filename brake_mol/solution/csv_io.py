@@ -45,6 +45,7 @@ def solution_to_csv(sol: Solution, path: str | os.PathLike | None = None) -> str
         # status: t_end
         # stop_time: none                       (or the float, repr: bit for bit)
         # message: reached t_end = 0.2 without stopping
+        # model: full   (the beam model; model_reason: why)
         # warnings: []                          (JSON)
         # stats: {"steps": 669, …}              (JSON)
         # friction_modes: [[0.0, 0.0031, "slip+"], …]   (JSON; exact inclusion only)
@@ -86,6 +87,8 @@ def solution_to_csv(sol: Solution, path: str | os.PathLike | None = None) -> str
         f"status: {sol.status}",
         f"stop_time: {'none' if stop is None else repr(stop)}",
         f"message: {_one_line(sol.message)}",
+        f"model: {sol.model}",
+        f"model_reason: {_one_line(sol.model_reason)}",
         f"warnings: {dumps([_one_line(w) for w in sol.warnings], 'to_csv: warnings')}",
         f"stats: {dumps(sol.stats, 'to_csv: stats')}",
     ]
@@ -199,6 +202,8 @@ def csv_parts(p: Path, where: str, scene: Scene | None) -> dict[str, Any]:
         options=loads(meta.get("options", "{}"), f"{src}: options"),
         status=meta.get("status", ""),
         message=meta.get("message", ""),
+        model=meta.get("model", "full"),  # files before issue 38: the full beam
+        model_reason=meta.get("model_reason", ""),
         friction_modes=None
         if modes is None
         else [(float(a), float(b), str(m)) for a, b, m in loads(modes, f"{src}: friction_modes")],

@@ -151,6 +151,8 @@ def solution_to_xarray(sol: Solution, *, what: str = "Solution.to_xarray") -> xa
         "method": str(sol.method),
         "status": str(sol.status),
         "message": str(sol.message),
+        "model": str(sol.model),
+        "model_reason": str(sol.model_reason),
         "stop_time": float("nan")
         if sol.stop_time is None
         else float(system.convert("time", sol.stop_time)),
@@ -336,6 +338,8 @@ def dataset_parts(
         options=loads(attrs["options"], f"{where}: options"),
         status=str(attrs["status"]),
         message=str(attrs["message"]),
+        model=str(attrs.get("model", "full")),  # files before issue 38: the full beam
+        model_reason=str(attrs.get("model_reason", "")),
         wheel=_wheel_from(ds, where) if "wheel_model" in attrs else None,
         friction_modes=modes,
         warnings=list(loads(attrs["warnings"], f"{where}: warnings")),

@@ -103,6 +103,9 @@ friction_force, beam_heat_flux : ndarray
     friction_modes : list of (start, end, mode) or None
         The phases of the exact inclusion (``"slip+"``, ``"slip-"``, ``"stick"``); None for
         the regularised sign and the paper's scheme.
+    model, model_reason : str
+        The beam model the run solved (``"full"``, ``"quasi-static"``: ``scene.beam_model``
+        resolved, :func:`brake_mol.analysis.model_choice.choose`) and why.
     """
 
     scene: Scene
@@ -122,6 +125,8 @@ friction_force, beam_heat_flux : ndarray
     friction_modes: list | None = None
     warnings: list = field(default_factory=list)
     code: int | None = None
+    model: str = "full"
+    model_reason: str = ""
 
     @classmethod
     def from_observations(

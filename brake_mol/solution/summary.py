@@ -35,7 +35,15 @@ def summary_text(self, stop_time_error: float | None = None) -> str:
     lines = [
         f"status        {self.status}: {self.message}",
         f"method        {self.method} ({self.settings()})",
-        f"elements      {s.n_elements}",
+        f"beam model    {getattr(self, 'model', 'full')}"
+        + (f": {self.model_reason}" if getattr(self, "model_reason", "") else ""),
+        f"elements      {s.n_elements}"
+        + (
+            f" (the quasi-static beam: its heat on {self.stats.get('heat_elements', '?')} "
+            "elements graded to the tip)"
+            if getattr(self, "model", "full") == "quasi-static"
+            else ""
+        ),
         f"stop time T*  {T}",
         f"t reached     {self.t[-1]:.6g}   omega = {self.omega[-1]:.6g}",
         f"tip u(0,t)    min {self.tip_displacement.min():.6g}  max {self.tip_displacement.max():.6g}",

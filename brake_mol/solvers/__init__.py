@@ -155,13 +155,24 @@ def _raised_in_user_code(exc: BaseException, law) -> bool:
     )
 
 
-def stop_time_scene(scene: Scene, method: str) -> Scene:
+def stop_time_scene(scene: Scene, method: str, reason: bool = False):
     """The scene a stop-time query solves: ``friction="auto"`` becomes the exact inclusion
     with IDA (as fast as the regularised sign on Figs 9–10, no ε: validation/
-    stop_time_trust.md), the regularised sign with the other methods."""
-    if scene.friction != "auto":
-        return scene
-    return scene.replace(friction="switching" if method == "ida" else "regularised")
+    stop_time_trust.md), the regularised sign with the other methods; ``beam_model="auto"``
+    the model the scene's scales call for (:func:`brake_mol.analysis.model_choice.choose`;
+    the full beam with a method that solves no other). With ``reason``: (scene, why that
+    beam model)."""
+    if scene.friction == "auto":
+        scene = scene.replace(friction="switching" if method == "ida" else "regularised")
+    why = f"beam_model = {scene.beam_model!r} as asked"
+    if scene.beam_model == "auto":
+        from brake_mol.analysis.model_choice import choose
+
+        model, why = choose(scene, "stop-time")
+        if model not in method_info(method).beam_models:
+            model, why = "full", f"method {method!r} solves the full beam only ({why})"
+        scene = scene.replace(beam_model=model)
+    return (scene, why) if reason else scene
 
 
 def stop_time_run(
@@ -194,7 +205,7 @@ def stop_time_run(
         )
     from brake_mol.solvers.horizon import run_until_stop
 
-    scene = stop_time_scene(scene, method)
+    scene, why = stop_time_scene(scene, method, reason=True)
     options.setdefault("fields", False)
     if scene.wheel_model != "none":
         options["wheel"] = False
@@ -209,7 +220,9 @@ def stop_time_run(
             opts.setdefault("t_eval", [0.0, sc.t_end])
         return simulate(sc, m, **opts)
 
-    return run_until_stop(scene, method, t_end, run, **options)
+    sol = run_until_stop(scene, method, t_end, run, **options)
+    sol.model_reason = why
+    return sol
 
 
 def stopping_time(

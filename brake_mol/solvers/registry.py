@@ -145,6 +145,12 @@ class MethodInfo:
     groups: tuple[str, ...]
     systems: tuple[tuple[str, str], ...] = ()
     adaptive: bool = True
+    reduced: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def beam_models(self) -> tuple[str, ...]:
+        """The beam models it solves: the full FEM beam, and its ``reduced`` systems'."""
+        return ("full",) + tuple(m for m, _ in self.reduced)
 
     @property
     def options(self) -> tuple[str, ...]:
@@ -203,6 +209,7 @@ METHODS: dict[str, MethodInfo] = {
             ("regularised", "brake_mol.solvers.ida:IDASystem"),
             ("switching", "brake_mol.solvers.switching:SwitchingSystem"),
         ),
+        reduced=(("quasi-static", "brake_mol.solvers.quasi_static:QuasiStaticSystem"),),
     ),
     "cvode": MethodInfo(
         "cvode",
@@ -290,9 +297,22 @@ def resolve_friction(scene) -> str:
     return "regularised" if scene.friction == "auto" else scene.friction
 
 
-def check_capabilities(method: str, scene, coupling: str | None = None) -> MethodInfo:
+def check_capabilities(
+    method: str, scene, coupling: str | None = None, beam_model: str = "full"
+) -> MethodInfo:
     """Refuse a scene the method cannot solve, in one line naming the field and the choice."""
     info = method_info(method)
+    if beam_model not in info.beam_models:
+        able = [m for m, i in METHODS.items() if beam_model in i.beam_models]
+        raise SceneError(
+            f"beam_model = {beam_model!r} runs with method {' or '.join(map(repr, able))}, "
+            f"not {method!r} (which solves the full beam)"
+        )
+    if beam_model != "full" and coupling == "monolithic":
+        raise SceneError(
+            f"wheel_coupling = 'monolithic' puts the wheel in the full model's state; "
+            f"beam_model = {beam_model!r} takes the staggered coupling"
+        )
     friction = resolve_friction(scene)
     if friction not in info.frictions:
         able = [m for m, i in METHODS.items() if friction in i.frictions]

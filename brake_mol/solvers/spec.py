@@ -93,6 +93,8 @@ class RunSpec:
     solver: Mapping[str, Any]
     wheel_settings: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     progress: Any = field(default=None, compare=False, repr=False)
+    beam_model: str = "full"
+    model_reason: str = ""
 
     def options(self) -> dict[str, Any]:
         """Every option of the run by name, as :func:`~brake_mol.simulate` takes them (the
@@ -139,7 +141,15 @@ def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
     coupling = (
         given.get("wheel_coupling", OPTIONS["wheel_coupling"].default) if model == "field" else None
     )
-    check_capabilities(method, scene, coupling)
+    from brake_mol.analysis.model_choice import choose
+
+    asked_fields = "fields" in options and bool(options["fields"])
+    beam_model, model_reason = choose(scene, "fields" if asked_fields else "series")
+    if beam_model != "full" and not info.adaptive or beam_model not in info.beam_models:
+        if scene.beam_model == "auto":  # the method solves the full beam only
+            beam_model = "full"
+            model_reason = f"method {method!r} solves the full beam only ({model_reason})"
+    check_capabilities(method, scene, coupling, beam_model)
     from brake_mol.physics.scales import extreme_scales
 
     extremes = extreme_scales(scene, uses_eps=info.adaptive and friction == "regularised")
@@ -191,6 +201,8 @@ def make_spec(method: str, scene, options: Mapping[str, Any]) -> RunSpec:
         solver=MappingProxyType(solver),
         wheel_settings=MappingProxyType(wheel),
         progress=given.get("progress"),
+        beam_model=beam_model,
+        model_reason=model_reason,
     )
 
 

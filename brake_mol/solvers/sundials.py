@@ -23,7 +23,7 @@ from brake_mol.scene.scene import Scene
 from brake_mol.solution.result import Solution
 from brake_mol.solution.schema import Col
 from brake_mol.solvers.budget import step_watch, too_many_steps
-from brake_mol.solvers.driver import integrate
+from brake_mol.solvers.driver import TerminalStop, integrate
 from brake_mol.solvers.registry import COUPLINGS, FRICTIONS, load, method_info
 from brake_mol.solvers.spec import RunSpec
 
@@ -34,6 +34,8 @@ def make_system(scene: Scene, spec: RunSpec):
     """The system a spec integrates: the method's system for its friction treatment, inside
     the wheel coupling's system when the coupling puts the wheel in the state."""
     info = method_info(spec.method)
+    if spec.beam_model != "full":
+        return load(dict(info.reduced)[spec.beam_model])(scene, energy=spec.save.energy)
     mechanics = load(info.system(spec.friction))
     coupling = COUPLINGS.get(spec.coupling) if spec.coupling else None
     energy = spec.save.energy
@@ -68,7 +70,10 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
             max_order=o["max_order"],
             max_steps=o["max_steps"],
         )
-        handler = load(FRICTIONS[spec.friction].handler)(system, spec)
+        if getattr(system, "never_sticks", False):  # a reduced beam that cannot stick
+            handler = TerminalStop()
+        else:
+            handler = load(FRICTIONS[spec.friction].handler)(system, spec)
         setup = time.perf_counter() - wall0
         compiled_in_setup = clock.seconds
         from brake_mol.progress import make_progress
@@ -135,6 +140,8 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
         failure=None if failure is None else failure[:2],
         options=spec.options(),
         wheel=wheel,
+        model=spec.beam_model,
+        model_reason=spec.model_reason,
         **extra_fields,
     )
     if failure is not None:
