@@ -10,13 +10,13 @@ import pytest
 from conftest import rigid_beam_scene, rigid_beam_stop_time
 
 import brake_mol as bm
-from brake_mol.solvers import stop_time_run
 from brake_mol.analysis.rigid import (
     finite_rod_tip_temperature,
     rigid_brake,
     semi_infinite_tip_temperature,
 )
 from brake_mol.errors import FAILURE_CODES
+from brake_mol.solvers import stop_time_run
 
 #: the steel pin of issue 37 (handbook steel: E = 210 GPa, ρ = 7850 kg/m³, κ = 50 W/(m K),
 #: c = 460 J/(kg K)), 200 N at 3 m/s (arm 0.03 m, 100 rad/s), μ = 0.35, undamped
