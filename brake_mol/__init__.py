@@ -26,6 +26,7 @@ from brake_mol.errors import (
     InstabilityError,
     Interrupted,
     NoStopWarning,
+    PlausibilityWarning,
     SceneError,
     SolverError,
 )
@@ -66,6 +67,7 @@ __all__ = [
     "Interrupted",
     "EnergyBalanceWarning",
     "NoStopWarning",
+    "PlausibilityWarning",
     "IdentificationWarning",
     "Measurements",
     "identify",

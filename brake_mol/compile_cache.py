@@ -33,6 +33,7 @@ ITEMS = {
         "lumped wheel",
         "pin-on-disc",
         "pin-on-disc, no energy",
+        "quasi-static",
     ),
 }
 
@@ -45,6 +46,7 @@ def warm_item(item: str) -> float:
     s = bm.Scene.paper_example(1).replace(n_elements=4, t_end=0.02)
     # the wheel field's steps are costly (its modal load): a shorter run compiles the same
     w = s.replace(wheel_model="field", t_end=0.004)
+    q = bm.Scene.paper_example(2).replace(n_elements=4, t_end=0.02, beam_model="quasi-static")
     runs = {
         "ida": lambda: bm.simulate(s, "ida"),
         "switching": lambda: bm.simulate(s.replace(friction="switching"), "ida"),
@@ -57,6 +59,8 @@ def warm_item(item: str) -> float:
         "pin-on-disc, no energy": lambda: bm.simulate(
             s.replace(omega_prescribed=5.0), "ida", fields=False, energy=False
         ),
+        # the quasi-static beam (issue 38): a series and the stop-time path
+        "quasi-static": lambda: (bm.simulate(q, "ida"), bm.stopping_time(q, t_end=q.t_end)),
         "wheel field, staggered": lambda: bm.simulate(w, "ida"),
         "wheel field, monolithic": lambda: bm.simulate(w, "ida", wheel_coupling="monolithic"),
     }

@@ -129,6 +129,14 @@ class EnergyBalanceWarning(UserWarning):
     are (the Solution's ``warnings`` and ``message`` say so too)."""
 
 
+class PlausibilityWarning(UserWarning):
+    """A physical scene's answer lies where the model or the material stops being right: a
+    tip deflection beyond the small-deflection limit, a temperature beyond the material's
+    limit, a thermal pressure beyond the applied force, a stop the friction cannot reach,
+    the heat reaching the clamp (:mod:`brake_mol.solution.plausibility`). The Solution's
+    ``warnings`` list them too; each names the inputs to look at."""
+
+
 class NoStopWarning(UserWarning):
     """A stop-time query found no stop: :func:`brake_mol.stopping_time` returned ``inf``;
     the message names the t_end reached and how to look further

@@ -73,6 +73,9 @@ class StopTimeEstimate:
         The beam model of every run (``scene.beam_model`` resolved for a stop-time query:
         :func:`brake_mol.analysis.model_choice.choose`) and why; a reduced model's error
         bound is the ``model`` component.
+    time_scale : float or None
+        Seconds per scaled time unit of a physical scene (its ``str`` is then in s); None
+        for a scaled scene.
     """
 
     value: float
@@ -83,6 +86,7 @@ class StopTimeEstimate:
     wall_time: float = 0.0
     model: str = "full"
     model_reason: str = ""
+    time_scale: float | None = None
 
     def in_si(self, scene: Scene) -> tuple[float, float]:
         """(T*, error bar) in s for the physical ``scene`` it was computed for."""
@@ -101,10 +105,16 @@ class StopTimeEstimate:
         if math.isinf(self.value) and self.error == 0.0:
             why = self.runs[0].get("message") if self.runs else ""
             return f"T* = inf in every run ({why or 'the wheel did not stop'})"
-        parts = ", ".join(f"{k} {v:.0e}" if v else f"{k} 0" for k, v in self.components.items())
+        ts = self.time_scale or 1.0
+        u = " s" if self.time_scale else ""
+        parts = ", ".join(
+            f"{k} {v * ts:.0e}{u}" if v else f"{k} 0" for k, v in self.components.items()
+        )
         flag = "  [near a jump of T*: companions disagree]" if self.near_jump else ""
         beam = f"  [{self.model} beam]" if self.model != "full" else ""
-        return f"T* = {format_with_error(self.value, self.error)} ({parts}){flag}{beam}"
+        return (
+            f"T* = {format_with_error(self.value * ts, self.error * ts)}{u} ({parts}){flag}{beam}"
+        )
 
 
 def companion_options(sol, tighten: float = 10.0) -> tuple[dict, float]:
@@ -283,7 +293,11 @@ def stopping_time_estimate(
     order = 1.0  # the lower of T*'s observed orders in Δx (module docstring)
     richardson = refine**order / (refine**order - 1.0)
     stops = {math.isfinite(r["stop_time"]) for r in runs}
-    said = {"model": model, "model_reason": why}
+    said = {
+        "model": model,
+        "model_reason": why,
+        "time_scale": None if scene.physical is None else scene.physical.scales().time,
+    }
     if stops == {False}:
         comp = {"tolerance": 0.0, "mesh": 0.0, "friction": 0.0, "model": 0.0}
         return StopTimeEstimate(T, 0.0, comp, False, runs, time.perf_counter() - t0, **said)

@@ -7,6 +7,9 @@ import sys
 import time
 from typing import TextIO
 
+#: seconds of wall time before the first line at most
+FIRST_REPORT = 2.0
+
 
 class Progress:
     """Reports simulated time, ω and steps of a run.
@@ -40,17 +43,28 @@ class Progress:
         self.t0 = time.perf_counter()
         self._last = self.t0
         self._written = False
+        #: seconds per scaled time unit of a physical scene (the lines in s, rad/s), or None
+        self.time_scale: float | None = None
+        #: the first line comes after this much wall time at most (a run said within seconds)
+        self.first = min(self.interval, FIRST_REPORT)
 
     def update(self, t: float, omega: float, steps: int) -> None:
         """Called by the drivers after each step or output; prints at most once per interval."""
         now = time.perf_counter()
-        if now - self._last < self.interval:
+        if now - self._last < (self.interval if self._written else self.first):
             return
         self._last = now
-        text = (
-            f"{self.label}t = {t:.6g} (t_end {self.t_end:g})  omega = {omega:.6g}  "
-            f"steps {steps}  {now - self.t0:.1f} s"
-        )
+        ts = self.time_scale
+        if ts:  # a physical scene: SI
+            text = (
+                f"{self.label}t = {t * ts:.6g} s (t_end {self.t_end * ts:g} s)  omega = "
+                f"{omega / ts:.6g} rad/s  steps {steps}  {now - self.t0:.1f} s"
+            )
+        else:
+            text = (
+                f"{self.label}t = {t:.6g} (t_end {self.t_end:g})  omega = {omega:.6g}  "
+                f"steps {steps}  {now - self.t0:.1f} s"
+            )
         if self.tty:
             self.stream.write("\r" + text + "\033[K")
         else:
@@ -64,16 +78,19 @@ class Progress:
             self.stream.flush()
 
 
-def make_progress(progress, t_end: float, label: str = "") -> Progress | None:
+def make_progress(progress, t_end: float, label: str = "", scene=None) -> Progress | None:
     """``progress`` as given to :func:`~brake_mol.simulate`: None/False (none), True (stderr),
-    or a :class:`Progress`."""
+    or a :class:`Progress`; its lines in SI for a physical ``scene``."""
     if progress is None or progress is False:
         return None
     if progress is True:
-        return Progress(t_end, label=label)
+        progress = Progress(t_end, label=label)
     if isinstance(progress, Progress):
         if progress.t_end is None:
             progress.t_end = float(t_end)
+        phys = getattr(scene, "physical", None)
+        if phys is not None and progress.time_scale is None:
+            progress.time_scale = phys.scales().time
         return progress
     from brake_mol.errors import SceneError
 

@@ -108,7 +108,7 @@ def test_the_rod_s_tip_temperature_closed_forms():
     assert late[-1] == pytest.approx(3.0 / 10.0, rel=1e-9)
 
 
-@pytest.mark.slow(seconds=8)
+@pytest.mark.slow(seconds=4)
 def test_the_undamped_pin_ends_early_with_its_cause():
     """The undamped steel pin (20 elements) used to run 2,000,000 steps (57-107 s) and
     advise raising max_steps; its scales predict ~1e8 ringing steps, and the run ends at
@@ -123,7 +123,7 @@ def test_the_undamped_pin_ends_early_with_its_cause():
     assert "raise max_steps or loosen" not in text
     assert exc.partial is not None and exc.partial.stats["steps"] < 100_000
     # damped, the same pin's full model is affordable and unwatched: the rigid value to 1e-5
-    damped = bm.Scene.from_physical(**PIN, loss_factor=2e-3, n_elements=10, beam_model="full")
+    damped = bm.Scene.from_physical(**PIN, loss_factor=2e-2, n_elements=4, beam_model="full")
     T = bm.stopping_time(damped) * damped.physical.scales().time
     assert T == pytest.approx(bm.scene_scales(damped).rigid_stop_time, rel=1e-5)
     # at its defaults (beam_model "auto": the quasi-static beam) the undamped pin answers

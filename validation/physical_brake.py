@@ -4,8 +4,11 @@ The inputs are handbook values for carbon steel (E = 200 GPa, ρ = 7850 kg/m³, 
 c = 460 J/(kg K), α_T = 12e-6 /K), a pin-on-disc load and speed in the range of ASTM G99
 rigs (20 N at 100 rpm on a 0.1 m track: about 1 m/s), μ ≈ 0.4 (λ1; dry steel on steel), a
 mild-wear Archard coefficient k_A = 1e-13 m³/(N m), a Kelvin–Voigt viscosity η = 8e4 Pa s
-(a loss factor of 1e-3 at the pin's first bending frequency) and a spring-loaded arm of
-contact stiffness 2e5 N/m. The run: the stopping time with its error bar (s), the pin tip's
+(a loss factor of 2e-3, a damping ratio of 1e-3, at the pin's first bending frequency) and a
+spring-loaded arm of contact stiffness 2e5 N/m. The run is at the defaults (issue 38): no
+mesh is given, the beam model is the one its scales call for (``beam_model = "auto"``: the
+quasi-static beam, its heat on a mesh graded to the tip), and the estimate's error bar holds
+the model's error. The results: the stopping time with its error bar (s), the pin tip's
 temperature rise (K), the wear (µm); and the same numbers from the scaled scene times the
 scales (scene/physical.py).
 
@@ -60,8 +63,7 @@ def main(argv=None) -> dict:
     ap = parser(__doc__)
     args = ap.parse_args(argv)
     out = Path(args.outdir)
-    n = 10 if args.quick else 20
-    scene = bm.Scene.from_physical(**BRAKE, n_elements=n, wheel_model="lumped")
+    scene = bm.Scene.from_physical(**BRAKE, wheel_model="lumped")  # every default
     sc = scene.physical.scales()
     t0 = time.perf_counter()
     est = bm.stopping_time_estimate(scene, rtol=1e-7)
@@ -70,6 +72,7 @@ def main(argv=None) -> dict:
     run = bm.simulate(
         scene.replace(friction="switching", t_end=1.02 * est.value), rtol=1e-7, fields=False
     )
+    scales = bm.scene_scales(scene)
     rise = (run.tip_temperature.max()) * sc.temperature
     wear_um = run.wear[-1] * sc.length * 1e6
     wheel_rise = run.wheel_max_temperature.max() * sc.wheel_temperature
@@ -98,7 +101,8 @@ def main(argv=None) -> dict:
         "# A real brake in SI units: a steel pin on a steel disc",
         "",
         f"`validation/physical_brake.py{' --quick' if args.quick else ''}` "
-        f"({n} elements, the exact stick–slip inclusion, rtol 1e-7). Inputs: "
+        f"(every default: the {est.model} beam — {est.model_reason}; the exact stick–slip "
+        "inclusion, rtol 1e-7). Inputs: "
         + ", ".join(f"{k} = {v:g}" for k, v in BRAKE.items() if isinstance(v, float))
         + " (SI). Sources: the module docstring.",
         "",
@@ -114,6 +118,16 @@ def main(argv=None) -> dict:
         "thermal expansion against the arm's stiffness adds pressure. The error bar: "
         + ", ".join(f"{k} {v * sc.time:.2g} s" for k, v in est.components.items())
         + f"; {t_est:.0f} s for the estimate.",
+        "",
+        f"Before the run (`bm.scene_scales`): the first bending mode {scales.first_frequency:.4g} "
+        f"Hz ({scales.periods_per_stop:.4g} periods per stop, damping ratio "
+        f"{scales.damping_ratio_first:.2g}), the heat's penetration "
+        f"{scales.penetration_depth * 1e3:.3g} mm of the {scales.beam_length * 1e3:.3g} mm pin, "
+        f"steady sliding {scales.stability} (`bm.stability`). The run took "
+        f"{run.stats['steps']} steps ({run.model} beam, its heat on "
+        f"{run.stats.get('heat_elements', scene.n_elements)} elements); before issue 38 the "
+        "same estimate ran the full beam on 20 uniform elements for 63 s, its tip "
+        "temperature under-resolved (T* = 1.65603 ± 0.00092 s).",
         "",
         "![run](physical_brake.png)",
         "",

@@ -285,9 +285,10 @@ def _notes(s, out: SceneScales, scaled: dict, verdict) -> list[str]:
     cause = ringing_cause(s, scaled["horizon"])
     if cause is not None:
         notes.append(
-            f"{cause}: give the beam damping (viscosity= or loss_factor= in "
-            "Scene.from_physical; scaled: d), or a coarser mesh (the highest mode grows as "
-            "n_elements²)"
+            f"{cause}: the quasi-static beam (beam_model 'quasi-static', or 'auto' where "
+            "sliding is stable) averages it out; or give the beam damping (viscosity= or "
+            "loss_factor= in Scene.from_physical; scaled: d), or a coarser mesh (the highest "
+            "mode grows as n_elements²)"
         )
     if verdict.unstable.any():
         notes.append(
@@ -300,8 +301,9 @@ def _notes(s, out: SceneScales, scaled: dict, verdict) -> list[str]:
         notes.append(
             f"the heat of the stop penetrates {v('penetration_depth')}, within "
             f"{delta / dx:.2g} element{'s' if delta / dx >= 2 else ''} (element size "
-            f"{v('element_size')}): the tip temperature is under-resolved (20 uniform "
-            "elements put a steel pin's 9 % low); refine the mesh towards the tip "
+            f"{v('element_size')}): the full model's tip temperature is under-resolved (20 "
+            "uniform elements put a steel pin's 9 % low); the reduced beam models put the "
+            "heat on its own mesh graded to the tip, or refine the mesh "
             f"(n_elements >= {math.ceil(3.0 / delta)} puts 3 elements in it)"
         )
     if delta > 0.5:

@@ -60,10 +60,16 @@ def example_value(key: str) -> str:
     return "5"
 
 
-def parse_set(item: str) -> tuple[str, Any]:
+def parse_set(item: str, physical: bool = False) -> tuple[str, Any]:
     """One ``--set NAME=VALUE``: the field name and its value (an int, float, bool, ``none``
-    for a free wheel, or a string), or :class:`BrakeMolError` in one line."""
+    for a free wheel, or a string), or :class:`BrakeMolError` in one line. With
+    ``physical`` (a scene with a ``[physical]`` table) NAME may be a physical input too, and
+    VALUE a quantity with units ("1000 rpm")."""
+    from brake_mol.scene.physical import QUANTITIES
+
     names = field_names()
+    if physical:
+        names = list(dict.fromkeys(list(QUANTITIES) + names))
     if "=" not in item:
         key = item.strip()
         example = key if key in names else "n_elements"
@@ -90,7 +96,8 @@ def parse_set(item: str) -> tuple[str, Any]:
             f"--set {item!r}: no value after '='; e.g. --set {key}={example_value(key)}"
         )
     value = parse_value(text)
-    if FIELDS_BY_NAME[key].kind in ("speed", "exchange") and value in ("none", "None"):
+    spec = FIELDS_BY_NAME.get(key)
+    if spec is not None and spec.kind in ("speed", "exchange") and value in ("none", "None"):
         value = None  # omega_prescribed=none: a free wheel
     return key, value
 
@@ -114,18 +121,57 @@ def load_scene(name: str, sets: Sequence[str] = (), preset: str | None = None) -
         )
     if preset is not None:
         scene = scene.preset(preset)
+    if scene.physical is not None:
+        return _set_physical(scene, sets)
     changes = dict(parse_set(item) for item in sets)
     return scene.replace(**changes) if changes else scene
 
 
-def query_t_end(args) -> float | None:
-    """The t_end that caps a stop-time query of this command line: ``--t-end``, else a
-    ``--set t_end=...``, else None (the query runs until the wheel stops; the scene's t_end
-    is only its first horizon, :mod:`brake_mol.solvers.horizon`)."""
+def _set_physical(scene: Scene, sets: Sequence[str]) -> Scene:
+    """``--set`` on a scene with a ``[physical]`` table: a physical input (SI, or with
+    units: ``--set "omega0=1000 rpm"``) changes the brake, a model field (n_elements,
+    friction, …) the scene; a scaled field the brake derives is refused, naming the input
+    to set instead."""
+    from brake_mol.scene.physical import BACK, DERIVED, QUANTITIES
+
+    inputs, fields = {}, {}
+    for item in sets:
+        key, value = parse_set(item, physical=True)
+        if key in QUANTITIES:
+            inputs[key] = value
+        elif key in DERIVED:
+            instead = BACK[key][0] if key in BACK else None
+            raise BrakeMolError(
+                f"--set {item}: {key} is derived from the scene's [physical] table"
+                + (
+                    f"; set the physical input instead: --set {instead}=VALUE"
+                    f" ({QUANTITIES[instead][0] or 'a number'})"
+                    if instead
+                    else "; set the physical inputs it comes from (brake-mol scene new "
+                    "--physical lists them)"
+                )
+            )
+        else:
+            fields[key] = value
+    import dataclasses
+
+    brake = scene.physical.replace(str(fields.get("wheel_model", scene.wheel_model)), **inputs)
+    return dataclasses.replace(scene, **{**fields, **brake.scene_fields(), "physical": brake})
+
+
+def query_t_end(args, scene=None) -> float | None:
+    """The t_end that caps a stop-time query of this command line, scaled: ``--t-end``, else
+    a ``--set t_end=...``, else None (the query runs until the wheel stops; the scene's t_end
+    is only its first horizon, :mod:`brake_mol.solvers.horizon`). For a physical ``scene``
+    both are in seconds."""
+    ts = 1.0 if getattr(scene, "physical", None) is None else scene.physical.scales().time
     if getattr(args, "t_end", None) is not None:
         if not (args.t_end > 0 and math.isfinite(args.t_end)):
             raise BrakeMolError(f"--t-end {args.t_end:g}: must be a finite time > 0")
-        return float(args.t_end)
+        return float(args.t_end) / ts
+    if ts != 1.0:  # a physical scene: t_end is the brake's input, already in the scene
+        given = [v for k, v in (parse_set(i, physical=True) for i in args.set) if k == "t_end"]
+        return scene.t_end if given else None
     given = [v for k, v in (parse_set(item) for item in args.set) if k == "t_end"]
     return float(given[-1]) if given else None
 

@@ -111,8 +111,8 @@ def _prepare(args) -> tuple[Scene, dict]:
             check_writable("--out", args.out)
         if args.error_bars:
             needs_adaptive("--error-bars", args)
-        if query_t_end(args) is not None:
-            opts["t_end"] = query_t_end(args)
+        if query_t_end(args, scene) is not None:
+            opts["t_end"] = query_t_end(args, scene)
     elif args.command == "stop-time" and args.error_bar:
         needs_adaptive("--error-bar", args)
     check_outputs(args, scene)

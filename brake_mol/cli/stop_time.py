@@ -12,22 +12,26 @@ def stop_time_command(args, scene: Scene, opts: dict) -> int:
     """``stop-time``: T* with the settings used, or with its error bar."""
     from brake_mol.solvers import stop_time_run, stop_time_scene
 
+    asked = scene  # what the queries resolve (the beam model and its reason)
     scene = stop_time_scene(scene, args.method)
-    t_end = query_t_end(args)
+    t_end = query_t_end(args, scene)
     if args.error_bar:
         from brake_mol.estimate import stopping_time_estimate
         from brake_mol.solution.digits import format_with_error
 
-        est = stopping_time_estimate(scene, method=args.method, t_end=t_end, **opts)
+        est = stopping_time_estimate(asked, method=args.method, t_end=t_end, **opts)
         print(est)
+        ts = 1.0 if scene.physical is None else scene.physical.scales().time
         if scene.physical is not None and math.isfinite(est.value):
-            ts = scene.physical.scales().time  # a physical scene: T* in s
-            print(f"  in SI: T* = {format_with_error(est.value * ts, est.error * ts)} s")
+            print(
+                f"  scaled: T* = {format_with_error(est.value, est.error)} (time units t_s = {ts:.4g} s)"
+            )
+        print(f"  beam model: {est.model} ({est.model_reason})")
         for r in est.runs:
             print(
                 f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
-                f"friction={r['friction']:<11} T* = {r['stop_time']:.10g}  "
-                f"({r['wall_time']:.2f} s)"
+                f"friction={r['friction']:<11} T* = {r['stop_time'] * ts:.10g}"
+                f"{' s' if scene.physical is not None else ''}  ({r['wall_time']:.2f} s)"
             )
         print(f"  cost {est.wall_time:.2f} s, {est.cost_ratio:.1f}x the query")
         return 0
@@ -35,7 +39,7 @@ def stop_time_command(args, scene: Scene, opts: dict) -> int:
 
     try:
         sol = stop_time_run(
-            scene,
+            asked,
             args.method,
             t_end=t_end,
             **opts,
@@ -77,6 +81,12 @@ def stop_time_command(args, scene: Scene, opts: dict) -> int:
         if not math.isfinite(err):
             note = "the companion run did not stop: T* is not to be trusted; --error-bar"
         ts = scene.physical.scales().time if scene.physical is not None else None
-        si = f" = {format_stop_time(sol.stop_time * ts, err * ts)} s" if ts is not None else ""
-        print(f"T* = {format_stop_time(sol.stop_time, err)}{si}{where}\n   ({note})")
+        if ts is not None:  # a physical scene: T* in s, the scaled value beside it
+            head = (
+                f"T* = {format_stop_time(sol.stop_time * ts, err * ts)} s (scaled "
+                f"{format_stop_time(sol.stop_time, err)})"
+            )
+        else:
+            head = f"T* = {format_stop_time(sol.stop_time, err)}"
+        print(f"{head}{where}\n   ({note})\n   beam model: {sol.model} ({sol.model_reason})")
     return 0

@@ -73,11 +73,11 @@ QUANTITIES: dict[str, tuple[str, str, Any]] = {
     # wheel
     "inertia": ("kg*m**2", "wheel moment of inertia J (or from wheel_mass: ½ m R²)", 0.0),
     "wheel_mass": ("kg", "wheel mass (a uniform disc: J = ½ m R²)", 0.0),
-    "wheel_radius": ("m", "wheel radius R", None),
-    "wheel_thickness": ("m", "wheel thickness", None),
-    "wheel_density": ("kg/m**3", "wheel density ρ_w", None),
-    "wheel_conductivity": ("W/(m*K)", "wheel thermal conductivity κ_w", None),
-    "wheel_heat_capacity": ("J/(kg*K)", "wheel specific heat capacity c_w", None),
+    "wheel_radius": ("m", "wheel radius R", 0.0),
+    "wheel_thickness": ("m", "wheel thickness", 0.0),
+    "wheel_density": ("kg/m**3", "wheel density ρ_w", 0.0),
+    "wheel_conductivity": ("W/(m*K)", "wheel thermal conductivity κ_w", 0.0),
+    "wheel_heat_capacity": ("J/(kg*K)", "wheel specific heat capacity c_w", 0.0),
     "heat_transfer": ("W/(m**2*K)", "wheel surface heat transfer coefficient H", 0.0),
     # contact
     "arm": ("m", "height h of the contact above the wheel axis", None),
@@ -87,22 +87,75 @@ QUANTITIES: dict[str, tuple[str, str, Any]] = {
     "lambda1": ("", "friction law (4.8): λ1 (μ = ½λ1 e^{−λ2|s|}(1 + e^{−λ3 θ}))", 0.4),
     "lambda2": ("s/m", "friction law (4.8): λ2, per sliding speed", 0.0),
     "lambda3": ("1/K", "friction law (4.8): λ3, per tip temperature rise", 0.0),
-    "gamma": ("", "fraction of the frictional power that enters the beam", 0.5),
+    "gamma": (
+        "",
+        "fraction of the frictional power that enters the beam (default: the "
+        "effusivity split √(κρc)_beam / (√(κρc)_beam + √(κρc)_wheel))",
+        math.nan,
+    ),
     "wear_coefficient": ("m**3/(N*m)", "Archard's dimensional wear coefficient k_A", 0.0),
-    "contact_stiffness": ("N/m", "stiffness k_c behind the contact (default EA/L)", 0.0),
+    "contact_stiffness": (
+        "N/m",
+        "stiffness k_c of the actuator behind the contact: 0 (the "
+        "default) a force-controlled one (dead weight, hydraulics: no "
+        "thermal or wear pressure), 'axial' the beam's EA/L (a rigid stop)",
+        0.0,
+    ),
     "patch_radius": ("m", "contact patch radius on the wheel face (default √(|A_b|/π))", 0.0),
     "eps": ("m/s", "regularisation width of sgn (default 1e-3 × arm × omega0)", 0.0),
     # temperatures
     "temperature": ("K", "initial temperature of beam and wheel T_ref (°C accepted)", 293.15),
     "device_temperature": ("K", "temperature of the clamp (default T_ref)", 0.0),
     "ambient_temperature": ("K", "ambient temperature (default T_ref)", 0.0),
+    "temperature_limit": (
+        "K",
+        "the highest temperature the beam's material stands (a "
+        "plausibility bound: beyond it a PlausibilityWarning)",
+        1273.15,
+    ),
     # run
     "t_end": ("s", "simulated time", 1.0),
 }
 
-_TEMPERATURES = ("temperature", "device_temperature", "ambient_temperature")
+_TEMPERATURES = ("temperature", "device_temperature", "ambient_temperature", "temperature_limit")
 #: β₁ of the clamped–free beam: its first bending frequency is β₁²/t_s
 BETA1 = 1.8751040687119611
+#: contact_stiffness = "axial": the beam's own axial stiffness EA/L (a rigid stop)
+AXIAL = -1.0
+#: inputs whose default 0 means "not given" (required only where the scene uses them)
+_NOT_GIVEN = ("wheel_radius", "wheel_thickness", "wheel_density", "wheel_conductivity",
+              "wheel_heat_capacity")  # fmt: skip
+_ALWAYS = ("youngs_modulus", "density", "length", "conductivity", "heat_capacity", "arm",
+           "force", "omega0")  # fmt: skip
+
+
+def _missing(vals: dict, given: set, wheel_model: str) -> list[str]:
+    """Each required input not given, with its meaning and unit (:meth:`PhysicalBrake.
+    from_inputs`: the wheel's only where the scene uses them)."""
+    need = [k for k in _ALWAYS if k not in given]
+    wheel = wheel_model in ("lumped", "field")
+    if wheel or ("inertia" not in given and "wheel_mass" in given):
+        need.append("wheel_radius")
+    if wheel:
+        need.append("wheel_thickness")
+    if wheel or "gamma" not in given:
+        need += ["wheel_density", "wheel_conductivity", "wheel_heat_capacity"]
+    if "inertia" not in given and "wheel_mass" not in given:
+        need.append("inertia")
+    out = []
+    for k in dict.fromkeys(need):
+        if k in given:
+            continue
+        unit, meaning, _ = QUANTITIES[k]
+        why = ""
+        if k.startswith("wheel_") and k != "wheel_radius" and not wheel:
+            why = ", for the heat partition (or give gamma)"
+        elif k == "inertia":
+            why = " (or wheel_mass and wheel_radius)"
+        out.append(f"{k} ({meaning}, {unit or 'a number'}{why})")
+    return out
+
+
 #: the scaled scene fields a physical brake sets (:meth:`PhysicalBrake.scene_fields`)
 DERIVED = (
     "c2", "d", "k_beam", "k_wheel", "alpha", "delta_w", "h", "J", "gamma", "lambda1", "lambda2",
@@ -251,35 +304,55 @@ class PhysicalBrake:
         return dict(self.items)
 
     @classmethod
-    def from_inputs(cls, **inputs: Any) -> PhysicalBrake:
-        """Check and convert the inputs (numbers in SI, pint quantities, strings)."""
+    def from_inputs(cls, wheel_model: str = "none", **inputs: Any) -> PhysicalBrake:
+        """Check and convert the inputs (numbers in SI, pint quantities, strings).
+
+        Every missing or contradictory input is named in one SceneError. An input the
+        scene does not use is not required: the wheel's geometry and material only with a
+        wheel temperature (``wheel_model`` "lumped" or "field"), its radius also for an
+        inertia from ``wheel_mass``, its material also for the effusivity heat partition
+        (no ``gamma`` given).
+        """
         from brake_mol.scene.checks import suggest
 
-        for k in inputs:
-            if k not in _FIELD_NAMES:
-                raise SceneError(
-                    f"physical: unknown quantity {k!r}{suggest(k, _FIELD_NAMES)}; "
-                    f"the quantities: {', '.join(QUANTITIES)}"
-                )
+        unknown = [k for k in inputs if k not in _FIELD_NAMES]
+        if unknown:
+            raise SceneError(
+                "physical: unknown quantit"
+                + ("y " if len(unknown) == 1 else "ies ")
+                + ", ".join(f"{k!r}{suggest(k, _FIELD_NAMES)}" for k in unknown)
+                + f"; the quantities: {', '.join(QUANTITIES)}"
+            )
         table = inputs.pop("force_t", None), inputs.pop("force_values", None)
         if isinstance(inputs.get("force"), dict):
             d = inputs.pop("force")
             table = d.get("t"), d.get("force")
+        problems: list[str] = []
+        if "force" in inputs and table[0] is not None:
+            problems.append("force and a force table both given (give one)")
         vals: dict[str, float] = {}
-        for k, (_, meaning, default) in QUANTITIES.items():
+        for k, (_, _, default) in QUANTITIES.items():
             if k in inputs:
-                if k == "force" and table[0] is not None:
-                    raise SceneError("physical: give force or a force table, not both")
-                vals[k] = to_si(k, inputs[k])
+                if k == "contact_stiffness" and str(inputs[k]).strip().lower() == "axial":
+                    vals[k] = AXIAL
+                    continue
+                try:
+                    vals[k] = to_si(k, inputs[k])
+                except SceneError as exc:
+                    problems.append(str(exc).removeprefix("physical "))
             elif k == "force" and table[0] is not None:
                 continue
-            elif default is None:
-                raise SceneError(f"physical: {k} ({meaning}) is required")
-            else:
+            elif default is not None:
                 vals[k] = float(default)
         if table[0] is not None:
             vals["force_t"] = tuple(to_si("force_t", x) for x in table[0])
             vals["force_values"] = tuple(to_si("force_values", x) for x in table[1] or ())
+        given = set(inputs) | ({"force"} if table[0] is not None else set())
+        missing = _missing(vals, given, wheel_model)
+        if missing:
+            problems.insert(0, "missing " + "; ".join(missing))
+        if problems:
+            raise SceneError("physical: " + "; ".join(problems))
         out = cls(tuple(vals.items()))
         out._check()
         return out
@@ -317,7 +390,7 @@ class PhysicalBrake:
             time=t_s,
             force=F_s,
             temperature=F_s / (rho * v["heat_capacity"] * A),
-            wheel_temperature=F_s / (v["wheel_density"] * v["wheel_heat_capacity"] * L**2),
+            wheel_temperature=F_s / (self.wheel_material()[0] * self.wheel_material()[2] * L**2),
             reference_temperature=v["temperature"],
         )
 
@@ -330,7 +403,7 @@ class PhysicalBrake:
         sc = self.scales()
         L, t_s, F_s = sc.length, sc.time, sc.force
         E, rho = v["youngs_modulus"], v["density"]
-        k_c = v["contact_stiffness"] or E * A / L
+        k_c = E * A / L if v["contact_stiffness"] == AXIAL else v["contact_stiffness"]
         h = v["arm"] / L
         omega0 = v["omega0"] * t_s
         T0 = v["temperature"]
@@ -342,17 +415,17 @@ class PhysicalBrake:
             )
         else:
             p_star = v["force"] / F_s
-        rho_w, c_w = v["wheel_density"], v["wheel_heat_capacity"]
+        rho_w, k_w, c_w = self.wheel_material()
         out = {
             "c2": E * I * t_s**2 / (rho * A * L**4),
             "d": v["viscosity"] / (E * t_s) or v["loss_factor"] / BETA1**2,
             "k_beam": v["conductivity"] * t_s / (rho * v["heat_capacity"] * L**2),
-            "k_wheel": v["wheel_conductivity"] * t_s / (rho_w * c_w * L**2),
+            "k_wheel": k_w * t_s / (rho_w * c_w * L**2),
             "alpha": k_c * v["expansion"] * L * sc.temperature / F_s,
             "delta_w": k_c * L / F_s,
             "h": h,
             "J": self.inertia_si() / (rho * A * L**3),
-            "gamma": v["gamma"],
+            "gamma": self.heat_partition(),
             "lambda1": v["lambda1"],
             "lambda2": v["lambda2"] * L / t_s,
             "lambda3": v["lambda3"] * sc.temperature,
@@ -363,8 +436,8 @@ class PhysicalBrake:
             "theta_dev": (t_dev - T0) / sc.temperature,
             "theta_amb": (t_amb - T0) / sc.wheel_temperature,
             "theta_w0": 0.0,
-            "R": v["wheel_radius"] / L,
-            "wheel_thickness": v["wheel_thickness"] / L,
+            "R": self.wheel_radius_si() / L,
+            "wheel_thickness": (v["wheel_thickness"] or 0.1 * self.wheel_radius_si()) / L,
             "h_exchange": v["heat_transfer"] * t_s / (rho_w * c_w * L),
             "eps": (v["eps"] * t_s / L) or 1e-3 * h * omega0,
             "t_end": v["t_end"] / t_s,
@@ -373,52 +446,101 @@ class PhysicalBrake:
         return out
 
     def _check(self) -> None:
+        """Every bad value at once, in one SceneError."""
         v = self.values
         A, I = self.section()
+        bad: list[str] = []
         if not (A > 0 and I > 0):
-            raise SceneError(
-                "physical: the beam's section needs area and second_moment, or width and "
-                f"height (got area = {v['area']:g}, second_moment = {v['second_moment']:g}, "
-                f"width = {v['width']:g}, height = {v['height']:g})"
+            bad.append(
+                "the beam's section needs area and second_moment, or width and height (got "
+                f"area = {v['area']:g}, second_moment = {v['second_moment']:g}, width = "
+                f"{v['width']:g}, height = {v['height']:g})"
             )
         if not self.inertia_si() > 0:
-            raise SceneError("physical: give the wheel's inertia (kg m²) or its wheel_mass (kg)")
+            bad.append("give the wheel's inertia (kg m²) or its wheel_mass (kg) and wheel_radius")
         for k in ("youngs_modulus", "density", "length", "conductivity", "heat_capacity",
-                  "wheel_radius", "wheel_thickness", "wheel_density", "wheel_conductivity",
-                  "wheel_heat_capacity", "arm", "omega0", "t_end"):  # fmt: skip
+                  "arm", "omega0", "t_end"):  # fmt: skip
             if not v[k] > 0:
-                raise SceneError(f"physical {k} = {v[k]:g}: must be > 0 ({QUANTITIES[k][0]})")
+                bad.append(f"{k} = {v[k]:g}: must be > 0 ({QUANTITIES[k][0]})")
+        for k in ("wheel_radius", "wheel_thickness", "wheel_density", "wheel_conductivity",
+                  "wheel_heat_capacity", "viscosity", "loss_factor", "expansion",
+                  "heat_transfer", "wear_coefficient", "stop_omega", "lambda2", "lambda3",
+                  "eps", "patch_radius"):  # fmt: skip
+            if v[k] < 0:
+                bad.append(f"{k} = {v[k]:g}: must be >= 0 ({QUANTITIES[k][0]})")
+        if v["contact_stiffness"] < 0 and v["contact_stiffness"] != AXIAL:
+            bad.append(
+                f"contact_stiffness = {v['contact_stiffness']:g}: must be >= 0 (N/m) or 'axial'"
+            )
+        if math.isfinite(v["gamma"]) and not 0 <= v["gamma"] <= 1:
+            bad.append(f"gamma = {v['gamma']:g}: must be in [0, 1]")
+        if "force" in v and v["force"] < 0:
+            bad.append(f"force = {v['force']:g}: must be >= 0 (N)")
         if v["viscosity"] > 0 and v["loss_factor"] > 0:
-            raise SceneError(
-                f"physical: viscosity = {v['viscosity']:g} Pa s and loss_factor = "
-                f"{v['loss_factor']:g} both given; give one (loss_factor sets the viscosity "
-                "loss_factor·E/ω₁ at the first bending frequency)"
+            bad.append(
+                f"viscosity = {v['viscosity']:g} Pa s and loss_factor = {v['loss_factor']:g} "
+                "both given; give one (loss_factor sets the viscosity loss_factor·E/ω₁ at the "
+                "first bending frequency)"
             )
         if not v["loss_factor"] < 2.0:
-            raise SceneError(
-                f"physical loss_factor = {v['loss_factor']:g}: must be in [0, 2) (a damping "
-                "ratio of loss_factor/2 at the first mode; 1e-4 steel .. 1e-1 pad materials)"
+            bad.append(
+                f"loss_factor = {v['loss_factor']:g}: must be in [0, 2) (a damping ratio of "
+                "loss_factor/2 at the first mode; 1e-4 steel .. 1e-1 pad materials)"
             )
-        for k in ("viscosity", "loss_factor", "expansion", "heat_transfer", "wear_coefficient", "stop_omega",
-                  "lambda2", "lambda3", "contact_stiffness", "eps", "patch_radius"):  # fmt: skip
-            if v[k] < 0:
-                raise SceneError(f"physical {k} = {v[k]:g}: must be >= 0 ({QUANTITIES[k][0]})")
-        if "force" in v and v["force"] < 0:
-            raise SceneError(f"physical force = {v['force']:g}: must be >= 0 (N)")
-        if v["arm"] >= v["wheel_radius"]:
-            raise SceneError(
-                f"physical arm = {v['arm']:g} m: must be below wheel_radius = "
-                f"{v['wheel_radius']:g} m (the contact is on the wheel's face)"
+        R = self.wheel_radius_si()
+        if v["arm"] > 0 and v["arm"] >= R:
+            bad.append(
+                f"arm = {v['arm']:g} m: must be below wheel_radius = {R:g} m (the contact "
+                "is on the wheel's face)"
             )
-        if v["stop_omega"] >= v["omega0"]:
-            raise SceneError("physical stop_omega: must be below omega0")
+        if v["stop_omega"] >= v["omega0"] > 0:
+            bad.append("stop_omega: must be below omega0")
+        if bad:
+            raise SceneError("physical: " + "; ".join(bad))
+
+    # ------------------------------------------------------------------ unused inputs
+    def wheel_radius_si(self) -> float:
+        """R: given, or (not used: no wheel temperature, the inertia given) 2 (arm + patch
+        radius), so that the scene's geometry checks hold."""
+        v = self.values
+        if v["wheel_radius"] > 0:
+            return v["wheel_radius"]
+        return 2.0 * (
+            v["arm"] + (v["patch_radius"] or math.sqrt(max(self.section()[0], 0) / math.pi))
+        )
+
+    def wheel_material(self) -> tuple[float, float, float]:
+        """(ρ_w, κ_w, c_w): given, or (not used) the beam's, so that the wheel's scale and
+        fields stay defined."""
+        v = self.values
+        return (
+            v["wheel_density"] or v["density"],
+            v["wheel_conductivity"] or v["conductivity"],
+            v["wheel_heat_capacity"] or v["heat_capacity"],
+        )
+
+    def heat_partition(self) -> float:
+        """γ: given, or the effusivity split e_b/(e_b + e_w), e = √(κρc) (Charron's
+        partition of the frictional heat between two bodies in sliding contact, as in
+        Limpert's *Brake Design and Safety*: 0.5 for steel on steel, ~0.1 for a friction
+        composite on cast iron)."""
+        v = self.values
+        if math.isfinite(v["gamma"]):
+            return v["gamma"]
+        rho_w, k_w, c_w = self.wheel_material()
+        e_b = math.sqrt(v["conductivity"] * v["density"] * v["heat_capacity"])
+        e_w = math.sqrt(k_w * rho_w * c_w)
+        return e_b / (e_b + e_w)
 
     def to_toml_table(self) -> dict[str, Any]:
         """The values of a ``[physical]`` table (SI numbers; the defaults left out)."""
         out: dict[str, Any] = {}
         for k, (_, _, default) in QUANTITIES.items():
-            if k in self.values and (default is None or self.values[k] != default):
-                out[k] = self.values[k]
+            v = self.values.get(k)
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                continue
+            if default is None or v != default:
+                out[k] = "axial" if (k == "contact_stiffness" and v == AXIAL) else v
         if "force_t" in self.values:
             out["force"] = {
                 "t": list(self.values["force_t"]),
@@ -426,10 +548,18 @@ class PhysicalBrake:
             }
         return out
 
-    def replace(self, **changes: Any) -> PhysicalBrake:
-        """A copy with some inputs changed (checked again)."""
-        base = {k: x for k, x in self.values.items() if k not in ("force_t", "force_values")}
+    def replace(self, wheel_model: str = "none", **changes: Any) -> PhysicalBrake:
+        """A copy with some inputs changed (checked again, for a scene of ``wheel_model``)."""
+        base = {
+            k: x
+            for k, x in self.values.items()
+            if k not in ("force_t", "force_values")
+            and not (k in _NOT_GIVEN and x == QUANTITIES[k][2])
+            and not (isinstance(x, float) and math.isnan(x))
+        }
+        if base.get("contact_stiffness") == AXIAL:
+            base["contact_stiffness"] = "axial"
         if "force_t" in self.values and "force" not in changes:
             changes.setdefault("force_t", self.values["force_t"])
             changes.setdefault("force_values", self.values["force_values"])
-        return PhysicalBrake.from_inputs(**{**base, **changes})
+        return PhysicalBrake.from_inputs(wheel_model, **{**base, **changes})

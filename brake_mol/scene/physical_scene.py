@@ -18,8 +18,10 @@ def scene_from_physical(cls: type, inputs: dict[str, Any]) -> Any:
     from brake_mol.scene.fields import FIELDS, suggest
 
     names = set(QUANTITIES) | {"force_t", "force_values"}
-    brake = PhysicalBrake.from_inputs(**{k: v for k, v in inputs.items() if k in names})
     rest = {k: v for k, v in inputs.items() if k not in names}
+    brake = PhysicalBrake.from_inputs(
+        str(rest.get("wheel_model", "none")), **{k: v for k, v in inputs.items() if k in names}
+    )
     fields = [f.name for f in FIELDS if f.name != "physical"]
     for k in rest:
         if k not in fields:
@@ -43,6 +45,10 @@ def physical_changes(scene: Any, changes: dict[str, Any]) -> dict[str, Any]:
 
     brake = changes.get("physical", scene.physical)
     derived = [k for k in changes if k in DERIVED]
+    wheel_model = str(changes.get("wheel_model", scene.wheel_model))
+    if "wheel_model" in changes and "physical" not in changes:  # the wheel's inputs needed?
+        brake = brake.replace(wheel_model)
+        changes = {**changes, "physical": brake}
     if not derived:
         return changes
     bad = [k for k in derived if k not in BACK]
@@ -60,7 +66,7 @@ def physical_changes(scene: Any, changes: dict[str, Any]) -> dict[str, Any]:
             )
         name, factor = si_factor(brake, k)
         inputs[name] = float(v) * factor
-    brake = brake.replace(**inputs)
+    brake = brake.replace(wheel_model, **inputs)
     rest = {k: v for k, v in changes.items() if k not in derived}
     # the scaled values exactly as given (the round trip through SI would round them:
     # t_end = 60 became 59.99999999999999), the physical inputs within one rounding of them

@@ -177,7 +177,7 @@ class Scene:
             raise SceneError(
                 "with_physical: the scene has no physical description (physical = None)"
             )
-        brake = self.physical.replace(**inputs)
+        brake = self.physical.replace(self.wheel_model, **inputs)
         return dataclasses.replace(self, **{**brake.scene_fields(), "physical": brake})
 
     # ------------------------------------------------------------------ derived quantities

@@ -234,13 +234,17 @@ friction_force, beam_heat_flux : ndarray
         if self.code is None:
             self.code = CODES.get(self.status, -1)
         if not self.message:
+            from brake_mol.solution.units import value_text as vt
+
+            sc = self.scene
             self.message = (
-                f"the wheel stopped (omega = {self.scene.stop_omega:g}) at t = {self.stop_time:.6g}"
+                f"the wheel stopped (omega = {vt(sc, 'angular_speed', sc.stop_omega, 'g')}) at "
+                f"t = {vt(sc, 'time', self.stop_time)}"
                 if self.stop_time is not None
-                else f"reached t_end = {self.scene.t_end:g}"
+                else f"reached t_end = {vt(sc, 'time', sc.t_end, 'g')}"
                 + (
                     " (the wheel is driven at a prescribed speed)"
-                    if self.scene.omega_prescribed is not None
+                    if sc.omega_prescribed is not None
                     else " without stopping"
                 )
             )

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["QUANTITY_UNITS", "UnitSystem", "UnitView", "units_of", "SCALED"]
+__all__ = ["QUANTITY_UNITS", "UnitSystem", "UnitView", "units_of", "value_text", "SCALED"]
 
 #: quantity -> (SI unit in UDUNITS form, unit for plot labels, scaled meaning)
 QUANTITY_UNITS: dict[str, tuple[str, str, str]] = {
@@ -100,6 +100,15 @@ class UnitSystem:
         v, a = np.asarray(values, dtype=float), self._affine(quantity)
         return v if a is None else v * a[0] + a[1]
 
+    def text(self, quantity: str, value: float, fmt: str = ".6g") -> str:
+        """One value as a person reads it: ``0.952286 s`` in SI (a temperature in K or °C),
+        the bare number for a scaled scene."""
+        v = float(self.convert(quantity, value))
+        unit = self.label_unit(quantity)
+        if not self.si or not unit:
+            return format(v, fmt)
+        return f"{format(v, fmt)} {unit}"
+
     def to_scaled(self, quantity: str, values: Any) -> Any:
         """The inverse of :meth:`convert` (a physical scene's SI file read back)."""
         v, a = np.asarray(values, dtype=float), self._affine(quantity)
@@ -153,3 +162,8 @@ class UnitView:
         if name in series:
             return series[name]
         raise AttributeError(name)
+
+
+def value_text(scene: Any, quantity: str, value: float, fmt: str = ".6g") -> str:
+    """:meth:`UnitSystem.text` in ``scene``'s units (SI for a physical scene)."""
+    return units_of(scene).text(quantity, value, fmt)

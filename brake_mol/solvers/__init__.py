@@ -78,6 +78,10 @@ def simulate(
             + ("" if spec.wheel == "none" else " (without the wheel temperature)"),
             partial=sol,
         )
+    if scene.physical is not None:
+        from brake_mol.solution.plausibility import judge
+
+        judge(sol)
     if spec.wheel == "lumped":
         from brake_mol.wheel import lumped_wheel
 
@@ -220,8 +224,19 @@ def stop_time_run(
             opts.setdefault("t_eval", [0.0, sc.t_end])
         return simulate(sc, m, **opts)
 
-    sol = run_until_stop(scene, method, t_end, run, **options)
+    import warnings
+
+    from brake_mol.errors import PlausibilityWarning
+
+    with warnings.catch_warnings():  # each run's (two rows) is judged again below, once
+        warnings.simplefilter("ignore", PlausibilityWarning)
+        sol = run_until_stop(scene, method, t_end, run, **options)
     sol.model_reason = why
+    if scene.physical is not None:
+        from brake_mol.solution.plausibility import judge_by_scales
+
+        sol.warnings = [w for w in sol.warnings if "energy balance" in w]
+        judge_by_scales(sol)
     return sol
 
 

@@ -38,9 +38,11 @@ def _time_text(scene, t: float) -> str:
 def remedies(scene) -> str:
     """What makes a ringing scene affordable (one clause)."""
     return (
-        "give the beam damping (viscosity= or loss_factor= in Scene.from_physical; scaled: "
-        f"d, now {scene.d:g}), or a coarser mesh (the highest mode's frequency grows as "
-        f"n_elements², now {scene.n_elements}), or raise max_steps to pay for it"
+        "beam_model='quasi-static' (or 'auto', the default) averages the ringing out where "
+        "sliding is stable; or give the beam damping (viscosity= or loss_factor= in "
+        f"Scene.from_physical; scaled: d, now {scene.d:g}), or a coarser mesh (the highest "
+        f"mode's frequency grows as n_elements², now {scene.n_elements}), or raise max_steps "
+        "to pay for it"
     )
 
 

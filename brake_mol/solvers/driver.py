@@ -160,16 +160,24 @@ def integrate(
     status, failure, res = "t_end", None, None
     failed_at = None
     k, nxt = 1, 1
-    # the watch's intermediate times: from its first interval (the time of its first check's
-    # steps, as the scales predict them), doubling, at most t_end/WATCH_POINTS apart
-    chunk, t_now = (watch.first_interval if watch is not None else np.inf), 0.0
+    # intermediate times of an output interval (the solver interpolates there: its steps do
+    # not change), for the watch (from its first interval, the time of its first check's
+    # steps as the scales predict them) and for the progress report (from 1e-6 t_end):
+    # doubling, at most t_end/WATCH_POINTS apart
+    chunk = np.inf
+    if watch is not None:
+        chunk = watch.first_interval
+    elif report is not None and outputs is not None:
+        chunk = 1e-6 * t_end
+    t_now = 0.0
+    stepping = watch is not None or report is not None
     try:
         while True:
             if outputs is not None:
                 if k >= outputs.size:
                     break
                 target = float(outputs[k])
-                if target - t_now > chunk:  # an intermediate time, for the watch alone
+                if target - t_now > chunk:  # an intermediate time, for the watch or report
                     target = t_now + chunk
                     chunk = min(2.0 * chunk, t_end / WATCH_POINTS)
                 res = solver.step(target, method="normal", tstop=float(outputs[-1]))
@@ -192,8 +200,12 @@ def integrate(
                     extra.append(handler.row(t, y, yp))
                     break
             t_now = t
-            if watch is not None and outputs is not None and not event and t < outputs[k]:
-                continue  # the watch's intermediate time: nothing is recorded
+            if stepping and outputs is not None and not event and t < outputs[k]:
+                if report is not None:
+                    report.update(
+                        t, float(system.observe(t, y)[Col.OMEGA]), getattr(system, "attempts", 0)
+                    )
+                continue  # an intermediate time: nothing is recorded
             at_output = outputs is not None and not event and t >= outputs[k]
             obs.append(system.observe(t, y))
             extra.append(handler.row(t, y, yp))

@@ -72,9 +72,14 @@ def next_horizon(
     return min(max(2.0 * t_end, 1.25 * (t_end + to_go)), MAX_GROWTH * t_end)
 
 
-def not_stopped_message(t_end: float, omega: float, given: bool, why: str = "") -> str:
-    """The sentence an ``inf`` answer carries."""
-    head = f"the wheel did not stop by t_end = {t_end:g} (omega = {omega:.6g} there)"
+def not_stopped_message(t_end: float, omega: float, given: bool, why: str = "", scene=None) -> str:
+    """The sentence an ``inf`` answer carries (t and ω in SI for a physical ``scene``)."""
+    from brake_mol.solution.units import value_text as vt
+
+    head = (
+        f"the wheel did not stop by t_end = {vt(scene, 'time', t_end, 'g')} (omega = "
+        f"{vt(scene, 'angular_speed', omega)} there)"
+    )
     if given:
         return f"{head}: the t_end given caps the query; raise it, or leave it out to run until the stop"
     return f"{head}: {why}; pass a larger t_end to look further" if why else head
@@ -91,7 +96,7 @@ def run_until_stop(scene, method: str, t_end: float | None, run, **options: Any)
     if t_end is not None:
         sol = run(scene.replace(t_end=t_end), method, **options)
         if _open(sol):
-            sol.message = not_stopped_message(t_end, _omega_end(sol), True)
+            sol.message = not_stopped_message(t_end, _omega_end(sol), True, scene=scene)
         return sol
     first = first_horizon(scene)
     horizon, last = first, (0.0, None)
@@ -109,6 +114,7 @@ def run_until_stop(scene, method: str, t_end: float | None, run, **options: Any)
                 False,
                 f"omega stopped falling since {since} (no contact pressure left, or a "
                 "fixed-step run stuck in a stick phase)",
+                scene=scene,
             )
             return sol
         if nxt > MAX_HORIZON * first:
@@ -117,6 +123,7 @@ def run_until_stop(scene, method: str, t_end: float | None, run, **options: Any)
                 omega,
                 False,
                 f"the query looks no further than {MAX_HORIZON:g}x its first horizon",
+                scene=scene,
             )
             return sol
         horizon, last = nxt, (horizon, omega)

@@ -207,7 +207,7 @@ def _simulate_paper(scene: Scene, spec) -> Solution:
     theta_dev0 = np.array([float(scene.theta_dev)]) if not varies else None
     from brake_mol.progress import make_progress
 
-    report = make_progress(spec.progress, scene.t_end)
+    report = make_progress(spec.progress, scene.t_end, scene=scene)
     t_setup = time.perf_counter() - wall0
     status, nsaved, nreached, t_stop = _OK, 0, 0, -1.0
     interrupted = False

@@ -78,7 +78,7 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
         compiled_in_setup = clock.seconds
         from brake_mol.progress import make_progress
 
-        report = make_progress(spec.progress, scene.t_end)
+        report = make_progress(spec.progress, scene.t_end, scene=scene)
         save = spec.save
         watch = step_watch(scene, spec.method, o)
         try:
@@ -118,12 +118,15 @@ def run_sundials(scene: Scene, spec: RunSpec) -> Solution:
         hint = handler.hint(scene)
         if code == -1 and not whole:
             why, hint = too_many_steps(scene, o, t_fail, stats.get("steps"), hint)
+        from brake_mol.solution.units import value_text as vt
+
         message = (
             why
             if whole
             else (
-                f"{spec.method} failed at t = {t_fail:.9g}{handler.where()} (omega = {omega:.6g}, "
-                f"after {stats.get('steps', '?')} steps): flag {code}: {why} Hint: {hint}"
+                f"{spec.method} failed at t = {vt(scene, 'time', t_fail, '.9g')}{handler.where()} "
+                f"(omega = {vt(scene, 'angular_speed', omega)}, after "
+                f"{stats.get('steps', '?')} steps): flag {code}: {why} Hint: {hint}"
             )
         )
         failure = (code, message, t_fail)

@@ -23,6 +23,7 @@ REPORT_PAGES = (
     "work_precision",
     "stability_map",
     "sliding_stability",
+    "beam_models",
     "scene_needs",
     "bench_switching",
     "bench_paper_step",
