@@ -86,6 +86,8 @@ def rigid_brake(scene, points: int = 400) -> RigidBrake:
         sol = solve_ivp(rate, (0.0, T), [s.xi0], t_eval=t, rtol=1e-10, atol=1e-14)
         xi = sol.y[0] if sol.success else np.full(t.shape, s.xi0)
         stop = math.inf
+    elif _closed_form(s):
+        t, w, xi, stop, T = _paper_law_brake(s, points)
     else:
         p0 = pressure(0.0, s.xi0)
         mu0 = mu_law_value(s, s.h * s.omega0, 0.0)
@@ -123,6 +125,41 @@ def rigid_brake(scene, points: int = 400) -> RigidBrake:
     return RigidBrake(
         t=t, omega=w, wear=xi, pressure=p, power=power, stop_time=stop, horizon=float(T)
     )
+
+
+def _closed_form(s) -> bool:
+    """The rigid brake has a closed form: the paper's law (4.8), a constant p*, and a
+    pressure the wear does not change (δ_w = 0 or k_we = 0)."""
+    return (
+        s.friction_law is None
+        and isinstance(s.p_star, float)
+        and (s.delta_w_eff == 0.0 or s.k_wear == 0.0)
+    )
+
+
+def _paper_law_brake(s, points: int):
+    """(t, ω, ξ, stop, horizon) in closed form: with μ = μ̄ e^{−λ2 h ω} (4.8 at θ = 0) and a
+    constant force F̄ = h μ̄ H(p)/J, e^{λ2 h ω(t)} = e^{λ2 h ω0} − λ2 h F̄ t (ω linear when
+    λ2 = 0); ξ = ξ0 + k_we p h ∫ω dt."""
+    p = max(s.p_star - s.delta_w_eff * s.xi0, 0.0)
+    mubar = mu_law_value(s, 0.0, 0.0)
+    a = s.h * mubar * float(hardness(p, s.delta_star)) / s.J  # ω' at λ2 = 0
+    b = s.lambda2 * s.h
+    if a <= 0:
+        t = np.linspace(0.0, s.t_end, points)
+        return t, np.full(points, s.omega0), np.full(points, s.xi0), math.inf, s.t_end
+    if b == 0:
+        stop = (s.omega0 - s.stop_omega) / a
+        omega = lambda t: s.omega0 - a * t  # noqa: E731
+    else:
+        stop = (math.exp(b * s.omega0) - math.exp(b * s.stop_omega)) / (b * a)
+        omega = lambda t: np.log(np.maximum(math.exp(b * s.omega0) - b * a * t, 1e-300)) / b  # noqa: E731
+    t = np.linspace(0.0, stop, points)
+    w = np.maximum(omega(t), 0.0)
+    from scipy.integrate import cumulative_trapezoid
+
+    xi = s.xi0 + s.k_wear * p * s.h * cumulative_trapezoid(w, t, initial=0.0)
+    return t, w, xi, float(stop), float(stop)
 
 
 def semi_infinite_tip_temperature(t: np.ndarray, q: np.ndarray, k_beam: float) -> np.ndarray:

@@ -98,6 +98,60 @@ def qs_residual(t, y, yp, res, pstar, params, lam, Mt, Kt, wint, iu, ith, energy
 
 
 @nb.njit(cache=True)
+def qs_jacobian(
+    t, y, yp, cj, JJ, pstar, params, lam, Mt, Kt, wint, iu, ith, energy, drive_t, drive_w
+):
+    """JJ = ∂F/∂y + c_j ∂F/∂y' of :func:`qs_residual` (dense; the heat's band plus the
+    friction's rows, whose ∫θ = wᵀθ couples every θ_j)."""
+    JJ[:, :] = 0.0
+    free = params[0].drive == DRIVE_FREE
+    h = params[0].h
+    omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
+    s = h * omega
+    q0 = _tip_integral(y, ith, wint, params)
+    F, dF, Pf, dP, r, dr, p = friction_state(s, y[ith[0]], q0, y[XI], pstar, params, lam)
+    nt = ith.size
+    gamma = params[0].gamma
+
+    def add_state(row, d, scale):  # row += scale · d/d(ω, θ0, q0, ξ) of a friction quantity
+        if free:
+            JJ[row, OMEGA] += scale * d[0] * h
+        JJ[row, ith[0]] += scale * d[1]
+        for j in range(nt):
+            JJ[row, ith[j]] += scale * d[2] * wint[j]
+        JJ[row, XI] += scale * d[3]
+
+    # wear: ξ' − r
+    JJ[XI, XI] += cj
+    add_state(XI, dr, -1.0)
+    # wheel: J ω' + h F (free), or W' − h F ω_p (prescribed)
+    if free:
+        JJ[OMEGA, OMEGA] += params[0].J * cj
+        add_state(OMEGA, dF, h)
+    else:
+        JJ[OMEGA, OMEGA] += cj
+        add_state(OMEGA, dF, -h * omega)
+    # the spring: 3c²(u + d u') − F
+    c2, d = params[0].c2, params[0].d
+    JJ[iu, iu] += 3.0 * c2 * (1.0 + d * cj)
+    add_state(iu, dF, -1.0)
+    # heat: M θ' + k_B K θ − γ P_f e_0
+    kB = params[0].k_beam
+    for j in range(nt):
+        JJ[ith[j], ith[j]] += cj * Mt[0, j] + kB * Kt[0, j]
+    for j in range(nt - 1):
+        a = cj * Mt[1, j] + kB * Kt[1, j]
+        JJ[ith[j + 1], ith[j]] += a
+        JJ[ith[j], ith[j + 1]] += a
+    add_state(ith[0], dP, -gamma)
+    if energy:
+        JJ[EF, EF] += cj
+        add_state(EF, dP, -1.0)
+        JJ[EV, EV] += cj
+        JJ[EV, iu] += -6.0 * c2 * d * yp[iu] * cj
+
+
+@nb.njit(cache=True)
 def qs_observe(t, y, pstar, params, lam, wint, iu, ith, energy, out, drive_t, drive_w):
     """The observation row of one quasi-static state (the tip at rest: no kinetic energy)."""
     omega = wheel_speed(t, y[OMEGA], params, drive_t, drive_w)
@@ -119,8 +173,8 @@ def qs_observe(t, y, pstar, params, lam, wint, iu, ith, energy, out, drive_t, dr
 
 
 class QuasiStaticSystem(AttemptCounter):
-    """The quasi-static beam wired to scikit-sundae's IDA (dense Newton matrix by difference
-    quotients: a few dozen unknowns)."""
+    """The quasi-static beam wired to scikit-sundae's IDA (a dense Newton matrix, given
+    analytically: a few dozen unknowns)."""
 
     #: the friction treatment it solves by itself: the wheel never sticks (s = h ω)
     never_sticks = True
@@ -151,6 +205,7 @@ class QuasiStaticSystem(AttemptCounter):
         self.Mt, self.Kt = self.heat.mass_band, self.heat.stiffness_band
         self.wint = self.heat.integral_weights
         self.residual_kernel = kernel_for(qs_residual, scene)
+        self.jacobian_kernel = kernel_for(qs_jacobian, scene)
         self.observe_kernel = kernel_for(qs_observe, scene)
         self.args = (self.lam, self.Mt, self.Kt, self.wint, self.iu, self.ith, energy,
                      self.drive_t, self.drive_w)  # fmt: skip
@@ -213,10 +268,19 @@ class QuasiStaticSystem(AttemptCounter):
                 device_at(t)
             kernel(t, y, yp, res, system.scene.p_star if const else pstar(t), params, *args)
 
+        jac = self.jacobian_kernel
+
+        def jacfn(t, y, yp, res, cj, JJ):
+            system.n_jac += 1
+            if device_at is not None:
+                device_at(t)
+            jac(t, y, yp, cj, JJ, system.scene.p_star if const else pstar(t), params, *args)
+
         algebraic = [self.iu] if self.scene.d == 0 else []
         self.linsolver = "dense"
         return IDA(
             resfn,
+            jacfn=jacfn,
             rtol=rtol,
             atol=self.atol_vector(rtol, atol),
             eventsfn=events,
