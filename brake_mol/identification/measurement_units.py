@@ -46,7 +46,7 @@ def column_to_si(column: str, values: np.ndarray, unit: str | None, where: str) 
         raise SceneError(
             f"{where}: column {column} [{unit}] needs pint (pip install 'brake-mol[units]')"
         ) from None
-    from brake_mol.scene.physical import _registry
+    from brake_mol.scene.physical_inputs import _registry
 
     ureg = _registry()
     try:
