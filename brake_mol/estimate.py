@@ -38,7 +38,7 @@ from brake_mol.errors import SceneError
 from brake_mol.scene.scene import Scene
 from brake_mol.solution.digits import format_with_error
 
-__all__ = ["StopTimeEstimate", "stopping_time_estimate", "tolerance_error"]
+__all__ = ["StopTimeEstimate", "stopping_time_estimate", "tolerance_error", "friction_error"]
 
 #: A companion farther than this fraction of T* is on another branch of T*(parameter): the
 #: resolved errors are 1e-4 of T* at worst on the paper's scenes, its jumps 2–40 %.
@@ -182,6 +182,25 @@ def tolerance_error(sol, tighten: float = 10.0) -> float:
     return factor * abs(float(sol.stop_time) - float(other.stop_time))
 
 
+def friction_error(sol) -> float:
+    """The friction part of the error of ``sol.stop_time`` when its friction is the
+    regularised sign: |T* − T*(the exact inclusion)| (ida, the same options; 0 for the
+    exact inclusion, which has no ε, and for a quasi-static beam, which never sticks)."""
+    if sol.stop_time is None:
+        raise SceneError("friction_error: the solution has no stop time (sol.stop_time is None)")
+    if sol.friction_modes is not None or sol.method == "paper" or sol.model != "full":
+        return 0.0
+    from brake_mol.solvers import simulate
+
+    keep = ("rtol", "atol", "max_steps", "max_step", "first_step", "max_order")
+    opts = {k: v for k, v in sol.options.items() if k in keep}  # the same tolerances
+    opts.update(fields=False, energy=False)
+    exact = simulate(sol.scene.replace(wheel_model="none", friction="switching"), "ida", **opts)
+    if exact.stop_time is None:
+        return math.inf
+    return abs(float(sol.stop_time) - float(exact.stop_time))
+
+
 def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> dict[str, Any]:
     from brake_mol.solvers import stop_time_run
 
@@ -279,8 +298,19 @@ def stopping_time_estimate(
         plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
     order = sorted(range(len(plan)), key=lambda k: plan[k][0] != "mesh")  # longest first
     options = dict(options, t_end=t_end)
-    with executor("local", workers, shared=(plan, options), tasks=len(plan)) as ex:
-        done = dict(zip(order, ex.map(_run_task, order)))
+    import warnings
+
+    from brake_mol.errors import PlausibilityWarning
+
+    with warnings.catch_warnings(record=True) as told:  # each run's: said once below
+        warnings.simplefilter("always", PlausibilityWarning)
+        with executor("local", workers, shared=(plan, options), tasks=len(plan)) as ex:
+            done = dict(zip(order, ex.map(_run_task, order)))
+    for text in dict.fromkeys(str(w.message) for w in told if w.category is PlausibilityWarning):
+        warnings.warn(text, PlausibilityWarning, stacklevel=2)
+    for w in told:
+        if w.category is not PlausibilityWarning:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     for k, r in done.items():
         if isinstance(r, Lost):
             from brake_mol.errors import SolverError

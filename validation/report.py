@@ -42,6 +42,7 @@ SECTIONS = [
         "Model no more than a scene needs: the quasi-static beam against the full one",
         lambda d: ["--outdir", str(d)],
     ),
+    ("real_brakes", "Three real brakes at their defaults", lambda d: ["--outdir", str(d)]),
     ("scene_needs", "What a scene needs", lambda d: ["--outdir", str(d)]),
     ("bench_switching", "Exact stick–slip vs regularised", lambda d: ["--outdir", str(d)]),
     ("bench_paper_step", "Paper scheme: cost per step", lambda d: ["--outdir", str(d)]),

@@ -132,6 +132,10 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
             "the growth rates as the wheel slows: unstable below omega = 25.8",
         ),
     ],
+    "scene": [
+        ("brake-mol scene new --physical --out my_pin.toml", "a brake in SI to edit: every input"),
+        ("brake-mol scene new", "the scaled fields of the paper's scenes"),
+    ],
     "validate": [
         ("brake-mol validate --quick", "small configurations, minutes"),
         ("brake-mol validate --quick --only fig09_10_sweeps --outdir /tmp/report", "one section"),

@@ -72,6 +72,8 @@ def _prepare(args) -> tuple[Scene, dict]:
     opts = method_options(args)
     if args.command == "run":
         opts.update(wheel_options(args, scene))
+        if args.every is not None and args.every < 1:
+            raise BrakeMolError(f"--every {args.every}: must be an integer >= 1 (1: every row)")
     elif args.command == "sweep":
         names = field_names()
         if len(args.grid) % 2:
@@ -137,6 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _validate(args)
         if args.command == "identify":
             return _identify(args)
+        if args.command == "scene":
+            from brake_mol.cli.analysis import scene_command
+
+            return scene_command(args)
         if args.command in ("scales", "stability"):
             from brake_mol.cli import analysis
 
@@ -224,18 +230,21 @@ def _run(args, scene: Scene, opts: dict) -> int:
         sol = exc.solution
     err = None
     if sol.status == "stopped" and sol.stop_time is not None:
-        from brake_mol.estimate import tolerance_error
+        from brake_mol.estimate import friction_error, tolerance_error
 
-        try:  # T*'s digits: the tolerance's part of its error, from one companion run
-            err = tolerance_error(sol)
+        try:  # T*'s digits: the tolerance's and the friction's parts of its error
+            err = tolerance_error(sol) + friction_error(sol)
         except Interrupted:
             err = None
     print(sol.summary(stop_time_error=err))
     if sol.status == "interrupted":
         print(f"interrupted: {sol.message}; the outputs below hold the run up to there")
     if args.csv:
-        sol.to_csv(args.csv)
-        print(f"wrote {args.csv}")
+        sol.to_csv(args.csv, every=args.every)
+        from brake_mol.solution.thinning import default_every
+
+        k = args.every or default_every(len(sol.t))
+        print(f"wrote {args.csv}" + (f" (every {k}th of {len(sol.t)} saved rows)" if k > 1 else ""))
     if args.plot:
         from brake_mol.plotting import plot_solution
 
@@ -277,26 +286,41 @@ def _sweep(args, scene: Scene, opts: dict) -> int:
         **opts,
     )
     names = list(res.axes)
-    flat = res.values.reshape(-1, len(names))
-    T_all = np.asarray(res.stop_times).ravel()
+    shown = res.in_units()  # SI for a physical scene (T* in s, p* in N, ...)
+    si = scene.physical is not None
+    flat = (
+        np.stack(np.meshgrid(*shown["axes"].values(), indexing="ij"), -1).reshape(-1, len(names))
+        if grid
+        else np.asarray(shown["axes"][names[0]]).reshape(-1, 1)
+    )
+    T_all = np.asarray(shown["stop_times"]).ravel()
     E_all = np.asarray(res.failures, dtype=object).ravel()
-    bars = None if res.stop_time_errors is None else np.asarray(res.stop_time_errors).ravel()
+    bars = (
+        None
+        if shown.get("stop_time_errors") is None
+        else np.asarray(shown["stop_time_errors"]).ravel()
+    )
+    unit = {n: shown["units"].get(n, "") for n in names}
+    t_unit = " s" if si else ""
     near = None if res.near_jump is None else np.asarray(res.near_jump).ravel()
     shown_rows = len(T_all) if len(T_all) <= _PRINT_ROWS else 0
     for i in range(shown_rows):
         T, e = T_all[i], E_all[i]
-        shown = (
+        value = (
             format_with_error(float(T), float(bars[i])) + ("  (near a jump)" if near[i] else "")
             if args.error_bars and not e
             else format_stop_time(float(T))
         )
-        where = "  ".join(f"{n} = {v:.6g}" for n, v in zip(names, flat[i]))
-        print(f"{where}  T* = {shown}" + (f"  FAILED {e}" if e else ""))
+        where = "  ".join(
+            f"{n} = {v:.6g}{' ' + unit[n] if si and unit[n] not in ('', '1') else ''}"
+            for n, v in zip(names, flat[i])
+        )
+        print(f"{where}  T* = {value}{t_unit if not e else ''}" + (f"  FAILED {e}" if e else ""))
     if not shown_rows:
         ok = T_all[np.isfinite(T_all)]
         print(
-            f"T* from {format_stop_time(ok.min())} to {format_stop_time(ok.max())} (median "
-            f"{format_stop_time(float(np.median(ok)))}) over "
+            f"T* from {format_stop_time(ok.min())}{t_unit} to {format_stop_time(ok.max())}{t_unit} "
+            f"(median {format_stop_time(float(np.median(ok)))}{t_unit}) over "
             f"the {len(T_all)} points"
             if ok.size
             else "no point stopped by t_end"

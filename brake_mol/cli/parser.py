@@ -205,7 +205,17 @@ def build_parser() -> argparse.ArgumentParser:
     run = command("run", "simulate a scene and print a summary")
     common(run, "run")
     run.add_argument("--plot", metavar="FILE.png", help="write the paper's panels (Figs 3-5) here")
-    run.add_argument("--csv", metavar="FILE.csv", help="write the time series here")
+    run.add_argument(
+        "--csv",
+        metavar="FILE.csv",
+        help="write the time series here (every k-th saved row: at most ~5000 rows by default)",
+    )
+    run.add_argument(
+        "--every",
+        type=int,
+        metavar="K",
+        help="--csv keeps every K-th saved row (1: all; default: at most ~5000 rows)",
+    )
     option_flags(run, "run", {}, adaptive, fixed, groups=("wheel",))
     sw = command("sweep", "T* over a parameter or a grid (Figs 9-10); resumable with --csv")
     common(sw, "sweep")
@@ -266,6 +276,14 @@ def build_parser() -> argparse.ArgumentParser:
     sc = command("scales", "the scene's time and length scales, and what a run of it needs")
     stab = command("stability", "is steady sliding stable? complex eigenvalues of the beam")
     analysis_arguments(sc, stab)
+    sn = command("scene", "write a commented scene TOML to start from (--physical: SI inputs)")
+    sn.add_argument("action", choices=("new",), help="new: a template")
+    sn.add_argument(
+        "--physical",
+        action="store_true",
+        help="a brake in SI units: every physical input with its unit and default",
+    )
+    sn.add_argument("--out", metavar="FILE.toml", help="write it here (default: stdout)")
     va = command("validate", "regenerate validation/REPORT.md (figures, tables)")
     va.add_argument("--quick", action="store_true", help="small configurations (minutes)")
     va.add_argument("--outdir", help="output folder (default validation/, or validation/quick/)")

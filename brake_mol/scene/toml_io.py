@@ -91,7 +91,9 @@ def scene_to_toml(scene: Scene) -> str:
         table = phys.to_toml_table()
         force = table.pop("force") if isinstance(table.get("force"), dict) else None
         lines += ["", "[physical]  # SI units"]
-        lines += [f"{k} = {toml_value(float(v))}" for k, v in table.items()]
+        lines += [
+            f"{k} = {toml_value(v if isinstance(v, str) else float(v))}" for k, v in table.items()
+        ]
         if force is not None:
             lines += ["", "[physical.force]"]
             lines += [

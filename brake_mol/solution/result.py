@@ -167,6 +167,7 @@ friction_force, beam_heat_flux : ndarray
         if missing:
             raise ValueError(f"{method}: stats lack {missing}")
         col = {c.name: np.ascontiguousarray(O[:, i]) for i, c in enumerate(COLUMNS)}
+        col["wear"] = np.maximum(col["wear"], 0.0)  # ξ' ≥ 0, ξ0 ≥ 0: below 0 is rounding only
         en = {}
         if energy:
             en = {
@@ -363,8 +364,9 @@ friction_force, beam_heat_flux : ndarray
             return 0.0
         return float(np.max(np.abs(mismatch))) / scale
 
-    def to_csv(self, path: str | Path | None = None) -> str:
-        """Time series as CSV (one row per saved time); written to ``path`` when given.
+    def to_csv(self, path: str | Path | None = None, every: int | None = None) -> str:
+        """Time series as CSV (every ``every``-th saved row: by default at most ~5000 rows,
+        :mod:`brake_mol.solution.thinning`); written to ``path`` when given.
 
         The column names are the first line (``t``, ``omega``, …, ``friction_force``,
         ``energy_<key>``), then ``#`` lines hold the units of each column, the method,
@@ -375,8 +377,9 @@ friction_force, beam_heat_flux : ndarray
         and the wheel outputs). Layout: :func:`brake_mol.solution.csv_io.solution_to_csv`.
         """
         from brake_mol.solution.csv_io import solution_to_csv
+        from brake_mol.solution.thinning import thin
 
-        return solution_to_csv(self, path)
+        return solution_to_csv(thin(self, every), path)
 
     def to_xarray(self):
         """The Solution as an :class:`xarray.Dataset`: the series on ``t``, the beam fields on
@@ -388,16 +391,17 @@ friction_force, beam_heat_flux : ndarray
 
         return solution_to_xarray(self)
 
-    def to_netcdf(self, path: str | Path) -> None:
-        """Write the Solution to a NetCDF-4 file (h5netcdf, atomically);
-        :func:`brake_mol.solution.load.load_solution` reads it back to an equal Solution (every
-        array bit for bit). A scene holding Python code (a function ``p_star``, a
+    def to_netcdf(self, path: str | Path, every: int | None = None) -> None:
+        """Write the Solution (every ``every``-th saved row, as :meth:`to_csv`) to a NetCDF-4
+        file (h5netcdf, atomically); :func:`brake_mol.solution.load.load_solution` reads it
+        back to an equal Solution (every array bit for bit). A scene holding Python code (a function ``p_star``, a
         ``friction_law``) is refused with a :class:`~brake_mol.errors.SceneError` naming the
         field: the file could not be read back. Needs the optional extra
         ``pip install 'brake-mol[dask]'``."""
         from brake_mol.solution.netcdf_io import solution_to_netcdf
+        from brake_mol.solution.thinning import thin
 
-        solution_to_netcdf(self, path)
+        solution_to_netcdf(thin(self, every), path)
 
     def in_units(self, system: str | None = None):
         """The series in a unit system (:func:`brake_mol.solution.units.units_of`): SI for a

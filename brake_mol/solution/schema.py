@@ -121,7 +121,8 @@ COLUMNS: tuple[Column, ...] = (
     Column(
         "pressure",
         "force",
-        "contact pressure p = (p* + α∫θ dx − δ_w ξ)₊ (2.6)",
+        "contact force p = (p* + α∫θ dx − δ_w ξ)₊ (2.6; the paper's contact 'pressure' is a "
+        "force: N in SI)",
         "contact pressure p(t)",
     ),
     Column(

@@ -29,8 +29,9 @@ def summary_text(self, stop_time_error: float | None = None) -> str:
     elif stop_time_error is not None:
         T = (
             f"{format_stop_time(self.stop_time * ts, stop_time_error * ts)}{unit}   (the "
-            "tolerance's part of its error; bm.stopping_time_estimate or stop-time "
-            "--error-bar add the mesh's, the friction's and the beam model's)"
+            "tolerance's and the friction smoothing's parts of its error; "
+            "bm.stopping_time_estimate or stop-time --error-bar add the mesh's and the beam "
+            "model's)"
         )
     else:
         T = (

@@ -24,6 +24,7 @@ REPORT_PAGES = (
     "stability_map",
     "sliding_stability",
     "beam_models",
+    "real_brakes",
     "scene_needs",
     "bench_switching",
     "bench_paper_step",
