@@ -82,9 +82,10 @@ def test_tolerance_error_measures_the_distance_to_a_tight_run(method, rtol):
 
 
 def test_printed_stop_times_carry_the_digits_their_error_allows(capsys):
-    """``run`` prints T* with the digits of its tolerance error (a companion run), a sweep
-    without error bars four digits: never the six of %.6g, whose 4th was wrong (Example 1:
-    4.48399 at rtol 1e-6 against 4.48127 at 1e-8)."""
+    """``run`` prints T* with the digits of its error (the tolerance's and, for the
+    regularised sign, the friction smoothing's parts: two companion runs), a sweep without
+    error bars four digits: never the six of %.6g, whose 4th was wrong (Example 1: 4.48399
+    at rtol 1e-6 against 4.48127 at 1e-8)."""
     from brake_mol.cli.main import main
 
     assert format_stop_time(4.483994, 2.7e-3) == "4.484 ± 0.003"
@@ -93,9 +94,11 @@ def test_printed_stop_times_carry_the_digits_their_error_allows(capsys):
     line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("stop time T*"))
     value, error = (float(x) for x in line.split("T*")[1].split("(")[0].split("±"))
     decimals = len(line.split("±")[0].split(".")[1].strip())
-    assert 0 < error < 1e-3 and 10.0 ** (-decimals) <= 2 * error, line  # no digit below it
-    exact = bm.stopping_time(bm.Scene.paper_example(3).replace(friction="regularised"), rtol=1e-10)
-    assert abs(value - exact) <= 3 * error, (line, exact)
+    assert 0 < error < 5e-3 and 10.0 ** (-decimals) <= 2 * error, line  # no digit below it
+    tight = bm.stopping_time(bm.Scene.paper_example(3).replace(friction="regularised"), rtol=1e-10)
+    assert abs(value - tight) <= 3 * error, (line, tight)
+    exact = bm.stopping_time(bm.Scene.paper_example(3).replace(friction="switching"), rtol=1e-10)
+    assert abs(value - exact) <= error, (line, exact)  # the bar holds the friction's part
     assert main(["sweep", "example3", "p_star", "100:200:2", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "p_star = 100  T* = 4.472" in out and "T* to 4 digits" in out, out
