@@ -34,6 +34,7 @@ ITEMS = {
         "pin-on-disc",
         "pin-on-disc, no energy",
         "quasi-static",
+        "modal",
     ),
 }
 
@@ -61,6 +62,11 @@ def warm_item(item: str) -> float:
         ),
         # the quasi-static beam (issue 38): a series and the stop-time path
         "quasi-static": lambda: (bm.simulate(q, "ida"), bm.stopping_time(q, t_end=q.t_end)),
+        # the modal beam: the regularised sign and the exact inclusion's stop-time path
+        "modal": lambda: (
+            bm.simulate(s.replace(beam_model="modal"), "ida"),
+            bm.stopping_time(s.replace(beam_model="modal"), t_end=s.t_end),
+        ),
         "wheel field, staggered": lambda: bm.simulate(w, "ida"),
         "wheel field, monolithic": lambda: bm.simulate(w, "ida", wheel_coupling="monolithic"),
     }

@@ -16,9 +16,10 @@ one setting):
   2.4e-5 from 200 to 400 to 800), so the bar assumes the lower order;
 * ``friction``: for the regularised model, |T − T(exact inclusion)|, the error of sgn_ε
   against the model itself (no ε); 0 for the exact inclusion, which has none;
-* ``model``: a reduced beam's error bound against the full model (the quasi-static beam:
-  :func:`brake_mol.analysis.model_choice.quasi_static_error`); 0 for the full model. A
-  reduced beam's mesh companion refines its heat mesh too.
+* ``model``: a reduced beam's error against the full model: the quasi-static beam's bound
+  (:func:`brake_mol.analysis.model_choice.quasi_static_error`), the modal beam's
+  |T − T(twice the modes)|; 0 for the full model. A reduced beam's mesh companion refines
+  its heat mesh too.
 
 ``error`` is their sum. ``near_jump`` is set where the answer cannot be trusted to the bar:
 the switching runs among query and companions end in a different phase sequence (number of
@@ -296,6 +297,10 @@ def stopping_time_estimate(
     ]
     if scene.friction != "switching":
         plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
+    if model == "modal":  # its truncation measured: twice the modes
+        from brake_mol.solvers.modal import modal_modes
+
+        plan.append(("model", scene.replace(beam_modes=2 * modal_modes(scene)), method, rtol))
     order = sorted(range(len(plan)), key=lambda k: plan[k][0] != "mesh")  # longest first
     options = dict(options, t_end=t_end)
     import warnings
@@ -318,7 +323,8 @@ def stopping_time_estimate(
             raise SolverError(f"stopping_time_estimate: the {plan[k][0]} run was lost: {r.why}")
     runs = [done[k] for k in range(len(plan))]
     query, tol, fine = runs[:3]
-    exact = runs[3] if len(runs) > 3 else None
+    by = {plan[k][0]: runs[k] for k in range(len(plan))}
+    exact, richer = by.get("friction"), by.get("model")
     T = query["stop_time"]
     order = 1.0  # the lower of T*'s observed orders in Δx (module docstring)
     richardson = refine**order / (refine**order - 1.0)
@@ -345,7 +351,9 @@ def stopping_time_estimate(
         "tolerance": abs(T - tol["stop_time"]),
         "mesh": richardson * abs(T - fine["stop_time"]),
         "friction": abs(T - exact["stop_time"]) if exact is not None else 0.0,
-        "model": model_error(scene) * abs(T),
+        "model": abs(T - richer["stop_time"])
+        if richer is not None
+        else model_error(scene) * abs(T),
     }
     error = sum(comp.values())
     sequences = {(r["stick_phases"], r["final_mode"]) for r in runs if r["friction"] == "switching"}

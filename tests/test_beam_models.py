@@ -11,6 +11,7 @@ import brake_mol as bm
 from brake_mol.analysis.model_choice import choose, needs, quasi_static_error
 from brake_mol.fem import HeatFEM
 from brake_mol.fem.graded_heat import GradedHeatFEM, graded_nodes
+from brake_mol.solvers import stop_time_run
 
 #: the steel pin of issue 37 (handbook steel), 200 N at 3 m/s, μ = 0.35, undamped
 PIN = dict(
@@ -102,7 +103,7 @@ def test_auto_picks_by_the_scales_and_says_why():
     """Examples 1, 3 and 4 slide unstably: the full model, so their stop-time numbers are
     today's; Example 2 slides stably with 2400 first periods per stop: quasi-static; the
     steel pin: quasi-static; the car pad's applied force flings the soft tip past the
-    wheel's speed: full. A scaled scene's time series keeps the full model."""
+    wheel's speed: the modal beam. A scaled scene's time series keeps the full model."""
     for k in (1, 3, 4):
         model, why = choose(bm.Scene.paper_example(k), "stop-time")
         assert model == "full" and "unstable at the start" in why
@@ -114,7 +115,7 @@ def test_auto_picks_by_the_scales_and_says_why():
     assert choose(pin, "fields")[0] == "full"
     pad = bm.Scene.from_physical(**PAD)
     model, why = choose(pad, "stop-time")
-    assert model == "full" and "flings the tip" in why
+    assert model == "modal" and "flings the tip" in why and "4 lowest" in why
     assert needs(pad)["ring"] > 1.0  # the ring's tip velocity outruns the wheel
     # the model and its reason travel with the answer
     sol = bm.simulate(bm.Scene.paper_example(3).replace(n_elements=10, t_end=0.2))
@@ -155,3 +156,34 @@ def test_a_quasi_static_solution_reads_back_with_its_model(tmp_path):
     put_in = 0.5 * s.J * (s.omega0**2 - sol.omega[-1] ** 2)
     m, spring = sol.relative_energy_mismatch(), sol.energy["strain"][-1] / put_in
     assert spring <= m <= 3 * spring and m < 1e-3
+
+
+@pytest.mark.reference
+def test_the_modal_beam_converges_to_the_full_one_through_stick_slip():
+    """Example 3 at p* = 300 (five stick phases): the modal beam with 2, 4, 8 fixed-tip
+    modes against the full beam on the same uniform heat mesh: the same phase sequence, and
+    T* closing in on the full model's as the modes grow; its stop-time estimate measures its
+    truncation with twice the modes."""
+    base = bm.Scene.paper_example(3).replace(p_star=300.0, n_elements=20, heat_elements=20)
+    full = stop_time_run(base.replace(beam_model="full"), rtol=1e-9)
+    gaps = []
+    for k in (2, 4, 8):
+        sol = stop_time_run(base.replace(beam_model="modal", beam_modes=k), rtol=1e-9)
+        assert sol.model == "modal" and sol.stats["beam_modes"] == k
+        assert sol.stats["stick_phases"] == full.stats["stick_phases"] == 5
+        gaps.append(abs(sol.stop_time - full.stop_time) / full.stop_time)
+    assert gaps[2] < gaps[0] and gaps[2] < 2e-5, gaps
+    est = bm.stopping_time_estimate(base.replace(beam_model="modal", beam_modes=4))
+    assert est.model == "modal" and [r["label"] for r in est.runs][-1] == "model"
+    assert abs(est.value - full.stop_time) <= est.error
+
+
+@pytest.mark.reference
+def test_the_car_pad_on_the_modal_beam_agrees_with_the_full_one():
+    """The soft pad's stick–slip start (the ring of the step-applied force outruns the
+    wheel): the modal beam of auto against the full beam on 200 elements, to 1e-7."""
+    pad = bm.Scene.from_physical(**PAD, n_elements=200)
+    modal = stop_time_run(pad)
+    full = stop_time_run(pad.replace(beam_model="full"))
+    assert modal.model == "modal" and modal.stats["stick_phases"] == full.stats["stick_phases"]
+    assert modal.stop_time == pytest.approx(full.stop_time, rel=1e-7)

@@ -86,7 +86,7 @@ def agreement(cases) -> list[dict]:
     for name, scene, rtol in cases:
         auto, _ = choose(scene, "stop-time")
         bound = quasi_static_error(scene)
-        res = {m: measure(scene, m, rtol) for m in ("full", "quasi-static")}
+        res = {m: measure(scene, m, rtol) for m in ("full", "modal", "quasi-static")}
         f = res["full"]
         for m, r in res.items():
             rows.append(
@@ -99,9 +99,28 @@ def agreement(cases) -> list[dict]:
                     "Δwear/wear": (r["wear"] - f["wear"]) / f["wear"]
                     if abs(f["wear"]) > 1e-15
                     else math.nan,  # wear off (k_A = 0): rounding only
-                    "stated model error": bound if m == "quasi-static" else 0.0,
+                    "stated model error": bound if m == "quasi-static" else math.nan,
                 }
             )
+    return rows
+
+
+def example1_headline(quick: bool) -> list[dict]:
+    """Example 1's T* on the modal beam (k modes, a uniform heat mesh of n elements: its
+    tip heats in bursts, so the heat mesh is what limits T*), against the full beam's
+    1000 elements at rtol 1e-10."""
+    ex1 = bm.Scene.paper_example(1)
+    t0 = time.perf_counter()
+    ref = stop_time_run(ex1.replace(beam_model="full"), rtol=1e-10).stop_time
+    rows = [{"model": "full, 1000 elements", "rtol": 1e-10, "T*": ref, "ΔT*/T*": 0.0,
+             "wall [s]": time.perf_counter() - t0}]  # fmt: skip
+    for k, n in ((4, 40), (8, 80), (8, 160), (16, 320)) if not quick else ((4, 40),):
+        t0 = time.perf_counter()
+        T = stop_time_run(
+            ex1.replace(beam_model="modal", beam_modes=k, heat_elements=n), rtol=1e-9
+        ).stop_time
+        rows.append({"model": f"modal, {k} modes, heat on {n}", "rtol": 1e-9, "T*": T,
+                     "ΔT*/T*": (T - ref) / ref, "wall [s]": time.perf_counter() - t0})  # fmt: skip
     return rows
 
 
@@ -219,6 +238,7 @@ def main(argv=None) -> dict:
         ]
     )
     agree = agreement(cases)
+    head = example1_headline(q) if not q else []
     sep = separation((100.0, 400.0) if q else (25.0, 100.0, 400.0, 1600.0, 6400.0), 1e-10)
     closed = closed_forms(q)
     auto = decisions()
@@ -238,8 +258,21 @@ def main(argv=None) -> dict:
         "",
         "The stated model error is the quasi-static bound 2 δ/S on T*, the wear and the "
         "temperatures (doubled where the ring may stick the tip late); the car pad's "
-        "step-applied force flings its soft tip past the wheel (auto keeps the full model "
+        "step-applied force flings its soft tip past the wheel (auto takes the modal beam "
         "there), and the quasi-static beam misses the stick–slip start.",
+        "",
+        "The modal beam keeps the tip and its lowest fixed-tip modes (Craig–Bampton; auto: "
+        "twice the unstable ones, at least 4); its own error is measured by the estimate's "
+        "companion with twice the modes.",
+        "",
+        "## Example 1 on the modal beam",
+        "",
+        *(table(head, ".9g") if head else ["(not in --quick)"]),
+        "",
+        "Example 1's tip heats in bursts at every stick–slip cycle: its T* is set by the heat "
+        "mesh (second order), not by the beam's modes; the modal beam pays for its modes, "
+        "not the full mesh's, but 1e-6 of the converged T* needs a heat mesh of hundreds of "
+        "elements.",
         "",
         "## The quasi-static error against the scale separation",
         "",

@@ -11,8 +11,12 @@ of steady sliding (:mod:`.stability`):
   ω₁ F/(3c²) against the slip speed h ω0) nor its growth where sliding turns unstable as
   the wheel slows (the first mode's e^{∫σ dt} along the rigid brake, σ from the complex
   eigenvalues): the ring's velocity must stay below :data:`STICK_MARGIN` of the slip speed;
-* otherwise the **full** model (the tip sticks and slips: Examples 1, 3 and 4 slide
-  unstably from the start).
+* the **modal** beam (the tip and its k lowest fixed-tip modes, every unstable one kept)
+  where the beam's dynamics matter but the scales are separated: a real brake that slides
+  unstably, or whose tip the ring may stick;
+* the **full** model where the scales are not separated (the first period above 1/50 of
+  the stop) and for the paper's scaled scenes that slide unstably (Examples 1, 3 and 4:
+  their numbers are today's).
 
 The quasi-static model's error (:func:`quasi_static_error`): what it drops is the beam's
 vibration and the tip's velocity in the slip, each an energy of order F δ against the
@@ -154,38 +158,44 @@ def start_growth(scene) -> float:
     return float(pencil.lowest_root(sp0.tip_damping).real)
 
 
+def _modal(scene, why: str) -> tuple[str, str]:
+    """The modal beam with the modes the scene needs (every unstable one kept)."""
+    from brake_mol.solvers.modal import modal_modes
+
+    return "modal", f"{why}: the modal beam, its {modal_modes(scene)} lowest fixed-tip modes"
+
+
 def _by_scales(scene) -> tuple[str, str]:
+    physical = getattr(scene, "physical", None) is not None
     g0 = start_growth(scene)
     if g0 > 0:  # decided before the rigid brake is integrated (a sweep asks at every point)
-        return "full", (
+        why = (
             f"steady sliding is unstable at the start (mode 1 grows at {g0:.3g} per unit "
-            "time: friction falls with the slip speed): the tip sticks and slips, the full "
-            "model"
+            "time: friction falls with the slip speed): the tip sticks and slips"
         )
+        # the paper's scaled scenes keep the full model (their numbers); a real brake keeps
+        # the modes that matter, every unstable one
+        return _modal(scene, why) if physical else ("full", why + ", the full model")
     n = needs(scene)
     T, periods = n["horizon"], n["periods"]
     if not (math.isfinite(T) and T > 0):
         return "full", "no rigid-beam stop to measure the beam's period against: the full model"
-    if n["growth0"] > 0:
-        return "full", (
-            f"steady sliding is unstable at the start (mode 1 grows at {n['growth0']:.3g} per "
-            "unit time: friction falls with the slip speed): the tip sticks and slips, the "
-            "full model"
-        )
     if 1.0 / periods > SEPARATION:
         return "full", (
             f"the beam's first period is {1 / periods:.2g} of the stop (scales not separated: "
             f"{periods:.3g} periods): the full model"
         )
     if n["ring"] > STICK_MARGIN:
-        return "full", (
+        return _modal(
+            scene,
             f"the ring of the applied force flings the tip at {n['ring']:.2g} of the slip "
-            "speed at the start (it may stick): the full model"
+            "speed at the start (it may stick)",
         )
     if n["error"] > MAX_ERROR:
-        return "full", (
-            f"the static deflection is {n['spread'] / 2:.2g} of the sliding distance: the "
-            "beam's motion is not negligible against the slip, the full model"
+        return _modal(
+            scene,
+            f"the static deflection is {n['spread'] / 2:.2g} of the sliding distance (the "
+            "beam's motion is not negligible against the slip)",
         )
     late = (
         f"; its ring reaches the slip speed {n['late']:.2g} of the stop before the end, where "

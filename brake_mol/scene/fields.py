@@ -298,12 +298,26 @@ FIELDS: tuple[SceneField, ...] = (
         "auto",
         "The beam model: auto (by the scene's scales and the stability of sliding: the "
         "quasi-static beam when its dynamics average out, else the full one; a scaled "
-        "scene's time series keeps the full model), full (the transient FEM beam), "
-        "quasi-static (the beam's inertia dropped, its heat on a mesh graded to the tip; "
-        "ida only).",
+        "scene's time series keeps the full model), full (the transient FEM beam), modal "
+        "(the beam reduced to its tip and its lowest fixed-tip modes, Craig–Bampton; ida "
+        "only), quasi-static (the beam's inertia dropped; ida only); the reduced beams put "
+        "the heat on a mesh graded to the tip.",
         "—",
         "(2.8)",
-        choices=("auto", "full", "quasi-static"),
+        choices=("auto", "full", "modal", "quasi-static"),
+    ),
+    SceneField(
+        "beam_modes",
+        "int",
+        0,
+        "Fixed-tip modes kept by the modal beam (0: twice the modes unstable at the start, "
+        "at least 4).",
+        "—",
+        "(2.8)",
+        lo=0,
+        lo_inclusive=True,
+        hi=200,
+        hi_inclusive=True,
     ),
     SceneField(
         "heat_elements",

@@ -82,6 +82,7 @@ class Scene:
     wear_feedback: bool = True
     friction: str = "auto"
     beam_model: str = "auto"
+    beam_modes: int = 0
     heat_elements: int = 0
     friction_law: Any = field(default=None, compare=False)
     physical: Any = None

@@ -179,7 +179,7 @@ class QuasiStaticSystem(AttemptCounter):
     #: the friction treatment it solves by itself: the wheel never sticks (s = h ω)
     never_sticks = True
 
-    def __init__(self, scene, energy: bool = True, heat=None) -> None:
+    def __init__(self, scene, energy: bool = True, heat=None, friction: str = "") -> None:
         from brake_mol.analysis.model_choice import heat_mesh
 
         self.scene, self.energy = scene, energy

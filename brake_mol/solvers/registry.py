@@ -209,7 +209,10 @@ METHODS: dict[str, MethodInfo] = {
             ("regularised", "brake_mol.solvers.ida:IDASystem"),
             ("switching", "brake_mol.solvers.switching:SwitchingSystem"),
         ),
-        reduced=(("quasi-static", "brake_mol.solvers.quasi_static:QuasiStaticSystem"),),
+        reduced=(
+            ("modal", "brake_mol.solvers.modal:modal_system"),
+            ("quasi-static", "brake_mol.solvers.quasi_static:QuasiStaticSystem"),
+        ),
     ),
     "cvode": MethodInfo(
         "cvode",

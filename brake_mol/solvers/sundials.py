@@ -35,7 +35,8 @@ def make_system(scene: Scene, spec: RunSpec):
     the wheel coupling's system when the coupling puts the wheel in the state."""
     info = method_info(spec.method)
     if spec.beam_model != "full":
-        return load(dict(info.reduced)[spec.beam_model])(scene, energy=spec.save.energy)
+        factory = load(dict(info.reduced)[spec.beam_model])
+        return factory(scene, energy=spec.save.energy, friction=spec.friction)
     mechanics = load(info.system(spec.friction))
     coupling = COUPLINGS.get(spec.coupling) if spec.coupling else None
     energy = spec.save.energy

@@ -43,11 +43,16 @@ def stick_bound(pstar, theta_tip, q0, xi, alpha, delta_w, delta_star, lam1, lam2
     return paper_friction(0.0, theta_tip, lam1, lam2, lam3) * hardness(p, delta_star)
 
 
-class SwitchingSystem(IDASystem):
-    """The residual system with a friction mode: ('slip', ±1) or ('stick', 0)."""
+class FrictionModes:
+    """The friction modes of the exact inclusion, ('slip', ±1) or ('stick', 0), on any
+    residual system that has the full model's names for the contact: ``params`` (the
+    kernels' record), ``scene``, ``pstar``, ``omega``, ``drive_rate``, ``prescribed``, the
+    state indices ``iv`` (beam velocities, the tip's first), ``ith`` (beam temperatures,
+    the tip's first) and ``iq`` (∫θ at ``iq[0]``), ``tip_load`` and ``consistent_yp``
+    (the full beam, :class:`SwitchingSystem`; the reduced beam,
+    :class:`~brake_mol.solvers.modal.ModalSwitchingSystem`)."""
 
-    def __init__(self, scene, energy: bool = True) -> None:
-        super().__init__(scene, energy=energy)
+    def _init_modes(self, scene) -> None:
         self.slip_band = self.force_band = 0.0
         self.widenings = 0
         self.params["kind"] = KIND_FIXED_SIGN
@@ -205,6 +210,14 @@ class SwitchingSystem(IDASystem):
         events.terminal = [True, True]
         events.direction = [-1, -1]
         return events
+
+
+class SwitchingSystem(FrictionModes, IDASystem):
+    """The full model's residual system with a friction mode: ('slip', ±1) or ('stick', 0)."""
+
+    def __init__(self, scene, energy: bool = True) -> None:
+        IDASystem.__init__(self, scene, energy=energy)
+        self._init_modes(scene)
 
 
 class StickSlip:
