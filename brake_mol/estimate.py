@@ -298,7 +298,7 @@ def stopping_time_estimate(
     if scene.friction != "switching":
         plan.append(("friction", scene.replace(friction="switching"), "ida", rtol))
     if model == "modal":  # its truncation measured: twice the modes
-        from brake_mol.solvers.modal import modal_modes
+        from brake_mol.analysis.model_choice import modal_modes
 
         plan.append(("model", scene.replace(beam_modes=2 * modal_modes(scene)), method, rtol))
     order = sorted(range(len(plan)), key=lambda k: plan[k][0] != "mesh")  # longest first

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-__all__ = ["choose", "heat_mesh", "needs", "quasi_static_error", "MODELS"]
+__all__ = ["choose", "heat_mesh", "modal_modes", "needs", "quasi_static_error", "MODELS"]
 
 #: the beam models a scene may ask for
 MODELS = ("full", "modal", "quasi-static", "auto")
@@ -148,6 +148,17 @@ def choose(scene, question: str = "series") -> tuple[str, str]:
     return _by_scales(scene)
 
 
+def modal_modes(scene) -> int:
+    """k of a scene: ``scene.beam_modes``, or (0) twice the modes unstable at the start and
+    at least 4 (every unstable mode kept)."""
+    if scene.beam_modes:
+        return int(scene.beam_modes)
+    from brake_mol.analysis.stability import stability
+
+    r = stability(scene, n_elements=min(scene.n_elements, 40), mesh_check=False)
+    return max(4, 2 * int(np.sum(r.unstable & (np.abs(r.eigenvalues.imag) > 0))))
+
+
 def start_growth(scene) -> float:
     """The first mode's growth rate of steady sliding at the start (10 elements at most)."""
     from brake_mol.analysis.pencil import BeamPencil
@@ -160,8 +171,6 @@ def start_growth(scene) -> float:
 
 def _modal(scene, why: str) -> tuple[str, str]:
     """The modal beam with the modes the scene needs (every unstable one kept)."""
-    from brake_mol.solvers.modal import modal_modes
-
     return "modal", f"{why}: the modal beam, its {modal_modes(scene)} lowest fixed-tip modes"
 
 

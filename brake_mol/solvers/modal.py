@@ -46,20 +46,9 @@ from brake_mol.solvers.registry import AttemptCounter
 from brake_mol.solvers.residual import atol_vector, readonly
 from brake_mol.solvers.switching import FrictionModes
 
-__all__ = ["ModalSystem", "ModalSwitchingSystem", "modal_modes", "modal_system"]
+__all__ = ["ModalSystem", "ModalSwitchingSystem", "modal_system"]
 
 OMEGA, XI, EF, EV = 0, 1, 2, 3
-
-
-def modal_modes(scene) -> int:
-    """k of a scene: ``scene.beam_modes``, or (0) twice the modes unstable at the start and
-    at least 4 (every unstable mode kept)."""
-    if scene.beam_modes:
-        return int(scene.beam_modes)
-    from brake_mol.analysis.stability import stability
-
-    r = stability(scene, n_elements=min(scene.n_elements, 40), mesh_check=False)
-    return max(4, 2 * int(np.sum(r.unstable & (np.abs(r.eigenvalues.imag) > 0))))
 
 
 @nb.njit(cache=True)
@@ -148,7 +137,7 @@ class ModalSystem(AttemptCounter):
     matrix by difference quotients: the beam's block and the tip's couplings)."""
 
     def __init__(self, scene, energy: bool = True, modes: int | None = None, heat=None) -> None:
-        from brake_mol.analysis.model_choice import heat_mesh
+        from brake_mol.analysis.model_choice import heat_mesh, modal_modes
         from brake_mol.fem.craig_bampton import craig_bampton
 
         self.scene, self.energy = scene, energy
