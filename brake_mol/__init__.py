@@ -19,6 +19,7 @@ from brake_mol.analysis import (
     stability_map,
 )
 from brake_mol.design import DesignResult, ParetoResult, Schedule, design, pareto
+from brake_mol.error_bars import ErrorBars, error_bars
 from brake_mol.errors import (
     BrakeMolError,
     EnergyBalanceWarning,
@@ -56,6 +57,8 @@ __all__ = [
     "stopping_time_estimate",
     "tolerance_error",
     "StopTimeEstimate",
+    "error_bars",
+    "ErrorBars",
     "METHODS",
     "sweep",
     "SweepResult",

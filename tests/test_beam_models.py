@@ -187,3 +187,33 @@ def test_the_car_pad_on_the_modal_beam_agrees_with_the_full_one():
     full = stop_time_run(pad.replace(beam_model="full"))
     assert modal.model == "modal" and modal.stats["stick_phases"] == full.stats["stick_phases"]
     assert modal.stop_time == pytest.approx(full.stop_time, rel=1e-7)
+
+
+@pytest.mark.reference
+@pytest.mark.slow(seconds=6)
+def test_every_output_s_error_bar_covers_its_true_error():
+    """bm.error_bars: T*, the peak tip temperature and the wear of a quasi-static, a modal
+    and a full (regularised) run, each bar covering the distance to a fine, tight full
+    reference (Example 2 with J = 0.05; Example 3 at p* = 300 through its stick–slip)."""
+    ex2 = bm.Scene.paper_example(2).replace(J=0.05, friction="switching", t_end=30.0)
+    ex3 = bm.Scene.paper_example(3).replace(p_star=300.0, t_end=10.0)
+    cases = [
+        (ex2, ex2.replace(beam_model="quasi-static", n_elements=10), "quasi-static"),
+        (
+            ex3.replace(friction="switching"),
+            ex3.replace(beam_model="modal", beam_modes=4, friction="switching", n_elements=10),
+            "modal",
+        ),  # fmt: skip
+        (ex3.replace(friction="switching"), ex3.replace(beam_model="full", n_elements=10), "full"),
+    ]
+    for ref_scene, scene, model in cases:
+        ref = bm.simulate(ref_scene.replace(beam_model="full", n_elements=30), rtol=1e-9,
+                          fields=False)  # fmt: skip
+        truth = {"stop_time": ref.stop_time, "peak_tip_temperature": ref.tip_temperature.max(),
+                 "wear": ref.wear[-1]}  # fmt: skip
+        eb = bm.error_bars(bm.simulate(scene, rtol=1e-8, fields=False))
+        assert eb.model == model
+        for k, v in truth.items():
+            assert abs(eb.values[k] - v) <= eb.errors[k], (model, k, eb.values[k], v, eb)
+            assert eb.errors[k] == pytest.approx(sum(eb.components[k].values()))
+    assert "± " in str(eb) and "friction" in str(eb)
