@@ -149,6 +149,14 @@ class PhysicalBrake:
         if isinstance(inputs.get("force"), dict):
             d = inputs.pop("force")
             table = d.get("t"), d.get("force")
+        # the values of another brake (``brake.values``) hand their defaults on as such: a
+        # nan gamma is the effusivity split, a 0 of the wheel's inputs not given
+        inputs = {
+            k: v
+            for k, v in inputs.items()
+            if not (isinstance(v, float) and math.isnan(v))
+            and not (k in NOT_GIVEN and isinstance(v, (int, float)) and v == 0)
+        }
         problems: list[str] = []
         if "force" in inputs and table[0] is not None:
             problems.append("force and a force table both given (give one)")
