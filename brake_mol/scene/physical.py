@@ -154,7 +154,7 @@ class PhysicalBrake:
         inputs = {
             k: v
             for k, v in inputs.items()
-            if not (isinstance(v, float) and math.isnan(v))
+            if not (k == "gamma" and isinstance(v, float) and math.isnan(v))
             and not (k in NOT_GIVEN and isinstance(v, (int, float)) and v == 0)
         }
         problems: list[str] = []
