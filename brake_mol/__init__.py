@@ -18,6 +18,7 @@ from brake_mol.analysis import (
     stability,
     stability_map,
 )
+from brake_mol.derivatives import Sensitivities, sensitivities
 from brake_mol.design import DesignResult, ParetoResult, Schedule, design, pareto
 from brake_mol.error_bars import ErrorBars, error_bars
 from brake_mol.errors import (
@@ -78,6 +79,8 @@ __all__ = [
     "propagate",
     "Propagation",
     "sensitivity",
+    "sensitivities",
+    "Sensitivities",
     "Sensitivity",
     "scene_scales",
     "SceneScales",

@@ -1,0 +1,216 @@
+"""One forward-sensitivity run and the derivatives of its answers (issue 39).
+
+The outputs and their derivatives at the stop (Hindmarsh & Serban, IDAS guide §2.5; the
+event's implicit function theorem):
+
+* stop time T*, the root of g = ω − ω_stop:  dT*/dθ = −(s_ω(T*) − dω_stop/dθ) / ω'(T*);
+* peak tip temperature P = max_t θ(0, t): at an interior maximum (a root of θ_tip' = 0)
+  dP/dθ = s_tip(t_P) (the envelope theorem: θ_tip' = 0 there); a maximum at the stop
+  (still rising) moves with it: dP/dθ = s_tip(T*) + θ_tip'(T*) dT*/dθ;
+* wear at the stop ξ(T*): dξ/dθ = s_ξ(T*) + ξ'(T*) dT*/dθ.
+
+On a physical scene each output is SI = a(θ) · scaled + b(θ), and a parameter moves the
+scales too: d SI/dθ = a dv/dθ + v da/dθ + db/dθ (a, b differenced on the parameter's
+stencil).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from brake_mol.errors import SceneError, SolverError
+
+__all__ = ["OUTPUTS", "forward_run"]
+
+#: output name: (what, quantity of :mod:`brake_mol.solution.units`)
+OUTPUTS = {
+    "stop_time": ("stopping time T*", "time"),
+    "peak_tip_temperature": ("peak tip temperature", "temperature"),
+    "wear": ("wear at the stop", "length"),
+}
+
+
+def check_outputs(outputs) -> tuple[str, ...]:
+    names = (outputs,) if isinstance(outputs, str) else tuple(outputs)
+    if not names:
+        raise SceneError(f"outputs: none given; choose from {', '.join(OUTPUTS)}")
+    for n in names:
+        if n not in OUTPUTS:
+            raise SceneError(f"outputs: unknown output {n!r}; choose from {', '.join(OUTPUTS)}")
+    if len(set(names)) != len(names):
+        raise SceneError(f"outputs: {names!r} names an output twice")
+    return names
+
+
+def resolved_scene(scene):
+    """(scene, model, why, friction note): the scene a sensitivity run solves — the beam model
+    a stop-time query would choose; the full beam with the regularised sign (the exact
+    inclusion's stick–slip switches are not carried: their saltation is open work)."""
+    from brake_mol.solvers import stop_time_scene
+
+    sc, why = stop_time_scene(scene, "ida", reason=True)
+    model = sc.beam_model
+    if model == "modal":
+        raise SceneError(
+            "sensitivities: the beam model chosen is 'modal' (" + why + "); its sensitivities "
+            "are not built yet: set beam_model = 'quasi-static' (when sliding is stable) or "
+            "'full'"
+        )
+    note = ""
+    if model == "full" and sc.friction != "regularised":
+        sc = sc.replace(friction="regularised")
+        note = (
+            f"the full beam with the regularised sign (eps = {sc.eps:g}): the exact "
+            "inclusion's switches are not differentiated"
+        )
+    return sc, model, why, note
+
+
+def _systems(scene, params, model):
+    from brake_mol.solvers.ida import IDASystem
+    from brake_mol.solvers.quasi_static import QuasiStaticSystem
+
+    if model == "quasi-static":
+        base = QuasiStaticSystem(scene, energy=False)
+
+        def make(sc):
+            return QuasiStaticSystem(sc, energy=False, heat=base.heat)
+    else:
+        base = IDASystem(scene, energy=False)
+
+        def make(sc):
+            return IDASystem(sc, energy=False)
+
+    perturbed = [[None if s is None else make(s) for s in p.scenes] for p in params]
+    return base, perturbed
+
+
+def _affine(scene, quantity: str) -> tuple[float, float]:
+    from brake_mol.solution.units import units_of
+
+    u = units_of(scene)
+    b = float(u.convert(quantity, 0.0))
+    return float(u.convert(quantity, 1.0)) - b, b
+
+
+def _stencil_derivative(par, f, at_zero: float) -> float:
+    """d f(scene)/dθ on the parameter's stencil (f of each perturbed scene)."""
+    acc = 0.0
+    for o, w, sc in zip(par.offsets, par.weights, par.scenes):
+        acc += w * (at_zero if sc is None else f(sc))
+    return acc / par.step
+
+
+def forward_run(scene, params, outputs, *, rtol: float, atol=None, t_limit=None) -> dict:
+    """Integrate the state and its sensitivities to the stop; the outputs (scaled and in the
+    scene's units) and their derivatives d output / d θ_k in the scene's units.
+
+    Returns
+    -------
+    dict
+        ``values`` {output: value}, ``derivatives`` {output: array (m,)}, ``stats``.
+    """
+    from brake_mol.derivatives.forward import ForwardSystem
+    from brake_mol.solvers.horizon import first_horizon
+    from brake_mol.solvers.layout import OMEGA, XI
+
+    wall0 = time.perf_counter()
+    _, model, _, _ = resolved_scene(scene)
+    base, perturbed = _systems(scene, params, model)
+    fwd = ForwardSystem(base, params, perturbed)
+    n, m = fwd.n, fwd.m
+    tip = int(base.ith[0])
+    prescribed = bool(getattr(base, "prescribed", False))
+    if prescribed:
+        raise SceneError(
+            "sensitivities: the wheel is driven at a prescribed speed (omega_prescribed): it "
+            "does not stop; the outputs need a free wheel"
+        )
+    t_end = float(t_limit) if t_limit is not None else 4.0 * first_horizon(scene)
+    solver = fwd.make_solver(
+        rtol=rtol, atol=atol, stop_omega=scene.stop_omega, tip=tip, prescribed=prescribed
+    )
+    Y0, YP0 = fwd.initial_state()
+    solver.init_step(0.0, Y0, YP0)
+    peaks = []  # (t, Y, YP) at each interior maximum of θ_tip
+    stop = None
+    steps = 0
+    last = (0.0, Y0, YP0)
+    while True:
+        res = solver.step(t_end, method="onestep", tstop=t_end)
+        if not res.success:
+            t_f = float(res.t)
+            raise SolverError(
+                f"sensitivities: ida failed at t = {t_f:.9g} (omega = "
+                f"{float(last[1][OMEGA]):.6g}, after {steps} steps): flag {res.status}: "
+                f"{res.message} Hint: loosen rtol, or take the parameters one at a time",
+                t=t_f,
+                omega=float(last[1][OMEGA]),
+                code=int(res.status),
+            )
+        steps += 1
+        t, Y, YP = float(res.t), np.array(res.y), np.array(res.yp)
+        last = (t, Y, YP)
+        if res.status == 2:
+            if abs(Y[OMEGA] - scene.stop_omega) <= 1e-9 * max(1.0, scene.stop_omega) or (
+                Y[OMEGA] <= scene.stop_omega
+            ):
+                stop = (t, Y, YP)
+                break
+            peaks.append((t, Y, YP))
+            continue
+        if t >= t_end:
+            break
+    t_fin, Y, YP = stop if stop is not None else last
+    # ------------------------------------------------------------------ outputs (scaled)
+    S = Y[n:].reshape(m, n)
+    scale = np.array([p.scale for p in params])
+    stopped = stop is not None
+    vals, ders = {}, {}
+    if stopped:
+        d_stop = np.array(
+            [_stencil_derivative(p, lambda sc: sc.stop_omega, scene.stop_omega) for p in params]
+        )
+        dT = -(S[:, OMEGA] / scale - d_stop) / YP[OMEGA]
+    else:
+        dT = np.zeros(m)
+    vals["stop_time"] = t_fin if stopped else math.nan
+    ders["stop_time"] = dT if stopped else np.full(m, math.nan)
+    # the peak: the largest of the interior maxima and the end state
+    best = (Y[tip], S[:, tip] / scale + YP[tip] * dT)
+    for tp, Yp, _ in peaks:
+        if Yp[tip] > best[0]:
+            best = (Yp[tip], Yp[n:].reshape(m, n)[:, tip] / scale)
+    vals["peak_tip_temperature"], ders["peak_tip_temperature"] = float(best[0]), best[1]
+    vals["wear"] = float(Y[XI])
+    ders["wear"] = S[:, XI] / scale + YP[XI] * dT
+    # ------------------------------------------------------------------ scene's units
+    out_vals, out_ders = {}, {}
+    for name in outputs:
+        q = OUTPUTS[name][1]
+        a, b = _affine(scene, q)
+        v, dv = vals[name], ders[name]
+        da = np.array(
+            [_stencil_derivative(p, lambda sc, q=q: _affine(sc, q)[0], a) for p in params]
+        )
+        db = np.array(
+            [_stencil_derivative(p, lambda sc, q=q: _affine(sc, q)[1], b) for p in params]
+        )
+        out_vals[name] = a * v + b
+        out_ders[name] = a * dv + v * da + db
+    stats = dict(
+        steps=steps,
+        residual_evals=fwd.n_res,
+        jacobian_evals=fwd.n_jac,
+        unknowns=fwd.size,
+        state_unknowns=n,
+        peaks=len(peaks),
+        stopped=stopped,
+        t_end=t_fin,
+        wall_time=time.perf_counter() - wall0,
+        model=model,
+    )
+    return {"values": out_vals, "derivatives": out_ders, "scaled": vals, "stats": stats}

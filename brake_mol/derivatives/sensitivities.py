@@ -1,0 +1,148 @@
+"""``bm.sensitivities``: the derivatives of T*, the peak tip temperature and the wear with
+respect to any real scene field or physical input, from one forward-sensitivity run (issue
+39; :mod:`.forward`, :mod:`.run`), with their errors."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from brake_mol.errors import SceneError
+
+__all__ = ["sensitivities"]
+
+
+def _check_rtol(rtol) -> float:
+    try:
+        r = float(rtol)
+    except (TypeError, ValueError):
+        raise SceneError(f"rtol = {rtol!r} must be a number in (1e-14, 1e-2]") from None
+    if not (1e-14 < r <= 1e-2):
+        raise SceneError(f"rtol = {r!r} is outside (1e-14, 1e-2]")
+    return r
+
+
+def sensitivities(
+    scene,
+    outputs: str | Sequence[str] = ("stop_time", "peak_tip_temperature", "wear"),
+    wrt: str | Sequence[str] | None = None,
+    *,
+    rtol: float = 1e-7,
+    atol: float | None = None,
+    error: bool = True,
+    tighten: float = 10.0,
+):
+    """Derivatives of a scene's answers by forward sensitivity analysis (issue 39).
+
+    The state's sensitivities to every parameter are integrated with the state as one DAE
+    by IDA (:mod:`brake_mol.derivatives.forward`); the stop time's derivative follows from
+    the root ω = ω_stop, the peak's and the wear's from their values there
+    (:mod:`brake_mol.derivatives.run`). The model is the one a stop-time query solves
+    (``beam_model = "auto"``: chosen by the scene's scales), the full beam with the
+    regularised sign.
+
+    Parameters
+    ----------
+    scene : Scene
+        A free wheel (no ``omega_prescribed``).
+    outputs : str or sequence of str
+        ``"stop_time"``, ``"peak_tip_temperature"``, ``"wear"`` (at the stop).
+    wrt : str or sequence of str, optional
+        Scene fields (``"p_star"``, ``"lambda1"``, ``"J"``, ``"omega0"``, …) or, on a
+        physical scene, SI inputs (``"force"``, ``"inertia"``, ``"arm"``, …). Default
+        :data:`~brake_mol.derivatives.parameters.DEFAULT_WRT`.
+    rtol, atol : float
+        IDA's tolerances (the state's and the sensitivities' error test).
+    error : bool
+        Also run at rtol/``tighten``: the values and derivatives reported are the tighter
+        run's, their errors the two runs' difference (the tolerance part). False: one run,
+        errors NaN (the cost of the value and its gradient alone).
+
+    Returns
+    -------
+    Sensitivities
+        ``.derivative(output, wrt)``, ``.error(output, wrt)``, ``.elasticity(...)``,
+        ``.summary()``, ``.to_frame()``, ``.to_xarray()``.
+
+    Examples
+    --------
+    >>> s = bm.sensitivities(bm.Scene.paper_example(2), wrt=("p_star", "lambda1"))
+    >>> s.elasticity("stop_time", "p_star")  # % of T* per +1 % of force
+    """
+    from brake_mol.derivatives.parameters import DEFAULT_WRT, parameters
+    from brake_mol.derivatives.result import Sensitivities
+    from brake_mol.derivatives.run import OUTPUTS, check_outputs, forward_run, resolved_scene
+    from brake_mol.scene.scene import Scene
+    from brake_mol.solution.units import units_of
+
+    if not isinstance(scene, Scene):
+        raise SceneError(
+            f"scene must be a brake_mol.Scene, got {type(scene).__name__} "
+            "(e.g. bm.Scene.paper_example(2))"
+        )
+    if scene.omega_prescribed is not None:
+        raise SceneError(
+            "omega_prescribed: the wheel is driven at a prescribed speed and does not stop; "
+            "sensitivities need a free wheel (omega_prescribed = None)"
+        )
+    outs = check_outputs(outputs)
+    rtol = _check_rtol(rtol)
+    tighten = float(tighten)
+    if not (tighten > 1.0 and math.isfinite(tighten)):
+        raise SceneError(f"tighten = {tighten!r} must be a finite number > 1")
+    wall0 = time.perf_counter()
+    sc, model, why, note = resolved_scene(scene)
+    physical = sc.physical is not None
+    if wrt is None:
+        wrt = DEFAULT_WRT["physical" if physical else "scaled"]
+    pars = parameters(sc, wrt)
+    runs = [forward_run(sc, pars, outs, rtol=rtol, atol=atol)]
+    if error:
+        runs.append(
+            forward_run(
+                sc, pars, outs, rtol=rtol / tighten, atol=None if atol is None else atol / tighten
+            )
+        )
+    best = runs[-1]
+    m = len(pars)
+    matrix = np.array([best["derivatives"][o] for o in outs]).reshape(len(outs), m)
+    if error:
+        other = np.array([runs[0]["derivatives"][o] for o in outs]).reshape(len(outs), m)
+        errors = np.abs(matrix - other)
+        value_errors = {
+            o: abs(best["values"][o] - runs[0]["values"][o]) for o in outs
+        }
+    else:
+        errors = np.full_like(matrix, math.nan)
+        value_errors = {o: math.nan for o in outs}
+    u = units_of(sc)
+    out_units = {o: (u.label_unit(OUTPUTS[o][1]) if u.si else "scaled") for o in outs}
+    offsets = {o: float(u.convert(OUTPUTS[o][1], 0.0)) for o in outs}
+    stats = dict(best["stats"])
+    stats.update(
+        runs=len(runs),
+        steps=sum(r["stats"]["steps"] for r in runs),
+        residual_evals=sum(r["stats"]["residual_evals"] for r in runs),
+        wall_time=time.perf_counter() - wall0,
+        run_wall_times=[r["stats"]["wall_time"] for r in runs],
+    )
+    return Sensitivities(
+        outputs=outs,
+        wrt=tuple(p.name for p in pars),
+        values={o: float(best["values"][o]) for o in outs},
+        value_errors=value_errors,
+        matrix=matrix,
+        errors=errors,
+        parameter_values={p.name: p.value for p in pars},
+        parameter_units={p.name: p.unit for p in pars},
+        output_units=out_units,
+        offsets=offsets,
+        model=model,
+        model_reason=why,
+        note=note,
+        stats=stats,
+        scene=sc,
+    )
