@@ -132,6 +132,16 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
             "the growth rates as the wheel slows: unstable below omega = 25.8",
         ),
     ],
+    "sensitivities": [
+        (
+            "brake-mol sensitivities example2 --wrt p_star,lambda1,J",
+            "dT*/dp* and the rest, each with its error and elasticity",
+        ),
+        (
+            "brake-mol sensitivities example3 --set p_star=300 --set n_elements=10 --wrt p_star",
+            "through stick-slip (the regularised sign): more force, a later stop",
+        ),
+    ],
     "scene": [
         ("brake-mol scene new --physical --out my_pin.toml", "a brake in SI to edit: every input"),
         ("brake-mol scene new", "the scaled fields of the paper's scenes"),

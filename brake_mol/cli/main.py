@@ -143,6 +143,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from brake_mol.cli.analysis import scene_command
 
             return scene_command(args)
+        if args.command in ("sensitivities", "sensitivity"):
+            from brake_mol.cli.sensitivities import sensitivities_command
+
+            return sensitivities_command(args)
         if args.command in ("scales", "stability"):
             from brake_mol.cli import analysis
 

@@ -276,6 +276,16 @@ def build_parser() -> argparse.ArgumentParser:
     sc = command("scales", "the scene's time and length scales, and what a run of it needs")
     stab = command("stability", "is steady sliding stable? complex eigenvalues of the beam")
     analysis_arguments(sc, stab)
+    from brake_mol.cli.sensitivities import add_arguments as sensitivities_arguments
+
+    se = sub.add_parser(
+        "sensitivities",
+        aliases=["sensitivity"],
+        help="d T*, d(peak tip temperature), d(wear) per parameter, with their errors",
+        epilog=_epilog("sensitivities"),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sensitivities_arguments(se)
     sn = command("scene", "write a commented scene TOML to start from (--physical: SI inputs)")
     sn.add_argument("action", choices=("new",), help="new: a template")
     sn.add_argument(

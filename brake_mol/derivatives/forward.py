@@ -28,9 +28,16 @@ import scipy.sparse as sp
 from sksundae.ida import IDA
 
 from brake_mol.solvers.options import solver_rtol
+from brake_mol.derivatives.stencil import csc_products
 from brake_mol.solvers.precond import csc_matvec
+from brake_mol.solvers.registry import AttemptCounter
+from brake_mol.solvers.residual import readonly
 
 __all__ = ["ForwardSystem"]
+
+import os
+DENSE = os.environ.get("BM_DENSE", "dense")
+
 
 
 class _Dense:
@@ -65,11 +72,42 @@ class _Dense:
         """out[k] = A S[k] for each row of S."""
         np.matmul(S, A.T, out=out)
 
+    def sensitivity_products(self, A, B, S, SP, out, tmp) -> None:
+        """out[k] = A S[k] + B SP[k]."""
+        np.matmul(S, A.T, out=out)
+        np.matmul(SP, B.T, out=tmp)
+        out += tmp
+
     def to_dense(self, A):
         return A
 
+    def structure(self, y0, yp0) -> None:
+        """The Newton matrix's pattern (for the sparse solver on the augmented system): the
+        nonzeros at the initial state and at a perturbed one, the rows of the friction
+        terms across every unknown they may touch, and the diagonal."""
+        s = self.system
+        rng = np.random.default_rng(0)
+        mask = np.eye(self.n, dtype=bool)
+        for y, yp in ((y0, yp0), (y0 + 1e-3 * rng.standard_normal(y0.size), yp0)):
+            mask |= self.newton(0.0, readonly(y), readonly(yp), 1.0) != 0.0
+        rows = [0, 1, s.iu, int(s.ith[0])]
+        cols = np.concatenate([[0, 1, s.iu], s.ith])
+        mask[np.ix_(rows, cols)] = True
+        self.pattern = sp.csc_matrix(mask.astype(float))
+        self.pattern.sort_indices()
+        P = self.pattern
+        self._rows = P.indices.astype(np.int64)
+        self._cols = np.repeat(np.arange(self.n), np.diff(P.indptr)).astype(np.int64)
+
+    def newton_data(self, t, y, yp, cj):
+        """The Newton matrix's entries on :meth:`structure`'s pattern (compressed columns)."""
+        J = self.newton(t, y, yp, cj)
+        return J[self._rows, self._cols]
+
 
 class _Sparse:
+    # the full beam: its own pattern
+
     """The full beam's analytic Jacobian on its compressed-column pattern."""
 
     kind = "sparse"
@@ -93,9 +131,22 @@ class _Sparse:
         self.system.jacobian(t, y, cj, data)
         return data
 
+    @property
+    def pattern(self):
+        return self.system.pattern
+
+    def structure(self, y0, yp0) -> None:
+        pass
+
+    def newton_data(self, t, y, yp, cj):
+        return self.newton(t, y, yp, cj)
+
     def products(self, A, S, out) -> None:
         for k in range(S.shape[0]):
             csc_matvec(A, self.indices, self.indptr, S[k], out[k])
+
+    def sensitivity_products(self, A, B, S, SP, out, tmp) -> None:
+        csc_products(A, B, self.indices, self.indptr, S, SP, out)
 
     def to_dense(self, A):
         P = self.system.pattern
@@ -111,7 +162,7 @@ def linearisation(system):
     raise NotImplementedError(type(system).__name__)
 
 
-class ForwardSystem:
+class ForwardSystem(AttemptCounter):
     """A base system and its parameters' sensitivities as one DAE for IDA (module docstring).
 
     Parameters
@@ -132,45 +183,77 @@ class ForwardSystem:
         self.m = m = len(parameters)
         self.size = n * (m + 1)
         self.n_res = self.n_jac = 0
-        y0, yp0 = system.initial_state()
+        y0, yp0 = map(readonly, system.initial_state())
         # F_y' (constant: the mass matrices, J, the Kelvin–Voigt lag): J(c_j = 1) − J(0)
         A0 = np.array(self.lin.newton(0.0, y0, yp0, 0.0))
         self.B = np.array(self.lin.newton(0.0, y0, yp0, 1.0)) - A0
         self._res = np.zeros(n)
+        self._base_res = np.zeros(n)
         self._tmp = np.zeros((m, n))
+        self._setup_residuals()
 
     # ------------------------------------------------------------------ residual
-    def parameter_residuals(self, t, y, yp, out) -> None:
-        """out[k] = θ̂_k ∂F/∂θ_k at (t, y, y') (the stencil of :mod:`.parameters`)."""
+    @staticmethod
+    def _bind(system):
+        """(kernel, params, args, constant p* or None, system) of a system's residual: called
+        straight, without its Python wrapper (a few µs per call, 2m calls per residual)."""
+        args = system.args if hasattr(system, "args") else system.residual_args
+        ps = system.scene.p_star
+        return (system.residual_kernel, system.params, args,
+                float(ps) if isinstance(ps, float) else None, system)  # fmt: skip
+
+    def _setup_residuals(self) -> None:
         from brake_mol.derivatives.parameters import RELATIVE_STEP
 
-        r = self._res
-        base = None
+        self._base_bound = self._bind(self.system)
+        stencil = []  # (k, weight / h, bound or None for the base)
         for k, (par, systems) in enumerate(zip(self.parameters, self.perturbed)):
-            acc = out[k]
-            acc[:] = 0.0
-            for o, w, sysk in zip(par.offsets, par.weights, systems):
-                if sysk is None:
-                    if base is None:
-                        base = np.zeros(self.n)
-                        self.system.residual(t, y, yp, base)
-                    acc += w * base
-                else:
-                    sysk.residual(t, y, yp, r)
-                    acc += w * r
-            acc /= RELATIVE_STEP
+            for w, sysk in zip(par.weights, systems):
+                stencil.append((k, w / RELATIVE_STEP, None if sysk is None else self._bind(sysk)))
+        self._stencil = stencil
+        from brake_mol.derivatives.stencil import Stencil
+
+        self._compiled = None if os.environ.get("BM_STENCIL") == "0" else Stencil.build(
+            self.system, stencil, self.n
+        )
+        self._varies = any(
+            b is not None and b[4].device_varies for _, _, b in stencil
+        ) or bool(self.system.device_varies)
+
+    def _call(self, bound, t, y, yp, out) -> None:
+        kernel, params, args, ps, system = bound
+        if self._varies:
+            system.device_at(t)
+        kernel(t, y, yp, out, system.pstar(t) if ps is None else ps, params, *args)
+
+    def parameter_residuals(self, t, y, yp, out) -> None:
+        """out[k] = θ̂_k ∂F/∂θ_k at (t, y, y') (the stencil of :mod:`.parameters`); y, y'
+        read-only (as SUNDIALS hands them: the kernels are compiled for those)."""
+        if self._compiled is not None:
+            self._compiled(t, y, yp, out)
+            return
+        r, base = self._res, self._base_res
+        out[:, :] = 0.0
+        have_base = False
+        for k, wh, bound in self._stencil:
+            if bound is None:
+                if not have_base:
+                    self._call(self._base_bound, t, y, yp, base)
+                    have_base = True
+                out[k] += wh * base
+            else:
+                self._call(bound, t, y, yp, r)
+                out[k] += wh * r
 
     def residual(self, t, Y, YP, R) -> None:
         n, m = self.n, self.m
         y, yp = Y[:n], YP[:n]
-        self.system.residual(t, y, yp, R[:n])
+        self._call(self._base_bound, t, y, yp, R[:n])
         A = self.lin.state_jacobian(t, y, yp)
         S = Y[n:].reshape(m, n)
         SP = YP[n:].reshape(m, n)
         out = R[n:].reshape(m, n)
-        self.lin.products(A, S, out)
-        self.lin.products(self.B, SP, self._tmp)
-        out += self._tmp
+        self.lin.sensitivity_products(A, self.B, S, SP, out, self._tmp)
         self.parameter_residuals(t, y, yp, self._tmp)
         out += self._tmp
 
@@ -203,8 +286,11 @@ class ForwardSystem:
         atol_v = np.tile(base_atol, m + 1)
         from brake_mol.solvers.layout import OMEGA
 
+        count = self.count
+
         def resfn(t, Y, YP, R):
             system.n_res += 1
+            count(t)
             system.residual(t, Y, YP, R)
 
         def events(t, Y, YP, out):
@@ -224,7 +310,7 @@ class ForwardSystem:
             max_num_steps=int(max_steps),
             algebraic_idx=algebraic,
         )
-        if self.lin.kind == "dense":
+        if self.lin.kind == "dense" and DENSE != "sparse":
 
             def jacfn(t, Y, YP, R, cj, JJ):
                 system.n_jac += 1
@@ -232,15 +318,17 @@ class ForwardSystem:
                 for k in range(m + 1):
                     JJ[k * n : (k + 1) * n, k * n : (k + 1) * n] = J
 
-            opts.update(linsolver="dense", jacfn=jacfn)
+            opts.update(linsolver=DENSE, jacfn=jacfn)
         else:
-            pattern = sp.block_diag([self.system.pattern] * (m + 1), format="csc")
+            y0, yp0 = self.system.initial_state()
+            self.lin.structure(y0, yp0)
+            pattern = sp.block_diag([self.lin.pattern] * (m + 1), format="csc")
             pattern.sort_indices()
-            nnz = self.system.pattern.nnz
+            nnz = self.lin.pattern.nnz
 
             def jacfn(t, Y, YP, R, cj, JJ):
                 system.n_jac += 1
-                data = system.lin.newton(t, Y[:n], YP[:n], cj)
+                data = system.lin.newton_data(t, Y[:n], YP[:n], cj)
                 for k in range(m + 1):
                     JJ[k * nnz : (k + 1) * nnz] = data
 

@@ -18,19 +18,45 @@ from dataclasses import dataclass
 
 from brake_mol.errors import SceneError
 
-__all__ = ["Parameter", "parameters", "RELATIVE_STEP", "DEFAULT_WRT"]
+__all__ = ["Parameter", "parameters", "default_wrt", "RELATIVE_STEP", "DEFAULT_WRT"]
 
 #: Δθ/θ̂ of the parameter differences (module docstring).
 RELATIVE_STEP = 1e-5
 #: What a derivative is taken with respect to when nothing is asked: the applied force, the
-#: initial speed, the wheel's inertia and the friction law's level.
+#: initial speed, the wheel's inertia (a physical brake's wheel mass when its inertia is
+#: derived from it) and the friction law's level.
 DEFAULT_WRT = {
     "scaled": ("p_star", "omega0", "J", "lambda1"),
     "physical": ("force", "omega0", "inertia", "lambda1"),
 }
+
+
+def default_wrt(scene) -> tuple[str, ...]:
+    """:data:`DEFAULT_WRT` for ``scene`` (``wheel_mass`` in place of a derived inertia)."""
+    if getattr(scene, "physical", None) is None:
+        return DEFAULT_WRT["scaled"]
+    given = scene.physical.values.get("inertia", 0.0)
+    return tuple(
+        "wheel_mass" if (n == "inertia" and not given) else n for n in DEFAULT_WRT["physical"]
+    )
 #: The scene fields' kinds that can be a number to differentiate by (a force or a device
 #: temperature given as one number, the clamp's exchange coefficient).
 NUMERIC = ("real", "force", "temperature", "exchange")
+#: Physical inputs whose 0 (or the sentinel) means "derived from the others" (their value is
+#: not an input to move): what each then comes from.
+DERIVED_WHEN_UNSET = {
+    "area": "width × height",
+    "second_moment": "width · height³ / 12",
+    "inertia": "½ wheel_mass · wheel_radius²",
+    "wheel_thickness": "0.1 wheel_radius",
+    "device_temperature": "temperature",
+    "ambient_temperature": "temperature",
+    "stop_omega": "1e-4 omega0",
+    "eps": "1e-3 arm · omega0",
+    "patch_radius": "√(area/π)",
+    "contact_stiffness": "the beam's axial stiffness E · area / length",
+    "gamma": "the effusivity split of beam and wheel",
+}
 #: Stencils (offsets in Δ, weights) of a first derivative, second order.
 CENTRAL = ((1.0, -1.0), (0.5, -0.5))
 BACKWARD = ((0.0, -1.0, -2.0), (1.5, -2.0, 0.5))
@@ -67,7 +93,21 @@ class Parameter:
 
 
 def _physical_value(scene, name: str) -> float:
+    from brake_mol.scene.physical_inputs import AXIAL
+
     v = scene.physical.values.get(name)
+    unset = (
+        v is None
+        or (isinstance(v, float) and math.isnan(v))
+        or (name == "contact_stiffness" and v == AXIAL)
+        or (name in DERIVED_WHEN_UNSET and name != "contact_stiffness" and v == 0)
+    )
+    if unset and name in DERIVED_WHEN_UNSET:
+        raise SceneError(
+            f"wrt: the physical input {name!r} is not given: it is derived "
+            f"({DERIVED_WHEN_UNSET[name]}); give it a value in the scene, or differentiate "
+            "the inputs it comes from"
+        )
     try:
         v = float(v)
     except (TypeError, ValueError):

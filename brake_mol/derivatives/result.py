@@ -13,6 +13,16 @@ from brake_mol.errors import SceneError
 __all__ = ["Sensitivities"]
 
 
+def per_unit(unit: str, parameter_unit: str) -> str:
+    """The unit of d output / d parameter: ``s/N``, ``K/(kg*m**2)``, ``s`` (per a number)."""
+    if unit == "scaled" and parameter_unit == "scaled":
+        return ""
+    if parameter_unit in ("", "1"):
+        return unit
+    p = f"({parameter_unit})" if any(c in parameter_unit for c in "*/") else parameter_unit
+    return f"{unit}/{p}"
+
+
 @dataclass(frozen=True)
 class Sensitivities:
     """d output / d parameter of a scene's answers (:func:`brake_mol.sensitivities`).
@@ -128,6 +138,7 @@ class Sensitivities:
                         value=self.values[o],
                         value_error=self.value_errors[o],
                         output_unit=self.output_units[o],
+                        derivative_unit=per_unit(self.output_units[o], self.parameter_units[w]),
                         parameter=self.parameter_values[w],
                         parameter_unit=self.parameter_units[w],
                         derivative=float(self.matrix[i, j]),
@@ -183,8 +194,8 @@ class Sensitivities:
             u = "" if unit == "scaled" else f" {unit}"
             lines.append(f"  {o} = {fe(self.values[o], self.value_errors[o])}{u}")
             for j, w in enumerate(self.wrt):
-                pu = self.parameter_units[w]
-                per = "" if unit == "scaled" and pu == "scaled" else f" {unit}/{pu}"
+                per = per_unit(unit, self.parameter_units[w])
+                per = f" {per}" if per else ""
                 el = self.elasticity(o, w)
                 el_text = (
                     "      n/a"

@@ -69,12 +69,12 @@ def resolved_scene(scene):
     return sc, model, why, note
 
 
-def _systems(scene, params, model):
+def _systems(scene, params, model, heat=None):
     from brake_mol.solvers.ida import IDASystem
     from brake_mol.solvers.quasi_static import QuasiStaticSystem
 
     if model == "quasi-static":
-        base = QuasiStaticSystem(scene, energy=False)
+        base = QuasiStaticSystem(scene, energy=False, heat=heat)
 
         def make(sc):
             return QuasiStaticSystem(sc, energy=False, heat=base.heat)
@@ -104,9 +104,17 @@ def _stencil_derivative(par, f, at_zero: float) -> float:
     return acc / par.step
 
 
-def forward_run(scene, params, outputs, *, rtol: float, atol=None, t_limit=None) -> dict:
-    """Integrate the state and its sensitivities to the stop; the outputs (scaled and in the
+def forward_run(
+    scene, params, outputs, *, model: str, rtol: float, atol=None, t_limit=None, heat=None
+) -> dict:
+    """Integrate the state and its sensitivities to the stop (``scene`` as
+    :func:`resolved_scene` gives it, ``model`` its beam model); the outputs (scaled and in the
     scene's units) and their derivatives d output / d θ_k in the scene's units.
+
+    The perturbed systems share the base's meshes (the quasi-static beam's graded heat mesh,
+    which the scales choose, would move with the parameters): these are the derivatives of
+    the discretised model; ``heat`` fixes that mesh (a finite difference of two runs that
+    compares with them).
 
     Returns
     -------
@@ -118,8 +126,7 @@ def forward_run(scene, params, outputs, *, rtol: float, atol=None, t_limit=None)
     from brake_mol.solvers.layout import OMEGA, XI
 
     wall0 = time.perf_counter()
-    _, model, _, _ = resolved_scene(scene)
-    base, perturbed = _systems(scene, params, model)
+    base, perturbed = _systems(scene, params, model, heat)
     fwd = ForwardSystem(base, params, perturbed)
     n, m = fwd.n, fwd.m
     tip = int(base.ith[0])
@@ -137,27 +144,24 @@ def forward_run(scene, params, outputs, *, rtol: float, atol=None, t_limit=None)
     solver.init_step(0.0, Y0, YP0)
     peaks = []  # (t, Y, YP) at each interior maximum of θ_tip
     stop = None
-    steps = 0
     last = (0.0, Y0, YP0)
-    while True:
-        res = solver.step(t_end, method="onestep", tstop=t_end)
+    while True:  # SUNDIALS' own loop to t_end, returning at each root
+        res = solver.step(t_end, method="normal", tstop=t_end)
         if not res.success:
-            t_f = float(res.t)
+            t_f = max(float(res.t), fwd.last_t)
             raise SolverError(
                 f"sensitivities: ida failed at t = {t_f:.9g} (omega = "
-                f"{float(last[1][OMEGA]):.6g}, after {steps} steps): flag {res.status}: "
-                f"{res.message} Hint: loosen rtol, or take the parameters one at a time",
+                f"{float(last[1][OMEGA]):.6g} at t = {last[0]:.6g}, after "
+                f"{fwd.attempts - fwd.rejected} steps): flag {res.status}: {res.message} "
+                "Hint: loosen rtol, or take fewer parameters at a time",
                 t=t_f,
                 omega=float(last[1][OMEGA]),
                 code=int(res.status),
             )
-        steps += 1
         t, Y, YP = float(res.t), np.array(res.y), np.array(res.yp)
         last = (t, Y, YP)
         if res.status == 2:
-            if abs(Y[OMEGA] - scene.stop_omega) <= 1e-9 * max(1.0, scene.stop_omega) or (
-                Y[OMEGA] <= scene.stop_omega
-            ):
+            if Y[OMEGA] <= scene.stop_omega * (1.0 + 1e-9) + 1e-12:
                 stop = (t, Y, YP)
                 break
             peaks.append((t, Y, YP))
@@ -202,7 +206,8 @@ def forward_run(scene, params, outputs, *, rtol: float, atol=None, t_limit=None)
         out_vals[name] = a * v + b
         out_ders[name] = a * dv + v * da + db
     stats = dict(
-        steps=steps,
+        steps=fwd.attempts - fwd.rejected,
+        rejected_steps=fwd.rejected,
         residual_evals=fwd.n_res,
         jacobian_evals=fwd.n_jac,
         unknowns=fwd.size,

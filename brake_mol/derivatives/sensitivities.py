@@ -53,7 +53,8 @@ def sensitivities(
     wrt : str or sequence of str, optional
         Scene fields (``"p_star"``, ``"lambda1"``, ``"J"``, ``"omega0"``, …) or, on a
         physical scene, SI inputs (``"force"``, ``"inertia"``, ``"arm"``, …). Default
-        :data:`~brake_mol.derivatives.parameters.DEFAULT_WRT`.
+        :data:`~brake_mol.derivatives.parameters.DEFAULT_WRT` (the force, the initial speed,
+        the wheel's inertia, λ1).
     rtol, atol : float
         IDA's tolerances (the state's and the sensitivities' error test).
     error : bool
@@ -72,7 +73,7 @@ def sensitivities(
     >>> s = bm.sensitivities(bm.Scene.paper_example(2), wrt=("p_star", "lambda1"))
     >>> s.elasticity("stop_time", "p_star")  # % of T* per +1 % of force
     """
-    from brake_mol.derivatives.parameters import DEFAULT_WRT, parameters
+    from brake_mol.derivatives.parameters import default_wrt, parameters
     from brake_mol.derivatives.result import Sensitivities
     from brake_mol.derivatives.run import OUTPUTS, check_outputs, forward_run, resolved_scene
     from brake_mol.scene.scene import Scene
@@ -97,13 +98,18 @@ def sensitivities(
     sc, model, why, note = resolved_scene(scene)
     physical = sc.physical is not None
     if wrt is None:
-        wrt = DEFAULT_WRT["physical" if physical else "scaled"]
+        wrt = default_wrt(sc)
     pars = parameters(sc, wrt)
-    runs = [forward_run(sc, pars, outs, rtol=rtol, atol=atol)]
+    runs = [forward_run(sc, pars, outs, model=model, rtol=rtol, atol=atol)]
     if error:
         runs.append(
             forward_run(
-                sc, pars, outs, rtol=rtol / tighten, atol=None if atol is None else atol / tighten
+                sc,
+                pars,
+                outs,
+                model=model,
+                rtol=rtol / tighten,
+                atol=None if atol is None else atol / tighten,
             )
         )
     best = runs[-1]
