@@ -27,17 +27,13 @@ import numpy as np
 import scipy.sparse as sp
 from sksundae.ida import IDA
 
-from brake_mol.solvers.options import solver_rtol
 from brake_mol.derivatives.stencil import csc_products
+from brake_mol.solvers.options import solver_rtol
 from brake_mol.solvers.precond import csc_matvec
 from brake_mol.solvers.registry import AttemptCounter
 from brake_mol.solvers.residual import readonly
 
 __all__ = ["ForwardSystem"]
-
-import os
-DENSE = os.environ.get("BM_DENSE", "dense")
-
 
 
 class _Dense:
@@ -213,12 +209,10 @@ class ForwardSystem(AttemptCounter):
         self._stencil = stencil
         from brake_mol.derivatives.stencil import Stencil
 
-        self._compiled = None if os.environ.get("BM_STENCIL") == "0" else Stencil.build(
-            self.system, stencil, self.n
+        self._compiled = Stencil.build(self.system, stencil, self.n)
+        self._varies = any(b is not None and b[4].device_varies for _, _, b in stencil) or bool(
+            self.system.device_varies
         )
-        self._varies = any(
-            b is not None and b[4].device_varies for _, _, b in stencil
-        ) or bool(self.system.device_varies)
 
     def _call(self, bound, t, y, yp, out) -> None:
         kernel, params, args, ps, system = bound
@@ -269,7 +263,7 @@ class ForwardSystem(AttemptCounter):
         Y[:n], YP[:n] = y0, yp0
         for k, (par, systems) in enumerate(zip(self.parameters, self.perturbed)):
             sl = slice(n * (k + 1), n * (k + 2))
-            for o, w, sysk in zip(par.offsets, par.weights, systems):
+            for w, sysk in zip(par.weights, systems):
                 yk, ypk = (y0, yp0) if sysk is None else sysk.initial_state()
                 Y[sl] += w * yk / RELATIVE_STEP
                 YP[sl] += w * ypk / RELATIVE_STEP
@@ -310,29 +304,22 @@ class ForwardSystem(AttemptCounter):
             max_num_steps=int(max_steps),
             algebraic_idx=algebraic,
         )
-        if self.lin.kind == "dense" and DENSE != "sparse":
+        # SuperLU_MT on the block-diagonal pattern (the quasi-static beam's dense Newton
+        # matrix is an arrow: a band and the friction rows; measured faster than SUNDIALS'
+        # dense LU on the augmented system, and the full beam's would be too large for it)
+        y0, yp0 = self.system.initial_state()
+        self.lin.structure(y0, yp0)
+        pattern = sp.block_diag([self.lin.pattern] * (m + 1), format="csc")
+        pattern.sort_indices()
+        nnz = self.lin.pattern.nnz
 
-            def jacfn(t, Y, YP, R, cj, JJ):
-                system.n_jac += 1
-                J = system.lin.newton(t, Y[:n], YP[:n], cj)
-                for k in range(m + 1):
-                    JJ[k * n : (k + 1) * n, k * n : (k + 1) * n] = J
+        def jacfn(t, Y, YP, R, cj, JJ):
+            system.n_jac += 1
+            data = system.lin.newton_data(t, Y[:n], YP[:n], cj)
+            for k in range(m + 1):
+                JJ[k * nnz : (k + 1) * nnz] = data
 
-            opts.update(linsolver=DENSE, jacfn=jacfn)
-        else:
-            y0, yp0 = self.system.initial_state()
-            self.lin.structure(y0, yp0)
-            pattern = sp.block_diag([self.lin.pattern] * (m + 1), format="csc")
-            pattern.sort_indices()
-            nnz = self.lin.pattern.nnz
-
-            def jacfn(t, Y, YP, R, cj, JJ):
-                system.n_jac += 1
-                data = system.lin.newton_data(t, Y[:n], YP[:n], cj)
-                for k in range(m + 1):
-                    JJ[k * nnz : (k + 1) * nnz] = data
-
-            opts.update(linsolver="sparse", sparsity=pattern, jacfn=jacfn)
+        opts.update(linsolver="sparse", sparsity=pattern, jacfn=jacfn)
         with warnings.catch_warnings():  # "custom sparse Jacobian ignored": we give jacfn
             warnings.simplefilter("ignore", UserWarning)
             return IDA(resfn, **opts)

@@ -39,6 +39,8 @@ def default_wrt(scene) -> tuple[str, ...]:
     return tuple(
         "wheel_mass" if (n == "inertia" and not given) else n for n in DEFAULT_WRT["physical"]
     )
+
+
 #: The scene fields' kinds that can be a number to differentiate by (a force or a device
 #: temperature given as one number, the clamp's exchange coefficient).
 NUMERIC = ("real", "force", "temperature", "exchange")

@@ -104,9 +104,7 @@ class Sensitivities:
         if y == 0.0 or th == 0.0 or not math.isfinite(y):
             return math.nan
         e = self.elasticity(output, wrt)
-        return float(
-            abs(th / y) * self.errors[i, j] + abs(e) * self.value_errors[output] / abs(y)
-        )
+        return float(abs(th / y) * self.errors[i, j] + abs(e) * self.value_errors[output] / abs(y))
 
     def delta_method(self, std: dict[str, float]) -> dict[str, float]:
         """First-order (delta-method) standard deviation of each output for independent

@@ -99,7 +99,7 @@ def _affine(scene, quantity: str) -> tuple[float, float]:
 def _stencil_derivative(par, f, at_zero: float) -> float:
     """d f(scene)/dθ on the parameter's stencil (f of each perturbed scene)."""
     acc = 0.0
-    for o, w, sc in zip(par.offsets, par.weights, par.scenes):
+    for w, sc in zip(par.weights, par.scenes):
         acc += w * (at_zero if sc is None else f(sc))
     return acc / par.step
 
@@ -185,7 +185,7 @@ def forward_run(
     ders["stop_time"] = dT if stopped else np.full(m, math.nan)
     # the peak: the largest of the interior maxima and the end state
     best = (Y[tip], S[:, tip] / scale + YP[tip] * dT)
-    for tp, Yp, _ in peaks:
+    for _, Yp, _ in peaks:
         if Yp[tip] > best[0]:
             best = (Yp[tip], Yp[n:].reshape(m, n)[:, tip] / scale)
     vals["peak_tip_temperature"], ders["peak_tip_temperature"] = float(best[0]), best[1]

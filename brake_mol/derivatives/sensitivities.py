@@ -59,8 +59,10 @@ def sensitivities(
         IDA's tolerances (the state's and the sensitivities' error test).
     error : bool
         Also run at rtol/``tighten``: the values and derivatives reported are the tighter
-        run's, their errors the two runs' difference (the tolerance part). False: one run,
-        errors NaN (the cost of the value and its gradient alone).
+        run's, their errors the two runs' difference plus the tighter run's error-test floor
+        rtol/tighten · |y|/|θ| (the tolerance part; the mesh's and the beam model's are
+        :func:`~brake_mol.error_bars`'s, on the values). False: one run, errors NaN (the
+        cost of the value and its gradient alone).
 
     Returns
     -------
@@ -96,7 +98,6 @@ def sensitivities(
         raise SceneError(f"tighten = {tighten!r} must be a finite number > 1")
     wall0 = time.perf_counter()
     sc, model, why, note = resolved_scene(scene)
-    physical = sc.physical is not None
     if wrt is None:
         wrt = default_wrt(sc)
     pars = parameters(sc, wrt)
@@ -115,18 +116,22 @@ def sensitivities(
     best = runs[-1]
     m = len(pars)
     matrix = np.array([best["derivatives"][o] for o in outs]).reshape(len(outs), m)
+    u = units_of(sc)
+    offsets = {o: float(u.convert(OUTPUTS[o][1], 0.0)) for o in outs}
     if error:
         other = np.array([runs[0]["derivatives"][o] for o in outs]).reshape(len(outs), m)
-        errors = np.abs(matrix - other)
-        value_errors = {
-            o: abs(best["values"][o] - runs[0]["values"][o]) for o in outs
-        }
+        # the two runs' difference, and the floor of the tighter run's error test: s_k is
+        # held to rtol·|y| (its absolute tolerance the state's), i.e. d y/d θ_k to
+        # rtol·|y|/θ̂_k
+        level = np.array([abs(best["values"][o] - offsets[o]) for o in outs])
+        theta = np.array([p.scale for p in pars])
+        floor = (rtol / tighten) * level[:, None] / theta[None, :]
+        errors = np.abs(matrix - other) + np.where(np.isfinite(floor), floor, 0.0)
+        value_errors = {o: abs(best["values"][o] - runs[0]["values"][o]) for o in outs}
     else:
         errors = np.full_like(matrix, math.nan)
         value_errors = {o: math.nan for o in outs}
-    u = units_of(sc)
     out_units = {o: (u.label_unit(OUTPUTS[o][1]) if u.si else "scaled") for o in outs}
-    offsets = {o: float(u.convert(OUTPUTS[o][1], 0.0)) for o in outs}
     stats = dict(best["stats"])
     stats.update(
         runs=len(runs),

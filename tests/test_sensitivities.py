@@ -1,0 +1,201 @@
+"""Forward sensitivities (issue 39): closed forms of the rigid brake, converged central
+differences (Richardson in the step, a tight tolerance) on Example 2, on the worked physical
+brake in SI and on Example 3 (p* = 300) through stick–slip, and the API's refusals."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import brake_mol as bm
+from brake_mol.analysis.model_choice import heat_mesh
+from brake_mol.derivatives.run import forward_run, resolved_scene
+from brake_mol.errors import SceneError
+
+OUTPUTS = ("stop_time", "peak_tip_temperature", "wear")
+
+
+def rigid_scene():
+    """The quasi-static beam with constant μ and no feedback: T* = J(ω0 − ω_stop)/(h λ1 p*)."""
+    return bm.Scene.paper_example(2).replace(
+        beam_model="quasi-static", lambda2=0.0, lambda3=0.0, alpha=0.0, d=0.0,
+        wear_feedback=False,
+    )  # fmt: skip
+
+
+def test_rigid_brake_closed_forms():
+    sc = rigid_scene()
+    s = bm.sensitivities(sc, "stop_time", ("lambda1", "p_star", "J", "omega0"), rtol=1e-8)
+    T = s.values["stop_time"]
+    assert T == pytest.approx(sc.J * (sc.omega0 - sc.stop_omega) / (sc.h * sc.lambda1 * sc.p_star),
+                              rel=1e-8)  # fmt: skip
+    exact = {
+        "lambda1": -T / sc.lambda1,
+        "p_star": -T / sc.p_star,
+        "J": T / sc.J,
+        "omega0": T / (sc.omega0 - sc.stop_omega),
+    }
+    for name, d in exact.items():
+        assert s.derivative("stop_time", name) == pytest.approx(d, rel=1e-6), name
+    assert s.elasticity("stop_time", "p_star") == pytest.approx(-1.0, rel=1e-6)
+    # delta method: σ_T = |dT/dp*| σ_p for one spread
+    assert s.delta_method({"p_star": 0.1})["stop_time"] == pytest.approx(0.1 * T / sc.p_star)
+
+
+def _differences(scene, names, model, *, physical=False, steps=(1e-2, 4e-3), rtol=1e-11):
+    """Central differences of the outputs on a fixed heat mesh, Richardson-extrapolated from
+    h and h/2 at each of two steps h: {name: {output: (value, its error = the two
+    extrapolations' distance)}} (steps large enough that the runs' tolerance noise, ~rtol T
+    over 2hθ, stays below the extrapolations' h⁴ error)."""
+    heat = heat_mesh(scene) if model == "quasi-static" else None
+    out = {}
+    for name in names:
+        v = scene.physical.values[name] if physical else getattr(scene, name)
+
+        def central(h):
+            sides = []
+            for sign in (1, -1):
+                sc = (
+                    scene.with_physical(**{name: v * (1 + sign * h)})
+                    if physical
+                    else scene.replace(**{name: v * (1 + sign * h)})
+                )
+                sides.append(forward_run(sc, [], OUTPUTS, model=model, rtol=rtol, heat=heat))
+            return {o: (sides[0]["values"][o] - sides[1]["values"][o]) / (2 * h * v)
+                    for o in OUTPUTS}  # fmt: skip
+
+        rich = []
+        for h in steps:
+            a, b = central(h), central(h / 2)
+            rich.append({o: (4 * b[o] - a[o]) / 3 for o in OUTPUTS})
+        out[name] = {o: (rich[1][o], abs(rich[1][o] - rich[0][o])) for o in OUTPUTS}
+    return out
+
+
+def _agree(s, fd, bar=1e-5):
+    for name, per in fd.items():
+        for o, (ref, err) in per.items():
+            d, e = s.derivative(o, name), s.error(o, name)
+            assert abs(d - ref) <= e + err + 1e-12 * abs(ref), (o, name, d, ref, e, err)
+            # and the bar is small: the elasticity's error below ``bar``
+            y = s.values[o] - s.offsets[o]
+            assert e * abs(s.parameter_values[name]) <= bar * abs(y), (o, name, "bar", e)
+
+
+def test_example2_agrees_with_central_differences():
+    sc, model, _, _ = resolved_scene(bm.Scene.paper_example(2))
+    assert model == "quasi-static"
+    names = ("p_star", "lambda1", "J")
+    s = bm.sensitivities(sc, OUTPUTS, names)
+    assert s.model == "quasi-static"
+    _agree(s, _differences(sc, names, model, rtol=1e-10))
+
+
+def test_worked_physical_brake_in_si():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+    from physical_brake import BRAKE
+
+    scene = bm.Scene.from_physical(**BRAKE)
+    names = ("force", "wheel_mass", "conductivity")
+    s = bm.sensitivities(scene, OUTPUTS, names)
+    assert s.output_units["stop_time"] == "s" and s.parameter_units["force"] == "N"
+    sc, model, _, _ = resolved_scene(scene)
+    _agree(s, _differences(sc, names, model, physical=True))
+    # SI: T* in s; a nearly rigid brake: T* ∝ J/(μ h P): elasticities near −1, +1
+    assert s.values["stop_time"] == pytest.approx(1.6566, rel=1e-3)
+    assert s.elasticity("stop_time", "force") == pytest.approx(-1.0, abs=0.01)
+    assert s.elasticity("stop_time", "wheel_mass") == pytest.approx(1.0, abs=0.01)
+    assert "s/N" in s.summary()
+
+
+def test_example3_through_stick_slip_agrees_with_central_differences():
+    """The full beam, regularised sign, p* = 300: the tip sticks and slips; more force, a
+    later stop (the force elasticity of T* is positive)."""
+    scene = bm.Scene.paper_example(3).replace(
+        p_star=300.0, n_elements=4, beam_model="full", friction="regularised"
+    )
+    sc, model, _, note = resolved_scene(scene)
+    assert model == "full" and note == ""
+    s = bm.sensitivities(sc, OUTPUTS, ("p_star",), rtol=1e-7)
+    assert s.stats["peaks"] >= 2  # several maxima of the tip temperature: stick–slip
+    fd = _differences(sc, ("p_star",), model, steps=(8e-5, 4e-5), rtol=1e-10)
+    _agree(s, fd, bar=1e-4)  # stick–slip amplifies the tolerance's error
+    assert s.elasticity("stop_time", "p_star") > 2.0
+
+
+def test_values_agree_with_stopping_time():
+    """The forward run's T* is the stop-time query's, within the tolerance error."""
+    sc = bm.Scene.paper_example(2)
+    s = bm.sensitivities(sc, "stop_time", "p_star", rtol=1e-8)
+    T = bm.stopping_time(sc, rtol=1e-9)
+    assert abs(s.values["stop_time"] - T) <= 1e-6 * T
+
+
+def test_result_tables_and_lookup():
+    s = bm.sensitivities(rigid_scene(), ("stop_time", "wear"), ("p_star", "lambda2"), error=False)
+    rows = s.rows()
+    assert len(rows) == 4 and {r["wrt"] for r in rows} == {"p_star", "lambda2"}
+    assert math.isnan(s.error("stop_time", "p_star"))
+    assert math.isnan(s.elasticity("stop_time", "lambda2"))  # λ2 = 0: no relative change
+    assert s.derivative("stop_time", "lambda2") > 0  # μ falls with λ2 > 0: a later stop
+    with pytest.raises(SceneError, match="was not asked"):
+        s.derivative("peak_tip_temperature", "p_star")
+    with pytest.raises(SceneError, match="was not asked"):
+        s.derivative("stop_time", "J")
+    with pytest.raises(SceneError, match="std"):
+        s.delta_method({"J": 1.0})
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(wrt=("lambda9",)), "unknown scene field 'lambda9'"),
+        (dict(wrt=("p_star", "p_star")), "given twice"),
+        (dict(wrt=("n_elements",)), "not a real number"),
+        (dict(wrt=()), "no parameter"),
+        (dict(outputs=("T*",)), "unknown output"),
+        (dict(rtol=1.0), "rtol"),
+    ],
+)
+def test_bad_input_is_named(kwargs, match):
+    with pytest.raises(SceneError, match=match):
+        bm.sensitivities(bm.Scene.paper_example(2), **kwargs)
+
+
+def test_refusals_say_why():
+    with pytest.raises(SceneError, match="prescribed speed"):
+        bm.sensitivities(bm.Scene.paper_example(2).replace(omega_prescribed=5.0))
+    with pytest.raises(SceneError, match="modal"):
+        bm.sensitivities(bm.Scene.paper_example(2).replace(beam_model="modal"))
+    with pytest.raises(SceneError, match="p_star"):
+        bm.sensitivities(
+            bm.Scene.paper_example(2).replace(p_star=bm.PiecewiseLinear([0, 1], [10, 10])),
+            wrt="p_star",
+        )
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+    from physical_brake import BRAKE
+
+    scene = bm.Scene.from_physical(**BRAKE)
+    with pytest.raises(SceneError, match="inertia.*not given.*wheel_mass"):
+        bm.sensitivities(scene, wrt="inertia")
+
+
+def test_cli_prints_the_table(tmp_path, capsys):
+    from brake_mol.cli.main import main
+
+    out = tmp_path / "s.csv"
+    rc = main(["sensitivities", "example2", "--wrt", "p_star,J", "--outputs", "stop_time",
+               "--no-error", "--csv", str(out)])  # fmt: skip
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "d/d p_star" in text and "elasticity" in text
+    lines = out.read_text().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("output,wrt,value")
+    assert np.isfinite(float(lines[1].split(",")[8]))
+    rc = main(["sensitivities", "example2", "--wrt", "lambda9"])
+    assert rc == 2
+    assert "lambda9" in capsys.readouterr().err
