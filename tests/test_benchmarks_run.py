@@ -47,6 +47,16 @@ def test_bench_switching_quick(tmp_path):
     assert d[0] > d[1]
 
 
+def test_sensitivities_quick(tmp_path):
+    res = load("sensitivities").main(["--quick", "--outdir", str(tmp_path)])
+    assert all(r["rel_error"] < 1e-6 for r in res["closed_forms"])
+    assert all(r["within"] for r in res["agreement"])
+    wp = {(r["method"], r["rtol"]): r["rel_error"] for r in res["work_precision"]}
+    assert wp[("sensitivities", 1e-7)] < wp[("sensitivities", 1e-5)]
+    assert (tmp_path / "sensitivities_work_precision.png").stat().st_size > 1000
+    assert "within" in (tmp_path / "sensitivities.md").read_text()
+
+
 @pytest.mark.reference
 @pytest.mark.parametrize("rtol_scale", [1.0, 0.7], ids=["as stored", "rtol x 0.7"])
 def test_outputs_match_the_stored_reference(rtol_scale):

@@ -397,6 +397,7 @@ def test_each_command_has_its_own_examples():
             "identify",
             "scales",
             "stability",
+            "sensitivities",
             "scene",
         }  # fmt: skip
     )

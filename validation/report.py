@@ -54,6 +54,11 @@ SECTIONS = [
         lambda d: ["--outdir", str(d), "--workers", "2"],
     ),
     (
+        "sensitivities",
+        "Derivatives of every answer: forward sensitivities",
+        lambda d: ["--outdir", str(d)],
+    ),
+    (
         "uncertainty",
         "Uncertainty: forecasts, propagation and Sobol indices",
         lambda d: ["--outdir", str(d), "--workers", "2"],

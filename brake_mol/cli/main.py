@@ -143,7 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from brake_mol.cli.analysis import scene_command
 
             return scene_command(args)
-        if args.command in ("sensitivities", "sensitivity"):
+        if args.command == "sensitivities":
             from brake_mol.cli.sensitivities import sensitivities_command
 
             return sensitivities_command(args)

@@ -278,12 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     analysis_arguments(sc, stab)
     from brake_mol.cli.sensitivities import add_arguments as sensitivities_arguments
 
-    se = sub.add_parser(
-        "sensitivities",
-        aliases=["sensitivity"],
-        help="d T*, d(peak tip temperature), d(wear) per parameter, with their errors",
-        epilog=_epilog("sensitivities"),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    se = command(
+        "sensitivities", "d T*, d(peak tip temperature), d(wear) per parameter, with errors"
     )
     sensitivities_arguments(se)
     sn = command("scene", "write a commented scene TOML to start from (--physical: SI inputs)")

@@ -179,7 +179,13 @@ class ForwardSystem(AttemptCounter):
         self.m = m = len(parameters)
         self.size = n * (m + 1)
         self.n_res = self.n_jac = 0
-        y0, yp0 = map(readonly, system.initial_state())
+        for row in perturbed:  # the same mass matrices: one factorisation for all
+            for sysk in row:
+                if sysk is not None and hasattr(system, "heat") and sysk.heat is system.heat:
+                    system.consistent_yp(0.0, system.initial_state()[0])
+                    sysk._heat_lu = system._heat_lu
+        self._y0 = system.initial_state()
+        y0, yp0 = map(readonly, self._y0)
         # F_y' (constant: the mass matrices, J, the Kelvin–Voigt lag): J(c_j = 1) − J(0)
         A0 = np.array(self.lin.newton(0.0, y0, yp0, 0.0))
         self.B = np.array(self.lin.newton(0.0, y0, yp0, 1.0)) - A0
@@ -258,7 +264,7 @@ class ForwardSystem(AttemptCounter):
         from brake_mol.derivatives.parameters import RELATIVE_STEP
 
         n = self.n
-        y0, yp0 = self.system.initial_state()
+        y0, yp0 = self._y0
         Y, YP = np.zeros(self.size), np.zeros(self.size)
         Y[:n], YP[:n] = y0, yp0
         for k, (par, systems) in enumerate(zip(self.parameters, self.perturbed)):
@@ -307,8 +313,7 @@ class ForwardSystem(AttemptCounter):
         # SuperLU_MT on the block-diagonal pattern (the quasi-static beam's dense Newton
         # matrix is an arrow: a band and the friction rows; measured faster than SUNDIALS'
         # dense LU on the augmented system, and the full beam's would be too large for it)
-        y0, yp0 = self.system.initial_state()
-        self.lin.structure(y0, yp0)
+        self.lin.structure(*self._y0)
         pattern = sp.block_diag([self.lin.pattern] * (m + 1), format="csc")
         pattern.sort_indices()
         nnz = self.lin.pattern.nnz

@@ -58,9 +58,10 @@ def sensitivities(
     rtol, atol : float
         IDA's tolerances (the state's and the sensitivities' error test).
     error : bool
-        Also run at rtol/``tighten``: the values and derivatives reported are the tighter
-        run's, their errors the two runs' difference plus the tighter run's error-test floor
-        rtol/tighten · |y|/|θ| (the tolerance part; the mesh's and the beam model's are
+        Also run at rtol/``tighten`` (a full beam that sticks and slips also at
+        rtol/``tighten``²): the values and derivatives reported are the tightest run's, their
+        errors the largest difference of successive runs plus the tightest run's error-test
+        floor rtol' · |y|/|θ| (the tolerance part; the mesh's and the beam model's are
         :func:`~brake_mol.error_bars`'s, on the values). False: one run, errors NaN (the
         cost of the value and its gradient alone).
 
@@ -102,32 +103,38 @@ def sensitivities(
         wrt = default_wrt(sc)
     pars = parameters(sc, wrt)
     runs = [forward_run(sc, pars, outs, model=model, rtol=rtol, atol=atol)]
-    if error:
+    # companions: rtol/tighten; a full beam that sticks and slips (several maxima of the tip
+    # temperature) also rtol/tighten²: through stick–slip the error does not fall with the
+    # tolerance steadily, and two runs can agree by chance (validation/sensitivities.md)
+    n_comp = 0 if not error else (2 if model == "full" and runs[0]["stats"]["peaks"] > 1 else 1)
+    for k in range(1, n_comp + 1):
+        f = tighten**k
         runs.append(
-            forward_run(
-                sc,
-                pars,
-                outs,
-                model=model,
-                rtol=rtol / tighten,
-                atol=None if atol is None else atol / tighten,
-            )
-        )
+            forward_run(sc, pars, outs, model=model, rtol=rtol / f,
+                        atol=None if atol is None else atol / f)
+        )  # fmt: skip
     best = runs[-1]
     m = len(pars)
-    matrix = np.array([best["derivatives"][o] for o in outs]).reshape(len(outs), m)
+
+    def matrix_of(run):
+        return np.array([run["derivatives"][o] for o in outs]).reshape(len(outs), m)
+
+    matrix = matrix_of(best)
     u = units_of(sc)
     offsets = {o: float(u.convert(OUTPUTS[o][1], 0.0)) for o in outs}
     if error:
-        other = np.array([runs[0]["derivatives"][o] for o in outs]).reshape(len(outs), m)
-        # the two runs' difference, and the floor of the tighter run's error test: s_k is
-        # held to rtol·|y| (its absolute tolerance the state's), i.e. d y/d θ_k to
-        # rtol·|y|/θ̂_k
+        # the largest difference of successive runs, and the floor of the tightest run's
+        # error test: s_k is held to rtol·|y| (its absolute tolerance the state's), i.e.
+        # d y/d θ_k to rtol·|y|/θ̂_k
+        diffs = [np.abs(matrix_of(a) - matrix_of(b)) for a, b in zip(runs, runs[1:])]
         level = np.array([abs(best["values"][o] - offsets[o]) for o in outs])
         theta = np.array([p.scale for p in pars])
-        floor = (rtol / tighten) * level[:, None] / theta[None, :]
-        errors = np.abs(matrix - other) + np.where(np.isfinite(floor), floor, 0.0)
-        value_errors = {o: abs(best["values"][o] - runs[0]["values"][o]) for o in outs}
+        floor = (rtol / tighten**n_comp) * level[:, None] / theta[None, :]
+        errors = np.maximum.reduce(diffs) + np.where(np.isfinite(floor), floor, 0.0)
+        value_errors = {
+            o: max(abs(a["values"][o] - b["values"][o]) for a, b in zip(runs, runs[1:]))
+            for o in outs
+        }
     else:
         errors = np.full_like(matrix, math.nan)
         value_errors = {o: math.nan for o in outs}

@@ -31,6 +31,7 @@ REPORT_PAGES = (
     "bench_ida_cost",
     "wheel_field",
     "identification",
+    "sensitivities",
     "uncertainty",
     "design",
     "regime_map",
