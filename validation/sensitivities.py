@@ -31,6 +31,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import numpy as np  # noqa: E402
 from _common import parser, table  # noqa: E402
 from physical_brake import BRAKE  # noqa: E402
 
@@ -142,8 +143,16 @@ def _unit(s, o, name):
 def cost(label, scene, names, k: int) -> dict:
     sc, model, _, _ = resolved_scene(scene)
     rtol = 1e-7
-    t_value, T = best_of(lambda: bm.stopping_time(sc, rtol=rtol), k)
-    t_grad, s = best_of(lambda: bm.sensitivities(sc, "stop_time", names, rtol=rtol, error=False), k)
+    # interleaved pairs (the machine's speed drifts): the ratio is the median of the pairs'
+    # ratios, the times the minima
+    tv, tg = [], []
+    for _ in range(k):
+        a, _T = best_of(lambda: bm.stopping_time(sc, rtol=rtol), 1)
+        b, s = best_of(lambda: bm.sensitivities(sc, "stop_time", names, rtol=rtol, error=False), 1)
+        tv.append(a)
+        tg.append(b)
+    t_value, t_grad = min(tv), min(tg)
+    ratio = float(np.median(np.array(tg) / np.array(tv)))
     t_err, _ = best_of(lambda: bm.sensitivities(sc, "stop_time", names, rtol=rtol), max(1, k // 2))
     pars = parameters(sc, names)
 
@@ -166,10 +175,11 @@ def cost(label, scene, names, k: int) -> dict:
         parameters=len(names),
         value_s=t_value,
         value_and_gradient_s=t_grad,
-        ratio=t_grad / t_value,
+        ratio=ratio,
         with_error_bars_s=t_err,
         central_differences_s=t_fd,
         fd_ratio=t_fd / t_value,
+        repeats=k,
         steps=s.stats["steps"],
         unknowns=s.stats["unknowns"],
     )
@@ -298,7 +308,8 @@ def main(argv=None) -> dict:
         "",
         "## 3. Cost: the value and its gradient against the value alone",
         "",
-        f"Wall times, min of {k} runs (Example 3: fewer), rtol 1e-7, the same model: "
+        f"Wall times, min of {k} runs (Example 3: fewer), rtol 1e-7, the same model; "
+        "`ratio` the median over interleaved pairs of gradient run / value run: "
         "`value_s` a stop-time query (`bm.stopping_time`), `value_and_gradient_s` "
         "`bm.sensitivities(..., error=False)` in 3 parameters, `with_error_bars_s` with its "
         "companion at rtol/10, `central_differences_s` the 7 stop-time queries of central "
