@@ -126,11 +126,12 @@ def _perturbed(scene, kind: str, name: str, value: float):
     return scene.replace(**{name: value})
 
 
-def parameters(scene, wrt) -> list[Parameter]:
+def parameters(scene, wrt, fields: bool = False) -> list[Parameter]:
     """The :class:`Parameter` of each name in ``wrt`` (a name or a sequence of names).
 
     On a physical scene a name of :data:`brake_mol.scene.physical.QUANTITIES` is the SI
-    input; any other name is a real field of the scene (:data:`brake_mol.scene.fields.FIELDS`).
+    input (unless ``fields``: the scaled field of that name, as a fit varies it); any other
+    name is a real field of the scene (:data:`brake_mol.scene.fields.FIELDS`).
 
     Raises
     ------
@@ -154,7 +155,7 @@ def parameters(scene, wrt) -> list[Parameter]:
         if name in seen:
             raise SceneError(f"wrt: {name!r} is given twice")
         seen.add(name)
-        if physical and name in QUANTITIES:
+        if physical and name in QUANTITIES and not (fields and name in FIELDS_BY_NAME):
             kind, unit = "physical", QUANTITIES[name][0] or "1"
             value = _physical_value(scene, name)
         else:

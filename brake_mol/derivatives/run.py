@@ -105,7 +105,16 @@ def _stencil_derivative(par, f, at_zero: float) -> float:
 
 
 def forward_run(
-    scene, params, outputs, *, model: str, rtol: float, atol=None, t_limit=None, heat=None
+    scene,
+    params,
+    outputs,
+    *,
+    model: str,
+    rtol: float,
+    atol=None,
+    t_limit=None,
+    heat=None,
+    t_eval=None,
 ) -> dict:
     """Integrate the state and its sensitivities to the stop (``scene`` as
     :func:`resolved_scene` gives it, ``model`` its beam model); the outputs (scaled and in the
@@ -114,7 +123,8 @@ def forward_run(
     The perturbed systems share the base's meshes (the quasi-static beam's graded heat mesh,
     which the scales choose, would move with the parameters): these are the derivatives of
     the discretised model; ``heat`` fixes that mesh (a finite difference of two runs that
-    compares with them).
+    compares with them). ``t_eval``: also the states at these times (before the stop; the
+    run ends at the last), for :mod:`.series`.
 
     Returns
     -------
@@ -136,17 +146,29 @@ def forward_run(
             "sensitivities: the wheel is driven at a prescribed speed (omega_prescribed): it "
             "does not stop; the outputs need a free wheel"
         )
-    t_end = float(t_limit) if t_limit is not None else 4.0 * first_horizon(scene)
+    if t_eval is not None:
+        t_eval = np.asarray(t_eval, dtype=float)
+        t_end = float(t_eval[-1])
+    else:
+        t_end = float(t_limit) if t_limit is not None else 4.0 * first_horizon(scene)
     solver = fwd.make_solver(
         rtol=rtol, atol=atol, stop_omega=scene.stop_omega, tip=tip, prescribed=prescribed
     )
     Y0, YP0 = fwd.initial_state()
     solver.init_step(0.0, Y0, YP0)
     peaks = []  # (t, Y, YP) at each interior maximum of θ_tip
+    states = []  # (t, Y, YP) at each output time before the stop
     stop = None
     last = (0.0, Y0, YP0)
-    while True:  # SUNDIALS' own loop to t_end, returning at each root
-        res = solver.step(t_end, method="normal", tstop=t_end)
+    targets = [t_end] if t_eval is None else list(t_eval)
+    k = 0
+    while k < len(targets):  # SUNDIALS' own loop, returning at each output time and root
+        target = targets[k]
+        if target <= last[0]:  # an output at t = 0 (or repeated)
+            states.append((target, *last[1:]))
+            k += 1
+            continue
+        res = solver.step(target, method="normal", tstop=t_end)
         if not res.success:
             t_f = max(float(res.t), fwd.last_t)
             raise SolverError(
@@ -166,8 +188,9 @@ def forward_run(
                 break
             peaks.append((t, Y, YP))
             continue
-        if t >= t_end:
-            break
+        if t_eval is not None and t >= target:
+            states.append((t, Y, YP))
+        k += 1
     t_fin, Y, YP = stop if stop is not None else last
     # ------------------------------------------------------------------ outputs (scaled)
     S = Y[n:].reshape(m, n)
@@ -218,4 +241,13 @@ def forward_run(
         wall_time=time.perf_counter() - wall0,
         model=model,
     )
-    return {"values": out_vals, "derivatives": out_ders, "scaled": vals, "stats": stats}
+    return {
+        "values": out_vals,
+        "derivatives": out_ders,
+        "scaled": vals,
+        "derivatives_scaled": ders,
+        "stats": stats,
+        "systems": (base, perturbed),
+        "states": states,
+        "stop_state": stop,
+    }
