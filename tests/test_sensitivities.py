@@ -199,3 +199,41 @@ def test_cli_prints_the_table(tmp_path, capsys):
     rc = main(["sensitivities", "example2", "--wrt", "lambda9"])
     assert rc == 2
     assert "lambda9" in capsys.readouterr().err
+
+
+def test_identify_with_sensitivities_reaches_the_same_fit_in_fewer_solves():
+    """A 3-parameter fit (λ1, λ2, λ3 from ω and the tip temperature, Example 2 on the
+    quasi-static beam): the sensitivities' Jacobian reaches the differences' optimum within
+    a tenth of its error bars, with the same error bars, in ≥ 3× fewer model solves."""
+    import warnings
+
+    sc = bm.Scene.paper_example(2).replace(beam_model="quasi-static")
+    t = np.linspace(0.0, 450.0, 60)
+    sol = bm.simulate(sc.replace(t_end=460.0, heat_elements=80), "ida", rtol=1e-10, t_eval=t,
+                      fields=False, energy=False)  # fmt: skip
+    data = bm.Measurements.from_solution(
+        sol, ["omega", "tip_temperature"], t=t, noise={"omega": 0.05, "tip_temperature": 2e-3},
+        seed=1,
+    )  # fmt: skip
+    guess = sc.replace(lambda1=0.3, lambda2=0.05, lambda3=0.7, t_end=460.0)
+    fit = {"lambda1": (0.1, 1.0), "lambda2": (0.01, 1.0), "lambda3": (0.1, 5.0)}
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for jac in ("sensitivities", "differences"):
+            out[jac] = bm.identify(guess, data, fit=fit, jacobian=jac, mesh_check=False)
+    s, d = out["sensitivities"], out["differences"]
+    for name in fit:
+        assert abs(s.values[name] - d.values[name]) < 0.1 * d.stderr[name], name
+        assert s.stderr[name] == pytest.approx(d.stderr[name], rel=0.01), name
+        assert abs(s.values[name] - getattr(sc, name)) < 3 * s.stderr[name], name  # truth
+    assert 3 * s.n_solves <= d.n_solves
+
+
+def test_identify_sensitivities_refuse_what_they_cannot_differentiate():
+    data = bm.Measurements.example("example1-omega")
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=2.0)  # the exact inclusion
+    with pytest.raises(SceneError, match="switching.*regularised"):
+        bm.identify(scene, data, fit={"lambda1": (0.05, 1.0)}, jacobian="sensitivities")
+    with pytest.raises(SceneError, match="jacobian"):
+        bm.identify(scene, data, fit={"lambda1": (0.05, 1.0)}, jacobian="adjoint")

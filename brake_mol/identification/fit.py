@@ -106,6 +106,7 @@ def identify(
     stages: int = 1,
     mesh_check: bool = True,
     rescue: bool = True,
+    jacobian: str = "differences",
     engine: str = "local",
     scheduler: Any = None,
     security: Any = None,
@@ -180,6 +181,13 @@ def identify(
         Default True. If no try gives noise-like residuals every parameter is reported not
         identifiable (``why`` says so) and an :class:`~brake_mol.errors.IdentificationWarning`
         is issued: such values and error bars are not to be trusted.
+    jacobian : {"differences", "sensitivities"}
+        How the fit differentiates the model: forward differences (p + 1 runs per
+        Jacobian, default), or the forward sensitivities integrated with the state
+        (:mod:`brake_mol.derivatives.series`: one run of the augmented DAE gives the
+        residuals and the Jacobian; method ``ida``, the quasi-static beam or the full beam
+        with ``friction="regularised"``, series of the observation row — not the wheel
+        temperature).
     optimize : bool
         False: no fit; the result holds the Jacobian, error bars and identifiability at the
         first guess (an experiment-design question: would these data, with these σ,
@@ -207,6 +215,7 @@ def identify(
         verbose=verbose,
         optimize=optimize,
         mesh_check=mesh_check,
+        jacobian=jacobian,
     )
     wall0 = time.perf_counter()
     # inputs checked first (a bad fit fails before a pool or cluster starts): no run

@@ -157,8 +157,12 @@ class _Problem:
         speculative: bool,
         verbose: bool,
         pool: ProcessPoolExecutor | None = None,
+        jacobian: str = "differences",
     ) -> None:
         self.exps = experiments
+        #: the Jacobian from the forward sensitivities (one augmented run per experiment
+        #: gives the residuals and the Jacobian), not from difference runs
+        self.sensitive = jacobian == "sensitivities"
         self.names = list(bounds)
         self.lo = np.array([bounds[n][0] for n in self.names])
         self.hi = np.array([bounds[n][1] for n in self.names])
@@ -230,7 +234,9 @@ class _Problem:
 
     def prefetch(self, zs) -> None:
         """The forward runs of every point of ``zs`` not in the cache, in one batch (in
-        parallel in the pool)."""
+        parallel in the pool; with the sensitivities each point runs when asked)."""
+        if self.sensitive:
+            return
         todo, seen = [], set()
         for z in zs:
             z = np.asarray(z, float)
@@ -251,8 +257,48 @@ class _Problem:
         r, failed = self._weighted(z)
         return math.inf if failed else 0.5 * float(r @ r)
 
+    def _sensitive_models(self, z: np.ndarray) -> None:
+        """One forward-sensitivity run per experiment at z: the models into the cache, the
+        Jacobian d(model)/dz into the Jacobian cache (every step factor: it is exact)."""
+        from brake_mol.derivatives.series import series_sensitivities
+        from brake_mol.errors import tagged_failure
+
+        p = self.params(z)
+        models, blocks = [], []
+        for e in self.exps:
+            t0 = time.perf_counter()
+            try:
+                import warnings
+
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    vals, J, stopped = series_sensitivities(
+                        e.scene.replace(**p), e.names, self.names, e.data.t,
+                        rtol=float(e.options.get("rtol", 1e-8)),
+                    )  # fmt: skip
+                models.append(({n: vals[n] for n in e.names}, ""))
+                blocks.append(np.concatenate([J[n] for n in e.names]) * self.width[None, :])
+                self.n_stopped += bool(stopped)
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:  # noqa: BLE001 - a failed run is a result of the fit
+                models.append((None, " ".join(tagged_failure(exc).split())))
+                self.n_failed += 1
+                if len(self.errors) < 20:
+                    self.errors.append(models[-1][1])
+            self.n_solves += 1
+            self.run_time += time.perf_counter() - t0
+        key = z.tobytes()
+        self.cache[key] = models
+        if len(blocks) == len(self.exps):
+            J = np.vstack(blocks)
+            for factor in (1.0, CHECK_FACTOR):
+                self.jcache[key + repr(float(factor)).encode()] = J
+
     def _models(self, z: np.ndarray) -> list:
         key = z.tobytes()
+        if key not in self.cache and self.sensitive:
+            self._sensitive_models(z)
         if key not in self.cache:
             p = self.params(z)
             items = [(k, p) for k in range(len(self.exps))]
@@ -302,6 +348,15 @@ class _Problem:
         return J
 
     def model_jacobian(self, z: np.ndarray, factor: float = 1.0) -> np.ndarray:
+        if self.sensitive:
+            z = np.asarray(z, float)
+            base = self._models(z)
+            J = self.jcache.get(z.tobytes() + repr(1.0).encode())
+            if J is None:
+                raise BrakeMolError(
+                    f"the Jacobian's run failed: {next(e for m, e in base if m is None)}"
+                )
+            return J
         key = z.tobytes() + repr(factor).encode()
         if key not in self.jcache:
             base = self._models(z)

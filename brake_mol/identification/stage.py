@@ -57,6 +57,7 @@ def _identify(
     executor: Any = None,
     check_only: bool = False,
     profile: bool = False,
+    jacobian: str = "differences",
 ) -> IdentificationResult | list:
     """One fit (:func:`identify` without the rescue). ``executor``: where the forward runs
     go (:mod:`brake_mol.parallel.executor`; None: this process). ``check_only``: the inputs
@@ -113,6 +114,10 @@ def _identify(
         )
         for k, (sc, d) in enumerate(pairs)
     ]
+    if jacobian not in ("differences", "sensitivities"):
+        raise SceneError(f"jacobian = {show(jacobian)}: must be 'differences' or 'sensitivities'")
+    if jacobian == "sensitivities":
+        _check_sensitive(exps, method)
     x0 = np.array([float(getattr(pairs[0][0], n)) for n in bounds])
     p = len(bounds)
     nfev = max_nfev or 30 * (p + 1)
@@ -137,6 +142,7 @@ def _identify(
         return _stages(
             exps, fractions, bounds, method, step, pool, spec, verbose, p, x0, multistart, seed,
             nfev, optimize, records, counts, profile, options, wall0, mesh_check, current,
+            jacobian,
         )  # fmt: skip
     except KeyboardInterrupt:
         raise _cut(current.get("prob"), records, x0, options, method, wall0) from None
@@ -181,12 +187,14 @@ def _cut(prob, records, x0, options, method, wall0):
 def _stages(
     exps, fractions, bounds, method, step, pool, spec, verbose, p, x0, multistart, seed,
     nfev, optimize, records, counts, profile, options, wall0, mesh_check, current,
+    jacobian="differences",
 ):  # fmt: skip
     """The fit on growing horizons (the stages), then its result."""
     z = None
     for j, frac in enumerate(fractions):
         stage = exps if frac == 1.0 else [_truncated(e, frac, p) for e in exps]
-        prob = _Problem(stage, bounds, method, step, pool.workers, spec, verbose, pool)
+        prob = _Problem(stage, bounds, method, step, pool.workers, spec, verbose, pool,
+                        jacobian=jacobian)  # fmt: skip
         current["prob"] = prob
         if frac != 1.0:  # an earlier stage only has to reach the basin
             prob.stop_step = STAGE_STOP_STEP
@@ -227,6 +235,27 @@ def _stages(
     prob.errors = counts["errors"] + prob.errors
     out = _result(prob, best, records, prob.x(prob.z(x0)), options, method, wall0, mesh_check)
     return out
+
+
+def _check_sensitive(exps, method: str) -> None:
+    """``jacobian="sensitivities"``: every experiment's model has them (one line if not)."""
+    from brake_mol.derivatives.series import _model_of
+    from brake_mol.solution.schema import COLUMNS
+
+    if method != "ida":
+        raise SceneError(
+            f"jacobian='sensitivities': the forward sensitivities run on ida, not {method!r}"
+        )
+    columns = {c.name for c in COLUMNS}
+    for e in exps:
+        bad = [n for n in e.names if n not in columns]
+        if bad:
+            raise SceneError(
+                f"jacobian='sensitivities': {e.where}: {bad[0]} is not differentiated "
+                "(the wheel temperature is not in the mechanics' state); use "
+                "jacobian='differences'"
+            )
+        _model_of(e.scene)
 
 
 def _experiment(sc: Scene, d: Measurements, where: str, method: str, options: dict) -> _Experiment:
