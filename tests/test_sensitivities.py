@@ -237,3 +237,25 @@ def test_identify_sensitivities_refuse_what_they_cannot_differentiate():
         bm.identify(scene, data, fit={"lambda1": (0.05, 1.0)}, jacobian="sensitivities")
     with pytest.raises(SceneError, match="jacobian"):
         bm.identify(scene, data, fit={"lambda1": (0.05, 1.0)}, jacobian="adjoint")
+
+
+def test_first_order_propagation():
+    """The delta method: the rigid brake's σ_T = T* √((σ_p/p*)² + (σ_λ/λ1)²) exactly, the
+    variance shares, and on Example 2 the spread of 32 Sobol samples."""
+    import scipy.stats as st
+
+    sc = rigid_scene()
+    inputs = {"p_star": st.norm(10.0, 0.2), "lambda1": st.norm(0.4, 0.004)}
+    fo = bm.propagate(sc, inputs, ("stop_time", "end:wear"), sampling="first-order", rtol=1e-8)
+    T = fo.mean["stop_time"]
+    assert fo.std["stop_time"] == pytest.approx(T * math.hypot(0.02, 0.01), rel=1e-6)
+    assert fo.shares["stop_time"]["p_star"] == pytest.approx(0.8, rel=1e-6)
+    assert "shares" in fo.summary()
+    ex2 = bm.Scene.paper_example(2).replace(t_end=600.0)
+    inputs = {"p_star": st.norm(10.0, 0.3)}
+    fo = bm.propagate(ex2, inputs, ("stop_time", "max:tip_temperature"), sampling="first-order")
+    pr = bm.propagate(ex2, inputs, ("stop_time", "max:tip_temperature"), n=32, progress=False)
+    for o in fo.std:
+        assert fo.std[o] == pytest.approx(pr.stats(o)["std"], rel=0.1), o
+    with pytest.raises(SceneError, match="first-order.*slip"):
+        bm.propagate(ex2, inputs, ("max:slip",), sampling="first-order")

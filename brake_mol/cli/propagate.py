@@ -24,7 +24,13 @@ def add_arguments(pr, engine_options) -> None:
         help="comma list: stop_time, max:SERIES, end:SERIES, SERIES@T (default stop_time)",
     )
     pr.add_argument("--n", type=int, default=256, help="points (default 256)")
-    pr.add_argument("--sampling", choices=("sobol", "lhs", "mc"), default="sobol")
+    pr.add_argument(
+        "--sampling",
+        choices=("sobol", "lhs", "mc", "first-order"),
+        default="sobol",
+        help="how the points are drawn; first-order: none, the delta method from one "
+        "forward-sensitivity run (stop_time, max:tip_temperature, end:wear)",
+    )
     pr.add_argument("--seed", type=int, default=0, help="the points' seed (default 0)")
     engine_options(pr, "the points")
     pr.add_argument(
@@ -62,6 +68,15 @@ def propagate_command(args, scene: Scene, opts: dict) -> int:
 
     inputs = dict(parse_input(t) for t in args.input)
     outputs = tuple(o.strip() for o in args.outputs.split(",") if o.strip())
+    if args.sampling == "first-order":
+        if args.csv or args.plot:
+            raise BrakeMolError(
+                "--sampling first-order draws no points: no --csv file or --plot histogram"
+            )
+        res = propagate(scene, inputs, outputs, sampling="first-order", method=args.method,
+                        **({"rtol": opts["rtol"]} if "rtol" in opts else {}))  # fmt: skip
+        print(res.summary())
+        return 0
     res = propagate(
         scene, inputs, outputs, n=args.n, sampling=args.sampling, seed=args.seed,
         method=args.method, engine=args.engine, workers=args.workers,

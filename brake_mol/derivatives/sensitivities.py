@@ -34,6 +34,7 @@ def sensitivities(
     atol: float | None = None,
     error: bool = True,
     tighten: float = 10.0,
+    scaled_fields: bool = False,
 ):
     """Derivatives of a scene's answers by forward sensitivity analysis (issue 39).
 
@@ -64,6 +65,11 @@ def sensitivities(
         floor rtol' · |y|/|θ| (the tolerance part; the mesh's and the beam model's are
         :func:`~brake_mol.error_bars`'s, on the values). False: one run, errors NaN (the
         cost of the value and its gradient alone).
+
+    scaled_fields : bool
+        On a physical scene, a name that is both an SI input and a scene field (``omega0``,
+        ``lambda3``, ``gamma``, …) is the SI input; True: the scaled field (what sweeps,
+        fits and propagations vary).
 
     Returns
     -------
@@ -101,7 +107,7 @@ def sensitivities(
     sc, model, why, note = resolved_scene(scene)
     if wrt is None:
         wrt = default_wrt(sc)
-    pars = parameters(sc, wrt)
+    pars = parameters(sc, wrt, fields=scaled_fields)
     runs = [forward_run(sc, pars, outs, model=model, rtol=rtol, atol=atol)]
     # companions: rtol/tighten; a full beam that sticks and slips (several maxima of the tip
     # temperature) also rtol/tighten²: through stick–slip the error does not fall with the

@@ -28,8 +28,9 @@ from brake_mol.errors import SceneError
 __all__ = ["Block", "check_inputs", "check_outputs", "sample_points", "SAMPLINGS", "OUTPUTS"]
 
 #: How the points are drawn: scrambled Sobol (quasi-random; n a power of 2 is best), Latin
-#: hypercube, or plain Monte Carlo (:mod:`scipy.stats.qmc`, numpy's generator).
-SAMPLINGS = ("sobol", "lhs", "mc")
+#: hypercube, or plain Monte Carlo (:mod:`scipy.stats.qmc`, numpy's generator); or no points:
+#: "first-order", the outputs linearised at the inputs' means (:mod:`.first_order`).
+SAMPLINGS = ("sobol", "lhs", "mc", "first-order")
 #: The output forms (module docstring).
 OUTPUTS = ("stop_time", "stick_phases", "max:SERIES", "end:SERIES", "SERIES@T")
 #: Mass a distribution may put outside a field's valid range (rounding: a normal 20

@@ -174,7 +174,11 @@ def propagate(
         the exact inclusion with ida).
     n : int
         Points (a power of 2 for Sobol).
-    sampling : {"sobol", "lhs", "mc"}
+    sampling : {"sobol", "lhs", "mc", "first-order"}
+        How the points are drawn; "first-order": none — the delta method, the outputs'
+        means and standard deviations from their derivatives at the inputs' means (one
+        forward-sensitivity run; outputs ``stop_time``, ``max:tip_temperature``,
+        ``end:wear``; returns a :class:`~brake_mol.uncertainty.first_order.FirstOrderPropagation`).
     seed : int
         The same seed draws the same points (on every engine).
     method, **options
@@ -189,7 +193,7 @@ def propagate(
 
     Returns
     -------
-    Propagation
+    Propagation (FirstOrderPropagation for ``sampling="first-order"``)
 
     Raises
     ------
@@ -207,6 +211,10 @@ def propagate(
         raise SceneError(f"n = {n!r}: must be an integer >= 2")
     if sampling not in SAMPLINGS:
         raise SceneError(f"sampling = {sampling!r}: must be one of {', '.join(SAMPLINGS)}")
+    if sampling == "first-order":
+        from brake_mol.uncertainty.first_order import first_order
+
+        return first_order(scene, blocks, outputs, method, dict(options))
     scene, options, workers = setup_runs(
         scene, method, outputs, options, seed, on_mismatch, workers
     )
