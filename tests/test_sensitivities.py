@@ -169,8 +169,6 @@ def test_bad_input_is_named(kwargs, match):
 def test_refusals_say_why():
     with pytest.raises(SceneError, match="prescribed speed"):
         bm.sensitivities(bm.Scene.paper_example(2).replace(omega_prescribed=5.0))
-    with pytest.raises(SceneError, match="modal"):
-        bm.sensitivities(bm.Scene.paper_example(2).replace(beam_model="modal"))
     with pytest.raises(SceneError, match="p_star"):
         bm.sensitivities(
             bm.Scene.paper_example(2).replace(p_star=bm.PiecewiseLinear([0, 1], [10, 10])),
@@ -259,3 +257,32 @@ def test_first_order_propagation():
         assert fo.std[o] == pytest.approx(pr.stats(o)["std"], rel=0.1), o
     with pytest.raises(SceneError, match="first-order.*slip"):
         bm.propagate(ex2, inputs, ("max:slip",), sampling="first-order")
+
+
+def test_difference_linearisation_matches_the_analytic_one():
+    """The modal beam's Jacobian access (differences on its band, F_y s + F_y' s' along
+    (s, s')) against the full beam's analytic one, on the full beam itself."""
+    from brake_mol.derivatives.forward import _Differences, _Sparse
+    from brake_mol.solvers.ida import IDASystem
+
+    sc = bm.Scene.paper_example(3).replace(n_elements=6, friction="regularised")
+    system = IDASystem(sc, energy=False)
+    y, yp = system.initial_state()
+    rng = np.random.default_rng(3)
+    y = y + 1e-3 * rng.standard_normal(y.size)
+    y[0] = sc.omega0
+    system.bandwidth = max(system.layout.bandwidths)
+    system.size = system.layout.size
+    exact, diff = _Sparse(system), _Differences(system)
+    A = exact.to_dense(exact.newton(0.0, y, yp, 7.0))
+    P = diff.pattern
+    import scipy.sparse as sparse
+
+    D = sparse.csc_matrix((diff.newton(0.0, y, yp, 7.0), P.indices, P.indptr), shape=P.shape)
+    assert np.max(np.abs(D.toarray() - A)) <= 1e-6 * np.max(np.abs(A))
+    S, SP = rng.standard_normal((2, y.size)), rng.standard_normal((2, y.size))
+    B = exact.newton(0.0, y, yp, 1.0) - exact.newton(0.0, y, yp, 0.0)
+    out_e, out_d, tmp = np.zeros_like(S), np.zeros_like(S), np.zeros_like(S)
+    exact.sensitivity_residual(0.0, y, yp, S, SP, B, out_e, tmp)
+    diff.sensitivity_residual(0.0, y, yp, S, SP, B, out_d, tmp)
+    assert np.max(np.abs(out_d - out_e)) <= 1e-6 * np.max(np.abs(out_e))

@@ -35,6 +35,11 @@ from brake_mol.solvers.residual import readonly
 
 __all__ = ["ForwardSystem"]
 
+#: base unknowns above which the full beam's augmented system takes GMRES with the block
+#: preconditioner instead of SuperLU_MT on the block-diagonal pattern (Example 1, regularised,
+#: one parameter: equal at 400 elements, 18 s and 17 s; SuperLU_MT's fill grows past it)
+KRYLOV_ABOVE = 2000
+
 
 class _Dense:
     """The quasi-static beam's dense analytic Jacobian."""
@@ -73,6 +78,10 @@ class _Dense:
         np.matmul(S, A.T, out=out)
         np.matmul(SP, B.T, out=tmp)
         out += tmp
+
+    def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
+        """out[k] = F_y S[k] + F_y' SP[k] at (t, y, y')."""
+        self.sensitivity_products(self.state_jacobian(t, y, yp), B, S, SP, out, tmp)
 
     def to_dense(self, A):
         return A
@@ -144,9 +153,80 @@ class _Sparse:
     def sensitivity_products(self, A, B, S, SP, out, tmp) -> None:
         csc_products(A, B, self.indices, self.indptr, S, SP, out)
 
+    def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
+        csc_products(self.state_jacobian(t, y, yp), B, self.indices, self.indptr, S, SP, out)
+
     def to_dense(self, A):
         P = self.system.pattern
         return sp.csc_matrix((A, P.indices, P.indptr), shape=P.shape).toarray()
+
+
+class _Differences:
+    """A beam without an analytic Jacobian (the modal beam): F_y s + F_y' s' as a central
+    difference of the residual along (s, s') (two residuals per parameter, ~1e-10 of the
+    terms), the Newton matrix by difference quotients on its band (2b + 1 residuals, the
+    columns grouped as SUNDIALS' band DQ groups them)."""
+
+    kind = "sparse"
+
+    def __init__(self, system) -> None:
+        self.system = system
+        self.n = n = system.size
+        b = int(system.bandwidth)
+        rows, cols = [], []
+        for j in range(n):
+            lo, hi = max(0, j - b), min(n, j + b + 1)
+            rows.append(np.arange(lo, hi))
+            cols.append(np.full(hi - lo, j))
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        self.pattern = sp.csc_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+        self.pattern.sort_indices()
+        P = self.pattern
+        self._rows = P.indices.astype(np.int64)
+        self._cols = np.repeat(np.arange(n), np.diff(P.indptr)).astype(np.int64)
+        self._b = b
+        self._scale = system.scales()
+        self._scale[~np.isfinite(self._scale)] = 1.0
+        self._r0, self._r1, self._r2 = np.zeros(n), np.zeros(n), np.zeros(n)
+
+    def structure(self, y0, yp0) -> None:
+        pass
+
+    def newton(self, t, y, yp, cj):
+        n, b = self.n, self._b
+        y, yp = np.array(y), np.array(yp)
+        self.system.residual(t, y, yp, self._r0)
+        data = np.zeros(self._rows.size)
+        J = np.zeros((n, n)) if n <= 3000 else None
+        out = {}
+        for g in range(min(2 * b + 1, n)):
+            cols = np.arange(g, n, 2 * b + 1)
+            d = 1.5e-8 * np.maximum(np.abs(y[cols]), self._scale[cols])
+            y2, yp2 = y.copy(), yp.copy()
+            y2[cols] += d
+            yp2[cols] += cj * d
+            self.system.residual(t, y2, yp2, self._r1)
+            diff = self._r1 - self._r0
+            for j, dj in zip(cols, d):
+                lo, hi = max(0, j - b), min(n, j + b + 1)
+                out[j] = (lo, diff[lo:hi] / dj)
+        del J
+        P = self.pattern
+        for j in range(n):
+            lo, col = out[j]
+            a, z = P.indptr[j], P.indptr[j + 1]
+            data[a:z] = col[self._rows[a:z] - lo]
+        return data
+
+    def newton_data(self, t, y, yp, cj):
+        return self.newton(t, y, yp, cj)
+
+    def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
+        eps = 1e-7
+        for k in range(S.shape[0]):
+            self.system.residual(t, y + eps * S[k], yp + eps * SP[k], self._r1)
+            self.system.residual(t, y - eps * S[k], yp - eps * SP[k], self._r2)
+            out[k] = (self._r1 - self._r2) / (2.0 * eps)
 
 
 def linearisation(system):
@@ -155,6 +235,8 @@ def linearisation(system):
         return _Dense(system)
     if hasattr(system, "pattern") and hasattr(system, "jacobian"):
         return _Sparse(system)
+    if hasattr(system, "bandwidth"):
+        return _Differences(system)
     raise NotImplementedError(type(system).__name__)
 
 
@@ -249,11 +331,10 @@ class ForwardSystem(AttemptCounter):
         n, m = self.n, self.m
         y, yp = Y[:n], YP[:n]
         self._call(self._base_bound, t, y, yp, R[:n])
-        A = self.lin.state_jacobian(t, y, yp)
         S = Y[n:].reshape(m, n)
         SP = YP[n:].reshape(m, n)
         out = R[n:].reshape(m, n)
-        self.lin.sensitivity_products(A, self.B, S, SP, out, self._tmp)
+        self.lin.sensitivity_residual(t, y, yp, S, SP, self.B, out, self._tmp)
         self.parameter_residuals(t, y, yp, self._tmp)
         out += self._tmp
 
@@ -310,9 +391,48 @@ class ForwardSystem(AttemptCounter):
             max_num_steps=int(max_steps),
             algebraic_idx=algebraic,
         )
+        krylov = hasattr(self.system, "_setup_krylov") and n > KRYLOV_ABOVE
+        if self.lin.kind == "sparse" and krylov:
+            # the full beam: GMRES on the augmented system, preconditioned by the base's exact
+            # Newton solve on each block (the Newton matrix is block-diagonal: one iteration)
+            base = self.system
+            base._setup_krylov()
+            P = base.pattern
+            idx, ptr = P.indices.astype(np.int64), P.indptr.astype(np.int64)
+            jdata = np.zeros(P.nnz)
+
+            def psetup(t, Y, YP, R, cj):
+                base._psetup(t, Y[:n], YP[:n], R[:n], cj)
+
+            def psolve(t, Y, YP, R, rvec, zvec, cj, delta):
+                for k in range(m + 1):
+                    sl = slice(k * n, (k + 1) * n)
+                    base._psolve(t, Y[:n], YP[:n], R[:n], rvec[sl], zvec[sl], cj, delta)
+
+            def jtsetup(t, Y, YP, R, cj):
+                system.n_jac += 1
+                base.device_at(t)
+                base.jacobian(t, Y[:n], cj, jdata)
+
+            def jtsolve(t, Y, YP, R, v, Jv, cj):
+                for k in range(m + 1):
+                    sl = slice(k * n, (k + 1) * n)
+                    csc_matvec(jdata, idx, ptr, v[sl], Jv[sl])
+
+            from sksundae.ida import IDAJacTimes, IDAPrecond
+
+            opts.update(
+                linsolver="gmres",
+                krylov_dim=5,
+                precond=IDAPrecond(psetup, psolve),
+                jactimes=IDAJacTimes(jtsetup, jtsolve),
+            )
+            self.linsolver = "gmres, block preconditioner"
+            return IDA(resfn, **opts)
         # SuperLU_MT on the block-diagonal pattern (the quasi-static beam's dense Newton
         # matrix is an arrow: a band and the friction rows; measured faster than SUNDIALS'
         # dense LU on the augmented system, and the full beam's would be too large for it)
+        self.linsolver = "sparse (SuperLU_MT)"
         self.lin.structure(*self._y0)
         pattern = sp.block_diag([self.lin.pattern] * (m + 1), format="csc")
         pattern.sort_indices()
@@ -333,4 +453,6 @@ class ForwardSystem(AttemptCounter):
         s = self.system
         if hasattr(s, "layout"):
             return list(map(int, s.layout.algebraic))
+        if hasattr(s, "bandwidth"):  # the modal beam: the ∫θ chain
+            return list(map(int, s.iq))
         return [s.iu] if s.scene.d == 0 else []

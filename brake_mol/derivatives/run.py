@@ -53,17 +53,11 @@ def resolved_scene(scene):
 
     sc, why = stop_time_scene(scene, "ida", reason=True)
     model = sc.beam_model
-    if model == "modal":
-        raise SceneError(
-            "sensitivities: the beam model chosen is 'modal' (" + why + "); its sensitivities "
-            "are not built yet: set beam_model = 'quasi-static' (when sliding is stable) or "
-            "'full'"
-        )
     note = ""
-    if model == "full" and sc.friction != "regularised":
+    if model in ("full", "modal") and sc.friction != "regularised":
         sc = sc.replace(friction="regularised")
         note = (
-            f"the full beam with the regularised sign (eps = {sc.eps:g}): the exact "
+            f"the {model} beam with the regularised sign (eps = {sc.eps:g}): the exact "
             "inclusion's switches are not differentiated"
         )
     return sc, model, why, note
@@ -78,6 +72,13 @@ def _systems(scene, params, model, heat=None):
 
         def make(sc):
             return QuasiStaticSystem(sc, energy=False, heat=base.heat)
+    elif model == "modal":
+        from brake_mol.solvers.modal import ModalSystem
+
+        base = ModalSystem(scene, energy=False, heat=heat)
+
+        def make(sc):  # the same modes and heat mesh (the derivatives of one model)
+            return ModalSystem(sc, energy=False, modes=base.k, heat=base.heat)
     else:
         base = IDASystem(scene, energy=False)
 

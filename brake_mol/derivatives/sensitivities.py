@@ -109,10 +109,11 @@ def sensitivities(
         wrt = default_wrt(sc)
     pars = parameters(sc, wrt, fields=scaled_fields)
     runs = [forward_run(sc, pars, outs, model=model, rtol=rtol, atol=atol)]
-    # companions: rtol/tighten; a full beam that sticks and slips (several maxima of the tip
+    # companions: rtol/tighten; a full or modal beam that sticks and slips (several maxima of the tip
     # temperature) also rtol/tighten²: through stick–slip the error does not fall with the
     # tolerance steadily, and two runs can agree by chance (validation/sensitivities.md)
-    n_comp = 0 if not error else (2 if model == "full" and runs[0]["stats"]["peaks"] > 1 else 1)
+    sticks = model in ("full", "modal") and runs[0]["stats"]["peaks"] > 1
+    n_comp = 0 if not error else (2 if sticks else 1)
     for k in range(1, n_comp + 1):
         f = tighten**k
         runs.append(

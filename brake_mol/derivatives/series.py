@@ -31,12 +31,7 @@ def _model_of(scene):
     from brake_mol.solvers.spec import make_spec
 
     spec = make_spec("ida", scene, {"fields": False, "energy": False})
-    if spec.beam_model == "modal":
-        raise SceneError(
-            "jacobian='sensitivities': the run's beam model is 'modal', whose sensitivities "
-            "are not built yet; set beam_model = 'quasi-static' or 'full'"
-        )
-    if spec.beam_model == "full" and spec.friction != "regularised":
+    if spec.beam_model in ("full", "modal") and spec.friction != "regularised":
         raise SceneError(
             f"jacobian='sensitivities': friction = {spec.friction!r} — the exact "
             "inclusion's stick–slip switches are not differentiated yet; fit with "
