@@ -5,8 +5,9 @@ converged central differences, and what they cost against the value alone.
    dT*/dp* = −T*/p*, dT*/dJ = T*/J, dT*/dω0 = T*/(ω0 − ω_stop);
 2. every derivative of T*, the peak tip temperature and the wear against central
    differences (Richardson-extrapolated at two steps; the heat mesh held fixed) on Example 2
-   (the quasi-static beam auto picks), the worked physical brake in SI, and Example 3 at
-   p* = 300 through stick–slip (the full beam, regularised sign, 10 elements): the distance
+   (the quasi-static beam auto picks), the worked physical brake in SI, Example 3 at
+   p* = 300 through stick–slip (the full beam, regularised sign, 10 elements) and the car
+   pad of validation/beam_models.py (the modal beam auto picks, in SI): the distance
    against the stated error (the tolerance part: a companion at rtol/10, and the error
    test's floor);
 3. the cost of the value and its gradient in 3 parameters against the value alone and
@@ -82,7 +83,7 @@ def closed_forms() -> list[dict]:
 def differences(scene, names, model, *, physical, steps, rtol):
     """Richardson-extrapolated central differences at two steps h (each from h and h/2):
     {name: {output: (value, error = the two extrapolations' distance)}}."""
-    heat = heat_mesh(scene) if model == "quasi-static" else None
+    heat = heat_mesh(scene) if model in ("quasi-static", "modal") else None
     out = {}
     for name in names:
         v = scene.physical.values[name] if physical else getattr(scene, name)
@@ -260,6 +261,10 @@ def main(argv=None) -> dict:
             steps=(8e-5, 4e-5),
             rtol_fd=1e-12,
         )
+        from beam_models import PAD
+
+        pad = bm.Scene.from_physical(**PAD)
+        agree += agreement("car pad (SI, modal)", pad, ("force",), physical=True, rtol_fd=1e-10)
         costs += [
             cost("worked brake (SI)", brake, ("force", "wheel_mass", "lambda1"), k),
             cost(

@@ -42,8 +42,8 @@ def sensitivities(
     by IDA (:mod:`brake_mol.derivatives.forward`); the stop time's derivative follows from
     the root ω = ω_stop, the peak's and the wear's from their values there
     (:mod:`brake_mol.derivatives.run`). The model is the one a stop-time query solves
-    (``beam_model = "auto"``: chosen by the scene's scales), the full beam with the
-    regularised sign.
+    (``beam_model = "auto"``: chosen by the scene's scales); the full and modal beams with
+    the regularised sign (the exact inclusion's switches are not differentiated yet).
 
     Parameters
     ----------
@@ -76,6 +76,16 @@ def sensitivities(
     Sensitivities
         ``.derivative(output, wrt)``, ``.error(output, wrt)``, ``.elasticity(...)``,
         ``.summary()``, ``.to_frame()``, ``.to_xarray()``.
+
+    Notes
+    -----
+    Cost (validation/sensitivities.md): on the quasi-static beam the value and a gradient
+    in 3 parameters take about 0.6–2.6× the value alone (central differences: 7 solves).
+    Through stick–slip the sensitivities jump at every switch of the regularised sign and
+    their error test asks for more steps: Example 3 at p* = 300 on 10 elements ~5×; the
+    paper's Example 1 on its 1000 elements ~8× the steps of the value (36.8 s for the
+    first 1.0 of its 4.48 in one parameter, against 2.2 s): differentiate such a scene on
+    a coarser mesh (``n_elements=20``–``50``), whose derivatives converge with it.
 
     Examples
     --------
