@@ -286,3 +286,11 @@ def test_difference_linearisation_matches_the_analytic_one():
     exact.sensitivity_residual(0.0, y, yp, S, SP, B, out_e, tmp)
     diff.sensitivity_residual(0.0, y, yp, S, SP, B, out_d, tmp)
     assert np.max(np.abs(out_d - out_e)) <= 1e-6 * np.max(np.abs(out_e))
+
+
+def test_a_wheel_that_does_not_stop_says_so():
+    sc = rigid_scene().replace(p_star=0.0, t_end=5.0)
+    with pytest.warns(bm.NoStopWarning, match="did not stop"):
+        s = bm.sensitivities(sc, ("stop_time", "wear"), "lambda1", error=False)
+    assert math.isnan(s.values["stop_time"]) and "did not stop" in s.note
+    assert s.values["wear"] == 0.0

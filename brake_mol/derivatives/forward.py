@@ -374,9 +374,13 @@ class ForwardSystem(AttemptCounter):
             count(t)
             system.residual(t, Y, YP, R)
 
+        # no heating at all (p* ≡ 0): θ_tip' ≡ 0 would be a root everywhere
+        ps = self.system.scene.p_star
+        heats = not (isinstance(ps, float) and ps == 0.0)
+
         def events(t, Y, YP, out):
             out[0] = 1.0 if prescribed else Y[OMEGA] - stop_omega
-            out[1] = YP[tip]
+            out[1] = YP[tip] if heats else 1.0
 
         events.terminal, events.direction = [True, False], [-1, -1]
         algebraic = []

@@ -184,7 +184,10 @@ class Sensitivities:
         from brake_mol.solution.digits import format_with_error as fe
 
         head = f"sensitivities ({self.model} beam: {self.model_reason})"
-        lines = [head, "  (± the tolerance part; the mesh's and the beam model's are bm.error_bars')"]
+        lines = [
+            head,
+            "  (± the tolerance part; the mesh's and the beam model's are bm.error_bars')",
+        ]
         if self.note:
             lines.append(f"  note: {self.note}")
         for i, o in enumerate(self.outputs):

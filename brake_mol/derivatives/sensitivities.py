@@ -155,6 +155,20 @@ def sensitivities(
     else:
         errors = np.full_like(matrix, math.nan)
         value_errors = {o: math.nan for o in outs}
+    if not best["stats"]["stopped"]:
+        import warnings
+
+        from brake_mol.errors import NoStopWarning
+        from brake_mol.solution.units import value_text
+
+        t_end = value_text(sc, "time", best["stats"]["t_end"], "g")
+        why = (
+            f"the wheel did not stop by t = {t_end}: T* and its derivatives are NaN, the "
+            f"peak tip temperature and the wear are those up to t = {t_end} (a free wheel "
+            "with no contact force never stops)"
+        )
+        warnings.warn(why, NoStopWarning, stacklevel=2)
+        note = f"{note}; {why}" if note else why
     out_units = {o: (u.label_unit(OUTPUTS[o][1]) if u.si else "scaled") for o in outs}
     stats = dict(best["stats"])
     stats.update(
