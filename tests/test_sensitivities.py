@@ -262,7 +262,7 @@ def test_first_order_propagation():
 def test_difference_linearisation_matches_the_analytic_one():
     """The modal beam's Jacobian access (differences on its band, F_y s + F_y' s' along
     (s, s')) against the full beam's analytic one, on the full beam itself."""
-    from brake_mol.derivatives.forward import _Differences, _Sparse
+    from brake_mol.derivatives.linearisation import _Differences, _Sparse
     from brake_mol.solvers.ida import IDASystem
 
     sc = bm.Scene.paper_example(3).replace(n_elements=6, friction="regularised")

@@ -50,7 +50,7 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
     "design": [
         (
             "brake-mol design rigid-power --workers 2 --plot rigid_power.png",
-            "the known optimum (bang-bang, T* = 3.12475)",
+            "near the known optimum (bang-bang, T* = 3.12475; 6 knots reach it within 1 %)",
         ),
         (
             "brake-mol design example3-limits --workers 2 --budget 120 --csv design.csv",

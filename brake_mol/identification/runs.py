@@ -258,42 +258,10 @@ class _Problem:
         return math.inf if failed else 0.5 * float(r @ r)
 
     def _sensitive_models(self, z: np.ndarray) -> None:
-        """One forward-sensitivity run per experiment at z: the models into the cache, the
-        Jacobian d(model)/dz into the Jacobian cache (every step factor: it is exact)."""
-        from brake_mol.derivatives.series import series_sensitivities
-        from brake_mol.errors import tagged_failure
+        """One forward-sensitivity run per experiment at z (:mod:`.sensitive`)."""
+        from brake_mol.identification.sensitive import sensitive_models
 
-        p = self.params(z)
-        models, blocks = [], []
-        for e in self.exps:
-            t0 = time.perf_counter()
-            try:
-                import warnings
-
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    vals, J, stopped = series_sensitivities(
-                        e.scene.replace(**p), e.names, self.names, e.data.t,
-                        rtol=float(e.options.get("rtol", 1e-8)),
-                    )  # fmt: skip
-                models.append(({n: vals[n] for n in e.names}, ""))
-                blocks.append(np.concatenate([J[n] for n in e.names]) * self.width[None, :])
-                self.n_stopped += bool(stopped)
-            except KeyboardInterrupt:
-                raise
-            except Exception as exc:  # noqa: BLE001 - a failed run is a result of the fit
-                models.append((None, " ".join(tagged_failure(exc).split())))
-                self.n_failed += 1
-                if len(self.errors) < 20:
-                    self.errors.append(models[-1][1])
-            self.n_solves += 1
-            self.run_time += time.perf_counter() - t0
-        key = z.tobytes()
-        self.cache[key] = models
-        if len(blocks) == len(self.exps):
-            J = np.vstack(blocks)
-            for factor in (1.0, CHECK_FACTOR):
-                self.jcache[key + repr(float(factor)).encode()] = J
+        sensitive_models(self, z, (1.0, CHECK_FACTOR))
 
     def _models(self, z: np.ndarray) -> list:
         key = z.tobytes()

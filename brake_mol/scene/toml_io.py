@@ -53,7 +53,8 @@ def scene_to_toml(scene: Scene) -> str:
 
     phys = scene.physical
     lines = [
-        "# brake_mol scene (scaled units, L = 1); see README for each field"
+        "# brake_mol scene (scaled units, L = 1); every field, its range and meaning: "
+        "docs/reference/scene-fields.md, or brake-mol scene new"
         if phys is None
         else "# brake_mol scene: a brake in SI units ([physical]); the scaled fields it "
         "derives are left out"
