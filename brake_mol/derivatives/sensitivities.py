@@ -60,7 +60,7 @@ def sensitivities(
         IDA's tolerances (the state's and the sensitivities' error test).
     error : bool
         Also run at rtol/``tighten`` (a full beam that sticks and slips also at
-        rtol/``tighten``²): the values and derivatives reported are the tightest run's, their
+        rtol/tighten²): the values and derivatives reported are the tightest run's, their
         errors the largest difference of successive runs plus the tightest run's error-test
         floor rtol' · |y|/|θ| (the tolerance part; the mesh's and the beam model's are
         :func:`~brake_mol.error_bars`'s, on the values). False: one run, errors NaN (the
