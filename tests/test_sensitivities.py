@@ -294,3 +294,22 @@ def test_a_wheel_that_does_not_stop_says_so():
         s = bm.sensitivities(sc, ("stop_time", "wear"), "lambda1", error=False)
     assert math.isnan(s.values["stop_time"]) and "did not stop" in s.note
     assert s.values["wear"] == 0.0
+
+
+def test_progress_reports_each_run():
+    from brake_mol.progress import Progress
+
+    class Lines(Progress):
+        def __init__(self):
+            super().__init__(None)
+            self.seen = []
+
+        def update(self, t, omega, steps):
+            self.seen.append((t, omega))
+
+    rep = Lines()
+    s = bm.sensitivities(bm.Scene.paper_example(2), "stop_time", "p_star", progress=rep)
+    ts = [t for t, _ in rep.seen]
+    assert len(ts) >= 100 and max(ts) == pytest.approx(s.values["stop_time"], rel=1e-6)
+    with pytest.raises(SceneError, match="progress"):
+        bm.sensitivities(bm.Scene.paper_example(2), progress="yes")

@@ -43,6 +43,7 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--csv", metavar="FILE.csv", help="write the table (one row per output and parameter)"
     )
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def _names(text: str, flag: str) -> tuple[str, ...]:
@@ -62,7 +63,9 @@ def sensitivities_command(args) -> int:
         check_writable("--csv", args.csv)
     wrt = None if args.wrt is None else _names(args.wrt, "--wrt")
     outputs = _names(args.outputs, "--outputs")
-    s = bm.sensitivities(scene, outputs, wrt, rtol=args.rtol, error=not args.no_error)
+    s = bm.sensitivities(
+        scene, outputs, wrt, rtol=args.rtol, error=not args.no_error, progress=not args.quiet
+    )
     print(s.summary())
     if args.csv:
         import csv

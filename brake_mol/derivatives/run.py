@@ -116,6 +116,7 @@ def forward_run(
     t_limit=None,
     heat=None,
     t_eval=None,
+    report=None,
 ) -> dict:
     """Integrate the state and its sensitivities to the stop (``scene`` as
     :func:`resolved_scene` gives it, ``model`` its beam model); the outputs (scaled and in the
@@ -125,7 +126,8 @@ def forward_run(
     which the scales choose, would move with the parameters): these are the derivatives of
     the discretised model; ``heat`` fixes that mesh (a finite difference of two runs that
     compares with them). ``t_eval``: also the states at these times (before the stop; the
-    run ends at the last), for :mod:`.series`.
+    run ends at the last), for :mod:`.series`. ``report``: a
+    :class:`~brake_mol.progress.Progress`, updated ~200 times over a stop near the rigid estimate.
 
     Returns
     -------
@@ -162,6 +164,10 @@ def forward_run(
     stop = None
     last = (0.0, Y0, YP0)
     targets = [t_end] if t_eval is None else list(t_eval)
+    if report is not None and report.t_end is None:
+        report.t_end = t_end
+    # ~200 reports over a stop near the rigid estimate (the first horizon is 3 of it)
+    chunk = min(t_end, first_horizon(scene)) / 600.0 if report is not None else math.inf
     k = 0
     while k < len(targets):  # SUNDIALS' own loop, returning at each output time and root
         target = targets[k]
@@ -169,7 +175,8 @@ def forward_run(
             states.append((target, *last[1:]))
             k += 1
             continue
-        res = solver.step(target, method="normal", tstop=t_end)
+        goal = min(target, last[0] + chunk)  # an intermediate time for the report
+        res = solver.step(goal, method="normal", tstop=t_end)
         if not res.success:
             t_f = max(float(res.t), fwd.last_t)
             raise SolverError(
@@ -183,13 +190,17 @@ def forward_run(
             )
         t, Y, YP = float(res.t), np.array(res.y), np.array(res.yp)
         last = (t, Y, YP)
+        if report is not None:
+            report.update(t, float(base.omega(t, Y[:n])), fwd.attempts)
         if res.status == 2:
             if Y[OMEGA] <= scene.stop_omega * (1.0 + 1e-9) + 1e-12:
                 stop = (t, Y, YP)
                 break
             peaks.append((t, Y, YP))
             continue
-        if t_eval is not None and t >= target:
+        if t < target:  # an intermediate time
+            continue
+        if t_eval is not None:
             states.append((t, Y, YP))
         k += 1
     t_fin, Y, YP = stop if stop is not None else last

@@ -35,6 +35,7 @@ def sensitivities(
     error: bool = True,
     tighten: float = 10.0,
     scaled_fields: bool = False,
+    progress=False,
 ):
     """Derivatives of a scene's answers by forward sensitivity analysis (issue 39).
 
@@ -66,6 +67,9 @@ def sensitivities(
         :func:`~brake_mol.error_bars`'s, on the values). False: one run, errors NaN (the
         cost of the value and its gradient alone).
 
+    progress : bool or Progress
+        Report t, ω and steps of each run on stderr (True), or into a
+        :class:`~brake_mol.progress.Progress`.
     scaled_fields : bool
         On a physical scene, a name that is both an SI input and a scene field (``omega0``,
         ``lambda3``, ``gamma``, …) is the SI input; True: the scaled field (what sweeps,
@@ -118,7 +122,32 @@ def sensitivities(
     if wrt is None:
         wrt = default_wrt(sc)
     pars = parameters(sc, wrt, fields=scaled_fields)
-    runs = [forward_run(sc, pars, outs, model=model, rtol=rtol, atol=atol)]
+    from brake_mol.progress import Progress
+
+    if not (progress is None or isinstance(progress, (bool, Progress))):
+        raise SceneError(
+            f"progress = {progress!r}: must be True, False, None or a brake_mol.progress.Progress"
+        )
+
+    def report(k):
+        if not progress:
+            return None
+        rep = (
+            Progress(None, label=f"sensitivities, run {k + 1}: ") if progress is True else progress
+        )
+        if sc.physical is not None and rep.time_scale is None:
+            rep.time_scale = sc.physical.scales().time
+        return rep
+
+    def run(k, r, a):
+        rep = report(k)
+        try:
+            return forward_run(sc, pars, outs, model=model, rtol=r, atol=a, report=rep)
+        finally:
+            if rep is not None:
+                rep.close()
+
+    runs = [run(0, rtol, atol)]
     # companions: rtol/tighten; a full or modal beam that sticks and slips (several maxima of the tip
     # temperature) also rtol/tighten²: through stick–slip the error does not fall with the
     # tolerance steadily, and two runs can agree by chance (validation/sensitivities.md)
@@ -126,10 +155,7 @@ def sensitivities(
     n_comp = 0 if not error else (2 if sticks else 1)
     for k in range(1, n_comp + 1):
         f = tighten**k
-        runs.append(
-            forward_run(sc, pars, outs, model=model, rtol=rtol / f,
-                        atol=None if atol is None else atol / f)
-        )  # fmt: skip
+        runs.append(run(k, rtol / f, None if atol is None else atol / f))
     best = runs[-1]
     m = len(pars)
 
