@@ -9,14 +9,15 @@ For F(t, y, y'; θ) = 0 the sensitivity s_k = θ̂_k ∂y/∂θ_k of each parame
 block diagonal diag(J, …, J), J = F_y + c_j F_y' (IDAS's *simultaneous corrector*: the
 blocks' coupling through ∂(F_y s)/∂y is left to Newton's iteration). The state's Jacobian
 is the base system's analytic one (dense for the quasi-static beam, compressed-column for
-the full beam), so F_y s_k is exact; F_y' is constant for both (mass matrices and the
-wheel's inertia) and taken once. θ̂_k F_θk is a difference of the residuals of perturbed
+the full beam), so F_y s_k is exact (the modal beam, which has none, takes differences:
+:mod:`.linearisation`); F_y' is constant (mass matrices and the wheel's inertia) and taken
+once. θ̂_k F_θk is a difference of the residuals of perturbed
 systems (:mod:`.parameters`), the state's error test covers the sensitivities too (their
 absolute tolerances the state's: s_k has the state's units).
 
-Why not the official bindings ``sundials4py`` (IDAS itself): they do not install here (no
-distribution for this platform on the package index, checked 2026-12-25), and an IDAS
-sensitivity residual called per parameter from Python costs what this one costs.
+Why not the official bindings ``sundials4py`` (IDAS itself, with its staggered corrector):
+they do not install here (no distribution for this platform on the package index, checked
+2026-12-25), so they could not be measured against this.
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ __all__ = ["ForwardSystem"]
 
 #: base unknowns above which the full beam's augmented system takes GMRES with the block
 #: preconditioner instead of SuperLU_MT on the block-diagonal pattern (Example 1, regularised,
-#: one parameter: equal at 400 elements, 18 s and 17 s; SuperLU_MT's fill grows past it)
+#: one parameter: about equal at 400 elements, 18 s and 17 s; the preconditioner's memory
+#: stays linear in the parameters, the sparse LU's fill does not)
 KRYLOV_ABOVE = 2000
 
 
