@@ -217,3 +217,16 @@ def test_every_output_s_error_bar_covers_its_true_error():
             assert abs(eb.values[k] - v) <= eb.errors[k], (model, k, eb.values[k], v, eb)
             assert eb.errors[k] == pytest.approx(sum(eb.components[k].values()))
     assert "± " in str(eb) and "friction" in str(eb)
+
+
+def test_a_sweep_says_each_point_s_beam_model_and_why():
+    """``beam_model = "auto"`` chooses per point: the sweep's ``model`` and ``model_reason``
+    are the ones each point's stop-time run solved."""
+    from brake_mol.solvers import stop_time_run
+
+    scene = bm.Scene.paper_example(2).replace(n_elements=20, omega0=20.0)
+    res = bm.sweep(scene, "p_star", [5.0, 10.0], progress=False)
+    for i, p in enumerate((5.0, 10.0)):
+        sol = stop_time_run(scene.replace(p_star=p))
+        assert res.model[i] == sol.model and res.model_reason[i] == sol.model_reason
+    assert set(res.model) == {"quasi-static", "full"}  # the choice moves with the force

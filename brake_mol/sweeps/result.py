@@ -120,6 +120,53 @@ class SweepResult:
     def failed(self) -> np.ndarray:
         return np.vectorize(bool, otypes=[bool])(np.asarray(self.failures, dtype=object))
 
+    def _models(self) -> tuple[np.ndarray, np.ndarray]:
+        """(model, reason) of every point: the beam model its stop-time query solved and
+        why (:func:`brake_mol.solvers.stop_time_scene`), from the scene and the point,
+        worked out when first asked (no cost to a sweep that does not ask)."""
+        cached = getattr(self, "_model_cache", None)
+        if cached is not None:
+            return cached
+        from brake_mol.errors import SceneError
+        from brake_mol.scene.scene import Scene
+        from brake_mol.solvers import stop_time_scene
+
+        toml = self.meta.get("scene_toml")
+        if not toml:
+            raise SceneError(
+                "sweep: the models of its points need the scene, which this result does not "
+                "hold (a scene with Python code, or a file without its scene)"
+            )
+        scene = Scene.from_toml_text(toml)
+        method = self.meta.get("method", "ida")
+        shape = np.shape(self.stop_times)
+        model = np.empty(shape, dtype=object)
+        reason = np.empty(shape, dtype=object)
+        known = {}
+        for key, idx in self._points():
+            vals = key if isinstance(key, tuple) else (key,)
+            point = scene.replace(**dict(zip(self.params, (float(v) for v in vals))))
+            if scene.beam_model != "auto":  # one answer for every point
+                point = scene
+            k = point if scene.beam_model == "auto" else "all"
+            if k not in known:
+                sc, why = stop_time_scene(point, method, reason=True)
+                known[k] = (sc.beam_model, why)
+            model[idx], reason[idx] = known[k]
+        self._model_cache = (model.astype(str), reason.astype(str))
+        return self._model_cache
+
+    @property
+    def model(self) -> np.ndarray:
+        """The beam model of each point's run (``"full"``, ``"modal"``, ``"quasi-static"``;
+        the shape of :attr:`stop_times`): what ``beam_model = "auto"`` chose there."""
+        return self._models()[0]
+
+    @property
+    def model_reason(self) -> np.ndarray:
+        """Why each point's beam model was chosen (as :attr:`model`)."""
+        return self._models()[1]
+
     def _points(self):
         """(key, index) per point, in C order (a float key for 1-D, a tuple for a grid)."""
         if len(self.axes) == 1:
