@@ -211,6 +211,8 @@ def _run(label: str, scene: Scene, method: str, rtol: float, options: dict) -> d
     return {
         "label": label,
         "n_elements": scene.n_elements,
+        # a reduced beam's heat mesh (what its mesh companion refines): None for the full beam
+        "heat_elements": sol.stats.get("heat_elements") if sol.model != "full" else None,
         "rtol": rtol,
         "friction": scene.friction,
         "stop_time": math.inf if sol.stop_time is None else float(sol.stop_time),

@@ -28,8 +28,13 @@ def stop_time_command(args, scene: Scene, opts: dict) -> int:
             )
         print(f"  beam model: {est.model} ({est.model_reason})")
         for r in est.runs:
+            mesh = (
+                f"n_elements={r['n_elements']:<5}"
+                if r.get("heat_elements") is None
+                else f"heat_elements={r['heat_elements']:<4}"
+            )
             print(
-                f"  {r['label']:<10} n_elements={r['n_elements']:<5} rtol={r['rtol']:<7g} "
+                f"  {r['label']:<10} {mesh} rtol={r['rtol']:<7g} "
                 f"friction={r['friction']:<11} T* = {r['stop_time'] * ts:.10g}"
                 f"{' s' if scene.physical is not None else ''}  ({r['wall_time']:.2f} s)"
             )
