@@ -77,6 +77,9 @@ class StopTimeEstimate:
     time_scale : float or None
         Seconds per scaled time unit of a physical scene (its ``str`` is then in s); None
         for a scaled scene.
+    gradient : Sensitivities or None
+        With ``gradient=`` names: dT*/dθ of each, with its error and elasticity
+        (:func:`brake_mol.sensitivities`, in the scene's units).
     """
 
     value: float
@@ -88,6 +91,7 @@ class StopTimeEstimate:
     model: str = "full"
     model_reason: str = ""
     time_scale: float | None = None
+    gradient: Any = None
 
     def in_si(self, scene: Scene) -> tuple[float, float]:
         """(T*, error bar) in s for the physical ``scene`` it was computed for."""
@@ -239,6 +243,7 @@ def stopping_time_estimate(
     tighten: float = 10.0,
     workers: int = 1,
     t_end: float | None = None,
+    gradient: Any = None,
     **options: Any,
 ) -> StopTimeEstimate:
     """T* of ``scene`` with an error bar from companion runs.
@@ -262,6 +267,10 @@ def stopping_time_estimate(
     t_end : float, optional
         Caps every run at this time; by default each runs until the wheel stops
         (:mod:`brake_mol.solvers.horizon`).
+    gradient : str or sequence of str, optional
+        Also T*'s derivatives with respect to these scene fields (or a physical scene's SI
+        inputs): ``est.gradient``, a :class:`~brake_mol.Sensitivities` (one more
+        forward-sensitivity run and its companion).
     **options
         Passed to every run (e.g. ``atol``, ``max_steps``).
 
@@ -269,6 +278,19 @@ def stopping_time_estimate(
     -------
     StopTimeEstimate
     """
+    est = _estimate(scene, method, rtol, refine, tighten, workers, t_end, options)
+    if gradient is None:
+        return est
+    import dataclasses
+
+    from brake_mol.derivatives.sensitivities import sensitivities
+
+    s = sensitivities(scene, "stop_time", gradient, rtol=max(rtol, 1e-12))
+    return dataclasses.replace(est, gradient=s)
+
+
+def _estimate(scene, method, rtol, refine, tighten, workers, t_end, options) -> StopTimeEstimate:
+    """:func:`stopping_time_estimate` without the gradient."""
     if not isinstance(scene, Scene):
         raise SceneError(f"scene must be a brake_mol.Scene, got {type(scene).__name__}")
     if method not in ("ida", "cvode"):

@@ -313,3 +313,12 @@ def test_progress_reports_each_run():
     assert len(ts) >= 100 and max(ts) == pytest.approx(s.values["stop_time"], rel=1e-6)
     with pytest.raises(SceneError, match="progress"):
         bm.sensitivities(bm.Scene.paper_example(2), progress="yes")
+
+
+def test_stopping_time_estimate_with_its_gradient():
+    sc = rigid_scene()
+    est = bm.stopping_time_estimate(sc, gradient=("p_star", "J"))
+    g = est.gradient
+    assert g.derivative("stop_time", "p_star") == pytest.approx(-est.value / sc.p_star, rel=1e-6)
+    assert g.derivative("stop_time", "J") == pytest.approx(est.value / sc.J, rel=1e-6)
+    assert bm.stopping_time_estimate(sc).gradient is None
