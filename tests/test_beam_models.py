@@ -211,7 +211,9 @@ def test_every_output_s_error_bar_covers_its_true_error():
         (ex3.replace(friction="switching"), ex3.replace(beam_model="full", n_elements=10), "full"),
     ]
     for ref_scene, scene, model in cases:
-        ref = bm.simulate(ref_scene.replace(beam_model="full", n_elements=30), rtol=1e-9,
+        # 60 elements: the full beam's heat shares its mesh, and on 30 the reference's own
+        # peak temperature was 6e-4 off (more than the modal run's bar, 5e-4)
+        ref = bm.simulate(ref_scene.replace(beam_model="full", n_elements=60), rtol=1e-9,
                           fields=False)  # fmt: skip
         truth = {"stop_time": ref.stop_time, "peak_tip_temperature": ref.tip_temperature.max(),
                  "wear": ref.wear[-1]}  # fmt: skip

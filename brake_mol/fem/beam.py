@@ -209,7 +209,8 @@ def highest_eigenvalue(n_elements: int) -> float:
             which="LA",
             return_eigenvectors=False,
             tol=1e-10,
-        )[0]
+            v0=np.random.default_rng(0).standard_normal(beam.ndof),  # reproducible: not
+        )[0]  # ARPACK's process-wide random start
     )
 
 
@@ -236,8 +237,9 @@ def beam_modes(n_elements: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         lam, Phi = lam[:k], Phi[:, :k]
     else:
         lam, Phi = spl.eigsh(
-            beam.stiffness.tocsc(), k=k, M=beam.mass.tocsc(), sigma=0.0, which="LM", tol=1e-13
-        )
+            beam.stiffness.tocsc(), k=k, M=beam.mass.tocsc(), sigma=0.0, which="LM", tol=1e-13,
+            v0=np.random.default_rng(0).standard_normal(N),  # not ARPACK's process-wide start
+        )  # fmt: skip
         order = np.argsort(lam)
         lam, Phi = lam[order], Phi[:, order]
     Phi = Phi * np.where(Phi[0] < 0, -1.0, 1.0)

@@ -45,9 +45,15 @@ def craig_bampton(k: int, n_ref: int = REFERENCE_ELEMENTS):
     Kib = K[1:, [0]].toarray().ravel()
     psi = -spl.splu(Kii.tocsc()).solve(Kib)
     if k:
-        lam, Phi = spl.eigsh(Kii, k=k, M=Mii, sigma=0.0, which="LM", tol=1e-13)
+        # a fixed start vector: ARPACK's own is drawn from a generator whose state lives in
+        # the process, so the basis (and a stick–slip run on it, to ~1e-6) depended on what
+        # ran before (the suite's order); each mode's largest entry made positive
+        v0 = np.random.default_rng(0).standard_normal(N - 1)
+        lam, Phi = spl.eigsh(Kii, k=k, M=Mii, sigma=0.0, which="LM", tol=1e-13, v0=v0)
         order = np.argsort(lam)
         Phi = Phi[:, order]
+        big = np.argmax(np.abs(Phi), axis=0)
+        Phi = Phi * np.where(Phi[big, np.arange(k)] < 0, -1.0, 1.0)
     else:
         Phi = np.zeros((N - 1, 0))
     T = np.zeros((N, 1 + k))
