@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 import brake_mol as bm
-from brake_mol.analysis.model_choice import heat_mesh
-from brake_mol.derivatives.run import forward_run, resolved_scene
+from brake_mol.derivatives.run import resolved_scene
 from brake_mol.errors import SceneError
 
 OUTPUTS = ("stop_time", "peak_tip_temperature", "wear")
@@ -47,33 +46,13 @@ def test_rigid_brake_closed_forms():
 
 
 def _differences(scene, names, model, *, physical=False, steps=(1e-2, 4e-3), rtol=1e-11):
-    """Central differences of the outputs on a fixed heat mesh, Richardson-extrapolated from
-    h and h/2 at each of two steps h: {name: {output: (value, its error = the two
-    extrapolations' distance)}} (steps large enough that the runs' tolerance noise, ~rtol T
-    over 2hθ, stays below the extrapolations' h⁴ error)."""
-    heat = heat_mesh(scene) if model == "quasi-static" else None
-    out = {}
-    for name in names:
-        v = scene.physical.values[name] if physical else getattr(scene, name)
+    """Central differences of the outputs on a fixed heat mesh, Richardson-extrapolated at
+    two steps (validation/sensitivities.py's ``differences``): {name: {output: (value, its
+    error = the two extrapolations' distance)}}."""
+    from conftest import load_validation
 
-        def central(h):
-            sides = []
-            for sign in (1, -1):
-                sc = (
-                    scene.with_physical(**{name: v * (1 + sign * h)})
-                    if physical
-                    else scene.replace(**{name: v * (1 + sign * h)})
-                )
-                sides.append(forward_run(sc, [], OUTPUTS, model=model, rtol=rtol, heat=heat))
-            return {o: (sides[0]["values"][o] - sides[1]["values"][o]) / (2 * h * v)
-                    for o in OUTPUTS}  # fmt: skip
-
-        rich = []
-        for h in steps:
-            a, b = central(h), central(h / 2)
-            rich.append({o: (4 * b[o] - a[o]) / 3 for o in OUTPUTS})
-        out[name] = {o: (rich[1][o], abs(rich[1][o] - rich[0][o])) for o in OUTPUTS}
-    return out
+    bench = load_validation("sensitivities")
+    return bench.differences(scene, names, model, physical=physical, steps=steps, rtol=rtol)
 
 
 def _agree(s, fd, bar=1e-5):

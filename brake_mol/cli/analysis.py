@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from brake_mol.cli.inputs import load_scene, parse_values
+from brake_mol.cli.inputs import load_scene, parse_values, scene_arguments
 from brake_mol.errors import BrakeMolError
 
 __all__ = ["add_arguments", "scales_command", "stability_command"]
@@ -11,14 +11,7 @@ __all__ = ["add_arguments", "scales_command", "stability_command"]
 def add_arguments(sc, st) -> None:
     """The flags of the ``scales`` (``sc``) and ``stability`` (``st``) parsers."""
     for p in (sc, st):
-        p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
-        p.add_argument(
-            "--set",
-            action="append",
-            default=[],
-            metavar="NAME=VALUE",
-            help="change a scene field (repeatable)",
-        )
+        scene_arguments(p)
     st.add_argument(
         "--omega",
         metavar="VALUES",

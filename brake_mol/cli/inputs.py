@@ -102,6 +102,19 @@ def parse_set(item: str, physical: bool = False) -> tuple[str, Any]:
     return key, value
 
 
+def scene_arguments(p) -> None:
+    """SCENE and ``--set NAME=VALUE`` (repeatable): the arguments of the commands that read
+    one scene and change its fields (scales, stability, sensitivities)."""
+    p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a scene field (repeatable)",
+    )
+
+
 def load_scene(name: str, sets: Sequence[str] = (), preset: str | None = None) -> Scene:
     """A scene from ``exampleN`` or a TOML path, then ``preset`` (:meth:`Scene.preset`),
     then the ``name=value`` overrides."""

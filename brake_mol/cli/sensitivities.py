@@ -3,21 +3,14 @@ with respect to scene fields or physical inputs (:func:`brake_mol.sensitivities`
 
 from __future__ import annotations
 
-from brake_mol.cli.inputs import load_scene
+from brake_mol.cli.inputs import load_scene, scene_arguments
 from brake_mol.errors import BrakeMolError
 
 __all__ = ["add_arguments", "sensitivities_command"]
 
 
 def add_arguments(p) -> None:
-    p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="change a scene field (repeatable)",
-    )
+    scene_arguments(p)
     p.add_argument(
         "--wrt",
         metavar="NAME,NAME,...",
@@ -37,8 +30,8 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--no-error",
         action="store_true",
-        help="one run: no error estimate (by default a second run at rtol/10 gives each "
-        "derivative's tolerance error)",
+        help="one run: no error estimate (by default companion runs at rtol/10, and "
+        "rtol/100 through stick-slip, give each derivative's tolerance error)",
     )
     p.add_argument(
         "--csv", metavar="FILE.csv", help="write the table (one row per output and parameter)"

@@ -13,7 +13,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from brake_mol.derivatives.stencil import csc_products
-from brake_mol.solvers.precond import csc_matvec
 from brake_mol.solvers.residual import readonly
 
 __all__ = ["linearisation"]
@@ -47,10 +46,6 @@ class _Dense:
         self._fill(t, y, yp, cj, J)
         return J
 
-    def products(self, A, S, out) -> None:
-        """out[k] = A S[k] for each row of S."""
-        np.matmul(S, A.T, out=out)
-
     def sensitivity_products(self, A, B, S, SP, out, tmp) -> None:
         """out[k] = A S[k] + B SP[k]."""
         np.matmul(S, A.T, out=out)
@@ -60,9 +55,6 @@ class _Dense:
     def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
         """out[k] = F_y S[k] + F_y' SP[k] at (t, y, y')."""
         self.sensitivity_products(self.state_jacobian(t, y, yp), B, S, SP, out, tmp)
-
-    def to_dense(self, A):
-        return A
 
     def structure(self, y0, yp0) -> None:
         """The Newton matrix's pattern (for the sparse solver on the augmented system): the
@@ -124,13 +116,6 @@ class _Sparse:
     def newton_data(self, t, y, yp, cj):
         return self.newton(t, y, yp, cj)
 
-    def products(self, A, S, out) -> None:
-        for k in range(S.shape[0]):
-            csc_matvec(A, self.indices, self.indptr, S[k], out[k])
-
-    def sensitivity_products(self, A, B, S, SP, out, tmp) -> None:
-        csc_products(A, B, self.indices, self.indptr, S, SP, out)
-
     def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
         csc_products(self.state_jacobian(t, y, yp), B, self.indices, self.indptr, S, SP, out)
 
@@ -175,7 +160,6 @@ class _Differences:
         y, yp = np.array(y), np.array(yp)
         self.system.residual(t, y, yp, self._r0)
         data = np.zeros(self._rows.size)
-        J = np.zeros((n, n)) if n <= 3000 else None
         out = {}
         for g in range(min(2 * b + 1, n)):
             cols = np.arange(g, n, 2 * b + 1)
@@ -188,7 +172,6 @@ class _Differences:
             for j, dj in zip(cols, d):
                 lo, hi = max(0, j - b), min(n, j + b + 1)
                 out[j] = (lo, diff[lo:hi] / dj)
-        del J
         P = self.pattern
         for j in range(n):
             lo, col = out[j]

@@ -113,7 +113,6 @@ def forward_run(
     model: str,
     rtol: float,
     atol=None,
-    t_limit=None,
     heat=None,
     t_eval=None,
     report=None,
@@ -153,7 +152,7 @@ def forward_run(
         t_eval = np.asarray(t_eval, dtype=float)
         t_end = float(t_eval[-1])
     else:
-        t_end = float(t_limit) if t_limit is not None else 4.0 * first_horizon(scene)
+        t_end = 4.0 * first_horizon(scene)
     solver = fwd.make_solver(
         rtol=rtol, atol=atol, stop_omega=scene.stop_omega, tip=tip, prescribed=prescribed
     )

@@ -64,8 +64,7 @@ def series_sensitivities(scene, names, wrt, t, *, rtol: float, heat=None):
     run = forward_run(scene, pars, (), model=model, rtol=rtol, t_eval=t, heat=heat)
     base, perturbed = run["systems"]
     states = run["states"]  # (t, Y, YP) at each t ≤ the stop
-    n, m = base_size = run["stats"]["state_unknowns"], len(pars)
-    del base_size
+    n, m = run["stats"]["state_unknowns"], len(pars)
     cols = [getattr(Col, nm.upper()) for nm in names]
     scale = np.array([p.scale for p in pars])
 
