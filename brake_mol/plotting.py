@@ -386,7 +386,7 @@ def plot_stability_map(smap, path=None, ax=None, modes: int = 3):
         ax.invert_xaxis()  # the braking runs from right to left: ω falls
     # the first mode's rates near 0 linear, the faster-decaying modes' on a log scale
     lin = float(np.nanmax(np.abs(smap.growth_rates[:, 0]))) or 1.0
-    ax.set_yscale("symlog", linthresh=lin)
+    ax.set_yscale("symlog", linthresh=lin, linscale=2.5)  # room for the ticks about 0
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     if own:

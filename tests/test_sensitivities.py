@@ -102,7 +102,9 @@ def test_example3_through_stick_slip_agrees_with_central_differences():
     s = bm.sensitivities(sc, OUTPUTS, ("p_star",), rtol=1e-7)
     assert s.stats["peaks"] >= 2  # several maxima of the tip temperature: stick–slip
     fd = _differences(sc, ("p_star",), model, steps=(8e-5, 4e-5), rtol=1e-10)
-    _agree(s, fd, bar=1e-4)  # stick–slip amplifies the tolerance's error
+    # stick–slip amplifies the tolerance's error: the bar is 1e-3 of the elasticity (seen:
+    # 5.5e-5 and, with the oldest allowed libraries, 3.3e-4; the differences' own: 2.5e-4)
+    _agree(s, fd, bar=1e-3)
     assert s.elasticity("stop_time", "p_star") > 2.0
 
 

@@ -160,3 +160,42 @@ def test_bound_once_phase_gap_is_the_inclusions_distance(p_star):
             else:
                 want = sign * (s.h * y[OMEGA] - v0)
             assert g == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("model", ["full", "modal"])
+def test_entering_stick_is_an_impact_that_keeps_momentum(model):
+    """project_stick closes the slip a switch leaves (a hysteresis band after a fall-back)
+    as an impact: s = 0 exactly, J ω/h + φᵀM v kept (φ the static tip-load shape), the
+    wheel moved by m h²/J of the slip's share only, and the beam's velocities jump in the
+    smooth shape φ: the Kelvin–Voigt force at the tip changes by the tip stiffness's share,
+    3 d c² |Δv_0|, not by the mesh's (before: ω = v_0/h moved the wheel by s/h, 3.5e-5 of
+    a car pad's stop time)."""
+    from brake_mol.solvers.modal import ModalSwitchingSystem
+    from brake_mol.solvers.switching import SwitchingSystem
+
+    scene = bm.Scene.paper_example(3).replace(n_elements=40)
+    cls = SwitchingSystem if model == "full" else ModalSwitchingSystem
+    system = cls(scene, energy=False)
+    y, _ = system.initial_state()
+    rng = np.random.default_rng(1)
+    y[system.iv] = 1e-3 * rng.standard_normal(system.iv.size)  # a vibrating beam
+    y[system.iu] = 1e-3 * rng.standard_normal(system.iu.size)
+    slip = -5e-4
+    y[system.iv[0]] = scene.h * y[0] - slip  # s = hω − v_0
+    assert system.slip_rate(0.0, y) == pytest.approx(slip, rel=1e-12)
+    phi, mass = system.tip_shape()
+    M = system.beam.mass.toarray() if model == "full" else np.array(system.Mr)
+    K = system.beam.stiffness.toarray() if model == "full" else np.array(system.Kr)
+    assert phi[0] == 1.0 and mass == pytest.approx(phi @ M @ phi, rel=1e-12)
+
+    def momentum(state):
+        return scene.J / scene.h * state[0] + phi @ M @ state[system.iv]
+
+    z = system.project_stick(0.0, y)
+    assert abs(system.slip_rate(0.0, z)) <= 1e-15 * scene.h * y[0]
+    assert momentum(z) == pytest.approx(momentum(y), rel=1e-12)
+    share = mass * scene.h**2 / scene.J
+    assert abs(z[0] - y[0]) == pytest.approx(abs(slip) / scene.h * share / (1 + share), rel=1e-6)
+    dv = z[system.iv] - y[system.iv]
+    tip_force = scene.d * scene.c2 * (K @ dv)[0]
+    assert abs(tip_force) <= 3.0001 * scene.d * scene.c2 * abs(dv[0])

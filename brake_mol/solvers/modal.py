@@ -270,6 +270,13 @@ class ModalSystem(AttemptCounter):
         y[self.iq] = self.params[0]["clamp_weight"] * self.params[0]["theta_dev"]
         return y, self.consistent_yp(0.0, y)
 
+    def tip_shape(self) -> tuple[np.ndarray, float]:
+        """(φ, φᵀM_rφ): the reduced tip dof alone, e_0, whose shape is the constraint mode Ψ
+        (the static shape under a tip load), and its mass: the shape the beam's velocities
+        jump in when the tip is set onto the wheel
+        (:meth:`~brake_mol.solvers.switching.FrictionModes.project_stick`)."""
+        return np.eye(1, self.Mr.shape[0])[0], float(self.Mr[0, 0])
+
     def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
         """y' with F(t, y, y') = 0 for the current friction mode (in stick the tip carries
         the wheel's inertia J/h² too; a prescribed wheel holds the tip at h ω_p)."""

@@ -362,25 +362,44 @@ class ResidualSystem:
         y[self.iq] = self.params[0]["clamp_weight"] * self.params[0]["theta_dev"]  # ∫ with θ = 0
         return y, self.consistent_yp(0.0, y)
 
+    def _factor_masses(self) -> None:
+        """The mass systems, factorised once: the beam's free and with the wheel's inertia
+        J/h² on the tip dof (stick), the beam temperature's; and M_b⁻¹ e_tip."""
+        import scipy.sparse.linalg as spl
+
+        if hasattr(self, "_mass_lu"):
+            return
+        s = self.scene
+        tip = sp.csc_matrix(([s.J / s.h**2], ([0], [0])), shape=self.beam.mass.shape)
+        self._mass_lu = {
+            False: spl.splu(self.beam.mass.tocsc()),
+            True: spl.splu((self.beam.mass + tip).tocsc()),
+        }
+        self._heat_lu = spl.splu(self.heat.mass.tocsc())
+        # the free beam's response to a unit tip load (the stick force of a driven wheel)
+        self._unit_tip = self._mass_lu[False].solve(np.eye(1, self.iv.size)[0])
+
+    def tip_shape(self) -> tuple[np.ndarray, float]:
+        """(φ, φᵀM_bφ): the beam's static shape under a tip load, K_b⁻¹e_tip, scaled to a
+        unit tip dof, and its mass: the shape the beam's velocities jump in when the tip is
+        set onto the wheel (:meth:`~brake_mol.solvers.switching.FrictionModes.project_stick`)."""
+        if not hasattr(self, "_tip_shape"):
+            import scipy.sparse.linalg as spl
+
+            phi = spl.splu(self.beam.stiffness.tocsc()).solve(np.eye(1, self.iv.size)[0])
+            phi = phi / phi[0]
+            self._tip_shape = (phi, float(phi @ (self.beam.mass @ phi)))
+        return self._tip_shape
+
     def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
         """y' with F(t, y, y') = 0 for the current friction mode (regularised, slip or stick).
 
         The mass systems are factorised once per mode (in stick the tip dof carries the wheel's
         inertia J/h² as well).
         """
-        import scipy.sparse.linalg as spl
-
         L, s = self.layout, self.scene
         stick = bool(self.params[0]["stick"])
-        if not hasattr(self, "_mass_lu"):
-            tip = sp.csc_matrix(([s.J / s.h**2], ([0], [0])), shape=self.beam.mass.shape)
-            self._mass_lu = {
-                False: spl.splu(self.beam.mass.tocsc()),
-                True: spl.splu((self.beam.mass + tip).tocsc()),
-            }
-            self._heat_lu = spl.splu(self.heat.mass.tocsc())
-            # the free beam's response to a unit tip load (the stick force of a driven wheel)
-            self._unit_tip = self._mass_lu[False].solve(np.eye(1, self.iv.size)[0])
+        self._factor_masses()
         yp = np.zeros(L.size)
         res = np.zeros(L.size)
         self.residual(t, y, yp, res)  # with y' = 0: res = −f(y) on the differential rows

@@ -86,13 +86,33 @@ class FrictionModes:
         return -s.J / s.h**2 * yp[self.iv[0]]
 
     def project_stick(self, t: float, y: np.ndarray) -> np.ndarray:
-        """The state with s = 0 exactly, for entering a stick phase: ω = v_0/h for a free
-        wheel, v_0 = h ω_p(t) for a prescribed one."""
+        """The state with s = 0 exactly, for entering a stick phase: an impact of the tip on
+        the wheel that closes the slip s⁻ left at the switch.
+
+        The beam's velocities jump in its static tip-load shape φ (:meth:`tip_shape`, φ_0 =
+        1, mass m = φᵀMφ), the wheel against them with the momentum kept: an impulse
+        ι = s⁻/b, b = h²/J + 1/m, moves ω by −ι h/J and the velocities by (ι/m) φ. The heavy
+        wheel hardly moves, and the beam's velocity field stays smooth (a jump in the mass
+        matrix's own impulse response, M⁻¹e_tip, oscillates from node to node, and the
+        Kelvin–Voigt damping turns it into a stick force far above the bound: a chatter of
+        switches). A prescribed wheel is infinitely heavy (b = 1/m): v_0 = h ω_p(t).
+
+        The slip left is at the root finder's level after an armed phase end, but a
+        hysteresis band (:meth:`set_bands`) after a fall-back; setting ω = v_0/h there moved
+        the wheel by the band over h, a shift of the stop time of 3.5e-5 on a car pad
+        (tests/test_switching.py).
+        """
         y = np.array(y)
-        if self.prescribed:
-            y[self.iv[0]] = self.scene.h * self.omega(t, y)
+        s = self.scene
+        phi, mass = self.tip_shape()
+        wheel = 0.0 if self.prescribed else s.h**2 / s.J
+        impulse = self.slip_rate(t, y) / (wheel + 1.0 / mass)
+        y[self.iv] += impulse / mass * phi
+        if self.prescribed:  # exactly on the surface (the jump leaves rounding)
+            y[self.iv[0]] = s.h * self.omega(t, y)
         else:
-            y[OMEGA] = y[self.iv[0]] / self.scene.h
+            y[OMEGA] -= impulse * s.h / s.J
+            y[OMEGA] = y[self.iv[0]] / s.h
         return y
 
     def slip_acceleration(self, t: float, y: np.ndarray) -> float:
