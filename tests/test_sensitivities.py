@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -108,6 +109,29 @@ def test_example3_through_stick_slip_agrees_with_central_differences():
     assert s.elasticity("stop_time", "p_star") > 2.0
 
 
+@pytest.mark.slow(seconds=13)
+@pytest.mark.parametrize("model", ["full", "modal"])
+def test_the_exact_inclusion_s_switches_carry_the_sensitivities(model):
+    """Example 3 at p* = 300 with the exact inclusion: nine stick ⇄ slip switches, five
+    stick phases. The switch times move with p* and λ1 and the sensitivities jump there
+    (their saltation): every derivative within its error of central differences of the
+    switching runs. Without the jump (dτ/dθ = 0) dT*/dp* comes out −25.75 on the full beam
+    (FD: 0.034125); the regularised sign's own is 0.02974: ε's smoothing is 13 % of it."""
+    beam = dict(beam_model="modal", beam_modes=4, n_elements=10) if model == "modal" else {}
+    beam = {"beam_model": "full", "n_elements": 4, **beam}
+    scene = bm.Scene.paper_example(3).replace(p_star=300.0, friction="switching", **beam)
+    sc, resolved, _, note = resolved_scene(scene)
+    assert resolved == model and sc.friction == "switching" and note == ""
+    wrt = ("p_star", "lambda1") if model == "full" else ("p_star",)
+    s = bm.sensitivities(sc, OUTPUTS, wrt, rtol=1e-7)
+    assert s.stats["switches"] == 9 and s.stats["stick_phases"] == 5
+    fd = _differences(sc, wrt, model, steps=(4e-4, 2e-4), rtol=1e-11)
+    _agree(s, fd, bar=2e-3 if model == "full" else 5e-3)
+    assert s.derivative("stop_time", "p_star") == pytest.approx(
+        0.034125, rel=2e-3 if model == "full" else 3e-2
+    )
+
+
 def test_values_agree_with_stopping_time():
     """The forward run's T* is the stop-time query's, within the tolerance error."""
     sc = bm.Scene.paper_example(2)
@@ -184,7 +208,6 @@ def test_identify_with_sensitivities_reaches_the_same_fit_in_fewer_solves():
     """A 3-parameter fit (λ1, λ2, λ3 from ω and the tip temperature, Example 2 on the
     quasi-static beam): the sensitivities' Jacobian reaches the differences' optimum within
     a tenth of its error bars, with the same error bars, in ≥ 3× fewer model solves."""
-    import warnings
 
     sc = bm.Scene.paper_example(2).replace(beam_model="quasi-static")
     t = np.linspace(0.0, 450.0, 60)
@@ -209,13 +232,36 @@ def test_identify_with_sensitivities_reaches_the_same_fit_in_fewer_solves():
     assert 3 * s.n_solves <= d.n_solves
 
 
-def test_identify_sensitivities_refuse_what_they_cannot_differentiate():
+def test_identify_sensitivities_through_stick_slip():
+    """λ1 of Example 1 from its ω record with the exact inclusion (the tip sticks and slips
+    throughout): the fit on the sensitivities through the switches lands on the fit by
+    differences, with the same error bar, in fewer solves."""
     data = bm.Measurements.example("example1-omega")
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=2.0)  # the exact inclusion
-    with pytest.raises(SceneError, match="switching.*regularised"):
-        bm.identify(scene, data, fit={"lambda1": (0.05, 1.0)}, jacobian="sensitivities")
+    fit = {"lambda1": (0.05, 1.0)}
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for jac in ("sensitivities", "differences"):
+            out[jac] = bm.identify(scene, data, fit=fit, jacobian=jac, mesh_check=False)
+    s, d = out["sensitivities"], out["differences"]
+    assert s.scene.friction == "switching"
+    assert abs(s.values["lambda1"] - d.values["lambda1"]) < 0.1 * d.stderr["lambda1"]
+    assert s.stderr["lambda1"] == pytest.approx(d.stderr["lambda1"], rel=0.02)
+    assert s.n_solves < d.n_solves
+
+
+def test_identify_sensitivities_refuse_what_they_cannot_differentiate():
+    from brake_mol.derivatives.series import series_sensitivities
+
+    data = bm.Measurements.example("example1-omega")
+    scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=2.0)  # the exact inclusion
     with pytest.raises(SceneError, match="jacobian"):
         bm.identify(scene, data, fit={"lambda1": (0.05, 1.0)}, jacobian="adjoint")
+    # a series whose formula the friction mode changes (0 while stuck)
+    sc = scene.replace(friction="switching")
+    with pytest.raises(SceneError, match="frictional_power.*friction mode"):
+        series_sensitivities(sc, ("frictional_power",), ("lambda1",), [0.5, 1.0], rtol=1e-6)
 
 
 def test_first_order_propagation():
@@ -255,7 +301,7 @@ def test_difference_linearisation_matches_the_analytic_one():
     system.bandwidth = max(system.layout.bandwidths)
     system.size = system.layout.size
     exact, diff = _Sparse(system), _Differences(system)
-    A = exact.to_dense(exact.newton(0.0, y, yp, 7.0))
+    A = exact.to_matrix(exact.newton(0.0, y, yp, 7.0)).toarray()
     P = diff.pattern
     import scipy.sparse as sparse
 
@@ -303,3 +349,34 @@ def test_stopping_time_estimate_with_its_gradient():
     assert g.derivative("stop_time", "p_star") == pytest.approx(-est.value / sc.p_star, rel=1e-6)
     assert g.derivative("stop_time", "J") == pytest.approx(est.value / sc.J, rel=1e-6)
     assert bm.stopping_time_estimate(sc).gradient is None
+
+
+def test_the_jump_at_a_stick_keeps_the_graded_heat_mesh_s_sensitivities():
+    """The car pad on the modal beam (its graded heat mesh: tip elements 1e-7 of the wheel's
+    inertia in F_y'): in the first stick phase (t = 0.2, after the switch at 0.088) the
+    sensitivities of the tip temperature, its integral and ω to p* against central
+    differences of the switching runs (before: the heat rows were taken for algebraic ones
+    and the tip temperature's came out +0.27 against −0.92)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from test_beam_models import PAD
+
+    from brake_mol.derivatives.parameters import parameters
+    from brake_mol.derivatives.run import forward_run
+
+    pad = bm.Scene.from_physical(**PAD)
+    sc, model, _, _ = resolved_scene(pad)
+    assert model == "modal" and sc.friction == "switching"
+    t = np.array([0.2])
+    pars = parameters(sc, ("p_star",))
+    run = forward_run(sc, pars, (), model=model, rtol=1e-10, t_eval=t)
+    assert run["stats"]["switches"] == 1  # in the first stick phase
+    base, n = run["systems"][0], run["stats"]["state_unknowns"]
+    S = run["states"][-1][1][n:] / pars[0].scale
+    sides = []
+    for sign in (1, -1):
+        other = sc.replace(p_star=sc.p_star * (1 + sign * 5e-5))
+        r = forward_run(other, [], (), model=model, rtol=1e-11, t_eval=t, heat=base.heat)
+        sides.append(r["states"][-1][1][:n])
+    fd = (sides[0] - sides[1]) / (2 * 5e-5 * sc.p_star)
+    for i in (int(base.ith[0]), int(base.iq[0]), 0):  # θ_0, ∫θ, ω
+        assert S[i] == pytest.approx(fd[i], rel=1e-4), i

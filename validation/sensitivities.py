@@ -261,6 +261,29 @@ def main(argv=None) -> dict:
             steps=(8e-5, 4e-5),
             rtol_fd=1e-12,
         )
+        # the exact inclusion: the sensitivities jump at every stick ⇄ slip switch
+        exact = ex3.replace(friction="switching")
+        agree += agreement(
+            f"Example 3, p*=300, {ex3.n_elements} el., exact inclusion",
+            exact,
+            ("p_star", "lambda1", "J"),
+            steps=(4e-4, 2e-4),
+            rtol_fd=1e-11,
+        )
+        agree += agreement(
+            "Example 3, p*=300, modal (4 modes), exact inclusion",
+            exact.replace(beam_model="modal", beam_modes=4),
+            ("p_star",),
+            steps=(4e-4, 2e-4),
+            rtol_fd=1e-11,
+        )
+        agree += agreement(
+            "Example 1, 10 el., exact inclusion",
+            bm.Scene.paper_example(1).replace(n_elements=10, friction="switching"),
+            ("p_star", "J"),
+            steps=(4e-4, 2e-4),
+            rtol_fd=1e-11,
+        )
         from beam_models import PAD
 
         pad = bm.Scene.from_physical(**PAD)
@@ -270,6 +293,12 @@ def main(argv=None) -> dict:
             cost(
                 f"Example 3, p*=300, {ex3.n_elements} el.",
                 ex3,
+                ("p_star", "lambda1", "J"),
+                max(1, k // 3),
+            ),  # fmt: skip
+            cost(
+                f"Example 3, p*=300, {ex3.n_elements} el., exact inclusion",
+                exact,
                 ("p_star", "lambda1", "J"),
                 max(1, k // 3),
             ),  # fmt: skip
@@ -289,7 +318,11 @@ def main(argv=None) -> dict:
         "with the state by IDA (a block-diagonal Newton matrix from the analytic Jacobian, "
         "SuperLU_MT on its pattern; F_θ differenced from perturbed systems' residuals in one "
         "compiled call); dT*/dθ from the root ω = ω_stop, the peak's by the envelope "
-        "theorem at the root θ_tip' = 0, the wear's at the stop. The official SUNDIALS "
+        "theorem at the root θ_tip' = 0, the wear's at the stop. With the exact inclusion "
+        "every stick ⇄ slip switch is a root too: its time moves with θ, dτ/dθ = −(g_y s + "
+        "g_y' s' + g_θ)/ġ, and the sensitivities jump there, s⁺ = s⁻ + (ẏ⁻ − ẏ⁺) dτ/dθ "
+        "(the saltation of a hybrid system; `brake_mol/derivatives/switches.py`). "
+        "The official SUNDIALS "
         "bindings (`sundials4py`, IDAS) do not install here: no distribution for this "
         "platform on the package index.",
         "",
@@ -325,11 +358,15 @@ def main(argv=None) -> dict:
         "The quasi-static beam's gradient costs less than twice the value: the state's "
         "error test holds with about as many steps, the sensitivities' residuals are one "
         "compiled call and the block-diagonal LU grows linearly with the parameters. "
-        "Through stick–slip (Example 3) it does not: the sensitivities jump at every "
+        "Through stick–slip (Example 3) it does not: the sensitivities swing at every "
         "stick ⇄ slip transition of the regularised sign and their error test asks for "
         "about twice the steps; still fewer solves' worth than central differences, whose "
         "steps there must be ~1e-5 of θ (larger ones cross the switches' non-smoothness) "
-        "at rtol ~1e-11.",
+        "at rtol ~1e-11. The exact inclusion's switches are roots and restarts, their "
+        "jumps a few linear solves each: its gradient costs what its switching run costs "
+        "times the same factor. Its derivatives are not the regularised sign's: dT*/dp* on "
+        "Example 3 (10 elements) is 0.03362 with the exact inclusion, 0.02938 with ε = 1e-3 "
+        "(13 % less: the smoothing slips through every stick phase).",
         "",
         "## 4. Work-precision: dT*/dp* on Example 2",
         "",
@@ -344,9 +381,8 @@ def main(argv=None) -> dict:
         "",
         "## What is not here",
         "",
-        "* the exact inclusion's stick ⇄ slip switches (their saltation): the full beam "
-        "differentiates the regularised sign (`Sensitivities.note` says so);",
-        "* the modal beam (refused with advice); the wheel temperature (no output here);",
+        "* the wheel temperature (no output here); a grazing switch (a phase end tangent "
+        "to the flow, where the switch time has no derivative: refused with advice);",
         "* the error bar is the tolerance part: the mesh's and the model's parts of the "
         "values are `bm.error_bars`'. Through stick–slip the error does not fall steadily "
         "with the tolerance: with one companion (rtol 1e-7 against 1e-8) Example 3's "

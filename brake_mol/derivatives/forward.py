@@ -79,6 +79,19 @@ class ForwardSystem(AttemptCounter):
         self._tmp = np.zeros((m, n))
         self._setup_residuals()
 
+    def set_mode(self, mode: str, sign: float, t: float = 0.0, y=None) -> None:
+        """Put the base and every perturbed system in the exact inclusion's friction mode
+        (:mod:`.switches`): their records, the constant F_y' (a stuck tip carries the
+        wheel's inertia, ω becomes algebraic) and the compiled stencil follow it."""
+        systems = [self.system] + [s for row in self.perturbed for s in row if s is not None]
+        for sysk in systems:
+            sysk.set_mode(mode, sign)
+        y = self._y0[0] if y is None else y
+        y, yp = readonly(np.array(y)), readonly(np.zeros(self.n))
+        A0 = np.array(self.lin.newton(t, y, yp, 0.0))
+        self.B = np.array(self.lin.newton(t, y, yp, 1.0)) - A0
+        self._setup_residuals()
+
     # ------------------------------------------------------------------ residual
     @staticmethod
     def _bind(system):
@@ -160,9 +173,13 @@ class ForwardSystem(AttemptCounter):
         return Y, YP
 
     # ------------------------------------------------------------------ SUNDIALS
-    def make_solver(self, *, rtol, atol, stop_omega, tip, prescribed, max_steps=2_000_000):
+    def make_solver(
+        self, *, rtol, atol, stop_omega, tip, prescribed, max_steps=2_000_000, gap=None
+    ):
         """IDA on the augmented DAE, the roots ω = stop_omega (terminal, falling) and
-        θ_tip' = 0 (a peak of the tip temperature: falling, not terminal)."""
+        θ_tip' = 0 (a peak of the tip temperature: falling, not terminal); with ``gap``
+        (g(t, y, y'), :meth:`.switches.Switches.gap`) also the end of the exact
+        inclusion's friction phase (terminal, falling)."""
         rtol = solver_rtol(rtol)
         n, m = self.n, self.m
         system = self
@@ -184,8 +201,13 @@ class ForwardSystem(AttemptCounter):
         def events(t, Y, YP, out):
             out[0] = 1.0 if prescribed else Y[OMEGA] - stop_omega
             out[1] = YP[tip] if heats else 1.0
+            if gap is not None:
+                out[2] = gap(t, Y[:n], YP[:n])
 
         events.terminal, events.direction = [True, False], [-1, -1]
+        if gap is not None:
+            events.terminal.append(True)
+            events.direction.append(-1)
         algebraic = []
         alg0 = self._algebraic()
         for k in range(m + 1):
@@ -194,7 +216,7 @@ class ForwardSystem(AttemptCounter):
             rtol=rtol,
             atol=atol_v,
             eventsfn=events,
-            num_events=2,
+            num_events=2 if gap is None else 3,
             max_num_steps=int(max_steps),
             algebraic_idx=algebraic,
         )

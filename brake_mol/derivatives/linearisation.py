@@ -119,9 +119,10 @@ class _Sparse:
     def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
         csc_products(self.state_jacobian(t, y, yp), B, self.indices, self.indptr, S, SP, out)
 
-    def to_dense(self, A):
+    def to_matrix(self, data):
+        """The compressed-column matrix of entries ``data`` on the pattern."""
         P = self.system.pattern
-        return sp.csc_matrix((A, P.indices, P.indptr), shape=P.shape).toarray()
+        return sp.csc_matrix((data, P.indices, P.indptr), shape=P.shape)
 
 
 class _Differences:
@@ -182,9 +183,20 @@ class _Differences:
     def newton_data(self, t, y, yp, cj):
         return self.newton(t, y, yp, cj)
 
+    def to_matrix(self, data):
+        """The compressed-column matrix of entries ``data`` on the band pattern."""
+        P = self.pattern
+        return sp.csc_matrix((data, P.indices, P.indptr), shape=P.shape)
+
     def sensitivity_residual(self, t, y, yp, S, SP, B, out, tmp) -> None:
-        eps = 1e-7
+        """out[k] = F_y S[k] + F_y' SP[k]: a central difference along (S[k], SP[k]), the
+        step moving the state by ~6e-6 of its size (eps^(1/3): truncation and rounding
+        balanced, ~1e-11 of the terms), whatever the sensitivity's size (through stick–slip
+        it grows to 1e4 of the state, and a fixed step left noise above a tight Newton
+        tolerance)."""
+        size = max(float(np.max(np.abs(y))), 1.0)
         for k in range(S.shape[0]):
+            eps = 6e-6 * size / max(float(np.max(np.abs(S[k]))), 1e-300)
             self.system.residual(t, y + eps * S[k], yp + eps * SP[k], self._r1)
             self.system.residual(t, y - eps * S[k], yp - eps * SP[k], self._r2)
             out[k] = (self._r1 - self._r2) / (2.0 * eps)

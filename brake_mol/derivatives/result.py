@@ -209,9 +209,15 @@ class Sensitivities:
                 )
         st = self.stats
         if st:
+            through = ""
+            if st.get("switches"):
+                through = (
+                    f", through {st['switches']} stick/slip switches "
+                    f"({st.get('stick_phases', 0)} stick phases)"
+                )
             lines.append(
                 f"  {st.get('runs', 1)} run(s) of {st.get('unknowns', '?')} unknowns, "
-                f"{st.get('steps', '?')} steps, {st.get('wall_time', 0.0):.2f} s"
+                f"{st.get('steps', '?')} steps{through}, {st.get('wall_time', 0.0):.2f} s"
             )
         return "\n".join(lines)
 

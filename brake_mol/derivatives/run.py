@@ -47,25 +47,26 @@ def check_outputs(outputs) -> tuple[str, ...]:
 
 def resolved_scene(scene):
     """(scene, model, why, friction note): the scene a sensitivity run solves — the beam model
-    a stop-time query would choose; the full beam with the regularised sign (the exact
-    inclusion's stick–slip switches are not carried: their saltation is open work)."""
+    a stop-time query would choose, with its friction treatment (the exact inclusion's
+    switches are carried: :mod:`.switches`)."""
     from brake_mol.solvers import stop_time_scene
 
     sc, why = stop_time_scene(scene, "ida", reason=True)
-    model = sc.beam_model
-    note = ""
-    if model in ("full", "modal") and sc.friction != "regularised":
-        sc = sc.replace(friction="regularised")
-        note = (
-            f"the {model} beam with the regularised sign (eps = {sc.eps:g}): the exact "
-            "inclusion's switches are not differentiated"
-        )
-    return sc, model, why, note
+    return sc, sc.beam_model, why, ""
+
+
+def _switching(scene, model: str) -> bool:
+    """Whether the run carries the exact inclusion's friction modes (the quasi-static beam's
+    tip never sticks: it has none)."""
+    return model in ("full", "modal") and scene.friction == "switching"
 
 
 def _systems(scene, params, model, heat=None):
     from brake_mol.solvers.ida import IDASystem
     from brake_mol.solvers.quasi_static import QuasiStaticSystem
+    from brake_mol.solvers.switching import SwitchingSystem
+
+    switching = _switching(scene, model)
 
     if model == "quasi-static":
         base = QuasiStaticSystem(scene, energy=False, heat=heat)
@@ -73,17 +74,19 @@ def _systems(scene, params, model, heat=None):
         def make(sc):
             return QuasiStaticSystem(sc, energy=False, heat=base.heat)
     elif model == "modal":
-        from brake_mol.solvers.modal import ModalSystem
+        from brake_mol.solvers.modal import ModalSwitchingSystem, ModalSystem
 
-        base = ModalSystem(scene, energy=False, heat=heat)
+        cls = ModalSwitchingSystem if switching else ModalSystem
+        base = cls(scene, energy=False, heat=heat)
 
         def make(sc):  # the same modes and heat mesh (the derivatives of one model)
-            return ModalSystem(sc, energy=False, modes=base.k, heat=base.heat)
+            return cls(sc, energy=False, modes=base.k, heat=base.heat)
     else:
-        base = IDASystem(scene, energy=False)
+        cls = SwitchingSystem if switching else IDASystem
+        base = cls(scene, energy=False)
 
         def make(sc):
-            return IDASystem(sc, energy=False)
+            return cls(sc, energy=False)
 
     perturbed = [[None if s is None else make(s) for s in p.scenes] for p in params]
     return base, perturbed
@@ -153,8 +156,19 @@ def forward_run(
         t_end = float(t_eval[-1])
     else:
         t_end = 4.0 * first_horizon(scene)
+    switches = None
+    if _switching(scene, model):
+        from brake_mol.derivatives.switches import Switches
+
+        switches = Switches(fwd, rtol, atol)
+        switches.start()
     solver = fwd.make_solver(
-        rtol=rtol, atol=atol, stop_omega=scene.stop_omega, tip=tip, prescribed=prescribed
+        rtol=rtol,
+        atol=atol,
+        stop_omega=scene.stop_omega,
+        tip=tip,
+        prescribed=prescribed,
+        gap=None if switches is None else switches.gap,
     )
     Y0, YP0 = fwd.initial_state()
     solver.init_step(0.0, Y0, YP0)
@@ -195,6 +209,12 @@ def forward_run(
             if Y[OMEGA] <= scene.stop_omega * (1.0 + 1e-9) + 1e-12:
                 stop = (t, Y, YP)
                 break
+            fired = np.asarray(res.i_events)[-1] if res.i_events is not None else ()
+            if switches is not None and len(fired) > 2 and fired[2] != 0:
+                Y, YP = switches.switch(t, Y, YP)
+                solver.init_step(t, Y, YP)
+                last = (t, Y, YP)
+                continue
             peaks.append((t, Y, YP))
             continue
         if t < target:  # an intermediate time
@@ -222,6 +242,9 @@ def forward_run(
     for _, Yp, _ in peaks:
         if Yp[tip] > best[0]:
             best = (Yp[tip], Yp[n:].reshape(m, n)[:, tip] / scale)
+    for _, value, d_tip in [] if switches is None else switches.kinks:  # a kink at a switch
+        if value > best[0]:
+            best = (value, d_tip / scale)
     vals["peak_tip_temperature"], ders["peak_tip_temperature"] = float(best[0]), best[1]
     vals["wear"] = float(Y[XI])
     ders["wear"] = S[:, XI] / scale + YP[XI] * dT
@@ -247,6 +270,10 @@ def forward_run(
         unknowns=fwd.size,
         state_unknowns=n,
         peaks=len(peaks),
+        switches=0 if switches is None else switches.switches,
+        stick_phases=0
+        if switches is None
+        else sum(1 for p in switches.close(t_fin) if p[2] == "stick"),
         stopped=stopped,
         t_end=t_fin,
         wall_time=time.perf_counter() - wall0,

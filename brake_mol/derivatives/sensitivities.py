@@ -43,8 +43,9 @@ def sensitivities(
     by IDA (:mod:`brake_mol.derivatives.forward`); the stop time's derivative follows from
     the root ω = ω_stop, the peak's and the wear's from their values there
     (:mod:`brake_mol.derivatives.run`). The model is the one a stop-time query solves
-    (``beam_model = "auto"``: chosen by the scene's scales); the full and modal beams with
-    the regularised sign (the exact inclusion's switches are not differentiated yet).
+    (``beam_model = "auto"``: chosen by the scene's scales) with its friction treatment: the
+    exact inclusion's stick ⇄ slip switches move with the parameters, and the
+    sensitivities jump there (:mod:`brake_mol.derivatives.switches`).
 
     Parameters
     ----------

@@ -21,23 +21,38 @@ from brake_mol.errors import SceneError
 
 __all__ = ["series_sensitivities"]
 
-#: ε of the difference along s_k (s_k has the state's units: a relative change ~ε).
+#: how far a difference along s_k moves the state, relative to its size.
 ALONG = 1e-6
 
 
-def _model_of(scene):
-    """The beam model and friction a plain simulation of ``scene`` solves (what a fit's
-    residuals compare), refused where no sensitivities exist yet."""
+#: the series a friction mode changes the formula of (0 while stuck, the stick force)
+MODE_DEPENDENT = ("frictional_power", "beam_heat_flux", "friction_force")
+
+
+def _model_of(scene, names):
+    """The beam model a plain simulation of ``scene`` solves (what a fit's residuals
+    compare); with the exact inclusion, the series whose formula the friction mode changes
+    are refused (their sensitivities would be observed in the last phase's mode)."""
     from brake_mol.solvers.spec import make_spec
 
     spec = make_spec("ida", scene, {"fields": False, "energy": False})
-    if spec.beam_model in ("full", "modal") and spec.friction != "regularised":
+    switching = spec.beam_model in ("full", "modal") and spec.friction == "switching"
+    bad = [nm for nm in names if nm in MODE_DEPENDENT] if switching else []
+    if bad:
         raise SceneError(
-            f"jacobian='sensitivities': friction = {spec.friction!r} — the exact "
-            "inclusion's stick–slip switches are not differentiated yet; fit with "
-            "friction = 'regularised', or jacobian = 'differences'"
+            f"jacobian='sensitivities': {', '.join(bad)} with the exact inclusion (friction "
+            f"= {spec.friction!r}): their formula changes with the friction mode, and their "
+            "derivatives are not carried through the switches; fit the tip temperature, ω, "
+            "the displacement or the wear, or use jacobian = 'differences'"
         )
     return spec.beam_model
+
+
+def _along(y, s) -> float:
+    """The step of a difference along a sensitivity s: the state moved by ~1e-6 of its size
+    (s grows to 1e4 of the state through stick–slip)."""
+    size = max(float(np.max(np.abs(y))), 1.0)
+    return ALONG * size / max(float(np.max(np.abs(s))), 1e-300)
 
 
 def series_sensitivities(scene, names, wrt, t, *, rtol: float, heat=None):
@@ -58,7 +73,7 @@ def series_sensitivities(scene, names, wrt, t, *, rtol: float, heat=None):
     from brake_mol.derivatives.run import forward_run
     from brake_mol.solution.schema import Col
 
-    model = _model_of(scene)
+    model = _model_of(scene, names)
     pars = parameters(scene, wrt, fields=True)
     t = np.asarray(t, dtype=float)
     run = forward_run(scene, pars, (), model=model, rtol=rtol, t_eval=t, heat=heat)
@@ -76,9 +91,8 @@ def series_sensitivities(scene, names, wrt, t, *, rtol: float, heat=None):
         S = Y[n:].reshape(m, n)
         D = np.empty((len(cols), m))
         for k, (par, systems) in enumerate(zip(pars, perturbed)):
-            along = (obs(base, tt, y + ALONG * S[k]) - obs(base, tt, y - ALONG * S[k])) / (
-                2 * ALONG
-            )
+            d = _along(y, S[k])
+            along = (obs(base, tt, y + d * S[k]) - obs(base, tt, y - d * S[k])) / (2 * d)
             explicit = np.zeros(len(cols))
             for w, sysk in zip(par.weights, systems):
                 explicit += w * obs(base if sysk is None else sysk, tt, y)

@@ -71,11 +71,12 @@ class Stencil:
         """``stencil`` [(k, w/h, bound or None)] of :class:`~.forward.ForwardSystem`."""
         from brake_mol.solvers.ida import IDASystem
         from brake_mol.solvers.quasi_static import QuasiStaticSystem
+        from brake_mol.solvers.switching import SwitchingSystem
 
         systems = [base] + [b[4] for _, _, b in stencil if b is not None]
         if type(base) is QuasiStaticSystem:
             kernel, args_of = qs_stencil, (lambda s: s.args)
-        elif type(base) is IDASystem:
+        elif type(base) in (IDASystem, SwitchingSystem):  # the records carry the mode
             kernel, args_of = full_stencil, (lambda s: s.residual_args)
         else:
             return None

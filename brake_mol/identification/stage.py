@@ -255,7 +255,7 @@ def _check_sensitive(exps, method: str) -> None:
                 "(the wheel temperature is not in the mechanics' state); use "
                 "jacobian='differences'"
             )
-        _model_of(e.scene)
+        _model_of(e.scene, e.names)
 
 
 def _experiment(sc: Scene, d: Measurements, where: str, method: str, options: dict) -> _Experiment:

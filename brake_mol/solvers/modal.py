@@ -316,6 +316,26 @@ class ModalSystem(AttemptCounter):
             yp[EV] = s.d * s.c2 * float(v @ self.Kr @ v)
         return yp
 
+    def sensitivity_rates(self, g: np.ndarray) -> np.ndarray:
+        """s' with F_y s + F_y' s' + θ̂ F_θ = 0 in the current friction mode of a free wheel,
+        given g = F_y s + θ̂ F_θ: the linear part of :meth:`consistent_yp`
+        (:mod:`brake_mol.derivatives.switches`)."""
+        s = self.scene
+        stick = bool(self.params[0]["stick"])
+        if not hasattr(self, "_heat_lu"):
+            self.consistent_yp(0.0, self.initial_state()[0])
+        Mr = np.array(self.Mr)
+        if stick:
+            Mr[0, 0] += s.J / s.h**2
+        sp = np.zeros(self.size)
+        sp[self.iu] = -g[self.iu]
+        sp[self.iv] = np.linalg.solve(Mr, -g[self.iv])
+        sp[self.ith] = self._heat_lu.solve(-g[self.ith])
+        sp[OMEGA] = sp[self.iv[0]] / s.h if stick else -g[OMEGA] / s.J
+        sp[XI] = -g[XI]
+        sp[self.iq] = np.cumsum((self.wint * sp[self.ith])[::-1])[::-1]
+        return sp
+
     def start(self, solver):
         y0, yp0 = self.initial_state()
         solver.init_step(0.0, y0, yp0)
