@@ -764,9 +764,10 @@ def main(argv=None) -> dict:
         "* Jacobian: forward differences, p runs per Jacobian (the base run is the "
         "residual's), in parallel with `workers`; with `speculative` (default for "
         "workers > 1) each trial point's p difference runs go with it, so an accepted step "
-        "costs one round of the pool. Forward sensitivities are not available: the "
-        "project's SUNDIALS bindings (scikit-sundae 1.2) wrap IDA and CVODE without their "
-        "sensitivity modules (IDAS/CVODES), so there is nothing to compare against here.",
+        "costs one round of the pool. `jacobian='sensitivities'` takes one forward-"
+        "sensitivity run per Jacobian instead (`bm.sensitivities`' machinery, through the "
+        "exact inclusion's switches): validation/sensitivities.md §5 fits Example 3's "
+        "λ1–λ3 through stick–slip in 18 solves against these differences' 90.",
         "* The exact inclusion for the forward runs: a stick–slip run's ω(t) depends on the "
         "parameters through the switch times, which the inclusion locates as roots to the "
         "tolerance; section 5 shows the objective it gives against the regularised sign's.",

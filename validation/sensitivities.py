@@ -237,6 +237,47 @@ def plot(path, rows):
     plt.close(fig)
 
 
+def fits(quick: bool) -> list[dict]:
+    """λ1, λ2, λ3 of Example 3 from 2 s of ω and the tip temperature (the tip sticks and
+    slips throughout: the exact inclusion): data on 40 elements at rtol 1e-10, σ 0.01 and
+    0.5 % of the temperature's peak, the fit on 10 elements from a guess 15–30 % off, by
+    the sensitivities' Jacobian and by forward differences."""
+    import warnings
+
+    true = bm.Scene.paper_example(3).replace(t_end=1.0 if quick else 2.0)
+    t = np.linspace(0.01 * true.t_end, true.t_end, 100)
+    sol = bm.simulate(
+        true.replace(n_elements=20 if quick else 40, friction="switching"),
+        "ida",
+        rtol=1e-10,
+        t_eval=t,
+        fields=False,
+        energy=False,
+    )
+    clean = {n: np.interp(t, sol.t, getattr(sol, n)) for n in ("omega", "tip_temperature")}
+    sig = {"omega": 0.01, "tip_temperature": 0.005 * float(np.max(clean["tip_temperature"]))}
+    rng = np.random.default_rng(7)
+    data = bm.Measurements(
+        t,
+        sigma=sig,
+        source="Example 3",
+        **{n: v + rng.normal(0, sig[n], v.size) for n, v in clean.items()},
+    )
+    guess = true.replace(n_elements=10, lambda1=0.34, lambda2=0.13, lambda3=0.8)
+    fit = {"lambda1": (0.05, 1.0), "lambda2": (0.0, 1.0), "lambda3": (0.05, 5.0)}
+    rows = []
+    for jac in ("sensitivities", "differences"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = bm.identify(guess, data, fit=fit, jacobian=jac, mesh_check=False)
+        row = {"jacobian": jac, "friction": r.scene.friction, "model solves": r.n_solves,
+               "wall s": r.wall_time}  # fmt: skip
+        for p in fit:
+            row[p] = f"{r.values[p]:.5g} ± {r.stderr[p]:.2g}"
+        rows.append(row)
+    return rows
+
+
 def main(argv=None) -> dict:
     ap = parser(__doc__)
     args = ap.parse_args(argv)
@@ -303,6 +344,7 @@ def main(argv=None) -> dict:
                 max(1, k // 3),
             ),  # fmt: skip
         ]
+    fit_rows = [] if q else fits(q)  # (tests/test_sensitivities.py fits through stick–slip)
     wp, ref = work_precision((1e-5, 1e-7) if q else (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10), k)
     plot(out / "sensitivities_work_precision.png", wp)
     with open(out / "sensitivities.csv", "w", newline="", encoding="utf-8") as fh:
@@ -379,6 +421,18 @@ def main(argv=None) -> dict:
         "",
         *table(wp, ".4g"),
         "",
+        "## 5. Use: a fit through stick–slip",
+        "",
+        "`bm.identify(..., jacobian=...)`: λ1, λ2, λ3 (true 0.4, 0.1, 1) of Example 3 from "
+        f"{'1' if q else '2'} s of ω and the tip temperature, 100 times each (σ 0.01 and "
+        "0.5 % of the temperature's peak; data on a finer mesh at rtol 1e-10, the fit on 10 "
+        "elements from λ = 0.34, 0.13, 0.8). The tip sticks and slips throughout: "
+        "`friction='auto'` is the exact inclusion, and the sensitivities' Jacobian goes "
+        "through its switches; the differences' is p + 1 runs per Jacobian. `model solves` "
+        "counts forward runs (a sensitivity run is one).",
+        "",
+        *(table(fit_rows, ".4g") if fit_rows else ["(not run with --quick)"]),
+        "",
         "## What is not here",
         "",
         "* the wheel temperature (no output here); a grazing switch (a phase end tangent "
@@ -393,7 +447,7 @@ def main(argv=None) -> dict:
     ]
     (out / "sensitivities.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out / 'sensitivities.md'}")
-    return dict(closed_forms=forms, agreement=agree, cost=costs, work_precision=wp)
+    return dict(closed_forms=forms, agreement=agree, cost=costs, work_precision=wp, fits=fit_rows)
 
 
 if __name__ == "__main__":
