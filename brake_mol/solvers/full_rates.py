@@ -1,19 +1,21 @@
-"""The full beam's rates: y' consistent with F(t, y, y') = 0 in each friction mode, the
-sensitivities' rates after a stick–slip switch, and the beam's static tip-load shape that
-entering stick jumps in (a mixin of :class:`~brake_mol.solvers.residual.ResidualSystem`:
-its masses, stiffnesses, layout and residual)."""
+"""The full beam's solves for its rates (:class:`~.mode_rates.ModeRates`: y' consistent in
+each friction mode, a sensitivity's after a switch): its mass systems factorised once, and
+the beam's static tip-load shape that entering stick jumps in (a mixin of
+:class:`~brake_mol.solvers.residual.ResidualSystem`: its masses, stiffnesses, layout and
+residual)."""
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 
-from brake_mol.solvers.layout import EF, EV, OMEGA, XI
+from brake_mol.solvers.layout import EF, EV
+from brake_mol.solvers.mode_rates import ModeRates
 
 __all__ = ["FullBeamRates"]
 
 
-class FullBeamRates:
+class FullBeamRates(ModeRates):
     """y', the sensitivities' y' and the tip shape of the full beam (module docstring)."""
 
     def _factor_masses(self) -> None:
@@ -45,61 +47,31 @@ class FullBeamRates:
             self._tip_shape = (phi, float(phi @ (self.beam.mass @ phi)))
         return self._tip_shape
 
-    def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
-        """y' with F(t, y, y') = 0 for the current friction mode (regularised, slip or stick).
+    @property
+    def _n(self) -> int:
+        return self.layout.size
 
-        The mass systems are factorised once per mode (in stick the tip dof carries the wheel's
-        inertia J/h² as well).
-        """
-        L, s = self.layout, self.scene
-        stick = bool(self.params[0]["stick"])
+    def _beam_solve(self, rhs: np.ndarray, stuck: bool) -> np.ndarray:
         self._factor_masses()
-        yp = np.zeros(L.size)
-        res = np.zeros(L.size)
-        self.residual(t, y, yp, res)  # with y' = 0: res = −f(y) on the differential rows
-        yp[self.iu] = y[self.iv]
-        if stick and self.prescribed:  # v_0' = h ω_p': M_b v' = −K_b w + σ e_tip
-            w = s.c2 * y[self.iu] + s.d * s.c2 * y[self.iv]
-            free = self._mass_lu[False].solve(-(self.beam.stiffness @ w))
-            unit = self._unit_tip
-            sigma = (s.h * self.drive_rate(t) - free[0]) / unit[0]
-            yp[self.iv] = free + sigma * unit
-        else:
-            yp[self.iv] = self._mass_lu[stick and not self.prescribed].solve(-res[self.iv])
-        yp[self.ith] = self._heat_lu.solve(-res[self.ith])
-        if self.prescribed:  # the drive's power h F ω_p (the residual's, at y' = 0, in slip)
-            yp[OMEGA] = s.h * sigma * self.omega(t, y) if stick else -res[OMEGA]
-        else:
-            yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
-        yp[XI] = -res[XI]
-        # algebraic chains, differentiated: q' from w θ', z' from d c² (v'ᵀK v + vᵀK v')
-        yp[self.iq] = (
-            np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]
-            + self.params[0]["clamp_weight"] * self.params[0]["theta_dev_rate"]
-        )
-        if L.energy:
-            yp[EF] = -res[EF]
-            v, vp = y[self.iv], yp[self.iv]
-            K = self.beam.stiffness
-            power = s.d * s.c2 * (vp * (K @ v) + v * (K @ vp))
-            node = power[0::2] + power[1::2]
-            yp[self.iz] = np.cumsum(node[::-1])[::-1]
-            yp[EV] = y[self.iz[0]]
-        return yp
+        return self._mass_lu[stuck].solve(rhs)
 
-    def sensitivity_rates(self, g: np.ndarray) -> np.ndarray:
-        """s' with F_y s + F_y' s' + θ̂ F_θ = 0 in the current friction mode of a free wheel,
-        given g = F_y s + θ̂ F_θ (a sensitivity's residual at s' = 0): the linear part of
-        :meth:`consistent_yp` (a sensitivity's rates after a stick–slip switch,
-        :mod:`brake_mol.derivatives.switches`)."""
+    def _beam_force(self, w: np.ndarray) -> np.ndarray:
+        return self.beam.stiffness @ w
+
+    def _heat_solve(self, rhs: np.ndarray) -> np.ndarray:
+        self._factor_masses()
+        return self._heat_lu.solve(rhs)
+
+    def _energy_rates(self, y, yp, res) -> None:
+        """The energy quadratures' rates: E_f' from its row, z' from d c² (v'ᵀK v + vᵀK v')
+        (the z chain differentiated), E_v' = z_0."""
+        if not self.layout.energy:
+            return
         s = self.scene
-        stick = bool(self.params[0]["stick"])
-        self._factor_masses()
-        sp = np.zeros(self.layout.size)
-        sp[self.iu] = -g[self.iu]
-        sp[self.iv] = self._mass_lu[stick].solve(-g[self.iv])
-        sp[self.ith] = self._heat_lu.solve(-g[self.ith])
-        sp[OMEGA] = sp[self.iv[0]] / s.h if stick else -g[OMEGA] / s.J
-        sp[XI] = -g[XI]
-        sp[self.iq] = np.cumsum((self.wint * sp[self.ith])[::-1])[::-1]
-        return sp
+        yp[EF] = -res[EF]
+        v, vp = y[self.iv], yp[self.iv]
+        K = self.beam.stiffness
+        power = s.d * s.c2 * (vp * (K @ v) + v * (K @ vp))
+        node = power[0::2] + power[1::2]
+        yp[self.iz] = np.cumsum(node[::-1])[::-1]
+        yp[EV] = y[self.iz[0]]

@@ -40,6 +40,7 @@ from brake_mol.physics.friction import friction_parameters, kernel_for
 from brake_mol.physics.heat import beam_heat
 from brake_mol.physics.scales import reference_scales
 from brake_mol.solution.schema import N_COLUMNS, Col
+from brake_mol.solvers.mode_rates import ModeRates
 from brake_mol.solvers.observe import record_contact
 from brake_mol.solvers.options import solver_rtol
 from brake_mol.solvers.registry import AttemptCounter
@@ -132,7 +133,7 @@ def modal_observe(t, y, pstar, params, lam, Mr, Kr, iu, iv, ith, iq, energy, out
     out[Col.DRIVE_WORK] = y[OMEGA] if params[0].drive != DRIVE_FREE else 0.0
 
 
-class ModalSystem(AttemptCounter):
+class ModalSystem(ModeRates, AttemptCounter):
     """The modal beam with the regularised sign, wired to scikit-sundae's IDA (band Newton
     matrix by difference quotients: the beam's block and the tip's couplings)."""
 
@@ -277,64 +278,33 @@ class ModalSystem(AttemptCounter):
         (:meth:`~brake_mol.solvers.switching.FrictionModes.project_stick`)."""
         return np.eye(1, self.Mr.shape[0])[0], float(self.Mr[0, 0])
 
-    def consistent_yp(self, t: float, y: np.ndarray) -> np.ndarray:
-        """y' with F(t, y, y') = 0 for the current friction mode (in stick the tip carries
-        the wheel's inertia J/h² too; a prescribed wheel holds the tip at h ω_p)."""
-        import scipy.sparse.linalg as spl
+    @property
+    def _n(self) -> int:
+        return self.size
 
-        s = self.scene
-        stick = bool(self.params[0]["stick"])
-        if not hasattr(self, "_heat_lu"):
-            self._heat_lu = spl.splu(self.heat.mass.tocsc())
-        yp, res = np.zeros(self.size), np.zeros(self.size)
-        self.residual(t, y, yp, res)
-        yp[self.iu] = y[self.iv]
+    def _beam_solve(self, rhs: np.ndarray, stuck: bool) -> np.ndarray:
+        """M_r⁻¹ rhs (dense: 1 + k unknowns); J/h² on the tip dof if ``stuck``."""
         Mr = np.array(self.Mr)
-        if stick and self.prescribed:  # v_0' = h ω_p': M_r v' = −K_r w + σ e_0
-            w = s.c2 * y[self.iu] + s.d * s.c2 * y[self.iv]
-            free = np.linalg.solve(Mr, -(self.Kr @ w))
-            unit = np.linalg.solve(Mr, np.eye(Mr.shape[0])[0])
-            sigma = (s.h * self.drive_rate(t) - free[0]) / unit[0]
-            yp[self.iv] = free + sigma * unit
-        else:
-            if stick:
-                Mr[0, 0] += s.J / s.h**2
-            yp[self.iv] = np.linalg.solve(Mr, -res[self.iv])
-        yp[self.ith] = self._heat_lu.solve(-res[self.ith])
-        if self.prescribed:
-            yp[OMEGA] = s.h * sigma * self.omega(t, y) if stick else -res[OMEGA]
-        else:
-            yp[OMEGA] = yp[self.iv[0]] / s.h if stick else -res[OMEGA] / s.J
-        yp[XI] = -res[XI]
-        yp[self.iq] = (
-            np.cumsum((self.wint * yp[self.ith])[::-1])[::-1]
-            + self.params[0]["clamp_weight"] * self.params[0]["theta_dev_rate"]
-        )
+        if stuck:
+            Mr[0, 0] += self.scene.J / self.scene.h**2
+        return np.linalg.solve(Mr, rhs)
+
+    def _beam_force(self, w: np.ndarray) -> np.ndarray:
+        return self.Kr @ w
+
+    def _heat_solve(self, rhs: np.ndarray) -> np.ndarray:
+        if not hasattr(self, "_heat_lu"):
+            import scipy.sparse.linalg as spl
+
+            self._heat_lu = spl.splu(self.heat.mass.tocsc())
+        return self._heat_lu.solve(rhs)
+
+    def _energy_rates(self, y, yp, res) -> None:
         if self.energy:
+            s = self.scene
             yp[EF] = -res[EF]
             v = y[self.iv]
             yp[EV] = s.d * s.c2 * float(v @ self.Kr @ v)
-        return yp
-
-    def sensitivity_rates(self, g: np.ndarray) -> np.ndarray:
-        """s' with F_y s + F_y' s' + θ̂ F_θ = 0 in the current friction mode of a free wheel,
-        given g = F_y s + θ̂ F_θ: the linear part of :meth:`consistent_yp`
-        (:mod:`brake_mol.derivatives.switches`)."""
-        s = self.scene
-        stick = bool(self.params[0]["stick"])
-        if not hasattr(self, "_heat_lu"):
-            self.consistent_yp(0.0, self.initial_state()[0])
-        Mr = np.array(self.Mr)
-        if stick:
-            Mr[0, 0] += s.J / s.h**2
-        sp = np.zeros(self.size)
-        sp[self.iu] = -g[self.iu]
-        sp[self.iv] = np.linalg.solve(Mr, -g[self.iv])
-        sp[self.ith] = self._heat_lu.solve(-g[self.ith])
-        sp[OMEGA] = sp[self.iv[0]] / s.h if stick else -g[OMEGA] / s.J
-        sp[XI] = -g[XI]
-        sp[self.iq] = np.cumsum((self.wint * sp[self.ith])[::-1])[::-1]
-        return sp
 
     def start(self, solver):
         y0, yp0 = self.initial_state()
