@@ -348,3 +348,30 @@ def test_every_builtin_design_file_loads():
         objs = kw.get("objectives", (kw.get("minimize"),))
         make_problem(kw["scene"], kw["vary"], objs, kw["subject_to"], name)
     assert math.isclose(bang_bang_stop_time(), 3.12475, rel_tol=1e-6)
+
+
+def test_the_gradient_polish_lands_on_a_binding_limit():
+    """A constant force on a stiff beam with heat (quasi-static, no stick–slip: T* and the
+    peak are smooth in p*), the stop minimised within the peak tip temperature that p* = 100
+    gives: the optimum is p* = 100, on the limit. SLSQP on the sensitivities' gradients
+    lands there (to the verification's rounding) in a few sensitivity runs; the compass
+    search, on the same budget, stops short of it."""
+    sc = rigid(gamma=0.5)
+    peak = bm.simulate(
+        bm.solvers.stop_time_scene(sc.replace(p_star=100.0), "ida"), fields=False, rtol=1e-10
+    ).tip_temperature.max()
+    out = {}
+    for polish in ("compass", "gradient"):
+        out[polish] = bm.design(
+            sc, {"p_star": (20.0, 400.0)}, "stop_time", {"max_tip_temperature": ("<=", peak)},
+            budget=40, seed=0, progress=False, polish=polish,
+        )  # fmt: skip
+    g, c = out["gradient"], out["compass"]
+    assert g.feasible and c.feasible
+    assert g.values["p_star"] == pytest.approx(100.0, rel=2e-4)
+    assert g.outputs["stop_time"] < c.outputs["stop_time"]
+    info = g.meta["gradient_polish"]
+    assert info["sensitivity_runs"] <= 10 and "success" in info["message"]
+    with pytest.raises(bm.SceneError, match="polish='gradient'.*max_frictional_power"):
+        bm.design(sc, {"p_star": (20.0, 400.0)}, "stop_time",
+                  {"max_frictional_power": ("<=", 1.0)}, polish="gradient")  # fmt: skip

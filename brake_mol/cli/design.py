@@ -26,7 +26,14 @@ def add_arguments(p, engine_options, kind: str) -> None:
             "--method", choices=("cmaes", "de"), help="the optimiser (default: the file's, cmaes)"
         )
         p.add_argument(
-            "--polish", action="store_true", help="a compass search from the best at the end"
+            "--polish",
+            nargs="?",
+            const="compass",
+            choices=("compass", "gradient", "none"),
+            help="what follows the global search: a compass search from the best (compass, "
+            "the default), SLSQP on the forward sensitivities' gradients (gradient: smooth "
+            "outputs stop_time, max_tip_temperature, wear, and the count stick_phases), or "
+            "nothing (none)",
         )
     else:
         p.add_argument("--population", type=int, help="NSGA-II's population (default: the file's)")
@@ -68,8 +75,9 @@ def design_command(args, security) -> int:
         v = getattr(args, flag, None)
         if v is not None:
             kw[flag] = v
-    if getattr(args, "polish", False):
-        kw["polish"] = True
+    polish = getattr(args, "polish", None)
+    if polish is not None:
+        kw["polish"] = False if polish == "none" else polish
     if args.workers < 1:
         raise BrakeMolError(f"--workers {args.workers}: must be an integer >= 1")
     if args.scheduler and args.engine != "dask":

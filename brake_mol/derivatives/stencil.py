@@ -60,6 +60,7 @@ class Stencil:
 
     def __init__(self, kernel, entries, P, Lam, pstars, rest, n) -> None:
         self.kernel = kernel
+        self.table = None
         self.ks = np.array([e[0] for e in entries], dtype=np.int64)
         self.whs = np.array([e[1] for e in entries], dtype=float)
         self.js = np.array([e[2] for e in entries], dtype=np.int64)
@@ -80,10 +81,13 @@ class Stencil:
             kernel, args_of = full_stencil, (lambda s: s.residual_args)
         else:
             return None
+        from brake_mol.scene.piecewise import PiecewiseLinear
+
+        tables = all(isinstance(s.scene.p_star, PiecewiseLinear) for s in systems)
         for s in systems:
             if type(s) is not type(base) or s.scene.friction_law is not None:
                 return None
-            if not isinstance(s.scene.p_star, float) or s.device_varies:
+            if not (isinstance(s.scene.p_star, float) or tables) or s.device_varies:
                 return None
             a, b = args_of(s)[1:], args_of(base)[1:]  # after λ
             if len(a) != len(b) or not all(_same(x, z) for x, z in zip(a, b)):
@@ -92,7 +96,17 @@ class Stencil:
                 return None
         P = np.concatenate([s.params for s in systems])
         Lam = np.array([np.asarray(args_of(s)[0], dtype=float) for s in systems])
-        pstars = np.array([float(s.scene.p_star) for s in systems])
+        if tables:  # p*(t) tables (a designed schedule's knots): interpolated per call
+            pstars = np.zeros(len(systems))
+            grid = np.asarray(systems[0].scene.p_star.t, dtype=float)
+            same = all(np.array_equal(np.asarray(s.scene.p_star.t, float), grid) for s in systems)
+            table = (
+                (grid, np.array([np.asarray(s.scene.p_star.values, float) for s in systems]))
+                if same
+                else [s.pstar for s in systems]
+            )
+        else:
+            pstars, table = np.array([float(s.scene.p_star) for s in systems]), None
         entries, j = [], 0
         for k, wh, bound in stencil:
             if bound is None:
@@ -100,9 +114,31 @@ class Stencil:
             else:
                 j += 1
                 entries.append((k, wh, j))
-        return cls(kernel, entries, P, Lam, pstars, tuple(args_of(base)[1:]), n)
+        out = cls(kernel, entries, P, Lam, pstars, tuple(args_of(base)[1:]), n)
+        out.table = table
+        return out
+
+    def _pstars_at(self, t: float) -> None:
+        """Every system's p*(t): on one time grid, one segment for all (the tables differ
+        in their values only); else each system's own."""
+        tab = self.table
+        if isinstance(tab, list):
+            for j, f in enumerate(tab):
+                self.pstars[j] = f(t)
+            return
+        grid, V = tab
+        if t <= grid[0]:
+            self.pstars[:] = V[:, 0]
+        elif t >= grid[-1]:
+            self.pstars[:] = V[:, -1]
+        else:
+            k = int(np.searchsorted(grid, t, side="right")) - 1
+            w = (t - grid[k]) / (grid[k + 1] - grid[k])
+            self.pstars[:] = V[:, k] + w * (V[:, k + 1] - V[:, k])
 
     def __call__(self, t, y, yp, out) -> None:
+        if self.table is not None:
+            self._pstars_at(t)
         self.kernel(t, y, yp, out, self.work, self.ks, self.whs, self.js, self.pstars, self.P,
                     self.Lam, *self.rest)  # fmt: skip
 

@@ -298,9 +298,14 @@ def design(
         not tied to ``workers``, so that every engine gives the same design).
     sigma0 : float
         CMA-ES's initial step on the unit cube.
-    polish : bool
-        A compass search from the best at the end (a quarter of the budget, at most). On the
-        rigid-beam optimum it takes 500 runs from 0.9–2.2 % to 0.7–1.1 % of the closed form.
+    polish : bool or {"compass", "gradient"}
+        What follows the global search, on a quarter of the budget at most. ``True`` /
+        ``"compass"``: a compass search from the best (on the rigid-beam optimum it takes 500
+        runs from 0.9–2.2 % to 0.7–1.1 % of the closed form). ``"gradient"``: SLSQP from the
+        best with every output's gradient from one forward-sensitivity run each (through
+        the exact inclusion's switches; objectives and limits among stop_time,
+        max_tip_temperature, wear and the count stick_phases: :mod:`.gradient`); what it
+        did is ``result.meta["gradient_polish"]``.
     solver, **options
         The runs' method (``ida``, ``cvode``, ``paper``) and its options (``rtol``, …).
     engine, workers, scheduler, security
@@ -347,8 +352,17 @@ def design(
         raise SceneError(f"design: population = {population} is more than budget = {budget}")
     if problem.dim == 1:
         method = "de"  # CMA-ES needs two or more variables (cma < 4 refuses one)
+    if polish not in (True, False, "compass", "gradient"):
+        raise SceneError(
+            f"design: polish = {polish!r}: must be True / 'compass', 'gradient' or False"
+        )
+    if polish == "gradient":
+        from brake_mol.design.gradient import check_gradient_outputs
+
+        check_gradient_outputs(problem, who)
+    polish = "compass" if polish is True else polish
     optimizer = {"method": method, "budget": budget, "population": population,
-                 "sigma0": float(sigma0), "polish": bool(polish), "seed": int(seed)}  # fmt: skip
+                 "sigma0": float(sigma0), "polish": polish or False, "seed": int(seed)}  # fmt: skip
     u0 = np.clip(problem.u_of(problem.start()), 0.0, 1.0)
     search = open_search(
         problem, who, budget - (budget // 4 if polish else 0), solver, options,
@@ -358,6 +372,7 @@ def design(
     ev, run, robust_spec = search.ev, search.run, search.robust
     cut = False
     result = None
+    polished = None
     with ev:
         try:
             run.evaluate([u0], "start", -1)
@@ -365,7 +380,14 @@ def design(
                 gens = _cmaes(run, u0, float(sigma0), population, seed)
             else:
                 gens = _de(run, u0, population, seed)
-            if polish:
+            if polish == "gradient":
+                from brake_mol.design.gradient import gradient_polish
+
+                run.budget = budget
+                polished = gradient_polish(
+                    run, max(budget - run.used - 1, 1), float(options.get("rtol", 1e-7))
+                )
+            elif polish:
                 run.budget = budget
                 _compass(run, budget)
             result = verify(problem, run.history, solver, options, robust_spec, who)
@@ -376,6 +398,7 @@ def design(
         **optimizer,
         **search.meta(),
         "generations": gens,
+        "gradient_polish": polished,
         "robust": None if robust is None else {k: v for k, v in robust.items() if k != "fit"},
     }
     if cut:
