@@ -172,7 +172,9 @@ def example3(quick: bool, workers: int, out: Path):
     chatter = (k > STICK_LIMIT) & np.isfinite(T)
     sol = bm.simulate(bm.solvers.stop_time_scene(best.scene, "ida"), fields=False, energy=False)
     sched = best.schedule
-    j = int(np.argmax(sched.values))
+    # the largest knot the run reaches (the knots after the stop brake nothing)
+    reached = np.asarray(sched.t) <= best.outputs["stop_time"]
+    j = int(np.argmax(np.where(reached, sched.values, -np.inf)))
     why = {
         "too_hot": int(hot.sum()),
         "too_many_sticks": int(chatter.sum()),
