@@ -14,7 +14,8 @@ predicts whether the tip's vibration grows. Checked here:
    frozen state holds; the force ramped on over t ≤ 20 so the vibration starts small and
    stays linear; rtol 1e-10, the oscillation is 1e-3 of the deflection): the envelope of
    u(0, t) − F₀/(3c²) fitted after t = 40;
-5. the undamped steel pin of issue 37: what a stop-time query of it does now.
+5. the undamped steel pin of issue 37: what a stop-time query of it does now, on the full
+   beam and on the model auto picks.
 
 Writes sliding_stability.md, sliding_stability.csv and sliding_stability.png.
 
@@ -169,15 +170,23 @@ def mesh_convergence(meshes, reference: int) -> list[dict]:
 
 
 def pin_now(damped: bool = True) -> dict:
+    """The undamped pin's stop-time query on the full beam (20 elements: it stops and says
+    why) and as a physical scene asks it by default (beam_model "auto": the quasi-static
+    beam, sliding being stable)."""
     scene = bm.Scene.from_physical(**PIN, n_elements=20)
     t0 = time.perf_counter()
     try:
-        bm.stopping_time(scene)
+        bm.stopping_time(scene.replace(beam_model="full"))
         what, steps = "stopped", math.nan
     except bm.SolverError as exc:
         what, steps = str(exc), exc.partial.stats["steps"]
     wall = time.perf_counter() - t0
-    row = {"undamped: message": what, "undamped: steps": steps, "undamped: wall [s]": wall}
+    row = {"full beam: message": what, "full beam: steps": steps, "full beam: wall [s]": wall}
+    t0 = time.perf_counter()
+    T = bm.stopping_time(scene) * scene.physical.scales().time
+    row["auto: model"] = bm.solvers.stop_time_scene(scene, "ida").beam_model
+    row["auto: T* [s]"] = T
+    row["auto: wall [s]"] = time.perf_counter() - t0
     if damped:
         scene = bm.Scene.from_physical(**PIN, loss_factor=2e-3, n_elements=10)
         t1 = time.perf_counter()
