@@ -45,11 +45,13 @@ class Sensitivities:
     parameter_units, output_units : dict
         The units ("scaled" on a scaled scene).
     model : str
-        The beam model solved (``"quasi-static"`` or ``"full"``) and ``model_reason`` why.
+        The beam model solved (``"quasi-static"``, ``"modal"`` or ``"full"``) and
+        ``model_reason`` why.
     note : str
-        What the run differs in from a plain simulation (the full beam: the regularised sign).
+        What the run differs in from a plain simulation (a wheel that did not stop), or "".
     stats : dict
-        Steps, residual evaluations, unknowns, wall times of the run(s).
+        Steps, residual evaluations, unknowns, wall times of the run(s); with the exact
+        inclusion ``switches`` and ``stick_phases``.
     """
 
     outputs: tuple[str, ...]

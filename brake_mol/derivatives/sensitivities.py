@@ -86,8 +86,9 @@ def sensitivities(
     -----
     Cost (validation/sensitivities.md): on the quasi-static beam the value and a gradient
     in 3 parameters take about 0.6–2.6× the value alone (central differences: 7 solves).
-    Through stick–slip the sensitivities jump at every switch of the regularised sign and
-    their error test asks for more steps: Example 3 at p* = 300 on 10 elements ~5×; the
+    Through stick–slip the sensitivities swing at every switch (jump, with the exact
+    inclusion) and their error test asks for more steps: Example 3 at p* = 300 on 10
+    elements ~5× (regularised sign and exact inclusion alike); the
     paper's Example 1 on its 1000 elements ~8× the steps of the value (36.8 s for the
     first 1.0 of its 4.48 in one parameter, against 2.2 s): differentiate such a scene on
     a coarser mesh (``n_elements=20``–``50``), whose derivatives converge with it.
