@@ -109,6 +109,7 @@ def test_example3_through_stick_slip_agrees_with_central_differences():
     assert s.elasticity("stop_time", "p_star") > 2.0
 
 
+@pytest.mark.reference
 @pytest.mark.slow(seconds=13)
 @pytest.mark.parametrize("model", ["full", "modal"])
 def test_the_exact_inclusion_s_switches_carry_the_sensitivities(model):
@@ -351,6 +352,7 @@ def test_stopping_time_estimate_with_its_gradient():
     assert bm.stopping_time_estimate(sc).gradient is None
 
 
+@pytest.mark.reference
 def test_the_jump_at_a_stick_keeps_the_graded_heat_mesh_s_sensitivities():
     """The car pad on the modal beam (its graded heat mesh: tip elements 1e-7 of the wheel's
     inertia in F_y'): in the first stick phase (t = 0.2, after the switch at 0.088) the
