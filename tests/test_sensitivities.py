@@ -205,6 +205,16 @@ def test_cli_prints_the_table(tmp_path, capsys):
     assert "lambda9" in capsys.readouterr().err
 
 
+def _fits_both_ways(guess, data, fit):
+    """The fit with the sensitivities' Jacobian and with forward differences."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return tuple(
+            bm.identify(guess, data, fit=fit, jacobian=jac, mesh_check=False)
+            for jac in ("sensitivities", "differences")
+        )
+
+
 def test_identify_with_sensitivities_reaches_the_same_fit_in_fewer_solves():
     """A 3-parameter fit (λ1, λ2, λ3 from ω and the tip temperature, Example 2 on the
     quasi-static beam): the sensitivities' Jacobian reaches the differences' optimum within
@@ -220,12 +230,7 @@ def test_identify_with_sensitivities_reaches_the_same_fit_in_fewer_solves():
     )  # fmt: skip
     guess = sc.replace(lambda1=0.3, lambda2=0.05, lambda3=0.7, t_end=460.0)
     fit = {"lambda1": (0.1, 1.0), "lambda2": (0.01, 1.0), "lambda3": (0.1, 5.0)}
-    out = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for jac in ("sensitivities", "differences"):
-            out[jac] = bm.identify(guess, data, fit=fit, jacobian=jac, mesh_check=False)
-    s, d = out["sensitivities"], out["differences"]
+    s, d = _fits_both_ways(guess, data, fit)
     for name in fit:
         assert abs(s.values[name] - d.values[name]) < 0.1 * d.stderr[name], name
         assert s.stderr[name] == pytest.approx(d.stderr[name], rel=0.01), name
@@ -240,12 +245,7 @@ def test_identify_sensitivities_through_stick_slip():
     data = bm.Measurements.example("example1-omega")
     scene = bm.Scene.paper_example(1).replace(n_elements=10, t_end=2.0)  # the exact inclusion
     fit = {"lambda1": (0.05, 1.0)}
-    out = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for jac in ("sensitivities", "differences"):
-            out[jac] = bm.identify(scene, data, fit=fit, jacobian=jac, mesh_check=False)
-    s, d = out["sensitivities"], out["differences"]
+    s, d = _fits_both_ways(scene, data, fit)
     assert s.scene.friction == "switching"
     assert abs(s.values["lambda1"] - d.values["lambda1"]) < 0.1 * d.stderr["lambda1"]
     assert s.stderr["lambda1"] == pytest.approx(d.stderr["lambda1"], rel=0.02)

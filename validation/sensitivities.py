@@ -304,46 +304,27 @@ def main(argv=None) -> dict:
         )
         # the exact inclusion: the sensitivities jump at every stick ⇄ slip switch
         exact = ex3.replace(friction="switching")
-        agree += agreement(
-            f"Example 3, p*=300, {ex3.n_elements} el., exact inclusion",
-            exact,
-            ("p_star", "lambda1", "J"),
-            steps=(4e-4, 2e-4),
-            rtol_fd=1e-11,
-        )
-        agree += agreement(
-            "Example 3, p*=300, modal (4 modes), exact inclusion",
-            exact.replace(beam_model="modal", beam_modes=4),
-            ("p_star",),
-            steps=(4e-4, 2e-4),
-            rtol_fd=1e-11,
-        )
-        agree += agreement(
-            "Example 1, 10 el., exact inclusion",
-            bm.Scene.paper_example(1).replace(n_elements=10, friction="switching"),
-            ("p_star", "J"),
-            steps=(4e-4, 2e-4),
-            rtol_fd=1e-11,
-        )
+        for label, scene, names in (
+            (f"Example 3, p*=300, {ex3.n_elements} el., exact inclusion", exact,
+             ("p_star", "lambda1", "J")),
+            ("Example 3, p*=300, modal (4 modes), exact inclusion",
+             exact.replace(beam_model="modal", beam_modes=4), ("p_star",)),
+            ("Example 1, 10 el., exact inclusion",
+             bm.Scene.paper_example(1).replace(n_elements=10, friction="switching"),
+             ("p_star", "J")),
+        ):  # fmt: skip
+            agree += agreement(label, scene, names, steps=(4e-4, 2e-4), rtol_fd=1e-11)
         from beam_models import PAD
 
         pad = bm.Scene.from_physical(**PAD)
         agree += agreement("car pad (SI, modal)", pad, ("force",), physical=True, rtol_fd=1e-10)
         costs += [
             cost("worked brake (SI)", brake, ("force", "wheel_mass", "lambda1"), k),
-            cost(
-                f"Example 3, p*=300, {ex3.n_elements} el.",
-                ex3,
-                ("p_star", "lambda1", "J"),
-                max(1, k // 3),
-            ),  # fmt: skip
-            cost(
-                f"Example 3, p*=300, {ex3.n_elements} el., exact inclusion",
-                exact,
-                ("p_star", "lambda1", "J"),
-                max(1, k // 3),
-            ),  # fmt: skip
-        ]
+        ] + [
+            cost(f"Example 3, p*=300, {ex3.n_elements} el.{tail}", scene,
+                 ("p_star", "lambda1", "J"), max(1, k // 3))
+            for tail, scene in (("", ex3), (", exact inclusion", exact))
+        ]  # fmt: skip
     fit_rows = [] if q else fits(q)  # (tests/test_sensitivities.py fits through stick–slip)
     wp, ref = work_precision((1e-5, 1e-7) if q else (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10), k)
     plot(out / "sensitivities_work_precision.png", wp)

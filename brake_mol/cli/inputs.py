@@ -102,17 +102,11 @@ def parse_set(item: str, physical: bool = False) -> tuple[str, Any]:
     return key, value
 
 
-def scene_arguments(p) -> None:
-    """SCENE and ``--set NAME=VALUE`` (repeatable): the arguments of the commands that read
-    one scene and change its fields (scales, stability, sensitivities)."""
+def scene_arguments(p, set_help: str = "change a scene field (repeatable)") -> None:
+    """SCENE and ``--set NAME=VALUE`` (repeatable): the arguments of every command that reads
+    one scene and changes its fields."""
     p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="change a scene field (repeatable)",
-    )
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
 
 
 def load_scene(name: str, sets: Sequence[str] = (), preset: str | None = None) -> Scene:

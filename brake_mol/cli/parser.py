@@ -10,7 +10,7 @@ import textwrap
 from collections.abc import Sequence
 
 from brake_mol.cli.examples import EXAMPLES, _num
-from brake_mol.cli.inputs import DEFAULTS
+from brake_mol.cli.inputs import DEFAULTS, scene_arguments
 from brake_mol.scene.fields import field_names, suggest
 from brake_mol.scene.scene import PRESETS
 
@@ -141,14 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def common(p, name: str):
         d = DEFAULTS[name]
-        p.add_argument("scene", metavar="SCENE", help="example1..example4 or a TOML file")
-        p.add_argument(
-            "--set",
-            action="append",
-            default=[],
-            metavar="NAME=VALUE",
-            help="change a scene field (repeatable; the fields are listed below)",
-        )
+        scene_arguments(p, "change a scene field (repeatable; the fields are listed below)")
         p.add_argument(
             "--preset",
             choices=tuple(PRESETS),

@@ -81,8 +81,6 @@ class _Dense:
 
 
 class _Sparse:
-    # the full beam: its own pattern
-
     """The full beam's analytic Jacobian on its compressed-column pattern."""
 
     kind = "sparse"
@@ -93,7 +91,6 @@ class _Sparse:
         P = system.pattern
         self.indices, self.indptr = P.indices.astype(np.int64), P.indptr.astype(np.int64)
         self._data = np.zeros(P.nnz)
-        self._tmp = np.zeros(self.n)
 
     def state_jacobian(self, t, y, yp):
         self.system.device_at(t)

@@ -96,15 +96,12 @@ class Stencil:
                 return None
         P = np.concatenate([s.params for s in systems])
         Lam = np.array([np.asarray(args_of(s)[0], dtype=float) for s in systems])
-        if tables:  # p*(t) tables (a designed schedule's knots): interpolated per call
-            pstars = np.zeros(len(systems))
+        if tables:  # p*(t) tables on one grid (a schedule's knots): interpolated per call
             grid = np.asarray(systems[0].scene.p_star.t, dtype=float)
-            same = all(np.array_equal(np.asarray(s.scene.p_star.t, float), grid) for s in systems)
-            table = (
-                (grid, np.array([np.asarray(s.scene.p_star.values, float) for s in systems]))
-                if same
-                else [s.pstar for s in systems]
-            )
+            if not all(np.array_equal(np.asarray(s.scene.p_star.t, float), grid) for s in systems):
+                return None
+            pstars = np.zeros(len(systems))
+            table = (grid, np.array([np.asarray(s.scene.p_star.values, float) for s in systems]))
         else:
             pstars, table = np.array([float(s.scene.p_star) for s in systems]), None
         entries, j = [], 0
@@ -119,22 +116,18 @@ class Stencil:
         return out
 
     def _pstars_at(self, t: float) -> None:
-        """Every system's p*(t): on one time grid, one segment for all (the tables differ
-        in their values only); else each system's own."""
-        tab = self.table
-        if isinstance(tab, list):
-            for j, f in enumerate(tab):
-                self.pstars[j] = f(t)
-            return
-        grid, V = tab
+        """Every system's p*(t) as ``np.interp`` gives it (Scene.p_star_value), one segment
+        for all: the tables differ in their values only (one np.interp per system cost a
+        third of a 6-knot design's sensitivity run)."""
+        grid, V = self.table
         if t <= grid[0]:
             self.pstars[:] = V[:, 0]
         elif t >= grid[-1]:
             self.pstars[:] = V[:, -1]
         else:
             k = int(np.searchsorted(grid, t, side="right")) - 1
-            w = (t - grid[k]) / (grid[k + 1] - grid[k])
-            self.pstars[:] = V[:, k] + w * (V[:, k + 1] - V[:, k])
+            slope = (V[:, k + 1] - V[:, k]) / (grid[k + 1] - grid[k])
+            self.pstars[:] = slope * (t - grid[k]) + V[:, k]
 
     def __call__(self, t, y, yp, out) -> None:
         if self.table is not None:

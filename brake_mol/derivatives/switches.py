@@ -155,7 +155,7 @@ class Switches:
 
     @staticmethod
     def _direction_step(y, S) -> float:
-        """A step δ along a sensitivity s that moves the state by ~1e-7 of itself (the
+        """A step δ along a sensitivity s that moves the state by ~1e-6 of itself (the
         sensitivities grow to 1e4 of the state through stick–slip: the parameter's own
         step, 1e-5, would move it nonlinearly far)."""
         size = float(np.max(np.abs(S) / np.maximum(np.abs(y), 1.0)))

@@ -110,8 +110,7 @@ class FrictionModes:
         y[self.iv] += impulse / mass * phi
         if self.prescribed:  # exactly on the surface (the jump leaves rounding)
             y[self.iv[0]] = s.h * self.omega(t, y)
-        else:
-            y[OMEGA] -= impulse * s.h / s.J
+        else:  # ω − ι h/J, which is v_0⁺/h: written so, s = 0 to the last digit
             y[OMEGA] = y[self.iv[0]] / s.h
         return y
 

@@ -142,17 +142,18 @@ class SweepResult:
         shape = np.shape(self.stop_times)
         model = np.empty(shape, dtype=object)
         reason = np.empty(shape, dtype=object)
-        known = {}
+        every = None  # a fixed beam model: one answer for every point
+        if scene.beam_model != "auto":
+            sc, why = stop_time_scene(scene, method, reason=True)
+            every = (sc.beam_model, why)
         for key, idx in self._points():
-            vals = key if isinstance(key, tuple) else (key,)
-            point = scene.replace(**dict(zip(self.params, (float(v) for v in vals))))
-            if scene.beam_model != "auto":  # one answer for every point
-                point = scene
-            k = point if scene.beam_model == "auto" else "all"
-            if k not in known:
+            if every is None:
+                vals = key if isinstance(key, tuple) else (key,)
+                point = scene.replace(**dict(zip(self.params, (float(v) for v in vals))))
                 sc, why = stop_time_scene(point, method, reason=True)
-                known[k] = (sc.beam_model, why)
-            model[idx], reason[idx] = known[k]
+                model[idx], reason[idx] = sc.beam_model, why
+            else:
+                model[idx], reason[idx] = every
         self._model_cache = (model.astype(str), reason.astype(str))
         return self._model_cache
 
